@@ -1,0 +1,7 @@
+"""`python -m mehpp_cad` runs the `mehpp` command line."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,62 @@
+"""`mehpp bench`: run time against error, as medians of repeated runs.
+
+Each suite is a module in this package with
+
+    NAME: str
+    def run(quick: bool) -> SuiteResult
+
+and is listed in SUITES. A suite returns rows (dicts of plain numbers and
+strings) and, optionally, a function that draws its plot into a folder.
+"""
+
+from __future__ import annotations
+
+import importlib
+import statistics
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+__all__ = ["SUITES", "SuiteResult", "median_time", "load_suite"]
+
+#: suite name -> module under mehpp_cad.bench
+SUITES = {
+    "forces": "forces",
+    "screen": "screen",
+    "build": "build",
+    "sweep": "sweep",
+}
+
+
+@dataclass
+class SuiteResult:
+    """One suite's measurements."""
+
+    name: str
+    columns: list[str]
+    rows: list[dict[str, Any]]
+    notes: list[str] = field(default_factory=list)
+    plot: Callable[[str], list[str]] | None = None  # draws into a folder, returns file paths
+
+
+def median_time(fn: Callable[[], Any], repeats: int, warmup: int = 1) -> float:
+    """Median wall time (s) of fn() over `repeats` runs after `warmup` runs."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def load_suite(name: str):
+    """Import a suite module, or None when that suite has not been written yet."""
+    module = SUITES[name]
+    try:
+        return importlib.import_module(f"{__name__}.{module}")
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__name__}.{module}":
+            raise
+        return None

@@ -1,0 +1,70 @@
+"""`mehpp bench`: measure run time against error (medians of repeated runs)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ._common import print_json
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    from ..bench import SUITES
+
+    p = sub.add_parser(
+        "bench",
+        help="benchmark run time against error for every method",
+        description="Benchmark the force methods, the design screen, the CAD build and the "
+        "sweep: medians of repeated runs, errors against exact references. Writes a table "
+        "(bench.md, bench.json) and log-log plots into --out.",
+    )
+    p.add_argument("--quick", action="store_true", help="fewer repeats and settings (about a minute)")
+    p.add_argument("--json", action="store_true", help="print the results as one JSON object")
+    p.add_argument("--out", default="exports/bench", help="output folder (default exports/bench)")
+    p.add_argument("--suite", action="append", choices=sorted(SUITES),
+                   help="run only this suite (repeatable; default: all)")
+    return p
+
+
+def _markdown(result) -> str:
+    lines = [f"### {result.name}", "", "| " + " | ".join(result.columns) + " |",
+             "|" + "---|" * len(result.columns)]
+    for row in result.rows:
+        cells = []
+        for c in result.columns:
+            v = row.get(c, "")
+            cells.append(f"{v:.3g}" if isinstance(v, float) else str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [""] + [f"- {n}" for n in result.notes]
+    return "\n".join(lines) + "\n"
+
+
+def run(args: argparse.Namespace) -> int:
+    import json
+
+    from ..atomic import atomic_write_text
+    from ..bench import SUITES, load_suite
+
+    out = Path(args.out)
+    names = args.suite or list(SUITES)
+    results = []
+    for name in names:
+        suite = load_suite(name)
+        if suite is None:
+            continue
+        result = suite.run(quick=args.quick)
+        results.append(result)
+        if not args.json:
+            print(_markdown(result))
+    plots: list[str] = []
+    for r in results:
+        if r.plot is not None:
+            plots += r.plot(str(out))
+    payload = {r.name: {"columns": r.columns, "rows": r.rows, "notes": r.notes} for r in results}
+    atomic_write_text(out / "bench.json", json.dumps(payload, indent=2))
+    atomic_write_text(out / "bench.md", "".join(_markdown(r) for r in results))
+    if args.json:
+        print_json(payload)
+    else:
+        print(f"wrote {out / 'bench.md'}, {out / 'bench.json'}" + (f", {', '.join(plots)}" if plots else ""))
+    return 0

@@ -1,0 +1,136 @@
+"""The design-file schema: every key, its type, unit, default and rule.
+
+One table drives loading, validation, defaults and the key reference in
+`designs/README.md` (a test checks the two agree). Lengths are millimetres in
+files (`_mm`), pressures kilopascals (`_kpa`), polarizations tesla (`_t`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .materials import GRADE_REMANENCE_T, MATERIALS, PRINTERS
+
+__all__ = ["REQUIRED", "KeySpec", "SCHEMA", "all_keys"]
+
+
+class _Required:
+    def __repr__(self) -> str:
+        return "(required)"
+
+
+REQUIRED = _Required()
+
+
+@dataclass(frozen=True)
+class KeySpec:
+    """One design-file key.
+
+    kind: "float", "int", "str", "floats" (a list of numbers).
+    positive: numbers must be > 0. choices: allowed strings.
+    lengths: allowed list lengths for "floats".
+    default: a value, REQUIRED, or None (optional, no value).
+    """
+
+    name: str
+    kind: str
+    default: object
+    doc: str
+    positive: bool = True
+    choices: tuple[str, ...] | None = None
+    lengths: tuple[int, ...] | None = None
+    maximum: float | None = None
+
+
+def _magnet_keys(role: str) -> tuple[KeySpec, ...]:
+    where = "membrane (inner)" if role == "inner" else "rigid wall (outer)"
+    return (
+        KeySpec("shape", "str", "cuboid", f"Shape of each {where} magnet.",
+                choices=("cuboid", "cylinder")),
+        KeySpec("size_mm", "floats", REQUIRED,
+                "cuboid: [length along the channel, width across it, thickness]; "
+                "cylinder (disc, axis along z): [diameter, height].",
+                lengths=(2, 3)),
+        KeySpec("grade", "str", None,
+                "NdFeB grade; sets the polarization from the remanence table. "
+                "Give either grade or polarization_t.",
+                choices=tuple(GRADE_REMANENCE_T)),
+        KeySpec("polarization_t", "float", None,
+                "Explicit magnetic polarization J (T), instead of grade.", maximum=1.6),
+        KeySpec("count", "int", 1 if role == "inner" else None,
+                "Number of magnets along the right section"
+                + ("." if role == "inner" else "; default: the inner count (one facing each).")),
+        KeySpec("pitch_mm", "float", None,
+                "Centre-to-centre spacing along the channel; default: right_length_mm / count"
+                + ("." if role == "inner" else ", or the inner pitch.")),
+        KeySpec("pocket_depth_mm", "float", None,
+                "Pocket depth; default: the magnet thickness (flush)."
+                if role == "inner" else
+                "Pocket depth from the housing's outer face; default: the magnet thickness."),
+        KeySpec("pocket_clearance_mm", "float", 0.1,
+                "Clearance per side between magnet and pocket wall.", positive=False),
+    )
+
+
+SCHEMA: dict[str, tuple[KeySpec, ...]] = {
+    "": (
+        KeySpec("name", "str", None, "Design name; default: the file name without .toml."),
+        KeySpec("description", "str", "", "Free text."),
+        KeySpec("printer", "str", "form4", "Target printer (build volume check).",
+                choices=tuple(PRINTERS)),
+    ),
+    "channel": (
+        KeySpec("cross_section", "str", "rectangular", "Lumen cross-section.",
+                choices=("rectangular", "circular")),
+        KeySpec("lumen_width_mm", "float", None,
+                "Lumen width across the channel (rectangular only; a circular lumen's "
+                "diameter is its opening 2 (z0 - z_in))."),
+        KeySpec("z0_mm", "float", REQUIRED,
+                "Height of the inner magnets' centres above the channel mid-plane in the "
+                "unstressed, as-printed membrane (the model's length unit)."),
+        KeySpec("membrane_thickness_mm", "float", REQUIRED, "Membrane wall thickness."),
+        KeySpec("left_length_mm", "float", 20.0, "Length of the left section (no magnets)."),
+        KeySpec("right_length_mm", "float", 30.0, "Length of the right section (magnets)."),
+        KeySpec("flange_length_mm", "float", 5.0,
+                "Length of the bonding collar at each end of the membrane tube."),
+        KeySpec("material", "str", "silicone_40a", "Membrane material.",
+                choices=tuple(MATERIALS)),
+    ),
+    "magnets.inner": _magnet_keys("inner"),
+    "magnets.outer": _magnet_keys("outer"),
+    "housing": (
+        KeySpec("stop_gap_mm", "float", REQUIRED,
+                "Travel from rest to the outer stop: gap between the membrane's outer "
+                "surface (as printed) and the housing's stop surface. z_out = z0 + stop_gap."),
+        KeySpec("skin_thickness_mm", "float", REQUIRED,
+                "Housing material between the stop surface and the outer magnets' pocket "
+                "floor. z1 = stop surface + skin + outer magnet thickness / 2."),
+        KeySpec("wall_thickness_mm", "float", 2.0, "Chamber wall thickness."),
+        KeySpec("side_clearance_mm", "float", 1.0,
+                "Gap between the membrane's side walls and the chamber's side walls."),
+        KeySpec("port_bore_mm", "float", 2.0, "Bore of the pneumatic port."),
+        KeySpec("port_barb_od_mm", "float", 4.4,
+                "Barb outer diameter of the pneumatic port (for a 4 mm ID urethane hose)."),
+        KeySpec("fluid_bore_mm", "float", 3.0, "Bore of the inlet and outlet connectors."),
+        KeySpec("fluid_barb_od_mm", "float", 5.0, "Barb outer diameter of the inlet and outlet."),
+        KeySpec("barb_length_mm", "float", 8.0, "Length of each hose barb."),
+        KeySpec("material", "str", "clear_v4", "Rigid-part material.", choices=tuple(MATERIALS)),
+    ),
+    "stiffness": (
+        KeySpec("youngs_modulus_mpa", "float", None,
+                "Override of the membrane material's Young's modulus."),
+        KeySpec("k_e_kpa_per_mm", "float", None,
+                "Override of the membrane stiffness k_e (pressure per deflection)."),
+        KeySpec("calibration_pressure_kpa", "float", None,
+                "Measured chamber pressure of one calibration point (with "
+                "calibration_deflection_mm, magnets absent or removed)."),
+        KeySpec("calibration_deflection_mm", "float", None,
+                "Measured membrane deflection at calibration_pressure_kpa."),
+    ),
+}
+
+
+def all_keys() -> list[str]:
+    """Every dotted key of the schema, e.g. 'magnets.inner.size_mm'."""
+    return [f"{table}.{spec.name}" if table else spec.name
+            for table, specs in SCHEMA.items() for spec in specs]
