@@ -461,14 +461,13 @@ def _check_cross_rules(d: Design) -> None:
             raise BadInput(f"{table}.size_mm", [v * 1e3 for v in m.dimensions],
                            f"magnet plus clearance is {_fmt(need)} wide, wider than the lumen "
                            f"({_fmt(width)})")
-    for bore_key, bore, od_key, od in (("port_bore_mm", hs.port_bore, "port_barb_od_mm", hs.port_barb_od),
-                                       ("fluid_bore_mm", hs.fluid_bore, "fluid_barb_od_mm",
-                                        hs.fluid_barb_od)):
+    if hs.fluid_bore > 2 * g.lumen_half_opening + 1e-12:
+        raise BadInput("housing.fluid_bore_mm", hs.fluid_bore * 1e3,
+                       f"must not exceed the lumen opening {_fmt(2 * g.lumen_half_opening)}")
+    for bore, od_key, od in ((hs.port_bore, "port_barb_od_mm", hs.port_barb_od),
+                             (hs.fluid_bore, "fluid_barb_od_mm", hs.fluid_barb_od)):
         if od - bore < 2 * rigid - 1e-12:
             raise BadInput(f"housing.{od_key}", od * 1e3,
                            f"leaves a barb wall of {_fmt((od - bore) / 2)} around the "
                            f"{_fmt(bore)} bore; {hs.material.name} needs at least {_fmt(rigid)}")
-    if hs.fluid_bore > 2 * g.lumen_half_opening + 1e-12:
-        raise BadInput("housing.fluid_bore_mm", hs.fluid_bore * 1e3,
-                       f"must not exceed the lumen opening {_fmt(2 * g.lumen_half_opening)}")
 

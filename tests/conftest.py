@@ -1,0 +1,76 @@
+"""Shared fixtures: design files as dicts, mutated and written to tmp files."""
+
+from __future__ import annotations
+
+import copy
+import sys
+from pathlib import Path
+
+import pytest
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+ROOT = Path(__file__).resolve().parents[1]
+DESIGNS = ROOT / "designs"
+
+
+def load_raw(name: str = "baseline") -> dict:
+    """A design file's content as a plain dict."""
+    return tomllib.loads((DESIGNS / f"{name}.toml").read_text())
+
+
+def set_dotted(raw: dict, dotted: str, value) -> dict:
+    """A deep copy of raw with one dotted key set (value None deletes it)."""
+    out = copy.deepcopy(raw)
+    node = out
+    *parents, leaf = dotted.split(".")
+    for part in parents:
+        node = node.setdefault(part, {})
+    if value is None:
+        node.pop(leaf, None)
+    else:
+        node[leaf] = value
+    return out
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def dump_toml(raw: dict) -> str:
+    """Minimal TOML writer for nested dicts of scalars and lists (tests only)."""
+    lines: list[str] = []
+
+    def emit(table: dict, prefix: str) -> None:
+        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
+        subs = {k: v for k, v in table.items() if isinstance(v, dict)}
+        if prefix and scalars:
+            lines.append(f"[{prefix}]")
+        for k, v in scalars.items():
+            lines.append(f"{k} = {_toml_value(v)}")
+        for k, v in subs.items():
+            emit(v, f"{prefix}.{k}" if prefix else k)
+
+    emit(raw, "")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.fixture
+def write_design(tmp_path):
+    """Write a design dict to a .toml file in tmp_path and return its path."""
+
+    def _write(raw: dict, name: str = "candidate") -> Path:
+        path = tmp_path / f"{name}.toml"
+        path.write_text(dump_toml(raw))
+        return path
+
+    return _write
