@@ -1,0 +1,640 @@
+"""The quasi-static hysteresis loop of one membrane section over a pneumatic cycle.
+
+The loop is computed for any equilibrium-pressure curve p(z) on the contact range
+[z_in, z_out] (units as in `mehpp_cad.model`: z in z0, p in k_e z0, or any
+consistent units for a `SampledCurve`). Two curves ship here:
+`PowerLawCurve` (the paper's model, extrema exact) and `SampledCurve` (a cubic
+spline through sampled (z, p), e.g. a computed magnet-force curve).
+
+Mechanics. The pressure p pushes the membrane inward; at height z the net
+outward force per unit area is p(z) - p. So at constant p the membrane moves
+outward where p(z) > p and inward where p(z) < p, and rests where p(z) = p
+with dp/dz < 0 (stable). The outer stop z_out holds the membrane while
+p <= p(z_out) (compressive contact force); the inner contact z_in (lumen
+closed) holds while p >= p(z_in). When a stable branch or a contact ends, the
+membrane jumps at constant p in the direction of the net force to the first
+state that catches it: a stable branch or the contact at the end.
+
+The cycle: start at p = 0 in the state reached by relaxing from the natural
+height z = 1 (z0), raise p to p_max, lower it to p_min, return to 0.
+
+Point labels (the paper's Fig. 3):
+  1  start, p = 0;
+  2  the state from which the membrane moves into inner contact: the start of
+     the closing jump (release from the outer stop, or the end of an interior
+     branch); equal to 3 when inner contact is reached smoothly;
+  3  inner contact reached (lumen closed), p = p_close;
+  4  inner contact released, p = p_open;
+  5  outer contact reached again (after the opening jump).
+Other path points carry no number but an event name.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import model
+from .errors import BadInput
+
+__all__ = [
+    "PressureCurve",
+    "Curve",
+    "PowerLawCurve",
+    "SampledCurve",
+    "CurveExtremum",
+    "PathPoint",
+    "Loop",
+    "hysteresis_loop",
+    "default_pressure_range",
+    "SectionEvent",
+    "SequenceVerdict",
+    "two_section_sequence",
+]
+
+#: points per interior-branch piece in the dense plotting path
+_BRANCH_SAMPLES = 200
+#: Gauss-Legendre nodes for integrating p(z) over a branch piece (smooth there)
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+
+
+# --------------------------------------------------------------------------- curves
+
+@dataclass(frozen=True)
+class CurveExtremum:
+    """A zero of dp/dz: location z, value p, kind 'max', 'min' or 'inflection'."""
+
+    z: float
+    p: float
+    kind: str
+
+
+@runtime_checkable
+class PressureCurve(Protocol):
+    """What the loop needs from an equilibrium-pressure curve."""
+
+    def p(self, z: ArrayLike) -> Any: ...
+
+    def dpdz(self, z: ArrayLike) -> Any: ...
+
+    def extrema(self, z_in: float, z_out: float) -> list[CurveExtremum]:
+        """Zeros of dp/dz strictly inside (z_in, z_out), sorted by z."""
+        ...
+
+
+class Curve:
+    """Base class for a generic curve: extrema by dense sampling + bracketed root solve.
+
+    Subclasses provide `p` and `dpdz`. `samples` sets the sampling density of
+    dp/dz on [z_in, z_out]; extrema closer together than the sample spacing
+    (a near-double root) are missed, which only matters within ~1e-6 of a
+    critical parameter value.
+    """
+
+    samples: int = 4001
+
+    def p(self, z: ArrayLike) -> Any:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def dpdz(self, z: ArrayLike) -> Any:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def extrema(self, z_in: float, z_out: float) -> list[CurveExtremum]:
+        from scipy.optimize import brentq
+
+        zs = np.linspace(z_in, z_out, self.samples)
+        d = np.asarray(self.dpdz(zs), dtype=float)
+        out: list[CurveExtremum] = []
+        sign = np.sign(d)
+        for i in range(len(zs) - 1):
+            if sign[i] == 0 and 0 < i:
+                continue  # handled as the right end of the previous interval
+            if sign[i] * sign[i + 1] < 0 or (sign[i + 1] == 0 and i + 1 < len(zs) - 1):
+                if sign[i + 1] == 0:
+                    zr = float(zs[i + 1])
+                    after = sign[i + 2] if i + 2 < len(zs) else 0
+                    before = sign[i]
+                else:
+                    zr = brentq(lambda t: float(self.dpdz(t)), float(zs[i]), float(zs[i + 1]),
+                                xtol=1e-14, rtol=4 * np.finfo(float).eps)
+                    before, after = sign[i], sign[i + 1]
+                if zr <= z_in or zr >= z_out:
+                    continue
+                kind = "max" if before > 0 > after else "min" if before < 0 < after else "inflection"
+                out.append(CurveExtremum(zr, float(self.p(zr)), kind))
+        return out
+
+
+class PowerLawCurve(Curve):
+    """The paper's p*(z) = 1 - z + a_mo/(z1 - z)^3 - a_mi/(8 z^3), with exact extrema."""
+
+    def __init__(self, a_mi: float, a_mo: float, z1: float):
+        model.extrema(a_mi, a_mo, z1)  # validates
+        self.a_mi, self.a_mo, self.z1 = float(a_mi), float(a_mo), float(z1)
+
+    def p(self, z: ArrayLike) -> Any:
+        return model.p_star(z, self.a_mi, self.a_mo, self.z1)
+
+    def dpdz(self, z: ArrayLike) -> Any:
+        return model.dp_star_dz(z, self.a_mi, self.a_mo, self.z1)
+
+    def extrema(self, z_in: float, z_out: float) -> list[CurveExtremum]:
+        ext = model.extrema(self.a_mi, self.a_mo, self.z1)
+        return [CurveExtremum(e["z"], e["p"], e["kind"]) for e in ext.as_list() if z_in < e["z"] < z_out]
+
+    def __repr__(self) -> str:
+        return f"PowerLawCurve(a_mi={self.a_mi!r}, a_mo={self.a_mo!r}, z1={self.z1!r})"
+
+
+class SampledCurve(Curve):
+    """A not-a-knot cubic spline through samples (z_i, p_i), z strictly increasing.
+
+    Evaluation outside [z_0, z_n] raises BadInput: the loop must not extrapolate.
+    """
+
+    def __init__(self, z: ArrayLike, p: ArrayLike, samples: int = 4001):
+        from scipy.interpolate import CubicSpline
+
+        z = np.asarray(z, dtype=float)
+        p = np.asarray(p, dtype=float)
+        if z.ndim != 1 or z.shape != p.shape or z.size < 4:
+            raise BadInput("z", f"shape {z.shape}", "z and p must be 1-d of equal length >= 4")
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(p))):
+            raise BadInput("p", "non-finite sample", "samples must be finite")
+        if np.any(np.diff(z) <= 0):
+            raise BadInput("z", "not increasing", "sample heights must be strictly increasing")
+        self._spline = CubicSpline(z, p)
+        self._dspline = self._spline.derivative()
+        self.z_lo, self.z_hi = float(z[0]), float(z[-1])
+        self.samples = int(samples)
+
+    def _check(self, z: ArrayLike) -> np.ndarray:
+        z = np.asarray(z, dtype=float)
+        tol = 1e-12 * max(1.0, abs(self.z_hi))
+        if np.any(z < self.z_lo - tol) or np.any(z > self.z_hi + tol):
+            raise BadInput("z", "outside the sampled range",
+                           f"must lie in [{self.z_lo}, {self.z_hi}] (no extrapolation)")
+        return np.clip(z, self.z_lo, self.z_hi)
+
+    def p(self, z: ArrayLike) -> Any:
+        v = self._spline(self._check(z))
+        return v.item() if np.ndim(v) == 0 else v
+
+    def dpdz(self, z: ArrayLike) -> Any:
+        v = self._dspline(self._check(z))
+        return v.item() if np.ndim(v) == 0 else v
+
+
+# --------------------------------------------------------------------------- the loop
+
+@dataclass(frozen=True)
+class PathPoint:
+    """A state on the loop: label '1'..'5' (or '' for unnumbered), event name, z, p."""
+
+    point: str
+    event: str
+    z: float
+    p: float
+
+
+@dataclass(frozen=True)
+class Loop:
+    """One quasi-static pneumatic cycle of one section.
+
+    path: the event points in order (see the module docstring for labels).
+    dense_z, dense_p: the whole path sampled for plotting (branches sampled,
+        jumps and contact segments as straight lines).
+    p_close: pressure at which inner contact is reached (lumen closes), or None
+        if the cycle never closes it. p_open: pressure at which inner contact is
+        released (lumen opens), or None. p_outer_release / p_outer_reached: the
+        pressures at which the outer stop is left / regained (None if not).
+    loop_area: |closed integral of p dz| over the cycle (work per cycle per unit
+        area, units k_e z0^2); exact for contacts and jumps, 64-point
+        Gauss-Legendre on branch pieces.
+    classification: 'no_hysteresis' (no jump: every pressure has one state),
+        'latching' (every jump goes straight from one contact to the other),
+        'hysteresis_interior_branch' (some jump starts or ends on an interior
+        stable branch), 'does_not_close' (inner contact never reached).
+    zero_pressure_state: 'open' (p_open > 0: opens by itself at p = 0),
+        'bistable' (p_open <= 0 < p_close: latches closed, needs suction below
+        p_open to open), 'closed' (p_close <= 0), 'unknown' (never closed).
+    latches_closed: the lumen closed and did not reopen above p = 0 (p_open <= 0,
+        or not at all within this cycle): suction is needed to reopen it.
+    """
+
+    curve: Any
+    z_in: float
+    z_out: float
+    p_max: float
+    p_min: float
+    path: list[PathPoint]
+    dense_z: np.ndarray
+    dense_p: np.ndarray
+    p_close: float | None
+    p_open: float | None
+    p_outer_release: float | None
+    p_outer_reached: float | None
+    loop_area: float
+    classification: str
+    zero_pressure_state: str
+    latches_closed: bool
+    n_jumps: int
+    extrema: list[CurveExtremum] = field(default_factory=list)
+
+    def point(self, label: str) -> PathPoint | None:
+        """The first path point with this label ('1'..'5'), or None."""
+        return next((pt for pt in self.path if pt.point == label), None)
+
+
+class _Tracer:
+    """Event-driven quasi-static tracing over the monotone pieces of the curve."""
+
+    def __init__(self, curve: PressureCurve, z_in: float, z_out: float):
+        self.c = curve
+        self.z_in, self.z_out = z_in, z_out
+        self.ext = list(curve.extrema(z_in, z_out))
+        self.bp = [z_in] + [e.z for e in self.ext] + [z_out]
+        self.pb = [float(curve.p(z)) for z in self.bp]
+        # sign of dp/dz on each monotone piece, from its midpoint (robust: no zero inside)
+        self.dec = [float(curve.dpdz(0.5 * (a + b))) < 0 for a, b in zip(self.bp[:-1], self.bp[1:])]
+        self.events: list[tuple[str, float, float]] = []
+        self.dense: list[tuple[float, float]] = []
+        self.integral = 0.0
+        self.jumps: list[tuple[str, str]] = []  # (from-kind, to-kind): 'contact'/'branch'
+
+    # -- helpers
+    def _root(self, i: int, p: float, lo: float, hi: float) -> float:
+        """z in [lo, hi] (within piece i) with p(z) = p; p(z) - p changes sign there."""
+        from scipy.optimize import brentq
+
+        f = lambda t: float(self.c.p(t)) - p  # noqa: E731
+        flo, fhi = f(lo), f(hi)
+        if flo == 0:
+            return lo
+        if fhi == 0:
+            return hi
+        if flo * fhi > 0:  # rounding at a piece end: take the closer end
+            return lo if abs(flo) < abs(fhi) else hi
+        return brentq(f, lo, hi, xtol=1e-14, rtol=4 * np.finfo(float).eps, maxiter=200)
+
+    def _piece_of(self, z: float, going_up: bool) -> int:
+        """Index of the piece containing z; at a breakpoint, the one in the direction of travel."""
+        n = len(self.bp) - 1
+        for i in range(n):
+            lo, hi = self.bp[i], self.bp[i + 1]
+            if going_up and lo <= z < hi:
+                return i
+            if not going_up and lo < z <= hi:
+                return i
+        return n - 1 if going_up else 0
+
+    def _add(self, z: float, p: float) -> None:
+        if self.dense:
+            z0, p0 = self.dense[-1]
+            if z0 == z and p0 == p:
+                return
+        self.dense.append((z, p))
+
+    def _branch(self, za: float, zb: float) -> None:
+        """Follow the curve from za to zb: dense samples and the exact integral of p dz."""
+        if za == zb:
+            return
+        zz = np.linspace(za, zb, _BRANCH_SAMPLES)
+        pp = np.asarray(self.c.p(zz), dtype=float)
+        for z, p in zip(zz, pp):
+            self._add(float(z), float(p))
+        mid, half = 0.5 * (za + zb), 0.5 * (zb - za)
+        self.integral += half * float(np.dot(_GL_W, np.asarray(self.c.p(mid + half * _GL_X), dtype=float)))
+
+    def _contact(self, z: float, p_to: float) -> None:
+        self._add(z, p_to)
+
+    def _jump(self, z_from: float, p: float, direction: int, from_kind: str) -> tuple[str, int, float]:
+        """Jump at constant p from z_from (direction -1 inward, +1 outward); return the new state."""
+        n = len(self.bp) - 1
+        if direction < 0:
+            i = self._piece_of(z_from, going_up=False)
+            for j in range(i, -1, -1):
+                lo, hi = self.bp[j], min(self.bp[j + 1], z_from)
+                # only a decreasing piece (larger p at its left end) can catch an inward jump
+                if self.dec[j] and self.pb[j] >= p and hi > lo:
+                    z = self._root(j, p, lo, hi)
+                    return self._land(z_from, z, p, from_kind, ("branch", j, z))
+            return self._land(z_from, self.z_in, p, from_kind, ("inner", 0, self.z_in))
+        i = self._piece_of(z_from, going_up=True)
+        for j in range(i, n):
+            lo, hi = max(self.bp[j], z_from), self.bp[j + 1]
+            if self.dec[j] and self.pb[j + 1] <= p and hi > lo:
+                z = self._root(j, p, lo, hi)
+                return self._land(z_from, z, p, from_kind, ("branch", j, z))
+        return self._land(z_from, self.z_out, p, from_kind, ("outer", n - 1, self.z_out))
+
+    def _land(self, z_from, z, p, from_kind, state):
+        kind, j, zz = state
+        if kind == "branch" and (zz == self.z_in or zz == self.z_out):
+            kind = "inner" if zz == self.z_in else "outer"  # landed exactly on the contact
+        self.jumps.append((from_kind, "contact" if kind in ("inner", "outer") else "branch"))
+        self.integral += p * (z - z_from)
+        self._add(z, p)
+        ev = {"inner": "inner_reached", "outer": "outer_reached", "branch": "land_on_branch"}[kind]
+        self.events.append((ev + "_by_jump", z, p))
+        return kind, j, z
+
+    # -- the driver
+    def leg(self, state: tuple[str, int, float], p_from: float, p_to: float) -> tuple[str, int, float]:
+        """Move p monotonically from p_from to p_to; returns the final state."""
+        kind, i, z = state
+        p = p_from
+        up = p_to > p_from
+        n = len(self.bp) - 1
+        for _ in range(4 * (n + 2) + 8):  # each pass consumes an event; the bound guards bugs
+            if p == p_to:
+                return kind, i, z
+            if kind == "outer":
+                pr = self.pb[-1]
+                if not up or p_to <= pr:
+                    self._contact(z, p_to)
+                    return kind, i, z
+                self._contact(z, pr)
+                p = pr
+                self.events.append(("outer_release", z, p))
+                if self.dec[n - 1]:
+                    kind, i = "branch", n - 1
+                else:
+                    kind, i, z = self._jump(z, p, -1, "contact")
+            elif kind == "inner":
+                pr = self.pb[0]
+                if up or p_to >= pr:
+                    self._contact(z, p_to)
+                    return kind, i, z
+                self._contact(z, pr)
+                p = pr
+                self.events.append(("inner_release", z, p))
+                if self.dec[0]:
+                    kind, i = "branch", 0
+                else:
+                    kind, i, z = self._jump(z, p, +1, "contact")
+            else:  # on the stable branch of piece i at height z, p = p(z)
+                if up:  # z moves toward the piece's left end
+                    zl, pe = self.bp[i], self.pb[i]
+                    if p_to <= pe:
+                        z_new = self._root(i, p_to, zl, z)
+                        self._branch(z, z_new)
+                        return kind, i, z_new
+                    self._branch(z, zl)
+                    z, p = zl, pe
+                    if i == 0:
+                        kind = "inner"
+                        self.events.append(("inner_reached", z, p))
+                    elif self.dec[i - 1]:
+                        i -= 1
+                    else:
+                        self.events.append(("branch_end", z, p))
+                        kind, i, z = self._jump(z, p, -1, "branch")
+                else:
+                    zr, pe = self.bp[i + 1], self.pb[i + 1]
+                    if p_to >= pe:
+                        z_new = self._root(i, p_to, z, zr)
+                        self._branch(z, z_new)
+                        return kind, i, z_new
+                    self._branch(z, zr)
+                    z, p = zr, pe
+                    if i == n - 1:
+                        kind = "outer"
+                        self.events.append(("outer_reached", z, p))
+                    elif self.dec[i + 1]:
+                        i += 1
+                    else:
+                        self.events.append(("branch_end", z, p))
+                        kind, i, z = self._jump(z, p, +1, "branch")
+        raise model_internal_error("hysteresis tracing did not terminate")
+
+    def start_state(self) -> tuple[str, int, float]:
+        """The p = 0 state reached by relaxing from the natural height z = 1 (clipped to the contacts)."""
+        z = min(max(1.0, self.z_in), self.z_out)
+        f = float(self.c.p(z))
+        self._add(z, 0.0)
+        n = len(self.bp) - 1
+        if z == self.z_out and f >= 0:
+            return "outer", n - 1, z
+        if z == self.z_in and f <= 0:
+            return "inner", 0, z
+        if f == 0 and float(self.c.dpdz(z)) < 0:
+            return "branch", self._piece_of(z, True), z
+        # the free relaxation at p = 0 is not a pressure-driven jump: do not count it
+        n_j, integral = len(self.jumps), self.integral
+        state = self._jump(z, 0.0, +1 if f >= 0 else -1, "start")
+        del self.jumps[n_j:]
+        self.integral = integral
+        self.events.clear()
+        self.dense = [self.dense[-1]]
+        return state
+
+
+def model_internal_error(msg: str) -> Exception:
+    from .errors import InternalError
+
+    return InternalError(msg)
+
+
+def default_pressure_range(curve: PressureCurve, z_in: float, z_out: float) -> tuple[float, float]:
+    """(p_max, p_min) beyond every switching pressure by 10 % of their spread (at least 0.05).
+
+    The switching pressures are p(z_in), p(z_out) and the extremum values
+    inside the contact range; p_max > 0 > p_min always.
+    """
+    crit = [float(curve.p(z_in)), float(curve.p(z_out))] + [e.p for e in curve.extrema(z_in, z_out)]
+    hi, lo = max(crit), min(crit)
+    pad = max(0.1 * (hi - lo), 0.05)
+    return max(hi + pad, pad), min(lo - pad, -pad)
+
+
+def hysteresis_loop(curve: PressureCurve, z_in: float = 0.25, z_out: float = 1.25,
+                    p_max: float | None = None, p_min: float | None = None) -> Loop:
+    """Trace one cycle 0 -> p_max -> p_min -> 0 of `curve` between the contacts; see `Loop`.
+
+    z_in < z_out in the curve's units; p_max >= 0 >= p_min (defaults from
+    `default_pressure_range`). For a `PowerLawCurve` also z_out < z1.
+    """
+    for name, v in (("z_in", z_in), ("z_out", z_out)):
+        if not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise BadInput(name, v, "must be a finite number")
+    if z_in <= 0:
+        raise BadInput("z_in", z_in, "must be > 0")
+    if z_out <= z_in:
+        raise BadInput("z_out", z_out, f"must be > z_in = {z_in}")
+    if isinstance(curve, PowerLawCurve):
+        model.validate_bounds(curve.z1, z_in, z_out)
+    d_max, d_min = default_pressure_range(curve, z_in, z_out)
+    p_max = d_max if p_max is None else p_max
+    p_min = d_min if p_min is None else p_min
+    for name, v in (("p_max", p_max), ("p_min", p_min)):
+        if not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise BadInput(name, v, "must be a finite number")
+    if p_max < 0:
+        raise BadInput("p_max", p_max, "must be >= 0 (the cycle first raises p from 0)")
+    if p_min > 0:
+        raise BadInput("p_min", p_min, "must be <= 0 (the cycle then lowers p below 0)")
+
+    tr = _Tracer(curve, float(z_in), float(z_out))
+    state = tr.start_state()
+    z_start = state[2]
+    events: list[tuple[str, str, float, float]] = [("1", "start", z_start, 0.0)]
+    n_ev = 0
+    for p_from, p_to, leg in ((0.0, p_max, "raise"), (p_max, p_min, "lower"), (p_min, 0.0, "return")):
+        state = tr.leg(state, p_from, p_to)
+        for ev, z, p in tr.events[n_ev:]:
+            events.append(("", ev, z, p))
+        n_ev = len(tr.events)
+        events.append(("", f"p_{'max' if leg == 'raise' else 'min' if leg == 'lower' else 'end'}",
+                       state[2], p_to))
+
+    # number the paper's points
+    labelled = [list(e) for e in events]
+    i3 = next((k for k, e in enumerate(labelled) if e[1].startswith("inner_reached")), None)
+    if i3 is not None:
+        labelled[i3][0] = "3"
+        if labelled[i3][1].endswith("_by_jump"):
+            labelled[i3 - 1][0] = "2" if labelled[i3 - 1][0] == "" else labelled[i3 - 1][0]
+        else:
+            labelled.insert(i3, ["2", "closing_start", labelled[i3][2], labelled[i3][3]])
+            i3 += 1
+    i4 = next((k for k, e in enumerate(labelled) if e[1] == "inner_release"), None)
+    if i4 is not None:
+        labelled[i4][0] = "4"
+        i5 = next((k for k in range(i4 + 1, len(labelled)) if labelled[k][1].startswith("outer_reached")),
+                  None)
+        if i5 is not None:
+            labelled[i5][0] = "5"
+    path = [PathPoint(e[0], e[1], float(e[2]), float(e[3])) for e in labelled]
+
+    def first(prefix: str) -> float | None:
+        return next((pt.p for pt in path if pt.event.startswith(prefix)), None)
+
+    p_close = path[i3].p if i3 is not None else None
+    p_open = first("inner_release")
+    p_outer_release = first("outer_release")
+    p_outer_reached = next((pt.p for pt in path if pt.point == "5"), None)
+
+    if p_close is None:
+        classification = "does_not_close"
+    elif not tr.jumps:
+        classification = "no_hysteresis"
+    elif all(a == "contact" and b == "contact" for a, b in tr.jumps):
+        classification = "latching"
+    else:
+        classification = "hysteresis_interior_branch"
+    if p_close is None:
+        zero_state = "unknown"
+    elif p_close <= 0:
+        zero_state = "closed"
+    elif p_open is not None and p_open > 0:
+        zero_state = "open"
+    else:
+        zero_state = "bistable"
+    dense = np.array(tr.dense, dtype=float)
+    return Loop(
+        curve=curve, z_in=float(z_in), z_out=float(z_out), p_max=float(p_max), p_min=float(p_min),
+        path=path, dense_z=dense[:, 0], dense_p=dense[:, 1],
+        p_close=p_close, p_open=p_open, p_outer_release=p_outer_release, p_outer_reached=p_outer_reached,
+        loop_area=abs(tr.integral), classification=classification, zero_pressure_state=zero_state,
+        latches_closed=p_close is not None and (p_open is None or p_open <= 0),
+        n_jumps=len(tr.jumps), extrema=tr.ext,
+    )
+
+
+# --------------------------------------------------------------------------- two sections
+
+@dataclass(frozen=True)
+class SectionEvent:
+    """A switching event of one section: section 'left'/'right', event 'close'/'open', physical p."""
+
+    section: str
+    event: str
+    pressure: float
+
+
+@dataclass(frozen=True)
+class SequenceVerdict:
+    """The order of events when both sections see the same chamber pressure.
+
+    closing_order / opening_order: sections in the order they close while p
+    rises / open while p falls ('left' first on a tie is not assumed: a tie
+    makes `peristaltic` False). peristaltic: the same section closes first and
+    opens first (then the other section squeezes the trapped fluid away and
+    the first refills from its side); direction 'left_to_right',
+    'right_to_left' or 'none'. p_high / p_low: the two controller levels (see
+    `two_section_sequence`), in the physical units of the scales.
+    """
+
+    events: list[SectionEvent]
+    closing_order: list[str]
+    opening_order: list[str]
+    peristaltic: bool
+    direction: str
+    p_high: float | None
+    p_low: float | None
+    safety_factor: float
+    reason: str
+
+
+def two_section_sequence(right_loop: Loop, left_loop: Loop, right_scale: float = 1.0,
+                         left_scale: float = 1.0, safety_factor: float = 1.2) -> SequenceVerdict:
+    """Two sections (left: usually magnet-free, right: the design) on one chamber pressure.
+
+    Physical switching pressure = scale x loop pressure (scale = k_e z0 in Pa
+    of each section; 1 keeps it non-dimensional). Pressurising, a section
+    closes at its p_close; depressurising, it opens at its p_open.
+
+    Controller levels. With P_c = the last closing pressure (max of the two
+    p_close) and P_o = the last opening pressure (min of the two p_open), the
+    switching window [P_o, P_c] is widened about its centre by the safety
+    factor: c = (P_c + P_o)/2, h = (P_c - P_o)/2, p_high = c + sf h,
+    p_low = c - sf h (so each level lies (sf - 1) h beyond its switching
+    pressure). If the window is degenerate (h <= 0) h is replaced by
+    0.05 max(|c|, scale) so the levels still straddle the switching pressure.
+    """
+    for name, v in (("right_scale", right_scale), ("left_scale", left_scale)):
+        if not math.isfinite(v) or v <= 0:
+            raise BadInput(name, v, "must be a finite number > 0")
+    if not math.isfinite(safety_factor) or safety_factor < 1:
+        raise BadInput("safety_factor", safety_factor, "must be a finite number >= 1")
+    sections = (("left", left_loop, left_scale), ("right", right_loop, right_scale))
+    missing = [n for n, lp, _ in sections if lp.p_close is None or lp.p_open is None]
+    if missing:
+        return SequenceVerdict([], [], [], False, "none", None, None, safety_factor,
+                               f"{' and '.join(missing)} section never closes and reopens within its cycle")
+    closes = sorted((SectionEvent(n, "close", s * lp.p_close) for n, lp, s in sections),  # type: ignore[operator]
+                    key=lambda e: e.pressure)
+    opens = sorted((SectionEvent(n, "open", s * lp.p_open) for n, lp, s in sections),  # type: ignore[operator]
+                   key=lambda e: -e.pressure)
+    close_order = [e.section for e in closes]
+    open_order = [e.section for e in opens]
+    tie = closes[0].pressure == closes[1].pressure or opens[0].pressure == opens[1].pressure
+    peristaltic = (not tie) and close_order[0] == open_order[0]
+    direction = "none"
+    if peristaltic:
+        direction = "left_to_right" if close_order[0] == "left" else "right_to_left"
+    if tie:
+        reason = "both sections switch at the same pressure: no ordering, no net flow"
+    elif peristaltic:
+        first, second = close_order
+        reason = (f"{first} closes first and opens first: closing, {second} then squeezes the fluid "
+                  f"out on its far side; opening, {first} refills from its side while {second} is "
+                  f"still closed: net flow {first} to {second}")
+    else:
+        reason = ("the section that closes first opens last: the stroke's flow is reversed on "
+                  "depressurising, no net flow")
+    p_c, p_o = closes[-1].pressure, opens[-1].pressure
+    c, h = 0.5 * (p_c + p_o), 0.5 * (p_c - p_o)
+    if h <= 0:
+        h = 0.05 * max(abs(c), max(left_scale, right_scale))
+    return SequenceVerdict(
+        events=closes + opens, closing_order=close_order, opening_order=open_order,
+        peristaltic=peristaltic, direction=direction, p_high=c + safety_factor * h,
+        p_low=c - safety_factor * h, safety_factor=float(safety_factor), reason=reason,
+    )

@@ -1,0 +1,360 @@
+"""The non-dimensional equilibrium-pressure model p*(z) of the MEHPP.
+
+    p*(z) = 1 - z + a_mo / (z1 - z)^3 - a_mi / (8 z^3)
+
+Units: heights (z, z1, z_in, z_out) in units of the membrane's natural height
+z0; pressure in units of k_e * z0; a_mi = k_mi / (k_e z0^4) and
+a_mo = k_mo / (k_e z0^4) are dimensionless. z is the height of the inner
+magnet's centre: 2 z is the distance between the inner pair, z1 - z the
+distance from an inner to its outer magnet.
+
+Sign convention: the chamber pressure p pushes the membrane inward (toward
+smaller z); p*(z) is the pressure that holds the free membrane at z. An
+equilibrium is stable where dp*/dz < 0.
+
+Every function is vectorised: arguments are numpy-broadcast against each other,
+so many (a_mi, a_mo) pairs can be evaluated in one call. Scalars in give Python
+floats out. Bad inputs raise `BadInput` naming the parameter; no NaN or inf is
+returned (see `p_star` for the one saturation rule).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .errors import BadInput
+
+__all__ = [
+    "p_star",
+    "dp_star_dz",
+    "g_minimiser",
+    "a_crit",
+    "a_mo_crit_outer_only",
+    "margin",
+    "is_monotonic",
+    "Extrema",
+    "extrema",
+    "extrema_in_range",
+    "validate_bounds",
+]
+
+#: relative tolerance on a / a_crit inside which the two extrema are reported
+#: as one double root (an inflection) instead of two nearly coincident roots
+DOUBLE_ROOT_RTOL = 1e-12
+
+_BIG = float(np.finfo(float).max)
+
+
+# --------------------------------------------------------------------------- validation
+
+def _array(name: str, value: ArrayLike) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise BadInput(name, value, "must be a number or an array of numbers") from None
+    if not np.all(np.isfinite(arr)):
+        raise BadInput(name, _show(value), "must be finite")
+    return arr
+
+
+def _show(value: Any) -> Any:
+    arr = np.asarray(value)
+    return arr.item() if arr.size == 1 else value
+
+
+def _nonneg(name: str, value: ArrayLike) -> np.ndarray:
+    arr = _array(name, value)
+    if np.any(arr < 0):
+        raise BadInput(name, _show(arr[arr < 0].flat[0]), "must be >= 0")
+    return arr
+
+
+def _positive(name: str, value: ArrayLike) -> np.ndarray:
+    arr = _array(name, value)
+    if np.any(arr <= 0):
+        raise BadInput(name, _show(arr[arr <= 0].flat[0]), "must be > 0")
+    return arr
+
+
+def _out(arr: np.ndarray) -> Any:
+    """Scalar arrays become Python floats/bools, others stay arrays."""
+    return arr.item() if arr.ndim == 0 else arr
+
+
+def validate_bounds(z1: float, z_in: float, z_out: float) -> None:
+    """Check 0 < z_in < z_out < z1 (all finite, units of z0); raise BadInput naming the culprit."""
+    for name, v in (("z1", z1), ("z_in", z_in), ("z_out", z_out)):
+        if not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(float(v)):
+            raise BadInput(name, v, "must be a finite number")
+    if z_in <= 0:
+        raise BadInput("z_in", z_in, "must be > 0 (inner contact height, units of z0)")
+    if z_out <= z_in:
+        raise BadInput("z_out", z_out, f"must be > z_in = {z_in}")
+    if z1 <= z_out:
+        raise BadInput("z1", z1, f"must be > z_out = {z_out} (the outer magnet sits beyond the stop)")
+
+
+def _z_in_domain(z: np.ndarray, z1: np.ndarray) -> None:
+    if np.any(z <= 0) or np.any(z >= z1):
+        bad = np.broadcast_to(z, np.broadcast(z, z1).shape)[(z <= 0) | (z >= z1)].flat[0]
+        raise BadInput("z", float(bad), "must lie in the open interval (0, z1)")
+
+
+# --------------------------------------------------------------------------- the curve
+
+def p_star(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any:
+    """Equilibrium pressure p*(z) (units k_e z0) at height z (units z0), 0 < z < z1.
+
+    Values beyond +-1.8e308 (z within ~1e-100 of 0 or z1) saturate at the
+    largest float instead of becoming inf.
+    """
+    z, a_mi, a_mo, z1 = _array("z", z), _nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1)
+    _z_in_domain(z, z1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        p = 1.0 - z + a_mo / (z1 - z) ** 3 - a_mi / (8.0 * z**3)
+    # inf - inf cannot occur: each magnet term only blows up at its own end
+    return _out(np.clip(p, -_BIG, _BIG))
+
+
+def dp_star_dz(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any:
+    """dp*/dz = -1 + 3 a_mo/(z1 - z)^4 + 3 a_mi/(8 z^4); negative means a stable equilibrium."""
+    z, a_mi, a_mo, z1 = _array("z", z), _nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1)
+    _z_in_domain(z, z1)
+    with np.errstate(over="ignore"):
+        d = -1.0 + 3.0 * a_mo / (z1 - z) ** 4 + 3.0 * a_mi / (8.0 * z**4)
+    return _out(np.clip(d, -_BIG, _BIG))
+
+
+def g_minimiser(ratio: ArrayLike, z1: ArrayLike) -> Any:
+    """z* = z1 / (1 + (8 r)^(1/5)): where g(z) = 3r/(z1-z)^4 + 3/(8z^4) is smallest (r = a_mo/a_mi)."""
+    r, z1 = _nonneg("ratio", ratio), _positive("z1", z1)
+    return _out(z1 / (1.0 + (8.0 * r) ** 0.2))
+
+
+def a_crit(ratio: ArrayLike, z1: ArrayLike) -> Any:
+    """The a_mi above which p*(z) is monotonic (increasing) on (0, z1); ratio = a_mo / a_mi.
+
+    Derivation. With a_mo = r a_mi, dp*/dz = -1 + a_mi g(z) where
+    g(z) = 3r/(z1 - z)^4 + 3/(8 z^4). g is a sum of two convex functions, so it
+    is convex on (0, z1) and tends to +inf at both ends (for r > 0). Setting
+    g'(z) = 12 r/(z1 - z)^5 - 12/(8 z^5) = 0 gives ((z1 - z)/z)^5 = 8 r, i.e.
+    (z1 - z)/z = s with s = (8 r)^(1/5), so z* = z1/(1 + s). Using r = s^5/8,
+    g(z*) = (3/z*^4)(r/s^4 + 1/8) = 3 (1 + s)/(8 z*^4) = 3 (1 + s)^5/(8 z1^4).
+    p* is monotonic iff a_mi g(z) >= 1 everywhere, iff a_mi >= 1/g(z*):
+
+        a_crit = 8 z1^4 / (3 (1 + (8 r)^(1/5))^5).
+
+    Below a_crit, dp*/dz has two zeros, one in (0, z*) and one in (z*, z1); at
+    a_crit they merge into a double root (an inflection) at z*.
+
+    Paper case r = 1, z1 = 1.5: a_crit = 13.5/(1 + 8^(1/5))^5 = 0.133975 (to 6
+    digits; 0.1339754486...). The paper quotes 0.1341: the difference is in the
+    4th significant digit (+0.09 %), consistent with reading the threshold off a
+    grid of a values or a graph (e.g. a step of 1e-4 starting from a value
+    where extrema are no longer visible at plot resolution), not with a
+    different model: no z1 in [1.49, 1.51] and r = 1 gives 0.1341 to 4 digits
+    except z1 ~ 1.5004.
+
+    Limits. ratio = 0 (no outer magnets): s = 0, a_crit = 8 z1^4/3; then
+    g = 3/(8 z^4) is decreasing and its infimum is approached as z -> z1, so for
+    a_mi < a_crit there is one extremum (a maximum) at z = (3 a_mi/8)^(1/4).
+    Pure outer magnets (a_mi = 0) cannot be expressed as a ratio; their
+    threshold is on a_mo: see `a_mo_crit_outer_only` (= lim r a_crit as r -> inf).
+    """
+    r, z1 = _nonneg("ratio", ratio), _positive("z1", z1)
+    return _out(8.0 * z1**4 / (3.0 * (1.0 + (8.0 * r) ** 0.2) ** 5))
+
+
+def a_mo_crit_outer_only(z1: ArrayLike) -> Any:
+    """With a_mi = 0: the a_mo above which p* is monotonic on (0, z1), = z1^4/3.
+
+    dp*/dz = -1 + 3 a_mo/(z1 - z)^4 is increasing in z, smallest as z -> 0.
+    """
+    z1 = _positive("z1", z1)
+    return _out(z1**4 / 3.0)
+
+
+def margin(a_mi: ArrayLike, ratio: ArrayLike, z1: ArrayLike) -> Any:
+    """a_crit / a_mi: > 1 means extrema exist (the design card's pass criterion a_mi < a_crit).
+
+    a_mi must be > 0: the margin of a magnet-free membrane is unbounded, and
+    this function never returns inf -- it raises BadInput("a_mi", ...) instead.
+    """
+    a = _array("a_mi", a_mi)
+    if np.any(a <= 0):
+        raise BadInput("a_mi", _show(a[a <= 0].flat[0]), "must be > 0 for a margin (a_crit / a_mi)")
+    return _out(np.asarray(a_crit(ratio, z1)) / a)
+
+
+def is_monotonic(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any:
+    """True where p*(z) has no interior extremum on (0, z1) (a double root counts as monotonic)."""
+    a_mi, a_mo, z1 = np.broadcast_arrays(_nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1))
+    return _out(extrema(a_mi, a_mo, z1).count_strict == 0)
+
+
+# --------------------------------------------------------------------------- extrema
+
+@dataclass(frozen=True)
+class Extrema:
+    """Zeros of dp*/dz on (0, z1), arrays of the broadcast input shape.
+
+    The local maximum (if any) is always left of the local minimum. Where an
+    extremum is absent its z and p hold a finite placeholder (z* = the
+    minimiser of g, or z1/2 when a_mi or a_mo is 0, and p* there) and
+    `has_max`/`has_min` are False -- never NaN.
+    At a double root (|a_mi/a_crit - 1| <= DOUBLE_ROOT_RTOL) `inflection` is
+    True, has_max/has_min are False and z_max = z_min = z*.
+    """
+
+    z_max: np.ndarray
+    p_max: np.ndarray
+    has_max: np.ndarray
+    z_min: np.ndarray
+    p_min: np.ndarray
+    has_min: np.ndarray
+    inflection: np.ndarray
+
+    @property
+    def count(self) -> np.ndarray:
+        """Number of zeros of dp*/dz: 0, 1 (a single extremum or the double root) or 2."""
+        return self.has_max.astype(int) + self.has_min.astype(int) + self.inflection.astype(int)
+
+    @property
+    def count_strict(self) -> np.ndarray:
+        """Number of true extrema (a double root is not one)."""
+        return self.has_max.astype(int) + self.has_min.astype(int)
+
+    def as_list(self, index: tuple[int, ...] = ()) -> list[dict[str, Any]]:
+        """The extrema of one parameter set as [{z, p, kind}], sorted by z; kind max/min/inflection."""
+        out: list[dict[str, Any]] = []
+        if bool(np.asarray(self.inflection)[index]):
+            out.append({"z": float(np.asarray(self.z_max)[index]), "p": float(np.asarray(self.p_max)[index]),
+                        "kind": "inflection"})
+        if bool(np.asarray(self.has_max)[index]):
+            out.append({"z": float(np.asarray(self.z_max)[index]), "p": float(np.asarray(self.p_max)[index]),
+                        "kind": "max"})
+        if bool(np.asarray(self.has_min)[index]):
+            out.append({"z": float(np.asarray(self.z_min)[index]), "p": float(np.asarray(self.p_min)[index]),
+                        "kind": "min"})
+        return sorted(out, key=lambda e: e["z"])
+
+
+def _bisect(f, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
+    """Vectorised bisection for f increasing on [lo, hi] with f(lo) <= 0 <= f(hi).
+
+    Why bisection: each root is bracketed by construction and f is monotone on
+    its bracket, so bisection cannot fail or leave the bracket (Newton could,
+    near the double root where f' -> 0). We bisect in a log variable (see
+    callers), so the bracket shrinks relative to the root's own scale; 200
+    halvings are far more than the ~60 needed to reach adjacent floats, which is
+    well below the 1e-12 asked for. We stop early once no bracket shrinks.
+    """
+    lo, hi = lo.copy(), hi.copy()
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        fm = f(mid)
+        right = fm > 0
+        new_hi = np.where(right, mid, hi)
+        new_lo = np.where(right, lo, mid)
+        if np.array_equal(new_hi, hi) and np.array_equal(new_lo, lo):
+            break
+        lo, hi = new_lo, new_hi
+    return 0.5 * (lo + hi)
+
+
+def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
+    """Locate the zeros of dp*/dz on (0, z1) to ~1e-15 relative; see `Extrema`.
+
+    Cases: a_mi, a_mo > 0: two roots below a_crit (max in (0, z*), min in
+    (z*, z1)), a double root at a_crit, none above. a_mo = 0: one max at
+    (3 a_mi/8)^(1/4) if that is < z1. a_mi = 0: one min at z1 - (3 a_mo)^(1/4)
+    if that is > 0. Both zero: none (dp*/dz = -1).
+    """
+    a_mi, a_mo, z1 = np.broadcast_arrays(_nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1))
+    a_mi, a_mo, z1 = (np.array(x, dtype=float) for x in (a_mi, a_mo, z1))
+    shape = a_mi.shape
+    both = (a_mi > 0) & (a_mo > 0)
+    only_in = (a_mi > 0) & (a_mo == 0)
+    only_out = (a_mi == 0) & (a_mo > 0)
+
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        r = np.where(both, a_mo / np.where(a_mi > 0, a_mi, 1.0), 0.0)
+        r = np.where(np.isfinite(r), np.minimum(r, 1e300), 1e300)
+    s = (8.0 * r) ** 0.2
+    zs = np.where(both, z1 / (1.0 + s), 0.5 * z1)   # minimiser of g; also the placeholder
+    ac = 8.0 * z1**4 / (3.0 * (1.0 + s) ** 5)
+    q = np.where(both, a_mi / np.where(both, ac, 1.0), 0.0)   # a / a_crit
+    two = both & (q < 1.0 - DOUBLE_ROOT_RTOL)
+    infl = both & (np.abs(q - 1.0) <= DOUBLE_ROOT_RTOL)
+
+    # Scaled forms keep every intermediate O(1): with c = a_mi^(1/4), d = a_mo^(1/4),
+    # 3 a_mi/(8 z^4) = (3/8)(c/z)^4 and 3 a_mo/(z1 - z)^4 = 3 (d/(z1 - z))^4. The brackets
+    # below guarantee c/z <= (8/3)^(1/4) and d/(z1 - z) <= 3^(-1/4), so nothing overflows
+    # even for denormal a.
+    c = a_mi**0.25
+    d = a_mo**0.25
+    safe_zs = np.where(two, zs, 0.5 * z1)
+
+    def h(z: np.ndarray, w: np.ndarray) -> np.ndarray:  # dp*/dz + 1 - 1 = a g(z) - 1
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            return 0.375 * (c / z) ** 4 + 3.0 * (d / w) ** 4 - 1.0
+
+    # left root (the max): h decreases on (0, z*); h <= 0 needs 3 a_mi/(8 z^4) <= 1, so
+    # z >= (3/8)^(1/4) c. Bisect in u = log z over [log z_lo, log z*]; h(e^u) decreasing.
+    z_lo = np.where(two, np.minimum((0.375**0.25) * c, safe_zs), 0.5 * z1)
+    z_lo = np.where(z_lo > 0, z_lo, np.finfo(float).tiny)
+    u = _bisect(lambda u: -h(np.exp(u), z1 - np.exp(u)),
+                np.log(z_lo), np.log(safe_zs))
+    z_left = np.exp(u)
+    # right root (the min): in w = z1 - z, h decreases in w on (0, z1 - z*) and
+    # h <= 0 needs w >= 3^(1/4) d. Bisect in v = log w.
+    w_hi = z1 - safe_zs
+    w_lo = np.where(two, np.minimum((3.0**0.25) * d, w_hi), 0.5 * z1)
+    w_lo = np.where(w_lo > 0, w_lo, np.finfo(float).tiny)
+    v = _bisect(lambda v: -h(z1 - np.exp(v), np.exp(v)), np.log(w_lo), np.log(w_hi))
+    w_right = np.exp(v)
+    z_right = z1 - w_right
+
+    # single-magnet-family cases in closed form
+    z_in_only = (0.375**0.25) * c             # root of 3 a_mi/(8 z^4) = 1
+    w_out_only = (3.0**0.25) * d              # root of 3 a_mo/(z1 - z)^4 = 1
+    has_in_only = only_in & (z_in_only < z1)
+    has_out_only = only_out & (w_out_only < z1)
+
+    z_max = np.where(two, z_left, np.where(has_in_only, z_in_only, zs))
+    has_max = two | has_in_only
+    z_min = np.where(two, z_right, np.where(has_out_only, z1 - w_out_only, zs))
+    w_min = np.where(two, w_right, np.where(has_out_only, w_out_only, z1 - zs))
+    has_min = two | has_out_only
+
+    def p_at(z: np.ndarray, w: np.ndarray) -> np.ndarray:
+        # a_mo/w^3 = d (d/w)^3 and a_mi/(8 z^3) = c (c/z)^3 / 8 -- bounded as above
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            t_out = np.where(a_mo > 0, d * (d / w) ** 3, 0.0)
+            t_in = np.where(a_mi > 0, c * (c / z) ** 3 / 8.0, 0.0)
+        return np.clip(1.0 - z + t_out - t_in, -_BIG, _BIG)
+
+    p_max = p_at(z_max, z1 - z_max)
+    p_min = p_at(z_min, w_min)
+    return Extrema(
+        z_max=z_max.reshape(shape), p_max=p_max.reshape(shape), has_max=has_max.reshape(shape),
+        z_min=z_min.reshape(shape), p_min=p_min.reshape(shape), has_min=has_min.reshape(shape),
+        inflection=infl.reshape(shape),
+    )
+
+
+def extrema_in_range(ext: Extrema, z_in: ArrayLike, z_out: ArrayLike) -> Extrema:
+    """The same extrema with those outside [z_in, z_out] switched off (placeholders kept)."""
+    z_in, z_out = _array("z_in", z_in), _array("z_out", z_out)
+    inside_max = (ext.z_max >= z_in) & (ext.z_max <= z_out)
+    inside_min = (ext.z_min >= z_in) & (ext.z_min <= z_out)
+    return Extrema(
+        z_max=ext.z_max, p_max=ext.p_max, has_max=ext.has_max & inside_max,
+        z_min=ext.z_min, p_min=ext.p_min, has_min=ext.has_min & inside_min,
+        inflection=ext.inflection & inside_max,
+    )
