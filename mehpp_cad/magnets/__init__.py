@@ -1,0 +1,19 @@
+"""Magnet force models: exact closed forms and the far-field (dipole) limit.
+
+SI units (m, T, N); magnets are uniformly magnetised along +z, forces are on
+the target. Each name lives in its own module; import from here.
+"""
+
+from mehpp_cad.magnets.analytic_cuboid import cuboid_force, cuboid_force_with_error
+from mehpp_cad.magnets.analytic_cylinder import cylinder_axial_force, cylinder_axial_force_bessel
+from mehpp_cad.magnets.dipole import dipole_force, far_field_error_bound, far_field_force
+
+__all__ = [
+    "cuboid_force",
+    "cuboid_force_with_error",
+    "cylinder_axial_force",
+    "cylinder_axial_force_bessel",
+    "dipole_force",
+    "far_field_error_bound",
+    "far_field_force",
+]
