@@ -1,0 +1,285 @@
+"""The force engine: one entry point for every force method, with caching.
+
+Methods (the `method` string, recorded in every result):
+
+- "analytic": a closed form; cuboid-cuboid at any parallel offset
+  (analytic_cuboid.cuboid_force_with_error) and coaxial cylinder-cylinder
+  (analytic_cylinder.cylinder_axial_force_with_error), with their own
+  rounding / far-field error estimates. BadInput when none applies.
+- "surface:N": the surface-charge integral with an N x N Gauss rule per face
+  (surface_charge.py), error estimate from N // 2.
+- "mesh:N": magpylib.getFT with N cells (mesh_ft.py), estimate from N // 8.
+- "auto": per curve, the fastest method that meets rtol: the closed form
+  where the geometry allows it (exact, and ~1e6 points/s against ~1e3 for the
+  surface rule at 1e-3), else "surface:N" with N = 4, 8, 16, 32, 64 until the
+  estimate is below rtol.
+
+Geometry: both magnets unrotated and polarised along z (J > 0: +z, J < 0: -z);
+`offset` is the target's centre minus the source's centre. SI units inside:
+lengths m, polarization T, force N.
+
+Sign convention of ForceCurve.force: the ATTRACTION, the component of the
+force on the target directed towards the source side (positive: the magnets
+pull together). For a coaxial pair with the target above the source that is
+-F_z on the target; ForceCurve.fz keeps the signed z-component as well.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import OrderedDict
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import BadInput
+
+__all__ = [
+    "ForceCurve",
+    "METHOD_HELP",
+    "parse_method",
+    "analytic_applies",
+    "offset_forces",
+    "pair_force",
+    "clear_cache",
+    "cache_info",
+]
+
+METHOD_HELP = ("auto (closed form where it exists, else surface quadrature refined until "
+               "the estimate meets rtol), analytic, surface:N (N x N Gauss nodes per face), "
+               "mesh:N (magpylib getFT with N cells)")
+
+#: surface orders tried by "auto" when no closed form applies
+AUTO_ORDERS = (4, 8, 16, 32, 64)
+
+#: the bounded cache: key -> (forces (P, 3) read-only, method, estimate)
+_CACHE: OrderedDict = OrderedDict()
+_CACHE_SIZE = 256
+_STATS = {"hits": 0, "misses": 0}
+
+
+@dataclass(frozen=True)
+class ForceCurve:
+    """A force curve; arrays are read-only (they may be shared with the cache).
+
+    x: (P,) m, the curve's abscissa: centre distances (pair_force) or the
+       membrane magnet's height z (scenes); `kind` says which.
+    force: (P,) N, the attraction (positive: the target is pulled towards the
+       source(s)); see the module docstring.
+    fz: (P,) N, the signed z-component of the force on the target.
+    method: the method actually used, e.g. "analytic" or "surface:16".
+    rel_error_estimate: estimated max relative error over the curve (for a
+       closed form its rounding estimate, or the far-field bound where the
+       closed form switches to the far-field expansion far away).
+    """
+
+    x: np.ndarray
+    force: np.ndarray
+    fz: np.ndarray
+    method: str
+    rel_error_estimate: float
+    kind: str = "distance"
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def parse_method(method: str) -> tuple[str, int | None]:
+    """'auto' | 'analytic' | 'surface:N' | 'mesh:N' -> (name, N); BadInput otherwise."""
+    if method in ("auto", "analytic"):
+        return method, None
+    m = re.fullmatch(r"(surface|mesh):(\d+)", method or "")
+    if not m or int(m.group(2)) < 1:
+        raise BadInput("method", method, f"must be one of {METHOD_HELP}, with N >= 1")
+    n = int(m.group(2))
+    if m.group(1) == "surface" and n > 256:
+        raise BadInput("method", method, "surface order N must be at most 256")
+    if m.group(1) == "mesh" and n > 200_000:
+        raise BadInput("method", method, "mesh cells N must be at most 200000")
+    return m.group(1), n
+
+
+def _check_shape(shape: str, dims: Sequence[float], key: str) -> tuple[float, ...]:
+    want = {"cuboid": 3, "cylinder": 2}.get(shape)
+    if want is None:
+        raise BadInput(key, shape, "shape must be 'cuboid' or 'cylinder'")
+    dims = tuple(float(v) for v in dims)
+    if len(dims) != want or not all(math.isfinite(v) and v > 0 for v in dims):
+        raise BadInput(key, dims, f"a {shape} needs {want} positive finite sizes (m)")
+    return dims
+
+
+def _half_extents(shape: str, dims: tuple[float, ...]) -> tuple[float, float, float]:
+    if shape == "cuboid":
+        return dims[0] / 2, dims[1] / 2, dims[2] / 2
+    return dims[0] / 2, dims[0] / 2, dims[1] / 2
+
+
+def _check_no_overlap(shape_s, dims_s, shape_t, dims_t, offsets: np.ndarray) -> None:
+    hs, ht = _half_extents(shape_s, dims_s), _half_extents(shape_t, dims_t)
+    sep = np.abs(offsets) - (np.array(hs) + np.array(ht))
+    # the bodies' bounding boxes overlap iff no axis separates them; a tolerance
+    # of 1e-12 m admits touching faces (contact)
+    overlap = np.all(sep < -1e-12, axis=1)
+    if shape_s == shape_t == "cylinder":
+        radial = np.hypot(offsets[:, 0], offsets[:, 1]) - (hs[0] + ht[0])
+        overlap &= radial < -1e-12
+    if np.any(overlap):
+        bad = offsets[np.argmax(overlap)]
+        raise BadInput("offsets", [float(v) for v in bad], "the target overlaps the source "
+                       "(magnets cannot interpenetrate; contact is allowed)")
+
+
+def analytic_applies(shape_s: str, shape_t: str, offsets: np.ndarray) -> bool:
+    """True when a closed form covers this pair at all offsets."""
+    if shape_s == shape_t == "cuboid":
+        return True
+    if shape_s == shape_t == "cylinder":
+        return bool(np.all(np.abs(offsets[:, :2]) <= 1e-15))
+    return False
+
+
+def _analytic(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets):
+    """Closed form: (forces (P, 3), the closed form's own max relative error estimate)."""
+    if shape_s == shape_t == "cuboid":
+        from .analytic_cuboid import cuboid_force_with_error
+
+        f, err = cuboid_force_with_error(dims_s, dims_t, j_s, j_t, offsets)
+        return np.asarray(f, dtype=float).reshape(-1, 3), float(np.max(err, initial=0.0))
+    from .analytic_cylinder import cylinder_axial_force_with_error
+
+    fz, err = cylinder_axial_force_with_error(dims_s[0], dims_s[1], dims_t[0], dims_t[1], j_s, j_t,
+                                              offsets[:, 2])
+    out = np.zeros((len(offsets), 3))
+    out[:, 2] = np.asarray(fz, dtype=float).reshape(-1)
+    return out, float(np.max(err, initial=0.0))
+
+
+def _compute(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets, method, rtol, scale):
+    name, n = parse_method(method)
+    applies = analytic_applies(shape_s, shape_t, offsets)
+    if name == "analytic" or (name == "auto" and applies):
+        if not applies:
+            raise BadInput("method", method, f"no closed form for a {shape_s} source and a "
+                           f"{shape_t} target at these offsets (closed forms: cuboid pairs at any "
+                           "parallel offset, coaxial cylinder pairs); use auto or surface:N")
+        f, est = _analytic(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets)
+        return f, "analytic", est
+    from .mesh_ft import make_target, mesh_force_estimate
+    from .surface_charge import surface_force_estimate
+
+    src = make_target(shape_s, dims_s, j_s)
+    if name == "surface":
+        f, est = surface_force_estimate(src, shape_t, dims_t, j_t, offsets, n, scale=scale)
+        return f, method, est
+    if name == "mesh":
+        f, est = mesh_force_estimate(src, shape_t, dims_t, j_t, offsets, n, scale=scale)
+        return f, method, est
+    # auto without a closed form: refine the surface rule
+    for order in AUTO_ORDERS:
+        f, est = surface_force_estimate(src, shape_t, dims_t, j_t, offsets, order, scale=scale)
+        if est < rtol:
+            break
+    return f, f"surface:{order}", est
+
+
+def _key(*parts) -> tuple:
+    out = []
+    for p in parts:
+        if isinstance(p, np.ndarray):
+            out.append((p.shape, np.round(p * 1e12).astype(np.int64).tobytes()))
+        elif isinstance(p, tuple):
+            out.append(tuple(round(v * 1e12) for v in p))
+        elif isinstance(p, float):
+            out.append(round(p, 12))
+        else:
+            out.append(p)
+    return tuple(out)
+
+
+def offset_forces(shape_source: str, dims_source: Sequence[float], shape_target: str,
+                  dims_target: Sequence[float], j_source: float, j_target: float,
+                  offsets: np.ndarray, method: str = "auto", rtol: float = 1e-3,
+                  scale: np.ndarray | None = None) -> tuple[np.ndarray, str, float]:
+    """Force (N) on a target magnet at each offset from a source magnet, cached.
+
+    shape_*: "cuboid" (dims lx, ly, lz) or "cylinder" (dims d, h), m; both
+    unrotated, polarised along z by j_* (T). offsets: (P, 3) target centre
+    minus source centre, m; overlapping bodies raise BadInput (contact is
+    fine). scale: optional (P,) N, a force magnitude the error estimate is
+    taken relative to where |F| is smaller (for terms of a sum whose own
+    force passes through zero). Returns (forces (P, 3) read-only, method used,
+    relative error estimate). Identical inputs (rounded to 1 pm, 1e-12 T)
+    return the identical cached array.
+    """
+    dims_s = _check_shape(shape_source, dims_source, "dims_source")
+    dims_t = _check_shape(shape_target, dims_target, "dims_target")
+    offs = np.atleast_2d(np.asarray(offsets, dtype=float))
+    if offs.ndim != 2 or offs.shape[1] != 3 or not np.all(np.isfinite(offs)):
+        raise BadInput("offsets", offsets, "must be finite, shape (P, 3), in m")
+    if not (rtol > 0 and math.isfinite(rtol)):
+        raise BadInput("rtol", rtol, "must be a finite number > 0")
+    parse_method(method)
+    _check_no_overlap(shape_source, dims_s, shape_target, dims_t, offs)
+    sc = None if scale is None else np.broadcast_to(np.abs(np.asarray(scale, float)), (len(offs),))
+    key = _key(shape_source, dims_s, shape_target, dims_t, float(j_source), float(j_target),
+               offs, method, float(rtol), None if sc is None else np.asarray(sc) * 1e-12)
+    hit = _CACHE.get(key)
+    if hit is not None:
+        _CACHE.move_to_end(key)
+        _STATS["hits"] += 1
+        return hit
+    _STATS["misses"] += 1
+    f, used, est = _compute(shape_source, dims_s, shape_target, dims_t, float(j_source),
+                            float(j_target), offs, method, float(rtol), sc)
+    value = (_readonly(f), used, float(est))
+    _CACHE[key] = value
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return value
+
+
+def clear_cache() -> None:
+    """Empty the force cache and reset its counters."""
+    _CACHE.clear()
+    _STATS.update(hits=0, misses=0)
+
+
+def cache_info() -> dict[str, int]:
+    """{'hits', 'misses', 'size', 'maxsize'} of the force cache."""
+    return {**_STATS, "size": len(_CACHE), "maxsize": _CACHE_SIZE}
+
+
+def pair_force(shape: str, dims_source: Sequence[float], dims_target: Sequence[float],
+               j_source: float, j_target: float, distances: Sequence[float] | np.ndarray,
+               method: str = "auto", rtol: float = 1e-3) -> ForceCurve:
+    """Axial force between two coaxial magnets of one shape at centre distances.
+
+    shape "cuboid" (dims lx, ly, lz) or "cylinder" (d, h), m; the target sits
+    above the source on their common z-axis at each distance (m) in
+    `distances`, both polarised along z (J in T; equal signs attract).
+    Distances below (h_source + h_target)/2 overlap: BadInput("distances").
+    Returns a ForceCurve with x = distances, force = attraction = -F_z on the
+    target, the method used and its error estimate.
+    """
+    d = np.atleast_1d(np.asarray(distances, dtype=float)).ravel()
+    dims_s = _check_shape(shape, dims_source, "dims_source")
+    dims_t = _check_shape(shape, dims_target, "dims_target")
+    if d.size == 0 or not np.all(np.isfinite(d)):
+        raise BadInput("distances", d.tolist(), "must be one or more finite numbers (m)")
+    touch = (dims_s[-1] + dims_t[-1]) / 2
+    if np.any(d < touch * (1 - 1e-12)):
+        raise BadInput("distances", d.tolist(), f"every centre distance must be at least "
+                       f"(h_source + h_target)/2 = {touch:g} m (smaller distances overlap)")
+    offsets = np.zeros((d.size, 3))
+    offsets[:, 2] = np.maximum(d, touch)
+    f, used, est = offset_forces(shape, dims_s, shape, dims_t, j_source, j_target, offsets,
+                                 method, rtol)
+    fz = _readonly(f[:, 2])
+    return ForceCurve(x=_readonly(d), force=_readonly(-fz), fz=fz, method=used,
+                      rel_error_estimate=est, kind="distance")

@@ -1,0 +1,302 @@
+"""Magnet scenes of a design: the pairs and the full right-section array.
+
+Assembly (see design.py for the heights). Every magnet is polarised along +z
+as assembled. Going up the z-axis at one x position:
+
+    lower wall magnet   centre -z1   N face up (+z)
+    lower membrane      centre -z    N face up, facing the upper membrane's S face
+    --- mid-plane z = 0 (lumen) ---
+    upper membrane      centre +z    S face down, N face up facing the wall's S face
+    upper wall magnet   centre +z1   S face down
+
+So each membrane magnet's N face faces the S face of the wall magnet behind
+it (they attract: the wall pulls the membrane open, the k_mo term), and the
+upper membrane magnet's S face faces the lower one's N face across the lumen
+(they attract: the lumen is pulled shut, the k_mi term).
+
+Scenes (all force curves are over heights z of the membrane magnets; upper
+ones at +z, lower ones mirrored at -z, all moving together):
+
+- `inner_pair`: membrane magnet at +z and its mirror at -z (distance 2 z);
+- `inner_outer_pair`: membrane magnet at z and its wall magnet at z1
+  (distance z1 - z);
+- `array_forces`: every membrane and wall magnet at the design's x positions;
+  the z-force on the central upper membrane magnet and the mean over all upper
+  membrane magnets, split into the part from membrane magnets and the part
+  from wall magnets.
+
+Every curve is computed in one vectorised engine call per family of offsets
+(closed form, or one getB call for all quadrature nodes of all positions).
+What is skipped, and why it is safe:
+
+- co-planar magnets (upper membrane on upper membrane, and likewise) exert no
+  z-force on each other: mirroring the pair in its own mid-plane keeps both
+  magnetisations (axial vectors along the mirror normal) and flips F_z;
+- the lower half's forces are the mirror image of the upper half's
+  (F_z(lower) = -F_z(upper)) and are not computed;
+- the force of a source at lateral offset -k p equals that at +k p (mirror
+  x -> -x flips both magnetisations: the force is unchanged), so the array
+  needs only the n offsets k p, k = 0..n-1, weighted by how often they occur
+  (central magnet: #{j : |c - j| = k}; mean over magnets: n for k = 0,
+  2 (n - k) otherwise, divided by n);
+- a far source term is dropped when the rigorous far-field bound
+  |F| <= 6 C / R^4 (1 + far_field_error_bound(order=2)), C = mu0 m_s m_t /
+  (4 pi), summed over all dropped terms with their weights, stays below
+  drop_tol times the nearest pair's force at every z (default drop_tol =
+  rtol / 10); the dropped bound is reported and enters the error estimate;
+- curves are cached by the engine (same geometry and distances -> the same
+  array).
+
+SI units: m, T, N.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design import Design, MagnetSpec
+from ..errors import BadInput
+from .engine import ForceCurve, offset_forces
+
+__all__ = [
+    "ArrayForces",
+    "z_grid",
+    "build_scene",
+    "inner_pair",
+    "inner_outer_pair",
+    "array_forces",
+]
+
+
+def _dims(m: MagnetSpec) -> tuple[float, ...]:
+    return tuple(float(v) for v in m.dimensions)
+
+
+def _ro(a) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def z_grid(design: Design, n: int = 41) -> np.ndarray:
+    """n heights z (m) from z_in to z_out, inclusive."""
+    g = design.geometry
+    return np.linspace(g.z_in, g.z_out, int(n))
+
+
+def _heights(design: Design, z) -> np.ndarray:
+    z = np.atleast_1d(np.asarray(z if z is not None else z_grid(design), dtype=float)).ravel()
+    if z.size == 0 or not np.all(np.isfinite(z)) or np.any(z <= 0):
+        raise BadInput("z", z.tolist(), "heights must be finite and positive (m)")
+    return z
+
+
+def build_scene(design: Design, z: float) -> dict:
+    """magpylib objects of the right section with the membrane magnets at height z (m).
+
+    Returns {"upper_membrane", "lower_membrane", "upper_wall", "lower_wall"}:
+    each a magpylib Collection of the design's magnets at its x positions, all
+    polarised along +z (see the module docstring for which face faces which).
+    """
+    import magpylib as magpy
+
+    from .mesh_ft import make_target
+
+    z1 = design.geometry.z1
+    out = {}
+    for name, spec, height in (("upper_membrane", design.inner, z), ("lower_membrane", design.inner, -z),
+                               ("upper_wall", design.outer, z1), ("lower_wall", design.outer, -z1)):
+        mags = [make_target(spec.shape, _dims(spec), spec.polarization, (x, 0.0, height))
+                for x in spec.x_positions]
+        out[name] = magpy.Collection(*mags)
+    return out
+
+
+def inner_pair(design: Design, z=None, method: str = "auto", rtol: float = 1e-3) -> ForceCurve:
+    """Force between an upper membrane magnet at +z and its mirror at -z.
+
+    Returns a ForceCurve with x = z (m, kind "z"), force = the attraction
+    across the lumen (N, positive: pulls the upper magnet down; = -F_z on it)
+    at centre distance 2 z. The screen fits k_mi from force = k_mi / (2 z)^3
+    (times the area factor it uses).
+    """
+    z = _heights(design, z)
+    mi = design.inner
+    off = np.zeros((z.size, 3))
+    off[:, 2] = 2 * z
+    f, used, est = offset_forces(mi.shape, _dims(mi), mi.shape, _dims(mi), mi.polarization,
+                                 mi.polarization, off, method, rtol)
+    fz = _ro(f[:, 2])
+    return ForceCurve(x=_ro(z), force=_ro(-fz), fz=fz, method=used, rel_error_estimate=est, kind="z")
+
+
+def inner_outer_pair(design: Design, z=None, method: str = "auto", rtol: float = 1e-3) -> ForceCurve:
+    """Force between a membrane magnet at z and its wall magnet at z1.
+
+    Returns a ForceCurve with x = z (m, kind "z"), force = the attraction
+    towards the wall (N, positive: pulls the membrane magnet up; = +F_z on
+    it) at centre distance z1 - z. The screen fits k_mo from
+    force = k_mo / (z1 - z)^3 (times its area factor).
+    """
+    z = _heights(design, z)
+    mi, mo = design.inner, design.outer
+    off = np.zeros((z.size, 3))
+    off[:, 2] = z - design.geometry.z1
+    f, used, est = offset_forces(mo.shape, _dims(mo), mi.shape, _dims(mi), mo.polarization,
+                                 mi.polarization, off, method, rtol)
+    fz = _ro(f[:, 2])
+    return ForceCurve(x=_ro(z), force=_ro(fz), fz=fz, method=used, rel_error_estimate=est, kind="z")
+
+
+@dataclass(frozen=True)
+class ArrayForces:
+    """Forces on the upper membrane magnets of the full right-section array.
+
+    z: (P,) heights (m). Four ForceCurves (x = z, kind "z"):
+    central_membrane / mean_membrane: from all membrane magnets (only the lower
+      ones contribute, see the module docstring), force = attraction towards
+      the mid-plane = -F_z, on the central magnet / averaged over the upper
+      membrane magnets (-> k_mi);
+    central_wall / mean_wall: from all wall magnets (upper ones pull up, lower
+      ones pull down), force = +F_z, net pull towards the upper wall (-> k_mo).
+    central_index: index into MagnetSpec.x_positions of the central magnet
+      (count // 2; for an even count both middle magnets are equivalent).
+    dropped: the source terms left out, as "family k=.. (weight ..)", and
+    drop_bound: their summed rigorous bound relative to the nearest pair's
+      force (max over z), included in each curve's rel_error_estimate.
+    """
+
+    z: np.ndarray
+    central_membrane: ForceCurve
+    mean_membrane: ForceCurve
+    central_wall: ForceCurve
+    mean_wall: ForceCurve
+    central_index: int
+    dropped: tuple[str, ...]
+    drop_bound: float
+
+
+def _radius(m: MagnetSpec) -> tuple[float, float]:
+    """Circumscribed-sphere radius and mean squared radius (m, m^2)."""
+    d = _dims(m)
+    if m.shape == "cuboid":
+        return 0.5 * math.sqrt(sum(v * v for v in d)), sum(v * v for v in d) / 12
+    r, h = d[0] / 2, d[1]
+    return math.sqrt(r * r + h * h / 4), r * r / 2 + h * h / 12
+
+
+def _far_bound(src: MagnetSpec, tgt: MagnetSpec, dist: np.ndarray) -> np.ndarray:
+    """Rigorous bound of |F| (N) between two magnets at centre distance dist (m)."""
+    from scipy.constants import mu_0
+
+    from .dipole import far_field_error_bound
+
+    m_s = abs(src.polarization) * src.volume / mu_0
+    m_t = abs(tgt.polarization) * tgt.volume / mu_0
+    (ra, sa), (rb, sb) = _radius(src), _radius(tgt)
+    eb = far_field_error_bound(ra, rb, dist, msr_source=sa, msr_target=sb, order=2)
+    return 6 * mu_0 * m_s * m_t / (4 * math.pi) / dist**4 * (1 + eb)
+
+
+def array_forces(design: Design, z=None, method: str = "auto", rtol: float = 1e-3,
+                 drop_tol: float | None = None) -> ArrayForces:
+    """Forces on the upper membrane magnets of the whole array, over heights z (m).
+
+    method/rtol as in engine.offset_forces (per family of offsets); drop_tol:
+    the allowed relative size of the dropped far terms (default rtol / 10;
+    0 keeps every source). See ArrayForces for what is returned.
+    """
+    z = _heights(design, z)
+    mi, mo = design.inner, design.outer
+    z1 = design.geometry.z1
+    n, pitch = mi.count, mi.pitch
+    drop_tol = rtol / 10 if drop_tol is None else float(drop_tol)
+    c = n // 2
+    k = np.arange(n)
+    w_central = np.array([sum(1 for j in range(n) if abs(c - j) == kk) for kk in k], float)
+    w_mean = np.where(k == 0, 1.0, 2.0 * (n - k) / n)
+    w_max = np.maximum(w_central, w_mean)
+
+    # family: (name, source spec, vertical offset target - source (P,), part)
+    families = [("membrane", mi, 2 * z, "membrane"),
+                ("upper wall", mo, z - z1, "wall"),
+                ("lower wall", mo, z + z1, "wall")]
+    p = z.size
+    results: dict[str, np.ndarray] = {}  # family -> (n, P) fz per k (0 where dropped)
+    ests: dict[str, list[tuple[float, np.ndarray]]] = {"membrane": [], "wall": []}
+    methods: list[str] = []
+
+    def run(spec, dz, ks, scale=None):
+        off = np.zeros((len(ks), p, 3))
+        off[:, :, 0] = np.asarray(ks, float)[:, None] * pitch
+        off[:, :, 2] = dz[None, :]
+        sc = None if scale is None else np.tile(scale, len(ks))
+        f, used, est = offset_forces(spec.shape, _dims(spec), mi.shape, _dims(mi), spec.polarization,
+                                     mi.polarization, off.reshape(-1, 3), method, rtol, sc)
+        methods.append(used)
+        return f[:, 2].reshape(len(ks), p), est
+
+    # the nearest pairs first: they set the scale for dropping and for estimates
+    ref = {}
+    for name, spec, dz, part in families[:2]:
+        f0, est0 = run(spec, dz, [0])
+        results[name] = np.zeros((n, p))
+        results[name][0] = f0[0]
+        ref[part] = np.abs(f0[0])
+        ests[part].append((est0, ref[part] * w_max[0]))
+
+    # candidate terms and their bounds relative to the part's reference force
+    cands = []
+    for name, spec, dz, part in families:
+        for kk in k:
+            if name != "lower wall" and kk == 0:
+                continue
+            dist = np.hypot(kk * pitch, dz)
+            rel = float(np.max(w_max[kk] * _far_bound(spec, mi, dist) / ref[part]))
+            cands.append((rel, name, int(kk)))
+    cands.sort()
+    dropped, total = [], {"membrane": 0.0, "wall": 0.0}
+    part_of = {f[0]: f[3] for f in families}
+    for rel, name, kk in cands:
+        part = part_of[name]
+        if not math.isfinite(rel) or total[part] + rel > drop_tol:
+            continue
+        total[part] += rel
+        dropped.append((name, kk))
+    drop_names = {(nm, kk) for nm, kk in dropped}
+
+    for name, spec, dz, part in families:
+        ks = [int(kk) for kk in k if (name == "lower wall" or kk > 0) and (name, kk) not in drop_names]
+        results.setdefault(name, np.zeros((n, p)))
+        if not ks:
+            continue
+        f, est = run(spec, dz, ks, scale=ref[part])
+        results[name][ks] = f
+        scale_abs = np.maximum(np.abs(f), ref[part][None, :])
+        ests[part].append((est, (w_max[ks][:, None] * scale_abs).sum(axis=0)))
+
+    def curve(part: str, weights: np.ndarray) -> ForceCurve:
+        names = [f[0] for f in families if f[3] == part]
+        fz = sum(weights @ results[nm] for nm in names)
+        err = sum(e * s for e, s in ests[part]) + total[part] * ref[part]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.where(np.abs(fz) > 0, err / np.abs(fz), np.inf)
+        sign = -1.0 if part == "membrane" else 1.0
+        used = "+".join(dict.fromkeys(methods))
+        return ForceCurve(x=_ro(z), force=_ro(sign * fz), fz=_ro(fz), method=used,
+                          rel_error_estimate=float(max(np.max(rel), 1e-15)), kind="z")
+
+    return ArrayForces(
+        z=_ro(z),
+        central_membrane=curve("membrane", w_central),
+        mean_membrane=curve("membrane", w_mean),
+        central_wall=curve("wall", w_central),
+        mean_wall=curve("wall", w_mean),
+        central_index=c,
+        dropped=tuple(f"{nm} k={kk} (weight central {w_central[kk]:g}, mean {w_mean[kk]:g})"
+                      for nm, kk in dropped),
+        drop_bound=float(max(total.values())),
+    )
