@@ -46,15 +46,15 @@ from numpy.typing import ArrayLike
 from scipy.constants import mu_0
 
 from mehpp_cad.errors import BadInput
-from mehpp_cad.magnets.dipole import far_field_error_bound, far_field_force
+from mehpp_cad.magnets.dipole import cuboid_moments, far_field_error_bound, far_field_force
 
 __all__ = ["cuboid_force", "cuboid_force_with_error", "CLOSED_FORM_ROUNDING_FACTOR"]
 
 #: rounding model of the closed form: relative error <= factor * eps * T / |F|,
 #: T = 64 rho^2 (2 + |ln rho|), rho the largest corner distance (scaled
 #: units). Calibrated against an 80-bit (np.longdouble) evaluation of the same
-#: sum: the observed error stays below 1/10 of this estimate (tested).
-CLOSED_FORM_ROUNDING_FACTOR = 8.0
+#: sum: the observed error stays below 1/5 of this estimate (tested).
+CLOSED_FORM_ROUNDING_FACTOR = 1.0
 
 _EPS = np.finfo(float).eps
 _SIGNS = np.array([1.0, -1.0, -1.0, 1.0])
@@ -160,8 +160,8 @@ def cuboid_force_with_error(
     dist = np.sqrt(np.einsum("ni,ni->n", flat, flat))
     vol_s, vol_t = 8.0 * hs.prod(), 8.0 * ht.prod()
     rad_s, rad_t = float(np.linalg.norm(hs)), float(np.linalg.norm(ht))
-    msr_s, msr_t = float(hs @ hs) / 3.0, float(ht @ ht) / 3.0
-    e_ff = far_field_error_bound(rad_s, rad_t, dist, msr_source=msr_s, msr_target=msr_t, order=4)
+    second, s2, s4 = cuboid_moments(2.0 * hs, 2.0 * ht)
+    e_ff = far_field_error_bound(rad_s, rad_t, dist, s2=s2, s4=s4, order=4)
 
     if method == "far":
         use_far = np.ones(flat.shape[0], dtype=bool)
@@ -184,7 +184,6 @@ def cuboid_force_with_error(
     if np.any(use_far):
         m_s = js * vol_s / mu_0
         m_t = jt * vol_t / mu_0
-        second = (hs * hs + ht * ht) / 3.0
         ms = np.broadcast_to(m_s, batch).reshape(-1)[use_far]
         mt = np.broadcast_to(m_t, batch).reshape(-1)[use_far]
         force[use_far] = far_field_force(ms, mt, flat[use_far], second)

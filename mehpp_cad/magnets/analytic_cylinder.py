@@ -58,7 +58,7 @@ from scipy.constants import mu_0
 from scipy.special import elliprd, elliprf, elliprj, j1
 
 from mehpp_cad.errors import BadInput
-from mehpp_cad.magnets.dipole import far_field_error_bound, far_field_force
+from mehpp_cad.magnets.dipole import cylinder_moments, far_field_error_bound, far_field_force
 
 __all__ = [
     "cylinder_axial_force",
@@ -68,7 +68,7 @@ __all__ = [
 ]
 
 #: rounding model: relative error <= factor * eps * sum_ij |term_ij| / |sum|.
-CYL_ROUNDING_FACTOR = 16.0
+CYL_ROUNDING_FACTOR = 10.0
 _EPS = np.finfo(float).eps
 
 
@@ -151,10 +151,8 @@ def cylinder_axial_force_with_error(
     pref = js * jt / mu_0 * scale * scale
 
     rad_s, rad_t = np.hypot(a, 0.5 * hs), np.hypot(b, 0.5 * ht)
-    e_ff = far_field_error_bound(
-        rad_s, rad_t, np.abs(z),
-        msr_source=0.5 * a * a + hs * hs / 12.0, msr_target=0.5 * b * b + ht * ht / 12.0, order=4,
-    )
+    second, s2, s4 = cylinder_moments(a, hs, b, ht)
+    e_ff = far_field_error_bound(rad_s, rad_t, np.abs(z), s2=s2, s4=s4, order=4)
     if method == "far":
         use_far = np.ones(z.shape, dtype=bool)
         force = np.zeros(z.shape)
@@ -164,19 +162,20 @@ def cylinder_axial_force_with_error(
         side = np.where(zn < 0.0, -1.0, 1.0)[..., None]
         sgn = np.where(zij > 0.0, 1.0, np.where(zij < 0.0, -1.0, side))
         f0 = min(an, bn) / (2.0 * max(an, bn))
-        terms = sij * (np.pi * an * bn * f0 * sgn - 0.5 * _two_pi_ab_phi(an, bn, zij))
-        total = terms.sum(axis=-1)
+        jump = np.pi * an * bn * f0 * sgn
+        half_psi = 0.5 * _two_pi_ab_phi(an, bn, zij)
+        total = (sij * (jump - half_psi)).sum(axis=-1)
+        # both parts of every term count: far away each term f(|z|) = f0 - Phi
+        # is itself a difference of O(1) numbers
+        size = (np.abs(jump) + np.abs(half_psi)).sum(axis=-1)
         with np.errstate(divide="ignore", invalid="ignore"):
-            e_cf = np.where(
-                total != 0.0, CYL_ROUNDING_FACTOR * _EPS * np.abs(terms).sum(axis=-1) / np.abs(total), np.inf
-            )
+            e_cf = np.where(total != 0.0, CYL_ROUNDING_FACTOR * _EPS * size / np.abs(total), np.inf)
         force = pref * total
         err = e_cf
         use_far = (e_ff < e_cf) if method == "auto" else np.zeros(z.shape, dtype=bool)
     if np.any(use_far):
         m_s = js * np.pi * a * a * hs / mu_0
         m_t = jt * np.pi * b * b * ht / mu_0
-        second = np.array([(a * a + b * b) / 4.0, (a * a + b * b) / 4.0, (hs * hs + ht * ht) / 12.0])
         off = np.stack([np.zeros(z.shape), np.zeros(z.shape), z], axis=-1)
         far = far_field_force(m_s, m_t, off, second)[..., 2]
         force = np.where(use_far, far, force)
@@ -224,22 +223,27 @@ def cylinder_axial_force(
     )[0]
 
 
-def _bessel_f(a: float, b: float, z: float, n_gauss: int = 24) -> float:
-    """f(z) = int_0^inf J1(ka) J1(kb) e^{-kz} / k dk for z > 0, to ~1e-13 relative.
+def _bessel_integral(a: float, b: float, decay: float, weight, n_gauss: int = 24) -> float:
+    """int_0^inf J1(ka) J1(kb) / k * weight(k) dk, |weight| <= exp(-k decay), decay > 0.
 
-    Panels of width pi / max(a, b) (about half the fastest oscillation), each
-    with n_gauss Gauss-Legendre nodes, up to k where the remaining tail
-    (|J1 J1 / k| <= 1 / (k^2 sqrt(a b)) for large k) is below 1e-17 relative.
+    Panels of width min(pi / max(a, b), 1 / decay) (half the fastest
+    oscillation, or the decay length), each with n_gauss Gauss-Legendre
+    nodes, up to the k where exp(-k decay) < 1e-17 (the integrand is also
+    bounded by 1 / (k^2 sqrt(a b)) there).
     """
-    width = np.pi / max(a, b)
-    k_max = (40.0 + np.log(1.0 / z + 1.0)) / z
+    width = min(np.pi / max(a, b), 1.0 / decay)
+    k_max = (40.0 + np.log(1.0 / decay + 1.0)) / decay
     n_panel = int(np.ceil(k_max / width))
     x, wgt = np.polynomial.legendre.leggauss(n_gauss)
-    edges = np.arange(n_panel)[:, None] * width
-    k = edges + 0.5 * width * (x[None, :] + 1.0)
+    k = np.arange(n_panel)[:, None] * width + 0.5 * width * (x[None, :] + 1.0)
     # J1(ka) J1(kb) / k is regular at k = 0 (~ a b k / 4)
-    vals = j1(k * a) * j1(k * b) / k * np.exp(-k * z)
+    vals = j1(k * a) * j1(k * b) / k * weight(k)
     return float(0.5 * width * np.sum(vals * wgt[None, :]))
+
+
+#: below this gap (in units of the largest magnet length) the Bessel form sums
+#: the four face pairs one by one instead of the combined, cancellation-free kernel.
+_COMBINED_MIN_GAP = 0.05
 
 
 def cylinder_axial_force_bessel(
@@ -260,18 +264,29 @@ def cylinder_axial_force_bessel(
     """
     a, hs, b, ht, z = _check(d_source, h_source, d_target, h_target, dz)
     scale = max(a, b, hs, ht)
-    an, bn = a / scale, b / scale
+    an, bn, hsn, htn = a / scale, b / scale, hs / scale, ht / scale
     zn = np.atleast_1d(z / scale)
-    zij, sij = _face_pairs(hs / scale, ht / scale, zn)
+    zij, sij = _face_pairs(hsn, htn, zn)
     f0 = min(an, bn) / (2.0 * max(an, bn))
     out = np.empty(zn.shape)
     for idx in np.ndindex(zn.shape):
         side = -1.0 if zn[idx] < 0.0 else 1.0
+        gap = abs(zn[idx]) - 0.5 * (hsn + htn)
+        if gap >= _COMBINED_MIN_GAP:
+            # sum_ij s_ij sgn e^{-k z_ij} = -sgn(dz) e^{-k gap} (1 - e^{-k hs})(1 - e^{-k ht}):
+            # no cancellation between face pairs, accurate at any distance
+            def kernel(k, g=gap):
+                return np.exp(-k * g) * np.expm1(-k * hsn) * np.expm1(-k * htn)
+
+            out[idx] = -side * _bessel_integral(an, bn, gap, kernel)
+            continue
         total = 0.0
         for zp, sp in zip(zij[idx], sij):
-            sgn = np.sign(zp) if zp != 0.0 else side
-            fv = f0 if zp == 0.0 else _bessel_f(an, bn, abs(zp))
-            total += sp * sgn * fv
+            if zp == 0.0:
+                total += sp * side * f0
+            else:
+                fv = _bessel_integral(an, bn, abs(zp), lambda k, d=abs(zp): np.exp(-k * d))
+                total += sp * np.sign(zp) * fv
         out[idx] = total
     out = out * np.pi * an * bn * float(j_source) * float(j_target) / mu_0 * scale * scale
     return out.reshape(np.shape(z))

@@ -36,6 +36,8 @@ __all__ = [
     "dipole_force",
     "far_field_force",
     "far_field_error_bound",
+    "cuboid_moments",
+    "cylinder_moments",
 ]
 
 #: lower bound of |grad d_z^2 (1/R)| * R**4 / 3 over all directions: the
@@ -143,8 +145,8 @@ def far_field_error_bound(
     radius_target: ArrayLike,
     distance: ArrayLike,
     *,
-    msr_source: ArrayLike | None = None,
-    msr_target: ArrayLike | None = None,
+    s2: ArrayLike | None = None,
+    s4: ArrayLike | None = None,
     order: int = 2,
 ) -> np.ndarray:
     """Rigorous upper bound of |F - F_approx| / |F_dipole| for two magnets.
@@ -156,47 +158,87 @@ def far_field_error_bound(
         (cuboid: half its space diagonal; cylinder: sqrt(r^2 + (h/2)^2)).
     distance : float or array-like
         Centre-to-centre distance (m).
-    msr_source, msr_target : float or array-like, optional
-        Mean squared radius <|xi|^2> (m^2) of each body (cuboid: sum of
-        side^2 / 12; cylinder: r^2/2 + h^2/12); default: the radius squared
-        (a weaker bound).
+    s2, s4 : float or array-like, optional
+        ``<|s|^2>`` (m^2) and ``<|s|^4>`` (m^4) of ``s = xi_target - xi_source``
+        over both volumes (`cuboid_moments`, `cylinder_moments`). Defaults:
+        ``r_s^2 + r_t^2`` and ``a^2 s2`` (valid for any shapes, weaker).
     order : {2, 4}
         2: error of `dipole_force`; 4: error of `far_field_force`.
 
     Returns
     -------
     ndarray
-        The bound; ``inf`` where ``distance <= radius_source + radius_target``
-        (expansion not valid).
+        The bound; ``inf`` where ``distance <= a = radius_source + radius_target``
+        (expansion not valid there).
 
     Notes
     -----
-    With ``a = r_s + r_t``, ``<s^2> = msr_s + msr_t`` and ``g = grad d_z^2 (1/R)``:
-    the Taylor remainder of ``<g(R + s)>`` after the term of order ``n - 1``
-    (odd moments vanish) is at most ``<|s|^n>/n! * max |D^n g|`` on the ball
-    of radius ``a`` about ``R``. Every directional derivative of 1/R obeys
-    ``|D^k (1/R)| <= k!/R^(k+1)`` (Legendre generating function, |P_k| <= 1,
-    and Banach's theorem for symmetric forms), and ``|g| >= 3 sqrt(4/5)/d^4``.
-    Hence
+    With ``g = grad d_z^2 (1/R)``: the Taylor remainder of ``<g(R + s)>`` after
+    the term of order ``n - 1`` (odd moments of s vanish) is at most
+    ``<|s|^n>/n! * max |D^n g|`` over the ball of radius ``a`` about ``R``.
+    Every directional derivative of 1/R obeys ``|D^k (1/R)| <= k!/R^(k+1)``
+    (Legendre generating function with |P_k| <= 1, and Banach's theorem on
+    symmetric forms), and ``|g| >= 3 sqrt(4/5)/d^4``. Hence
 
-    - order 2: ``20/sqrt(4/5) * <s^2> d^4 / (d - a)^6``
-    - order 4: ``70/sqrt(4/5) * a^2 <s^2> d^4 / (d - a)^8`` (``<|s|^4> <= a^2 <s^2>``).
+    - order 2: ``20/sqrt(4/5) * s2 d^4 / (d - a)^6``
+    - order 4: ``70/sqrt(4/5) * s4 d^4 / (d - a)^8``.
 
-    The bound is about 3-30 times the actual error; it is safe, not tight.
+    Safe, not tight: measured errors are 30-1000 times smaller.
     """
     r1 = np.asarray(radius_source, dtype=float)
     r2 = np.asarray(radius_target, dtype=float)
     d = np.asarray(distance, dtype=float)
-    m1 = r1 * r1 if msr_source is None else np.asarray(msr_source, dtype=float)
-    m2 = r2 * r2 if msr_target is None else np.asarray(msr_target, dtype=float)
     a = r1 + r2
-    s2 = m1 + m2
+    m2 = r1 * r1 + r2 * r2 if s2 is None else np.asarray(s2, dtype=float)
+    m4 = a * a * m2 if s4 is None else np.asarray(s4, dtype=float)
     gap = d - a
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         if order == 2:
-            bound = 20.0 / _MIN_ANGULAR * s2 * d**4 / gap**6
+            bound = 20.0 / _MIN_ANGULAR * m2 * d**4 / gap**6
         elif order == 4:
-            bound = 70.0 / _MIN_ANGULAR * a * a * s2 * d**4 / gap**8
+            bound = 70.0 / _MIN_ANGULAR * m4 * d**4 / gap**8
         else:
             raise ValueError(f"Input order must be 2 or 4; instead received {order!r}")
     return np.where(gap > 0.0, bound, np.inf)
+
+
+def _moments(sig_s: np.ndarray, sig_t: np.ndarray, q_s: float, q_t: float) -> tuple[float, float]:
+    """<|s|^2>, <|s|^4> of s = xi_t - xi_s from per-axis second moments and <|xi|^4>."""
+    m_s, m_t = float(sig_s.sum()), float(sig_t.sum())
+    s2 = m_s + m_t
+    s4 = q_s + q_t + 2.0 * m_s * m_t + 4.0 * float(sig_s @ sig_t)
+    return s2, s4
+
+
+def cuboid_moments(dim_source: ArrayLike, dim_target: ArrayLike) -> tuple[np.ndarray, float, float]:
+    """Per-axis summed second moments S (m^2, shape (3,)), <|s|^2>, <|s|^4> for two cuboids.
+
+    ``dim_*`` are full side lengths (m). Uniform on [-L/2, L/2]: <x^2> = L^2/12,
+    <x^4> = L^4/80; the axes are independent.
+    """
+    ls = np.asarray(dim_source, dtype=float)
+    lt = np.asarray(dim_target, dtype=float)
+    sig_s, sig_t = ls * ls / 12.0, lt * lt / 12.0
+
+    def quartic(sig, l):
+        return float(np.sum(l**4 / 80.0) + (sig.sum() ** 2 - np.sum(sig * sig)))
+
+    s2, s4 = _moments(sig_s, sig_t, quartic(sig_s, ls), quartic(sig_t, lt))
+    return sig_s + sig_t, s2, s4
+
+
+def cylinder_moments(
+    r_source: float, h_source: float, r_target: float, h_target: float
+) -> tuple[np.ndarray, float, float]:
+    """As `cuboid_moments` for two coaxial cylinders of radii r and heights h (m).
+
+    Disc: <x^2> = r^2/4, <rho^4> = r^4/3; height: <z^2> = h^2/12, <z^4> = h^4/80.
+    """
+    sig_s = np.array([r_source**2 / 4.0, r_source**2 / 4.0, h_source**2 / 12.0])
+    sig_t = np.array([r_target**2 / 4.0, r_target**2 / 4.0, h_target**2 / 12.0])
+
+    def quartic(r, h):
+        return r**4 / 3.0 + 2.0 * (r * r / 2.0) * (h * h / 12.0) + h**4 / 80.0
+
+    s2, s4 = _moments(sig_s, sig_t, quartic(r_source, h_source), quartic(r_target, h_target))
+    return sig_s + sig_t, s2, s4
