@@ -115,7 +115,7 @@ def p_star(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any
     """
     z, a_mi, a_mo, z1 = _array("z", z), _nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1)
     _z_in_domain(z, z1)
-    with np.errstate(over="ignore", invalid="ignore"):
+    with np.errstate(over="ignore", divide="ignore"):
         p = 1.0 - z + a_mo / (z1 - z) ** 3 - a_mi / (8.0 * z**3)
     # inf - inf cannot occur: each magnet term only blows up at its own end
     return _out(np.clip(p, -_BIG, _BIG))
@@ -125,7 +125,7 @@ def dp_star_dz(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) ->
     """dp*/dz = -1 + 3 a_mo/(z1 - z)^4 + 3 a_mi/(8 z^4); negative means a stable equilibrium."""
     z, a_mi, a_mo, z1 = _array("z", z), _nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1)
     _z_in_domain(z, z1)
-    with np.errstate(over="ignore"):
+    with np.errstate(over="ignore", divide="ignore"):
         d = -1.0 + 3.0 * a_mo / (z1 - z) ** 4 + 3.0 * a_mi / (8.0 * z**4)
     return _out(np.clip(d, -_BIG, _BIG))
 
@@ -184,11 +184,13 @@ def margin(a_mi: ArrayLike, ratio: ArrayLike, z1: ArrayLike) -> Any:
 
     a_mi must be > 0: the margin of a magnet-free membrane is unbounded, and
     this function never returns inf -- it raises BadInput("a_mi", ...) instead.
+    For a_mi below ~1e-308 a_crit the quotient saturates at the largest float.
     """
     a = _array("a_mi", a_mi)
     if np.any(a <= 0):
         raise BadInput("a_mi", _show(a[a <= 0].flat[0]), "must be > 0 for a margin (a_crit / a_mi)")
-    return _out(np.asarray(a_crit(ratio, z1)) / a)
+    with np.errstate(over="ignore"):
+        return _out(np.minimum(np.asarray(a_crit(ratio, z1)) / a, _BIG))
 
 
 def is_monotonic(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any:
