@@ -101,7 +101,7 @@ def run(quick: bool) -> SuiteResult:
         "auto picks the closed form whenever the geometry has one (cuboid pairs at any parallel "
         "offset, coaxial cylinders): it is exact and orders of magnitude faster than any "
         "quadrature; only without one (off-axis cylinders in the array scene) does it fall back "
-        "to surface:N, N = 4, 8, ..., 64, until the N vs N/2 estimate is below rtol.",
+        "to surface:N, N = 4, 8, ..., 128, until the N vs N/2 estimate is below rtol.",
         "surface = surface-charge integral, N x N Gauss-Legendre nodes per charged face (polar "
         "N x 2N on discs); 'surface graded' = the same node count crowded towards the edges "
         "(measured: no better than plain Gauss, hence not the default).",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import textwrap
 
 from ..errors import BadInput
 from ._common import positive_float, print_json
@@ -32,11 +33,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "force",
         help="attraction between two identical coaxial magnets at given distances",
-        description="Compute the axial attraction (N) between two identical permanent magnets "
+        description=textwrap.fill("Compute the axial attraction (N) between two identical permanent magnets "
         "on a common axis, both magnetised along that axis, at one or more centre-to-centre "
         "distances. Exact closed forms are used where they exist; numerical methods can be "
         "chosen to compare. Every result states the method used and its estimated relative "
-        "error.",
+        "error.", 79),
         epilog=_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )

@@ -11,8 +11,9 @@ Methods (the `method` string, recorded in every result):
 - "mesh:N": magpylib.getFT with N cells (mesh_ft.py), estimate from N // 8.
 - "auto": per curve, the fastest method that meets rtol: the closed form
   where the geometry allows it (exact, and ~1e6 points/s against ~1e3 for the
-  surface rule at 1e-3), else "surface:N" with N = 4, 8, 16, 32, 64 until the
-  estimate is below rtol.
+  surface rule at 1e-3), else "surface:N" with N = 4, 8, ..., 128 until the
+  estimate is below rtol (if even N = 128 does not meet it, that result is
+  returned with its estimate > rtol: callers compare rel_error_estimate).
 
 Geometry: both magnets unrotated and polarised along z (J > 0: +z, J < 0: -z);
 `offset` is the target's centre minus the source's centre. SI units inside:
@@ -52,7 +53,7 @@ METHOD_HELP = ("auto (closed form where it exists, else surface quadrature refin
                "mesh:N (magpylib getFT with N cells)")
 
 #: surface orders tried by "auto" when no closed form applies
-AUTO_ORDERS = (4, 8, 16, 32, 64)
+AUTO_ORDERS = (4, 8, 16, 32, 64, 128)
 
 #: the bounded cache: key -> (forces (P, 3) read-only, method, estimate)
 _CACHE: OrderedDict = OrderedDict()

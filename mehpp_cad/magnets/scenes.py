@@ -197,7 +197,9 @@ def _far_bound(src: MagnetSpec, tgt: MagnetSpec, dist: np.ndarray) -> np.ndarray
     m_s = abs(src.polarization) * src.volume / mu_0
     m_t = abs(tgt.polarization) * tgt.volume / mu_0
     (ra, sa), (rb, sb) = _radius(src), _radius(tgt)
-    eb = far_field_error_bound(ra, rb, dist, msr_source=sa, msr_target=sb, order=2)
+    # <|s|^2> of s = xi_target - xi_source over both volumes: the two mean
+    # squared radii add (independent, centred)
+    eb = far_field_error_bound(ra, rb, dist, s2=sa + sb, order=2)
     return 6 * mu_0 * m_s * m_t / (4 * math.pi) / dist**4 * (1 + eb)
 
 
