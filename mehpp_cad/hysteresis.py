@@ -16,7 +16,9 @@ membrane jumps at constant p in the direction of the net force to the first
 state that catches it: a stable branch or the contact at the end.
 
 The cycle: start at p = 0 in the state reached by relaxing from the natural
-height z = 1 (z0), raise p to p_max, lower it to p_min, return to 0.
+height z = 1 (z0), raise p to p_max, lower it to p_min, return to 0. If that
+cycle does not end where it started (a bistable rest state), the next,
+periodic, cycle is reported instead (`Loop.from_rest` is then False).
 
 Point labels (the paper's Fig. 3):
   1  start, p = 0;
@@ -222,6 +224,10 @@ class Loop:
     zero_pressure_state: 'open' (p_open > 0: opens by itself at p = 0),
         'bistable' (p_open <= 0 < p_close: latches closed, needs suction below
         p_open to open), 'closed' (p_close <= 0), 'unknown' (never closed).
+    n_jumps: snap-through jumps in the cycle.
+    from_rest: True if point 1 is the rest state reached from the natural height;
+        False if the cycle from rest did not return to it (a bistable rest
+        state) and the reported cycle is the periodic one that follows.
     latches_closed: the lumen closed and did not reopen above p = 0 (p_open <= 0,
         or not at all within this cycle): suction is needed to reopen it.
     """
@@ -243,6 +249,7 @@ class Loop:
     zero_pressure_state: str
     latches_closed: bool
     n_jumps: int
+    from_rest: bool = True
     extrema: list[CurveExtremum] = field(default_factory=list)
 
     def point(self, label: str) -> PathPoint | None:
@@ -425,14 +432,13 @@ class _Tracer:
             return "inner", 0, z
         if f == 0 and float(self.c.dpdz(z)) < 0:
             return "branch", self._piece_of(z, True), z
-        # the free relaxation at p = 0 is not a pressure-driven jump: do not count it
-        n_j, integral = len(self.jumps), self.integral
-        state = self._jump(z, 0.0, +1 if f >= 0 else -1, "start")
-        del self.jumps[n_j:]
-        self.integral = integral
-        self.events.clear()
-        self.dense = [self.dense[-1]]
-        return state
+        # the free relaxation at p = 0 is not a pressure-driven jump: `reset` forgets it
+        return self._jump(z, 0.0, +1 if f >= 0 else -1, "start")
+
+    def reset(self, state: tuple[str, int, float]) -> None:
+        """Forget the traced path; continue from `state` at p = 0."""
+        self.events, self.jumps, self.integral = [], [], 0.0
+        self.dense = [(state[2], 0.0)]
 
 
 def model_internal_error(msg: str) -> Exception:
@@ -482,16 +488,25 @@ def hysteresis_loop(curve: PressureCurve, z_in: float = 0.25, z_out: float = 1.2
 
     tr = _Tracer(curve, float(z_in), float(z_out))
     state = tr.start_state()
-    z_start = state[2]
-    events: list[tuple[str, str, float, float]] = [("1", "start", z_start, 0.0)]
-    n_ev = 0
-    for p_from, p_to, leg in ((0.0, p_max, "raise"), (p_max, p_min, "lower"), (p_min, 0.0, "return")):
-        state = tr.leg(state, p_from, p_to)
-        for ev, z, p in tr.events[n_ev:]:
-            events.append(("", ev, z, p))
-        n_ev = len(tr.events)
-        events.append(("", f"p_{'max' if leg == 'raise' else 'min' if leg == 'lower' else 'end'}",
-                       state[2], p_to))
+    from_rest = True
+    # A bistable rest state (e.g. relaxed onto the inner contact) may not be regained after
+    # one cycle; the cycle after it is periodic (p_min beyond all switching pressures leaves
+    # one state), so report that one. Three passes bound user-chosen narrow ranges.
+    for _ in range(3):
+        start = state
+        tr.reset(start)
+        events: list[tuple[str, str, float, float]] = [("1", "start", start[2], 0.0)]
+        n_ev = 0
+        for p_from, p_to, leg in ((0.0, p_max, "raise"), (p_max, p_min, "lower"), (p_min, 0.0, "return")):
+            state = tr.leg(state, p_from, p_to)
+            for ev, z, p in tr.events[n_ev:]:
+                events.append(("", ev, z, p))
+            n_ev = len(tr.events)
+            events.append(("", f"p_{'max' if leg == 'raise' else 'min' if leg == 'lower' else 'end'}",
+                           state[2], p_to))
+        if state[0] == start[0] and abs(state[2] - start[2]) <= 1e-12 * max(1.0, abs(start[2])):
+            break
+        from_rest = False
 
     # number the paper's points
     labelled = [list(e) for e in events]
@@ -543,7 +558,7 @@ def hysteresis_loop(curve: PressureCurve, z_in: float = 0.25, z_out: float = 1.2
         p_close=p_close, p_open=p_open, p_outer_release=p_outer_release, p_outer_reached=p_outer_reached,
         loop_area=abs(tr.integral), classification=classification, zero_pressure_state=zero_state,
         latches_closed=p_close is not None and (p_open is None or p_open <= 0),
-        n_jumps=len(tr.jumps), extrema=tr.ext,
+        n_jumps=len(tr.jumps), from_rest=from_rest, extrema=tr.ext,
     )
 
 
