@@ -197,10 +197,27 @@ def test_cylinder_array_mixes_closed_form_and_surface(baseline):
     z = scenes.z_grid(cyl, 5)
     arr = scenes.array_forces(cyl, z, rtol=1e-4)
     assert "analytic" in arr.central_membrane.method and "surface:" in arr.central_membrane.method
-    assert arr.central_membrane.rel_error_estimate < 1e-3
+    assert arr.central_membrane.rel_error_estimate < 1e-4
     for k, zz in enumerate(z[[0, -1]]):
         fz = _brute(cyl, zz, "membrane", order=32)
         assert arr.central_membrane.fz[[0, -1][k]] == pytest.approx(fz[arr.central_index], rel=1e-4)
+
+
+@pytest.mark.parametrize("rtol", [1e-3, 1e-5])
+def test_auto_array_meets_rtol_on_the_sums(baseline, rtol):
+    # cuboid membrane magnets, cylinder wall magnets: no closed form for the
+    # wall terms; auto tightens the per-term tolerance until the summed
+    # (net) wall force meets rtol. Reference: surface:48 (converged to 1e-10).
+    mix = dataclasses.replace(baseline, outer=dataclasses.replace(
+        baseline.outer, shape="cylinder", dimensions=(3e-3, 1e-3)))
+    z = scenes.z_grid(mix, 9)
+    arr = scenes.array_forces(mix, z, rtol=rtol)
+    ref = scenes.array_forces(mix, z, method="surface:48", drop_tol=0.0)
+    for name in ("central_membrane", "mean_membrane", "central_wall", "mean_wall"):
+        got, want = getattr(arr, name), getattr(ref, name)
+        assert got.rel_error_estimate < rtol
+        assert np.max(np.abs(got.force / want.force - 1)) < rtol
+    assert "surface:" in arr.mean_wall.method
 
 
 def test_bad_heights_refused(baseline):

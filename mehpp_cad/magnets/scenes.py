@@ -207,19 +207,40 @@ def array_forces(design: Design, z=None, method: str = "auto", rtol: float = 1e-
                  drop_tol: float | None = None) -> ArrayForces:
     """Forces on the upper membrane magnets of the whole array, over heights z (m).
 
-    method/rtol as in engine.offset_forces (per family of offsets); drop_tol:
-    the allowed relative size of the dropped far terms (default rtol / 10;
-    0 keeps every source). See ArrayForces for what is returned.
+    method: as in engine.offset_forces, applied to each family of offsets
+    (one vectorised call per family). With "auto" the summed curves meet
+    rtol: if their combined estimate exceeds it (many terms, or a net wall
+    force smaller than its parts), the terms are recomputed with a tighter
+    per-term tolerance (at most 4 passes; the estimate is reported either
+    way). drop_tol: the allowed relative size of the dropped far terms
+    (default rtol / 10; 0 keeps every source). See ArrayForces.
     """
     z = _heights(design, z)
-    mi, mo = design.inner, design.outer
-    z1 = design.geometry.z1
-    n, pitch = mi.count, mi.pitch
+    mi = design.inner
+    n = mi.count
     drop_tol = rtol / 10 if drop_tol is None else float(drop_tol)
     c = n // 2
     k = np.arange(n)
     w_central = np.array([sum(1 for j in range(n) if abs(c - j) == kk) for kk in k], float)
     w_mean = np.where(k == 0, 1.0, 2.0 * (n - k) / n)
+    term_rtol = rtol
+    for _ in range(4):
+        out = _array_pass(design, z, method, term_rtol, drop_tol, c, w_central, w_mean)
+        worst = max(getattr(out, f).rel_error_estimate for f in
+                    ("central_membrane", "mean_membrane", "central_wall", "mean_wall"))
+        if method != "auto" or worst < rtol:
+            break
+        term_rtol *= 0.5 * rtol / worst
+    return out
+
+
+def _array_pass(design: Design, z: np.ndarray, method: str, rtol: float, drop_tol: float, c: int,
+                w_central: np.ndarray, w_mean: np.ndarray) -> ArrayForces:
+    """One evaluation of array_forces with a per-term tolerance rtol."""
+    mi, mo = design.inner, design.outer
+    z1 = design.geometry.z1
+    n, pitch = mi.count, mi.pitch
+    k = np.arange(n)
     w_max = np.maximum(w_central, w_mean)
 
     # family: (name, source spec, vertical offset target - source (P,), part)
@@ -268,7 +289,7 @@ def array_forces(design: Design, z=None, method: str = "auto", rtol: float = 1e-
             continue
         total[part] += rel
         dropped.append((name, kk))
-    drop_names = {(nm, kk) for nm, kk in dropped}
+    drop_names = set(dropped)
 
     for name, spec, dz, part in families:
         ks = [int(kk) for kk in k if (name == "lower wall" or kk > 0) and (name, kk) not in drop_names]
@@ -283,6 +304,8 @@ def array_forces(design: Design, z=None, method: str = "auto", rtol: float = 1e-
     def curve(part: str, weights: np.ndarray) -> ForceCurve:
         names = [f[0] for f in families if f[3] == part]
         fz = sum(weights @ results[nm] for nm in names)
+        # each term's error <= its estimate x max(|F_k|, ref); summed with the
+        # weights, plus the dropped terms' bound
         err = sum(e * s for e, s in ests[part]) + total[part] * ref[part]
         with np.errstate(divide="ignore", invalid="ignore"):
             rel = np.where(np.abs(fz) > 0, err / np.abs(fz), np.inf)
