@@ -114,6 +114,10 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
         KeySpec("fluid_bore_mm", "float", 3.0, "Bore of the inlet and outlet connectors."),
         KeySpec("fluid_barb_od_mm", "float", 5.0, "Barb outer diameter of the inlet and outlet."),
         KeySpec("barb_length_mm", "float", 8.0, "Length of each hose barb."),
+        KeySpec("bond_gap_mm", "float", 0.1,
+                "Clearance per side at the bonded joints (membrane collar in the housing "
+                "body, body end in the end cap's socket), filled by the adhesive.",
+                positive=False, maximum=1.0),
         KeySpec("material", "str", "clear_v4", "Rigid-part material.", choices=tuple(MATERIALS)),
     ),
     "stiffness": (
