@@ -147,19 +147,29 @@ def analytic_applies(shape_s: str, shape_t: str, offsets: np.ndarray) -> bool:
 
 
 def _analytic(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets):
-    """Closed form: (forces (P, 3), the closed form's own max relative error estimate)."""
+    """Closed form: forces (P, 3) and the closed form's own relative error estimate (P,)."""
     if shape_s == shape_t == "cuboid":
         from .analytic_cuboid import cuboid_force_with_error
 
         f, err = cuboid_force_with_error(dims_s, dims_t, j_s, j_t, offsets)
-        return np.asarray(f, dtype=float).reshape(-1, 3), float(np.max(err, initial=0.0))
+        return np.asarray(f, dtype=float).reshape(-1, 3), np.asarray(err, dtype=float).reshape(-1)
     from .analytic_cylinder import cylinder_axial_force_with_error
 
     fz, err = cylinder_axial_force_with_error(dims_s[0], dims_s[1], dims_t[0], dims_t[1], j_s, j_t,
                                               offsets[:, 2])
     out = np.zeros((len(offsets), 3))
     out[:, 2] = np.asarray(fz, dtype=float).reshape(-1)
-    return out, float(np.max(err, initial=0.0))
+    return out, np.asarray(err, dtype=float).reshape(-1)
+
+
+def _analytic_estimate(f: np.ndarray, err: np.ndarray, scale: np.ndarray | None) -> float:
+    """max over points of err |F| / max(|F|, scale): the closed form's estimate,
+    relative to the scale where the force itself is smaller (see offset_forces)."""
+    if scale is not None:
+        norm = np.linalg.norm(f, axis=-1)
+        with np.errstate(invalid="ignore"):
+            err = np.where(norm > 0, err * norm / np.maximum(norm, scale), err)
+    return float(max(np.max(err, initial=0.0), 1e-16))
 
 
 def _compute(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets, method, rtol, scale):
@@ -170,8 +180,8 @@ def _compute(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets, method, rtol, 
             raise BadInput("method", method, f"no closed form for a {shape_s} source and a "
                            f"{shape_t} target at these offsets (closed forms: cuboid pairs at any "
                            "parallel offset, coaxial cylinder pairs); use auto or surface:N")
-        f, est = _analytic(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets)
-        return f, "analytic", est
+        f, err = _analytic(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets)
+        return f, "analytic", _analytic_estimate(f, err, scale)
     from .mesh_ft import make_target, mesh_force_estimate
     from .surface_charge import surface_force_estimate
 
@@ -216,8 +226,8 @@ def offset_forces(shape_source: str, dims_source: Sequence[float], shape_target:
     fine). scale: optional (P,) N, a force magnitude the error estimate is
     taken relative to where |F| is smaller (for terms of a sum whose own
     force passes through zero). Returns (forces (P, 3) read-only, method used,
-    relative error estimate). Identical inputs (rounded to 1 pm, 1e-12 T)
-    return the identical cached array.
+    relative error estimate). Identical inputs (lengths rounded to 1 pm,
+    polarizations to 1e-12 T, scales to 1 pN) return the identical cached array.
     """
     dims_s = _check_shape(shape_source, dims_source, "dims_source")
     dims_t = _check_shape(shape_target, dims_target, "dims_target")
@@ -230,7 +240,7 @@ def offset_forces(shape_source: str, dims_source: Sequence[float], shape_target:
     _check_no_overlap(shape_source, dims_s, shape_target, dims_t, offs)
     sc = None if scale is None else np.broadcast_to(np.abs(np.asarray(scale, float)), (len(offs),))
     key = _key(shape_source, dims_s, shape_target, dims_t, float(j_source), float(j_target),
-               offs, method, float(rtol), None if sc is None else np.asarray(sc) * 1e-12)
+               offs, method, float(rtol), None if sc is None else np.asarray(sc, dtype=float))
     hit = _CACHE.get(key)
     if hit is not None:
         _CACHE.move_to_end(key)
