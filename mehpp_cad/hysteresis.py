@@ -190,6 +190,24 @@ class SampledCurve(Curve):
         v = self._dspline(self._check(z))
         return v.item() if np.ndim(v) == 0 else v
 
+    def extrema(self, z_in: float, z_out: float) -> list[CurveExtremum]:
+        """Exact zeros of the spline's derivative (piecewise quadratic): no sampling gap.
+
+        Kind from the second derivative; |p''| below 1e-9 of its typical size
+        (a double root of p') is an inflection.
+        """
+        self._check([z_in, z_out])
+        roots = np.asarray(self._dspline.roots(extrapolate=False), dtype=float)
+        roots = np.unique(roots[np.isfinite(roots) & (roots > z_in) & (roots < z_out)])
+        d2 = self._spline.derivative(2)
+        scale = float(np.max(np.abs(d2(np.linspace(z_in, z_out, 257))))) or 1.0
+        out = []
+        for z in roots:
+            c = float(d2(z))
+            kind = "inflection" if abs(c) <= 1e-9 * scale else ("max" if c < 0 else "min")
+            out.append(CurveExtremum(float(z), float(self._spline(z)), kind))
+        return out
+
 
 # --------------------------------------------------------------------------- the loop
 

@@ -152,13 +152,16 @@ def a_crit(ratio: ArrayLike, z1: ArrayLike) -> Any:
     Below a_crit, dp*/dz has two zeros, one in (0, z*) and one in (z*, z1); at
     a_crit they merge into a double root (an inflection) at z*.
 
-    Paper case r = 1, z1 = 1.5: a_crit = 13.5/(1 + 8^(1/5))^5 = 0.133975 (to 6
-    digits; 0.1339754486...). The paper quotes 0.1341: the difference is in the
-    4th significant digit (+0.09 %), consistent with reading the threshold off a
-    grid of a values or a graph (e.g. a step of 1e-4 starting from a value
-    where extrema are no longer visible at plot resolution), not with a
-    different model: no z1 in [1.49, 1.51] and r = 1 gives 0.1341 to 4 digits
-    except z1 ~ 1.5004.
+    Paper case r = 1, z1 = 1.5: a_crit = 13.5/(1 + 8^(1/5))^5 = 0.1339754486...,
+    i.e. 0.133975 to 6 digits. The paper quotes 0.1341, 0.09 % higher (the 4th
+    significant digit). The stated model does not give it: it would need
+    z1 = 1.50035 (with r = 1) or r = 0.99846 (with z1 = 1.5), and a brute
+    scan (a in steps of 1e-4, z in steps of 0.01, "no sign change of dp/dz")
+    gives 0.1340. Near a_crit the curve is extremely flat around z* (dp/dz
+    and d2p/dz2 both vanish there), so the threshold is hard to see; the most
+    plausible reading is that 0.1341 was taken off a plotted family of curves
+    or a coarse search and rounded up. The difference has no design
+    consequence; this code uses the closed form.
 
     Limits. ratio = 0 (no outer magnets): s = 0, a_crit = 8 z1^4/3; then
     g = 3/(8 z^4) is decreasing and its infimum is approached as z -> z1, so for
