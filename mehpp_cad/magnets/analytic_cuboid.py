@@ -29,7 +29,9 @@ Numerics, and why:
   set to 0 where its coefficient vanishes (v = w = 0); the atan term is
   ``sgn(w) atan2(u v, r |w|)``, with ``sgn(0)`` taken from the side the target
   is on (``sign(gamma)``): a touching face pair is the limit w -> 0+ of a
-  target approaching from above (from below for gamma < 0). No NaN or inf.
+  target approaching from above (from below for gamma < 0). |w| < 1e-13 of
+  the largest side counts as 0 (rounding residue of gamma = c + C). No NaN
+  or inf.
 - Lengths are scaled by the largest side before summing, so the terms are of
   order one at contact.
 - Far away the 64 terms (each ~ d^2 ln d) cancel to a result ~ d^-4: the
@@ -59,6 +61,8 @@ CLOSED_FORM_ROUNDING_FACTOR = 1.0
 _EPS = np.finfo(float).eps
 _SIGNS = np.array([1.0, -1.0, -1.0, 1.0])
 _CHUNK = 2048
+#: |w| below this (in units of the largest side) counts as touching faces
+_TOUCH = 1e-13
 
 
 def _half_sides(dim: ArrayLike, name: str) -> np.ndarray:
@@ -96,7 +100,9 @@ def _akoun_sum(hs: np.ndarray, ht: np.ndarray, off: np.ndarray) -> np.ndarray:
     # where the argument is 0 its coefficient is 0 too: log -> 0 is the limit
     log_u = np.log(np.where(arg_u > 0.0, arg_u, 1.0))
     log_v = np.log(np.where(arg_v > 0.0, arg_v, 1.0))
-    sgn_w = np.where(w > 0.0, 1.0, np.where(w < 0.0, -1.0, side))
+    # |w| <= _TOUCH is a touching face pair: a rounding residue of either sign
+    # (e.g. from gamma = c + C) must not flip the atan term's branch
+    sgn_w = np.where(w > _TOUCH, 1.0, np.where(w < -_TOUCH, -1.0, side))
     uv = u * v
     at = sgn_w * np.arctan2(uv, r * np.abs(w))
     phi_x = 0.5 * (vv - ww) * log_u + uv * log_v + v * w * at + 0.5 * r * u

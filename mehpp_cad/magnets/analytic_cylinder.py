@@ -70,6 +70,12 @@ __all__ = [
 #: rounding model: relative error <= factor * eps * sum_ij |term_ij| / |sum|.
 CYL_ROUNDING_FACTOR = 10.0
 _EPS = np.finfo(float).eps
+#: face separations below this (in units of the largest magnet length) count
+#: as touching: dz = (h_s + h_t)/2 rarely gives an exact 0 in floating point,
+#: and |f(z) - f(0)| = O(z ln z) is below rounding there.
+_TOUCH = 1e-13
+#: the Bessel cross-check refuses integrals needing more panels than this
+_MAX_PANELS = 2_000_000
 
 
 def _positive(value: ArrayLike, name: str) -> float:
@@ -160,7 +166,9 @@ def cylinder_axial_force_with_error(
     else:
         zij, sij = _face_pairs(hsn, htn, zn)
         side = np.where(zn < 0.0, -1.0, 1.0)[..., None]
-        sgn = np.where(zij > 0.0, 1.0, np.where(zij < 0.0, -1.0, side))
+        # |z_ij| <= _TOUCH is touching: dz = (h_s + h_t)/2 leaves a rounding
+        # residue of either sign, and the overlap term sgn(z) f(0) must not flip on it
+        sgn = np.where(zij > _TOUCH, 1.0, np.where(zij < -_TOUCH, -1.0, side))
         f0 = min(an, bn) / (2.0 * max(an, bn))
         jump = np.pi * an * bn * f0 * sgn
         half_psi = 0.5 * _two_pi_ab_phi(an, bn, zij)
@@ -234,6 +242,8 @@ def _bessel_integral(a: float, b: float, decay: float, weight, n_gauss: int = 24
     width = min(np.pi / max(a, b), 1.0 / decay)
     k_max = (40.0 + np.log(1.0 / decay + 1.0)) / decay
     n_panel = int(np.ceil(k_max / width))
+    if n_panel > _MAX_PANELS:
+        raise BadInput("dz", decay, "face separation too small for the Bessel quadrature (use 0 or >= 1e-5 of the size)")
     x, wgt = np.polynomial.legendre.leggauss(n_gauss)
     k = np.arange(n_panel)[:, None] * width + 0.5 * width * (x[None, :] + 1.0)
     # J1(ka) J1(kb) / k is regular at k = 0 (~ a b k / 4)
@@ -282,7 +292,7 @@ def cylinder_axial_force_bessel(
             continue
         total = 0.0
         for zp, sp in zip(zij[idx], sij):
-            if zp == 0.0:
+            if abs(zp) <= _TOUCH:
                 total += sp * side * f0
             else:
                 fv = _bessel_integral(an, bn, abs(zp), lambda k, d=abs(zp): np.exp(-k * d))
