@@ -29,16 +29,19 @@ def _pyplot() -> Any:
 
 def plot_profiles(ax: Any, a_mi: float, a_mo: float, z1: float, z_in: float, z_out: float,
                   references: tuple[float, ...] | None = None) -> Any:
-    """p*(z) over (0, z1) for the design and reference a (= a_mi = a_mo): 0.05, a_crit, 0.2.
+    """p*(z) over (0, z1) for the design and reference a_mi = 0.05, a_crit, 0.2 (a_mo = ratio a_mi).
+
+    The references use the design's ratio a_mo/a_mi (1 if a_mi = 0).
 
     The contact range [z_in, z_out] is the unshaded band; extrema are marked.
     """
     ratio = a_mo / a_mi if a_mi > 0 else 1.0
-    ac = float(model.a_crit(1.0, z1))
-    refs = (0.05, ac, 0.2) if references is None else references
+    ac = float(model.a_crit(ratio, z1))
+    # the paper's 0.05, a_crit, 0.2, spread out if a_crit (other ratio or z1) comes close to them
+    refs = (min(0.05, 0.4 * ac), ac, max(0.2, 1.45 * ac)) if references is None else references
     z = np.linspace(z1 * 1e-3, z1 * (1 - 1e-3), 1500)
     colors = ("C1", "C2", "C4", "C5", "C6")
-    curves = [(a, a, f"a = {a:.4g}" + (" (a_crit)" if a == ac else ""), colors[k % 5], "--")
+    curves = [(a, ratio * a, f"a_mi = {a:.4g}" + (" (a_crit)" if a == ac else ""), colors[k % 5], "--")
               for k, a in enumerate(refs)]
     curves.append((a_mi, a_mo, f"design a_mi = {a_mi:.4g}, a_mo = {a_mo:.4g}", "C0", "-"))
     all_p = []
@@ -61,8 +64,8 @@ def plot_profiles(ax: Any, a_mi: float, a_mo: float, z1: float, z_in: float, z_o
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("z / z0")
     ax.set_ylabel("p* = p / (k_e z0)")
-    ax.set_title(f"p*(z), z1 = {z1:g}; shaded: beyond the contacts\n(a_crit = {ac:.6f} at a_mo/a_mi = 1;"
-                 f" design ratio {ratio:.3g})", fontsize=9)
+    ax.set_title(f"p*(z), z1 = {z1:g}; shaded: beyond the contacts\nreferences at a_mo/a_mi = {ratio:.3g},"
+                 f" a_crit = {ac:.6f}", fontsize=9)
     ax.legend(fontsize=7, loc="upper left")
     return ax
 
