@@ -156,7 +156,7 @@ def a_crit(ratio: ArrayLike, z1: ArrayLike) -> Any:
     i.e. 0.133975 to 6 digits. The paper quotes 0.1341, 0.09 % higher (the 4th
     significant digit). The stated model does not give it: it would need
     z1 = 1.50035 (with r = 1) or r = 0.99846 (with z1 = 1.5), and a brute
-    scan (a in steps of 1e-4, z in steps of 0.01, "no sign change of dp/dz")
+    scan (a in steps of 1e-4, z in steps of 0.01, "p* increasing on the grid")
     gives 0.1340. Near a_crit the curve is extremely flat around z* (dp/dz
     and d2p/dz2 both vanish there), so the threshold is hard to see; the most
     plausible reading is that 0.1341 was taken off a plotted family of curves
