@@ -438,9 +438,9 @@ class _Tracer:
                         kind, i, z = self._jump(z, p, +1, "branch")
         raise model_internal_error("hysteresis tracing did not terminate")
 
-    def start_state(self) -> tuple[str, int, float]:
-        """The p = 0 state reached by relaxing from the natural height z = 1 (clipped to the contacts)."""
-        z = min(max(1.0, self.z_in), self.z_out)
+    def start_state(self, z_rest: float = 1.0) -> tuple[str, int, float]:
+        """The p = 0 state reached by relaxing from the natural height (clipped to the contacts)."""
+        z = min(max(z_rest, self.z_in), self.z_out)
         f = float(self.c.p(z))
         self._add(z, 0.0)
         n = len(self.bp) - 1
@@ -478,12 +478,17 @@ def default_pressure_range(curve: PressureCurve, z_in: float, z_out: float) -> t
 
 
 def hysteresis_loop(curve: PressureCurve, z_in: float = 0.25, z_out: float = 1.25,
-                    p_max: float | None = None, p_min: float | None = None) -> Loop:
+                    p_max: float | None = None, p_min: float | None = None,
+                    z_rest: float = 1.0) -> Loop:
     """Trace one cycle 0 -> p_max -> p_min -> 0 of `curve` between the contacts; see `Loop`.
 
     z_in < z_out in the curve's units; p_max >= 0 >= p_min (defaults from
     `default_pressure_range`). For a `PowerLawCurve` also z_out < z1.
+    z_rest: the unpressurised natural height the cycle starts relaxing from
+    (1 in units of z0; clipped to the contacts).
     """
+    if not isinstance(z_rest, (int, float)) or not math.isfinite(z_rest):
+        raise BadInput("z_rest", z_rest, "must be a finite number")
     for name, v in (("z_in", z_in), ("z_out", z_out)):
         if not isinstance(v, (int, float)) or not math.isfinite(v):
             raise BadInput(name, v, "must be a finite number")
@@ -505,7 +510,7 @@ def hysteresis_loop(curve: PressureCurve, z_in: float = 0.25, z_out: float = 1.2
         raise BadInput("p_min", p_min, "must be <= 0 (the cycle then lowers p below 0)")
 
     tr = _Tracer(curve, float(z_in), float(z_out))
-    state = tr.start_state()
+    state = tr.start_state(float(z_rest))
     from_rest = True
     # A bistable rest state (e.g. relaxed onto the inner contact) may not be regained after
     # one cycle; the cycle after it is periodic (p_min beyond all switching pressures leaves

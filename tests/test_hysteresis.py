@@ -94,6 +94,11 @@ def test_start_state_on_the_stop_when_natural_height_is_beyond_it():
     loop = hysteresis_loop(PowerLawCurve(0.0, 0.0, Z1), ZIN, 0.9)
     assert coords(loop, "1") == (0.9, 0.0)
     assert loop.p_outer_release == pytest.approx(0.1, abs=1e-12)
+    # a curve in other units: the rest height is a parameter (a = 0 spring is p = 1 - z)
+    z = np.linspace(2.0, 8.0, 40)
+    loop = hysteresis_loop(SampledCurve(z, 5.0 - z), 2.5, 7.5, z_rest=5.0)
+    assert coords(loop, "1") == pytest.approx((5.0, 0.0), abs=1e-12)
+    assert loop.p_close == pytest.approx(2.5, abs=1e-12) and loop.classification == "no_hysteresis"
 
 
 def test_interior_branch_catches_the_outer_release():
