@@ -5,8 +5,18 @@ the target. Each name lives in its own module; import from here.
 """
 
 from mehpp_cad.magnets.analytic_cuboid import cuboid_force, cuboid_force_with_error
-from mehpp_cad.magnets.analytic_cylinder import cylinder_axial_force, cylinder_axial_force_bessel
-from mehpp_cad.magnets.dipole import dipole_force, far_field_error_bound, far_field_force
+from mehpp_cad.magnets.analytic_cylinder import (
+    cylinder_axial_force,
+    cylinder_axial_force_bessel,
+    cylinder_axial_force_with_error,
+)
+from mehpp_cad.magnets.dipole import (
+    cuboid_moments,
+    cylinder_moments,
+    dipole_force,
+    far_field_error_bound,
+    far_field_force,
+)
 from mehpp_cad.magnets.engine import ForceCurve, offset_forces, pair_force
 from mehpp_cad.magnets.mesh_ft import mesh_force
 from mehpp_cad.magnets.scenes import (ArrayForces, array_forces, build_scene, inner_outer_pair,
@@ -18,6 +28,9 @@ __all__ = [
     "cuboid_force_with_error",
     "cylinder_axial_force",
     "cylinder_axial_force_bessel",
+    "cylinder_axial_force_with_error",
+    "cuboid_moments",
+    "cylinder_moments",
     "dipole_force",
     "far_field_error_bound",
     "far_field_force",

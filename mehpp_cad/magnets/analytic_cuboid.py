@@ -61,6 +61,8 @@ CLOSED_FORM_ROUNDING_FACTOR = 1.0
 _EPS = np.finfo(float).eps
 _SIGNS = np.array([1.0, -1.0, -1.0, 1.0])
 _CHUNK = 2048
+#: the far field is never used where its bound exceeds this (e.g. near a zero of |F|)
+_FAR_MAX_ERROR = 1e-2
 #: |w| below this (in units of the largest side) counts as touching faces
 _TOUCH = 1e-13
 
@@ -142,11 +144,13 @@ def cuboid_force_with_error(
     ``e_cf = CLOSED_FORM_ROUNDING_FACTOR * eps * T / |F_cf|`` (rounding estimate
     of the closed form, see the constant) and ``e_ff`` =
     `far_field_error_bound` (order 4, rigorous) of `far_field_force`, the far
-    field is used where ``e_ff < e_cf``, else the closed form. The returned
-    error is the one of the branch used, so across the switch the two results
-    differ by at most ``e_cf + e_ff``, i.e. twice the error at the switch.
-    For two equal cubes of side L the switch happens near d = 35 L, where
-    both errors are about 1e-4 (rigorous bound; the actual errors are smaller).
+    field is used where ``e_ff < e_cf`` and ``e_ff < 1e-2``, else the closed
+    form. The returned error is the one of the branch used, so across the
+    switch the two results differ by at most ``e_cf + e_ff``, i.e. twice the
+    error at the switch. For two equal cubes of side L the switch happens at
+    d = 35 L with a stated error of 3e-5 (the actual errors there are about
+    1e-5 for the closed form and 2e-7 for the far field: the bound is safe,
+    not tight).
     ``method="exact"`` forces the closed form, ``"far"`` the far field.
     """
     hs = _half_sides(dim_source, "dim_source")
@@ -186,7 +190,7 @@ def cuboid_force_with_error(
         force = f_cf * (prefactor * scale * scale)[:, None]
         err = e_cf
         if method == "auto":
-            use_far = e_ff < e_cf
+            use_far = (e_ff < e_cf) & (e_ff < _FAR_MAX_ERROR)
     if np.any(use_far):
         m_s = js * vol_s / mu_0
         m_t = jt * vol_t / mu_0
