@@ -74,3 +74,12 @@ def write_design(tmp_path):
         return path
 
     return _write
+
+
+def circular_raw() -> dict:
+    """The baseline with a circular lumen and magnets narrow enough for it."""
+    raw = set_dotted(load_raw(), "channel.cross_section", "circular")
+    raw = set_dotted(raw, "channel.lumen_width_mm", None)
+    for role in ("inner", "outer"):
+        raw = set_dotted(raw, f"magnets.{role}.size_mm", [4.0, 4.0, 0.5])
+    return raw

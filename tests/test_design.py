@@ -14,7 +14,7 @@ from mehpp_cad.design_schema import all_keys
 from mehpp_cad.errors import BadInput
 from mehpp_cad.materials import MATERIALS, shore_a_to_youngs_modulus
 
-from conftest import DESIGNS, ROOT, load_raw, set_dotted
+from conftest import circular_raw, DESIGNS, ROOT, load_raw, set_dotted
 
 
 def test_paper_design_has_the_papers_ratios():
@@ -28,13 +28,13 @@ def test_paper_design_has_the_papers_ratios():
 def test_baseline_geometry_follows_from_thicknesses():
     d = load_design(DESIGNS / "baseline.toml")
     g = d.geometry
-    t, h, depth = 1.6e-3, 1.0e-3, 1.0e-3  # membrane, magnet, pocket (flush)
+    t, h, depth = 1.2e-3, 0.5e-3, 0.5e-3  # membrane, magnet, pocket (flush)
     assert g.z_in == pytest.approx(t - (depth - h / 2), abs=1e-15)
-    assert g.z_out == pytest.approx(4e-3 + 1e-3, abs=1e-15)
+    assert g.z_out == pytest.approx(4e-3 + 1.5e-3, abs=1e-15)
     # stop surface = z0 + (depth - h/2) + stop_gap; z1 = stop + skin + h_o/2
-    assert g.z1 == pytest.approx(4e-3 + 0.5e-3 + 1e-3 + 0.6e-3 + 0.5e-3, abs=1e-15)
+    assert g.z1 == pytest.approx(4e-3 + 0.25e-3 + 1.5e-3 + 0.5e-3 + 0.25e-3, abs=1e-15)
     assert g.z_in < g.z0 < g.z_out < g.z1
-    assert d.inner.polarization == pytest.approx(1.30)
+    assert d.inner.polarization == pytest.approx(1.455)
 
 
 def test_content_hash_ignores_name_but_not_geometry():
@@ -59,12 +59,12 @@ BAD = [
     ("channel.z0_mm", -1.0, "channel.z0_mm", "must be positive"),
     ("channel.z0_mm", 0.0, "channel.z0_mm", "must be positive"),
     ("channel.z0_mm", None, "channel.z0_mm", "is required"),
-    ("channel.z0_mm", 1.0, "channel.z0_mm", "lumen is open"),
+    ("channel.z0_mm", 0.9, "channel.z0_mm", "lumen is open"),
     ("channel.cross_section", "square", "channel.cross_section", "must be one of"),
     ("channel.cross_section", "circular", "channel.lumen_width_mm", "must be omitted"),
     ("channel.lumen_width_mm", None, "channel.lumen_width_mm", "required for a rectangular"),
     ("channel.lumen_width_mm", 3.0, "magnets.inner.size_mm", "wider than the lumen"),
-    ("channel.membrane_thickness_mm", 1.4, "channel.membrane_thickness_mm", "needs at least"),
+    ("channel.membrane_thickness_mm", 1.0, "channel.membrane_thickness_mm", "needs at least"),
     ("channel.material", "silicone40a", "channel.material", "did you mean 'silicone_40a'"),
     ("channel.right_length_mm", 20.0, "magnets.inner.count", "longer than channel.right_length_mm"),
     ("printer", "form5", "printer", "must be one of"),
@@ -78,14 +78,14 @@ BAD = [
     ("magnets.inner.count", 2.5, "magnets.inner.count", "must be an integer"),
     ("magnets.inner.count", 0, "magnets.inner.count", "at least 1"),
     ("magnets.inner.pitch_mm", 3.0, "magnets.inner.pitch_mm", "pockets must not merge"),
-    ("magnets.inner.pocket_depth_mm", 0.5, "magnets.inner.pocket_depth_mm", "fully in its pocket"),
+    ("magnets.inner.pocket_depth_mm", 0.4, "magnets.inner.pocket_depth_mm", "fully in its pocket"),
     ("magnets.inner.pocket_clearance_mm", -0.1, "magnets.inner.pocket_clearance_mm", "must not be negative"),
-    ("magnets.outer.count", 3, "magnets.outer.count", "must equal magnets.inner.count"),
-    ("magnets.outer.pitch_mm", 8.0, "magnets.outer.pitch_mm", "must equal magnets.inner.pitch_mm"),
+    ("magnets.outer.count", 2, "magnets.outer.count", "must equal magnets.inner.count"),
+    ("magnets.outer.pitch_mm", 9.0, "magnets.outer.pitch_mm", "must equal magnets.inner.pitch_mm"),
     ("housing.skin_thickness_mm", 0.2, "housing.skin_thickness_mm", "minimum wall"),
     ("housing.wall_thickness_mm", 0.3, "housing.wall_thickness_mm", "minimum wall"),
     ("housing.port_barb_od_mm", 2.4, "housing.port_barb_od_mm", "barb wall"),
-    ("housing.fluid_bore_mm", 6.0, "housing.fluid_bore_mm", "lumen opening"),
+    ("housing.fluid_bore_mm", 6.5, "housing.fluid_bore_mm", "lumen opening"),
     ("housing.stop_gap_mm", True, "housing.stop_gap_mm", "must be a number"),
     ("housing.colour", "red", "housing.colour", "unknown key"),
     ("stiffness.calibration_pressure_kpa", 1.0, "stiffness.calibration_deflection_mm", "needs both"),
@@ -132,8 +132,7 @@ def test_invalid_toml_and_missing_file(tmp_path, capsys):
 
 
 def test_circular_lumen_width_is_derived():
-    raw = set_dotted(load_raw(), "channel.cross_section", "circular")
-    raw = set_dotted(raw, "channel.lumen_width_mm", None)
+    raw = circular_raw()
     g = design_from_dict(raw).geometry
     assert g.lumen_width == pytest.approx(2 * g.lumen_half_opening)
 

@@ -10,7 +10,7 @@ from mehpp_cad.design import design_from_dict
 from mehpp_cad.membrane import (RING_FLATTENING, bending_stiffness, membrane_stiffness,
                                 strip_stiffness)
 
-from conftest import load_raw, set_dotted
+from conftest import circular_raw, load_raw, set_dotted
 
 
 def clamped_strip_midspan_fd(p: float, d: float, b: float, n: int = 400) -> float:
@@ -48,10 +48,10 @@ def test_ring_coefficient_by_castigliano():
 
 def test_baseline_stiffness_value():
     ms = membrane_stiffness(design_from_dict(load_raw()))
-    d = bending_stiffness(1.6898e6, 1.6e-3, 0.49)
+    d = bending_stiffness(1.6898e6, 1.2e-3, 0.49)
     assert ms.source == "plate_strip"
-    assert ms.k_e == pytest.approx(384 * d / 10e-3**4, rel=1e-4)
-    assert ms.deflection_ratio == pytest.approx((4.0 - 1.1) / 1.6)
+    assert ms.k_e == pytest.approx(384 * d / 16e-3**4, rel=1e-4)
+    assert ms.deflection_ratio == pytest.approx((4.0 - 0.95) / 1.2)
     assert "beyond the small-deflection range" in ms.note
 
 
@@ -78,11 +78,10 @@ def test_override_and_modulus_override():
 
 
 def test_circular_lumen_uses_the_ring_model():
-    raw = set_dotted(load_raw(), "channel.cross_section", "circular")
-    raw = set_dotted(raw, "channel.lumen_width_mm", None)
+    raw = circular_raw()
     design = design_from_dict(raw)
     ms = membrane_stiffness(design)
-    r = design.geometry.lumen_half_opening + 0.8e-3
-    d = bending_stiffness(1.6898e6, 1.6e-3, 0.49)
+    r = design.geometry.lumen_half_opening + 0.6e-3
+    d = bending_stiffness(1.6898e6, 1.2e-3, 0.49)
     assert ms.source == "ring"
     assert ms.k_e == pytest.approx(d / (RING_FLATTENING * r**4), rel=1e-4)

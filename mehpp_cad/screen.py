@@ -1,0 +1,248 @@
+"""The design screen: forces -> fitted k_mi, k_mo -> a_mi, a_mo -> a vs a_crit -> loop.
+
+Pipeline for one design (SI inside; kPa and mm only in `ScreenResult.to_dict`):
+
+1. Magnet forces over the operating range z in [z_in, z_out] (41 heights),
+   from the full right-section array (`magnets.scenes.array_forces`): the mean
+   z-force on the upper membrane magnets from the other membrane's magnets
+   (closing, -> k_mi) and from the wall magnets (opening, -> k_mo), so
+   neighbours count.
+2. Magnetic pressures: force per magnet divided by the membrane area assigned
+   to one magnet, pitch x lumen width. The model is per unit membrane area,
+   and each magnet carries the membrane strip of one pitch along the channel
+   across the whole free width; it is the area over which the same pressure
+   would give the same total load on the right section.
+3. Fits p_mi = k_mi/(2z)^3 and p_mo = k_mo/(z1 - z)^3 by least squares on
+   relative error (`fit.fit_power_law`), and free-exponent fits k/d^n.
+4. k_e from the membrane (`membrane.membrane_stiffness`);
+   a_mi = k_mi/(k_e z0^4), a_mo = k_mo/(k_e z0^4).
+5. a_crit for the fitted ratio a_mo/a_mi and z1/z0; margin = a_crit/a_mi;
+   passes = a_mi < a_crit (the design card's criterion).
+6. The hysteresis loop of the right section (fitted power law) and of the
+   left section (no magnets, a = 0), both with pressure scale k_e z0, and the
+   two-section sequence verdict with the controller's levels.
+7. Optional high fidelity: the same loop on the computed pressure curve itself
+   (cubic spline through the force samples) instead of the power law.
+"""
+
+from __future__ import annotations
+
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import model
+from .design import Design
+from .fit import PowerLawFit, fit_free_exponent, fit_power_law
+from .hysteresis import Loop, PowerLawCurve, SampledCurve, SequenceVerdict, hysteresis_loop, two_section_sequence
+from .membrane import MembraneStiffness, membrane_stiffness
+
+__all__ = ["ForceFit", "HiFiComparison", "ScreenResult", "screen", "Z_SAMPLES"]
+
+#: heights sampled over [z_in, z_out] for the force curves
+Z_SAMPLES = 41
+#: the free exponent is reported as far from the paper's law when |n - 3| exceeds this
+EXPONENT_WARNING = 0.25
+
+
+@dataclass(frozen=True)
+class ForceFit:
+    """One magnetic pressure curve and its fits.
+
+    z: heights (m); distance: the pair's centre distance at each z (m);
+    force: mean force per membrane magnet (N, attraction > 0);
+    pressure: force / area (Pa); cube: fit with n = 3; free: fit with free n;
+    method / rel_error_estimate: how the forces were computed.
+    """
+
+    z: np.ndarray
+    distance: np.ndarray
+    force: np.ndarray
+    pressure: np.ndarray
+    cube: PowerLawFit
+    free: PowerLawFit
+    method: str
+    rel_error_estimate: float
+
+
+@dataclass(frozen=True)
+class HiFiComparison:
+    """The loop on the computed pressure curve against the fitted power law's loop."""
+
+    loop: Loop
+    left_sequence: SequenceVerdict
+    p_close_kpa: float | None
+    p_open_kpa: float | None
+    classification: str
+    differences: list[str]
+
+
+@dataclass(frozen=True)
+class ScreenResult:
+    """Everything the screen found for one design (SI units; see `to_dict`)."""
+
+    design: Design
+    stiffness: MembraneStiffness
+    area: float  # m^2 of membrane per magnet
+    mi: ForceFit
+    mo: ForceFit
+    k_mi: float  # Pa m^3
+    k_mo: float  # Pa m^3
+    a_mi: float
+    a_mo: float
+    a_crit: float
+    margin: float
+    passes: bool
+    right: Loop
+    left: Loop
+    sequence: SequenceVerdict
+    pressure_scale: float  # k_e z0, Pa: multiplies p* to give pressure
+    hifi: HiFiComparison | None
+    warnings: list[str]
+
+    @property
+    def classification(self) -> str:
+        return self.right.classification
+
+    def kpa(self, p_star: float | None) -> float | None:
+        """A non-dimensional pressure in kPa."""
+        return None if p_star is None else p_star * self.pressure_scale / 1e3
+
+    def to_dict(self) -> dict[str, Any]:
+        """Stable, documented JSON keys (README: 'mehpp screen JSON')."""
+        d, g = self.design, self.design.geometry
+        seq = self.sequence
+        out: dict[str, Any] = {
+            "design": d.name,
+            "content_hash": d.content_hash,
+            "z0_mm": g.z0 * 1e3,
+            "z_in": g.z_in / g.z0,
+            "z_out": g.z_out / g.z0,
+            "z1": g.z1 / g.z0,
+            "k_e_kpa_per_mm": self.stiffness.k_e / 1e6,
+            "k_e_source": self.stiffness.source,
+            "k_e_note": self.stiffness.note,
+            "area_mm2": self.area * 1e6,
+            "k_mi_pa_m3": self.k_mi,
+            "k_mo_pa_m3": self.k_mo,
+            "a_mi": self.a_mi,
+            "a_mo": self.a_mo,
+            "ratio": self.a_mo / self.a_mi if self.a_mi > 0 else None,
+            "a_crit": self.a_crit,
+            "margin": self.margin,
+            "passes": self.passes,
+            "classification": self.right.classification,
+            "zero_pressure_state": self.right.zero_pressure_state,
+            "pressure_scale_kpa": self.pressure_scale / 1e3,
+            "right": {"p_close_kpa": self.kpa(self.right.p_close), "p_open_kpa": self.kpa(self.right.p_open),
+                      "loop_area": self.right.loop_area},
+            "left": {"p_close_kpa": self.kpa(self.left.p_close), "p_open_kpa": self.kpa(self.left.p_open)},
+            "sequence": {"peristaltic": seq.peristaltic, "direction": seq.direction,
+                         "closing_order": seq.closing_order, "opening_order": seq.opening_order,
+                         "reason": seq.reason},
+            "controller": {"p_high_kpa": None if seq.p_high is None else seq.p_high / 1e3,
+                           "p_low_kpa": None if seq.p_low is None else seq.p_low / 1e3,
+                           "safety_factor": seq.safety_factor},
+            "fit": {name: {"k_pa_m3": f.cube.k, "max_rel_error": f.cube.max_rel_error,
+                           "r_squared": f.cube.r_squared, "free_n": f.free.n, "free_k": f.free.k,
+                           "free_max_rel_error": f.free.max_rel_error,
+                           "d_min_mm": f.cube.d_min * 1e3, "d_max_mm": f.cube.d_max * 1e3}
+                    for name, f in (("mi", self.mi), ("mo", self.mo))},
+            "force_method": self.mi.method if self.mi.method == self.mo.method
+            else f"{self.mi.method}; {self.mo.method}",
+            "force_rel_error_estimate": max(self.mi.rel_error_estimate, self.mo.rel_error_estimate),
+            "warnings": self.warnings,
+        }
+        if self.hifi is not None:
+            h = self.hifi
+            out["hifi"] = {"p_close_kpa": h.p_close_kpa, "p_open_kpa": h.p_open_kpa,
+                           "classification": h.classification,
+                           "peristaltic": h.left_sequence.peristaltic,
+                           "direction": h.left_sequence.direction,
+                           "differences": h.differences}
+        return out
+
+
+def _force_fit(z, distance, force, area, method, est) -> ForceFit:
+    pressure = np.asarray(force, float) / area
+    return ForceFit(z=np.asarray(z), distance=distance, force=np.asarray(force), pressure=pressure,
+                    cube=fit_power_law(distance, pressure, 3.0),
+                    free=fit_free_exponent(distance, pressure), method=method, rel_error_estimate=est)
+
+
+def screen(design: Design, method: str = "auto", rtol: float = 1e-3, hifi: bool = False,
+           safety_factor: float = 1.2) -> ScreenResult:
+    """Screen one design; see the module docstring. method/rtol: the force engine's."""
+    from .magnets.scenes import array_forces
+
+    g = design.geometry
+    z = np.linspace(g.z_in, g.z_out, Z_SAMPLES)
+    forces = array_forces(design, z, method=method, rtol=rtol)
+    area = design.inner.pitch * g.lumen_width
+    mi = _force_fit(z, 2 * z, forces.mean_membrane.force, area, forces.mean_membrane.method,
+                    forces.mean_membrane.rel_error_estimate)
+    mo = _force_fit(z, g.z1 - z, forces.mean_wall.force, area, forces.mean_wall.method,
+                    forces.mean_wall.rel_error_estimate)
+    stiff = membrane_stiffness(design)
+    k_e, z0 = stiff.k_e, g.z0
+    a_mi, a_mo = mi.cube.k / (k_e * z0**4), mo.cube.k / (k_e * z0**4)
+    nd = g.nondimensional
+    ratio = a_mo / a_mi
+    a_crit = float(model.a_crit(ratio, nd["z1"]))
+    right = hysteresis_loop(PowerLawCurve(a_mi, a_mo, nd["z1"]), nd["z_in"], nd["z_out"])
+    left = hysteresis_loop(PowerLawCurve(0.0, 0.0, nd["z1"]), nd["z_in"], nd["z_out"])
+    scale = k_e * z0
+    sequence = two_section_sequence(right, left, scale, scale, safety_factor)
+    warnings = _warnings(mi, mo, stiff)
+    hifi_result = _hifi(design, mi, mo, k_e, right, left, scale, safety_factor) if hifi else None
+    return ScreenResult(design=design, stiffness=stiff, area=area, mi=mi, mo=mo, k_mi=mi.cube.k,
+                        k_mo=mo.cube.k, a_mi=a_mi, a_mo=a_mo, a_crit=a_crit, margin=a_crit / a_mi,
+                        passes=a_mi < a_crit, right=right, left=left, sequence=sequence,
+                        pressure_scale=scale, hifi=hifi_result, warnings=warnings)
+
+
+def _warnings(mi: ForceFit, mo: ForceFit, stiff: MembraneStiffness) -> list[str]:
+    out = []
+    for name, f in (("inner pair (k_mi)", mi), ("inner-outer pair (k_mo)", mo)):
+        if abs(f.free.n - 3.0) > EXPONENT_WARNING or f.cube.max_rel_error > 0.1:
+            out.append(
+                f"{name}: the real force falls as 1/d^{f.free.n:.2f} over "
+                f"{f.cube.d_min * 1e3:.2f}-{f.cube.d_max * 1e3:.2f} mm, not 1/d^3; the paper's law "
+                f"misses it by up to {100 * f.cube.max_rel_error:.0f} % -- compare with --hifi")
+    if stiff.deflection_ratio > 0.4 and stiff.source in ("plate_strip", "ring"):
+        out.append(f"k_e: {stiff.note}")
+    return out
+
+
+def _hifi(design: Design, mi: ForceFit, mo: ForceFit, k_e: float, right: Loop, left: Loop,
+          scale: float, safety_factor: float) -> HiFiComparison:
+    """Loop on the computed curve p*(z) = 1 - z + (p_mo(z) - p_mi(z)) / (k_e z0)."""
+    g = design.geometry
+    zs = mi.z / g.z0
+    p = 1.0 - zs + (mo.pressure - mi.pressure) / (k_e * g.z0)
+    curve = SampledCurve(zs, p)
+    loop = hysteresis_loop(curve, float(zs[0]), float(zs[-1]))
+    seq = two_section_sequence(loop, left, scale, scale, safety_factor)
+    kpa = (lambda v: None if v is None else v * scale / 1e3)
+    diffs = []
+    for name, a, b in (("closing pressure", right.p_close, loop.p_close),
+                       ("opening pressure", right.p_open, loop.p_open)):
+        if a is None or b is None:
+            if (a is None) != (b is None):
+                diffs.append(f"{name}: fitted {kpa(a)} kPa, hi-fi {kpa(b)} kPa (one never switches)")
+            continue
+        rel = abs(b - a) / max(abs(a), abs(b), 1e-12)
+        if rel > 0.05:
+            diffs.append(f"{name}: fitted {kpa(a):.3g} kPa vs hi-fi {kpa(b):.3g} kPa ({100 * rel:.0f} % apart)")
+    if loop.classification != right.classification:
+        diffs.append(f"classification: fitted '{right.classification}' vs hi-fi '{loop.classification}'")
+    if seq.peristaltic != two_section_sequence(right, left, scale, scale, safety_factor).peristaltic:
+        diffs.append(f"sequence: hi-fi peristaltic={seq.peristaltic} ({seq.reason})")
+    return HiFiComparison(loop=loop, left_sequence=seq, p_close_kpa=kpa(loop.p_close),
+                          p_open_kpa=kpa(loop.p_open), classification=loop.classification,
+                          differences=diffs)
+
+
+
