@@ -29,7 +29,8 @@ def _gaps(quick: bool) -> np.ndarray:
 
 def _settings(quick: bool) -> list[tuple[str, str, str]]:
     """(method label, engine method string, setting label)."""
-    out = [("analytic", "analytic", "closed form"), ("auto", "auto", "rtol 1e-3")]
+    out = [("analytic", "analytic", "closed form"), ("auto", "auto", "rtol 1e-3"),
+           ("auto fallback", "refine:1e-3", "rtol 1e-3")]
     for n in ((2, 4, 8, 16, 32) if quick else (2, 4, 8, 16, 32, 64)):
         out.append(("surface", f"surface:{n}", f"N={n}"))
     for n in ((8, 16, 32) if quick else (8, 16, 32, 64)):
@@ -44,6 +45,15 @@ def _curve(shape: str, method: str, dist: np.ndarray):
     from ..magnets import engine
 
     dims = PAIRS[shape]
+    if method.startswith("refine:"):
+        # what auto does where no closed form exists (surface N -> 2N until the
+        # estimate meets rtol), timed here on the coaxial pair to compare
+        from ..magnets.mesh_ft import make_target
+
+        offs = np.c_[np.zeros_like(dist), np.zeros_like(dist), dist]
+        f, used, est = engine.refine_surface(make_target(shape, dims, J_N52), shape, dims, J_N52,
+                                             offs, float(method.split(":")[1]))
+        return -f[:, 2], used, est
     if method.startswith("graded:"):
         from ..magnets.mesh_ft import make_target
         from ..magnets.surface_charge import surface_force_estimate
@@ -75,12 +85,12 @@ def run(quick: bool) -> SuiteResult:
             reps = 1 if method.startswith("mesh:") and int(method[5:]) >= 4096 else repeats
             t = median_time(lambda: _curve(shape, method, dist), repeats=reps)
             rows.append({"shape": shape, "method": label,
-                         "setting": setting if label != "auto" else f"{setting} -> {used}",
+                         "setting": f"{setting} -> {used}" if label.startswith("auto") else setting,
                          "points": len(dist), "time_per_point_s": t / len(dist),
                          "points_per_s": len(dist) / t, "max_rel_error": float(rel.max()),
                          "error_at_contact": float(rel[0]), "rel_error_estimate": float(est)})
-            if label == "auto":
-                auto_ok[shape] = (used, float(rel[1:].max()), float(rel[0]))
+            if label.startswith("auto"):
+                auto_ok[(shape, label)] = (used, float(rel[1:].max()), float(rel[0]))
         # closed-form throughput on a large batch (the per-call overhead amortised)
         batch = dims[-1] + np.linspace(0.0, 20e-3, 20_000 if quick else 100_000)
         t = median_time(lambda: _curve(shape, "analytic", batch), repeats=repeats)
@@ -93,15 +103,17 @@ def run(quick: bool) -> SuiteResult:
                      f"{len(batch):,} distances (target > 100,000): "
                      f"{'met' if len(batch) / t > 1e5 else 'NOT met'}; "
                      f"finite everywhere: {bool(np.all(np.isfinite(big)))}")
-    for shape, (used, err_gap, err_contact) in auto_ok.items():
+    for (shape, label), (used, err_gap, err_contact) in auto_ok.items():
         ok = err_gap <= 1e-3 and err_contact <= 1e-3
-        notes.append(f"{shape}: auto used {used}; max error {err_gap:.1e} over gaps 0.1-20 mm, "
+        notes.append(f"{shape}: {label} used {used}; max error {err_gap:.1e} over gaps 0.1-20 mm, "
                      f"{err_contact:.1e} at contact: {'meets' if ok else 'does NOT meet'} 1e-3")
     notes += [
         "auto picks the closed form whenever the geometry has one (cuboid pairs at any parallel "
         "offset, coaxial cylinders): it is exact and orders of magnitude faster than any "
         "quadrature; only without one (off-axis cylinders in the array scene) does it fall back "
-        "to surface:N, N = 4, 8, ..., 128, until the N vs N/2 estimate is below rtol.",
+        "to surface:N, N = 4, 8, ..., 128, until the N vs N/2 estimate is below rtol; the "
+        "'auto fallback' rows time that path on the same pairs as if no closed form existed "
+        "(the N vs N/2 estimate is conservative, so it stops one doubling later than needed).",
         "surface = surface-charge integral, N x N Gauss-Legendre nodes per charged face (polar "
         "N x 2N on discs); 'surface graded' = the same node count crowded towards the edges "
         "(measured: no better than plain Gauss, hence not the default).",
@@ -136,7 +148,8 @@ def _plot(rows: list[dict], out: str) -> list[str]:
     from ..atomic import atomic_write_bytes
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True)
-    markers = {"analytic": "*", "auto": "P", "surface": "o", "surface graded": "s", "mesh": "^"}
+    markers = {"analytic": "*", "auto": "P", "auto fallback": "X", "surface": "o",
+               "surface graded": "s", "mesh": "^"}
     for ax, shape in zip(axes, PAIRS):
         for method, marker in markers.items():
             pts = [(r["max_rel_error"], r["time_per_point_s"], r["setting"]) for r in rows

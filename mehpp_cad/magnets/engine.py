@@ -44,6 +44,7 @@ __all__ = [
     "parse_method",
     "analytic_applies",
     "offset_forces",
+    "refine_surface",
     "pair_force",
     "clear_cache",
     "cache_info",
@@ -192,9 +193,21 @@ def _compute(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets, method, rtol, 
     if name == "mesh":
         f, est = mesh_force_estimate(src, shape_t, dims_t, j_t, offsets, n, scale=scale)
         return f, method, est
-    # auto without a closed form: refine the surface rule
+    return refine_surface(src, shape_t, dims_t, j_t, offsets, rtol, scale)
+
+
+def refine_surface(sources, shape_t: str, dims_t: Sequence[float], j_t: float, offsets: np.ndarray,
+                   rtol: float, scale: np.ndarray | None = None) -> tuple[np.ndarray, str, float]:
+    """auto's fallback: surface:N for N in AUTO_ORDERS until the estimate < rtol.
+
+    sources: magpylib source(s); the target as in surface_charge.surface_force
+    at the positions `offsets` (m). Returns (forces (P, 3), "surface:N", estimate);
+    if even the last order misses rtol, its result and estimate are returned.
+    """
+    from .surface_charge import surface_force_estimate
+
     for order in AUTO_ORDERS:
-        f, est = surface_force_estimate(src, shape_t, dims_t, j_t, offsets, order, scale=scale)
+        f, est = surface_force_estimate(sources, shape_t, dims_t, j_t, offsets, order, scale=scale)
         if est < rtol:
             break
     return f, f"surface:{order}", est
