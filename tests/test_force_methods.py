@@ -284,3 +284,29 @@ def test_no_nan_or_inf(lx, ly, lz, gap, dx, shape):
         # face) attract: F_z < 0 on the upper one when directly above
         if dx == 0.0:
             assert f[0, 2] < 0
+
+
+# ---------------------------------------------------------------- bench suite
+
+def test_bench_suite_quick_rows_notes_and_plot(tmp_path):
+    from mehpp_cad.bench import forces
+
+    result = forces.run(quick=True)
+    assert result.name == "forces"
+    need = {"shape", "method", "setting", "time_per_point_s", "points_per_s", "max_rel_error",
+            "error_at_contact"}
+    assert need <= set(result.columns)
+    methods = {(r["shape"], r["method"]) for r in result.rows}
+    for shape in ("cuboid", "cylinder"):
+        for m in ("analytic", "auto", "surface", "mesh"):
+            assert (shape, m) in methods
+    for r in result.rows:
+        if r["method"] == "auto":
+            assert r["max_rel_error"] < 1e-3 and r["error_at_contact"] < 1e-3
+        assert r["time_per_point_s"] > 0
+    assert any("auto" in n and "meets 1e-3" in n for n in result.notes)
+    assert any("points/s" in n for n in result.notes)
+    paths = result.plot(str(tmp_path))
+    from pathlib import Path
+
+    assert paths and Path(paths[0]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
