@@ -135,7 +135,8 @@ class PowerLawCurve(Curve):
     """The paper's p*(z) = 1 - z + a_mo/(z1 - z)^3 - a_mi/(8 z^3), with exact extrema."""
 
     def __init__(self, a_mi: float, a_mo: float, z1: float):
-        model.extrema(a_mi, a_mo, z1)  # validates
+        # computed once: the loop asks for the extrema several times
+        self._extrema = model.extrema(a_mi, a_mo, z1).as_list()  # also validates
         self.a_mi, self.a_mo, self.z1 = float(a_mi), float(a_mo), float(z1)
 
     def p(self, z: ArrayLike) -> Any:
@@ -145,8 +146,7 @@ class PowerLawCurve(Curve):
         return model.dp_star_dz(z, self.a_mi, self.a_mo, self.z1)
 
     def extrema(self, z_in: float, z_out: float) -> list[CurveExtremum]:
-        ext = model.extrema(self.a_mi, self.a_mo, self.z1)
-        return [CurveExtremum(e["z"], e["p"], e["kind"]) for e in ext.as_list() if z_in < e["z"] < z_out]
+        return [CurveExtremum(e["z"], e["p"], e["kind"]) for e in self._extrema if z_in < e["z"] < z_out]
 
     def __repr__(self) -> str:
         return f"PowerLawCurve(a_mi={self.a_mi!r}, a_mo={self.a_mo!r}, z1={self.z1!r})"
