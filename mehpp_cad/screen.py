@@ -39,7 +39,8 @@ from .fit import PowerLawFit, fit_free_exponent, fit_power_law
 from .hysteresis import Loop, PowerLawCurve, SampledCurve, SequenceVerdict, hysteresis_loop, two_section_sequence
 from .membrane import MembraneStiffness, membrane_stiffness
 
-__all__ = ["ForceFit", "HiFiComparison", "ScreenResult", "screen", "Z_SAMPLES"]
+__all__ = ["ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult", "magnet_curves", "screen",
+           "screen_from_curves", "Z_SAMPLES"]
 
 #: heights sampled over [z_in, z_out] for the force curves
 Z_SAMPLES = 41
@@ -172,25 +173,53 @@ def _force_fit(z, distance, force, area, method, est) -> ForceFit:
                     free=fit_free_exponent(distance, pressure), method=method, rel_error_estimate=est)
 
 
-def screen(design: Design, method: str = "auto", rtol: float = 1e-3, hifi: bool = False,
-           safety_factor: float = 1.2) -> ScreenResult:
-    """Screen one design; see the module docstring. method/rtol: the force engine's."""
+@dataclass(frozen=True)
+class MagnetCurves:
+    """Mean force per upper membrane magnet over heights z (m), attraction > 0 (N).
+
+    closing: from the other membrane's magnets (-> k_mi); opening: from the
+    wall magnets (-> k_mo); method / rel_error_estimate as recorded by the engine.
+    """
+
+    z: np.ndarray
+    closing: np.ndarray
+    opening: np.ndarray
+    method: str
+    rel_error_estimate: float
+
+
+def magnet_curves(design: Design, method: str = "auto", rtol: float = 1e-3) -> MagnetCurves:
+    """The array's force curves over Z_SAMPLES heights in [z_in, z_out]."""
     from .magnets.scenes import array_forces
 
     g = design.geometry
     z = np.linspace(g.z_in, g.z_out, Z_SAMPLES)
     forces = array_forces(design, z, method=method, rtol=rtol)
+    mem, wall = forces.mean_membrane, forces.mean_wall
+    used = mem.method if mem.method == wall.method else f"{mem.method}; {wall.method}"
+    return MagnetCurves(z=z, closing=np.asarray(mem.force), opening=np.asarray(wall.force), method=used,
+                        rel_error_estimate=max(mem.rel_error_estimate, wall.rel_error_estimate))
+
+
+def screen(design: Design, method: str = "auto", rtol: float = 1e-3, hifi: bool = False,
+           safety_factor: float = 1.2) -> ScreenResult:
+    """Screen one design; see the module docstring. method/rtol: the force engine's."""
+    return screen_from_curves(design, magnet_curves(design, method, rtol), hifi, safety_factor)
+
+
+def screen_from_curves(design: Design, curves: MagnetCurves, hifi: bool = False,
+                       safety_factor: float = 1.2) -> ScreenResult:
+    """Steps 2-7 of the screen on given force curves (computed, or synthetic in tests)."""
+    g = design.geometry
+    z = curves.z
     area = design.inner.pitch * g.lumen_width
-    mi = _force_fit(z, 2 * z, forces.mean_membrane.force, area, forces.mean_membrane.method,
-                    forces.mean_membrane.rel_error_estimate)
-    mo = _force_fit(z, g.z1 - z, forces.mean_wall.force, area, forces.mean_wall.method,
-                    forces.mean_wall.rel_error_estimate)
+    mi = _force_fit(z, 2 * z, curves.closing, area, curves.method, curves.rel_error_estimate)
+    mo = _force_fit(z, g.z1 - z, curves.opening, area, curves.method, curves.rel_error_estimate)
     stiff = membrane_stiffness(design)
     k_e, z0 = stiff.k_e, g.z0
     a_mi, a_mo = mi.cube.k / (k_e * z0**4), mo.cube.k / (k_e * z0**4)
     nd = g.nondimensional
-    ratio = a_mo / a_mi
-    a_crit = float(model.a_crit(ratio, nd["z1"]))
+    a_crit = float(model.a_crit(a_mo / a_mi, nd["z1"]))
     right = hysteresis_loop(PowerLawCurve(a_mi, a_mo, nd["z1"]), nd["z_in"], nd["z_out"])
     left = hysteresis_loop(PowerLawCurve(0.0, 0.0, nd["z1"]), nd["z_in"], nd["z_out"])
     scale = k_e * z0

@@ -73,8 +73,8 @@ def draw_screen(result: ScreenResult):
     ax_l.set_xlabel("z (mm)")
     ax_l.set_ylabel("chamber pressure (kPa)")
     verdict = "PASS" if result.passes else "FAIL"
-    ax_l.set_title(f"{result.design.name}: a_mi = {result.a_mi:.3g}, a_crit = {result.a_crit:.3g} "
-                   f"({verdict}); controller levels dash-dot", fontsize=9)
+    ax_l.set_title(f"{result.design.name}: a_mi = {result.a_mi:.3g}, a_crit = {result.a_crit:.3g} ({verdict})\n"
+                   "loop in kPa; controller levels dash-dot", fontsize=9)
     ax_l.legend(fontsize=7)
     fig.tight_layout()
     return fig
