@@ -260,6 +260,15 @@ def test_cylinder_elliptic_vs_bessel(args):
     np.testing.assert_allclose(f, b, rtol=1e-8)
 
 
+def test_cylinder_nearly_equal_radii_are_continuous():
+    # the R_J term carries 1/(a-b)^2 and is replaced by R_F at a = b: no jump between
+    dz = np.array([2.5, 3.0, 10.0]) * MM
+    f_eq = cylinder_axial_force(8 * MM, 2 * MM, 8 * MM, 3 * MM, 1.0, 1.0, dz)
+    for delta in (1e-15, 1e-12, 1e-8):
+        f = cylinder_axial_force(8 * MM, 2 * MM, 8 * MM * (1 - delta), 3 * MM, 1.0, 1.0, dz)
+        np.testing.assert_allclose(f, f_eq, rtol=max(10 * delta, 1e-13))
+
+
 def test_cylinder_overlapping_bodies_elliptic_vs_bessel():
     # not physical, but the same charge-model value from both forms (sgn f(0) terms)
     args = (10 * MM, 5 * MM, 6 * MM, 3 * MM, 1.3, 1.2)
@@ -431,6 +440,22 @@ def test_cylinder_property_coaxial_parallel_magnets_attract(d1, h1, d2, h2, j, g
     f = cylinder_axial_force(d1, h1, d2, h2, j, 0.8 * j, np.array([dz, -dz]))
     assert np.all(np.isfinite(f)) and f[0] < 0.0 < f[1]
     assert f[1] == pytest.approx(-f[0], rel=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.tuples(lengths, lengths, lengths),
+    st.tuples(lengths, lengths, lengths),
+    pols,
+    pols,
+    st.tuples(st.floats(-0.1, 0.1), st.floats(-0.1, 0.1), st.floats(0.0, 0.2)),
+)
+def test_cuboid_property_newtons_third_law(ds, dt, js, jt, off):
+    off = np.array(off)
+    off[2] += 0.5 * (ds[2] + dt[2])  # target above the source: never overlapping
+    f, err = cuboid_force_with_error(ds, dt, js, jt, off)
+    g, err_g = cuboid_force_with_error(dt, ds, jt, js, -off)
+    assert np.linalg.norm(f + g) <= (2 * (err + err_g) + 1e-12) * np.linalg.norm(f)
 
 
 # ----------------------------------------------------------------- bad input

@@ -60,7 +60,7 @@ CLOSED_FORM_ROUNDING_FACTOR = 1.0
 
 _EPS = np.finfo(float).eps
 _SIGNS = np.array([1.0, -1.0, -1.0, 1.0])
-_CHUNK = 2048
+_CHUNK = 512
 #: the far field is never used where its bound exceeds this (e.g. near a zero of |F|)
 _FAR_MAX_ERROR = 1e-2
 #: |w| below this (in units of the largest side) counts as touching faces
