@@ -34,6 +34,10 @@ Numerics, and why:
   or inf.
 - Lengths are scaled by the largest side before summing, so the terms are of
   order one at contact.
+- Very different sizes lose digits too: terms scale with the larger magnet,
+  the force with the smaller one's volume (a 0.1 mm cube on a 50 mm cube:
+  about 1e-5 relative, measured against 80-bit arithmetic). The returned
+  error estimate covers this.
 - Far away the 64 terms (each ~ d^2 ln d) cancel to a result ~ d^-4: the
   relative rounding error grows like eps (d/L)^6 ln(d/L). `cuboid_force_with_error`
   estimates it per point and switches to `dipole.far_field_force` (dipole +

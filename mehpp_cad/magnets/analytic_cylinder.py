@@ -40,7 +40,9 @@ Two independent evaluations:
    R_J term equals R_F. Phi is odd and continuous, Phi(0) = 0, so touching
    faces need no special case; the sgn(z) f(0) terms cancel for any
    non-overlapping pair and only matter for overlapping bodies (sgn(0) is
-   then taken from the side of the target, sgn(dz)).
+   then taken from the side of the target, sgn(dz), and |z_ij| below 1e-13
+   of the largest length counts as 0, so that the rounding residue of
+   dz = (h_s + h_t)/2 cannot flip it).
 2. `cylinder_axial_force_bessel` (slow cross-check): f(z) by panel-wise
    Gauss-Legendre quadrature of the Bessel integral.
 
