@@ -361,6 +361,19 @@ def test_cuboid_rounding_estimate_is_an_overestimate():
         assert np.all(est >= 5 * actual)
 
 
+def test_cuboid_rounding_estimate_covers_very_different_sizes():
+    # a 0.1 mm cube near a 50 mm cube: terms scale with the big one, F with the small one
+    ds, dt = np.full(3, 50 * MM), np.full(3, 0.1 * MM)
+    rng = np.random.default_rng(5)
+    off = rng.uniform(-1, 1, size=(50, 3)) * 80 * MM
+    off[:, 2] = np.abs(off[:, 2]) + 0.5 * (ds[2] + dt[2])
+    f, est = cuboid_force_with_error(ds, dt, 1.0, 1.0, off)
+    ref = exact_longdouble(ds, dt, 1.0, 1.0, off)
+    actual = np.linalg.norm(f - ref, axis=1) / np.linalg.norm(ref, axis=1)
+    assert np.all(est >= 5 * actual)
+    assert actual.max() < 1e-4
+
+
 def test_cuboid_switch_to_far_field_is_continuous():
     dim = np.array([5, 5, 5]) * MM
     direction = np.array([0.3, 0.2, 1.0]) / np.linalg.norm([0.3, 0.2, 1.0])
