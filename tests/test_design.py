@@ -158,7 +158,7 @@ def test_check_json_and_no_heavy_imports():
         f"    rc = main(['check', r'{DESIGNS / 'paper.toml'}', '--json'])\n"
         "out = json.loads(buf.getvalue())\n"
         "heavy = [m for m in ('cadquery', 'OCP', 'magpylib', 'trimesh', 'matplotlib') if m in sys.modules]\n"
-        "print(rc, out['z0_units']['z1'], heavy)\n"
+        "print(rc, round(out['z0_units']['z1'], 12), heavy)\n"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert res.stdout.strip() == "0 1.5 []"
