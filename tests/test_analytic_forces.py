@@ -285,6 +285,12 @@ def test_cylinder_bessel_prefactor_is_the_dipole_limit():
     dip = -3 * mu_0 * m * m / (2 * np.pi * d**4)
     # relative correction 10 (S_z - S_x) / d^2 = 10 (h^2/6 - r^2/2) / d^2 = -3.3e-4
     assert f / dip - 1 == pytest.approx(10 * (h * h / 6 - r * r / 2) / d**2, rel=1e-2)
+    # the elliptic closed form tends to the same limit, checked where it is still accurate
+    d2 = 40 * MM
+    g, err = cylinder_axial_force_with_error(2 * r, h, 2 * r, h, 1.0, 1.0, d2, method="exact")
+    dip2 = -3 * mu_0 * m * m / (2 * np.pi * d2**4)
+    assert err < 1e-7
+    assert g / dip2 - 1 == pytest.approx(10 * (h * h / 6 - r * r / 2) / d2**2, rel=2e-2)
 
 
 # ----------------------------------------------------------------- dipole and far field
