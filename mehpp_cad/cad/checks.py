@@ -20,7 +20,7 @@ Checks (each a `CheckResult`; any failure fails the build):
   dropped. The reported min is the 3rd smallest ray (two rays may be
   artefacts), so a wall thinner than the limit over any real area fails;
 - geometry: magnet pockets found on the mesh (horizontal floor patches that
-  are visible from outside and have higher surfaces on both sides along x),
+  are visible from outside and have higher surfaces on all four sides),
   their count, x, y, outline and the magnet centre height they give, plus
   named surface heights found by rays (lumen ceiling, stop surface ...),
   each against the design within the tessellation tolerance.
@@ -219,7 +219,11 @@ class FoundPocket:
 
 
 def find_pockets(mesh, step: float = 0.25) -> list[FoundPocket]:
-    """Recesses opening along +-z: floors seen from outside with higher rims along x."""
+    """Recesses opening along +-z: flat floors seen from outside, higher surfaces on all 4 sides.
+
+    step (mm): how far beyond the floor's outline the rim is probed; must be
+    less than the wall around a pocket (>= the soft minimum wall, 0.6 mm).
+    """
     found = []
     top = float(mesh.bounds[1, 2]) + 1.0
     bottom = float(mesh.bounds[0, 2]) - 1.0
@@ -229,14 +233,14 @@ def find_pockets(mesh, step: float = 0.25) -> list[FoundPocket]:
             if sign * p.z <= 0:
                 continue
             xc, yc = p.centre
-            x0, x1, _, _ = p.bbox
-            probes = [(xc, yc), (x0 - step, yc), (x1 + step, yc)]
+            x0, x1, y0, y1 = p.bbox
+            probes = [(xc, yc), (x0 - step, yc), (x1 + step, yc), (xc, y0 - step), (xc, y1 + step)]
             hits = [ray_height(mesh, (x, y, start), (0, 0, -sign)) for x, y in probes]
             if hits[0] is None or abs(hits[0] - p.z) > 1e-6:
                 continue  # not visible from outside: not a pocket floor
             if any(h is None or sign * (h - p.z) < 1e-3 for h in hits[1:]):
-                continue  # open on a side along x: a step, not a pocket
-            rim = float(min(sign * h for h in hits[1:]) * sign)
+                continue  # open on a side: a step or a face, not a pocket
+            rim = float(min(sign * h for h in hits[1:3]) * sign)  # the rim along x
             found.append(FoundPocket(sign, xc, yc, p.z, x1 - x0, p.bbox[3] - p.bbox[2], rim,
                                      p.faces))
     found.sort(key=lambda q: (-q.sign, q.x))
@@ -374,7 +378,8 @@ def run_checks(mesh, spec: PartSpec) -> dict[str, CheckResult]:
             if len(floor_th):
                 pocket_min = round(float(floor_th.min()), 4)
         stats["pocket_floor_min"] = pocket_min
-        ok = wmin >= spec.min_wall - 1e-6
+        # the mesh may sit up to one tessellation tolerance inside the CAD surface
+        ok = wmin >= spec.min_wall - spec.tolerance
         res["min_wall"] = CheckResult("min_wall", ok, stats, spec.min_wall,
                                       f"min {wmin:.3f} mm, median {stats['median']:.3f} mm, "
                                       f"limit {spec.min_wall:g} mm")

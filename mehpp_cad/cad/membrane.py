@@ -11,7 +11,9 @@ the bond gap, so the collar's outer faces bond to the chamber walls and seal
 the chamber. The inner magnet pockets are cut into the outer faces of the
 upper and lower walls of the right section only, one pocket per magnet, the
 pocket floor at outer - pocket_depth, so a magnet on the floor has its
-centre at +-z0.
+centre at +-z0. On a circular tube the pockets sit in a flat-topped land
+(top at the outer face height, 1.5 minimum walls around the pockets), since
+pockets cut into the round crown would leave knife-edge rims.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from ..errors import InternalError
 if TYPE_CHECKING:  # pragma: no cover
     import cadquery as cq
 
-__all__ = ["membrane", "membrane_from_layout", "box", "cylinder", "pocket_tools",
+__all__ = ["membrane", "membrane_from_layout", "magnet_land", "box", "cylinder", "pocket_tools",
            "fillet_or_fail", "cut_all"]
 
 
@@ -93,6 +95,20 @@ def pocket_tools(mag, face_z: float, extra: float = 1.0) -> list:
     return tools
 
 
+def magnet_land(lay) -> tuple[float, float, float]:
+    """x range and half width (mm) of the flat land over a circular tube's magnets.
+
+    The land is 1.5 soft minimum walls wider than the pockets on every side
+    (within the right section, and never wider than the tube).
+    """
+    m = lay.inner
+    margin = 1.5 * lay.soft_min_wall
+    x0 = max(0.0, min(m.xs) - m.pocket[0] / 2 - margin)
+    x1 = min(lay.right, max(m.xs) + m.pocket[0] / 2 + margin)
+    a = min(m.pocket[1] / 2 + margin, lay.tube_half_width)
+    return x0, x1, a
+
+
 def membrane_from_layout(lay) -> "cq.Solid":
     """The membrane tube as one solid (mm)."""
     if lay.cross_section == "rectangular":
@@ -101,9 +117,14 @@ def membrane_from_layout(lay) -> "cq.Solid":
     else:
         tube = cylinder(lay.tube_half_width, (-lay.left, 0, 0), (1, 0, 0), lay.left + lay.right)
     cw, chh = lay.collar_half_width, lay.collar_half_height
-    collars = [box(lay.x_min, -lay.left, -cw, cw, -chh, chh),
-               box(lay.right, lay.x_max, -cw, cw, -chh, chh)]
-    body = tube.fuse(*collars).clean()
+    extra = [box(lay.x_min, -lay.left, -cw, cw, -chh, chh),
+             box(lay.right, lay.x_max, -cw, cw, -chh, chh)]
+    if lay.cross_section == "circular":
+        # Pockets cut into a round crown would leave knife-edge rims: over the
+        # magnets the crown is a flat-topped land at the outer face height.
+        x0, x1, a = magnet_land(lay)
+        extra.append(box(x0, x1, -a, a, -lay.outer, lay.outer))
+    body = tube.fuse(*extra).clean()
     span = lay.x_max - lay.x_min + 2.0
     if lay.cross_section == "rectangular":
         lumen = box(lay.x_min - 1, lay.x_max + 1, -lay.lumen_width / 2, lay.lumen_width / 2,
