@@ -159,7 +159,7 @@ def cylinder_axial_force_with_error(
     pref = js * jt / mu_0 * scale * scale
 
     rad_s, rad_t = np.hypot(a, 0.5 * hs), np.hypot(b, 0.5 * ht)
-    second, s2, s4 = cylinder_moments(a, hs, b, ht)
+    second, s2, s4 = cylinder_moments(2.0 * a, hs, 2.0 * b, ht)
     e_ff = far_field_error_bound(rad_s, rad_t, np.abs(z), s2=s2, s4=s4, order=4)
     if method == "far":
         use_far = np.ones(z.shape, dtype=bool)

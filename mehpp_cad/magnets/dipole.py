@@ -228,17 +228,19 @@ def cuboid_moments(dim_source: ArrayLike, dim_target: ArrayLike) -> tuple[np.nda
 
 
 def cylinder_moments(
-    r_source: float, h_source: float, r_target: float, h_target: float
+    d_source: float, h_source: float, d_target: float, h_target: float
 ) -> tuple[np.ndarray, float, float]:
-    """As `cuboid_moments` for two coaxial cylinders of radii r and heights h (m).
+    """As `cuboid_moments` for two coaxial cylinders of diameters d and heights h (m).
 
-    Disc: <x^2> = r^2/4, <rho^4> = r^4/3; height: <z^2> = h^2/12, <z^4> = h^4/80.
+    Disc of radius r: <x^2> = r^2/4, <rho^4> = r^4/3; height: <z^2> = h^2/12,
+    <z^4> = h^4/80.
     """
-    sig_s = np.array([r_source**2 / 4.0, r_source**2 / 4.0, h_source**2 / 12.0])
-    sig_t = np.array([r_target**2 / 4.0, r_target**2 / 4.0, h_target**2 / 12.0])
+    r_s, r_t = 0.5 * d_source, 0.5 * d_target
+    sig_s = np.array([r_s**2 / 4.0, r_s**2 / 4.0, h_source**2 / 12.0])
+    sig_t = np.array([r_t**2 / 4.0, r_t**2 / 4.0, h_target**2 / 12.0])
 
     def quartic(r, h):
         return r**4 / 3.0 + 2.0 * (r * r / 2.0) * (h * h / 12.0) + h**4 / 80.0
 
-    s2, s4 = _moments(sig_s, sig_t, quartic(r_source, h_source), quartic(r_target, h_target))
+    s2, s4 = _moments(sig_s, sig_t, quartic(r_s, h_source), quartic(r_t, h_target))
     return sig_s + sig_t, s2, s4
