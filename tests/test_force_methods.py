@@ -120,6 +120,25 @@ def test_surface_off_axis_cuboid_matches_closed_form():
     assert np.all(np.abs(f - ref) <= 1e-6 * scale)
 
 
+def test_split_panels_at_crossing_source_edges():
+    # a target offset by half its length: the source's edge crosses the
+    # target's face. Measured at order 32 (gauss / split): contact 4.5e-2 /
+    # 8.1e-4, 0.1 mm gap 5.7e-3 / 2.0e-9.
+    off = np.array([[2.5e-3, 0.0, 2e-3], [2.5e-3, 1.5e-3, 2.1e-3]])
+    src = make_target("cuboid", CUBOID, J)
+    ref = cuboid_force(CUBOID, CUBOID, J, J, off)
+    err = {}
+    for g in ("gauss", "split"):
+        f = surface_force(src, "cuboid", CUBOID, J, off, order=32, grading=g)
+        err[g] = np.linalg.norm(f - ref, axis=1) / np.linalg.norm(ref, axis=1)
+    assert np.all(err["split"] < err["gauss"] / 10)
+    assert err["split"][0] < 3e-3 and err["split"][1] < 1e-7
+    # where no source edge crosses the faces (coaxial), split == gauss exactly
+    coax = np.array([[0.0, 0.0, 2e-3], [0.0, 0.0, 5e-3]])
+    np.testing.assert_array_equal(surface_force(src, "cuboid", CUBOID, J, coax, 12, "split"),
+                                  surface_force(src, "cuboid", CUBOID, J, coax, 12, "gauss"))
+
+
 def test_surface_sources_superpose():
     # two sources at once == the sum of each alone (one getB call, sumup)
     a = make_target("cuboid", CUBOID, J, (0.0, 0.0, 0.0))

@@ -12,12 +12,27 @@ cuboid's rectangles, a polar rule (Gauss-Legendre in r, trapezoid in phi) on a
 cylinder's discs. The nodes of every target position are stacked into ONE
 getB call, so a whole force curve costs one field evaluation.
 
-Near contact the source's field varies on the length scale of the gap at the
-source's edges, which lie on (or over) the target face's edges for coaxial
-equal magnets. A composite rule graded towards the edges ("graded") was
-measured against plain Gauss-Legendre ("gauss") at equal node counts; plain
-Gauss won or tied at every gap (see `rule_1d`), so it is the default.
-Measured in `mehpp bench --suite forces`.
+Near contact the source's field is near-singular along the source's edges
+(B_x, B_y grow like log(1/distance) and B_z has a step of width ~ the gap).
+Two remedies were measured (5 x 5 x 2 mm N52 cuboids, max relative error of
+the force vector):
+
+- crowding nodes towards the target face's own edges ("graded", a composite
+  rule at equal node count): no better than plain Gauss-Legendre at any gap,
+  for coaxial pairs the source's edges lie over the target's edges, where
+  Gauss nodes already crowd (spacing ~ 1/order^2) -- so not the default;
+- splitting the target face into panels at the source's edge lines that cross
+  it ("split", the default; cuboid sources and targets): where a source edge
+  runs across the face, e.g. a target offset by half its length, Gauss on
+  the whole face converges like 1/order (order 32: 4.5e-2 at contact,
+  5.7e-3 at a 0.1 mm gap); split panels give 8.1e-4 at contact and 2.0e-9
+  at 0.1 mm. Where no edge crosses a face (coaxial pairs, the array's
+  neighbours) "split" is exactly "gauss".
+
+What stays slow: an edge lying exactly in the face plane at contact (a
+touching pair offset sideways) gives a log singularity at a panel end, and
+the error falls only like 1/order^2 (order 32: ~1e-3); the N vs N/2 estimate
+reports it. Measured in `mehpp bench --suite forces` and tests.
 
 SI units throughout: lengths m, polarization T, force N.
 """
@@ -46,8 +61,8 @@ __all__ = [
 #: magnet given by its polarization does not depend on it)
 MU0 = float(_scipy_mu0)
 
-#: 1D rules available for the face quadrature
-GRADINGS = ("gauss", "graded")
+#: rules available for the face quadrature (see rule_1d and surface_force)
+GRADINGS = ("gauss", "graded", "split")
 
 #: width of the graded rule's edge panel, as a fraction of the half side
 EDGE_PANEL = 0.2
@@ -75,8 +90,8 @@ def rule_1d(order: int, grading: str = "gauss") -> tuple[np.ndarray, np.ndarray]
     Measured (5x5x2 mm N52 cuboid pair, gaps 0..20 mm, same node count):
     plain Gauss is as good or better at every gap -- its nodes already crowd
     towards the ends (spacing ~1/order^2) and at contact the z-field is
-    bounded, so "gauss" is the default of the public methods; "graded" is
-    kept for the benchmark's record.
+    bounded; "graded" is kept for the benchmark's record. The default of
+    surface_force is "split" (module docstring), which is "gauss" per panel.
     """
     if order < 1:
         raise ValueError(f"quadrature order must be at least 1; instead received {order}")
@@ -94,7 +109,7 @@ def rule_1d(order: int, grading: str = "gauss") -> tuple[np.ndarray, np.ndarray]
         idx = np.argsort(x)
         x, w = x[idx], w[idx]
     else:
-        raise ValueError(f"grading must be one of {GRADINGS}; instead received {grading!r}")
+        raise ValueError(f"grading must be 'gauss' or 'graded'; instead received {grading!r}")
     x = np.array(x, dtype=float)
     w = np.array(w, dtype=float)
     x.setflags(write=False)
@@ -109,7 +124,8 @@ def face_rule(shape: str, dims: Sequence[float], order: int,
     shape "cuboid": dims (lx, ly, lz) m; "cylinder": dims (diameter, height) m.
     Returns nodes (K, 3) relative to the target centre (m) and weights (K,)
     in m^2 carrying the outward normal's z-sign (+ top, - bottom), so that
-    F = (J/mu0) * sum_k w_k B(node_k).
+    F = (J/mu0) * sum_k w_k B(node_k). grading: "gauss" or "graded" (the
+    source-dependent "split" rule is built in surface_force).
     """
     x1, w1 = rule_1d(order, grading)
     if shape == "cuboid":
@@ -154,26 +170,128 @@ def _field(sources: Any, points: np.ndarray) -> np.ndarray:
     return out
 
 
+def _cuboid_boxes(sources: Any) -> np.ndarray:
+    """(B, 6) centres and half sides (m) of the static, unrotated Cuboid sources."""
+    import magpylib as magpy
+
+    items = sources if isinstance(sources, (list, tuple)) else [sources]
+    flat = []
+    for item in items:
+        flat += list(item.sources_all) if isinstance(item, magpy.Collection) else [item]
+    boxes = []
+    for src in flat:
+        if not isinstance(src, magpy.magnet.Cuboid):
+            continue
+        pos = np.atleast_2d(src.position)
+        rot = src.orientation.as_matrix().reshape(-1, 3, 3)
+        if len(pos) != 1 or not np.allclose(rot[0], np.eye(3), atol=1e-12):
+            continue
+        boxes.append(np.r_[pos[0], 0.5 * np.asarray(src.dimension, float)])
+    return np.array(boxes).reshape(-1, 6)
+
+
+def _split_axis(order: int, breaks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Composite Gauss rule on [-1, 1] per position, panels split at `breaks`.
+
+    breaks: (P, E) in [-1, 1] (a break at +-1 makes an empty panel, whose
+    nodes get zero weight). Returns nodes and weights, each (P, (E+1) order).
+    """
+    g, gw = _gauss(order)
+    ones = np.ones((len(breaks), 1))
+    b = np.sort(np.concatenate([-ones, breaks, ones], axis=1), axis=1)
+    lo, hi = b[:, :-1, None], b[:, 1:, None]
+    x = lo + (hi - lo) * (g + 1) / 2
+    w = (hi - lo) / 2 * gw
+    return x.reshape(len(b), -1), w.reshape(len(b), -1)
+
+
+def _split_nodes(sources: Any, dims: Sequence[float], pos: np.ndarray,
+                 order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Per-position nodes on a cuboid target's faces, split at the source edges.
+
+    Every unrotated Cuboid source whose z-extent comes within half the
+    target's larger side of the target contributes its x and y edge lines as
+    panel breaks on both faces (where they cross the face): the source field
+    is near-singular along those lines at small gaps, and Gauss converges
+    fast on each smooth piece. Returns (points (M, 3), weights (M,), owner
+    position index (M,)) or None when no break falls inside any face.
+    """
+    lx, ly, lz = (float(v) for v in dims)
+    boxes = _cuboid_boxes(sources)
+    if len(boxes) == 0:
+        return None
+    reach = max(lx, ly) / 2
+    gap = np.abs(boxes[None, :, 2] - pos[:, None, 2]) - boxes[None, :, 5] - lz / 2  # (P, B)
+    near = gap < reach
+    bx = np.concatenate([boxes[:, 0] - boxes[:, 3], boxes[:, 0] + boxes[:, 3]])  # (2B,)
+    by = np.concatenate([boxes[:, 1] - boxes[:, 4], boxes[:, 1] + boxes[:, 4]])
+    near2 = np.concatenate([near, near], axis=1)
+    rx = np.where(near2, (bx[None, :] - pos[:, None, 0]) / (lx / 2), 1.0)
+    ry = np.where(near2, (by[None, :] - pos[:, None, 1]) / (ly / 2), 1.0)
+    inside = (np.abs(rx) < 1 - 1e-12) | (np.abs(ry) < 1 - 1e-12)
+    if not np.any(inside):
+        return None
+    rx, ry = np.clip(rx, -1.0, 1.0), np.clip(ry, -1.0, 1.0)
+    x, wx = _split_axis(order, rx)
+    y, wy = _split_axis(order, ry)
+    P, kx, ky = len(pos), x.shape[1], y.shape[1]
+    W = (wx[:, :, None] * wy[:, None, :] * (lx * ly / 4)).reshape(P, -1)
+    X = np.broadcast_to(x[:, :, None] * (lx / 2), (P, kx, ky)).reshape(P, -1)
+    Y = np.broadcast_to(y[:, None, :] * (ly / 2), (P, kx, ky)).reshape(P, -1)
+    keep = W > 0
+    owner = np.nonzero(keep)[0]
+    xy = np.c_[X[keep], Y[keep]] + pos[owner, :2]
+    w = W[keep]
+    pts = np.concatenate([np.c_[xy, pos[owner, 2] + lz / 2], np.c_[xy, pos[owner, 2] - lz / 2]])
+    return pts, np.concatenate([w, -w]), np.concatenate([owner, owner])
+
+
+def _nodes(sources: Any, shape: str, dims: Sequence[float], pos: np.ndarray, order: int,
+           grading: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All quadrature points (M, 3), signed weights (M,) and owner positions (M,)."""
+    if grading == "split":
+        if shape == "cuboid":
+            got = _split_nodes(sources, dims, pos, order)
+            if got is not None:
+                return got
+        grading = "gauss"  # nothing to split at (or a disc target): plain Gauss
+    nodes, weights = face_rule(shape, dims, order, grading)
+    pts = (pos[:, None, :] + nodes[None, :, :]).reshape(-1, 3)
+    owner = np.repeat(np.arange(len(pos)), len(nodes))
+    return pts, np.tile(weights, len(pos)), owner
+
+
+def _integrate(B: np.ndarray, w: np.ndarray, owner: np.ndarray, n_pos: int,
+               polarization: float) -> np.ndarray:
+    out = np.empty((n_pos, 3))
+    for c in range(3):
+        out[:, c] = np.bincount(owner, weights=B[:, c] * w, minlength=n_pos)
+    return (polarization / MU0) * out
+
+
 def surface_force(sources: Any, shape: str, dims: Sequence[float], polarization: float,
-                  positions: np.ndarray, order: int = 8, grading: str = "gauss") -> np.ndarray:
+                  positions: np.ndarray, order: int = 8, grading: str = "split") -> np.ndarray:
     """Force (N) on a z-magnetised target at each of P positions.
 
     sources: a magpylib source, list of sources or Collection (static).
     shape, dims: the target ("cuboid" (lx, ly, lz) or "cylinder" (d, h)), m,
     unrotated, its polarization `polarization` (T) along +z (negative: -z).
     positions: (P, 3) target centres, m. Returns (P, 3) forces, N.
-    All P * K quadrature nodes go to magpylib in one getB call.
+    grading: "split" (default): order-point Gauss per axis, and for a cuboid
+    target the faces are cut into panels at the x and y edge lines of nearby
+    unrotated Cuboid sources that cross them, order points per panel (where
+    no edge crosses a face this is plain "gauss"); "gauss": order x order
+    Gauss per face; "graded": see rule_1d.
+    All quadrature points of all P positions go to magpylib in one getB call.
     """
     pos = np.atleast_2d(np.asarray(positions, dtype=float))
-    nodes, weights = face_rule(shape, dims, order, grading)
-    pts = (pos[:, None, :] + nodes[None, :, :]).reshape(-1, 3)
-    B = _field(sources, pts).reshape(len(pos), len(nodes), 3)
-    return (polarization / MU0) * np.einsum("pkc,k->pc", B, weights)
+    pts, w, owner = _nodes(sources, shape, dims, pos, order, grading)
+    return _integrate(_field(sources, pts), w, owner, len(pos), polarization)
 
 
 def surface_force_estimate(sources: Any, shape: str, dims: Sequence[float], polarization: float,
                            positions: np.ndarray, order: int = 8,
-                           grading: str = "gauss",
+                           grading: str = "split",
                            scale: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """surface_force at `order` and a relative error estimate for it.
 
@@ -181,17 +299,15 @@ def surface_force_estimate(sources: Any, shape: str, dims: Sequence[float], pola
     max over positions of |F_N - F_{N/2}| / |F_N|, floored at 1e-15. For a
     convergent rule this over-estimates the error of F_N (it is the error of
     the coarser result) at 1/4 to 1/2 of the extra cost of a 2N comparison.
-    Both orders' nodes share one getB call.
+    scale: optional (P,) N, a floor for |F_N| in the denominator (for terms
+    whose own force passes through zero). Both orders share one getB call.
     """
     pos = np.atleast_2d(np.asarray(positions, dtype=float))
-    n_hi, w_hi = face_rule(shape, dims, order, grading)
-    n_lo, w_lo = face_rule(shape, dims, max(1, order // 2), grading)
-    nodes = np.concatenate([n_hi, n_lo])
-    pts = (pos[:, None, :] + nodes[None, :, :]).reshape(-1, 3)
-    B = _field(sources, pts).reshape(len(pos), len(nodes), 3)
-    k = len(n_hi)
-    f_hi = (polarization / MU0) * np.einsum("pkc,k->pc", B[:, :k], w_hi)
-    f_lo = (polarization / MU0) * np.einsum("pkc,k->pc", B[:, k:], w_lo)
+    p_hi, w_hi, o_hi = _nodes(sources, shape, dims, pos, order, grading)
+    p_lo, w_lo, o_lo = _nodes(sources, shape, dims, pos, max(1, order // 2), grading)
+    B = _field(sources, np.concatenate([p_hi, p_lo]))
+    f_hi = _integrate(B[:len(p_hi)], w_hi, o_hi, len(pos), polarization)
+    f_lo = _integrate(B[len(p_hi):], w_lo, o_lo, len(pos), polarization)
     return f_hi, relative_difference(f_hi, f_lo, scale)
 
 
