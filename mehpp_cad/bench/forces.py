@@ -115,8 +115,9 @@ def run(quick: bool) -> SuiteResult:
         "'auto fallback' rows time that path on the same pairs as if no closed form existed "
         "(the N vs N/2 estimate is conservative, so it stops one doubling later than needed).",
         "surface = surface-charge integral, N x N Gauss-Legendre nodes per charged face (polar "
-        "N x 2N on discs); 'surface graded' = the same node count crowded towards the edges "
-        "(measured: no better than plain Gauss, hence not the default).",
+        "N x 2N on discs; faces split into panels where a source edge crosses them, which no "
+        "edge does for these coaxial pairs); 'surface graded' = the same node count crowded "
+        "towards the face edges (measured: no better than plain Gauss, hence not the default).",
         "mesh = magpylib getFT (finite-difference gradient on ~N cells); its error is largest at "
         "contact and falls slowly with the cells (" + _mesh_trend(rows) + "); its N vs N/8 "
         "estimate can under-estimate the error.",

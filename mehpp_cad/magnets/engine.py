@@ -6,8 +6,9 @@ Methods (the `method` string, recorded in every result):
   (analytic_cuboid.cuboid_force_with_error) and coaxial cylinder-cylinder
   (analytic_cylinder.cylinder_axial_force_with_error), with their own
   rounding / far-field error estimates. BadInput when none applies.
-- "surface:N": the surface-charge integral with an N x N Gauss rule per face
-  (surface_charge.py), error estimate from N // 2.
+- "surface:N": the surface-charge integral with an N x N Gauss rule per face,
+  split into panels at source edges crossing it (surface_charge.py), error
+  estimate from N // 2.
 - "mesh:N": magpylib.getFT with N cells (mesh_ft.py), estimate from N // 8.
 - "auto": per curve, the fastest method that meets rtol: the closed form
   where the geometry allows it (exact to rounding; measured 2e5 (cuboid) to
