@@ -3,7 +3,7 @@
 Assembly (see design.py for the heights). Every magnet is polarised along +z
 as assembled. Going up the z-axis at one x position:
 
-    lower wall magnet   centre -z1   N face up (+z)
+    lower wall magnet   centre -z1   N face up (+z), facing the lower membrane's S face
     lower membrane      centre -z    N face up, facing the upper membrane's S face
     --- mid-plane z = 0 (lumen) ---
     upper membrane      centre +z    S face down, N face up facing the wall's S face
@@ -34,8 +34,9 @@ What is skipped, and why it is safe:
   magnetisations (axial vectors along the mirror normal) and flips F_z;
 - the lower half's forces are the mirror image of the upper half's
   (F_z(lower) = -F_z(upper)) and are not computed;
-- the force of a source at lateral offset -k p equals that at +k p (mirror
-  x -> -x flips both magnetisations: the force is unchanged), so the array
+- the z-force of a source at lateral offset -k p equals that at +k p (the
+  mirror x -> -x flips both magnetisations, so the force is mirrored: F_z
+  unchanged, F_x reversed and cancelling in the sums), so the array
   needs only the n offsets k p, k = 0..n-1, weighted by how often they occur
   (central magnet: #{j : |c - j| = k}; mean over magnets: n for k = 0,
   2 (n - k) otherwise, divided by n);
