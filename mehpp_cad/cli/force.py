@@ -100,20 +100,20 @@ def run(args: argparse.Namespace) -> int:
     curve = pair_force(args.shape, dims, dims, j, j, dist, method=args.method, rtol=args.rtol)
     if args.json:
         print_json({
-            "distance_mm": [d * 1e3 for d in curve.x],
+            "distance_mm": [float(d) for d in args.distance_mm],  # as given, no mm->m->mm rounding
             "force_n": [float(f) for f in curve.force],
             "method": curve.method,
             "rel_error_estimate": curve.rel_error_estimate,
             "shape": args.shape,
             "size_mm": list(args.size_mm),
             "polarization_t": j,
-            "gap_mm": [d * 1e3 - args.size_mm[-1] for d in curve.x],
+            "gap_mm": [float(d) - args.size_mm[-1] for d in args.distance_mm],
         })
         return 0
     size = " x ".join(f"{v:g}" for v in args.size_mm)
     print(f"two coaxial {args.shape} magnets {size} mm, J = {j:g} T, attracting")
     print(f"method {curve.method}, estimated relative error {curve.rel_error_estimate:.1e}")
     print(f"{'distance mm':>12}{'gap mm':>10}{'force N':>14}")
-    for d, f in zip(curve.x, curve.force):
-        print(f"{d * 1e3:>12.4g}{d * 1e3 - args.size_mm[-1]:>10.4g}{f:>14.6g}")
+    for d, f in zip(args.distance_mm, curve.force):
+        print(f"{d:>12.4g}{d - args.size_mm[-1]:>10.4g}{f:>14.6g}")
     return 0
