@@ -139,6 +139,16 @@ def test_split_panels_at_crossing_source_edges():
                                   surface_force(src, "cuboid", CUBOID, J, coax, 12, "gauss"))
 
 
+@pytest.mark.parametrize("offset", [(1e-13, 0.0, 2e-3), (5e-3, 0.0, 0.0), (5e-3, 5e-3, 2e-3),
+                                    (5e-3 + 1e-13, 0.0, 0.0), (2.5e-3, 2.5e-3, 2e-3)])
+def test_touching_and_edge_aligned_offsets_stay_finite(offset):
+    # edges a hair apart must not put split-panel nodes on a source edge
+    # (found by hypothesis: dx = 1e-13 at contact gave NaN fields)
+    for method in ("surface:8", "surface:64", "mesh:64", "auto"):
+        f, _, est = offset_forces("cuboid", CUBOID, "cuboid", CUBOID, J, J, [offset], method)
+        assert np.all(np.isfinite(f)) and np.isfinite(est)
+
+
 def test_surface_sources_superpose():
     # two sources at once == the sum of each alone (one getB call, sumup)
     a = make_target("cuboid", CUBOID, J, (0.0, 0.0, 0.0))

@@ -190,6 +190,22 @@ def _cuboid_boxes(sources: Any) -> np.ndarray:
     return np.array(boxes).reshape(-1, 6)
 
 
+#: breaks closer than this (in half sides) to a face edge or to each other
+#: are merged: a sliver panel would put nodes right on a source edge, where
+#: the field is singular, for a negligible share of the face
+_SNAP = 1e-6
+
+
+def _snap_breaks(r: np.ndarray) -> np.ndarray:
+    """Sorted breaks (P, E) clipped to [-1, 1], slivers merged (see _SNAP)."""
+    r = np.sort(np.clip(r, -1.0, 1.0), axis=1)
+    r = np.where(r < -1 + _SNAP, -1.0, np.where(r > 1 - _SNAP, 1.0, r))
+    for j in range(1, r.shape[1]):
+        close = r[:, j] - r[:, j - 1] < _SNAP
+        r[:, j] = np.where(close, r[:, j - 1], r[:, j])
+    return r
+
+
 def _split_axis(order: int, breaks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Composite Gauss rule on [-1, 1] per position, panels split at `breaks`.
 
@@ -228,10 +244,9 @@ def _split_nodes(sources: Any, dims: Sequence[float], pos: np.ndarray,
     near2 = np.concatenate([near, near], axis=1)
     rx = np.where(near2, (bx[None, :] - pos[:, None, 0]) / (lx / 2), 1.0)
     ry = np.where(near2, (by[None, :] - pos[:, None, 1]) / (ly / 2), 1.0)
-    inside = (np.abs(rx) < 1 - 1e-12) | (np.abs(ry) < 1 - 1e-12)
-    if not np.any(inside):
+    rx, ry = _snap_breaks(rx), _snap_breaks(ry)
+    if np.all(np.abs(rx) == 1.0) and np.all(np.abs(ry) == 1.0):
         return None
-    rx, ry = np.clip(rx, -1.0, 1.0), np.clip(ry, -1.0, 1.0)
     x, wx = _split_axis(order, rx)
     y, wy = _split_axis(order, ry)
     P, kx, ky = len(pos), x.shape[1], y.shape[1]
