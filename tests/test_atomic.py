@@ -22,9 +22,6 @@ def test_write_replaces_whole_file_with_plain_permissions(tmp_path):
 
 
 def test_failed_write_leaves_nothing(tmp_path):
-    class Boom(bytes):
-        pass
-
     path = tmp_path / "out.bin"
     with pytest.raises(TypeError):
         atomic_write_bytes(path, object())  # type: ignore[arg-type]
