@@ -110,7 +110,8 @@ def run(quick: bool) -> SuiteResult:
     notes += [
         "auto picks the closed form whenever the geometry has one (cuboid pairs at any parallel "
         "offset, coaxial cylinders): it is exact and orders of magnitude faster than any "
-        "quadrature; only without one (off-axis cylinders in the array scene) does it fall back "
+        "quadrature; only without one (off-axis cylinder pairs, cuboid-cylinder pairs in an array "
+        "scene) does it fall back "
         "to surface:N, N = 4, 8, ..., 128, until the N vs N/2 estimate is below rtol; the "
         "'auto fallback' rows time that path on the same pairs as if no closed form existed "
         "(the N vs N/2 estimate is conservative, so it stops one doubling later than needed).",
