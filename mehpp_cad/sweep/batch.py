@@ -1,0 +1,431 @@
+"""Screen many designs at once: the steps of `screen.screen`, vectorised across designs.
+
+`screen_rows(designs)` returns, for each design, the flattened `ScreenResult.to_dict()`
+(see `flatten`) that `screen(design)` would give, to rounding (tested to 1e-9
+relative on random designs). What is shared and what is vectorised:
+
+- force curves: `magnet_curves` runs the real array scene
+  (`magnets.scenes.array_forces`) once per magnet *geometry* -- shapes, sizes,
+  count, pitch and the heights z_in, z_out, z1 -- with unit polarizations,
+  kept in a per-process LRU cache. Every force in the scene is
+  proportional to J_source J_target (closed forms and far-field bounds alike;
+  the far-term drop rule compares forces of one part, so its decisions do not
+  depend on J), so the closing curve of a design is J_in^2 times the cached
+  one and the opening curve J_in J_out times. Sweeping grades, membrane
+  modulus, lumen width or printer reuses the curves.
+- fits p = k/d^3 (closed form k = sum u / sum u^2 on relative error), the
+  free-exponent fits (log-space least squares, closed form), a_mi, a_mo,
+  a_crit: numpy over the chunk.
+- the right section's loop for the power law: from `model.extrema` and p*
+  at the contacts, following `hysteresis._Tracer`'s rules (see `_loops`):
+  with the default pressure range (beyond every switching pressure) the
+  reported cycle is the periodic one, whose switching pressures are always
+  p* at a contact or at an extremum; the loop area is the closed path
+  integral with p*'s antiderivative; landing points of jumps on a branch by
+  vectorised bisection.
+- the left section (no magnets, p* = 1 - z) and the two-section sequence in
+  closed form.
+
+Fallback to `screen()` per design: non-closed-form geometry (mixed shapes,
+cylinder arrays with more than one magnet, which `auto` computes by surface
+quadrature), `hifi=True`, a force method other than "auto", an inflection
+(a = a_crit to 1e-12) inside the contact range, a piece pattern of p* that
+does not match the extrema (rounding at a double root), or non-positive
+pressures (the fit would reject them: screen raises the BadInput).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections import OrderedDict
+from types import SimpleNamespace
+from typing import Any, Sequence
+
+import numpy as np
+
+from .. import model
+from ..design import Design
+from ..screen import Z_SAMPLES
+
+__all__ = ["screen_rows", "flatten", "curve_cache_info", "clear_curve_cache", "batch_applies"]
+
+_CURVES: "OrderedDict[tuple, tuple[np.ndarray, np.ndarray, str, float]]" = OrderedDict()
+_CURVE_CACHE_SIZE = 4096
+_STATS = {"hits": 0, "misses": 0}
+
+
+def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested to_dict -> {"right.p_close_kpa": ..}; lists become JSON text."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        elif isinstance(v, (list, tuple)):
+            out[key] = json.dumps(list(v))
+        else:
+            out[key] = v
+    return out
+
+
+def curve_cache_info() -> dict[str, int]:
+    """Hits, misses and size of the per-process force-curve cache."""
+    return {**_STATS, "size": len(_CURVES), "maxsize": _CURVE_CACHE_SIZE}
+
+
+def clear_curve_cache() -> None:
+    _CURVES.clear()
+    _STATS.update(hits=0, misses=0)
+
+
+def batch_applies(design: Design) -> bool:
+    """True when the closed forms cover every pair of the design's array."""
+    mi, mo = design.inner, design.outer
+    if mi.shape == mo.shape == "cuboid":
+        return True
+    return mi.shape == mo.shape == "cylinder" and mi.count == 1
+
+
+def _geometry_key(design: Design) -> tuple:
+    g, mi, mo = design.geometry, design.inner, design.outer
+    return (mi.shape, mi.dimensions, mo.shape, mo.dimensions, mi.count, mi.pitch,
+            float(g.z_in), float(g.z_out), float(g.z1))
+
+
+def _unit_curves(design: Design, rtol: float) -> tuple[np.ndarray, np.ndarray, str, float]:
+    """(closing, opening) force curves of the design's geometry at J = 1 T, cached."""
+    key = _geometry_key(design) + (float(rtol),)
+    hit = _CURVES.get(key)
+    if hit is not None:
+        _CURVES.move_to_end(key)
+        _STATS["hits"] += 1
+        return hit
+    _STATS["misses"] += 1
+    from ..screen import magnet_curves
+
+    unit = dataclasses.replace(
+        design, inner=dataclasses.replace(design.inner, polarization=1.0),
+        outer=dataclasses.replace(design.outer, polarization=1.0))
+    c = magnet_curves(unit, "auto", rtol)
+    value = (np.asarray(c.closing, float), np.asarray(c.opening, float), c.method,
+             float(c.rel_error_estimate))
+    _CURVES[key] = value
+    while len(_CURVES) > _CURVE_CACHE_SIZE:
+        _CURVES.popitem(last=False)
+    return value
+
+
+def _screen_row(design: Design, rtol: float, hifi: bool) -> dict[str, Any]:
+    from ..screen import screen
+
+    return flatten(screen(design, method="auto", rtol=rtol, hifi=hifi).to_dict())
+
+
+def screen_rows(designs: Sequence[Design], rtol: float = 1e-3, hifi: bool = False,
+                safety_factor: float = 1.2) -> list[dict[str, Any]]:
+    """Flattened screen results of many designs, in order; see the module docstring.
+
+    A design that screen() rejects raises its BadInput here as well: callers
+    that must not stop (the sweep) screen such designs one by one.
+    """
+    n = len(designs)
+    rows: list[dict[str, Any] | None] = [None] * n
+    todo = []
+    for i, d in enumerate(designs):
+        if hifi or not batch_applies(d):
+            rows[i] = _screen_row(d, rtol, hifi)
+        else:
+            todo.append(i)
+    if todo:
+        fast = _batch([designs[i] for i in todo], rtol, safety_factor)
+        for i, row in zip(todo, fast):
+            rows[i] = row if row is not None else _screen_row(designs[i], rtol, False)
+    return rows  # type: ignore[return-value]
+
+
+# --------------------------------------------------------------------------- the vectorised path
+
+def _fits(d: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+    """fit_power_law(n=3) and fit_free_exponent row-wise; d, p of shape (D, P)."""
+    u = 1.0 / (d**3 * p)
+    k = np.sum(u, axis=1) / np.sum(u * u, axis=1)
+    out = {"k": k}
+    out["rel"], out["r2"] = _quality(k, 3.0, d, p)
+    x, y = np.log(d), np.log(p)
+    xm, ym = x.mean(axis=1, keepdims=True), y.mean(axis=1, keepdims=True)
+    slope = np.sum((x - xm) * (y - ym), axis=1) / np.sum((x - xm) ** 2, axis=1)
+    intercept = ym[:, 0] - slope * xm[:, 0]
+    fn, fk = -slope, np.exp(intercept)
+    out["free_n"], out["free_k"] = fn, fk
+    out["free_rel"], _ = _quality(fk, fn, d, p)
+    out["d_min"], out["d_max"] = d.min(axis=1), d.max(axis=1)
+    return out
+
+
+def _quality(k, n, d, p):
+    k = np.asarray(k)[:, None]
+    n = np.asarray(n)[:, None] if np.ndim(n) else n
+    fit = k / d**n
+    rel = np.max(np.abs(fit / p - 1.0), axis=1)
+    ss_tot = np.sum((p - p.mean(axis=1, keepdims=True)) ** 2, axis=1)
+    ss_res = np.sum((p - fit) ** 2, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r2 = np.where(ss_tot > 0, 1.0 - ss_res / np.where(ss_tot > 0, ss_tot, 1.0),
+                      np.where(ss_res == 0, 1.0, 0.0))
+    return rel, r2
+
+
+def _p(z, a_mi, a_mo, z1):
+    return 1.0 - z + a_mo / (z1 - z) ** 3 - a_mi / (8.0 * z**3)
+
+
+def _dp(z, a_mi, a_mo, z1):
+    return -1.0 + 3.0 * a_mo / (z1 - z) ** 4 + 3.0 * a_mi / (8.0 * z**4)
+
+
+def _antiderivative(z, a_mi, a_mo, z1):
+    return z - 0.5 * z * z + a_mo / (2.0 * (z1 - z) ** 2) + a_mi / (16.0 * z * z)
+
+
+def _root_decreasing(target, lo, hi, a_mi, a_mo, z1):
+    """z in [lo, hi] with p*(z) = target, p* decreasing there (vectorised bisection)."""
+    lo, hi = lo.copy(), hi.copy()
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        above = _p(mid, a_mi, a_mo, z1) > target   # root lies right of mid
+        new_lo, new_hi = np.where(above, mid, lo), np.where(above, hi, mid)
+        if np.array_equal(new_lo, lo) and np.array_equal(new_hi, hi):
+            break
+        lo, hi = new_lo, new_hi
+    return 0.5 * (lo + hi)
+
+
+def _loops(a_mi, a_mo, z1, z_in, z_out) -> dict[str, np.ndarray]:
+    """The right section's periodic cycle for the power law, vectorised.
+
+    Pieces of p* on [z_in, z_out] (I increasing, D decreasing = stable) and the
+    tracer's rules (raise from the outer stop, lower from inner contact):
+      D:   closes smoothly at p(z_in), opens at p(z_in); no jump.
+      I:   closes by a jump at p(z_out), opens by a jump at p(z_in): latching.
+      ID:  closes at p(z_max) (branch end -> inner), opens at p(z_in).
+      DI:  closes at p(z_in) if p(z_in) >= p(z_out) (lands on the branch) else
+           at p(z_out); opens at p(z_in); jump from the branch end at p(z_min).
+      IDI: closes at p(z_max) if p(z_max) >= p(z_out) else at p(z_out); opens at
+           p(z_in); latching iff both jumps are contact to contact
+           (p(z_max) < p(z_out) and p(z_min) > p(z_in)).
+    `ok` is False where the case is not covered (fallback to screen()).
+    """
+    ext = model.extrema(a_mi, a_mo, z1)
+    zM, zm = np.asarray(ext.z_max), np.asarray(ext.z_min)
+    M_in = np.asarray(ext.has_max) & (z_in < zM) & (zM < z_out)
+    m_in = np.asarray(ext.has_min) & (z_in < zm) & (zm < z_out)
+    infl_in = np.asarray(ext.inflection) & (z_in < zM) & (zM < z_out)
+    # M and m in range, the max left of the min (always, see model.Extrema)
+    zM_ = np.where(M_in, zM, z_in)
+    zm_ = np.where(m_in, zm, z_out)
+    pi, po = _p(z_in, a_mi, a_mo, z1), _p(z_out, a_mi, a_mo, z1)
+    pM, pm = _p(zM_, a_mi, a_mo, z1), _p(zm_, a_mi, a_mo, z1)
+
+    def dec(a, b):
+        return _dp(0.5 * (a + b), a_mi, a_mo, z1) < 0
+
+    none = ~M_in & ~m_in
+    pat_D = none & dec(z_in, z_out)
+    pat_I = none & ~pat_D
+    pat_ID = M_in & ~m_in
+    pat_DI = ~M_in & m_in
+    pat_IDI = M_in & m_in
+    ok = ~infl_in
+    # the tracer reads the piece directions at the midpoints: they must match the pattern
+    ok &= np.where(pat_ID, ~dec(z_in, zM_) & dec(zM_, z_out), True)
+    ok &= np.where(pat_DI, dec(z_in, zm_) & ~dec(zm_, z_out), True)
+    ok &= np.where(pat_IDI, ~dec(z_in, zM_) & dec(zM_, zm_) & ~dec(zm_, z_out), True)
+
+    p_open = pi.copy()
+    p_close = np.select([pat_D, pat_I, pat_ID, pat_DI, pat_IDI],
+                        [pi, po, pM, np.where(pi >= po, pi, po), np.where(pM >= po, pM, po)])
+    latching = pat_I | (pat_IDI & (pM < po) & (pm > pi))
+    cls = np.where(pat_D, "no_hysteresis", np.where(latching, "latching", "hysteresis_interior_branch"))
+
+    # loop area: the closed integral of p dz along the cycle
+    P = lambda z: _antiderivative(z, a_mi, a_mo, z1)  # noqa: E731
+    area = np.zeros_like(pi)
+    # I
+    area = np.where(pat_I, (pi - po) * (z_out - z_in), area)
+    # ID: raise along piece 1 to z_max, jump to inner; lower: jump from z_in at p(z_in)
+    r_id = _root_decreasing(pi, zM_, z_out * np.ones_like(pi), a_mi, a_mo, z1)
+    land_id = po <= pi
+    a_id = (P(zM_) - P(z_out) + pM * (z_in - zM_)
+            + np.where(land_id, pi * (r_id - z_in) + P(z_out) - P(r_id), pi * (z_out - z_in)))
+    area = np.where(pat_ID, a_id, area)
+    # DI: raise: jump from z_out at p(z_out) onto piece 0 (or inner); lower along piece 0
+    r_di = _root_decreasing(po, z_in * np.ones_like(pi), zm_, a_mi, a_mo, z1)
+    land_di = pi >= po
+    a_di = (np.where(land_di, po * (r_di - z_out) + P(z_in) - P(r_di), po * (z_in - z_out))
+            + P(zm_) - P(z_in) + pm * (z_out - zm_))
+    area = np.where(pat_DI, a_di, area)
+    # IDI
+    r1 = _root_decreasing(po, zM_, zm_, a_mi, a_mo, z1)
+    r2 = _root_decreasing(pi, zM_, zm_, a_mi, a_mo, z1)
+    up_land, down_land = pM >= po, pm <= pi
+    a_idi = (np.where(up_land, po * (r1 - z_out) + P(zM_) - P(r1) + pM * (z_in - zM_),
+                      po * (z_in - z_out))
+             + np.where(down_land, pi * (r2 - z_in) + P(zm_) - P(r2) + pm * (z_out - zm_),
+                        pi * (z_out - z_in)))
+    area = np.where(pat_IDI, a_idi, area)
+    # a jump landing exactly on a contact (equal switching pressures) changes the
+    # tracer's jump kinds: leave those measure-zero cases to screen()
+    ok &= ~((pat_ID & (po == pi)) | (pat_DI & (pi == po)) | (pat_IDI & ((pM == po) | (pm == pi))))
+    zero = np.where(p_close <= 0, "closed", np.where(p_open > 0, "open", "bistable"))
+    return {"p_close": p_close, "p_open": p_open, "classification": cls, "area": np.abs(area),
+            "zero_state": zero, "ok": ok}
+
+
+_TIE = "both sections switch at the same pressure: no ordering, no net flow"
+_REVERSED = ("the section that closes first opens last: the stroke's flow is reversed on "
+             "depressurising, no net flow")
+
+
+def _reason(first: str, second: str) -> str:
+    return (f"{first} closes first and opens first: closing, {second} then squeezes the fluid "
+            f"out on its far side; opening, {first} refills from its side while {second} is "
+            f"still closed: net flow {first} to {second}")
+
+
+def _sequence(rc: float, ro: float, lc: float, lo: float, scale: float, sf: float) -> dict[str, Any]:
+    """two_section_sequence for one design (physical pressures, Pa); mirrors its rules."""
+    close_order = ["left", "right"] if lc <= rc else ["right", "left"]
+    open_order = ["left", "right"] if lo >= ro else ["right", "left"]
+    tie = lc == rc or lo == ro
+    peristaltic = (not tie) and close_order[0] == open_order[0]
+    direction = "none"
+    if peristaltic:
+        direction = "left_to_right" if close_order[0] == "left" else "right_to_left"
+    reason = _TIE if tie else (_reason(*close_order) if peristaltic else _REVERSED)
+    p_c, p_o = max(lc, rc), min(lo, ro)
+    c, h = 0.5 * (p_c + p_o), 0.5 * (p_c - p_o)
+    if h <= 0:
+        h = 0.05 * max(abs(c), scale)
+    return {"peristaltic": peristaltic, "direction": direction, "closing_order": close_order,
+            "opening_order": open_order, "reason": reason,
+            "p_high": c + sf * h, "p_low": c - sf * h}
+
+
+def _batch(designs: Sequence[Design], rtol: float, sf: float) -> list[dict[str, Any] | None]:
+    from ..fit import PowerLawFit
+    from ..membrane import membrane_stiffness
+    from ..screen import _warnings
+
+    D = len(designs)
+    geo = [d.geometry for d in designs]
+    z = np.empty((D, Z_SAMPLES))
+    closing = np.empty((D, Z_SAMPLES))
+    opening = np.empty((D, Z_SAMPLES))
+    methods, ests = [], np.empty(D)
+    area = np.empty(D)
+    z1 = np.empty(D)
+    for i, (d, g) in enumerate(zip(designs, geo)):
+        z[i] = np.linspace(g.z_in, g.z_out, Z_SAMPLES)
+        cm, co, used, est = _unit_curves(d, rtol)
+        ji, jo = d.inner.polarization, d.outer.polarization
+        closing[i] = (ji * ji) * cm
+        opening[i] = (ji * jo) * co
+        methods.append(used)
+        ests[i] = est
+        area[i] = d.inner.pitch * g.lumen_width
+        z1[i] = g.z1
+    p_mi = closing / area[:, None]
+    p_mo = opening / area[:, None]
+    d_mi = 2 * z
+    d_mo = z1[:, None] - z
+    good = (np.all(p_mi > 0, axis=1) & np.all(p_mo > 0, axis=1) & np.all(d_mo > 0, axis=1)
+            & np.all(np.isfinite(p_mi), axis=1) & np.all(np.isfinite(p_mo), axis=1))
+    safe_mi = np.where(good[:, None], p_mi, 1.0)
+    safe_mo = np.where(good[:, None], p_mo, 1.0)
+    with np.errstate(all="ignore"):
+        fmi = _fits(d_mi, safe_mi)
+        fmo = _fits(np.where(good[:, None], d_mo, 1.0), safe_mo)
+    stiff = [membrane_stiffness(d) for d in designs]
+    k_e = np.array([s.k_e for s in stiff])
+    z0 = np.array([g.z0 for g in geo])
+    a_mi = fmi["k"] / (k_e * z0**4)
+    a_mo = fmo["k"] / (k_e * z0**4)
+    nd_zin = np.array([g.z_in / g.z0 for g in geo])
+    nd_zout = np.array([g.z_out / g.z0 for g in geo])
+    nd_z1 = np.array([g.z1 / g.z0 for g in geo])
+    good &= (a_mi > 0) & np.isfinite(a_mi) & (a_mo >= 0) & np.isfinite(a_mo)
+    a_mi_s, a_mo_s = np.where(good, a_mi, 1.0), np.where(good, a_mo, 1.0)
+    a_crit = np.asarray(model.a_crit(a_mo_s / a_mi_s, nd_z1), dtype=float)
+    loops = _loops(a_mi_s, a_mo_s, nd_z1, nd_zin, nd_zout)
+    good &= loops["ok"]
+    scale = k_e * z0
+    left_p = 1.0 - nd_zin   # p* of the magnet-free section at z_in: it closes and opens there
+
+    out: list[dict[str, Any] | None] = []
+    for i, d in enumerate(designs):
+        if not good[i]:
+            out.append(None)
+            continue
+        s = float(scale[i])
+        rc, ro = float(loops["p_close"][i]), float(loops["p_open"][i])
+        lp = float(left_p[i])
+        seq = _sequence(s * rc, s * ro, s * lp, s * lp, s, sf)
+        fits = {}
+        ns = {}
+        for name, f in (("mi", fmi), ("mo", fmo)):
+            cube = PowerLawFit(k=float(f["k"][i]), n=3.0, max_rel_error=float(f["rel"][i]),
+                               r_squared=float(f["r2"][i]), d_min=float(f["d_min"][i]),
+                               d_max=float(f["d_max"][i]))
+            free = PowerLawFit(k=float(f["free_k"][i]), n=float(f["free_n"][i]),
+                               max_rel_error=float(f["free_rel"][i]), r_squared=0.0,
+                               d_min=cube.d_min, d_max=cube.d_max)
+            ns[name] = SimpleNamespace(cube=cube, free=free)
+            fits[name] = {"k_pa_m3": cube.k, "max_rel_error": cube.max_rel_error,
+                          "r_squared": cube.r_squared, "free_n": free.n, "free_k": free.k,
+                          "free_max_rel_error": free.max_rel_error,
+                          "d_min_mm": cube.d_min * 1e3, "d_max_mm": cube.d_max * 1e3}
+        g, st = geo[i], stiff[i]
+        ami, amo = float(a_mi[i]), float(a_mo[i])
+        ac = float(a_crit[i])
+        row = {
+            "design": d.name,
+            "content_hash": d.content_hash,
+            "z0_mm": g.z0 * 1e3,
+            "z_in": g.z_in / g.z0,
+            "z_out": g.z_out / g.z0,
+            "z1": g.z1 / g.z0,
+            "k_e_kpa_per_mm": st.k_e / 1e6,
+            "k_e_source": st.source,
+            "k_e_note": st.note,
+            "area_mm2": float(area[i]) * 1e6,
+            "k_mi_pa_m3": fits["mi"]["k_pa_m3"],
+            "k_mo_pa_m3": fits["mo"]["k_pa_m3"],
+            "a_mi": ami,
+            "a_mo": amo,
+            "ratio": amo / ami,
+            "a_crit": ac,
+            "margin": ac / ami,
+            "passes": bool(ami < ac),
+            "classification": str(loops["classification"][i]),
+            "zero_pressure_state": str(loops["zero_state"][i]),
+            "pressure_scale_kpa": s / 1e3,
+            "right": {"p_close_kpa": rc * s / 1e3, "p_open_kpa": ro * s / 1e3,
+                      "loop_area": float(loops["area"][i])},
+            "left": {"p_close_kpa": lp * s / 1e3, "p_open_kpa": lp * s / 1e3},
+            "sequence": {k: seq[k] for k in ("peristaltic", "direction", "closing_order",
+                                             "opening_order", "reason")},
+            "controller": {"p_high_kpa": seq["p_high"] / 1e3, "p_low_kpa": seq["p_low"] / 1e3,
+                           "safety_factor": sf},
+            "fit": fits,
+            "force_method": methods[i],
+            "force_rel_error_estimate": float(ests[i]),
+            "warnings": _warnings(ns["mi"], ns["mo"], st),  # type: ignore[arg-type]
+        }
+        out.append(flatten(row))
+    return out
+
+
+def _finite(x: float) -> bool:  # pragma: no cover - helper for callers
+    return isinstance(x, float) and math.isfinite(x)
