@@ -172,3 +172,19 @@ def test_checks_module_does_not_need_cadquery():
             "print(all(c.passed for c in r.values()), 'cadquery' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["True", "False"]
+
+
+def test_plugged_bore_fails_the_geometry_check():
+    """The OCC pitfall the parts avoid: a plug left in a bore must not pass the checks."""
+    from mehpp_cad.cad.housing import cap_from_layout
+    from mehpp_cad.cad.membrane import cylinder
+
+    design = load_design("designs/baseline.toml")
+    lay = layout(design)
+    cap = cap_from_layout(lay, "inlet")
+    plug = cylinder(lay.fluid_bore / 2 + 0.01, (lay.x_min - 1.0, 0, 0), (1, 0, 0), 0.5)
+    plugged = cap.fuse(plug).clean()
+    mesh = load_mesh(stl_bytes(plugged, TOL))
+    spec = part_spec(design, lay, "cap_inlet", plugged.Volume(), TOL)
+    res = run_checks(mesh, spec)
+    assert not res["geometry"].passed and "fluid_bore is blocked" in res["geometry"].detail

@@ -206,3 +206,38 @@ def test_importing_the_cad_package_does_not_load_cadquery():
             "print('cadquery' in sys.modules, 'OCP' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+@pytest.mark.parametrize("name", ["baseline", "circular_discs"])
+def test_chamber_is_sealed_except_for_the_port_and_the_fluid_path(builds, name):
+    """Air of the assembled pump, up to the barb tips: three separate regions.
+
+    The outside; the fluid path (lumen + both fluid bores, reaching both barb
+    tips); the chamber (stop gaps + side gaps + J1 bond gaps + port bore,
+    reaching the port barb tip). Touching faces count as bonded joints.
+    """
+    import cadquery as cq
+
+    from mehpp_cad.cad import layout
+    from mehpp_cad.cad.membrane import box
+
+    result = builds[name]
+    lay = layout(result.design)
+    x0 = lay.x_min - lay.cap_plate - lay.barb_length
+    x1 = lay.x_max + lay.cap_plate + lay.barb_length
+    y1 = lay.body_half_width + lay.barb_length
+    room = box(x0, x1, -lay.cap_half_width - 1, y1, -lay.cap_half_height - 1, lay.cap_half_height + 1)
+    solids = list(result.solids.values())
+    air = room.cut(solids[0].fuse(*solids[1:])).Solids()
+    where = {"chamber": (lay.port_x, 0, (lay.outer + lay.stop) / 2),
+             "side_gap": (lay.right / 2, (lay.tube_half_width + lay.chamber_half_width) / 2, 0),
+             "lumen": (0, 0, 0), "outside": (0, 0, lay.top + 0.5)}
+    regions = {k: [i for i, s in enumerate(air) if s.isInside(cq.Vector(*p))] for k, p in where.items()}
+    assert all(len(v) == 1 for v in regions.values()), regions
+    assert len(air) == 3
+    assert regions["chamber"] == regions["side_gap"]  # upper and lower chamber joined
+    assert len({regions[k][0] for k in ("chamber", "lumen", "outside")}) == 3
+    lumen = air[regions["lumen"][0]].BoundingBox()
+    assert lumen.xmin == pytest.approx(x0, abs=1e-2) and lumen.xmax == pytest.approx(x1, abs=1e-2)
+    chamber = air[regions["chamber"][0]].BoundingBox()
+    assert chamber.ymax == pytest.approx(y1, abs=1e-2)  # through the port barb

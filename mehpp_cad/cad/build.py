@@ -25,7 +25,7 @@ from ..design import Design
 from ..errors import BadInput
 from ..units import m_to_mm
 from . import PART_MATERIAL_ROLE, PRINTABLE_PARTS, Layout, layout
-from .checks import PartSpec, PocketSpec, Probe, load_mesh, run_checks
+from .checks import Passage, PartSpec, PocketSpec, Probe, load_mesh, run_checks
 
 __all__ = ["BuildResult", "CheckFailed", "build", "write_build", "part_solids", "FORMATS",
            "ALL_PARTS", "DEFAULT_TOLERANCE_MM"]
@@ -75,6 +75,7 @@ def part_spec(design: Design, lay: Layout, part: str, cad_volume: float,
     room = tuple(m_to_mm(v) for v in design.printer.build_volume)
     pockets = None
     probes: list[Probe] = []
+    passages: list[Passage] = []
     xl = -lay.left / 2
     if part == "membrane":
         m = lay.inner
@@ -85,6 +86,7 @@ def part_spec(design: Design, lay: Layout, part: str, cad_volume: float,
         for i, x in enumerate(m.xs, start=1):
             probes += [Probe(f"lumen_ceiling_{i}", (x, 0, 0), (0, 0, 1), lay.h),
                        Probe(f"lumen_floor_{i}", (x, 0, 0), (0, 0, -1), -lay.h)]
+        passages = [Passage("lumen_end_to_end", (lay.x_min - 1, 0, 0), (1, 0, 0))]
     elif part == "housing_body":
         m = lay.outer_magnets
         pockets = PocketSpec("outer", m.xs, m.z, m.thickness, m.pocket, m.depth)
@@ -92,6 +94,9 @@ def part_spec(design: Design, lay: Layout, part: str, cad_volume: float,
                   Probe("stop_surface_lower", (xl, 0, 0), (0, 0, -1), -lay.stop)]
         for i, x in enumerate(m.xs, start=1):
             probes.append(Probe(f"stop_surface_at_magnet_{i}", (x, 0, 0), (0, 0, 1), lay.stop))
+        gap_y = (lay.tube_half_width + lay.chamber_half_width) / 2
+        passages = [Passage("chamber_end_to_end", (lay.x_min - 1, 0, 0), (1, 0, 0)),
+                    Passage("port_bore", (lay.port_x, gap_y, lay.port_z), (0, 1, 0))]
     else:
         s = -1.0 if part == "cap_inlet" else 1.0
         end = lay.x_min if part == "cap_inlet" else lay.x_max
@@ -99,8 +104,10 @@ def part_spec(design: Design, lay: Layout, part: str, cad_volume: float,
         probes = [Probe("fluid_bore_top", (xp, 0, 0), (0, 0, 1), lay.fluid_bore / 2),
                   Probe("socket_ceiling", (end - s * lay.cap_socket / 2, 0, 0), (0, 0, 1),
                         lay.top + lay.bond_gap)]
+        passages = [Passage("fluid_bore", (end - s * lay.cap_socket / 2, 0, 0), (s, 0, 0))]
     return PartSpec(part=part, cad_volume=cad_volume, min_wall=m_to_mm(material.min_wall),
-                    build_volume=room, tolerance=tolerance, pockets=pockets, probes=tuple(probes))
+                    build_volume=room, tolerance=tolerance, pockets=pockets, probes=tuple(probes),
+                    passages=tuple(passages))
 
 
 def _model_heights(lay: Layout, checks: dict[str, dict]) -> dict[str, Any]:

@@ -23,7 +23,8 @@ Checks (each a `CheckResult`; any failure fails the build):
   are visible from outside and have higher surfaces on all four sides),
   their count, x, y, outline and the magnet centre height they give, plus
   named surface heights found by rays (lumen ceiling, stop surface ...),
-  each against the design within the tessellation tolerance.
+  each against the design within the tessellation tolerance, and named
+  passages (lumen, port bore, fluid bore) that a ray must traverse unhit.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CheckResult", "PocketSpec", "Probe", "PartSpec", "load_mesh", "run_checks",
+__all__ = ["CheckResult", "PocketSpec", "Probe", "Passage", "PartSpec", "load_mesh", "run_checks",
            "find_pockets", "ray_height", "wall_thickness", "CHECK_NAMES", "KTH_SMALLEST"]
 
 CHECK_NAMES = ("watertight", "winding_consistent", "one_body", "no_internal_voids", "volume",
@@ -86,6 +87,15 @@ class Probe:
 
 
 @dataclass(frozen=True)
+class Passage:
+    """A named open passage: a ray from origin along direction must leave the part unhit."""
+
+    name: str
+    origin: tuple[float, float, float]
+    direction: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class PartSpec:
     """What a part's mesh must satisfy (mm, mm^3)."""
 
@@ -96,6 +106,7 @@ class PartSpec:
     tolerance: float
     pockets: PocketSpec | None = None
     probes: tuple[Probe, ...] = ()
+    passages: tuple[Passage, ...] = ()
     n_samples: int = 1000
     max_centroids: int = 1500
 
@@ -325,6 +336,12 @@ def _geometry(mesh, spec: PartSpec, pockets: list[FoundPocket]) -> CheckResult:
         worst = max(worst, abs(z - pr.expected_z))
         if abs(z - pr.expected_z) > tol:
             errors.append(f"{pr.name} at z = {z:.4f} mm, design {pr.expected_z:.4f} mm")
+    for pa in spec.passages:
+        z = ray_height(mesh, pa.origin, pa.direction)
+        measured[pa.name] = "open" if z is None else "blocked"
+        if z is not None:
+            errors.append(f"{pa.name} is blocked (ray from {pa.origin} along {pa.direction} hits "
+                          "the part)")
     return CheckResult("geometry", not errors, measured, round(tol, 6),
                        "; ".join(errors) if errors else f"max deviation {worst:.2g} mm")
 

@@ -81,7 +81,8 @@ def body_from_layout(lay) -> "cq.Solid":
     y0 = cw - 0.5 * (cw - lay.tube_half_width)
     bore = cylinder(lay.port_bore / 2, (lay.port_x, y0, lay.port_z), (0, 1, 0),
                     bw - y0 + lay.barb_length + 1.0)
-    out = cut_all(body, [chamber, bore, *pocket_tools(lay.outer_magnets, top)])
+    # the chamber first: the bore overlaps it, and tools of one boolean must be disjoint
+    out = cut_all(body.cut(chamber).clean(), [bore, *pocket_tools(lay.outer_magnets, top)])
     return single_solid(out, "housing_body")
 
 
@@ -100,7 +101,7 @@ def cap_from_layout(lay, side: str) -> "cq.Solid":
     socket = box(*sorted((end, x_in - s * 1.0)), -sw, sw, -sh, sh)
     bore = cylinder(lay.fluid_bore / 2, (end - s * 0.5, 0.0, 0.0), (s, 0, 0),
                     lay.cap_plate + lay.barb_length + 1.5)
-    out = single_solid(cut_all(cap, [socket, bore]), f"cap_{side}")
+    out = single_solid(cut_all(cap.cut(socket).clean(), [bore]), f"cap_{side}")
     # cosmetic round on the four outer edges along x, last
     edges = [e for e in out.Edges()
              if e.geomType() == "LINE" and abs(abs(e.Center().y) - hw) < 1e-6

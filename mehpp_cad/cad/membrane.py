@@ -46,7 +46,12 @@ def cylinder(radius: float, start: tuple[float, float, float], direction: tuple[
 
 
 def cut_all(shape: "cq.Shape", tools: Iterable["cq.Shape"]) -> "cq.Shape":
-    """Cut every tool from shape in ONE boolean against a compound of tools."""
+    """Cut every tool from shape in ONE boolean against a compound of tools.
+
+    The tools must be disjoint: OCC does not intersect the members of a
+    compound with each other, and where two overlap the overlap is left as
+    material (a bore overlapping the chamber tool came out plugged).
+    """
     import cadquery as cq
 
     tools = list(tools)
@@ -131,8 +136,8 @@ def membrane_from_layout(lay) -> "cq.Solid":
                     -lay.h, lay.h)
     else:
         lumen = cylinder(lay.h, (lay.x_min - 1, 0, 0), (1, 0, 0), span)
-    # The lumen and every pocket go in one boolean.
-    out = cut_all(body, [lumen, *pocket_tools(lay.inner, lay.outer)])
+    # the lumen, then every pocket in one boolean
+    out = cut_all(body.cut(lumen).clean(), pocket_tools(lay.inner, lay.outer))
     return single_solid(out, "membrane")
 
 
