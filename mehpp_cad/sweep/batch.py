@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from collections import OrderedDict
 from types import SimpleNamespace
 from typing import Any, Sequence
@@ -103,7 +102,13 @@ def _unit_curves(design: Design, rtol: float) -> tuple[np.ndarray, np.ndarray, s
         _STATS["hits"] += 1
         return hit
     _STATS["misses"] += 1
+    from ..magnets.engine import clear_cache
     from ..screen import magnet_curves
+
+    # the engine's cache rounds lengths to 1 pm: a near-identical geometry computed
+    # earlier would be returned instead; emptying it keeps the curves a pure
+    # function of the exact geometry (identical tables however points are chunked)
+    clear_cache()
 
     unit = dataclasses.replace(
         design, inner=dataclasses.replace(design.inner, polarization=1.0),
@@ -118,8 +123,10 @@ def _unit_curves(design: Design, rtol: float) -> tuple[np.ndarray, np.ndarray, s
 
 
 def _screen_row(design: Design, rtol: float, hifi: bool) -> dict[str, Any]:
+    from ..magnets.engine import clear_cache
     from ..screen import screen
 
+    clear_cache()  # see _unit_curves: a pure function of the design
     return flatten(screen(design, method="auto", rtol=rtol, hifi=hifi).to_dict())
 
 
@@ -425,7 +432,3 @@ def _batch(designs: Sequence[Design], rtol: float, sf: float) -> list[dict[str, 
         }
         out.append(flatten(row))
     return out
-
-
-def _finite(x: float) -> bool:  # pragma: no cover - helper for callers
-    return isinstance(x, float) and math.isfinite(x)

@@ -1,0 +1,182 @@
+"""`mehpp sweep SPEC`: screen every point of a design-space sweep into SQLite, CSV and a report."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "sweep",
+        help="screen a grid / quasi-random sample of designs (no CAD) into a database and a report",
+        description="Expand a sweep spec (designs/sweeps/README.md) into design points, screen "
+        "each one (forces -> fit -> a vs a_crit -> loop; no CAD) on local cores or a Dask "
+        "cluster, commit the rows to OUT/results.sqlite chunk by chunk, export "
+        "OUT/results.csv and write OUT/report.html and OUT/report.md. Points that are not "
+        "valid designs are recorded with their error. An interrupted sweep continues with "
+        "--resume.",
+    )
+    p.add_argument("spec", help="path to a sweep spec .toml file")
+    p.add_argument("--out", metavar="DIR", help="output folder (default exports/sweeps/<spec name>/)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: the available cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786 "
+                   "(pip install 'mehpp-cad[dask]')")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the sweep in OUT: finished points are kept, the rest computed")
+    p.add_argument("--best", type=int, metavar="K",
+                   help="list the K best passing designs (margin, then lower controller pressure)")
+    p.add_argument("--build", action="store_true",
+                   help="with --best: build their printable parts into OUT/best/<hash12>/")
+    p.add_argument("--hifi", action="store_true",
+                   help="screen every point with the hi-fi loop too (slow: no batch path)")
+    p.add_argument("--no-report", action="store_true", help="skip report.html / report.md")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def best_rows(store, k: int) -> list[dict]:
+    """The k best passing rows: margin descending, ties by the lower controller p_high."""
+    rows = [r for r in store.rows() if r.get("error") is None and r.get("passes") == 1]
+    rows.sort(key=lambda r: (-r["margin"], r.get("controller.p_high_kpa") or 0.0, r["idx"]))
+    return rows[:k]
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..errors import BadInput
+    from ..sweep.runner import chunks_to_run, default_workers, run_dask, run_local
+    from ..sweep.spec import load_spec
+    from ..sweep.store import Store
+
+    spec = load_spec(args.spec)
+    workers = default_workers() if args.workers is None else args.workers
+    if workers < 1:
+        raise BadInput("--workers", args.workers, "must be at least 1")
+    if args.build and not args.best:
+        raise BadInput("--build", True, "needs --best K (which designs to build)")
+    if args.best is not None and args.best < 1:
+        raise BadInput("--best", args.best, "must be at least 1")
+    if args.scheduler and args.workers is not None:
+        raise BadInput("--workers", args.workers, "applies to local runs; the Dask cluster sets "
+                       "its own workers (drop --workers or --scheduler)")
+    if args.scheduler:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise BadInput("--scheduler", args.scheduler, "needs dask distributed: pip install "
+                           "'mehpp-cad[dask]'") from None
+    out = Path(args.out) if args.out else Path("exports") / "sweeps" / spec.name
+    if out.exists() and not out.is_dir():
+        raise BadInput("--out", str(out), "exists and is not a folder")
+    existing = Store.existing_rows(out)
+    meta = Store.stored_meta(out)
+    if existing and not args.resume:
+        raise BadInput("--out", str(out), f"already holds a sweep database with {existing} rows; "
+                       "pass --resume to continue it or choose another --out")
+    if args.resume and meta:
+        if meta.get("spec_hash") != spec.spec_hash:
+            raise BadInput("--resume", args.spec, f"the database in {out} was made by a different "
+                           f"spec (or base design, or chunk); its spec hash is "
+                           f"{meta.get('spec_hash', '?')[:12]}, this one {spec.spec_hash[:12]}")
+        if meta.get("hifi", "0") != str(int(args.hifi)):
+            raise BadInput("--hifi", args.hifi, f"the database in {out} was computed "
+                           f"{'with' if meta.get('hifi') == '1' else 'without'} --hifi")
+
+    store = Store(out).open(spec.spec_hash, spec.name, spec.n_points, spec.keys)
+    _store_meta(store, spec, args.hifi)
+    done = store.done()
+    chunks = chunks_to_run(spec, done)
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        tqdm.monitor_interval = 0  # no monitor thread: worker processes are forked
+        bar = tqdm(total=spec.n_points, initial=len(done), unit="design", file=sys.stderr,
+                   desc=f"sweep {spec.name}", dynamic_ncols=True, smoothing=0.1)
+
+    def on_rows(rows: list[dict]) -> None:
+        store.write_chunk(rows)
+        if bar is not None:
+            bar.update(len(rows))
+
+    try:
+        if args.scheduler:
+            run_dask(spec, chunks, args.scheduler, args.hifi, on_rows)
+        else:
+            run_local(spec, chunks, workers, args.hifi, on_rows)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+        store.export_csv()
+        sys.stderr.write(f"mehpp sweep: interrupted; {store.count()} of {spec.n_points} points are "
+                         f"in {store.path}; continue with --resume\n")
+        store.close()
+        raise
+    if bar is not None:
+        bar.close()
+    csv_path = store.export_csv()
+    summary = _summary(store)
+    print(f"sweep {spec.name}: {spec.n_points} points, {summary['valid']} valid designs, "
+          f"{summary['passes']} pass (a_mi < a_crit), {summary['peristaltic']} peristaltic, "
+          f"{summary['errors']} errors")
+    print(f"wrote {store.path}")
+    print(f"wrote {csv_path}")
+    best = best_rows(store, args.best) if args.best else []
+    for rank, r in enumerate(best, 1):
+        print(f"  best {rank}: point {r['idx']} ({r['hash'][:12]}) margin {r['margin']:.4g}, "
+              f"p_high {r.get('controller.p_high_kpa'):.4g} kPa, {r['classification']}")
+    if args.build and best:
+        _build_best(spec, best, out)
+    if not args.no_report:
+        from ..report.sweep_report import write_sweep_report
+
+        paths = write_sweep_report(out)
+        for p in paths:
+            print(f"wrote {p}")
+    store.close()
+    return 0
+
+
+def _store_meta(store, spec, hifi: bool) -> None:
+    con = store.con
+    con.execute("BEGIN")
+    for k, v in (("hifi", str(int(hifi))), ("spec_path", str(Path(spec.path).resolve())),
+                 ("spec_raw", json.dumps(spec.raw, default=str)),
+                 ("base_raw", json.dumps(spec.base_raw, default=str))):
+        con.execute("INSERT OR IGNORE INTO meta VALUES (?, ?)", (k, v))
+    con.execute("COMMIT")
+
+
+def _summary(store) -> dict[str, int]:
+    con = store.con
+    cols = store.columns
+
+    def q(sql: str) -> int:
+        return int(con.execute(sql).fetchone()[0] or 0)
+
+    valid = q('SELECT COUNT(*) FROM results WHERE error IS NULL')
+    passes = q('SELECT SUM("passes") FROM results') if "passes" in cols else 0
+    peri = q('SELECT SUM("sequence.peristaltic") FROM results') if "sequence.peristaltic" in cols else 0
+    return {"valid": valid, "passes": passes, "peristaltic": peri,
+            "errors": q("SELECT COUNT(*) FROM results WHERE error IS NOT NULL")}
+
+
+def _build_best(spec, best: list[dict], out: Path) -> None:
+    from ..cad.build import CheckFailed, build, write_build
+    from ..design import design_from_dict
+    from ..errors import BadInput
+
+    for r in best:
+        design = design_from_dict(spec.point_raw(int(r["idx"])))
+        folder = out / "best" / design.content_hash[:12]
+        try:
+            result = build(design)
+        except (BadInput, CheckFailed) as exc:
+            print(f"  build of point {r['idx']} failed: {exc}")
+            continue
+        write_build(result, folder)
+        print(f"  built point {r['idx']} into {folder}")

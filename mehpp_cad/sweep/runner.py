@@ -1,0 +1,185 @@
+"""Run a sweep's points: chunks of indices -> rows, on local processes or a Dask cluster.
+
+Chunks are fixed index ranges [k * chunk, (k + 1) * chunk) of the spec, the
+same whatever the number of workers or the scheduler, and each chunk is
+computed by a pure function of its indices (`run_chunk`): the force-curve
+caches are keyed by exact geometry and the engine's rounded cache is emptied
+before each new computation, so local, Dask and resumed runs give identical
+rows. Rows are handed to `on_rows` as chunks finish (any order); the table is
+ordered by index when read.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+from typing import Any, Callable, Iterable, Sequence
+
+from ..errors import BadInput
+from .spec import SweepSpec
+
+__all__ = ["run_chunk", "chunks_to_run", "run_local", "run_dask"]
+
+_LOCK = threading.Lock()  # threads of one process (Dask processes=False) share the caches
+_WORKER_SPEC: SweepSpec | None = None
+
+
+def chunks_to_run(spec: SweepSpec, done: set[int]) -> list[list[int]]:
+    """The missing indices of each fixed chunk (whole chunks: a chunk commits at once)."""
+    out = []
+    for start in range(0, spec.n_points, spec.chunk):
+        idx = [i for i in range(start, min(start + spec.chunk, spec.n_points)) if i not in done]
+        if idx:
+            out.append(idx)
+    return out
+
+
+def _error_text(exc: BaseException) -> str:
+    if isinstance(exc, BadInput):
+        return str(exc)
+    return f"internal error: {type(exc).__name__}: {exc}"
+
+
+def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> list[dict[str, Any]]:
+    """Rows of the given point indices (see store.py for the columns)."""
+    from ..design import design_from_dict
+    from .batch import screen_rows
+
+    with _LOCK:
+        rows: list[dict[str, Any]] = []
+        designs, slots = [], []
+        for i in indices:
+            vals = spec.values(i)
+            row: dict[str, Any] = {"idx": int(i), "hash": None, **vals, "error": None}
+            try:
+                d = design_from_dict(spec.point_raw(i))
+            except BadInput as exc:
+                row["error"] = str(exc)
+            else:
+                row["hash"] = d.content_hash
+                designs.append(d)
+                slots.append(len(rows))
+            rows.append(row)
+        try:
+            outs: list[Any] = screen_rows(designs, hifi=hifi)
+        except Exception:  # noqa: BLE001 - isolate the failing design(s) one by one
+            outs = []
+            for d in designs:
+                try:
+                    outs.append(screen_rows([d], hifi=hifi)[0])
+                except Exception as exc:  # noqa: BLE001 - recorded in the row, not fatal
+                    outs.append(_error_text(exc))
+        for slot, out in zip(slots, outs):
+            if isinstance(out, str):
+                rows[slot]["error"] = out
+            else:
+                rows[slot].update(out)
+        return rows
+
+
+# --------------------------------------------------------------------------- local pool
+
+def _die_with_parent() -> None:
+    """Linux: a worker gets SIGKILL when the sweep process dies (kill -9 leaves no orphans)."""
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
+
+def _init_worker(spec: SweepSpec) -> None:
+    global _WORKER_SPEC
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    _die_with_parent()
+    _WORKER_SPEC = spec
+
+
+def _worker_chunk(indices: list[int], hifi: bool) -> list[dict[str, Any]]:
+    assert _WORKER_SPEC is not None
+    return run_chunk(_WORKER_SPEC, indices, hifi)
+
+
+def run_local(spec: SweepSpec, chunks: list[list[int]], workers: int, hifi: bool,
+              on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
+    """Run chunks on `workers` local processes (1: in this process)."""
+    if workers <= 1 or len(chunks) <= 1:
+        for c in chunks:
+            on_rows(run_chunk(spec, c, hifi))
+        return
+    import multiprocessing as mp
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
+                               initargs=(spec,))
+    pending: set = set()
+    todo = iter(chunks)
+    try:
+        for c in _take(todo, 2 * workers):
+            pending.add(pool.submit(_worker_chunk, c, hifi))
+        while pending:
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in finished:
+                on_rows(f.result())
+                for c in _take(todo, 1):
+                    pending.add(pool.submit(_worker_chunk, c, hifi))
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in list(getattr(pool, "_processes", {}).values()):
+            p.kill()
+        raise
+    pool.shutdown(wait=True)
+
+
+def _take(it: Iterable, n: int) -> list:
+    out = []
+    for x in it:
+        out.append(x)
+        if len(out) >= n:
+            break
+    return out
+
+
+# --------------------------------------------------------------------------- dask
+
+def run_dask(spec: SweepSpec, chunks: list[list[int]], address: Any, hifi: bool,
+             on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
+    """Run chunks on a Dask distributed scheduler at `address` (pip install mehpp-cad[dask])."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise BadInput("--scheduler", address, "needs dask distributed: pip install "
+                       "'mehpp-cad[dask]'") from None
+    try:
+        client = Client(address, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise BadInput("--scheduler", address, f"cannot connect ({exc})") from None
+    try:
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+        spec_f = client.scatter(spec, broadcast=True)
+        todo = iter(chunks)
+        tag = spec.spec_hash[:12]
+        ac = as_completed()
+        for c in _take(todo, 4 * n_workers):
+            ac.add(client.submit(run_chunk, spec_f, c, hifi, key=f"mehpp-sweep-{tag}-{c[0]}",
+                                 pure=False))
+        for fut in ac:
+            on_rows(fut.result())
+            fut.release()
+            for c in _take(todo, 1):
+                ac.add(client.submit(run_chunk, spec_f, c, hifi, key=f"mehpp-sweep-{tag}-{c[0]}",
+                                     pure=False))
+    finally:
+        client.close()
+
+
+def default_workers() -> int:
+    """Local cores (the process's CPU affinity where known)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover
+        return max(1, os.cpu_count() or 1)

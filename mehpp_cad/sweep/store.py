@@ -1,0 +1,184 @@
+"""The sweep's results table in SQLite: one row per point, committed per chunk.
+
+Table `results`: `idx` (the point index, primary key), `hash` (the design's
+content hash, indexed; empty for a point that is not a valid design), one
+column per varied spec key (its value; lists as JSON), `error` (why the
+point is not a valid design or could not be screened; NULL otherwise), then
+one column per scalar of the screen's `to_dict()` flattened with dots
+('right.p_close_kpa'; lists as JSON text; booleans 0/1). Columns are added as
+they first appear. Table `meta`: spec_hash, spec_name, n_points, keys.
+
+WAL journal, one transaction per chunk: a killed sweep leaves whole chunks;
+`--resume` computes only the missing indices. The CSV export holds the same
+table ordered by idx, floats written with repr (round-trip exact).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import sqlite3
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+from ..errors import BadInput
+
+__all__ = ["Store", "DB_NAME", "CSV_NAME", "FIXED_COLUMNS"]
+
+DB_NAME = "results.sqlite"
+CSV_NAME = "results.csv"
+FIXED_COLUMNS = ("idx", "hash", "error")
+
+
+def _q(name: str) -> str:
+    return '"' + name.replace('"', '""') + '"'
+
+
+def _cell(v: Any) -> Any:
+    if isinstance(v, bool):
+        return int(v)
+    if isinstance(v, (list, tuple, dict)):
+        return json.dumps(v)
+    return v
+
+
+class Store:
+    """Open (or create) the results database of one sweep folder."""
+
+    def __init__(self, out_dir: str | Path):
+        self.out_dir = Path(out_dir)
+        self.path = self.out_dir / DB_NAME
+        self.con: sqlite3.Connection | None = None
+        self._columns: list[str] = []
+
+    # -- opening
+    @staticmethod
+    def existing_rows(out_dir: str | Path) -> int:
+        """Rows in an existing database of out_dir (0 if none); does not create anything."""
+        path = Path(out_dir) / DB_NAME
+        if not path.is_file():
+            return 0
+        con = sqlite3.connect(path)
+        try:
+            return int(con.execute("SELECT COUNT(*) FROM results").fetchone()[0])
+        except sqlite3.DatabaseError:
+            return 0
+        finally:
+            con.close()
+
+    @staticmethod
+    def stored_meta(out_dir: str | Path) -> dict[str, str]:
+        path = Path(out_dir) / DB_NAME
+        if not path.is_file():
+            return {}
+        con = sqlite3.connect(path)
+        try:
+            return dict(con.execute("SELECT key, value FROM meta").fetchall())
+        except sqlite3.DatabaseError:
+            return {}
+        finally:
+            con.close()
+
+    def open(self, spec_hash: str, spec_name: str, n_points: int, keys: list[str]) -> "Store":
+        """Create the tables if new; the caller has checked resume rules (see `check_resume`)."""
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        con = sqlite3.connect(self.path, isolation_level=None, timeout=30)
+        con.execute("PRAGMA journal_mode=WAL")
+        con.execute("PRAGMA synchronous=NORMAL")
+        con.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
+        cols = ", ".join([_q("idx") + " INTEGER PRIMARY KEY", _q("hash") + " TEXT"]
+                         + [_q(k) for k in keys] + [_q("error") + " TEXT"])
+        con.execute(f"CREATE TABLE IF NOT EXISTS results ({cols})")
+        con.execute("CREATE INDEX IF NOT EXISTS results_hash ON results (hash)")
+        con.execute("BEGIN")
+        for k, v in (("spec_hash", spec_hash), ("spec_name", spec_name),
+                     ("n_points", str(n_points)), ("keys", json.dumps(keys))):
+            con.execute("INSERT OR IGNORE INTO meta VALUES (?, ?)", (k, v))
+        con.execute("COMMIT")
+        self.con = con
+        self._columns = [r[1] for r in con.execute("PRAGMA table_info(results)")]
+        return self
+
+    def close(self) -> None:
+        if self.con is not None:
+            self.con.close()
+            self.con = None
+
+    # -- writing
+    def done(self) -> set[int]:
+        assert self.con is not None
+        return {r[0] for r in self.con.execute("SELECT idx FROM results")}
+
+    def write_chunk(self, rows: Iterable[dict[str, Any]]) -> int:
+        """Insert rows (dicts with idx, hash, error, keys and outputs) in one transaction."""
+        assert self.con is not None
+        rows = list(rows)
+        if not rows:
+            return 0
+        con = self.con
+        con.execute("BEGIN IMMEDIATE")
+        try:
+            for row in rows:
+                for k in row:
+                    if k not in self._columns:
+                        con.execute(f"ALTER TABLE results ADD COLUMN {_q(k)}")
+                        self._columns.append(k)
+            for row in rows:
+                names = list(row)
+                con.execute(f"INSERT OR IGNORE INTO results ({', '.join(map(_q, names))}) "
+                            f"VALUES ({', '.join('?' * len(names))})",
+                            [_cell(row[k]) for k in names])
+            con.execute("COMMIT")
+        except BaseException:
+            con.execute("ROLLBACK")
+            raise
+        return len(rows)
+
+    # -- reading
+    @property
+    def columns(self) -> list[str]:
+        return list(self._columns)
+
+    def rows(self) -> Iterator[dict[str, Any]]:
+        """Every row as a dict, ordered by idx."""
+        assert self.con is not None
+        cur = self.con.execute("SELECT * FROM results ORDER BY idx")
+        names = [d[0] for d in cur.description]
+        for r in cur:
+            yield dict(zip(names, r))
+
+    def count(self) -> int:
+        assert self.con is not None
+        return int(self.con.execute("SELECT COUNT(*) FROM results").fetchone()[0])
+
+    def csv_text(self) -> str:
+        """The table as CSV (header = column names), ordered by idx."""
+        assert self.con is not None
+        buf = io.StringIO()
+        cur = self.con.execute("SELECT * FROM results ORDER BY idx")
+        names = [d[0] for d in cur.description]
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(names)
+        for r in cur:
+            w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in r])
+        return buf.getvalue()
+
+    def export_csv(self) -> Path:
+        """Write results.csv next to the database, atomically."""
+        from ..atomic import atomic_write_text
+
+        return atomic_write_text(self.out_dir / CSV_NAME, self.csv_text())
+
+
+def open_readonly(out_dir: str | Path) -> Store:
+    """Open an existing sweep folder's database for reading (BadInput if absent)."""
+    store = Store(out_dir)
+    if not store.path.is_file():
+        raise BadInput("DIR", str(out_dir), f"holds no sweep database ({DB_NAME})")
+    con = sqlite3.connect(f"file:{store.path}?mode=ro", uri=True)
+    store.con = con
+    store._columns = [r[1] for r in con.execute("PRAGMA table_info(results)")]
+    if not store._columns:
+        raise BadInput("DIR", str(out_dir), "the sweep database has no results table")
+    return store
