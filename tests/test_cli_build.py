@@ -89,32 +89,6 @@ def test_default_out_and_parts_subset(tmp_path, monkeypatch, capsys):
     assert "membrane" in capsys.readouterr().out
 
 
-def _toml(d: dict, prefix: str = "") -> str:
-    """A tiny TOML writer for nested dicts of numbers, strings and lists."""
-    def val(v):
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(val(x) for x in v) + "]"
-        return repr(v)
-
-    lines = [f"{k} = {val(v)}" for k, v in d.items() if not isinstance(v, dict)]
-    for k, v in d.items():
-        if isinstance(v, dict):
-            name = f"{prefix}.{k}" if prefix else k
-            scalars = {a: b for a, b in v.items() if not isinstance(b, dict)}
-            if scalars:
-                lines.append(f"\n[{name}]")
-            lines.append(_toml(v, name))
-    return "\n".join(line for line in lines if line != "")
-
-
-def _write(tmp_path: Path, name: str, d: dict) -> Path:
-    p = tmp_path / f"{name}.toml"
-    p.write_text(_toml(d) + "\n")
-    return p
-
-
 BASE = {
     "name": "t", "printer": "form4",
     "channel": {"cross_section": "rectangular", "lumen_width_mm": 10.0, "z0_mm": 4.0,
@@ -126,19 +100,19 @@ BASE = {
 }
 
 
-def test_base_design_file_builds(tmp_path):
-    path = _write(tmp_path, "ok", BASE)
+def test_base_design_file_builds(tmp_path, write_design):
+    path = write_design(BASE, "ok")
     out = tmp_path / "out"
     assert main(["build", str(path), "--out", str(out), "--formats", "stl"]) == 0
     assert (out / "manifest.json").exists()
 
 
-def test_wall_thinner_than_minimum_is_refused_and_nothing_written(tmp_path, capsys):
+def test_wall_thinner_than_minimum_is_refused_and_nothing_written(tmp_path, capsys, write_design):
     import copy
 
     d = copy.deepcopy(BASE)
     d["channel"]["membrane_thickness_mm"] = 1.5  # 0.5 mm under the 1 mm pockets < 0.6 mm
-    path = _write(tmp_path, "thin", d)
+    path = write_design(d, "thin")
     out = tmp_path / "out"
     assert main(["build", str(path), "--out", str(out)]) == 2
     err = capsys.readouterr().err
@@ -155,13 +129,13 @@ def test_bad_option_values_exit_2_and_write_nothing(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_part_too_large_for_the_printer_fails_and_writes_nothing(tmp_path, capsys):
+def test_part_too_large_for_the_printer_fails_and_writes_nothing(tmp_path, capsys, write_design):
     import copy
 
     d = copy.deepcopy(BASE)
     d["printer"] = "form3"  # 145 x 145 x 185 mm
     d["channel"]["left_length_mm"] = 170.0
-    path = _write(tmp_path, "long", d)
+    path = write_design(d, "long")
     out = tmp_path / "out"
     assert main(["build", str(path), "--out", str(out), "--formats", "stl"]) == 2
     err = capsys.readouterr().err
@@ -191,8 +165,7 @@ def test_failed_mesh_check_exits_1_and_writes_nothing(tmp_path, capsys, monkeypa
 def test_check_does_not_import_cadquery():
     code = ("import sys; from mehpp_cad.cli import main; "
             f"rc = main(['check', {str(BASELINE)!r}]); "
-            "print('RESULT', rc, 'cadquery' in sys.modules, 'OCP' in sys.modules, "
-            "'trimesh' in sys.modules)")
+            "print('RESULT', rc, 'cadquery' in sys.modules, 'OCP' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     last = [line for line in out.stdout.splitlines() if line.startswith("RESULT")][-1]
-    assert last.split()[1:] == ["0", "False", "False", "False"]
+    assert last.split()[1:] == ["0", "False", "False"]

@@ -297,25 +297,26 @@ def _geometry(mesh, spec: PartSpec, pockets: list[FoundPocket]) -> CheckResult:
     ps = spec.pockets
     if ps is not None:
         expected = [(s, x) for s in (1, -1) for x in ps.xs]
-        got = [(q.sign, q.x) for q in pockets]
         if len(pockets) != len(expected):
             errors.append(f"found {len(pockets)} {ps.role} magnet pockets, expected {len(expected)}")
         centres = []
+        matched = set()
         for q in pockets:
             z_c = q.floor_z + q.sign * ps.magnet_thickness / 2
             xs = np.asarray(ps.xs)
             i = int(np.argmin(np.abs(xs - q.x)))
+            if (q.sign, i) in matched:
+                errors.append(f"two {ps.role} pockets match the magnet at x = {xs[i]:.3f}")
+            matched.add((q.sign, i))
             dev = {"x": q.x - xs[i], "y": q.y, "z": z_c - q.sign * ps.z_centre,
                    "size_x": q.size_x - ps.footprint[0],
                    "depth": q.sign * (q.rim_z - q.floor_z) - ps.depth}
-            # a pocket on a curved face may be trimmed across y, never wider
+            # the outline across y is only bounded: a disc's tessellated outline may
+            # come out up to a chord short, never wider
             dev_y = q.size_y - ps.footprint[1]
             lim = {"x": tol, "y": tol, "z": tol, "size_x": 2 * tol, "depth": 2 * tol}
             for k, v in dev.items():
-                if k == "depth" and v < 0:
-                    # the rim along x is lower on a curved (circular) face: depth may be less
-                    continue
-                worst = max(worst, abs(v) / lim[k] * tol)
+                worst = max(worst, abs(v))
                 if abs(v) > lim[k]:
                     errors.append(f"{ps.role} pocket at x = {q.x:.3f}, {'upper' if q.sign > 0 else 'lower'}: "
                                   f"{k} off by {v:+.4f} mm")
@@ -326,7 +327,6 @@ def _geometry(mesh, spec: PartSpec, pockets: list[FoundPocket]) -> CheckResult:
                             "floor_z": round(q.floor_z, 5),
                             "outline": [round(q.size_x, 5), round(q.size_y, 5)]})
         measured[f"{ps.role}_pockets"] = centres
-        del got
     for pr in spec.probes:
         z = ray_height(mesh, pr.origin, pr.direction)
         measured[pr.name] = None if z is None else round(z, 6)
