@@ -36,7 +36,21 @@ from .magnet_solids import magnet_placements, magnet_solid
 if TYPE_CHECKING:  # pragma: no cover
     import cadquery as cq
 
-__all__ = ["assembly", "PART_COLORS"]
+__all__ = ["assembly", "PART_COLORS", "ASSEMBLY_STEPS", "POLARITY"]
+
+#: the assembly order in short (see the module docstring), copied into manifest.json
+ASSEMBLY_STEPS = (
+    "1 inner magnets into the membrane pockets (Silpoxy)",
+    "2 slide the membrane into housing_body, magnet section under the outer pockets, collars "
+    "flush with the body ends; bond collars to the chamber walls (J1, Silpoxy)",
+    "3 cap_inlet on the x < 0 end, cap_outlet on the x > 0 end: collar end face (J2, Silpoxy), "
+    "body end in the cap socket (J3, Loctite 401)",
+    "4 outer magnets into the body's outer pockets (Loctite 401)",
+    "5 hoses: pneumatic on the port barb, fluid on the inlet and outlet barbs (flow inlet -> outlet)",
+)
+#: magnet polarity as the model needs it
+POLARITY = ("every magnet north pole towards +z: each column outer-lower, inner-lower, "
+            "inner-upper, outer-upper is one aligned stack; every magnet attracts its neighbours")
 
 #: RGBA colours of the assembly bodies
 PART_COLORS = {

@@ -145,7 +145,7 @@ def build(design: Design, parts: tuple[str, ...] | None = None,
           formats: tuple[str, ...] = FORMATS,
           tolerance_mm: float = DEFAULT_TOLERANCE_MM) -> BuildResult:
     """Build, export and check in memory; raises BadInput or CheckFailed, writes nothing."""
-    from .assembly import assembly
+    from .assembly import ASSEMBLY_STEPS, POLARITY, assembly
     from .export import assembly_step_bytes, step_bytes, stl_bytes, svg_bytes
 
     t_start = time.perf_counter()
@@ -213,7 +213,8 @@ def build(design: Design, parts: tuple[str, ...] | None = None,
         files["assembly.step"] = assembly_step_bytes(assembly(design, ordered))
         file_part["assembly.step"] = ("assembly", "step")
         info["assembly"] = {"material": "mixed", "build_time_s": round(time.perf_counter() - t0, 4),
-                            "magnets": 4 * design.inner.count}
+                            "magnets": 4 * design.inner.count, "order": list(ASSEMBLY_STEPS),
+                            "polarity": POLARITY}
     model = _model_heights(lay, results)
     tol = tolerance_mm + 1e-5
     bad = {k: v for k, v in model["deviation"].items() if abs(v) > tol}
