@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..design import Design
+from ..design import Design, MagnetSpec
 from ..errors import BadInput
 from ..units import m_to_mm
 
@@ -111,7 +111,7 @@ class Layout:
     rigid_min_wall: float
 
 
-def _magnets(spec, z: float, right: float) -> MagnetLayout:
+def _magnets(spec: MagnetSpec, z: float, right: float) -> MagnetLayout:
     size = tuple(m_to_mm(v) for v in spec.dimensions)
     c = m_to_mm(spec.pocket_clearance)
     if spec.shape == "cuboid":

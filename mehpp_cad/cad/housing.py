@@ -35,6 +35,8 @@ from .membrane import box, cut_all, cylinder, fillet_or_fail, pocket_tools, sing
 if TYPE_CHECKING:  # pragma: no cover
     import cadquery as cq
 
+    from . import Layout
+
 __all__ = ["housing_body", "end_cap", "hose_barb", "body_from_layout", "cap_from_layout"]
 
 
@@ -68,7 +70,7 @@ def hose_barb(base: tuple[float, float, float], direction: tuple[float, float, f
     return single_solid(pieces[0].fuse(*pieces[1:]).clean(), "hose barb")
 
 
-def body_from_layout(lay) -> "cq.Solid":
+def body_from_layout(lay: "Layout") -> "cq.Solid":
     """The housing body (mm)."""
     bw, top = lay.body_half_width, lay.top
     shell = box(lay.x_min, lay.x_max, -bw, bw, -top, top)
@@ -86,7 +88,7 @@ def body_from_layout(lay) -> "cq.Solid":
     return single_solid(out, "housing_body")
 
 
-def cap_from_layout(lay, side: str) -> "cq.Solid":
+def cap_from_layout(lay: "Layout", side: str) -> "cq.Solid":
     """An end cap (mm): side "inlet" (x < 0) or "outlet" (x > 0)."""
     s = -1.0 if side == "inlet" else 1.0
     end = lay.x_min if side == "inlet" else lay.x_max

@@ -26,6 +26,8 @@ from ..errors import InternalError
 if TYPE_CHECKING:  # pragma: no cover
     import cadquery as cq
 
+    from . import Layout, MagnetLayout
+
 __all__ = ["membrane", "membrane_from_layout", "magnet_land", "box", "cylinder", "pocket_tools",
            "fillet_or_fail", "cut_all"]
 
@@ -81,7 +83,7 @@ def fillet_or_fail(shape: "cq.Shape", edges: list, radius: float, feature: str) 
     return out
 
 
-def pocket_tools(mag, face_z: float, extra: float = 1.0) -> list:
+def pocket_tools(mag: "MagnetLayout", face_z: float, extra: float = 1.0) -> list:
     """Pocket cutting tools for a magnet family, upper and lower (mm).
 
     The upper pocket runs from face_z - depth up to face_z + extra (through the
@@ -100,7 +102,7 @@ def pocket_tools(mag, face_z: float, extra: float = 1.0) -> list:
     return tools
 
 
-def magnet_land(lay) -> tuple[float, float, float]:
+def magnet_land(lay: "Layout") -> tuple[float, float, float]:
     """x range and half width (mm) of the flat land over a circular tube's magnets.
 
     The land is 1.5 soft minimum walls wider than the pockets on every side
@@ -114,7 +116,7 @@ def magnet_land(lay) -> tuple[float, float, float]:
     return x0, x1, a
 
 
-def membrane_from_layout(lay) -> "cq.Solid":
+def membrane_from_layout(lay: "Layout") -> "cq.Solid":
     """The membrane tube as one solid (mm)."""
     if lay.cross_section == "rectangular":
         tube = box(-lay.left, lay.right, -lay.tube_half_width, lay.tube_half_width,
