@@ -168,5 +168,15 @@ _PROLOG = re.compile(r"^\s*(<\?xml[^>]*\?>\s*)?(<!DOCTYPE[^>]*>\s*)?", re.S)
 def _inline_svg(text: str) -> str:
     """An SVG document as inline markup: no XML prolog or doctype; no external references."""
     body = _PROLOG.sub("", text)
+    # a fixed-size SVG scales to its box only with a viewBox: derive it from width/height
+    head = re.match(r"\s*<svg\b[^>]*>", body, re.S)
+    if head and "viewBox" not in head.group(0):
+        w = re.search(r'\swidth="([0-9.]+)(px)?"', head.group(0))
+        h = re.search(r'\sheight="([0-9.]+)(px)?"', head.group(0))
+        if w and h:
+            tag = head.group(0)
+            tag = tag.replace(w.group(0), "", 1).replace(h.group(0), "", 1)
+            tag = tag[:4] + f' viewBox="0 0 {w.group(1)} {h.group(1)}"' + tag[4:]
+            body = tag + body[head.end():]
     # an inline SVG must not fetch anything: drop external hrefs (keep #fragment links)
     return re.sub(r'(xlink:href|href)="(?!#)[^"]*"', r'\1="#"', body)
