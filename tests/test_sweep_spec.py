@@ -1,0 +1,121 @@
+"""Sweep specs: syntax, expansion order, and validation errors (exit 2 naming the key, nothing written)."""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mehpp_cad.cli import main
+from mehpp_cad.errors import BadInput
+from mehpp_cad.sweep.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = (ROOT / "designs" / "baseline.toml").as_posix()
+
+
+def write_spec(tmp_path: Path, body: str, name: str = "s") -> Path:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(f'base = "{BASE}"\n' + textwrap.dedent(body))
+    return path
+
+
+def test_grid_order_ranges_wildcard_and_index(tmp_path):
+    spec = load_spec(write_spec(tmp_path, """
+        [vary]
+        "channel.membrane_thickness_mm" = [1.2, 1.5]
+        "stiffness.youngs_modulus_mpa" = {linspace = [1.0, 2.0, 3]}
+        "magnets.*.grade" = ["N42", "N52"]
+        "magnets.inner.size_mm[2]" = {logspace = [0.4, 0.8, 2]}
+    """))
+    assert spec.n_points == 2 * 3 * 2 * 2
+    assert spec.keys[0] == "channel.membrane_thickness_mm"
+    # the last key varies fastest
+    assert spec.values(0)["magnets.inner.size_mm[2]"] == pytest.approx(0.4)
+    assert spec.values(1)["magnets.inner.size_mm[2]"] == pytest.approx(0.8)
+    assert spec.values(2)["magnets.*.grade"] == "N52"
+    assert [spec.values(i)["stiffness.youngs_modulus_mpa"] for i in (0, 4, 8)] == [1.0, 1.5, 2.0]
+    raw = spec.point_raw(3)
+    assert raw["magnets"]["inner"]["grade"] == raw["magnets"]["outer"]["grade"] == "N52"
+    assert raw["magnets"]["inner"]["size_mm"] == [6.0, 6.0, 0.8]
+    assert raw["magnets"]["outer"]["size_mm"] == [6.0, 6.0, 0.5]   # untouched
+    assert raw["name"] == "s-3"
+
+
+def test_samples_times_grid_and_dotted_toml_keys(tmp_path):
+    spec = load_spec(write_spec(tmp_path, """
+        [vary]
+        channel.membrane_thickness_mm = [1.2, 1.5]
+        [sample]
+        method = "lhs"
+        n = 5
+        seed = 3
+        log = ["housing.stop_gap_mm"]
+        bounds = { "housing.stop_gap_mm" = [0.5, 3.0], "channel.z0_mm" = [3.0, 5.0] }
+    """))
+    assert spec.n_points == 10
+    gaps = [spec.values(i)["housing.stop_gap_mm"] for i in range(5)]
+    assert gaps == [spec.values(5 + i)["housing.stop_gap_mm"] for i in range(5)]
+    assert all(0.5 <= g <= 3.0 for g in gaps)
+    # lhs: one sample per stratum of each axis
+    z0 = np.array([spec.values(i)["channel.z0_mm"] for i in range(5)])
+    assert sorted(np.floor((z0 - 3.0) / 0.4).astype(int).tolist()) == [0, 1, 2, 3, 4]
+    assert spec.spec_hash == load_spec(tmp_path / "s.toml").spec_hash
+
+
+@pytest.mark.parametrize("body, key, words", [
+    ('[vary]\n"channel.z0_mm" = [3.0]\n[repot]\ntop = 2\n', "repot", "did you mean 'report'"),
+    ('[vary]\n"channel.z0_mmm" = [3.0]\n', "vary.channel.z0_mmm", "did you mean 'channel.z0_mm'"),
+    ('[vary]\n"magnets.*.colour" = ["red"]\n', "vary.magnets.*.colour", "unknown design key"),
+    ('[vary]\n"channel.z0_mm" = {linspace = [3.0, 4.0]}\n', "vary.channel.z0_mm.linspace", "[a, b, n]"),
+    ('[vary]\n"channel.z0_mm" = {logspace = [0.0, 4.0, 3]}\n', "vary.channel.z0_mm.logspace", "positive"),
+    ('[vary]\n"channel.z0_mm" = {linspase = [1, 2, 3]}\n', "vary.channel.z0_mm.linspase", "did you mean"),
+    ('[vary]\n"channel.z0_mm" = ["thick"]\n', "vary.channel.z0_mm", "must be a number"),
+    ('[vary]\n"channel.z0_mm" = [-1.0]\n', "vary.channel.z0_mm", "positive"),
+    ('[vary]\n"magnets.inner.grade" = ["N99"]\n', "vary.magnets.inner.grade", "must be one of"),
+    ('[vary]\n"channel.z0_mm[1]" = [3.0]\n', "vary.channel.z0_mm[1]", "not a list"),
+    ('[vary]\n"magnets.inner.size_mm[5]" = [3.0]\n', "vary.magnets.inner.size_mm[5]", "index"),
+    ('[vary]\n"magnets.*.grade" = ["N42"]\n"magnets.inner.grade" = ["N52"]\n',
+     "vary.magnets.inner.grade", "same design key"),
+    ('[vary]\n"channel.z0_mm" = []\n', "vary.channel.z0_mm", "at least one"),
+    ('[sample]\nn = 4\nbounds = { "channel.z0_mm" = [5.0, 3.0] }\n', "sample.bounds.channel.z0_mm",
+     "low < high"),
+    ('[sample]\nmethod = "sobl"\nn = 4\nbounds = { "channel.z0_mm" = [3.0, 5.0] }\n', "sample.method",
+     "did you mean 'sobol'"),
+    ('[sample]\nn = 4\nbounds = { "magnets.*.grade" = [1, 2] }\n', "sample.bounds.magnets.*.grade",
+     "number key"),
+    ('[vary]\n"channel.z0_mm" = [3.0]\n[report]\nmap = ["channel.z0_mm", "housing.stop_gap_mm"]\n',
+     "report.map", "not a varied key"),
+    ('[run]\nchunk = 0\n[vary]\n"channel.z0_mm" = [3.0]\n', "run.chunk", "at least 1"),
+    ("", "vary", "nothing to sweep"),
+])
+def test_bad_specs_exit_2_naming_the_key(tmp_path, capsys, body, key, words):
+    path = write_spec(tmp_path, body)
+    with pytest.raises(BadInput) as exc:
+        load_spec(path)
+    assert exc.value.key == key
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and key in err and words in err
+    assert not out.exists()
+
+
+def test_missing_base_and_bad_toml(tmp_path, capsys):
+    p = tmp_path / "nobase.toml"
+    p.write_text('base = "nope.toml"\n[vary]\n"channel.z0_mm" = [3.0]\n')
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "base" in capsys.readouterr().err
+    p.write_text("[vary\n")
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    assert "not valid TOML" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_example_specs_load():
+    for path in sorted((ROOT / "designs" / "sweeps").glob("*.toml")):
+        spec = load_spec(path)
+        assert spec.n_points >= 1
+    assert load_spec(ROOT / "designs" / "sweeps" / "example.toml").n_points <= 500
