@@ -163,10 +163,11 @@ def run_dask(spec: SweepSpec, chunks: list[list[int]], address: Any, hifi: bool,
         spec_f = client.scatter(spec, broadcast=True)
         todo = iter(chunks)
         tag = spec.spec_hash[:12]
-        ac = as_completed()
-        for c in _take(todo, 4 * n_workers):
-            ac.add(client.submit(run_chunk, spec_f, c, hifi, key=f"mehpp-sweep-{tag}-{c[0]}",
-                                 pure=False))
+        first = [client.submit(run_chunk, spec_f, c, hifi, key=f"mehpp-sweep-{tag}-{c[0]}",
+                               pure=False) for c in _take(todo, 4 * n_workers)]
+        if not first:
+            return
+        ac = as_completed(first, loop=client.loop)
         for fut in ac:
             on_rows(fut.result())
             fut.release()

@@ -1,0 +1,174 @@
+"""mehpp sweep end to end: kill -9 and --resume, Dask = local, invalid points, CSV = database."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from mehpp_cad.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = (ROOT / "designs" / "baseline.toml").as_posix()
+SPEC = """
+name = "t"
+base = "{base}"
+[vary]
+"channel.membrane_thickness_mm" = [0.9, 1.2, 1.5]     # 0.9 leaves too thin a pocket floor
+"stiffness.youngs_modulus_mpa" = {{logspace = [0.5, 3.0, 4]}}
+"magnets.*.grade" = ["N35", "N42", "N52"]
+[sample]
+method = "sobol"
+n = 4
+seed = 2
+bounds = {{ "housing.stop_gap_mm" = [0.8, 2.5] }}
+[run]
+chunk = 8
+[report]
+top = 3
+hifi = 1
+"""
+
+
+@pytest.fixture
+def spec_path(tmp_path):
+    p = tmp_path / "t.toml"
+    p.write_text(SPEC.format(base=BASE))
+    return p
+
+
+def table(out: Path) -> list[tuple]:
+    con = sqlite3.connect(out / "results.sqlite")
+    try:
+        cur = con.execute("SELECT * FROM results ORDER BY idx")
+        names = tuple(d[0] for d in cur.description)
+        return [names] + [tuple(r) for r in cur]
+    finally:
+        con.close()
+
+
+def rows_committed(db: Path) -> int:
+    try:
+        con = sqlite3.connect(db, timeout=1)
+        try:
+            return con.execute("SELECT COUNT(*) FROM results").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return 0
+
+
+def test_killed_sweep_resumes_to_the_uninterrupted_table(tmp_path, spec_path):
+    ref = tmp_path / "ref"
+    assert main(["sweep", str(spec_path), "--out", str(ref), "--workers", "1", "--hifi",
+                 "--no-report", "--quiet"]) == 0
+    full = table(ref)
+    n = len(full) - 1
+    assert n == 144
+
+    out = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "mehpp_cad", "sweep", str(spec_path), "--out",
+                             str(out), "--workers", "1", "--hifi", "--no-report", "--quiet"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    db = out / "results.sqlite"
+    try:
+        deadline = time.monotonic() + 120
+        while rows_committed(db) < 16 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait()
+    part = rows_committed(db)
+    assert 16 <= part < n, "the kill should land mid-way"
+    assert part % 8 == 0   # whole chunks only
+
+    # without --resume an existing database is refused and left alone
+    assert main(["sweep", str(spec_path), "--out", str(out), "--quiet", "--hifi"]) == 2
+    assert rows_committed(db) == part
+    assert main(["sweep", str(spec_path), "--out", str(out), "--workers", "2", "--hifi", "--resume",
+                 "--no-report", "--quiet"]) == 0
+    assert table(out) == full
+
+
+def test_resume_with_another_spec_is_refused(tmp_path, spec_path, capsys):
+    out = tmp_path / "o"
+    assert main(["sweep", str(spec_path), "--out", str(out), "--no-report", "--quiet"]) == 0
+    before = table(out)
+    spec_path.write_text(SPEC.format(base=BASE).replace("seed = 2", "seed = 3"))
+    capsys.readouterr()
+    assert main(["sweep", str(spec_path), "--out", str(out), "--resume", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--resume" in err and "different spec" in err
+    assert table(out) == before
+    # resuming a finished sweep with its own spec recomputes nothing
+    spec_path.write_text(SPEC.format(base=BASE))
+    assert main(["sweep", str(spec_path), "--out", str(out), "--resume", "--no-report", "--quiet"]) == 0
+    assert table(out) == before
+
+
+def test_dask_and_local_runs_agree_and_csv_matches(tmp_path, spec_path):
+    distributed = pytest.importorskip("distributed")
+    local = tmp_path / "local"
+    assert main(["sweep", str(spec_path), "--out", str(local), "--workers", "2", "--no-report",
+                 "--quiet"]) == 0
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  protocol="tcp://", host="127.0.0.1", dashboard_address=None) as cluster:
+        dask_out = tmp_path / "dask"
+        assert main(["sweep", str(spec_path), "--out", str(dask_out), "--scheduler",
+                     cluster.scheduler_address, "--no-report", "--quiet"]) == 0
+    assert table(dask_out) == table(local)
+
+    # the CSV holds the database table exactly
+    names, *rows = table(local)
+    with open(local / "results.csv", newline="") as fh:
+        data = list(csv.reader(fh))
+    assert tuple(data[0]) == names
+    assert len(data) - 1 == len(rows)
+    for text_row, row in zip(data[1:], rows):
+        for s, v in zip(text_row, row):
+            if v is None:
+                assert s == ""
+            elif isinstance(v, float):
+                assert float(s) == v
+            else:
+                assert s == str(v)
+
+
+def test_invalid_points_are_recorded_not_fatal(tmp_path, spec_path, capsys):
+    out = tmp_path / "o"
+    assert main(["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--no-report"]) == 0
+    names, *rows = table(out)
+    col = {n: i for i, n in enumerate(names)}
+    bad = [r for r in rows if r[col["error"]] is not None]
+    good = [r for r in rows if r[col["error"]] is None]
+    assert len(bad) == 48   # every point with the 0.9 mm membrane
+    for r in bad:
+        assert r[col["channel.membrane_thickness_mm"]] == 0.9
+        assert "channel.membrane_thickness_mm" in r[col["error"]]
+        assert r[col["hash"]] is None and r[col["a_mi"]] is None
+    assert all(len(r[col["hash"]]) == 64 and r[col["a_mi"]] > 0 for r in good)
+    assert [r[col["idx"]] for r in rows] == list(range(144))
+    captured = capsys.readouterr()
+    assert "144 points, 96 valid designs" in captured.out
+    assert "design/s" in captured.err   # the progress bar, on stderr
+
+
+def test_sweep_does_not_import_cadquery(tmp_path, spec_path):
+    code = textwrap.dedent(f"""
+        import sys
+        from mehpp_cad.cli import main
+        rc = main(["sweep", {str(spec_path)!r}, "--out", {str(tmp_path / 'o')!r}, "--workers", "1",
+                   "--no-report", "--quiet"])
+        assert rc == 0
+        assert "cadquery" not in sys.modules and "matplotlib" not in sys.modules, "heavy import"
+    """)
+    subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
