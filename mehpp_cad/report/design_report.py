@@ -49,6 +49,10 @@ def assembly_viewer_html(stl_paths: dict[str, Path]) -> str:
     return page.replace("<head>", "<head>" + _WEBGL_GUARD, 1) if "<head>" in page else _WEBGL_GUARD + page
 
 
+def _k(v: Any) -> str:
+    return "never" if v is None else f"{v:.4g}"
+
+
 def _numbers(x: dict[str, Any]) -> list[list[Any]]:
     rows = [
         ["z0", f"{x['z0_mm']:.4g} mm"],
@@ -59,12 +63,12 @@ def _numbers(x: dict[str, Any]) -> list[list[Any]]:
         ["a_crit, margin", f"{x['a_crit']:.4g}, {x['margin']:.4g}"],
         ["screen (a_mi < a_crit)", "PASS" if x["passes"] else "FAIL"],
         ["classification", f"{x['classification']}, at p = 0 {x['zero_pressure_state']}"],
-        ["right section closes / opens", f"{x['right']['p_close_kpa']} / {x['right']['p_open_kpa']} kPa"],
-        ["left section closes / opens", f"{x['left']['p_close_kpa']} / {x['left']['p_open_kpa']} kPa"],
+        ["right section closes / opens", f"{_k(x['right']['p_close_kpa'])} / {_k(x['right']['p_open_kpa'])} kPa"],
+        ["left section closes / opens", f"{_k(x['left']['p_close_kpa'])} / {_k(x['left']['p_open_kpa'])} kPa"],
         ["sequence", ("peristaltic, " + x["sequence"]["direction"]) if x["sequence"]["peristaltic"]
          else "not peristaltic"],
         ["", x["sequence"]["reason"]],
-        ["controller levels", f"{x['controller']['p_high_kpa']} / {x['controller']['p_low_kpa']} kPa"],
+        ["controller levels", f"{_k(x['controller']['p_high_kpa'])} / {_k(x['controller']['p_low_kpa'])} kPa"],
         ["force method", f"{x['force_method']} (rel. error <= {x['force_rel_error_estimate']:.1e})"],
     ]
     for name, f in x["fit"].items():
@@ -72,8 +76,8 @@ def _numbers(x: dict[str, Any]) -> list[list[Any]]:
                      f"{f['r_squared']:.4f}, free exponent {f['free_n']:.3g}"])
     if "hifi" in x:
         h = x["hifi"]
-        rows.append(["hi-fi loop", f"{h['classification']}, closes {h['p_close_kpa']}, opens "
-                     f"{h['p_open_kpa']} kPa"])
+        rows.append(["hi-fi loop", f"{h['classification']}, closes {_k(h['p_close_kpa'])}, opens "
+                     f"{_k(h['p_open_kpa'])} kPa"])
         rows += [["", d] for d in h["differences"]]
     rows += [["warning", w] for w in x["warnings"]]
     return rows
