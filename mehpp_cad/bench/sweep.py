@@ -1,0 +1,138 @@
+"""Benchmark suite "sweep": designs per second of `mehpp sweep`, and its memory against size.
+
+Cases (each a fresh `python -m mehpp_cad sweep ... --no-report` run in a child
+process on the local pool, timed around the command itself: pool start-up,
+screening, SQLite commits and the CSV export; interpreter start-up excluded):
+
+- grid N: the large.toml grid (z0 x stop gap x modulus x lumen width) cut to N
+  designs; 100 force geometries serve all N designs (the curve cache);
+- sobol N: z0 and stop gap quasi-random, so every design has its own force
+  geometry (the closed-form array forces dominate);
+- screen() per design: the one-by-one path the batch replaces, for reference.
+
+Peak RSS is the largest of the command's process and its workers: flat in N
+means chunks are streamed (nothing grows with the number of designs but the
+database on disk).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from . import SuiteResult
+
+NAME = "sweep"
+COLUMNS = ["case", "designs", "workers", "force_geometries", "wall_s", "designs_per_s",
+           "peak_rss_mb"]
+
+_ROOT = Path(__file__).resolve().parents[2]
+_BASE = (_ROOT / "designs" / "baseline.toml").as_posix()
+
+_CHILD = r"""
+import json, resource, sys, time
+from mehpp_cad.cli import main
+t0 = time.perf_counter()
+rc = main(sys.argv[1:])
+dt = time.perf_counter() - t0
+peak = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
+           resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
+print(json.dumps({"rc": rc, "wall_s": dt, "peak_rss_mb": peak / 1024}))
+"""
+
+
+def _grid_spec(n_modulus: int) -> str:
+    return f"""name = "bench_grid"
+base = "{_BASE}"
+[vary]
+"channel.z0_mm" = {{linspace = [2.5, 6.0, 10]}}
+"housing.stop_gap_mm" = {{linspace = [0.6, 3.0, 10]}}
+"stiffness.youngs_modulus_mpa" = {{logspace = [0.3, 6.0, {n_modulus}]}}
+"channel.lumen_width_mm" = {{linspace = [8.0, 24.0, 10]}}
+[run]
+chunk = 500
+"""
+
+
+def _sobol_spec(n: int) -> str:
+    return f"""name = "bench_sobol"
+base = "{_BASE}"
+[sample]
+method = "sobol"
+n = {n}
+seed = 1
+bounds = {{ "channel.z0_mm" = [2.5, 6.0], "housing.stop_gap_mm" = [0.6, 3.0] }}
+[run]
+chunk = 250
+"""
+
+
+def _run_case(spec_text: str, workers: int) -> dict:
+    with tempfile.TemporaryDirectory(prefix="mehpp-bench-sweep-") as tmp:
+        spec = Path(tmp) / "spec.toml"
+        spec.write_text(spec_text)
+        env = {**os.environ, "PYTHONPATH": str(_ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+        out = subprocess.run([sys.executable, "-c", _CHILD, "sweep", str(spec), "--out",
+                              str(Path(tmp) / "out"), "--workers", str(workers), "--no-report",
+                              "--quiet"], capture_output=True, text=True, env=env, check=True)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _screen_reference(n: int) -> float:
+    """Seconds per design of screen() one by one (fresh force cache each time)."""
+    from ..design import design_from_dict
+    from ..magnets.engine import clear_cache
+    from ..screen import screen
+    from ..sweep.spec import spec_from_dict
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    spec = spec_from_dict(tomllib.loads(_grid_spec(2)), _ROOT / "designs" / "sweeps" / "bench.toml")
+    designs = [design_from_dict(spec.point_raw(i)) for i in range(0, spec.n_points, spec.n_points // n)][:n]
+    t0 = time.perf_counter()
+    for d in designs:
+        clear_cache()
+        screen(d)
+    return (time.perf_counter() - t0) / len(designs)
+
+
+def run(quick: bool) -> SuiteResult:
+    from ..sweep.runner import default_workers
+
+    workers = min(2, default_workers())
+    rows = []
+    grid_sizes = (2, 5) if quick else (5, 20)  # moduli: x 1000 designs
+    for n_mod in grid_sizes:
+        r = _run_case(_grid_spec(n_mod), workers)
+        n = 1000 * n_mod
+        rows.append({"case": "grid (shared force geometries)", "designs": n, "workers": workers,
+                     "force_geometries": 100, "wall_s": round(r["wall_s"], 3),
+                     "designs_per_s": round(n / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
+    n_sob = 500 if quick else 2000
+    r = _run_case(_sobol_spec(n_sob), workers)
+    rows.append({"case": "sobol (every geometry distinct)", "designs": n_sob, "workers": workers,
+                 "force_geometries": n_sob, "wall_s": round(r["wall_s"], 3),
+                 "designs_per_s": round(n_sob / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
+    n_ref = 20 if quick else 60
+    per = _screen_reference(n_ref)
+    rows.append({"case": "screen() one by one (reference)", "designs": n_ref, "workers": 1,
+                 "force_geometries": n_ref, "wall_s": round(per * n_ref, 3),
+                 "designs_per_s": round(1.0 / per, 1), "peak_rss_mb": None})
+    big = rows[len(grid_sizes) - 1]
+    notes = [
+        f"{big['designs']} grid designs at {big['designs_per_s']:.0f} designs/s on {workers} workers "
+        f"(target >= 1000/s for 20,000 with the closed-form force path); peak RSS "
+        f"{rows[0]['peak_rss_mb']} MB at {rows[0]['designs']} designs vs {big['peak_rss_mb']} MB at "
+        f"{big['designs']}.",
+        "Distinct geometries cost one array-force evaluation each (the 3-magnet baseline array: "
+        "about 4 ms of closed forms), shared ones a cache hit; everything after the forces is "
+        "vectorised across the chunk (sweep/batch.py).",
+    ]
+    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes)
