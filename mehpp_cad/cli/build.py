@@ -46,26 +46,43 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
-def run(args: argparse.Namespace) -> int:
+def output_folder(design, out: str | None):
+    """--out, or exports/<design name>/ by default."""
     from pathlib import Path
 
-    from ..cad.build import CheckFailed, build, write_build
+    return Path(out) if out else Path("exports") / design.name
+
+
+def checked_build(design, command: str, **options):
+    """Build in memory; on a failed mesh check print one line, return (None, exit code).
+
+    Exit code 2 when the part does not fit the printer (a design choice the
+    user can change, key `printer`), 1 for any other failed check.
+    """
+    from ..cad.build import CheckFailed, build
+
+    try:
+        return build(design, **options), 0
+    except CheckFailed as exc:
+        hint, code = "", 1
+        if exc.check == "fits_build_volume":
+            hint = f" (printer = {design.printer.key!r}: choose a larger printer or a smaller design)"
+            code = 2
+        sys.stderr.write(f"mehpp {command}: error: {exc}{hint}; nothing written\n")
+        return None, code
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cad.build import write_build
     from ..design import load_design
     from ._common import print_json
 
     design = load_design(args.design)
-    try:
-        result = build(design, parts=args.parts, formats=args.formats,
-                       tolerance_mm=args.tolerance_mm)
-    except CheckFailed as exc:
-        hint = ""
-        code = 1
-        if exc.check == "fits_build_volume":
-            hint = f" (printer = {design.printer.key!r}: choose a larger printer or a smaller design)"
-            code = 2
-        sys.stderr.write(f"mehpp build: error: {exc}{hint}; nothing written\n")
+    result, code = checked_build(design, "build", parts=args.parts, formats=args.formats,
+                                 tolerance_mm=args.tolerance_mm)
+    if result is None:
         return code
-    out = Path(args.out) if args.out else Path("exports") / design.name
+    out = output_folder(design, args.out)
     written = write_build(result, out)
     if args.json:
         print_json(result.manifest)

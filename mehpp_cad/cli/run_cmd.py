@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 
 from ._common import positive_float
 
@@ -31,35 +30,30 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     import json
-    from pathlib import Path
 
     from ..atomic import atomic_write_text
     from ..design import load_design
     from ..screen import screen
-    from ..screen_plots import write_screen_plot
+    from .build import checked_build, output_folder
     from .screen import print_report
 
     design = load_design(args.design)
     result = screen(design, hifi=True)
     build_result = None
     if not args.no_build:
-        from ..cad.build import CheckFailed, build
-
-        try:
-            build_result = build(design, tolerance_mm=args.tolerance_mm)
-        except CheckFailed as exc:
-            sys.stderr.write(f"mehpp run: error: {exc}; nothing written\n")
-            return 2 if exc.check == "fits_build_volume" else 1
-    out = Path(args.out) if args.out else Path("exports") / design.name
+        build_result, code = checked_build(design, "run", tolerance_mm=args.tolerance_mm)
+        if build_result is None:
+            return code
+    out = output_folder(design, args.out)
     written = []
     if build_result is not None:
         from ..cad.build import write_build
 
         written += write_build(build_result, out)
     written.append(atomic_write_text(out / "screen.json", json.dumps(result.to_dict(), indent=2)))
-    written.append(write_screen_plot(result, out / "screen.png"))
-    report = _write_report(out, result, out / "manifest.json" if build_result is not None else None)
-    written += report
+    from ..report.design_report import write_design_report
+
+    written += write_design_report(out, result, out / "manifest.json" if build_result is not None else None)
 
     print_report(result)
     print()
@@ -72,14 +66,3 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {len(written)} files to {out}/" + (f": {', '.join(stls)} (print these), " if stls else ": ")
           + ", ".join(sorted(p.name for p in written if p.suffix in (".html", ".md", ".json", ".png"))))
     return 0
-
-
-def _write_report(out, result, manifest):
-    """The single-design report, when the report package is installed in this build."""
-    try:
-        from ..report.design_report import write_design_report
-    except ModuleNotFoundError as exc:  # pragma: no cover - only while the report issue is open
-        if exc.name and exc.name.startswith("mehpp_cad.report"):
-            return []
-        raise
-    return list(write_design_report(out, result, manifest))
