@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from collections import OrderedDict
 from types import SimpleNamespace
 from typing import Any, Sequence
@@ -150,6 +151,153 @@ def screen_rows(designs: Sequence[Design], rtol: float = 1e-3, hifi: bool = Fals
         for i, row in zip(todo, fast):
             rows[i] = row if row is not None else _screen_row(designs[i], rtol, False)
     return rows  # type: ignore[return-value]
+
+
+# --------------------------------------------------------------------------- forces across designs
+
+def _pair(shape: str, dims_s: tuple, dims_t: tuple, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Closed-form force (N, 3) at J = 1 T and its relative error (N,), as engine._analytic."""
+    if shape == "cuboid":
+        from ..magnets.analytic_cuboid import cuboid_force_with_error
+
+        f, err = cuboid_force_with_error(dims_s, dims_t, 1.0, 1.0, offsets)
+        return np.asarray(f, float).reshape(-1, 3), np.asarray(err, float).reshape(-1)
+    from ..magnets.analytic_cylinder import cylinder_axial_force_with_error
+
+    fz, err = cylinder_axial_force_with_error(dims_s[0], dims_s[1], dims_t[0], dims_t[1], 1.0, 1.0,
+                                              offsets[:, 2])
+    out = np.zeros((len(offsets), 3))
+    out[:, 2] = np.asarray(fz, float).reshape(-1)
+    return out, np.asarray(err, float).reshape(-1)
+
+
+def _group_curves(reps: list[Design], rtol: float) -> list[tuple[np.ndarray, np.ndarray, str, float]]:
+    """`magnet_curves(d, "auto", rtol)` at J = 1 for designs of one magnet family, vectorised.
+
+    Mirrors `magnets.scenes._array_pass` with closed forms: the nearest pairs
+    set the reference forces, far terms are dropped by the same rule (their
+    rigorous bound summed, in increasing order, up to drop_tol = rtol / 10),
+    and the error estimates are combined the same way; only the mean curves
+    are formed. `auto`'s refinement passes change nothing for closed forms.
+    """
+    from ..magnets.scenes import _far_bound
+
+    unit = [dataclasses.replace(d, inner=dataclasses.replace(d.inner, polarization=1.0),
+                                outer=dataclasses.replace(d.outer, polarization=1.0)) for d in reps]
+    mi, mo = unit[0].inner, unit[0].outer
+    n, pitch = mi.count, mi.pitch
+    dims_i, dims_o = tuple(float(v) for v in mi.dimensions), tuple(float(v) for v in mo.dimensions)
+    D, P = len(unit), Z_SAMPLES
+    z = np.empty((D, P))
+    z1 = np.empty(D)
+    for i, d in enumerate(unit):
+        g = d.geometry
+        z[i] = np.linspace(g.z_in, g.z_out, Z_SAMPLES)
+        z1[i] = g.z1
+    drop_tol = rtol / 10
+    k = np.arange(n)
+    c = n // 2
+    w_central = np.array([sum(1 for j in range(n) if abs(c - j) == kk) for kk in k], float)
+    w_mean = np.where(k == 0, 1.0, 2.0 * (n - k) / n)
+    w_max = np.maximum(w_central, w_mean)
+    families = [("membrane", mi, dims_i, 2 * z, "membrane"),
+                ("upper wall", mo, dims_o, z - z1[:, None], "wall"),
+                ("lower wall", mo, dims_o, z + z1[:, None], "wall")]
+
+    def forces(dims_s, dz, ks):
+        off = np.zeros((D, len(ks), P, 3))
+        off[..., 0] = np.asarray(ks, float)[None, :, None] * pitch
+        off[..., 2] = dz[:, None, :]
+        f, err = _pair(mi.shape, dims_s, dims_i, off.reshape(-1, 3))
+        return f.reshape(D, len(ks), P, 3), err.reshape(D, len(ks), P)
+
+    results = {name: np.zeros((D, n, P)) for name, *_ in families}
+    ests: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {"membrane": [], "wall": []}
+    ref = {}
+    for name, spec, dims, dz, part in families[:2]:
+        f0, e0 = forces(dims, dz, [0])
+        results[name][:, 0] = f0[:, 0, :, 2]
+        ref[part] = np.abs(f0[:, 0, :, 2])
+        est0 = np.maximum(np.max(e0.reshape(D, -1), axis=1, initial=0.0), 1e-16)
+        ests[part].append((est0, ref[part] * w_max[0]))
+
+    # the drop rule, design by design (a few candidates each)
+    rel = {}
+    for name, spec, dims, dz, part in families:
+        for kk in k:
+            if name != "lower wall" and kk == 0:
+                continue
+            dist = np.hypot(kk * pitch, dz)
+            rel[(name, int(kk))] = np.max(w_max[kk] * _far_bound(spec, mi, dist) / ref[part], axis=1)
+    part_of = {f[0]: f[4] for f in families}
+    keep = {name: np.ones((D, n), bool) for name in results}
+    total = {"membrane": np.zeros(D), "wall": np.zeros(D)}
+    for i in range(D):
+        cands = sorted((float(r[i]), name, kk) for (name, kk), r in rel.items())
+        tot = {"membrane": 0.0, "wall": 0.0}
+        for r, name, kk in cands:
+            part = part_of[name]
+            if not math.isfinite(r) or tot[part] + r > drop_tol:
+                continue
+            tot[part] += r
+            keep[name][i, kk] = False
+        total["membrane"][i], total["wall"][i] = tot["membrane"], tot["wall"]
+
+    for name, spec, dims, dz, part in families:
+        ks = [int(kk) for kk in k if name == "lower wall" or kk > 0]
+        if not ks:
+            continue
+        f, err = forces(dims, dz, ks)
+        kept = keep[name][:, ks]                                   # (D, len(ks))
+        fz = f[..., 2]
+        results[name][:, ks] = np.where(kept[:, :, None], fz, 0.0)
+        norm = np.linalg.norm(f, axis=-1)
+        scale = ref[part][:, None, :]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            e = np.where(norm > 0, err * norm / np.maximum(norm, scale), err)
+        e = np.where(kept[:, :, None], e, 0.0)
+        est = np.maximum(np.max(e.reshape(D, -1), axis=1, initial=0.0), 1e-16)
+        est = np.where(kept.any(axis=1), est, 0.0)
+        scale_abs = np.maximum(np.abs(fz), scale)
+        s = np.sum(np.where(kept[:, :, None], w_max[ks][None, :, None] * scale_abs, 0.0), axis=1)
+        ests[part].append((est, s))
+
+    def curve(part: str) -> tuple[np.ndarray, np.ndarray]:
+        names = [f[0] for f in families if f[4] == part]
+        fz = sum(np.einsum("k,dkp->dp", w_mean, results[nm]) for nm in names)
+        err = sum(e[:, None] * s for e, s in ests[part]) + total[part][:, None] * ref[part]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(np.abs(fz) > 0, err / np.abs(fz), np.inf)
+        return fz, np.maximum(np.max(r, axis=1), 1e-15)
+
+    fm, em = curve("membrane")
+    fw, ew = curve("wall")
+    est = np.maximum(em, ew)
+    return [(-fm[i], fw[i], "analytic", float(est[i])) for i in range(D)]
+
+
+def _family_key(d: Design) -> tuple:
+    mi, mo = d.inner, d.outer
+    return (mi.shape, mi.dimensions, mo.shape, mo.dimensions, mi.count, mi.pitch)
+
+
+def _prefetch_curves(designs: Sequence[Design], rtol: float) -> None:
+    """Fill the curve cache for every geometry of `designs` not in it, vectorised per family."""
+    missing: dict[tuple, Design] = {}
+    for d in designs:
+        key = _geometry_key(d) + (float(rtol),)
+        if key not in _CURVES and key not in missing:
+            missing[key] = d
+    groups: dict[tuple, list[tuple[tuple, Design]]] = {}
+    for key, d in missing.items():
+        groups.setdefault(_family_key(d), []).append((key, d))
+    for members in groups.values():
+        curves = _group_curves([d for _, d in members], rtol)
+        for (key, _), value in zip(members, curves):
+            _CURVES[key] = (np.asarray(value[0]), np.asarray(value[1]), value[2], value[3])
+            _STATS["misses"] += 1
+        while len(_CURVES) > _CURVE_CACHE_SIZE:
+            _CURVES.popitem(last=False)
 
 
 # --------------------------------------------------------------------------- the vectorised path
@@ -326,6 +474,7 @@ def _batch(designs: Sequence[Design], rtol: float, sf: float) -> list[dict[str, 
     from ..screen import _warnings
 
     D = len(designs)
+    _prefetch_curves(designs, rtol)
     geo = [d.geometry for d in designs]
     z = np.empty((D, Z_SAMPLES))
     closing = np.empty((D, Z_SAMPLES))
