@@ -18,7 +18,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
 import sqlite3
+import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
@@ -152,23 +154,40 @@ class Store:
         assert self.con is not None
         return int(self.con.execute("SELECT COUNT(*) FROM results").fetchone()[0])
 
-    def csv_text(self) -> str:
-        """The table as CSV (header = column names), ordered by idx."""
+    def write_csv(self, fh) -> None:
+        """The table as CSV (header = column names) into a text file, ordered by idx, streamed."""
         assert self.con is not None
-        buf = io.StringIO()
         cur = self.con.execute("SELECT * FROM results ORDER BY idx")
         names = [d[0] for d in cur.description]
-        w = csv.writer(buf, lineterminator="\n")
+        w = csv.writer(fh, lineterminator="\n")
         w.writerow(names)
         for r in cur:
             w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in r])
+
+    def csv_text(self) -> str:
+        buf = io.StringIO()
+        self.write_csv(buf)
         return buf.getvalue()
 
     def export_csv(self) -> Path:
-        """Write results.csv next to the database, atomically."""
-        from ..atomic import atomic_write_text
+        """Write results.csv next to the database, atomically.
 
-        return atomic_write_text(self.out_dir / CSV_NAME, self.csv_text())
+        Streamed row by row into a temporary file that is fsynced and renamed
+        over the target -- atomic.py's protocol, without holding the whole
+        table in memory (it grows with the number of designs).
+        """
+        target = self.out_dir / CSV_NAME
+        fd, tmp = tempfile.mkstemp(prefix=f".{CSV_NAME}.", suffix=".tmp", dir=self.out_dir)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+                self.write_csv(fh)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return target
 
 
 def open_readonly(out_dir: str | Path) -> Store:
