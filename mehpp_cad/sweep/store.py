@@ -179,6 +179,9 @@ class Store:
         target = self.out_dir / CSV_NAME
         fd, tmp = tempfile.mkstemp(prefix=f".{CSV_NAME}.", suffix=".tmp", dir=self.out_dir)
         try:
+            mask = os.umask(0)
+            os.umask(mask)
+            os.fchmod(fd, 0o666 & ~mask)  # as atomic.py: the mode a plain open() would give
             with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
                 self.write_csv(fh)
                 fh.flush()
