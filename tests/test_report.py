@@ -290,3 +290,13 @@ def test_reports_load_offline_in_headless_chromium(which, sweep_dir, design_dir,
     assert any(u.startswith("file:") for u in got["requests"])   # the page itself was seen
     data = shot.read_bytes()
     assert data.startswith(PNG_MAGIC) and len(data) > 10_000
+
+
+def test_design_report_without_a_build(tmp_path):
+    from mehpp_cad.design import load_design
+    from mehpp_cad.report.design_report import write_design_report
+    from mehpp_cad.screen import screen
+
+    paths = write_design_report(tmp_path, screen(load_design(ROOT / "designs" / "baseline.toml")), None)
+    assert {p.name for p in paths} == {"design_screen.png", "report.md", "report.html"}
+    check_images(tmp_path)

@@ -172,3 +172,44 @@ def test_sweep_does_not_import_cadquery(tmp_path, spec_path):
         assert "cadquery" not in sys.modules and "matplotlib" not in sys.modules, "heavy import"
     """)
     subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_writes_the_csv_of_the_committed_rows(tmp_path, spec_path, sig):
+    out = tmp_path / "o"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-m", "mehpp_cad", "sweep", str(spec_path), "--out",
+                             str(out), "--workers", "2", "--hifi", "--no-report", "--quiet"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    db = out / "results.sqlite"
+    deadline = time.monotonic() + 120
+    while rows_committed(db) < 16 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "--resume" in err
+    names, *rows = table(out)
+    assert 16 <= len(rows) < 144
+    with open(out / "results.csv", newline="") as fh:
+        data = list(csv.reader(fh))
+    assert len(data) - 1 == len(rows) and tuple(data[0]) == names
+
+
+def test_best_build_writes_parts_of_the_best_design(tmp_path, spec_path, capsys):
+    out = tmp_path / "o"
+    assert main(["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--no-report",
+                 "--best", "1", "--build", "--quiet"]) == 0
+    names, *rows = table(out)
+    col = {n: i for i, n in enumerate(names)}
+    passing = [r for r in rows if r[col["passes"]] == 1]
+    best = max(passing, key=lambda r: (r[col["margin"]], -r[col["controller.p_high_kpa"]]))
+    folder = out / "best" / best[col["hash"]][:12]
+    assert (folder / "manifest.json").is_file() and (folder / "membrane.stl").is_file()
+    assert f"best 1: point {best[col['idx']]}" in capsys.readouterr().out
+
+
+def test_build_needs_best(tmp_path, spec_path, capsys):
+    assert main(["sweep", str(spec_path), "--out", str(tmp_path / "o"), "--build"]) == 2
+    assert "--build" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

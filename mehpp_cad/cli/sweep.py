@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from pathlib import Path
 
 
@@ -103,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.update(len(rows))
 
+    previous = _sigterm_as_interrupt()
     try:
         if args.scheduler:
             run_dask(spec, chunks, args.scheduler, args.hifi, on_rows)
@@ -116,6 +119,9 @@ def run(args: argparse.Namespace) -> int:
                          f"in {store.path}; continue with --resume\n")
         store.close()
         raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     if bar is not None:
         bar.close()
     csv_path = store.export_csv()
@@ -139,6 +145,17 @@ def run(args: argparse.Namespace) -> int:
             print(f"wrote {p}")
     store.close()
     return 0
+
+
+def _sigterm_as_interrupt():
+    """SIGTERM (e.g. a batch system's kill) ends the sweep like Ctrl-C: the CSV is written."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, handler)
 
 
 def _store_meta(store, spec, hifi: bool) -> None:

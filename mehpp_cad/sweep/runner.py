@@ -128,9 +128,11 @@ def run_local(spec: SweepSpec, chunks: list[list[int]], workers: int, hifi: bool
                 for c in _take(todo, 1):
                     pending.add(pool.submit(_worker_chunk, c, hifi))
     except BaseException:
+        procs = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
-        for p in list(getattr(pool, "_processes", {}).values()):
+        for p in procs:   # a chunk in flight is dropped: it was not committed
             p.kill()
+            p.join()
         raise
     pool.shutdown(wait=True)
 
