@@ -50,7 +50,7 @@ def best_rows(store, k: int) -> list[dict]:
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
-    from ..sweep.runner import chunks_to_run, default_workers, run_dask, run_local
+    from ..sweep.runner import connect_dask, default_workers
     from ..sweep.spec import load_spec
     from ..sweep.store import Store
 
@@ -65,12 +65,6 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler and args.workers is not None:
         raise BadInput("--workers", args.workers, "applies to local runs; the Dask cluster sets "
                        "its own workers (drop --workers or --scheduler)")
-    if args.scheduler:
-        try:
-            import distributed  # noqa: F401
-        except ImportError:
-            raise BadInput("--scheduler", args.scheduler, "needs dask distributed: pip install "
-                           "'mehpp-cad[dask]'") from None
     out = Path(args.out) if args.out else Path("exports") / "sweeps" / spec.name
     if out.exists() and not out.is_dir():
         raise BadInput("--out", str(out), "exists and is not a folder")
@@ -87,6 +81,18 @@ def run(args: argparse.Namespace) -> int:
         if meta.get("hifi", "0") != str(int(args.hifi)):
             raise BadInput("--hifi", args.hifi, f"the database in {out} was computed "
                            f"{'with' if meta.get('hifi') == '1' else 'without'} --hifi")
+
+    client = connect_dask(args.scheduler) if args.scheduler else None   # before writing anything
+    try:
+        return _sweep(args, spec, out, workers, client)
+    finally:
+        if client is not None:
+            client.close()
+
+
+def _sweep(args, spec, out: Path, workers: int, client) -> int:
+    from ..sweep.runner import chunks_to_run, run_dask, run_local
+    from ..sweep.store import Store
 
     store = Store(out).open(spec.spec_hash, spec.name, spec.n_points, spec.keys)
     _store_meta(store, spec, args.hifi)
@@ -108,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     previous = _sigterm_as_interrupt()
     try:
         if args.scheduler:
-            run_dask(spec, chunks, args.scheduler, args.hifi, on_rows)
+            run_dask(spec, chunks, client, args.hifi, on_rows)
         else:
             run_local(spec, chunks, workers, args.hifi, on_rows)
     except KeyboardInterrupt:

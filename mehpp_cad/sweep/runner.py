@@ -19,7 +19,7 @@ from typing import Any, Callable, Iterable, Sequence
 from ..errors import BadInput
 from .spec import SweepSpec
 
-__all__ = ["run_chunk", "chunks_to_run", "run_local", "run_dask"]
+__all__ = ["run_chunk", "chunks_to_run", "run_local", "run_dask", "connect_dask", "default_workers"]
 
 _LOCK = threading.Lock()  # threads of one process (Dask processes=False) share the caches
 _WORKER_SPEC: SweepSpec | None = None
@@ -148,36 +148,41 @@ def _take(it: Iterable, n: int) -> list:
 
 # --------------------------------------------------------------------------- dask
 
-def run_dask(spec: SweepSpec, chunks: list[list[int]], address: Any, hifi: bool,
-             on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
-    """Run chunks on a Dask distributed scheduler at `address` (pip install mehpp-cad[dask])."""
+def connect_dask(address: str):
+    """A Dask distributed Client for `address`; BadInput when dask is missing or unreachable."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise BadInput("--scheduler", address, "needs dask distributed: pip install "
                        "'mehpp-cad[dask]'") from None
     try:
-        client = Client(address, timeout="10s", set_as_default=False)
-    except (OSError, TimeoutError) as exc:
+        return Client(address, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
         raise BadInput("--scheduler", address, f"cannot connect ({exc})") from None
-    try:
-        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-        spec_f = client.scatter(spec, broadcast=True)
-        todo = iter(chunks)
-        tag = spec.spec_hash[:12]
-        first = [client.submit(run_chunk, spec_f, c, hifi, key=f"mehpp-sweep-{tag}-{c[0]}",
-                               pure=False) for c in _take(todo, 4 * n_workers)]
-        if not first:
-            return
-        ac = as_completed(first, loop=client.loop)
-        for fut in ac:
-            on_rows(fut.result())
-            fut.release()
-            for c in _take(todo, 1):
-                ac.add(client.submit(run_chunk, spec_f, c, hifi, key=f"mehpp-sweep-{tag}-{c[0]}",
-                                     pure=False))
-    finally:
-        client.close()
+
+
+def run_dask(spec: SweepSpec, chunks: list[list[int]], client: Any, hifi: bool,
+             on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
+    """Run chunks on a Dask distributed client (see `connect_dask`); the caller closes it."""
+    from distributed import as_completed
+
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    spec_f = client.scatter(spec, broadcast=True)
+    todo = iter(chunks)
+    tag = spec.spec_hash[:12]
+
+    def submit(c: list[int]):
+        return client.submit(run_chunk, spec_f, c, hifi, key=f"mehpp-sweep-{tag}-{c[0]}", pure=False)
+
+    first = [submit(c) for c in _take(todo, 4 * n_workers)]
+    if not first:
+        return
+    ac = as_completed(first, loop=client.loop)
+    for fut in ac:
+        on_rows(fut.result())
+        fut.release()
+        for c in _take(todo, 1):
+            ac.add(submit(c))
 
 
 def default_workers() -> int:
