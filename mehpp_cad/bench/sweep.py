@@ -115,7 +115,7 @@ def run(quick: bool) -> SuiteResult:
         rows.append({"case": "grid (shared force geometries)", "designs": n, "workers": workers,
                      "force_geometries": 100, "wall_s": round(r["wall_s"], 3),
                      "designs_per_s": round(n / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
-    n_sob = 500 if quick else 2000
+    n_sob = 500 if quick else 20000
     r = _run_case(_sobol_spec(n_sob), workers)
     rows.append({"case": "sobol (every geometry distinct)", "designs": n_sob, "workers": workers,
                  "force_geometries": n_sob, "wall_s": round(r["wall_s"], 3),

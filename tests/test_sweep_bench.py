@@ -1,0 +1,21 @@
+"""The sweep bench suite (quick) runs and reports throughput and memory rows."""
+
+from __future__ import annotations
+
+from mehpp_cad.bench import load_suite
+
+
+def test_sweep_suite_quick_rows_and_notes():
+    suite = load_suite("sweep")
+    assert suite.NAME == "sweep"
+    res = suite.run(quick=True)
+    assert res.columns == suite.COLUMNS
+    cases = [r["case"] for r in res.rows]
+    assert cases[0].startswith("grid") and cases[1].startswith("grid")
+    assert any(c.startswith("sobol") for c in cases) and any(c.startswith("screen()") for c in cases)
+    for r in res.rows:
+        assert set(r) == set(res.columns)
+        assert r["designs_per_s"] > 0 and r["wall_s"] > 0
+    assert res.rows[1]["designs"] > res.rows[0]["designs"]
+    assert res.rows[0]["peak_rss_mb"] > 0
+    assert res.notes and "designs/s" in res.notes[0]
