@@ -131,8 +131,9 @@ def run(quick: bool) -> SuiteResult:
         f"(target >= 1000/s for 20,000 with the closed-form force path); peak RSS "
         f"{rows[0]['peak_rss_mb']} MB at {rows[0]['designs']} designs vs {big['peak_rss_mb']} MB at "
         f"{big['designs']}.",
-        "Distinct geometries cost one array-force evaluation each (the 3-magnet baseline array: "
-        "about 4 ms of closed forms), shared ones a cache hit; everything after the forces is "
-        "vectorised across the chunk (sweep/batch.py).",
+        f"Every geometry distinct: {rows[len(grid_sizes)]['designs_per_s']:.0f} designs/s; the "
+        "closed-form pair forces of all new geometries of a chunk (9 pairs x 41 heights for the "
+        "3-magnet baseline array) go in a few vectorised calls, shared geometries are a cache "
+        "hit; fits, a_crit, loops and sequence are vectorised across the chunk (sweep/batch.py).",
     ]
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes)
