@@ -189,7 +189,10 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
     top_n, n_hifi = spec.report["top"], spec.report["hifi"]
     rep = Report(f"Sweep {spec.name}")
     cats = Counter(_category(r) for r in rows)
-    rep.para(f"{spec.description} Base design: {spec.base_path}. Spec hash {spec.spec_hash[:12]}.")
+    desc = spec.description.strip()
+    if desc and not desc.endswith("."):
+        desc += "."
+    rep.para(f"{desc} Base design: {spec.base_path}. Spec hash {spec.spec_hash[:12]}.".strip())
     rep.table(["points", "in the database", "valid designs", "fail a_mi < a_crit",
                "pass, not peristaltic", "peristaltic"],
               [[str(spec.n_points), str(len(rows)), str(len(rows) - cats[0]), str(cats[1]),
@@ -201,6 +204,8 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
 
     by_margin = rank_by_margin(rows, top_n)
     rep.heading(f"Top {len(by_margin)} designs by margin a_crit / a_mi")
+    rep.para("Passing designs (a_mi < a_crit), largest margin first, ties by the lower p_high. "
+             "A large margin means weak magnetic coupling: check the loop and the sequence too.")
     h, b = _table(by_margin, keys)
     rep.table(h, b, text_cols=3)
     by_pressure = rank_by_pressure(rows, top_n)
