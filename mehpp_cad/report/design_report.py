@@ -110,7 +110,8 @@ def write_design_report(out_dir: str | Path, screen_result: Any,
                 for name, f in sorted(files.items()) if f.get("kind") == "svg" and (folder / name).is_file()]
         if svgs:
             rep.heading("Part previews")
-            rep.svgs([(f"preview_{name}", text) for name, text in svgs])
+            same = folder.resolve() == out_dir.resolve()
+            rep.svgs([(name if same else f"preview_{name}", text) for name, text in svgs], copy=not same)
         stls = {f["part"]: folder / name for name, f in sorted(files.items())
                 if f.get("kind") == "stl" and (folder / name).is_file()}
         if stls:

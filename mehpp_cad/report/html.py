@@ -81,10 +81,14 @@ class Report:
         self.files[name] = png
         self.blocks.append(("img", (name, alt)))
 
-    def svgs(self, items: list[tuple[str, str]]) -> None:
-        """Inline SVG previews [(file name, svg text)]; Markdown links to the sibling files."""
+    def svgs(self, items: list[tuple[str, str]], copy: bool = True) -> None:
+        """Inline SVG previews [(file name, svg text)]; Markdown links to the sibling files.
+
+        copy=False: the files already sit in the output folder under these names.
+        """
         for name, text in items:
-            self.files[name] = text.encode("utf-8")
+            if copy:
+                self.files[name] = text.encode("utf-8")
         self.blocks.append(("svgs", items))
 
     def raw_html(self, text: str, md: str) -> None:
