@@ -39,7 +39,20 @@ def random_designs(n: int, seed: int) -> list:
             mi["shape"] = mo["shape"] = "cylinder"
             mi["count"] = 1
             mi["size_mm"], mo["size_mm"] = mi["size_mm"][1:], mo["size_mm"][1:]
-        r["stiffness"] = {"youngs_modulus_mpa": rng.uniform(0.3, 5.0)}
+        if rng.random() < 0.2:
+            ch["cross_section"] = "circular"
+            del ch["lumen_width_mm"]
+        if rng.random() < 0.2:
+            mi.pop("grade")
+            mi["polarization_t"] = rng.uniform(0.8, 1.45)
+        kind = rng.random()
+        if kind < 0.6:
+            r["stiffness"] = {"youngs_modulus_mpa": rng.uniform(0.3, 5.0)}
+        elif kind < 0.8:
+            r["stiffness"] = {"k_e_kpa_per_mm": rng.uniform(0.5, 20.0)}
+        else:
+            r["stiffness"] = {"calibration_pressure_kpa": rng.uniform(1, 20),
+                              "calibration_deflection_mm": rng.uniform(0.2, 2.0)}
         try:
             out.append(design_from_dict(r))
         except BadInput:
@@ -65,6 +78,8 @@ def test_batch_matches_screen_on_random_designs():
     covered = [(d, r) for d, r in zip(designs, rows) if r is not None]
     assert len(covered) == len(designs)   # no fallback needed for these
     classes = set()
+    assert {d.channel.cross_section for d in designs} == {"rectangular", "circular"}
+    assert {d.inner.shape for d in designs} == {"cuboid", "cylinder"}
     for d, row in covered:
         ref = flatten(screen(d).to_dict())
         classes.add(ref["classification"])
@@ -101,3 +116,34 @@ def test_grades_share_force_curves():
     assert batch.curve_cache_info()["misses"] == 1
     for d, row in zip(designs, rows):
         assert_rows_agree(flatten(screen(d).to_dict()), row)
+
+
+def test_vectorised_loop_matches_the_tracer_on_random_parameters():
+    import numpy as np
+
+    from mehpp_cad.hysteresis import PowerLawCurve, hysteresis_loop
+    from mehpp_cad.sweep.batch import _loops
+
+    rng = np.random.default_rng(7)
+    n = 600
+    z1 = rng.uniform(1.2, 2.5, n)
+    z_in = rng.uniform(0.05, 0.9, n)
+    z_out = np.minimum(rng.uniform(1.05, 2.4, n), z1 - rng.uniform(0.02, 0.3, n))
+    z_out = np.maximum(z_out, 1.01)
+    z1 = np.maximum(z1, z_out + 0.01)
+    a_mi = 10 ** rng.uniform(-4, 0.5, n)
+    a_mo = np.where(rng.random(n) < 0.1, 0.0, a_mi * 10 ** rng.uniform(-2, 1, n))
+    got = _loops(a_mi, a_mo, z1, z_in, z_out)
+    seen = set()
+    for i in range(n):
+        if not got["ok"][i]:
+            continue
+        loop = hysteresis_loop(PowerLawCurve(a_mi[i], a_mo[i], z1[i]), float(z_in[i]), float(z_out[i]))
+        seen.add(loop.classification)
+        assert got["classification"][i] == loop.classification
+        assert got["zero_state"][i] == loop.zero_pressure_state
+        assert got["p_close"][i] == pytest.approx(loop.p_close, rel=1e-12, abs=1e-14)
+        assert got["p_open"][i] == pytest.approx(loop.p_open, rel=1e-12, abs=1e-14)
+        assert got["area"][i] == pytest.approx(loop.loop_area, rel=1e-8, abs=1e-12)
+    assert got["ok"].mean() > 0.99
+    assert seen == {"latching", "hysteresis_interior_branch", "no_hysteresis"}
