@@ -170,6 +170,10 @@ def test_sweep_does_not_import_cadquery(tmp_path, spec_path):
                    "--no-report", "--quiet"])
         assert rc == 0
         assert "cadquery" not in sys.modules and "matplotlib" not in sys.modules, "heavy import"
+        assert "distributed" not in sys.modules, "dask without --scheduler"
+        from mehpp_cad.report.sweep_report import write_sweep_report
+        write_sweep_report({str(tmp_path / 'o')!r})
+        assert "cadquery" not in sys.modules and "trimesh" not in sys.modules, "the report needs no CAD"
     """)
     subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
 
