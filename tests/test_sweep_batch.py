@@ -147,3 +147,23 @@ def test_vectorised_loop_matches_the_tracer_on_random_parameters():
         assert got["area"][i] == pytest.approx(loop.loop_area, rel=1e-8, abs=1e-12)
     assert got["ok"].mean() > 0.99
     assert seen == {"latching", "hysteresis_interior_branch", "no_hysteresis"}
+
+
+def test_curves_do_not_depend_on_the_chunk_they_are_computed_in():
+    """Bit for bit: what makes local, Dask and resumed tables identical."""
+    import numpy as np
+
+    from mehpp_cad.sweep.batch import _group_curves
+
+    rng = random.Random(1)
+    designs = []
+    for _ in range(60):
+        r = copy.deepcopy(load_raw("baseline"))
+        r["channel"]["z0_mm"] = rng.uniform(2.5, 6.0)
+        r["housing"]["stop_gap_mm"] = rng.uniform(0.6, 3.0)
+        designs.append(design_from_dict(r))
+    together = _group_curves(designs, 1e-3)
+    for i in (0, 17, 59):
+        alone = _group_curves([designs[i]], 1e-3)[0]
+        assert np.array_equal(alone[0], together[i][0]) and np.array_equal(alone[1], together[i][1])
+        assert alone[3] == together[i][3]
