@@ -207,7 +207,9 @@ def test_best_build_writes_parts_of_the_best_design(tmp_path, spec_path, capsys)
     names, *rows = table(out)
     col = {n: i for i, n in enumerate(names)}
     passing = [r for r in rows if r[col["passes"]] == 1]
-    best = max(passing, key=lambda r: (r[col["margin"]], -r[col["controller.p_high_kpa"]]))
+    # working pumps first, then the widest margin, then the lower controller pressure
+    best = max(passing, key=lambda r: (r[col["sequence.peristaltic"]] == 1, r[col["margin"]],
+                                       -r[col["controller.p_high_kpa"]]))
     folder = out / "best" / best[col["hash"]][:12]
     assert (folder / "manifest.json").is_file() and (folder / "membrane.stl").is_file()
     assert f"best 1: point {best[col['idx']]}" in capsys.readouterr().out

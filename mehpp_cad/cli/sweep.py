@@ -31,7 +31,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep in OUT: finished points are kept, the rest computed")
     p.add_argument("--best", type=int, metavar="K",
-                   help="list the K best passing designs (margin, then lower controller pressure)")
+                   help="list the K best passing designs (those that pump first, then by margin, then by "
+                   "lower controller pressure)")
     p.add_argument("--build", action="store_true",
                    help="with --best: build their printable parts into OUT/best/<hash12>/")
     p.add_argument("--hifi", action="store_true",
@@ -42,9 +43,15 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def best_rows(store, k: int) -> list[dict]:
-    """The k best passing rows: margin descending, ties by the lower controller p_high."""
+    """The k best passing rows: working pumps first, then margin descending, then lower p_high.
+
+    A design that passes a_mi < a_crit by a wide margin usually has magnets too
+    weak to latch either section, so it does not pump; ranking by margin alone
+    would build exactly those. Peristaltic designs therefore come first.
+    """
     rows = [r for r in store.rows() if r.get("error") is None and r.get("passes") == 1]
-    rows.sort(key=lambda r: (-r["margin"], r.get("controller.p_high_kpa") or 0.0, r["idx"]))
+    rows.sort(key=lambda r: (r.get("sequence.peristaltic") != 1, -r["margin"],
+                             r.get("controller.p_high_kpa") or 0.0, r["idx"]))
     return rows[:k]
 
 
