@@ -43,16 +43,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def best_rows(store, k: int) -> list[dict]:
-    """The k best passing rows: working pumps first, then margin descending, then lower p_high.
+    """The k best rows, ranked as the report ranks them (report.sweep_report.rank_best)."""
+    from ..report.sweep_report import rank_best
 
-    A design that passes a_mi < a_crit by a wide margin usually has magnets too
-    weak to latch either section, so it does not pump; ranking by margin alone
-    would build exactly those. Peristaltic designs therefore come first.
-    """
-    rows = [r for r in store.rows() if r.get("error") is None and r.get("passes") == 1]
-    rows.sort(key=lambda r: (r.get("sequence.peristaltic") != 1, -r["margin"],
-                             r.get("controller.p_high_kpa") or 0.0, r["idx"]))
-    return rows[:k]
+    return rank_best(store.rows(), k)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -18,7 +18,7 @@ import numpy as np
 
 from .html import Report, figure_png
 
-__all__ = ["write_sweep_report", "load_sweep", "rank_by_margin", "rank_by_pressure"]
+__all__ = ["write_sweep_report", "load_sweep", "rank_by_margin", "rank_by_pressure", "rank_best"]
 
 _CATEGORIES = (("invalid design", "0.6", "x"), ("fails a_mi < a_crit", "C3", "o"),
                ("passes, not peristaltic", "C1", "o"), ("peristaltic", "C2", "o"))
@@ -48,6 +48,19 @@ def rank_by_margin(rows: list[dict], k: int) -> list[dict]:
     """Passing designs, largest margin first; ties by the lower controller p_high."""
     good = [r for r in rows if _ok(r) and r.get("passes") == 1]
     good.sort(key=lambda r: (-r["margin"], r.get("controller.p_high_kpa") or 0.0, r["idx"]))
+    return good[:k]
+
+
+def rank_best(rows: list[dict], k: int) -> list[dict]:
+    """The best designs (those `mehpp sweep --best` builds): passing designs, working pumps
+    first, then the largest margin, then the lower controller p_high.
+
+    A design that passes a_mi < a_crit by a wide margin usually has magnets too
+    weak to latch either section, so it does not pump; margin alone would pick those.
+    """
+    good = [r for r in rows if _ok(r) and r.get("passes") == 1]
+    good.sort(key=lambda r: (r.get("sequence.peristaltic") != 1, -r["margin"],
+                             r.get("controller.p_high_kpa") or 0.0, r["idx"]))
     return good[:k]
 
 
@@ -223,13 +236,13 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
         rep.heading(f"Feasible region over {kx} and {ky}")
         rep.image("sweep_map.png", _plot_map(rows, kx, ky), f"feasible region over {kx} and {ky}")
 
-    if by_margin:
-        best = by_margin[:3]
+    best = rank_best(rows, 3)
+    if best:
         results = []
         for i, r in enumerate(best):
             d = design_from_dict(spec.point_raw(int(r["idx"])))
             results.append((r, screen(d, hifi=i < n_hifi)))
-        rep.heading("p*(z) and the hysteresis loop of the best designs")
+        rep.heading("p*(z) and the hysteresis loop of the best designs (working pumps first, then margin)")
         rep.image("sweep_best_loops.png", _plot_best(results), "p*(z) and loops of the best designs")
         rep.heading(f"Force fits and residuals of the best design (point {best[0]['idx']})")
         rep.image("sweep_best_screen.png", figure_png(draw_screen(results[0][1])),
