@@ -28,7 +28,6 @@ import difflib
 import hashlib
 import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,12 +35,8 @@ from typing import Any
 from .design_schema import REQUIRED, SCHEMA, KeySpec
 from .errors import BadInput
 from .materials import GRADE_REMANENCE_T, MATERIALS, PRINTERS, Material, Printer
+from .toml_files import read_toml
 from .units import mm_to_m
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "MagnetSpec",
@@ -204,14 +199,8 @@ def _derive_geometry(ch: Channel, inner: MagnetSpec, outer: MagnetSpec, hs: Hous
 
 def load_design(path: str | Path) -> Design:
     """Load and validate a design file; raises BadInput naming the key."""
-    path = Path(path)
-    if not path.is_file():
-        raise BadInput("design", str(path), "file does not exist")
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise BadInput("design", str(path), f"not valid TOML ({exc})") from None
-    raw.setdefault("name", path.stem)
+    raw = read_toml(path, "design")
+    raw.setdefault("name", Path(path).stem)
     return design_from_dict(raw)
 
 

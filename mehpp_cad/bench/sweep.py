@@ -90,11 +90,9 @@ def _screen_reference(n: int) -> float:
     from ..screen import screen
     from ..sweep.spec import spec_from_dict
 
-    if sys.version_info >= (3, 11):
-        import tomllib
-    else:  # pragma: no cover
-        import tomli as tomllib
-    spec = spec_from_dict(tomllib.loads(_grid_spec(2)), _ROOT / "designs" / "sweeps" / "bench.toml")
+    from ..toml_files import parse_toml
+
+    spec = spec_from_dict(parse_toml(_grid_spec(2)), _ROOT / "designs" / "sweeps" / "bench.toml")
     designs = [design_from_dict(spec.point_raw(i)) for i in range(0, spec.n_points, spec.n_points // n)][:n]
     t0 = time.perf_counter()
     for d in designs:

@@ -42,7 +42,6 @@ import hashlib
 import json
 import math
 import re
-import sys
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,11 +52,7 @@ import numpy as np
 from ..design import _check_value
 from ..design_schema import SCHEMA, KeySpec, all_keys
 from ..errors import BadInput
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
+from ..toml_files import read_toml
 
 __all__ = ["SweepSpec", "VaryKey", "load_spec", "spec_from_dict", "MAX_POINTS", "SPEC_KEYS"]
 
@@ -176,14 +171,7 @@ class SweepSpec:
 
 def load_spec(path: str | Path) -> SweepSpec:
     """Load and validate a sweep spec file; BadInput names the offending key."""
-    path = Path(path)
-    if not path.is_file():
-        raise BadInput("spec", str(path), "file does not exist")
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise BadInput("spec", str(path), f"not valid TOML ({exc})") from None
-    return spec_from_dict(raw, path)
+    return spec_from_dict(read_toml(path, "spec"), Path(path))
 
 
 def _unknown(table: str, key: str, value: Any) -> BadInput:
@@ -413,12 +401,7 @@ def spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml",
         raise BadInput("base", base, "is required: the base design file, relative to the spec")
     base_path = (path.parent / base).resolve()
     if base_raw is None:
-        if not base_path.is_file():
-            raise BadInput("base", base, f"file does not exist ({base_path})")
-        try:
-            base_raw = tomllib.loads(base_path.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise BadInput("base", base, f"not valid TOML ({exc})") from None
+        base_raw = read_toml(base_path, "base")
     try:
         design_from_dict({**base_raw, "name": "base"})
     except BadInput as exc:

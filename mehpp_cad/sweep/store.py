@@ -18,9 +18,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 import sqlite3
-import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
@@ -172,24 +170,14 @@ class Store:
     def export_csv(self) -> Path:
         """Write results.csv next to the database, atomically.
 
-        Streamed row by row into a temporary file that is fsynced and renamed
-        over the target -- atomic.py's protocol, without holding the whole
-        table in memory (it grows with the number of designs).
+        Streamed row by row through atomic.atomic_open, without holding the
+        whole table in memory (it grows with the number of designs).
         """
+        from ..atomic import atomic_open
+
         target = self.out_dir / CSV_NAME
-        fd, tmp = tempfile.mkstemp(prefix=f".{CSV_NAME}.", suffix=".tmp", dir=self.out_dir)
-        try:
-            mask = os.umask(0)
-            os.umask(mask)
-            os.fchmod(fd, 0o666 & ~mask)  # as atomic.py: the mode a plain open() would give
-            with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-                self.write_csv(fh)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_open(target, "w", encoding="utf-8", newline="") as fh:
+            self.write_csv(fh)
         return target
 
 
