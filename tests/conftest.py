@@ -25,6 +25,18 @@ ROOT = Path(__file__).resolve().parents[1]
 DESIGNS = ROOT / "designs"
 
 
+#: a small, valid rectangular design (3 x 3 x 1 mm N42 magnets) as a dict
+SMALL_DESIGN = {
+    "name": "x", "printer": "form4",
+    "channel": {"cross_section": "rectangular", "lumen_width_mm": 10.0, "z0_mm": 4.0,
+                "membrane_thickness_mm": 1.6, "left_length_mm": 20.0, "right_length_mm": 30.0},
+    "magnets": {"inner": {"shape": "cuboid", "size_mm": [3.0, 3.0, 1.0], "grade": "N42",
+                          "count": 4, "pitch_mm": 7.0},
+                "outer": {"shape": "cuboid", "size_mm": [3.0, 3.0, 1.0], "grade": "N42"}},
+    "housing": {"stop_gap_mm": 1.0, "skin_thickness_mm": 0.6},
+}
+
+
 def load_raw(name: str = "baseline") -> dict:
     """A design file's content as a plain dict."""
     return tomllib.loads((DESIGNS / f"{name}.toml").read_text())

@@ -28,7 +28,7 @@ from mehpp_cad.magnets import (
 )
 from mehpp_cad.magnets import analytic_cuboid
 from mehpp_cad.magnets.analytic_cylinder import cylinder_axial_force_with_error
-from mehpp_cad.magnets.dipole import cuboid_moments, cylinder_moments
+from mehpp_cad.magnets.dipole import cuboid_moments
 
 N52 = 1.455  # T
 MM = 1e-3

@@ -18,15 +18,9 @@ from mehpp_cad.cad.build import build
 from mehpp_cad.design import design_from_dict, load_design
 from mehpp_cad.errors import BadInput, InternalError
 
-BASE = {
-    "name": "x", "printer": "form4",
-    "channel": {"cross_section": "rectangular", "lumen_width_mm": 10.0, "z0_mm": 4.0,
-                "membrane_thickness_mm": 1.6, "left_length_mm": 20.0, "right_length_mm": 30.0},
-    "magnets": {"inner": {"shape": "cuboid", "size_mm": [3.0, 3.0, 1.0], "grade": "N42",
-                          "count": 4, "pitch_mm": 7.0},
-                "outer": {"shape": "cuboid", "size_mm": [3.0, 3.0, 1.0], "grade": "N42"}},
-    "housing": {"stop_gap_mm": 1.0, "skin_thickness_mm": 0.6},
-}
+from conftest import SMALL_DESIGN
+
+BASE = SMALL_DESIGN
 
 
 def variant(name: str, **changes) -> dict:

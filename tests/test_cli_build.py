@@ -7,7 +7,6 @@ import io
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import trimesh
@@ -15,7 +14,9 @@ import trimesh
 from mehpp_cad import __version__
 from mehpp_cad.cli import main
 
-BASELINE = Path("designs/baseline.toml").resolve()
+from conftest import DESIGNS, SMALL_DESIGN
+
+BASELINE = DESIGNS / "baseline.toml"
 PARTS = ("membrane", "housing_body", "cap_inlet", "cap_outlet")
 
 
@@ -89,15 +90,7 @@ def test_default_out_and_parts_subset(tmp_path, monkeypatch, capsys):
     assert "membrane" in capsys.readouterr().out
 
 
-BASE = {
-    "name": "t", "printer": "form4",
-    "channel": {"cross_section": "rectangular", "lumen_width_mm": 10.0, "z0_mm": 4.0,
-                "membrane_thickness_mm": 1.6, "left_length_mm": 20.0, "right_length_mm": 30.0},
-    "magnets": {"inner": {"shape": "cuboid", "size_mm": [3.0, 3.0, 1.0], "grade": "N42",
-                          "count": 4, "pitch_mm": 7.0},
-                "outer": {"shape": "cuboid", "size_mm": [3.0, 3.0, 1.0], "grade": "N42"}},
-    "housing": {"stop_gap_mm": 1.0, "skin_thickness_mm": 0.6},
-}
+BASE = {**SMALL_DESIGN, "name": "t"}
 
 
 def test_base_design_file_builds(tmp_path, write_design):
