@@ -38,7 +38,7 @@ from .materials import GRADE_REMANENCE_T, MATERIALS, PRINTERS, Material, Printer
 from .toml_files import read_toml
 from .units import mm_to_m
 
-__all__ = [
+__all__ = ["check_value", 
     "MagnetSpec",
     "Channel",
     "Housing",
@@ -216,7 +216,7 @@ def normalized_dict(raw: dict[str, Any]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for table, specs in SCHEMA.items():
         section = _lookup_table(raw, table)
-        values = {spec.name: _check_value(table, spec, section.get(spec.name, spec.default))
+        values = {spec.name: check_value(table, spec, section.get(spec.name, spec.default))
                   for spec in specs}
         if table:
             node = out
@@ -259,7 +259,11 @@ def _reject_unknown(raw: dict[str, Any], prefix: str = "") -> None:
         raise BadInput(dotted, value, "unknown key" + hint)
 
 
-def _check_value(table: str, spec: KeySpec, value: Any) -> Any:
+def check_value(table: str, spec: KeySpec, value: Any) -> Any:
+    """One value against its schema rule (type, sign, choices, bounds); BadInput names the key.
+
+    Shared with the sweep spec, whose varied values obey the design's rules.
+    """
     key = f"{table}.{spec.name}" if table else spec.name
     if value is REQUIRED:
         raise BadInput(key, None, "is required")

@@ -39,7 +39,7 @@ from .fit import PowerLawFit, fit_free_exponent, fit_power_law
 from .hysteresis import Loop, PowerLawCurve, SampledCurve, SequenceVerdict, hysteresis_loop, two_section_sequence
 from .membrane import MembraneStiffness, membrane_stiffness
 
-__all__ = ["ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult", "magnet_curves", "screen",
+__all__ = ["screen_warnings", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult", "magnet_curves", "screen",
            "screen_from_curves", "Z_SAMPLES"]
 
 #: heights sampled over [z_in, z_out] for the force curves
@@ -224,7 +224,7 @@ def screen_from_curves(design: Design, curves: MagnetCurves, hifi: bool = False,
     left = hysteresis_loop(PowerLawCurve(0.0, 0.0, nd["z1"]), nd["z_in"], nd["z_out"])
     scale = k_e * z0
     sequence = two_section_sequence(right, left, scale, scale, safety_factor)
-    warnings = _warnings(mi, mo, stiff)
+    warnings = screen_warnings(mi, mo, stiff)
     hifi_result = _hifi(design, mi, mo, k_e, right, left, scale, safety_factor) if hifi else None
     return ScreenResult(design=design, stiffness=stiff, area=area, mi=mi, mo=mo, k_mi=mi.cube.k,
                         k_mo=mo.cube.k, a_mi=a_mi, a_mo=a_mo, a_crit=a_crit, margin=a_crit / a_mi,
@@ -232,7 +232,8 @@ def screen_from_curves(design: Design, curves: MagnetCurves, hifi: bool = False,
                         pressure_scale=scale, hifi=hifi_result, warnings=warnings)
 
 
-def _warnings(mi: ForceFit, mo: ForceFit, stiff: MembraneStiffness) -> list[str]:
+def screen_warnings(mi: ForceFit, mo: ForceFit, stiff: MembraneStiffness) -> list[str]:
+    """Plain-language warnings: force law far from 1/d^3, k_e beyond small deflection."""
     out = []
     for name, f in (("inner pair (k_mi)", mi), ("inner-outer pair (k_mo)", mo)):
         if abs(f.free.n - 3.0) > EXPONENT_WARNING or f.cube.max_rel_error > 0.1:

@@ -62,7 +62,7 @@ from ..design import Design, MagnetSpec
 from ..errors import BadInput
 from .engine import ForceCurve, offset_forces
 
-__all__ = [
+__all__ = ["far_bound", 
     "ArrayForces",
     "z_grid",
     "build_scene",
@@ -189,7 +189,7 @@ def _radius(m: MagnetSpec) -> tuple[float, float]:
     return math.sqrt(r * r + h * h / 4), r * r / 2 + h * h / 12
 
 
-def _far_bound(src: MagnetSpec, tgt: MagnetSpec, dist: np.ndarray) -> np.ndarray:
+def far_bound(src: MagnetSpec, tgt: MagnetSpec, dist: np.ndarray) -> np.ndarray:
     """Rigorous bound of |F| (N) between two magnets at centre distance dist (m)."""
     from scipy.constants import mu_0
 
@@ -279,7 +279,7 @@ def _array_pass(design: Design, z: np.ndarray, method: str, rtol: float, drop_to
             if name != "lower wall" and kk == 0:
                 continue
             dist = np.hypot(kk * pitch, dz)
-            rel = float(np.max(w_max[kk] * _far_bound(spec, mi, dist) / ref[part]))
+            rel = float(np.max(w_max[kk] * far_bound(spec, mi, dist) / ref[part]))
             cands.append((rel, name, int(kk)))
     cands.sort()
     dropped, total = [], {"membrane": 0.0, "wall": 0.0}

@@ -180,7 +180,7 @@ def _group_curves(reps: list[Design], rtol: float) -> list[tuple[np.ndarray, np.
     and the error estimates are combined the same way; only the mean curves
     are formed. `auto`'s refinement passes change nothing for closed forms.
     """
-    from ..magnets.scenes import _far_bound
+    from ..magnets.scenes import far_bound
 
     unit = [dataclasses.replace(d, inner=dataclasses.replace(d.inner, polarization=1.0),
                                 outer=dataclasses.replace(d.outer, polarization=1.0)) for d in reps]
@@ -228,7 +228,7 @@ def _group_curves(reps: list[Design], rtol: float) -> list[tuple[np.ndarray, np.
             if name != "lower wall" and kk == 0:
                 continue
             dist = np.hypot(kk * pitch, dz)
-            rel[(name, int(kk))] = np.max(w_max[kk] * _far_bound(spec, mi, dist) / ref[part], axis=1)
+            rel[(name, int(kk))] = np.max(w_max[kk] * far_bound(spec, mi, dist) / ref[part], axis=1)
     part_of = {f[0]: f[4] for f in families}
     keep = {name: np.ones((D, n), bool) for name in results}
     total = {"membrane": np.zeros(D), "wall": np.zeros(D)}
@@ -471,7 +471,7 @@ def _sequence(rc: float, ro: float, lc: float, lo: float, scale: float, sf: floa
 def _batch(designs: Sequence[Design], rtol: float, sf: float) -> list[dict[str, Any] | None]:
     from ..fit import PowerLawFit
     from ..membrane import membrane_stiffness
-    from ..screen import _warnings
+    from ..screen import screen_warnings
 
     D = len(designs)
     _prefetch_curves(designs, rtol)
@@ -577,7 +577,7 @@ def _batch(designs: Sequence[Design], rtol: float, sf: float) -> list[dict[str, 
             "fit": fits,
             "force_method": methods[i],
             "force_rel_error_estimate": float(ests[i]),
-            "warnings": _warnings(ns["mi"], ns["mo"], st),  # type: ignore[arg-type]
+            "warnings": screen_warnings(ns["mi"], ns["mo"], st),  # type: ignore[arg-type]
         }
         out.append(flatten(row))
     return out

@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from ..design import _check_value
+from ..design import check_value
 from ..design_schema import SCHEMA, KeySpec, all_keys
 from ..errors import BadInput
 from ..toml_files import read_toml
@@ -232,7 +232,7 @@ def _check_one(vk: VaryKey, value: Any, where: str) -> Any:
     if value is None:
         raise BadInput(where, None, "values must not be empty")
     try:
-        return _check_value(vk.targets[0][0], spec, value)
+        return check_value(vk.targets[0][0], spec, value)
     except BadInput as exc:
         raise BadInput(where, exc.value, exc.rule) from None
 
