@@ -10,7 +10,9 @@ screening, SQLite commits and the CSV export; interpreter start-up excluded):
   geometry (the closed-form array forces dominate);
 - screen() per design: the one-by-one path the batch replaces, for reference.
 
-Peak RSS is the largest of the command's process and its workers: flat in N
+Peak RSS is the largest VmHWM of the command's process and its workers
+(sampled every 50 ms from /proc; getrusage would report the bench's own
+size, since ru_maxrss is inherited across fork and exec): flat in N
 means chunks are streamed (nothing grows with the number of designs but the
 database on disk).
 """
@@ -35,16 +37,50 @@ _ROOT = Path(__file__).resolve().parents[2]
 _BASE = (_ROOT / "designs" / "baseline.toml").as_posix()
 
 _CHILD = r"""
-import json, resource, sys, time
+import json, os, sys, threading, time
 from mehpp_cad.cli import main
+
+# Peak RSS from /proc VmHWM, not getrusage: ru_maxrss survives fork and exec,
+# so a child of a large process (the bench after the CAD suite) would report
+# its parent's size. VmHWM belongs to each process's own address space.
+def hwm_kb(pid):
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            return next(int(l.split()[1]) for l in fh if l.startswith("VmHWM:"))
+    except (OSError, StopIteration, ValueError):
+        return 0
+
+def descendants(pid):
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            for tid in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{tid}/children") as fh:
+                    kids = [int(k) for k in fh.read().split()]
+                out += kids
+                todo += kids
+        except OSError:
+            pass
+    return out
+
+peak, done = {}, threading.Event()
+def sample():
+    while not done.is_set():
+        for p in descendants(os.getpid()):
+            peak[p] = max(peak.get(p, 0), hwm_kb(p))
+        done.wait(0.05)
+
+sampler = threading.Thread(target=sample, daemon=True)
+sampler.start()
 t0 = time.perf_counter()
 rc = main(sys.argv[1:])
 dt = time.perf_counter() - t0
-peak = max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
-           resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)
-print(json.dumps({"rc": rc, "wall_s": dt, "peak_rss_mb": peak / 1024}))
+done.set()
+sampler.join()
+top = max([hwm_kb("self")] + list(peak.values()))
+print(json.dumps({"rc": rc, "wall_s": dt, "peak_rss_mb": top / 1024}))
 """
-
 
 def _grid_spec(n_modulus: int) -> str:
     return f"""name = "bench_grid"
