@@ -94,3 +94,17 @@ def test_help_explains(capsys):
     for phrase in ("centre-to-centre", "LENGTH WIDTH THICKNESS", "DIAMETER HEIGHT", "surface:N",
                    "mesh:N", "attract", "examples:"):
         assert phrase in text
+
+
+def test_force_does_not_import_cad_libraries():
+    import subprocess
+    import sys
+
+    code = ("import sys, io, contextlib\n"
+            "from mehpp_cad.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    rc = main(['force', '--shape', 'cuboid', '--size-mm', '5', '5', '2', '--grade', 'N52',\n"
+            "               '--distance-mm', '3', '--json'])\n"
+            "print(rc, [m for m in ('cadquery', 'OCP', 'trimesh') if m in sys.modules])\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.strip() == "0 []"
