@@ -39,7 +39,7 @@ from .fit import PowerLawFit, fit_free_exponent, fit_power_law
 from .hysteresis import Loop, PowerLawCurve, SampledCurve, SequenceVerdict, hysteresis_loop, two_section_sequence
 from .membrane import MembraneStiffness, membrane_stiffness
 
-__all__ = ["screen_warnings", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult", "magnet_curves", "screen",
+__all__ = ["screen_warnings", "summary_dict", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult", "magnet_curves", "screen",
            "screen_from_curves", "Z_SAMPLES"]
 
 #: heights sampled over [z_in, z_out] for the force curves
@@ -113,49 +113,25 @@ class ScreenResult:
 
     def to_dict(self) -> dict[str, Any]:
         """Stable, documented JSON keys (README: 'mehpp screen JSON')."""
-        d, g = self.design, self.design.geometry
         seq = self.sequence
-        out: dict[str, Any] = {
-            "design": d.name,
-            "content_hash": d.content_hash,
-            "z0_mm": g.z0 * 1e3,
-            "z_in": g.z_in / g.z0,
-            "z_out": g.z_out / g.z0,
-            "z1": g.z1 / g.z0,
-            "k_e_kpa_per_mm": self.stiffness.k_e / 1e6,
-            "k_e_source": self.stiffness.source,
-            "k_e_note": self.stiffness.note,
-            "area_mm2": self.area * 1e6,
-            "k_mi_pa_m3": self.k_mi,
-            "k_mo_pa_m3": self.k_mo,
-            "a_mi": self.a_mi,
-            "a_mo": self.a_mo,
-            "ratio": self.a_mo / self.a_mi if self.a_mi > 0 else None,
-            "a_crit": self.a_crit,
-            "margin": self.margin,
-            "passes": self.passes,
-            "classification": self.right.classification,
-            "zero_pressure_state": self.right.zero_pressure_state,
-            "pressure_scale_kpa": self.pressure_scale / 1e3,
-            "right": {"p_close_kpa": self.kpa(self.right.p_close), "p_open_kpa": self.kpa(self.right.p_open),
-                      "loop_area": self.right.loop_area},
-            "left": {"p_close_kpa": self.kpa(self.left.p_close), "p_open_kpa": self.kpa(self.left.p_open)},
-            "sequence": {"peristaltic": seq.peristaltic, "direction": seq.direction,
-                         "closing_order": seq.closing_order, "opening_order": seq.opening_order,
-                         "reason": seq.reason},
-            "controller": {"p_high_kpa": None if seq.p_high is None else seq.p_high / 1e3,
-                           "p_low_kpa": None if seq.p_low is None else seq.p_low / 1e3,
-                           "safety_factor": seq.safety_factor},
-            "fit": {name: {"k_pa_m3": f.cube.k, "max_rel_error": f.cube.max_rel_error,
-                           "r_squared": f.cube.r_squared, "free_n": f.free.n, "free_k": f.free.k,
-                           "free_max_rel_error": f.free.max_rel_error,
-                           "d_min_mm": f.cube.d_min * 1e3, "d_max_mm": f.cube.d_max * 1e3}
-                    for name, f in (("mi", self.mi), ("mo", self.mo))},
-            "force_method": self.mi.method if self.mi.method == self.mo.method
+        out = summary_dict(
+            self.design, self.stiffness, self.area,
+            fits={"mi": (self.mi.cube, self.mi.free), "mo": (self.mo.cube, self.mo.free)},
+            a_mi=self.a_mi, a_mo=self.a_mo, a_crit=self.a_crit,
+            right=(self.right.p_close, self.right.p_open, self.right.loop_area),
+            left=(self.left.p_close, self.left.p_open),
+            classification=self.right.classification,
+            zero_pressure_state=self.right.zero_pressure_state,
+            pressure_scale=self.pressure_scale,
+            sequence={"peristaltic": seq.peristaltic, "direction": seq.direction,
+                      "closing_order": seq.closing_order, "opening_order": seq.opening_order,
+                      "reason": seq.reason, "p_high": seq.p_high, "p_low": seq.p_low},
+            safety_factor=seq.safety_factor,
+            force_method=self.mi.method if self.mi.method == self.mo.method
             else f"{self.mi.method}; {self.mo.method}",
-            "force_rel_error_estimate": max(self.mi.rel_error_estimate, self.mo.rel_error_estimate),
-            "warnings": self.warnings,
-        }
+            force_rel_error_estimate=max(self.mi.rel_error_estimate, self.mo.rel_error_estimate),
+            warnings=self.warnings,
+        )
         if self.hifi is not None:
             h = self.hifi
             out["hifi"] = {"p_close_kpa": h.p_close_kpa, "p_open_kpa": h.p_open_kpa,
@@ -164,6 +140,65 @@ class ScreenResult:
                            "direction": h.left_sequence.direction,
                            "differences": h.differences}
         return out
+
+
+def summary_dict(design: Design, stiffness: MembraneStiffness, area: float, *,
+                 fits: dict[str, tuple[PowerLawFit, PowerLawFit]], a_mi: float, a_mo: float,
+                 a_crit: float, right: tuple, left: tuple, classification: str,
+                 zero_pressure_state: str, pressure_scale: float, sequence: dict[str, Any],
+                 safety_factor: float, force_method: str, force_rel_error_estimate: float,
+                 warnings: list[str]) -> dict[str, Any]:
+    """The screen's JSON for one design, from its numbers (SI in, mm/kPa out).
+
+    The one definition of the keys, shared by `ScreenResult.to_dict` and the
+    sweep's vectorised batch. right = (p_close, p_open, loop_area), left =
+    (p_close, p_open) in units of k_e z0 (None: never); sequence carries
+    peristaltic, direction, closing_order, opening_order, reason and p_high /
+    p_low in Pa (None where undefined); fits maps "mi"/"mo" to (1/d^3 fit, free fit).
+    """
+    g = design.geometry
+
+    def kpa(p_star):
+        return None if p_star is None else p_star * pressure_scale / 1e3
+
+    return {
+        "design": design.name,
+        "content_hash": design.content_hash,
+        "z0_mm": g.z0 * 1e3,
+        "z_in": g.z_in / g.z0,
+        "z_out": g.z_out / g.z0,
+        "z1": g.z1 / g.z0,
+        "k_e_kpa_per_mm": stiffness.k_e / 1e6,
+        "k_e_source": stiffness.source,
+        "k_e_note": stiffness.note,
+        "area_mm2": area * 1e6,
+        "k_mi_pa_m3": fits["mi"][0].k,
+        "k_mo_pa_m3": fits["mo"][0].k,
+        "a_mi": a_mi,
+        "a_mo": a_mo,
+        "ratio": a_mo / a_mi if a_mi > 0 else None,
+        "a_crit": a_crit,
+        "margin": a_crit / a_mi,
+        "passes": bool(a_mi < a_crit),
+        "classification": classification,
+        "zero_pressure_state": zero_pressure_state,
+        "pressure_scale_kpa": pressure_scale / 1e3,
+        "right": {"p_close_kpa": kpa(right[0]), "p_open_kpa": kpa(right[1]), "loop_area": right[2]},
+        "left": {"p_close_kpa": kpa(left[0]), "p_open_kpa": kpa(left[1])},
+        "sequence": {k: sequence[k] for k in ("peristaltic", "direction", "closing_order",
+                                              "opening_order", "reason")},
+        "controller": {"p_high_kpa": None if sequence["p_high"] is None else sequence["p_high"] / 1e3,
+                       "p_low_kpa": None if sequence["p_low"] is None else sequence["p_low"] / 1e3,
+                       "safety_factor": safety_factor},
+        "fit": {name: {"k_pa_m3": cube.k, "max_rel_error": cube.max_rel_error,
+                       "r_squared": cube.r_squared, "free_n": free.n, "free_k": free.k,
+                       "free_max_rel_error": free.max_rel_error,
+                       "d_min_mm": cube.d_min * 1e3, "d_max_mm": cube.d_max * 1e3}
+                for name, (cube, free) in fits.items()},
+        "force_method": force_method,
+        "force_rel_error_estimate": force_rel_error_estimate,
+        "warnings": warnings,
+    }
 
 
 def _force_fit(z, distance, force, area, method, est) -> ForceFit:

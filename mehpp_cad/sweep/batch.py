@@ -471,7 +471,7 @@ def _sequence(rc: float, ro: float, lc: float, lo: float, scale: float, sf: floa
 def _batch(designs: Sequence[Design], rtol: float, sf: float) -> list[dict[str, Any] | None]:
     from ..fit import PowerLawFit
     from ..membrane import membrane_stiffness
-    from ..screen import screen_warnings
+    from ..screen import screen_warnings, summary_dict
 
     D = len(designs)
     _prefetch_curves(designs, rtol)
@@ -529,7 +529,6 @@ def _batch(designs: Sequence[Design], rtol: float, sf: float) -> list[dict[str, 
         lp = float(left_p[i])
         seq = _sequence(s * rc, s * ro, s * lp, s * lp, s, sf)
         fits = {}
-        ns = {}
         for name, f in (("mi", fmi), ("mo", fmo)):
             cube = PowerLawFit(k=float(f["k"][i]), n=3.0, max_rel_error=float(f["rel"][i]),
                                r_squared=float(f["r2"][i]), d_min=float(f["d_min"][i]),
@@ -537,47 +536,18 @@ def _batch(designs: Sequence[Design], rtol: float, sf: float) -> list[dict[str, 
             free = PowerLawFit(k=float(f["free_k"][i]), n=float(f["free_n"][i]),
                                max_rel_error=float(f["free_rel"][i]), r_squared=0.0,
                                d_min=cube.d_min, d_max=cube.d_max)
-            ns[name] = SimpleNamespace(cube=cube, free=free)
-            fits[name] = {"k_pa_m3": cube.k, "max_rel_error": cube.max_rel_error,
-                          "r_squared": cube.r_squared, "free_n": free.n, "free_k": free.k,
-                          "free_max_rel_error": free.max_rel_error,
-                          "d_min_mm": cube.d_min * 1e3, "d_max_mm": cube.d_max * 1e3}
-        g, st = geo[i], stiff[i]
-        ami, amo = float(a_mi[i]), float(a_mo[i])
-        ac = float(a_crit[i])
-        row = {
-            "design": d.name,
-            "content_hash": d.content_hash,
-            "z0_mm": g.z0 * 1e3,
-            "z_in": g.z_in / g.z0,
-            "z_out": g.z_out / g.z0,
-            "z1": g.z1 / g.z0,
-            "k_e_kpa_per_mm": st.k_e / 1e6,
-            "k_e_source": st.source,
-            "k_e_note": st.note,
-            "area_mm2": float(area[i]) * 1e6,
-            "k_mi_pa_m3": fits["mi"]["k_pa_m3"],
-            "k_mo_pa_m3": fits["mo"]["k_pa_m3"],
-            "a_mi": ami,
-            "a_mo": amo,
-            "ratio": amo / ami,
-            "a_crit": ac,
-            "margin": ac / ami,
-            "passes": bool(ami < ac),
-            "classification": str(loops["classification"][i]),
-            "zero_pressure_state": str(loops["zero_state"][i]),
-            "pressure_scale_kpa": s / 1e3,
-            "right": {"p_close_kpa": rc * s / 1e3, "p_open_kpa": ro * s / 1e3,
-                      "loop_area": float(loops["area"][i])},
-            "left": {"p_close_kpa": lp * s / 1e3, "p_open_kpa": lp * s / 1e3},
-            "sequence": {k: seq[k] for k in ("peristaltic", "direction", "closing_order",
-                                             "opening_order", "reason")},
-            "controller": {"p_high_kpa": seq["p_high"] / 1e3, "p_low_kpa": seq["p_low"] / 1e3,
-                           "safety_factor": sf},
-            "fit": fits,
-            "force_method": methods[i],
-            "force_rel_error_estimate": float(ests[i]),
-            "warnings": screen_warnings(ns["mi"], ns["mo"], st),  # type: ignore[arg-type]
-        }
+            fits[name] = (cube, free)
+        st = stiff[i]
+        row = summary_dict(
+            d, st, float(area[i]), fits=fits,
+            a_mi=float(a_mi[i]), a_mo=float(a_mo[i]), a_crit=float(a_crit[i]),
+            right=(rc, ro, float(loops["area"][i])), left=(lp, lp),
+            classification=str(loops["classification"][i]),
+            zero_pressure_state=str(loops["zero_state"][i]),
+            pressure_scale=s, sequence=seq, safety_factor=sf,
+            force_method=methods[i], force_rel_error_estimate=float(ests[i]),
+            warnings=screen_warnings(*(SimpleNamespace(cube=c, free=fr) for c, fr in
+                                       (fits["mi"], fits["mo"])), st),  # type: ignore[arg-type]
+        )
         out.append(flatten(row))
     return out
