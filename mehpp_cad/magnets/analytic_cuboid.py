@@ -52,7 +52,8 @@ from numpy.typing import ArrayLike
 from scipy.constants import mu_0
 
 from mehpp_cad.errors import BadInput
-from mehpp_cad.magnets.dipole import cuboid_moments, far_field_error_bound, far_field_force
+from mehpp_cad.magnets.dipole import (FAR_FIELD_MAX_ERROR, cuboid_moments, far_field_error_bound,
+                                      far_field_force)
 
 __all__ = ["cuboid_force", "cuboid_force_with_error", "CLOSED_FORM_ROUNDING_FACTOR"]
 
@@ -65,8 +66,6 @@ CLOSED_FORM_ROUNDING_FACTOR = 1.0
 _EPS = np.finfo(float).eps
 _SIGNS = np.array([1.0, -1.0, -1.0, 1.0])
 _CHUNK = 512
-#: the far field is never used where its bound exceeds this (e.g. near a zero of |F|)
-_FAR_MAX_ERROR = 1e-2
 #: |w| below this (in units of the largest side) counts as touching faces
 _TOUCH = 1e-13
 
@@ -194,7 +193,7 @@ def cuboid_force_with_error(
         force = f_cf * (prefactor * scale * scale)[:, None]
         err = e_cf
         if method == "auto":
-            use_far = (e_ff < e_cf) & (e_ff < _FAR_MAX_ERROR)
+            use_far = (e_ff < e_cf) & (e_ff < FAR_FIELD_MAX_ERROR)
     if np.any(use_far):
         m_s = js * vol_s / mu_0
         m_t = jt * vol_t / mu_0

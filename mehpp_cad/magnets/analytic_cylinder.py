@@ -60,7 +60,8 @@ from scipy.constants import mu_0
 from scipy.special import elliprd, elliprf, elliprj, j1
 
 from mehpp_cad.errors import BadInput
-from mehpp_cad.magnets.dipole import cylinder_moments, far_field_error_bound, far_field_force
+from mehpp_cad.magnets.dipole import (FAR_FIELD_MAX_ERROR, cylinder_moments, far_field_error_bound,
+                                      far_field_force)
 
 __all__ = [
     "cylinder_axial_force",
@@ -182,7 +183,7 @@ def cylinder_axial_force_with_error(
             e_cf = np.where(total != 0.0, CYL_ROUNDING_FACTOR * _EPS * size / np.abs(total), np.inf)
         force = pref * total
         err = e_cf
-        use_far = ((e_ff < e_cf) & (e_ff < 1e-2)) if method == "auto" else np.zeros(z.shape, dtype=bool)
+        use_far = ((e_ff < e_cf) & (e_ff < FAR_FIELD_MAX_ERROR)) if method == "auto" else np.zeros(z.shape, dtype=bool)
     if np.any(use_far):
         m_s = js * np.pi * a * a * hs / mu_0
         m_t = jt * np.pi * b * b * ht / mu_0

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike
 from scipy.constants import mu_0
 
 __all__ = [
+    "FAR_FIELD_MAX_ERROR",
     "dipole_force",
     "far_field_force",
     "far_field_error_bound",
@@ -44,6 +45,9 @@ __all__ = [
 #: dipole-dipole force magnitude is 3 C / R^4 sqrt(1 - 2 c^2 + 5 c^4), c =
 #: cos(theta), whose minimum (at c^2 = 1/5) is sqrt(4/5).
 _MIN_ANGULAR = np.sqrt(0.8)
+#: the closed forms never switch to the far field where its bound exceeds this
+#: (e.g. near a zero of |F|), whatever their own rounding estimate
+FAR_FIELD_MAX_ERROR = 1e-2
 
 
 def _split(offset: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
