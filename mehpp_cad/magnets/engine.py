@@ -31,13 +31,13 @@ from __future__ import annotations
 
 import math
 import re
-from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
 from ..errors import BadInput
+from ..lru import BoundedCache
 
 __all__ = [
     "ForceCurve",
@@ -59,9 +59,8 @@ METHOD_HELP = ("auto (closed form where it exists, else surface quadrature refin
 AUTO_ORDERS = (4, 8, 16, 32, 64, 128)
 
 #: the bounded cache: key -> (forces (P, 3) read-only, method, estimate)
-_CACHE: OrderedDict = OrderedDict()
 _CACHE_SIZE = 256
-_STATS = {"hits": 0, "misses": 0}
+_CACHE = BoundedCache(_CACHE_SIZE)
 
 
 @dataclass(frozen=True)
@@ -257,28 +256,20 @@ def offset_forces(shape_source: str, dims_source: Sequence[float], shape_target:
                offs, method, float(rtol), None if sc is None else np.asarray(sc, dtype=float))
     hit = _CACHE.get(key)
     if hit is not None:
-        _CACHE.move_to_end(key)
-        _STATS["hits"] += 1
         return hit
-    _STATS["misses"] += 1
     f, used, est = _compute(shape_source, dims_s, shape_target, dims_t, float(j_source),
                             float(j_target), offs, method, float(rtol), sc)
-    value = (_readonly(f), used, float(est))
-    _CACHE[key] = value
-    while len(_CACHE) > _CACHE_SIZE:
-        _CACHE.popitem(last=False)
-    return value
+    return _CACHE.put(key, (_readonly(f), used, float(est)))
 
 
 def clear_cache() -> None:
     """Empty the force cache and reset its counters."""
     _CACHE.clear()
-    _STATS.update(hits=0, misses=0)
 
 
 def cache_info() -> dict[str, int]:
     """{'hits', 'misses', 'size', 'maxsize'} of the force cache."""
-    return {**_STATS, "size": len(_CACHE), "maxsize": _CACHE_SIZE}
+    return _CACHE.info()
 
 
 def pair_force(shape: str, dims_source: Sequence[float], dims_target: Sequence[float],

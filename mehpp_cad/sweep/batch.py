@@ -39,7 +39,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections import OrderedDict
 from types import SimpleNamespace
 from typing import Any, Sequence
 
@@ -47,13 +46,13 @@ import numpy as np
 
 from .. import model
 from ..design import Design
+from ..lru import BoundedCache
 from ..screen import Z_SAMPLES
 
 __all__ = ["screen_rows", "flatten", "curve_cache_info", "clear_curve_cache", "batch_applies"]
 
-_CURVES: "OrderedDict[tuple, tuple[np.ndarray, np.ndarray, str, float]]" = OrderedDict()
-_CURVE_CACHE_SIZE = 4096
-_STATS = {"hits": 0, "misses": 0}
+#: (closing, opening, method, estimate) per magnet geometry, at J = 1 T
+_CURVES = BoundedCache(4096)
 
 
 def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -72,12 +71,11 @@ def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 def curve_cache_info() -> dict[str, int]:
     """Hits, misses and size of the per-process force-curve cache."""
-    return {**_STATS, "size": len(_CURVES), "maxsize": _CURVE_CACHE_SIZE}
+    return _CURVES.info()
 
 
 def clear_curve_cache() -> None:
     _CURVES.clear()
-    _STATS.update(hits=0, misses=0)
 
 
 def batch_applies(design: Design) -> bool:
@@ -99,10 +97,7 @@ def _unit_curves(design: Design, rtol: float) -> tuple[np.ndarray, np.ndarray, s
     key = _geometry_key(design) + (float(rtol),)
     hit = _CURVES.get(key)
     if hit is not None:
-        _CURVES.move_to_end(key)
-        _STATS["hits"] += 1
         return hit
-    _STATS["misses"] += 1
     from ..magnets.engine import clear_cache
     from ..screen import magnet_curves
 
@@ -117,10 +112,7 @@ def _unit_curves(design: Design, rtol: float) -> tuple[np.ndarray, np.ndarray, s
     c = magnet_curves(unit, "auto", rtol)
     value = (np.asarray(c.closing, float), np.asarray(c.opening, float), c.method,
              float(c.rel_error_estimate))
-    _CURVES[key] = value
-    while len(_CURVES) > _CURVE_CACHE_SIZE:
-        _CURVES.popitem(last=False)
-    return value
+    return _CURVES.put(key, value)
 
 
 def _screen_row(design: Design, rtol: float, hifi: bool) -> dict[str, Any]:
@@ -294,10 +286,8 @@ def _prefetch_curves(designs: Sequence[Design], rtol: float) -> None:
     for members in groups.values():
         curves = _group_curves([d for _, d in members], rtol)
         for (key, _), value in zip(members, curves):
-            _CURVES[key] = (np.asarray(value[0]), np.asarray(value[1]), value[2], value[3])
-            _STATS["misses"] += 1
-        while len(_CURVES) > _CURVE_CACHE_SIZE:
-            _CURVES.popitem(last=False)
+            _CURVES.put(key, (np.asarray(value[0]), np.asarray(value[1]), value[2], value[3]))
+            _CURVES.misses += 1  # computed here rather than looked up one by one
 
 
 # --------------------------------------------------------------------------- the vectorised path
