@@ -260,7 +260,7 @@ def screen_from_curves(design: Design, curves: MagnetCurves, hifi: bool = False,
     scale = k_e * z0
     sequence = two_section_sequence(right, left, scale, scale, safety_factor)
     warnings = screen_warnings(mi, mo, stiff)
-    hifi_result = _hifi(design, mi, mo, k_e, right, left, scale, safety_factor) if hifi else None
+    hifi_result = _hifi(design, mi, mo, k_e, right, left, sequence, scale, safety_factor) if hifi else None
     return ScreenResult(design=design, stiffness=stiff, area=area, mi=mi, mo=mo, k_mi=mi.cube.k,
                         k_mo=mo.cube.k, a_mi=a_mi, a_mo=a_mo, a_crit=a_crit, margin=a_crit / a_mi,
                         passes=a_mi < a_crit, right=right, left=left, sequence=sequence,
@@ -282,7 +282,7 @@ def screen_warnings(mi: ForceFit, mo: ForceFit, stiff: MembraneStiffness) -> lis
 
 
 def _hifi(design: Design, mi: ForceFit, mo: ForceFit, k_e: float, right: Loop, left: Loop,
-          scale: float, safety_factor: float) -> HiFiComparison:
+          fitted_sequence: SequenceVerdict, scale: float, safety_factor: float) -> HiFiComparison:
     """Loop on the computed curve p*(z) = 1 - z + (p_mo(z) - p_mi(z)) / (k_e z0)."""
     g = design.geometry
     zs = mi.z / g.z0
@@ -303,7 +303,7 @@ def _hifi(design: Design, mi: ForceFit, mo: ForceFit, k_e: float, right: Loop, l
             diffs.append(f"{name}: fitted {kpa(a):.3g} kPa vs hi-fi {kpa(b):.3g} kPa ({100 * rel:.0f} % apart)")
     if loop.classification != right.classification:
         diffs.append(f"classification: fitted '{right.classification}' vs hi-fi '{loop.classification}'")
-    if seq.peristaltic != two_section_sequence(right, left, scale, scale, safety_factor).peristaltic:
+    if seq.peristaltic != fitted_sequence.peristaltic:
         diffs.append(f"sequence: hi-fi peristaltic={seq.peristaltic} ({seq.reason})")
     return HiFiComparison(loop=loop, left_sequence=seq, p_close_kpa=kpa(loop.p_close),
                           p_open_kpa=kpa(loop.p_open), classification=loop.classification,
