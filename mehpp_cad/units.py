@@ -1,15 +1,15 @@
-"""Unit conversion at the user boundary, in one place.
+"""Length conversion at the user boundary, in one place.
 
-Inside the code everything is SI (m, Pa, N, T). Users read and write
-millimetres and kilopascals; these helpers are the only place that converts.
+Inside the code everything is SI (m, Pa, N, T). Design files and CAD are in
+millimetres; `design.py` converts the file on loading and the CAD package
+converts back when it builds solids, both through these helpers.
 """
 
 from __future__ import annotations
 
-__all__ = ["MM", "KPA", "mm_to_m", "m_to_mm", "pa_to_kpa", "kpa_to_pa"]
+__all__ = ["MM", "mm_to_m", "m_to_mm"]
 
 MM = 1e-3  #: one millimetre in metres
-KPA = 1e3  #: one kilopascal in pascals
 
 
 def mm_to_m(value_mm):
@@ -20,13 +20,3 @@ def mm_to_m(value_mm):
 def m_to_mm(value_m):
     """Metres to millimetres."""
     return value_m / MM
-
-
-def kpa_to_pa(value_kpa):
-    """Kilopascals to pascals."""
-    return value_kpa * KPA
-
-
-def pa_to_kpa(value_pa):
-    """Pascals to kilopascals."""
-    return value_pa / KPA
