@@ -42,6 +42,7 @@ __all__ = ["check_value",
     "MagnetSpec",
     "Channel",
     "Housing",
+    "SectionSpec",
     "Stiffness",
     "Geometry",
     "Design",
@@ -128,6 +129,14 @@ class Housing:
 
 
 @dataclass(frozen=True)
+class SectionSpec:
+    """Choices of the section mechanics: wall support and model name (see mehpp_cad.section)."""
+
+    support: str
+    model: str
+
+
+@dataclass(frozen=True)
 class Stiffness:
     """Optional membrane-stiffness inputs, SI (Pa, Pa/m, m)."""
 
@@ -167,6 +176,7 @@ class Design:
     inner: MagnetSpec
     outer: MagnetSpec
     housing: Housing
+    section: SectionSpec
     stiffness: Stiffness
     source: dict[str, Any]  # the normalized file content, mm units, defaults filled
 
@@ -335,7 +345,9 @@ def design_from_dict(raw: dict[str, Any]) -> Design:
     stiffness = _build_stiffness(st_src)
     design = Design(name=src["name"], description=src["description"],
                     printer=PRINTERS[src["printer"]], channel=channel, inner=inner,
-                    outer=outer, housing=housing, stiffness=stiffness, source=src)
+                    outer=outer, housing=housing,
+                    section=SectionSpec(support=src["section"]["support"], model=src["section"]["model"]),
+                    stiffness=stiffness, source=src)
     _check_cross_rules(design)
     return design
 

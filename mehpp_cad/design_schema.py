@@ -120,6 +120,18 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
                 positive=False, maximum=1.0),
         KeySpec("material", "str", "clear_v4", "Rigid-part material.", choices=tuple(MATERIALS)),
     ),
+    "section": (
+        KeySpec("support", "str", "free_tube",
+                "How the membrane wall is supported in the section mechanics: the whole "
+                "tube deforming inside the chamber (its corners rotate and move in), or "
+                "the classical plate strip clamped at the lumen's edges.",
+                choices=("free_tube", "clamped")),
+        KeySpec("model", "str", "auto",
+                "Section model that gives the wall law p(z): auto (the bench's default), "
+                "linear (small-deflection plate), frame (large-deflection 1-D wall), "
+                "fe (plane-strain finite elements).",
+                choices=("auto", "linear", "frame", "fe")),
+    ),
     "stiffness": (
         KeySpec("youngs_modulus_mpa", "float", None,
                 "Override of the membrane material's Young's modulus."),
