@@ -138,12 +138,17 @@ class SectionSpec:
 
 @dataclass(frozen=True)
 class Stiffness:
-    """Optional membrane-stiffness inputs, SI (Pa, Pa/m, m)."""
+    """Optional membrane-stiffness inputs, SI (Pa, Pa/m, m).
+
+    calibration_pressure / calibration_deflection: measured points (equal
+    length) of the magnet-free left section: chamber pressure and the upper
+    wall's inward mid-span deflection.
+    """
 
     youngs_modulus: float | None
     k_e: float | None
-    calibration_pressure: float | None
-    calibration_deflection: float | None
+    calibration_pressure: tuple[float, ...] | None
+    calibration_deflection: tuple[float, ...] | None
 
 
 @dataclass(frozen=True)
@@ -303,6 +308,13 @@ def check_value(table: str, spec: KeySpec, value: Any) -> Any:
         if spec.lengths and len(value) not in spec.lengths:
             raise BadInput(key, value, f"must have {' or '.join(map(str, spec.lengths))} entries")
         return [_check_number(key, spec, v) for v in value]
+    if spec.kind == "numbers":
+        values = value if isinstance(value, list) else [value]
+        if not values:
+            raise BadInput(key, value, "must be a number or a non-empty list of numbers")
+        if len(values) > 100:
+            raise BadInput(key, f"{len(values)} entries", "must have at most 100 entries")
+        return [_check_number(key, spec, v) for v in values]
     raise AssertionError(spec.kind)  # pragma: no cover
 
 
@@ -408,14 +420,17 @@ def _build_stiffness(s: dict[str, Any]) -> Stiffness:
         missing = "calibration_deflection_mm" if pair[1] is None else "calibration_pressure_kpa"
         raise BadInput(f"stiffness.{missing}", None,
                        "calibration needs both calibration_pressure_kpa and calibration_deflection_mm")
+    if pair[0] is not None and len(pair[0]) != len(pair[1]):
+        raise BadInput("stiffness.calibration_deflection_mm", pair[1],
+                       f"needs one deflection per calibration pressure ({len(pair[0])})")
     if s["k_e_kpa_per_mm"] is not None and pair[0] is not None:
         raise BadInput("stiffness.k_e_kpa_per_mm", s["k_e_kpa_per_mm"],
                        "give either k_e_kpa_per_mm or a calibration pair, not both")
     return Stiffness(
         youngs_modulus=None if s["youngs_modulus_mpa"] is None else s["youngs_modulus_mpa"] * 1e6,
         k_e=None if s["k_e_kpa_per_mm"] is None else s["k_e_kpa_per_mm"] * 1e6,
-        calibration_pressure=None if pair[0] is None else pair[0] * 1e3,
-        calibration_deflection=None if pair[1] is None else mm_to_m(pair[1]),
+        calibration_pressure=None if pair[0] is None else tuple(v * 1e3 for v in pair[0]),
+        calibration_deflection=None if pair[1] is None else tuple(mm_to_m(v) for v in pair[1]),
     )
 
 

@@ -26,7 +26,8 @@ REQUIRED = _Required()
 class KeySpec:
     """One design-file key.
 
-    kind: "float", "int", "str", "floats" (a list of numbers).
+    kind: "float", "int", "str", "floats" (a list of numbers), "numbers" (a
+    number or a list of numbers, stored as a list).
     positive: numbers must be > 0. choices: allowed strings.
     lengths: allowed list lengths for "floats".
     default: a value, REQUIRED, or None (optional, no value).
@@ -137,11 +138,13 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
                 "Override of the membrane material's Young's modulus."),
         KeySpec("k_e_kpa_per_mm", "float", None,
                 "Override of the membrane stiffness k_e (pressure per deflection)."),
-        KeySpec("calibration_pressure_kpa", "float", None,
-                "Measured chamber pressure of one calibration point (with "
-                "calibration_deflection_mm, magnets absent or removed)."),
-        KeySpec("calibration_deflection_mm", "float", None,
-                "Measured membrane deflection at calibration_pressure_kpa."),
+        KeySpec("calibration_pressure_kpa", "numbers", None,
+                "Measured chamber pressure(s) of calibration points on the magnet-free left "
+                "section (a number or a list; with calibration_deflection_mm). They fit the "
+                "membrane's modulus through the section model (README: calibration)."),
+        KeySpec("calibration_deflection_mm", "numbers", None,
+                "Measured inward mid-span deflection(s) of the left section's upper wall at "
+                "calibration_pressure_kpa (one per pressure)."),
     ),
 }
 

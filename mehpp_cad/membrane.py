@@ -30,6 +30,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from .design import Design
 from .errors import BadInput
 
@@ -66,13 +68,20 @@ def ring_stiffness(d: float, mean_radius: float) -> float:
     return d / (RING_FLATTENING * mean_radius**4)
 
 
-def calibrated_stiffness(pressure: float, deflection: float) -> float:
-    """k_e = p / w from one measured point (Pa, m), magnets absent."""
-    if not (math.isfinite(pressure) and pressure > 0):
-        raise BadInput("stiffness.calibration_pressure_kpa", pressure / 1e3, "must be positive")
-    if not (math.isfinite(deflection) and deflection > 0):
-        raise BadInput("stiffness.calibration_deflection_mm", deflection * 1e3, "must be positive")
-    return pressure / deflection
+def calibrated_stiffness(pressure, deflection) -> float:
+    """k_e (Pa/m) from measured points (Pa, m), magnets absent: p = k_e w in relative least squares.
+
+    With u = w / p the residuals of k u - 1 are minimised by k = sum u / sum u^2;
+    one point gives k_e = p / w exactly.
+    """
+    p = np.atleast_1d(np.asarray(pressure, float))
+    w = np.atleast_1d(np.asarray(deflection, float))
+    if not (np.all(np.isfinite(p)) and np.all(p > 0)):
+        raise BadInput("stiffness.calibration_pressure_kpa", (p / 1e3).tolist(), "must be positive")
+    if not (np.all(np.isfinite(w)) and np.all(w > 0)):
+        raise BadInput("stiffness.calibration_deflection_mm", (w * 1e3).tolist(), "must be positive")
+    u = w / p
+    return float(np.sum(u) / np.sum(u * u))
 
 
 def membrane_stiffness(design: Design) -> MembraneStiffness:
@@ -100,6 +109,6 @@ def membrane_stiffness(design: Design) -> MembraneStiffness:
         k, source, note = st.k_e, "override", "k_e given in the design file"
     elif st.calibration_pressure is not None:
         k = calibrated_stiffness(st.calibration_pressure, st.calibration_deflection)  # type: ignore[arg-type]
-        source, note = "calibration", "k_e = measured pressure / measured deflection"
+        source, note = "calibration", "k_e fitted to the measured (pressure, deflection) points"
     return MembraneStiffness(k_e=k, source=source, youngs_modulus=e_mod, span=span,
                              deflection_ratio=ratio, note=note)

@@ -25,6 +25,7 @@ SUITES = {
     "screen": "screen",
     "build": "build",
     "sweep": "sweep",
+    "section": "section",
 }
 
 
@@ -37,6 +38,7 @@ class SuiteResult:
     rows: list[dict[str, Any]]
     notes: list[str] = field(default_factory=list)
     plot: Callable[[str], list[str]] | None = None  # draws into a folder, returns file paths
+    extra: dict[str, Any] = field(default_factory=dict)  # further tables, kept in bench.json
 
 
 def median_time(fn: Callable[[], Any], repeats: int, warmup: int = 1) -> float:

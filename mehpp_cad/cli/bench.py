@@ -60,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
     for r in results:
         if r.plot is not None:
             plots += r.plot(str(out))
-    payload = {r.name: {"columns": r.columns, "rows": r.rows, "notes": r.notes} for r in results}
+    payload = {r.name: {"columns": r.columns, "rows": r.rows, "notes": r.notes, **r.extra}
+               for r in results}
     atomic_write_text(out / "bench.json", json.dumps(payload, indent=2))
     atomic_write_text(out / "bench.md", "".join(_markdown(r) for r in results))
     if args.json:

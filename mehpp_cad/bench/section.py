@@ -1,0 +1,175 @@
+"""Benchmark suite "section": each section model's time and error against the finite elements.
+
+Set: the shipped designs plus random valid rectangular designs (seeded;
+20 in the full run, 3 with --quick). For each design the magnet curves come
+from the force engine (closed forms, exact to ~1e-10), so the only model
+difference is the wall. Reference: the FE at its default mesh; its own
+mesh error is measured on the baseline by a refinement study (the FE row's
+error). Errors are in units of the pressure that closes the magnet-free
+left section in the FE, P_L = p_L,FE(z_in), the natural pressure scale of the
+pump (a relative error of a switching pressure near 0 kPa would be
+meaningless):
+
+- curve error: max over the travel of |p_model(z) - p_FE(z)| / P_L, right
+  and left sections;
+- switching error: max of |Delta p| / P_L over the right section's closing and
+  opening pressures and the left section's closing pressure;
+- verdict: whether the model's peristaltic verdict equals the FE's.
+
+Time: median per design of the section curves (both sections and the bare
+wall, one batched call for the batchable models), medians of repeats.
+`DEFAULT_MODEL` (section/models.py) should be the cheapest model whose
+switching error stays within 5 % over the set; the notes say whether it does.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from pathlib import Path
+from statistics import median
+from typing import Any
+
+import numpy as np
+
+from . import SuiteResult
+
+NAME = "section"
+COLUMNS = ["model", "designs", "time_per_design_s", "max_curve_error", "max_switch_error",
+           "median_switch_error", "verdicts_equal", "notes"]
+
+ROOT = Path(__file__).resolve().parents[2]
+DESIGNS = ROOT / "designs"
+SWITCH_TOLERANCE = 0.05
+
+
+def random_designs(n: int, seed: int = 2026) -> list:
+    """n valid rectangular designs around the baseline, seeded (invalid draws are redrawn)."""
+    from ..design import design_from_dict
+    from ..errors import BadInput
+    from ..toml_files import read_toml
+
+    base = read_toml(DESIGNS / "baseline.toml", "design")
+    rng = random.Random(seed)
+    out = []
+    while len(out) < n:
+        raw = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+        raw["channel"] = dict(base["channel"])
+        raw["magnets"] = {"inner": dict(base["magnets"]["inner"]), "outer": dict(base["magnets"]["outer"])}
+        raw["housing"] = dict(base["housing"])
+        b = rng.uniform(8.0, 20.0)
+        t = rng.uniform(0.9, 2.0)
+        w = rng.uniform(2.0, 0.6 * b)
+        h_m = rng.uniform(0.3, min(1.0, t - 0.6))
+        raw["name"] = f"random{len(out)}"
+        raw["channel"].update(lumen_width_mm=round(b, 3), membrane_thickness_mm=round(t, 3),
+                              z0_mm=round(rng.uniform(t + 1.0, t + 0.3 * b + 1.0), 3))
+        for role in ("inner", "outer"):
+            raw["magnets"][role].update(size_mm=[round(w, 3), round(w, 3), round(h_m, 3)],
+                                        grade=rng.choice(["N35", "N42", "N52"]))
+        raw["magnets"]["inner"].update(pitch_mm=round(w + 2.0, 3),
+                                       count=max(1, min(4, int(30.0 // (w + 2.0)))))
+        raw["housing"].update(stop_gap_mm=round(rng.uniform(0.5, 2.0), 3))
+        try:
+            out.append(design_from_dict(raw))
+        except BadInput:
+            continue
+    return out
+
+
+def _switching(v) -> np.ndarray:
+    """[right close, right open, left close] in Pa (nan where a section never switches)."""
+    vals = [v.right.p_close, v.right.p_open, v.left.p_close]
+    return np.array([np.nan if x is None else x * v.pressure_scale for x in vals])
+
+
+def _evaluate(designs, curves, model: str, repeats: int) -> tuple[list, float]:
+    from ..verdict import section_verdicts
+
+    z = np.stack([c.z for c in curves])
+    cl = np.stack([c.closing for c in curves])
+    op = np.stack([c.opening for c in curves])
+    times = []
+    verdicts = None
+    for _ in range(repeats):
+        if model == "fe":
+            from ..section import models
+
+            models._FE_CACHE.clear()
+        t0 = time.perf_counter()
+        verdicts = section_verdicts(designs, z, cl, op, model=model)
+        times.append((time.perf_counter() - t0) / len(designs))
+    return verdicts, median(times)  # type: ignore[return-value]
+
+
+def run(quick: bool) -> SuiteResult:
+    from ..design import load_design
+    from ..screen import magnet_curves
+
+    names = ("baseline",) if quick else ("baseline", "paper", "too_strong")
+    designs = [load_design(DESIGNS / f"{n}.toml") for n in names] + random_designs(3 if quick else 20)
+    curves = [magnet_curves(d) for d in designs]
+    fe, fe_time = _evaluate(designs, curves, "fe", 1)
+    ref_scale = np.array([v.p_left[0] for v in fe])           # p_L,FE(z_in), z[0] = z_in
+    ref_switch = np.stack([_switching(v) for v in fe])
+    rows: list[dict[str, Any]] = []
+    per_design: list[dict[str, Any]] = []
+    for model in ("linear", "frame"):
+        vs, t = _evaluate(designs, curves, model, 3 if quick else 5)
+        curve_err = np.array([max(np.max(np.abs(v.p_right - r.p_right)), np.max(np.abs(v.p_left - r.p_left)))
+                              for v, r in zip(vs, fe)]) / ref_scale
+        sw = np.abs(np.stack([_switching(v) for v in vs]) - ref_switch) / ref_scale[:, None]
+        sw = np.where(np.isnan(sw), np.where(np.isnan(ref_switch), 0.0, np.inf), sw)
+        sw_max = sw.max(axis=1)
+        same = sum(v.sequence.peristaltic == r.sequence.peristaltic for v, r in zip(vs, fe))
+        rows.append({"model": model, "designs": len(designs), "time_per_design_s": t,
+                     "max_curve_error": float(curve_err.max()), "max_switch_error": float(sw_max.max()),
+                     "median_switch_error": float(np.median(sw_max)),
+                     "verdicts_equal": f"{same}/{len(designs)}", "notes": ""})
+        for d, v, e, s in zip(designs, vs, curve_err, sw_max):
+            per_design.append({"model": model, "design": d.name, "curve_error": float(e),
+                               "switch_error": float(s), "peristaltic": v.sequence.peristaltic})
+    from ..section.models import DEFAULT_MODEL
+
+    fe_note = _fe_mesh_error(designs[0], curves[0], quick)
+    rows.append({"model": "fe", "designs": len(designs), "time_per_design_s": fe_time,
+                 "max_curve_error": fe_note["mesh_error"], "max_switch_error": float("nan"),
+                 "median_switch_error": float("nan"), "verdicts_equal": "reference",
+                 "notes": fe_note["text"]})
+    ok = [r for r in rows if r["model"] != "fe" and r["max_switch_error"] <= SWITCH_TOLERANCE]
+    cheapest = min(ok, key=lambda r: r["time_per_design_s"])["model"] if ok else "fe"
+    notes = [
+        f"errors in units of the FE's left-section closing pressure P_L; set: {', '.join(names)} "
+        f"and {len(designs) - len(names)} random valid designs (seed 2026)",
+        f"cheapest model within {100 * SWITCH_TOLERANCE:.0f} % on the switching pressures: "
+        f"{cheapest}; DEFAULT_MODEL is {DEFAULT_MODEL.value}"
+        + ("" if cheapest == DEFAULT_MODEL.value else " -- they differ: update DEFAULT_MODEL"),
+        fe_note["text"],
+    ]
+    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
+                       extra={"per_design": per_design})
+
+
+def _fe_mesh_error(design, curve, quick: bool) -> dict[str, Any]:
+    """The FE's own error on the baseline: default mesh against one refinement."""
+    from ..section.fe import DEFAULT_LAYERS, fe_section_curve
+    from ..section.geometry import section_geometry
+    from ..verdict import net_force_per_length
+
+    g = section_geometry(design, with_magnet=True)
+    f = net_force_per_length(design, curve.closing, curve.opening)
+    z = curve.z
+    t0 = time.perf_counter()
+    base = fe_section_curve(g, z, f).p
+    t_base = time.perf_counter() - t0
+    fine_layers = DEFAULT_LAYERS * 2
+    t0 = time.perf_counter()
+    fine = fe_section_curve(g, z, f, mesh=fine_layers).p
+    t_fine = time.perf_counter() - t0
+    left = section_geometry(design, with_magnet=False)
+    p_l = fe_section_curve(left, z[:1], None).p[0]
+    err = float(np.max(np.abs(base - fine)) / p_l)
+    return {"mesh_error": err,
+            "text": f"FE mesh error on the baseline (default {DEFAULT_LAYERS} vs {fine_layers} "
+                    f"elements through the wall): {err:.2g} P_L; {t_base:.1f} s vs {t_fine:.1f} s "
+                    "per right-section curve"}

@@ -1,0 +1,97 @@
+"""The ladder of section models behind one call: linear, frame (1-D large deflection), fe.
+
+`section_pressures(model, geoms, z, f)` gives the equilibrium chamber
+pressures (D, P) in Pa of D sections at tracked heights z (D, P) under net
+magnet forces per unit length f (D, P), whatever the model; the FE runs one
+design at a time and is cached in memory by its exact inputs (a design's FE
+runs once per process).
+
+`auto` resolves to `DEFAULT_MODEL`: the cheapest model that `mehpp bench
+--suite section` finds within 5 % of the mesh-converged FE on the switching
+pressures of the shipped and random designs (README: section mechanics).
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import BadInput
+from ..lru import BoundedCache
+from .geometry import SectionGeometry
+
+__all__ = ["SectionModel", "DEFAULT_MODEL", "resolve_model", "section_pressures", "fe_cache_info"]
+
+
+class SectionModel(enum.Enum):
+    LINEAR = "linear"   #: small-deflection plate / ring (membrane.py)
+    FRAME = "frame"     #: geometrically exact 1-D wall (section/frame.py)
+    FE = "fe"           #: plane-strain large-deformation finite elements (section/fe.py)
+
+
+#: what `auto` means (see the module docstring and the README's bench table)
+DEFAULT_MODEL = SectionModel.FRAME
+
+_FE_CACHE = BoundedCache(256)
+
+
+def resolve_model(name: str | SectionModel) -> SectionModel:
+    """A model from its name; 'auto' is DEFAULT_MODEL."""
+    if isinstance(name, SectionModel):
+        return name
+    if name == "auto":
+        return DEFAULT_MODEL
+    try:
+        return SectionModel(name)
+    except ValueError:
+        choices = ", ".join(["auto"] + [m.value for m in SectionModel])
+        raise BadInput("section.model", name, f"must be one of {choices}") from None
+
+
+def _key(geom: SectionGeometry, z: np.ndarray, f: np.ndarray, lumen_pressure: float) -> tuple:
+    return (geom, z.tobytes(), f.tobytes(), float(lumen_pressure))
+
+
+def fe_cache_info() -> dict[str, int]:
+    """Hits, misses and size of the in-memory FE curve cache."""
+    return _FE_CACHE.info()
+
+
+def section_pressures(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.ndarray,
+                      magnet_force_per_length: np.ndarray | None = None,
+                      lumen_pressure: float = 0.0, k_e: np.ndarray | None = None) -> np.ndarray:
+    """Chamber pressures (D, P), Pa, of each section at heights z (D, P), m.
+
+    f (D, P), N/m outward positive (None: no magnet force); k_e (D,) replaces
+    the linear model's plate stiffness (overrides, calibrations) and is only
+    accepted by the linear model.
+    """
+    z = np.atleast_2d(np.asarray(z, float))
+    f = (np.zeros_like(z) if magnet_force_per_length is None
+         else np.atleast_2d(np.asarray(magnet_force_per_length, float)))
+    if z.shape != f.shape or z.shape[0] != len(geoms):
+        raise BadInput("z", f"shape {z.shape}", f"z and f must be (D, P) with D = {len(geoms)}")
+    if model is SectionModel.LINEAR:
+        from .linear import linear_section_curves
+
+        return linear_section_curves(geoms, z, f, k_e=k_e)
+    if k_e is not None:
+        raise BadInput("stiffness.k_e_kpa_per_mm", "given", f"applies to the linear section model only, "
+                       f"not '{model.value}' (choose section.model = \"linear\")")
+    if model is SectionModel.FRAME:
+        from .frame import frame_section_curves
+
+        return np.asarray(frame_section_curves(list(geoms), z, f, lumen_pressure=lumen_pressure), float)
+    from .fe import fe_section_curve
+
+    out = np.empty_like(z)
+    for i, g in enumerate(geoms):
+        key = _key(g, z[i], f[i], lumen_pressure)
+        hit = _FE_CACHE.get(key)
+        if hit is None:
+            hit = _FE_CACHE.put(key, np.asarray(
+                fe_section_curve(g, z[i], f[i], lumen_pressure=lumen_pressure).p, float))
+        out[i] = hit
+    return out
