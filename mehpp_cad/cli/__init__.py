@@ -26,6 +26,7 @@ COMMANDS = {
     "hysteresis": "hysteresis",
     "force": "force",
     "screen": "screen",
+    "section": "section",
     "build": "build",
     "sweep": "sweep",
     "report": "report",

@@ -95,3 +95,41 @@ def section_pressures(model: SectionModel, geoms: Sequence[SectionGeometry], z: 
                 fe_section_curve(g, z[i], f[i], lumen_pressure=lumen_pressure).p, float))
         out[i] = hit
     return out
+
+
+def deformed_outlines(model: SectionModel, geom: SectionGeometry, heights: Sequence[float],
+                      forces: Sequence[float]) -> list[list[np.ndarray]]:
+    """For each tracked height (m) with its net magnet force (N/m): polylines (n, 2) of (y, z), m.
+
+    The quarter y >= 0 of the upper half; the caller mirrors it. linear: the
+    clamped strip's mode shape w (1 - (2y/b)^2)^2 on the upper wall's faces;
+    frame: the deformed mid-surface with its two faces; fe: the deformed
+    boundary of the mesh.
+    """
+    out = []
+    for h, f in zip(heights, forces):
+        if model is SectionModel.LINEAR:
+            y = np.linspace(0.0, geom.lumen_width / 2, 60)
+            w = (geom.z0 - h) * (1 - (2 * y / geom.lumen_width) ** 2) ** 2
+            inner = geom.half_opening - w
+            out.append([np.c_[y, inner], np.c_[y, inner + geom.thickness]])
+        elif model is SectionModel.FRAME:
+            from .frame import frame_deformed_midline
+
+            out.append(_frame_faces(frame_deformed_midline(geom, h, f), geom.thickness))
+        else:
+            from .fe import fe_deformed_shape
+
+            out.append([np.asarray(line, float) for line in fe_deformed_shape(geom, h, f)])
+    return out
+
+
+def _frame_faces(midline, thickness: float) -> list[np.ndarray]:
+    """The mid-surface polyline and its two faces at +-t/2 along the normal."""
+    y, z = (np.asarray(a, float) for a in midline)
+    ty, tz = np.gradient(y), np.gradient(z)
+    norm = np.hypot(ty, tz)
+    norm = np.where(norm > 0, norm, 1.0)
+    ny, nz = -tz / norm, ty / norm
+    mid = np.c_[y, z]
+    return [mid, mid + 0.5 * thickness * np.c_[ny, nz], mid - 0.5 * thickness * np.c_[ny, nz]]

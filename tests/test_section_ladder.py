@@ -1,0 +1,111 @@
+"""The section-model ladder's plumbing: linear law, calibration, verdict, `mehpp section`."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import DESIGNS, load_raw, set_dotted
+from mehpp_cad.cli import main
+from mehpp_cad.design import design_from_dict, load_design
+from mehpp_cad.errors import BadInput
+from mehpp_cad.section import Support, section_geometry
+from mehpp_cad.section.calibration import fit_modulus
+from mehpp_cad.section.linear import linear_section_curves, linear_stiffness
+from mehpp_cad.section.models import SectionModel, resolve_model, section_pressures
+from mehpp_cad.screen import magnet_curves, screen
+from mehpp_cad.verdict import section_verdict
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    return load_design(DESIGNS / "baseline.toml")
+
+
+def test_linear_law_is_the_plate_spring_plus_smeared_magnet_force(baseline):
+    g = section_geometry(baseline, with_magnet=True)
+    d = g.youngs_modulus * g.thickness**3 / (12 * (1 - g.poisson_ratio**2))
+    assert linear_stiffness(g) == pytest.approx(384 * d / g.lumen_width**4, rel=1e-14)
+    z = np.array([[g.z_in, g.z0, g.z_out]])
+    f = np.array([[-3.0, 0.5, 2.0]])  # N/m
+    p = linear_section_curves([g], z, f)
+    assert p == pytest.approx(linear_stiffness(g) * (g.z0 - z) + f / g.lumen_width, rel=1e-14)
+
+
+def test_linear_verdict_reproduces_the_hifi_loop(baseline):
+    # the same physics by two routes: screen's hi-fi spline of p* and the section verdict
+    r = screen(baseline, hifi=True)
+    c = magnet_curves(baseline)
+    v = section_verdict(baseline, c.z, c.closing, c.opening, model="linear")
+    assert v.kpa(v.right.p_close) == pytest.approx(r.hifi.p_close_kpa, rel=1e-9)
+    assert v.kpa(v.right.p_open) == pytest.approx(r.hifi.p_open_kpa, rel=1e-9)
+    assert v.kpa(v.left.p_close) == pytest.approx(r.kpa(r.left.p_close), rel=1e-9)
+    assert v.sequence.peristaltic == r.hifi.left_sequence.peristaltic
+
+
+def test_modulus_fit_recovers_the_modulus_from_synthetic_points(baseline):
+    left = section_geometry(baseline, with_magnet=False, youngs_modulus=2.3e6)
+    w = np.array([0.3e-3, 1.0e-3, 2.0e-3])
+    p = section_pressures(SectionModel.LINEAR, [left], (left.z0 - w)[None, :])[0]
+    ref = section_geometry(baseline, with_magnet=False)     # starts from the Shore estimate
+    fit = fit_modulus(SectionModel.LINEAR, ref, p, w)
+    assert fit.youngs_modulus == pytest.approx(2.3e6, rel=1e-12)
+    assert fit.max_rel_residual < 1e-12
+
+
+def test_one_calibration_point_gives_the_measured_spring_in_the_linear_model():
+    raw = set_dotted(load_raw(), "stiffness.calibration_pressure_kpa", 3.0)
+    raw = set_dotted(raw, "stiffness.calibration_deflection_mm", 0.75)
+    d = design_from_dict(raw)
+    c = magnet_curves(d)
+    v = section_verdict(d, c.z, c.closing, c.opening, model="linear")
+    assert v.k_secant == pytest.approx(3e3 / 0.75e-3, rel=1e-12)
+
+
+@pytest.mark.parametrize("w_mm, rule", [(10.0, "closing travel"), (-1.0, "between 0")])
+def test_calibration_deflection_beyond_the_travel_is_refused(baseline, w_mm, rule):
+    left = section_geometry(baseline, with_magnet=False)
+    with pytest.raises(BadInput, match=rule):
+        fit_modulus(SectionModel.LINEAR, left, [3e3], [w_mm * 1e-3])
+
+
+def test_calibration_lists_must_pair_up():
+    raw = set_dotted(load_raw(), "stiffness.calibration_pressure_kpa", [1.0, 2.0])
+    raw = set_dotted(raw, "stiffness.calibration_deflection_mm", [0.5])
+    with pytest.raises(BadInput, match="calibration_deflection_mm"):
+        design_from_dict(raw)
+
+
+def test_model_names_resolve():
+    assert resolve_model("linear") is SectionModel.LINEAR
+    with pytest.raises(BadInput, match="section.model"):
+        resolve_model("spline")
+
+
+def test_k_e_override_is_linear_only(baseline):
+    g = section_geometry(baseline, with_magnet=True)
+    with pytest.raises(BadInput, match="linear section model only"):
+        section_pressures(SectionModel.FRAME, [g], np.array([[g.z0]]), k_e=np.array([1e6]))
+
+
+def test_support_comes_from_the_design():
+    raw = set_dotted(load_raw(), "section.support", "clamped")
+    assert section_geometry(design_from_dict(raw), True).support is Support.CLAMPED
+    with pytest.raises(BadInput, match="section.support"):
+        design_from_dict(set_dotted(load_raw(), "section.support", "glued"))
+
+
+def test_cli_section_json_and_plot(tmp_path, capsys):
+    png = tmp_path / "s.png"
+    assert main(["section", str(DESIGNS / "baseline.toml"), "--section", "linear", "--json",
+                 "--plot", str(png)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["model"] == "linear"
+    for side in ("left", "right"):
+        assert len(data[side]["z_mm"]) == len(data[side]["p_kpa"]) > 10
+        assert all(np.isfinite(data[side]["p_kpa"]))
+    assert png.stat().st_size > 10_000
+    assert main(["section", str(DESIGNS / "baseline.toml"), "--plot", str(tmp_path / "x.svg")]) == 2
+    assert not (tmp_path / "x.svg").exists()
