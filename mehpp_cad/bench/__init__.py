@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-__all__ = ["SUITES", "SuiteResult", "median_time", "load_suite"]
+__all__ = ["SUITES", "SuiteResult", "median_time", "load_suite", "replace_readme_block"]
 
 #: suite name -> module under mehpp_cad.bench
 SUITES = {
@@ -39,6 +39,7 @@ class SuiteResult:
     notes: list[str] = field(default_factory=list)
     plot: Callable[[str], list[str]] | None = None  # draws into a folder, returns file paths
     extra: dict[str, Any] = field(default_factory=dict)  # further tables, kept in bench.json
+    readme: str | None = None  # Markdown for README.md between <!-- bench:NAME:start/end --> markers
 
 
 def median_time(fn: Callable[[], Any], repeats: int, warmup: int = 1) -> float:
@@ -62,3 +63,15 @@ def load_suite(name: str):
         if exc.name != f"{__name__}.{module}":
             raise
         return None
+
+
+def replace_readme_block(text: str, name: str, block: str) -> str:
+    """README text with the block between <!-- bench:NAME:start --> and <!-- bench:NAME:end --> replaced.
+
+    Raises KeyError when the markers are missing (nothing is replaced then).
+    """
+    start, end = f"<!-- bench:{name}:start -->", f"<!-- bench:{name}:end -->"
+    i, j = text.find(start), text.find(end)
+    if i < 0 or j < i:
+        raise KeyError(f"README has no {start} ... {end} block")
+    return text[:i + len(start)] + "\n" + block.rstrip("\n") + "\n" + text[j:]

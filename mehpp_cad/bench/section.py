@@ -35,6 +35,7 @@ import numpy as np
 from . import SuiteResult
 
 NAME = "section"
+README_BLOCK = True
 COLUMNS = ["model", "designs", "time_per_design_s", "max_curve_error", "max_switch_error",
            "median_switch_error", "verdicts_equal", "notes"]
 
@@ -147,7 +148,33 @@ def run(quick: bool) -> SuiteResult:
         fe_note["text"],
     ]
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
-                       extra={"per_design": per_design})
+                       extra={"per_design": per_design},
+                       readme=_readme(rows, per_design, names, len(designs), quick, notes))
+
+
+def _readme(rows, per_design, names, n, quick: bool, notes) -> str:
+    """The README's section-mechanics table, written by `mehpp bench --suite section --readme`."""
+    lines = [f"`mehpp bench --suite section{' --quick' if quick else ''}`: {n} designs "
+             f"({', '.join(names)} and {n - len(names)} random valid ones); errors in units of the "
+             "FE's left-section closing pressure P_L.", "",
+             "| model | time per design | max error of p(z) | max error of the switching pressures "
+             "| median | same verdict as FE |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        if r["model"] == "fe":
+            lines.append(f"| fe (reference) | {r['time_per_design_s']:.3g} s | mesh error "
+                         f"{r['max_curve_error']:.2g} | — | — | — |")
+        else:
+            lines.append(f"| {r['model']} | {r['time_per_design_s']:.3g} s | {r['max_curve_error']:.3g} "
+                         f"| {r['max_switch_error']:.3g} | {r['median_switch_error']:.3g} "
+                         f"| {r['verdicts_equal']} |")
+    lines += ["", "Shipped designs, error of the switching pressures (units of P_L):", "",
+              "| design | " + " | ".join(r["model"] for r in rows if r["model"] != "fe") + " |",
+              "|---|" + "---|" * sum(r["model"] != "fe" for r in rows)]
+    for name in names:
+        cells = [f"{p['switch_error']:.3g}" for p in per_design if p["design"] == name]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += [""] + [f"- {x}" for x in notes]
+    return "\n".join(lines) + "\n"
 
 
 def _fe_mesh_error(design, curve, quick: bool) -> dict[str, Any]:

@@ -23,6 +23,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--out", default="exports/bench", help="output folder (default exports/bench)")
     p.add_argument("--suite", action="append", choices=sorted(SUITES),
                    help="run only this suite (repeatable; default: all)")
+    p.add_argument("--readme", metavar="README.md",
+                   help="also write each suite's summary into this file between its "
+                   "<!-- bench:SUITE:start/end --> markers (the README's measured tables)")
     return p
 
 
@@ -45,8 +48,24 @@ def run(args: argparse.Namespace) -> int:
     from ..atomic import atomic_write_text
     from ..bench import SUITES, load_suite
 
+    from ..bench import replace_readme_block
+    from ..errors import BadInput
+
     out = Path(args.out)
     names = args.suite or list(SUITES)
+    readme_text = None
+    if args.readme:
+        try:
+            readme_text = Path(args.readme).read_text()
+        except OSError as exc:
+            raise BadInput("--readme", args.readme, f"cannot be read: {exc.strerror}") from None
+        for name in names:  # fail before the minutes of measuring, not after
+            suite = load_suite(name)
+            if suite is not None and getattr(suite, "README_BLOCK", False):
+                try:
+                    replace_readme_block(readme_text, name, "")
+                except KeyError as exc:
+                    raise BadInput("--readme", args.readme, str(exc.args[0])) from None
     results = []
     for name in names:
         suite = load_suite(name)
@@ -63,6 +82,11 @@ def run(args: argparse.Namespace) -> int:
     payload = {r.name: {"columns": r.columns, "rows": r.rows, "notes": r.notes, **r.extra}
                for r in results}
     atomic_write_text(out / "bench.json", json.dumps(payload, indent=2))
+    if readme_text is not None:
+        for r in results:
+            if r.readme is not None:
+                readme_text = replace_readme_block(readme_text, r.name, r.readme)
+        atomic_write_text(Path(args.readme), readme_text)
     atomic_write_text(out / "bench.md", "".join(_markdown(r) for r in results))
     if args.json:
         print_json(payload)
