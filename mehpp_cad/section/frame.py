@@ -1,0 +1,681 @@
+"""The frame model: a geometrically exact plane beam of the tube wall's mid-surface (SI).
+
+Simo-Reissner beam (extensible, shear-deformable, finite rotations) in plane
+strain: per unit channel length the wall of thickness t has bending stiffness
+D = E t^3 / (12 (1 - nu^2)) (`membrane.bending_stiffness`), axial stiffness
+EA = E t / (1 - nu^2) and shear stiffness k G t with k = 5/6. Strains at a
+section of reference arc length s, with r the mid-line position and phi the
+section's angle: eps = t.r' - 1, gam = n.r', kap = phi', stored energy
+(EA eps^2 + kGA gam^2 + D kap^2) / 2 per length; linear elements with one-
+point (reduced) integration, which is free of shear locking and converges
+as h^2.
+
+Model of the quarter cross-section (`geometry` gives the frame):
+
+- FREE_TUBE: the mid-line from the upper wall's mid-span (y = 0, z = h + t/2)
+  to the corner (a rigid joint at y = b/2 + t/2) and down the side wall to the
+  mirror plane z = 0; symmetry at both ends (mid-span: u_y = 0, rotation 0;
+  foot: u_z = 0, rotation 0). CLAMPED: the upper wall from y = 0 to y = b/2,
+  clamped there.
+- Magnet station: the bonded magnet makes |y| < half_width a rigid segment
+  (by symmetry it only translates vertically, so it is the mid-span end of
+  the beam, offset to y = half_width); then one element of width `clearance`
+  thinned to t - pocket_depth (the pocket floor; its mid-line kept at the
+  floor's mid-plane, pocket_depth / 2 below the wall's, joined by rigid links); then the
+  full wall. The pocket wall's face (the section at y = half_width +
+  clearance) meets the magnet's side once the clearance closes: frictionless
+  penalty contact of the magnet's top edge against that face, and of the
+  face's floor corner against the magnet's side, stiffness 1000 E per unit
+  penetration, smoothed over 1 % of the clearance.
+- Loads: chamber pressure p on the outer face (offset t/2 from the mid-line)
+  and lumen pressure on the inner face, both follower loads: each element
+  carries the pressure on the chord of its face, so the face's length differs
+  from the mid-line's by the bending (1 -+ kap t/2) and the corner's outer and
+  inner faces add their t/2 overhangs. The magnet's top is taken flush with
+  the outer face (it is in the shipped designs), so the outer face stays at t/2.
+  The net magnet force per length f (+ outward) is a dead vertical force on
+  the rigid segment, f/2 in the half model.
+- Displacement control: the tracked height z (the rigid segment's, or the
+  mid-span section's, vertical position z0 + u_z; rotation 0 there, so the
+  point at z0 moves with the mid-line) is prescribed and p is the unknown, so
+  unstable branches are traced; Newton with the bordered block-tridiagonal
+  system (the chain's nodes couple only to their neighbours), continuation
+  from z0 (undeformed, f ramped in) outward and inward through the requested
+  heights.
+
+Not modelled: the lumen closing contact (curves end at z_in), the stop, the
+housing's side faces, through-thickness strain, 3-D end restraint.
+
+Vectorised: a leading design axis; designs of one topology (support, magnet,
+clearance) share the element count and are solved as one batch.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import BadInput, InternalError
+from ..membrane import bending_stiffness
+from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
+
+__all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR", "frame_section_curves",
+           "frame_section_curve", "frame_deformed_midline", "frame_contact_force"]
+
+DEFAULT_ELEMENTS = 40          #: elements on the quarter mid-line (the gap element included)
+SHEAR_COEFFICIENT = 5.0 / 6.0  #: k in k G t (rectangular section)
+#: the model's error bar on p relative to the pressure scale: a placeholder until
+#: `mehpp bench --suite section` measures it against the FE
+FRAME_REL_ERROR = 0.1
+CONTACT_STIFFNESS = 1000.0     #: penalty, in units of E per unit penetration (dimensionless)
+CONTACT_SMOOTHING = 0.01       #: softplus width as a fraction of the clearance
+CORNER_RIGIDITY = 100.0        #: stiffness factor of the corner block's mid-line elements
+MAX_STEP = 0.02                #: continuation sub-step, fraction of the lumen width b
+_NEWTON_MAX = 25
+_NEWTON_TOL = 1e-11            #: on the update, in units of b (and of the pressure scale)
+_RETRIES = 4                   #: sub-step halvings before giving up
+
+
+
+
+class AxialLaw(enum.Enum):
+    """The wall's stretching law (bending and shear stay linear in kap and gam)."""
+
+    NEO_HOOKEAN = "neo_hookean"  #: plane-strain incompressible neo-Hookean, as the FE reference
+    LINEAR = "linear"            #: N = EA eps (the classical Reissner beam)
+
+
+# ----------------------------------------------------------------- the batched mesh
+
+@dataclass(frozen=True)
+class _Mesh:
+    """Quarter mid-line of D designs of one topology, dimensionless (lengths / b, stress / E)."""
+
+    x: np.ndarray        # (D, N, 2) node reference positions
+    alpha: np.ndarray    # (D, E) element angle
+    l0: np.ndarray       # (D, E) element length
+    ea: np.ndarray       # (D, E)
+    ga: np.ndarray       # (D, E)
+    ei: np.ndarray       # (D, E)
+    ecc: np.ndarray      # (D, E) offset of the element's axis from the nodes, along d
+    tau: np.ndarray      # (D,) t/2, the faces' offset from the mid-line
+    hw: np.ndarray       # (D,) the rigid segment's half width (0 without a magnet)
+    corner: int | None   # node index of the corner (free tube)
+    clamped: bool
+    neo_hookean: bool    # the stretching law (else linear in eps)
+    contact: bool        # pocket wall vs magnet at node 1
+    mag_top: np.ndarray  # (D,) magnet top edge height as printed (contact)
+    eta_floor: np.ndarray  # (D,) pocket floor corner's offset along the director (contact)
+    width: np.ndarray    # (D,) softplus width (contact)
+    z0: np.ndarray       # (D,) tracked height as printed
+    zc: np.ndarray       # (D,) mid-line height of the upper wall as printed
+
+
+def _check_geometry(g: SectionGeometry) -> None:
+    if g.cross_section is not CrossSection.RECTANGULAR:
+        raise BadInput("channel.cross_section", g.cross_section.value,
+                       "the frame model covers the rectangular lumen only")
+    for key, v in (("lumen_width", g.lumen_width), ("half_opening", g.half_opening),
+                   ("thickness", g.thickness), ("youngs_modulus", g.youngs_modulus)):
+        if not (math.isfinite(v) and v > 0):
+            raise BadInput(f"section.{key}", v, "must be positive and finite")
+    if not (0 <= g.poisson_ratio < 0.5):
+        raise BadInput("section.poisson_ratio", g.poisson_ratio, "must be in [0, 0.5)")
+    m = g.magnet
+    if m is not None:
+        if not (m.half_width > 0 and m.clearance >= 0 and 0 <= m.pocket_depth < g.thickness):
+            raise BadInput("magnets.inner", m, "needs a positive width, clearance >= 0 and a "
+                           "pocket shallower than the wall")
+        if m.half_width + m.clearance >= g.lumen_width / 2:
+            raise BadInput("magnets.inner.size_mm", 2e3 * m.half_width,
+                           "the magnet and its clearance must fit within the lumen width")
+
+
+def _topology(g: SectionGeometry) -> tuple[Support, bool, bool]:
+    has_mag = g.magnet is not None
+    return g.support, has_mag, has_mag and g.magnet.clearance > 0  # type: ignore[union-attr]
+
+
+def _split(elements: int, support: Support, gap: bool) -> tuple[int, int, int, int]:
+    """Elements in the gap, the upper wall, the corner block and the side wall (per topology)."""
+    n_gap = 1 if gap else 0
+    if support is Support.CLAMPED:
+        return n_gap, elements - n_gap, 0, 0
+    rest = elements - n_gap - 2
+    n_up = max(2, round(0.6 * rest))
+    return n_gap, n_up, 2, max(2, rest - n_up)
+
+
+def _build_mesh(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw") -> _Mesh:
+    """The quarter mid-line of each design: node positions and element properties (/ b, / E).
+
+    Free tube: the corner is the solid t x t block where the walls meet, so the
+    mid-lines' last t/2 inside it (one element on each side of the corner node)
+    are made CORNER_RIGIDITY times stiffer: a rigid joint of the block's size,
+    not of zero size at the mid-lines' intersection.
+    """
+    support, has_mag, gap = _topology(geoms[0])
+    n_gap, n_up, n_corner, n_side = _split(elements, support, gap)
+    free = support is Support.FREE_TUBE
+    rows = []
+    for g in geoms:
+        b, t, h, nu = g.lumen_width, g.thickness, g.half_opening, g.poisson_ratio
+        zc = (h + t / 2) / b
+        m = g.magnet
+        hw = 0.0 if m is None else m.half_width / b
+        ys = [np.array([hw])]
+        thick, ecc, stiff = [], [], []
+        if gap:
+            ecc.append(np.full(1, -m.pocket_depth / (2 * b)))  # type: ignore[union-attr]
+            ys.append(np.array([hw + m.clearance / b]))  # type: ignore[union-attr]
+            thick.append(np.full(1, (t - m.pocket_depth) / b))  # type: ignore[union-attr]
+            stiff.append(np.ones(1))
+        ys.append(np.linspace(ys[-1][0], 0.5, n_up + 1)[1:])
+        thick.append(np.full(n_up, t / b))
+        stiff.append(np.ones(n_up))
+        pts = np.stack([np.concatenate(ys), np.full(1 + n_gap + n_up, zc)], axis=1)
+        if free:
+            y_c = 0.5 + t / (2 * b)
+            zs = np.concatenate([[h / b], np.linspace(h / b, 0.0, n_side + 1)[1:]])
+            pts = np.concatenate([pts, [[y_c, zc]], np.stack([np.full(n_side + 1, y_c), zs], axis=1)])
+            thick.append(np.full(n_corner + n_side, t / b))
+            stiff.append(np.r_[np.full(n_corner, CORNER_RIGIDITY), np.ones(n_side)])
+        tt = np.concatenate(thick)
+        kk = np.concatenate(stiff)
+        seg = np.diff(pts, axis=0)
+        d_flex = bending_stiffness(1.0, 1.0, nu)  # D / (E t^3)
+        rows.append(dict(
+            x=pts, alpha=np.arctan2(seg[:, 1], seg[:, 0]), l0=np.hypot(seg[:, 0], seg[:, 1]),
+            ecc=np.concatenate([np.concatenate(ecc) if ecc else np.zeros(0),
+                                np.zeros(len(tt) - len(ecc))]),
+            ea=kk * tt / (1 - nu**2), ga=kk * SHEAR_COEFFICIENT * tt / (2 * (1 + nu)),
+            ei=kk * d_flex * tt**3, tau=t / (2 * b), hw=hw,
+            mag_top=0.0 if m is None else (h + t - m.pocket_depth + m.thickness) / b,
+            eta_floor=0.0 if m is None else (t / 2 - m.pocket_depth) / b,
+            width=1.0 if m is None or m.clearance == 0 else CONTACT_SMOOTHING * m.clearance / b,
+            z0=g.z0 / b, zc=zc))
+    st = {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0]}
+    return _Mesh(corner=(n_gap + n_up + 1) if free else None,
+                 clamped=not free, neo_hookean=law is AxialLaw.NEO_HOOKEAN, contact=gap, **st)
+
+
+# ----------------------------------------------------------------- residual and tangent
+
+_RM = np.array([[0.0, 1.0], [-1.0, 0.0]])  # rotate by -90 degrees: a chord's inward normal
+
+
+@dataclass
+class _System:
+    r: np.ndarray      # (D, N, 3) residual f_int - f_ext
+    rp: np.ndarray     # (D, N, 3) dR/dp
+    a: np.ndarray      # (D, N, 3, 3) K[i, i-1]
+    b: np.ndarray      # (D, N, 3, 3) K[i, i]
+    c: np.ndarray      # (D, N, 3, 3) K[i, i+1]
+    lam: np.ndarray    # (D,) total contact force (0 without contact)
+
+
+def _contact_terms(mesh: _Mesh, u: np.ndarray, sysm: _System) -> None:
+    """Pocket wall (node 1) against the magnet's side (moves with node 0), penalty."""
+    k_c, w = CONTACT_STIFFNESS, mesh.width
+    th = u[:, 1, 2]
+    ct, sn = np.cos(th), np.sin(th)
+    ry = mesh.x[:, 1, 0] + u[:, 1, 0]
+    rz = mesh.x[:, 1, 1] + u[:, 1, 1]
+    my, mz = mesh.hw, mesh.mag_top + u[:, 0, 1]
+    # (1) the magnet's top edge M against the pocket wall's face: g = (r1 - M) . t1
+    dy, dz = ry - my, rz - mz
+    g1 = dy * ct + dz * sn
+    # dg/d(uy1, uz1, th1, uz0); second derivatives below
+    dg1 = np.stack([ct, sn, -dy * sn + dz * ct, -sn], axis=-1)
+    # (3) the face's floor corner Q = r1 + eta d1 against the magnet's side: g = Q_y - hw
+    eta = mesh.eta_floor
+    g3 = ry - eta * sn - my
+    dg3 = np.stack([np.ones_like(ct), np.zeros_like(ct), -eta * ct, np.zeros_like(ct)], axis=-1)
+    lam_tot = np.zeros_like(ct)
+    for g, dg, kind in ((g1, dg1, 1), (g3, dg3, 3)):
+        x = -g / w
+        lam = k_c * w * (np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))  # softplus
+        sig = k_c * 0.5 * (1.0 + np.tanh(0.5 * x))                           # d lam / d(-g)
+        lam_tot += lam
+        # residual += dPi/dq = -lam dg/dq  (q = uy1, uz1, th1, uz0)
+        sysm.r[:, 1, :] -= lam[:, None] * dg[:, :3]
+        sysm.r[:, 0, 1] -= lam * dg[:, 3]
+        kk = sig[:, None, None] * dg[:, :, None] * dg[:, None, :]
+        if kind == 1:
+            h2 = np.zeros_like(kk)
+            h2[:, 0, 2] = h2[:, 2, 0] = -sn
+            h2[:, 1, 2] = h2[:, 2, 1] = ct
+            h2[:, 2, 2] = -g1
+            h2[:, 3, 2] = h2[:, 2, 3] = -ct
+        else:
+            h2 = np.zeros_like(kk)
+            h2[:, 2, 2] = eta * sn
+        kk = kk - lam[:, None, None] * h2
+        sysm.b[:, 1] += kk[:, :3, :3]
+        # the z0 row: only its coupling to node 1 matters (node 0 is prescribed)
+        sysm.c[:, 0, 1, :] += kk[:, 3, :3]
+    sysm.lam = lam_tot
+
+
+def _assemble(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray,
+              f: np.ndarray) -> _System:
+    """Residual, dR/dp and the block-tridiagonal tangent at nodal dofs u = (uy, uz, theta)."""
+    dn, nn = u.shape[0], u.shape[1]
+    l0 = mesh.l0
+    r = mesh.x + u[..., :2]
+    ua, ub = u[:, :-1], u[:, 1:]
+    dr = r[:, 1:] - r[:, :-1]
+    # an eccentric element (the pocket floor) joins its nodes by rigid links of
+    # length ecc along the director d = (-sin, cos): its chord gains ecc (d_b - d_a)
+    ecc = mesh.ecc
+    sa, ca = np.sin(mesh.alpha + ua[..., 2]), np.cos(mesh.alpha + ua[..., 2])
+    sb, cb = np.sin(mesh.alpha + ub[..., 2]), np.cos(mesh.alpha + ub[..., 2])
+    dx = (dr[..., 0] - ecc * (sb - sa)) / l0
+    dz = (dr[..., 1] + ecc * (cb - ca)) / l0
+    phi = mesh.alpha + 0.5 * (ua[..., 2] + ub[..., 2])
+    kap = (ub[..., 2] - ua[..., 2]) / l0
+    c, s = np.cos(phi), np.sin(phi)
+    eps = c * dx + s * dz - 1.0
+    gam = -s * dx + c * dz
+    ga, ei = mesh.ga, mesh.ei
+    if mesh.neo_hookean:
+        # plane-strain incompressible neo-Hookean stretching: W = EA/8 (lam^2 + lam^-2 - 2),
+        # N = EA/4 (lam - lam^-3); the floor on lam only guards a wild Newton iterate
+        lam = np.maximum(1.0 + eps, 0.1)
+        inv2 = 1.0 / (lam * lam)
+        he = 0.25 * mesh.ea * (lam - lam * inv2 * inv2)
+        ea = 0.25 * mesh.ea * (1.0 + 3.0 * inv2 * inv2)
+    else:
+        ea = mesh.ea
+        he = ea * eps
+    hg = ga * gam
+    grad = np.stack([he * c - hg * s, he * s + hg * c, he * gam - hg * (1.0 + eps), ei * kap],
+                    axis=-1)
+    e_i = np.stack([c, s, gam, np.zeros_like(c)], axis=-1)
+    g_i = np.stack([-s, c, -(1.0 + eps), np.zeros_like(c)], axis=-1)
+    hess = (ea[..., None, None] * e_i[..., :, None] * e_i[..., None, :]
+            + ga[..., None, None] * g_i[..., :, None] * g_i[..., None, :])
+    hess[..., 0, 2] += -he * s - hg * c
+    hess[..., 1, 2] += he * c - hg * s
+    hess[..., 2, 0] = hess[..., 0, 2]
+    hess[..., 2, 1] = hess[..., 1, 2]
+    hess[..., 2, 2] += -he * (1.0 + eps) - hg * gam
+    hess[..., 3, 3] = ei
+    # B maps q = (uy_a, uz_a, th_a, uy_b, uz_b, th_b) to (dx, dz, phi, kap)
+    inv = 1.0 / l0
+    bm = np.zeros(l0.shape + (4, 6))
+    bm[..., 0, 0], bm[..., 0, 3] = -inv, inv
+    bm[..., 1, 1], bm[..., 1, 4] = -inv, inv
+    bm[..., 2, 2] = bm[..., 2, 5] = 0.5
+    bm[..., 3, 2], bm[..., 3, 5] = -inv, inv
+    ei_l = ecc * inv
+    bm[..., 0, 2], bm[..., 0, 5] = ei_l * ca, -ei_l * cb
+    bm[..., 1, 2], bm[..., 1, 5] = ei_l * sa, -ei_l * sb
+    fe = l0[..., None] * np.einsum("deij,dei->dej", bm, grad)
+    ke = l0[..., None, None] * np.einsum("deki,dekl,delj->deij", bm, hess, bm)
+    # the links' curvature: second derivatives of dx, dz in the rotations
+    ke[..., 2, 2] += l0 * ei_l * (-grad[..., 0] * sa + grad[..., 1] * ca)
+    ke[..., 5, 5] += l0 * ei_l * (grad[..., 0] * sb - grad[..., 1] * cb)
+
+    # follower pressure on the element's outer (+tau) and inner (-tau) face chords
+    tau = mesh.tau[:, None]
+    ta_c, ta_s = np.cos(mesh.alpha + ua[..., 2]), np.sin(mesh.alpha + ua[..., 2])
+    tb_c, tb_s = np.cos(mesh.alpha + ub[..., 2]), np.sin(mesh.alpha + ub[..., 2])
+    rm_dr = np.stack([dr[..., 1], -dr[..., 0]], axis=-1)
+    dt = np.stack([tb_c - ta_c, tb_s - ta_s], axis=-1)
+    g_out = 0.5 * (rm_dr + tau[..., None] * dt)                  # per unit p, at each node
+    pp, ps = (p - pl)[:, None], (p + pl)[:, None]
+    f_load = 0.5 * (pp[..., None] * rm_dr + (ps * tau)[..., None] * dt)
+    jf = np.zeros(l0.shape + (2, 6))
+    jf[..., :, 0:2] = -0.5 * pp[..., None, None] * _RM
+    jf[..., :, 3:5] = 0.5 * pp[..., None, None] * _RM
+    half = 0.5 * ps * tau
+    jf[..., 0, 2], jf[..., 1, 2] = half * ta_s, -half * ta_c     # -(tau/2) n_a, n = (-s, c)
+    jf[..., 0, 5], jf[..., 1, 5] = -half * tb_s, half * tb_c
+    ke[..., 0:2, :] -= jf
+    ke[..., 3:5, :] -= jf
+    fe[..., 0:2] -= f_load
+    fe[..., 3:5] -= f_load
+
+    res = np.zeros((dn, nn, 3))
+    res[:, :-1] += fe[..., :3]
+    res[:, 1:] += fe[..., 3:]
+    rp = np.zeros((dn, nn, 3))
+    rp[:, :-1, :2] -= g_out
+    rp[:, 1:, :2] -= g_out
+    bb = np.zeros((dn, nn, 3, 3))
+    bb[:, :-1] += ke[..., :3, :3]
+    bb[:, 1:] += ke[..., 3:, 3:]
+    aa = np.zeros((dn, nn, 3, 3))
+    cc = np.zeros((dn, nn, 3, 3))
+    cc[:, :-1] = ke[..., :3, 3:]
+    aa[:, 1:] = ke[..., 3:, :3]
+
+    if mesh.corner is not None:   # the corner's outer and inner overhangs, t/2 each way
+        k = mesh.corner
+        th = u[:, k, 2]
+        ct, sn = np.cos(th), np.sin(th)
+        tq = mesh.tau
+        vec = np.stack([sn - ct, -ct - sn], axis=-1)             # Rm (d_side - d_up)
+        dvec = np.stack([ct + sn, sn - ct], axis=-1)
+        res[:, k, :2] -= ((p + pl) * tq)[:, None] * vec
+        rp[:, k, :2] -= tq[:, None] * vec
+        bb[:, k, :2, 2] -= ((p + pl) * tq)[:, None] * dvec
+    # the rigid segment: pressure on its half width and the dead magnet force
+    res[:, 0, 1] += (p - pl) * mesh.hw - 0.5 * f
+    rp[:, 0, 1] += mesh.hw
+    sysm = _System(r=res, rp=rp, a=aa, b=bb, c=cc, lam=np.zeros(dn))
+    if mesh.contact:
+        _contact_terms(mesh, u, sysm)
+    return sysm
+
+
+def _fixed_mask(mesh: _Mesh, nn: int) -> np.ndarray:
+    """Dofs held by the supports (node 0 is entirely prescribed and leaves the system)."""
+    fx = np.zeros((nn, 3), dtype=bool)
+    fx[0] = True
+    if mesh.clamped:
+        fx[-1] = True
+    else:
+        fx[-1, 1] = fx[-1, 2] = True
+    return fx
+
+
+def _inv3(m: np.ndarray) -> np.ndarray:
+    """Batched inverse of 3x3 matrices by cofactors (faster than linalg for tiny blocks)."""
+    a, b, c = m[..., 0, 0], m[..., 0, 1], m[..., 0, 2]
+    d, e, f = m[..., 1, 0], m[..., 1, 1], m[..., 1, 2]
+    g, h, i = m[..., 2, 0], m[..., 2, 1], m[..., 2, 2]
+    co = np.empty_like(m)
+    co[..., 0, 0], co[..., 0, 1], co[..., 0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
+    co[..., 1, 0], co[..., 1, 1], co[..., 1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
+    co[..., 2, 0], co[..., 2, 1], co[..., 2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
+    det = a * co[..., 0, 0] + b * co[..., 1, 0] + c * co[..., 2, 0]
+    return co / det[..., None, None]
+
+
+def _block_solve(a: np.ndarray, b: np.ndarray, c: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Block-tridiagonal solve (block Thomas), batched: rhs (D, N, 3, k)."""
+    n = b.shape[1]
+    gs = np.empty_like(c)
+    ys = np.empty_like(rhs)
+    inv = _inv3(b[:, 0])
+    gs[:, 0] = inv @ c[:, 0]
+    ys[:, 0] = inv @ rhs[:, 0]
+    for i in range(1, n):
+        inv = _inv3(b[:, i] - a[:, i] @ gs[:, i - 1])
+        gs[:, i] = inv @ c[:, i]
+        ys[:, i] = inv @ (rhs[:, i] - a[:, i] @ ys[:, i - 1])
+    x = np.empty_like(rhs)
+    x[:, -1] = ys[:, -1]
+    for i in range(n - 2, -1, -1):
+        x[:, i] = ys[:, i] - gs[:, i] @ x[:, i + 1]
+    return x
+
+
+def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.ndarray,
+            pscale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve for (u, p) at the prescribed u[:, 0, 1]; returns u, p, converged (D,).
+
+    Node 0 is prescribed, so the unknowns are nodes 1.. and p: the bordered system
+    K du + R_p dp = -R (rows of nodes 1..) and the node-0 vertical row, which
+    couples only to node 1, solved by two block-tridiagonal solves.
+    """
+    nn = u.shape[1]
+    keep = (~_fixed_mask(mesh, nn)[1:]).astype(float)          # (N-1, 3)
+    rows = keep[None, :, :, None]
+    eye_fixed = np.eye(3) * (1.0 - keep)[:, :, None]
+    u, p = u.copy(), p.copy()
+    ok = np.zeros(u.shape[0], dtype=bool)
+    for _ in range(_NEWTON_MAX):
+        sysm = _assemble(mesh, u, p, pl, f)
+        a = sysm.a[:, 1:] * rows
+        a[:, 0] = 0.0
+        a[:, 1:] *= keep[None, :-1, None, :]
+        b = sysm.b[:, 1:] * rows * keep[None, :, None, :] + eye_fixed
+        c = sysm.c[:, 1:] * rows
+        c[:, :-1] *= keep[None, 1:, None, :]
+        c[:, -1] = 0.0
+        rhs = -np.stack([sysm.r[:, 1:], sysm.rp[:, 1:]], axis=-1) * rows
+        sol = _block_solve(a, b, c, rhs)
+        va, vb = sol[:, 0, :, 0], sol[:, 0, :, 1]
+        c0 = sysm.c[:, 0, 1, :]
+        den = np.einsum("di,di->d", c0, vb) + sysm.rp[:, 0, 1]
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            dp = (-sysm.r[:, 0, 1] - np.einsum("di,di->d", c0, va)) / den
+            du = sol[..., 0] + dp[:, None, None] * sol[..., 1]
+            step = np.maximum(np.max(np.abs(du), axis=(1, 2)), np.abs(dp) / pscale)
+        bad = ~np.isfinite(step)
+        if np.any(bad):   # leave a failed design where it was; its flag stays False
+            du[bad], dp[bad], step[bad] = 0.0, 0.0, np.inf
+        u[:, 1:] += du
+        p = p + dp
+        ok = step < _NEWTON_TOL
+        if np.all(ok | bad):
+            break
+    return u, p, ok
+
+
+# ----------------------------------------------------------------- continuation
+
+def _advance(mesh: _Mesh, u: np.ndarray, p: np.ndarray, du_last: np.ndarray,
+             zt: np.ndarray, ft: np.ndarray, pl: np.ndarray, pscale: np.ndarray,
+             depth: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One continuation step to tracked offset zt (D,) with force ft; halves the step on failure.
+
+    du_last: the previous step's change of u per unit change of the tracked offset
+    (the secant predictor). Returns u, p and the new du_last.
+    """
+    dz = zt - u[:, 0, 1]
+    guess = u + dz[:, None, None] * du_last
+    guess[:, 0, 1] = zt
+    un, pn, ok = _newton(mesh, guess, p, pl, ft, pscale)
+    if not np.all(ok):
+        bad = ~ok
+        if depth >= _RETRIES:
+            raise InternalError("frame model: Newton did not converge at a tracked offset of "
+                                f"{float(np.min(zt[bad])):.4g} lumen widths after "
+                                f"{_RETRIES} step halvings")
+        sub = _sub_mesh(mesh, bad)
+        fm = 0.5 * (ft[bad] + _force_now(mesh, u, p, pl)[bad])
+        zm = 0.5 * (zt[bad] + u[bad, 0, 1])
+        uu, pp, dl = _advance(sub, u[bad], p[bad], du_last[bad], zm, fm, pl[bad], pscale[bad],
+                              depth + 1)
+        uu, pp, dl = _advance(sub, uu, pp, dl, zt[bad], ft[bad], pl[bad], pscale[bad], depth + 1)
+        un[bad], pn[bad] = uu, pp
+    moved = np.abs(dz) > 1e-14
+    new_last = du_last.copy()
+    new_last[moved] = (un[moved] - u[moved]) / dz[moved, None, None]
+    return un, pn, new_last
+
+
+def _force_now(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray) -> np.ndarray:
+    """The magnet force that holds the current state in equilibrium (its node-0 residual at f = 0)."""
+    return 2.0 * _assemble(mesh, u, p, pl, np.zeros_like(p)).r[:, 0, 1]
+
+
+def _sub_mesh(mesh: _Mesh, sel: np.ndarray) -> _Mesh:
+    kw = {k: (v[sel] if isinstance(v, np.ndarray) else v) for k, v in mesh.__dict__.items()}
+    return _Mesh(**kw)
+
+
+def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
+           pscale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Follow each design from the undeformed state at z0 (f = 0) through the tracked
+    offsets path (D, K) (monotone away from 0, dimensionless), f ramped in with z.
+
+    Returns p (D, K), u (D, K, N, 3) and the contact force (D, K).
+    """
+    dn, kk = path.shape
+    nn = mesh.x.shape[1]
+    u = np.zeros((dn, nn, 3))
+    du_last = np.zeros_like(u)
+    p = np.zeros(dn)
+    z_cur, f_cur = np.zeros(dn), np.zeros(dn)
+    ps, us, lams = np.empty((dn, kk)), np.empty((dn, kk, nn, 3)), np.zeros((dn, kk))
+    for j in range(kk):
+        z_to, f_to = path[:, j], fpath[:, j]
+        nsub = max(1, int(math.ceil(float(np.max(np.abs(z_to - z_cur))) / MAX_STEP - 1e-9)))
+        if np.any(f_to != f_cur) and nsub == 1 and not np.any(z_to != z_cur):
+            nsub = 4   # a force ramp at a fixed height (a request at z0 itself)
+        for i in range(1, nsub + 1):
+            w = i / nsub
+            u, p, du_last = _advance(mesh, u, p, du_last, z_cur + w * (z_to - z_cur),
+                                     f_cur + w * (f_to - f_cur), pl, pscale)
+        z_cur, f_cur = z_to, f_to
+        ps[:, j] = p
+        us[:, j] = u
+        if mesh.contact:
+            lams[:, j] = _assemble(mesh, u, p, pl, f_to).lam
+    return ps, us, lams
+
+
+def _pressure_scale(geoms: Sequence[SectionGeometry]) -> np.ndarray:
+    """p scale / E: the linear clamped strip's pressure at a travel of one thickness."""
+    return np.array([(384.0 / 12.0) * (g.thickness / g.lumen_width) ** 4 for g in geoms])
+
+
+@dataclass(frozen=True)
+class _Solution:
+    p: np.ndarray       # (D, P) Pa
+    u: np.ndarray       # (D, P, N, 3) dimensionless
+    contact: np.ndarray  # (D, P) contact force / (E b)
+    meshes: list        # per design: (mesh row index, mesh) for pictures
+
+
+def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None,
+           lumen_pressure: float, elements: int, law: AxialLaw
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[_Mesh, int]]]:
+    geoms = list(geoms)
+    if not geoms:
+        raise BadInput("geoms", geoms, "needs at least one design")
+    z = np.asarray(z, dtype=float)
+    if z.ndim != 2 or z.shape[0] != len(geoms) or z.shape[1] == 0:
+        raise BadInput("z", z.shape, f"must have shape ({len(geoms)}, P) with P >= 1")
+    f = np.zeros_like(z) if f is None else np.asarray(f, dtype=float)
+    if f.shape != z.shape:
+        raise BadInput("magnet_force_per_length", f.shape, f"must have the shape of z {z.shape}")
+    if not (np.all(np.isfinite(z)) and np.all(np.isfinite(f)) and math.isfinite(lumen_pressure)):
+        raise BadInput("z", "non-finite", "heights, forces and the lumen pressure must be finite")
+    if int(elements) != elements or elements < 8:
+        raise BadInput("elements", elements, "must be an integer >= 8")
+    for g in geoms:
+        _check_geometry(g)
+    dn, pn = z.shape
+    p_out = np.empty((dn, pn))
+    u_out: list = [None] * dn
+    lam_out = np.zeros((dn, pn))
+    where: list = [None] * dn
+    groups: dict = {}
+    for i, g in enumerate(geoms):
+        groups.setdefault(_topology(g), []).append(i)
+    for members in groups.values():
+        gs = [geoms[i] for i in members]
+        mesh = _build_mesh(gs, int(elements), AxialLaw(law))
+        b = np.array([g.lumen_width for g in gs])
+        e = np.array([g.youngs_modulus for g in gs])
+        zz = (z[members] / b[:, None]) - mesh.z0[:, None]          # tracked offsets
+        ff = f[members] / (e * b)[:, None]
+        pl = np.full(len(gs), lumen_pressure) / e
+        # both branches as one batch: inward (offsets < 0) and outward (>= 0)
+        order = np.argsort(zz, axis=1, kind="stable")
+        zs = np.take_along_axis(zz, order, axis=1)
+        n_in = np.sum(zs < 0, axis=1)
+        k_in, k_out = max(int(n_in.max()), 1), max(int((pn - n_in).max()), 1)
+        m = len(gs)
+        path = np.zeros((2 * m, max(k_in, k_out)))
+        fpath = np.zeros_like(path)
+        slot = np.full(path.shape, -1)
+        for d in range(m):
+            down = order[d, :n_in[d]][::-1]
+            up = order[d, n_in[d]:]
+            for row, seq in ((d, down), (m + d, up)):
+                if len(seq):
+                    pad = np.concatenate([seq, np.full(path.shape[1] - len(seq), seq[-1])])
+                    path[row], fpath[row] = zz[d, pad], ff[d, pad]
+                    slot[row, :len(seq)] = seq
+        both = _sub_mesh(mesh, np.r_[np.arange(m), np.arange(m)])
+        pss, uss, lss = _trace(both, path, fpath, np.r_[pl, pl],
+                               np.r_[_pressure_scale(gs), _pressure_scale(gs)])
+        for d, gi in enumerate(members):
+            uu = np.empty((pn,) + uss.shape[2:])
+            for row in (d, m + d):
+                sel = slot[row] >= 0
+                p_out[gi, slot[row, sel]] = pss[row, sel] * e[d]
+                uu[slot[row, sel]] = uss[row, sel]
+                lam_out[gi, slot[row, sel]] = lss[row, sel] * e[d] * b[d]
+            u_out[gi] = uu
+            where[gi] = (mesh, d)
+    return p_out, np.array(u_out, dtype=object), lam_out, where
+
+
+# ----------------------------------------------------------------- public API
+
+def frame_section_curves(geoms: Sequence[SectionGeometry], z: np.ndarray,
+                         magnet_force_per_length: np.ndarray | None = None,
+                         lumen_pressure: float = 0.0,
+                         elements: int = DEFAULT_ELEMENTS,
+        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> np.ndarray:
+    """Equilibrium chamber pressures p (Pa), shape (D, P), of D sections at tracked heights z.
+
+    geoms: D section geometries (SI); z: (D, P) tracked heights (m), any order;
+    magnet_force_per_length: (D, P) net magnet force per unit channel length on
+    the inner magnet at those heights (N/m, + outward; None = 0; must be None or 0
+    for a section without a magnet); lumen_pressure (Pa, + pushes the wall out).
+    Each design is traced from z0 outward through its requested heights, so the
+    forces should be sampled densely enough that the path between them is smooth.
+    """
+    return _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law)[0]
+
+
+def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
+                        lumen_pressure: float = 0.0,
+                        elements: int = DEFAULT_ELEMENTS,
+        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> SectionCurve:
+    """p(z) of one section by the frame model (the batch of one), as a SectionCurve."""
+    z = np.asarray(z, dtype=float).ravel()
+    ff = None if f is None else np.asarray(f, dtype=float).ravel()[None, :]
+    p, _, lam, _ = _solve([geom], z[None, :], ff, lumen_pressure, elements, law)
+    notes = ["frame: geometrically exact shear-deformable beam of the wall's mid-line, plane strain"]
+    if geom.magnet is not None and geom.magnet.clearance > 0:
+        touch = lam[0] > 1e-3 * np.max(np.abs(lam[0])) if np.any(lam[0] > 0) else lam[0] > 0
+        # report the magnet-pocket contact only where it carries a real force
+        real = lam[0] > 1e-6 * geom.youngs_modulus * geom.thickness
+        if np.any(real & touch):
+            zc = z[real & touch]
+            notes.append(f"the pocket wall touches the magnet for z in [{zc.min() * 1e3:.3g}, "
+                         f"{zc.max() * 1e3:.3g}] mm")
+    return SectionCurve(z=z.copy(), p=p[0], model="frame", rel_error_estimate=FRAME_REL_ERROR,
+                        notes=tuple(notes))
+
+
+def frame_contact_force(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
+                        lumen_pressure: float = 0.0, elements: int = DEFAULT_ELEMENTS,
+        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> np.ndarray:
+    """The magnet-pocket contact force per unit length (N/m, one side) at heights z."""
+    z = np.asarray(z, dtype=float).ravel()
+    ff = None if f is None else np.asarray(f, dtype=float).ravel()[None, :]
+    return _solve([geom], z[None, :], ff, lumen_pressure, elements, law)[2][0]
+
+
+def frame_deformed_midline(geom: SectionGeometry, z: float, f: float | None = None,
+                           lumen_pressure: float = 0.0,
+                           elements: int = DEFAULT_ELEMENTS,
+        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> tuple[np.ndarray, np.ndarray]:
+    """The deformed quarter mid-line (y, z) in m at tracked height z (from y = 0 outward).
+
+    The first point is the mid-span (y = 0); with a magnet the rigid segment runs
+    straight to y = half_width.
+    """
+    ff = None if f is None else np.array([[float(f)]])
+    _, us, _, where = _solve([geom], np.array([[float(z)]]), ff, lumen_pressure, elements, law)
+    mesh, d = where[0]
+    u = us[0][0]
+    r = (mesh.x[d] + u[:, :2]) * geom.lumen_width
+    if mesh.hw[d] > 0:
+        r = np.concatenate([[[0.0, r[0, 1]]], r])
+    return r[:, 0].copy(), r[:, 1].copy()
