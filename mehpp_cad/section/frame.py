@@ -71,9 +71,10 @@ SHEAR_COEFFICIENT = 5.0 / 6.0  #: k in k G t (rectangular section)
 #: the model's error bar on p relative to the pressure scale: a placeholder until
 #: `mehpp bench --suite section` measures it against the FE
 FRAME_REL_ERROR = 0.1
-CONTACT_STIFFNESS = 1000.0     #: penalty, in units of E per unit penetration (dimensionless)
+CONTACT_STIFFNESS = 1.0        #: penalty, in units of E per unit penetration (dimensionless)
 CONTACT_SMOOTHING = 0.01       #: softplus width as a fraction of the clearance
-CORNER_RIGIDITY = 100.0        #: stiffness factor of the corner block's mid-line elements
+FLOOR_HINGE = 0.65             #: floor length under the magnet's edge free to bend, / floor thickness
+CORNER_RIGIDITY = 2.0         #: stiffness factor of the corner block's mid-line elements
 MAX_STEP = 0.02                #: continuation sub-step, fraction of the lumen width b
 _NEWTON_MAX = 25
 _NEWTON_TOL = 1e-11            #: on the update, in units of b (and of the pressure scale)
@@ -103,7 +104,8 @@ class _Mesh:
     ei: np.ndarray       # (D, E)
     ecc: np.ndarray      # (D, E) offset of the element's axis from the nodes, along d
     tau: np.ndarray      # (D,) t/2, the faces' offset from the mid-line
-    hw: np.ndarray       # (D,) the rigid segment's half width (0 without a magnet)
+    hw: np.ndarray       # (D,) the magnet's half width (0 without a magnet)
+    hw_rigid: np.ndarray  # (D,) the rigid segment's half width (node 0's y)
     corner: int | None   # node index of the corner (free tube)
     clamped: bool
     neo_hookean: bool    # the stretching law (else linear in eps)
@@ -167,7 +169,8 @@ def _build_mesh(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw"
         zc = (h + t / 2) / b
         m = g.magnet
         hw = 0.0 if m is None else m.half_width / b
-        ys = [np.array([hw])]
+        hinge = 0.0 if not gap else FLOOR_HINGE * (t - m.pocket_depth) / b  # type: ignore[union-attr]
+        ys = [np.array([hw - hinge])]
         thick, ecc, stiff = [], [], []
         if gap:
             ecc.append(np.full(1, -m.pocket_depth / (2 * b)))  # type: ignore[union-attr]
@@ -193,7 +196,7 @@ def _build_mesh(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw"
             ecc=np.concatenate([np.concatenate(ecc) if ecc else np.zeros(0),
                                 np.zeros(len(tt) - len(ecc))]),
             ea=kk * tt / (1 - nu**2), ga=kk * SHEAR_COEFFICIENT * tt / (2 * (1 + nu)),
-            ei=kk * d_flex * tt**3, tau=t / (2 * b), hw=hw,
+            ei=kk * d_flex * tt**3, tau=t / (2 * b), hw=hw, hw_rigid=hw - hinge,
             mag_top=0.0 if m is None else (h + t - m.pocket_depth + m.thickness) / b,
             eta_floor=0.0 if m is None else (t / 2 - m.pocket_depth) / b,
             width=1.0 if m is None or m.clearance == 0 else CONTACT_SMOOTHING * m.clearance / b,
@@ -210,11 +213,13 @@ _RM = np.array([[0.0, 1.0], [-1.0, 0.0]])  # rotate by -90 degrees: a chord's in
 
 @dataclass
 class _System:
-    r: np.ndarray      # (D, N, 3) residual f_int - f_ext
-    rp: np.ndarray     # (D, N, 3) dR/dp
-    a: np.ndarray      # (D, N, 3, 3) K[i, i-1]
-    b: np.ndarray      # (D, N, 3, 3) K[i, i]
-    c: np.ndarray      # (D, N, 3, 3) K[i, i+1]
+    """Residual and tangent, component-major (small dims first, so numpy works on long rows)."""
+
+    r: np.ndarray      # (3, D, N) residual f_int - f_ext
+    rp: np.ndarray     # (3, D, N) dR/dp
+    a: np.ndarray      # (3, 3, D, N) K[i, i-1]
+    b: np.ndarray      # (3, 3, D, N) K[i, i]
+    c: np.ndarray      # (3, 3, D, N) K[i, i+1]
     lam: np.ndarray    # (D,) total contact force (0 without contact)
 
 
@@ -226,58 +231,61 @@ def _contact_terms(mesh: _Mesh, u: np.ndarray, sysm: _System) -> None:
     ry = mesh.x[:, 1, 0] + u[:, 1, 0]
     rz = mesh.x[:, 1, 1] + u[:, 1, 1]
     my, mz = mesh.hw, mesh.mag_top + u[:, 0, 1]
+    one, zero = np.ones_like(ct), np.zeros_like(ct)
     # (1) the magnet's top edge M against the pocket wall's face: g = (r1 - M) . t1
     dy, dz = ry - my, rz - mz
     g1 = dy * ct + dz * sn
-    # dg/d(uy1, uz1, th1, uz0); second derivatives below
-    dg1 = np.stack([ct, sn, -dy * sn + dz * ct, -sn], axis=-1)
+    dg1 = np.stack([ct, sn, -dy * sn + dz * ct, -sn])          # d/d(uy1, uz1, th1, uz0)
+    h21 = np.zeros((4, 4) + ct.shape)
+    h21[0, 2] = h21[2, 0] = -sn
+    h21[1, 2] = h21[2, 1] = ct
+    h21[2, 2] = -g1
+    h21[3, 2] = h21[2, 3] = -ct
     # (3) the face's floor corner Q = r1 + eta d1 against the magnet's side: g = Q_y - hw
     eta = mesh.eta_floor
     g3 = ry - eta * sn - my
-    dg3 = np.stack([np.ones_like(ct), np.zeros_like(ct), -eta * ct, np.zeros_like(ct)], axis=-1)
+    dg3 = np.stack([one, zero, -eta * ct, zero])
+    h23 = np.zeros((4, 4) + ct.shape)
+    h23[2, 2] = eta * sn
     lam_tot = np.zeros_like(ct)
-    for g, dg, kind in ((g1, dg1, 1), (g3, dg3, 3)):
+    for g, dg, h2 in ((g1, dg1, h21), (g3, dg3, h23)):
         x = -g / w
         lam = k_c * w * (np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))  # softplus
         sig = k_c * 0.5 * (1.0 + np.tanh(0.5 * x))                           # d lam / d(-g)
         lam_tot += lam
         # residual += dPi/dq = -lam dg/dq  (q = uy1, uz1, th1, uz0)
-        sysm.r[:, 1, :] -= lam[:, None] * dg[:, :3]
-        sysm.r[:, 0, 1] -= lam * dg[:, 3]
-        kk = sig[:, None, None] * dg[:, :, None] * dg[:, None, :]
-        if kind == 1:
-            h2 = np.zeros_like(kk)
-            h2[:, 0, 2] = h2[:, 2, 0] = -sn
-            h2[:, 1, 2] = h2[:, 2, 1] = ct
-            h2[:, 2, 2] = -g1
-            h2[:, 3, 2] = h2[:, 2, 3] = -ct
-        else:
-            h2 = np.zeros_like(kk)
-            h2[:, 2, 2] = eta * sn
-        kk = kk - lam[:, None, None] * h2
-        sysm.b[:, 1] += kk[:, :3, :3]
+        sysm.r[:, :, 1] -= lam * dg[:3]
+        sysm.r[1, :, 0] -= lam * dg[3]
+        kk = sig * dg[:, None] * dg[None, :] - lam * h2
+        sysm.b[:, :, :, 1] += kk[:3, :3]
         # the z0 row: only its coupling to node 1 matters (node 0 is prescribed)
-        sysm.c[:, 0, 1, :] += kk[:, 3, :3]
+        sysm.c[1, :, :, 0] += kk[3, :3]
     sysm.lam = lam_tot
 
 
 def _assemble(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray,
               f: np.ndarray) -> _System:
-    """Residual, dR/dp and the block-tridiagonal tangent at nodal dofs u = (uy, uz, theta)."""
+    """Residual, dR/dp and the block-tridiagonal tangent at nodal dofs u = (uy, uz, theta).
+
+    u: (D, N, 3); p, pl, f: (D,). Element quantities are (D, E) arrays; the element
+    matrix is written entry by entry into a (6, 6, D, E) array.
+    """
     dn, nn = u.shape[0], u.shape[1]
     l0 = mesh.l0
-    r = mesh.x + u[..., :2]
-    ua, ub = u[:, :-1], u[:, 1:]
-    dr = r[:, 1:] - r[:, :-1]
+    uy, uz, th = u[..., 0], u[..., 1], u[..., 2]
+    ry, rz = mesh.x[..., 0] + uy, mesh.x[..., 1] + uz
+    dry, drz = ry[:, 1:] - ry[:, :-1], rz[:, 1:] - rz[:, :-1]
+    tha, thb = th[:, :-1], th[:, 1:]
     # an eccentric element (the pocket floor) joins its nodes by rigid links of
     # length ecc along the director d = (-sin, cos): its chord gains ecc (d_b - d_a)
     ecc = mesh.ecc
-    sa, ca = np.sin(mesh.alpha + ua[..., 2]), np.cos(mesh.alpha + ua[..., 2])
-    sb, cb = np.sin(mesh.alpha + ub[..., 2]), np.cos(mesh.alpha + ub[..., 2])
-    dx = (dr[..., 0] - ecc * (sb - sa)) / l0
-    dz = (dr[..., 1] + ecc * (cb - ca)) / l0
-    phi = mesh.alpha + 0.5 * (ua[..., 2] + ub[..., 2])
-    kap = (ub[..., 2] - ua[..., 2]) / l0
+    sa, ca = np.sin(mesh.alpha + tha), np.cos(mesh.alpha + tha)
+    sb, cb = np.sin(mesh.alpha + thb), np.cos(mesh.alpha + thb)
+    inv = 1.0 / l0
+    dx = (dry - ecc * (sb - sa)) * inv
+    dz = (drz + ecc * (cb - ca)) * inv
+    phi = mesh.alpha + 0.5 * (tha + thb)
+    kap = (thb - tha) * inv
     c, s = np.cos(phi), np.sin(phi)
     eps = c * dx + s * dz - 1.0
     gam = -s * dx + c * dz
@@ -286,88 +294,109 @@ def _assemble(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray,
         # plane-strain incompressible neo-Hookean stretching: W = EA/8 (lam^2 + lam^-2 - 2),
         # N = EA/4 (lam - lam^-3); the floor on lam only guards a wild Newton iterate
         lam = np.maximum(1.0 + eps, 0.1)
-        inv2 = 1.0 / (lam * lam)
-        he = 0.25 * mesh.ea * (lam - lam * inv2 * inv2)
-        ea = 0.25 * mesh.ea * (1.0 + 3.0 * inv2 * inv2)
+        inv4 = 1.0 / (lam * lam) ** 2
+        he = 0.25 * mesh.ea * (lam - lam * inv4)
+        ea = 0.25 * mesh.ea * (1.0 + 3.0 * inv4)
     else:
         ea = mesh.ea
         he = ea * eps
     hg = ga * gam
-    grad = np.stack([he * c - hg * s, he * s + hg * c, he * gam - hg * (1.0 + eps), ei * kap],
-                    axis=-1)
-    e_i = np.stack([c, s, gam, np.zeros_like(c)], axis=-1)
-    g_i = np.stack([-s, c, -(1.0 + eps), np.zeros_like(c)], axis=-1)
-    hess = (ea[..., None, None] * e_i[..., :, None] * e_i[..., None, :]
-            + ga[..., None, None] * g_i[..., :, None] * g_i[..., None, :])
-    hess[..., 0, 2] += -he * s - hg * c
-    hess[..., 1, 2] += he * c - hg * s
-    hess[..., 2, 0] = hess[..., 0, 2]
-    hess[..., 2, 1] = hess[..., 1, 2]
-    hess[..., 2, 2] += -he * (1.0 + eps) - hg * gam
-    hess[..., 3, 3] = ei
-    # B maps q = (uy_a, uz_a, th_a, uy_b, uz_b, th_b) to (dx, dz, phi, kap)
-    inv = 1.0 / l0
-    bm = np.zeros(l0.shape + (4, 6))
-    bm[..., 0, 0], bm[..., 0, 3] = -inv, inv
-    bm[..., 1, 1], bm[..., 1, 4] = -inv, inv
-    bm[..., 2, 2] = bm[..., 2, 5] = 0.5
-    bm[..., 3, 2], bm[..., 3, 5] = -inv, inv
-    ei_l = ecc * inv
-    bm[..., 0, 2], bm[..., 0, 5] = ei_l * ca, -ei_l * cb
-    bm[..., 1, 2], bm[..., 1, 5] = ei_l * sa, -ei_l * sb
-    fe = l0[..., None] * np.einsum("deij,dei->dej", bm, grad)
-    ke = l0[..., None, None] * np.einsum("deki,dekl,delj->deij", bm, hess, bm)
+    g0, g1 = he * c - hg * s, he * s + hg * c
+    g2, g3 = he * gam - hg * (1.0 + eps), ei * kap
+    # Hessian of W in (dx, dz, phi); kap is uncoupled (d2W/dkap2 = ei)
+    ope = 1.0 + eps
+    h00 = ea * c * c + ga * s * s
+    h01 = (ea - ga) * c * s
+    h11 = ea * s * s + ga * c * c
+    h02 = ea * c * gam + ga * s * ope - he * s - hg * c
+    h12 = ea * s * gam - ga * c * ope + he * c - hg * s
+    h22 = ea * gam * gam + ga * ope * ope - he * ope - hg * gam
+    # K_e = l0 B^T H B + (the links' second derivatives), B mapping
+    # q = (uy_a, uz_a, th_a, uy_b, uz_b, th_b) to (dx, dz, phi, kap): the translations
+    # map to -+ e_k / l0, the rotations to the columns c_a, c_b
+    el = ecc * inv
+    ca0, ca1, cb0, cb1 = el * ca, el * sa, -el * cb, -el * sb
+    ha0 = h00 * ca0 + h01 * ca1 + 0.5 * h02
+    ha1 = h01 * ca0 + h11 * ca1 + 0.5 * h12
+    ha2 = h02 * ca0 + h12 * ca1 + 0.5 * h22
+    hb0 = h00 * cb0 + h01 * cb1 + 0.5 * h02
+    hb1 = h01 * cb0 + h11 * cb1 + 0.5 * h12
+    hb2 = h02 * cb0 + h12 * cb1 + 0.5 * h22
+    eil = ei * inv * inv
+    ke = np.empty((6, 6) + l0.shape)
+    for i, j, hv in ((0, 0, h00), (0, 1, h01), (1, 0, h01), (1, 1, h11)):
+        v = hv * inv
+        ke[i, j] = ke[i + 3, j + 3] = v
+        ke[i, j + 3] = ke[i + 3, j] = -v
+    for k, hak, hbk in ((0, ha0, hb0), (1, ha1, hb1)):
+        ke[k, 2] = ke[2, k] = -hak
+        ke[k + 3, 2] = ke[2, k + 3] = hak
+        ke[k, 5] = ke[5, k] = -hbk
+        ke[k + 3, 5] = ke[5, k + 3] = hbk
+    ke[2, 5] = ke[5, 2] = l0 * (ca0 * hb0 + ca1 * hb1 + 0.5 * hb2 - eil)
     # the links' curvature: second derivatives of dx, dz in the rotations
-    ke[..., 2, 2] += l0 * ei_l * (-grad[..., 0] * sa + grad[..., 1] * ca)
-    ke[..., 5, 5] += l0 * ei_l * (grad[..., 0] * sb - grad[..., 1] * cb)
+    ke[2, 2] = l0 * (ca0 * ha0 + ca1 * ha1 + 0.5 * ha2 + eil + el * (-g0 * sa + g1 * ca))
+    ke[5, 5] = l0 * (cb0 * hb0 + cb1 * hb1 + 0.5 * hb2 + eil + el * (g0 * sb - g1 * cb))
+    fe = np.empty((6,) + l0.shape)
+    fe[0], fe[1], fe[3], fe[4] = -g0, -g1, g0, g1
+    fe[2] = l0 * (ca0 * g0 + ca1 * g1 + 0.5 * g2) - g3
+    fe[5] = l0 * (cb0 * g0 + cb1 * g1 + 0.5 * g2) + g3
 
-    # follower pressure on the element's outer (+tau) and inner (-tau) face chords
+    # follower pressure on the element's outer (+tau) and inner (-tau) face chords:
+    # each node carries half of p Rm (chord + tau (t_b - t_a)), t = (cos, sin)(alpha + theta)
     tau = mesh.tau[:, None]
-    ta_c, ta_s = np.cos(mesh.alpha + ua[..., 2]), np.sin(mesh.alpha + ua[..., 2])
-    tb_c, tb_s = np.cos(mesh.alpha + ub[..., 2]), np.sin(mesh.alpha + ub[..., 2])
-    rm_dr = np.stack([dr[..., 1], -dr[..., 0]], axis=-1)
-    dt = np.stack([tb_c - ta_c, tb_s - ta_s], axis=-1)
-    g_out = 0.5 * (rm_dr + tau[..., None] * dt)                  # per unit p, at each node
+    ta_c, ta_s = np.cos(mesh.alpha + tha), np.sin(mesh.alpha + tha)
+    tb_c, tb_s = np.cos(mesh.alpha + thb), np.sin(mesh.alpha + thb)
+    rmy, rmz = drz, -dry                                       # Rm (chord)
+    dty, dtz = tb_c - ta_c, tb_s - ta_s
+    gy, gz = 0.5 * (rmy + tau * dty), 0.5 * (rmz + tau * dtz)  # per unit p, at each node
     pp, ps = (p - pl)[:, None], (p + pl)[:, None]
-    f_load = 0.5 * (pp[..., None] * rm_dr + (ps * tau)[..., None] * dt)
-    jf = np.zeros(l0.shape + (2, 6))
-    jf[..., :, 0:2] = -0.5 * pp[..., None, None] * _RM
-    jf[..., :, 3:5] = 0.5 * pp[..., None, None] * _RM
+    fly = 0.5 * (pp * rmy + ps * tau * dty)
+    flz = 0.5 * (pp * rmz + ps * tau * dtz)
+    hp = 0.5 * pp
     half = 0.5 * ps * tau
-    jf[..., 0, 2], jf[..., 1, 2] = half * ta_s, -half * ta_c     # -(tau/2) n_a, n = (-s, c)
-    jf[..., 0, 5], jf[..., 1, 5] = -half * tb_s, half * tb_c
-    ke[..., 0:2, :] -= jf
-    ke[..., 3:5, :] -= jf
-    fe[..., 0:2] -= f_load
-    fe[..., 3:5] -= f_load
+    for base in (0, 3):   # the same force on node a's and node b's translations
+        ke[base, 1] += hp
+        ke[base, 4] -= hp
+        ke[base + 1, 0] -= hp
+        ke[base + 1, 3] += hp
+        ke[base, 2] -= half * ta_s
+        ke[base + 1, 2] += half * ta_c
+        ke[base, 5] += half * tb_s
+        ke[base + 1, 5] -= half * tb_c
+        fe[base] -= fly
+        fe[base + 1] -= flz
 
-    res = np.zeros((dn, nn, 3))
-    res[:, :-1] += fe[..., :3]
-    res[:, 1:] += fe[..., 3:]
-    rp = np.zeros((dn, nn, 3))
-    rp[:, :-1, :2] -= g_out
-    rp[:, 1:, :2] -= g_out
-    bb = np.zeros((dn, nn, 3, 3))
-    bb[:, :-1] += ke[..., :3, :3]
-    bb[:, 1:] += ke[..., 3:, 3:]
-    aa = np.zeros((dn, nn, 3, 3))
-    cc = np.zeros((dn, nn, 3, 3))
-    cc[:, :-1] = ke[..., :3, 3:]
-    aa[:, 1:] = ke[..., 3:, :3]
+    res = np.zeros((3, dn, nn))
+    res[..., :-1] += fe[:3]
+    res[..., 1:] += fe[3:]
+    rp = np.zeros((3, dn, nn))
+    rp[0, :, :-1] -= gy
+    rp[0, :, 1:] -= gy
+    rp[1, :, :-1] -= gz
+    rp[1, :, 1:] -= gz
+    bb = np.zeros((3, 3, dn, nn))
+    bb[..., :-1] += ke[:3, :3]
+    bb[..., 1:] += ke[3:, 3:]
+    aa = np.zeros((3, 3, dn, nn))
+    cc = np.zeros((3, 3, dn, nn))
+    cc[..., :-1] = ke[:3, 3:]
+    aa[..., 1:] = ke[3:, :3]
 
     if mesh.corner is not None:   # the corner's outer and inner overhangs, t/2 each way
         k = mesh.corner
-        th = u[:, k, 2]
-        ct, sn = np.cos(th), np.sin(th)
+        ct, sn = np.cos(th[:, k]), np.sin(th[:, k])
         tq = mesh.tau
-        vec = np.stack([sn - ct, -ct - sn], axis=-1)             # Rm (d_side - d_up)
-        dvec = np.stack([ct + sn, sn - ct], axis=-1)
-        res[:, k, :2] -= ((p + pl) * tq)[:, None] * vec
-        rp[:, k, :2] -= tq[:, None] * vec
-        bb[:, k, :2, 2] -= ((p + pl) * tq)[:, None] * dvec
+        pq = (p + pl) * tq
+        res[0, :, k] -= pq * (sn - ct)                         # Rm (d_side - d_up)
+        res[1, :, k] -= pq * (-ct - sn)
+        rp[0, :, k] -= tq * (sn - ct)
+        rp[1, :, k] -= tq * (-ct - sn)
+        bb[0, 2, :, k] -= pq * (ct + sn)
+        bb[1, 2, :, k] -= pq * (sn - ct)
     # the rigid segment: pressure on its half width and the dead magnet force
-    res[:, 0, 1] += (p - pl) * mesh.hw - 0.5 * f
-    rp[:, 0, 1] += mesh.hw
+    res[1, :, 0] += (p - pl) * mesh.hw_rigid - 0.5 * f
+    rp[1, :, 0] += mesh.hw_rigid
     sysm = _System(r=res, rp=rp, a=aa, b=bb, c=cc, lam=np.zeros(dn))
     if mesh.contact:
         _contact_terms(mesh, u, sysm)
@@ -375,46 +404,58 @@ def _assemble(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray,
 
 
 def _fixed_mask(mesh: _Mesh, nn: int) -> np.ndarray:
-    """Dofs held by the supports (node 0 is entirely prescribed and leaves the system)."""
-    fx = np.zeros((nn, 3), dtype=bool)
-    fx[0] = True
+    """Dofs held by the supports, (3, N) (node 0 is entirely prescribed and leaves the system)."""
+    fx = np.zeros((3, nn), dtype=bool)
+    fx[:, 0] = True
     if mesh.clamped:
-        fx[-1] = True
+        fx[:, -1] = True
     else:
-        fx[-1, 1] = fx[-1, 2] = True
+        fx[1, -1] = fx[2, -1] = True
     return fx
 
 
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Batched small matrix product, component-major: (i, k, D) x (k, j, D) -> (i, j, D)."""
+    return (a[:, :, None] * b[None]).sum(axis=1)
+
+
 def _inv3(m: np.ndarray) -> np.ndarray:
-    """Batched inverse of 3x3 matrices by cofactors (faster than linalg for tiny blocks)."""
-    a, b, c = m[..., 0, 0], m[..., 0, 1], m[..., 0, 2]
-    d, e, f = m[..., 1, 0], m[..., 1, 1], m[..., 1, 2]
-    g, h, i = m[..., 2, 0], m[..., 2, 1], m[..., 2, 2]
+    """Batched inverse of 3x3 matrices (3, 3, D) by cofactors."""
+    a, b, c = m[0, 0], m[0, 1], m[0, 2]
+    d, e, f = m[1, 0], m[1, 1], m[1, 2]
+    g, h, i = m[2, 0], m[2, 1], m[2, 2]
     co = np.empty_like(m)
-    co[..., 0, 0], co[..., 0, 1], co[..., 0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
-    co[..., 1, 0], co[..., 1, 1], co[..., 1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
-    co[..., 2, 0], co[..., 2, 1], co[..., 2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
-    det = a * co[..., 0, 0] + b * co[..., 1, 0] + c * co[..., 2, 0]
-    return co / det[..., None, None]
+    co[0, 0], co[0, 1], co[0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
+    co[1, 0], co[1, 1], co[1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
+    co[2, 0], co[2, 1], co[2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
+    det = a * co[0, 0] + b * co[1, 0] + c * co[2, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return co / det
 
 
 def _block_solve(a: np.ndarray, b: np.ndarray, c: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Block-tridiagonal solve (block Thomas), batched: rhs (D, N, 3, k)."""
-    n = b.shape[1]
+    """Block-tridiagonal solve (block Thomas), batched, component-major.
+
+    a, b, c: (3, 3, D, N) the sub-, main and super-diagonal blocks; rhs (3, k, D, N).
+    Returns x (3, k, D, N).
+    """
+    a, b, c = (np.ascontiguousarray(np.moveaxis(x, -1, 0)) for x in (a, b, c))
+    rhs = np.ascontiguousarray(np.moveaxis(rhs, -1, 0))
+    n = b.shape[0]
     gs = np.empty_like(c)
     ys = np.empty_like(rhs)
-    inv = _inv3(b[:, 0])
-    gs[:, 0] = inv @ c[:, 0]
-    ys[:, 0] = inv @ rhs[:, 0]
+    inv = _inv3(b[0])
+    gs[0] = _mm(inv, c[0])
+    ys[0] = _mm(inv, rhs[0])
     for i in range(1, n):
-        inv = _inv3(b[:, i] - a[:, i] @ gs[:, i - 1])
-        gs[:, i] = inv @ c[:, i]
-        ys[:, i] = inv @ (rhs[:, i] - a[:, i] @ ys[:, i - 1])
+        inv = _inv3(b[i] - _mm(a[i], gs[i - 1]))
+        gs[i] = _mm(inv, c[i])
+        ys[i] = _mm(inv, rhs[i] - _mm(a[i], ys[i - 1]))
     x = np.empty_like(rhs)
-    x[:, -1] = ys[:, -1]
+    x[-1] = ys[-1]
     for i in range(n - 2, -1, -1):
-        x[:, i] = ys[:, i] - gs[:, i] @ x[:, i + 1]
-    return x
+        x[i] = ys[i] - _mm(gs[i], x[i + 1])
+    return np.moveaxis(x, 0, -1)
 
 
 def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.ndarray,
@@ -426,33 +467,34 @@ def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.nda
     couples only to node 1, solved by two block-tridiagonal solves.
     """
     nn = u.shape[1]
-    keep = (~_fixed_mask(mesh, nn)[1:]).astype(float)          # (N-1, 3)
-    rows = keep[None, :, :, None]
-    eye_fixed = np.eye(3) * (1.0 - keep)[:, :, None]
+    keep = (~_fixed_mask(mesh, nn)[:, 1:]).astype(float)       # (3, N-1)
+    rows = keep[:, None, None, :]                              # row mask of (3, 3, D, N-1)
+    cols = keep[None, :, None, :]
+    eye_fixed = np.eye(3)[:, :, None, None] * (1.0 - keep)[:, None, None, :]
     u, p = u.copy(), p.copy()
     ok = np.zeros(u.shape[0], dtype=bool)
     for _ in range(_NEWTON_MAX):
         sysm = _assemble(mesh, u, p, pl, f)
-        a = sysm.a[:, 1:] * rows
-        a[:, 0] = 0.0
-        a[:, 1:] *= keep[None, :-1, None, :]
-        b = sysm.b[:, 1:] * rows * keep[None, :, None, :] + eye_fixed
-        c = sysm.c[:, 1:] * rows
-        c[:, :-1] *= keep[None, 1:, None, :]
-        c[:, -1] = 0.0
-        rhs = -np.stack([sysm.r[:, 1:], sysm.rp[:, 1:]], axis=-1) * rows
-        sol = _block_solve(a, b, c, rhs)
-        va, vb = sol[:, 0, :, 0], sol[:, 0, :, 1]
-        c0 = sysm.c[:, 0, 1, :]
-        den = np.einsum("di,di->d", c0, vb) + sysm.rp[:, 0, 1]
+        a = sysm.a[..., 1:] * rows
+        a[..., 0] = 0.0
+        a[..., 1:] *= cols[..., :-1]
+        b = sysm.b[..., 1:] * rows * cols + eye_fixed
+        c = sysm.c[..., 1:] * rows
+        c[..., :-1] *= cols[..., 1:]
+        c[..., -1] = 0.0
+        rhs = -np.stack([sysm.r[..., 1:], sysm.rp[..., 1:]], axis=1) * rows
+        sol = _block_solve(a, b, c, rhs)                       # (3, 2, D, N-1)
+        va, vb = sol[:, 0, :, 0], sol[:, 1, :, 0]              # node 1, (3, D)
+        c0 = sysm.c[1, :, :, 0]                                # the z0 row's coupling to node 1
+        den = np.sum(c0 * vb, axis=0) + sysm.rp[1, :, 0]
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            dp = (-sysm.r[:, 0, 1] - np.einsum("di,di->d", c0, va)) / den
-            du = sol[..., 0] + dp[:, None, None] * sol[..., 1]
-            step = np.maximum(np.max(np.abs(du), axis=(1, 2)), np.abs(dp) / pscale)
+            dp = (-sysm.r[1, :, 0] - np.sum(c0 * va, axis=0)) / den
+            du = sol[:, 0] + dp[:, None] * sol[:, 1]           # (3, D, N-1)
+            step = np.maximum(np.max(np.abs(du), axis=(0, 2)), np.abs(dp) / pscale)
         bad = ~np.isfinite(step)
         if np.any(bad):   # leave a failed design where it was; its flag stays False
-            du[bad], dp[bad], step[bad] = 0.0, 0.0, np.inf
-        u[:, 1:] += du
+            du[:, bad], dp[bad], step[bad] = 0.0, 0.0, np.inf
+        u[:, 1:] += np.moveaxis(du, 0, -1)
         p = p + dp
         ok = step < _NEWTON_TOL
         if np.all(ok | bad):
@@ -495,7 +537,7 @@ def _advance(mesh: _Mesh, u: np.ndarray, p: np.ndarray, du_last: np.ndarray,
 
 def _force_now(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray) -> np.ndarray:
     """The magnet force that holds the current state in equilibrium (its node-0 residual at f = 0)."""
-    return 2.0 * _assemble(mesh, u, p, pl, np.zeros_like(p)).r[:, 0, 1]
+    return 2.0 * _assemble(mesh, u, p, pl, np.zeros_like(p)).r[1, :, 0]
 
 
 def _sub_mesh(mesh: _Mesh, sel: np.ndarray) -> _Mesh:
@@ -676,6 +718,6 @@ def frame_deformed_midline(geom: SectionGeometry, z: float, f: float | None = No
     mesh, d = where[0]
     u = us[0][0]
     r = (mesh.x[d] + u[:, :2]) * geom.lumen_width
-    if mesh.hw[d] > 0:
+    if mesh.hw_rigid[d] > 0:
         r = np.concatenate([[[0.0, r[0, 1]]], r])
     return r[:, 0].copy(), r[:, 1].copy()

@@ -1,0 +1,249 @@
+"""The frame section model against independent references: Timoshenko beam theory,
+a unit-load (Castigliano) linear frame, a brute-force nonlinear strip BVP, its own
+convergence rate, exact scalings and batching."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_bvp
+
+from mehpp_cad.design import load_design
+from mehpp_cad.errors import BadInput
+from mehpp_cad.membrane import bending_stiffness
+from mehpp_cad.section import frame as fr
+from mehpp_cad.section.frame import (AxialLaw, frame_deformed_midline, frame_section_curve,
+                                     frame_section_curves)
+from mehpp_cad.section.geometry import (CrossSection, MagnetInclusion, SectionGeometry, Support,
+                                        section_geometry)
+
+from conftest import DESIGNS
+
+E, NU, K_SHEAR = 1.69e6, 0.49, 5.0 / 6.0
+
+
+def strip(support: Support = Support.CLAMPED, b: float = 16e-3, t: float = 1.2e-3,
+          h: float = 3.05e-3, magnet: MagnetInclusion | None = None) -> SectionGeometry:
+    """A bare wall (no magnet) of the baseline's size; z0 at the wall's mid-line."""
+    z0 = h + t / 2
+    return SectionGeometry(cross_section=CrossSection.RECTANGULAR, support=support,
+                           lumen_width=b, half_opening=h, thickness=t, z0=z0, z_in=z0 - h,
+                           z_out=z0 + 1.5e-3, stop_height=h + t + 1.5e-3, side_clearance=0.5e-3,
+                           youngs_modulus=E, poisson_ratio=NU, magnet=magnet)
+
+
+def baseline(with_magnet: bool, support: Support = Support.FREE_TUBE) -> SectionGeometry:
+    return section_geometry(load_design(DESIGNS / "baseline.toml"), with_magnet, support=support)
+
+
+def shear_stiffness(t: float) -> float:
+    return K_SHEAR * E / (2 * (1 + NU)) * t
+
+
+# ------------------------------------------------------------------ (1) small-load limits
+
+def test_clamped_strip_small_load_matches_timoshenko_beam_with_shear():
+    g = strip()
+    b, t = g.lumen_width, g.thickness
+    d = bending_stiffness(E, t, NU)
+    # clamped-clamped Timoshenko beam under uniform load: w = q b^4/(384 D) + q b^2/(8 kGt)
+    k_ref = 1.0 / (b**4 / (384 * d) + b**2 / (8 * shear_stiffness(t)))
+    delta = 1e-6 * t
+    p = frame_section_curve(g, np.array([g.z0 - delta]), elements=40).p[0]
+    # measured: 2.5e-4 (the h^2 discretisation error at 40 elements)
+    assert p / delta == pytest.approx(k_ref, rel=2e-3)
+
+
+def _frame_reference_stiffness(g: SectionGeometry, rigidity: float) -> float:
+    """Independent linear frame: p / w of the quarter rectangular frame under uniform
+    pressure by the unit-load method (Castigliano), with axial and shear flexibility.
+
+    Quarter: A (mid-span, y = 0) -> C (corner, y = a) -> F (foot, z = 0) along the
+    mid-lines; symmetry at A (u_y = 0, rotation 0; horizontal force H, moment M0)
+    and F (u_z = 0, rotation 0; no horizontal force). Loads: p on the mid-lines
+    plus the corner block's two t/2 overhangs, a force p t/2 inward and downward
+    at C. The mid-lines inside the corner block (t/2 each side of C) are
+    `rigidity` times stiffer (as the model's corner block). One redundant (M0)
+    by dU/dM0 = 0; w = dU/dQ for a unit downward force at A reacted at F.
+    """
+    b, t, h = g.lumen_width, g.thickness, g.half_opening
+    a, zc, p = b / 2 + t / 2, h + t / 2, 1.0
+    pc = p * t / 2
+    hh = p * (zc + t / 2)                      # horizontal force at A (y equilibrium)
+    ei, ea, ga = bending_stiffness(E, t, NU), E * t / (1 - NU**2), shear_stiffness(t)
+    xg, wg = np.polynomial.legendre.leggauss(8)
+
+    def pieces():
+        # (s-points, weights, M_p, N, V, m, n, v, stiffness factor) on each straight piece
+        for lo, hi, kf in ((0.0, b / 2, 1.0), (b / 2, a, rigidity)):
+            y = 0.5 * (hi - lo) * xg + 0.5 * (hi + lo)
+            w = 0.5 * (hi - lo) * wg
+            mp = p * y**2 / 2
+            ry, rz = np.full_like(y, hh), -p * y    # resultant on [A, s]; tangent (1, 0)
+            yield w, mp, ry, rz, y, 0.0, -1.0, kf, (1.0, 0.0)
+        for lo, hi, kf in ((h, zc, rigidity), (0.0, h, 1.0)):
+            z = 0.5 * (hi - lo) * xg + 0.5 * (hi + lo)
+            w = 0.5 * (hi - lo) * wg
+            dzc = zc - z
+            mp = -dzc * hh + p * a**2 / 2 + dzc * pc + p * dzc**2 / 2
+            ry, rz = hh - pc - p * dzc, np.full_like(z, -p * a - pc)
+            yield w, mp, ry, rz, np.full_like(z, a), 0.0, -1.0, kf, (0.0, -1.0)
+
+    num = den = 0.0
+    for w, mp, *_, kf, _tn in pieces():
+        num += np.sum(w * mp / (kf * ei))
+        den += np.sum(w / (kf * ei))
+    m0 = -num / den
+    defl = 0.0
+    for w, mp, ry, rz, m_q, qy, qz, kf, (tx, tz) in pieces():
+        mm = m0 + mp
+        n_act, v_act = ry * tx + rz * tz, -ry * tz + rz * tx
+        n_q, v_q = qy * tx + qz * tz, -qy * tz + qz * tx
+        defl += np.sum(w * (mm * m_q / (kf * ei) + n_act * n_q / (kf * ea) + v_act * v_q / (kf * ga)))
+    return p / defl
+
+
+@pytest.mark.parametrize("b, t, h", [(16e-3, 1.2e-3, 3.05e-3), (10e-3, 1.6e-3, 2.0e-3)])
+def test_free_tube_small_load_matches_unit_load_frame(b, t, h):
+    g = strip(Support.FREE_TUBE, b=b, t=t, h=h)
+    k_ref = _frame_reference_stiffness(g, fr.CORNER_RIGIDITY)
+    delta = 1e-6 * t
+    p = frame_section_curve(g, np.array([g.z0 - delta]), elements=80).p[0]
+    # measured: 1.0e-4 and 4e-4 at 80 elements (h^2 discretisation)
+    assert p / delta == pytest.approx(k_ref, rel=2e-3)
+
+
+# ------------------------------------------------------------------ (2) large deflection
+
+def _bvp_strip(g: SectionGeometry, p: float) -> float:
+    """Mid-span deflection (m) of the clamped strip under follower pressure p by
+    scipy's solve_bvp of the Reissner strip equations (linear stretching law),
+    continuation in p. State (y, z, phi, Fy, Fz, M) along the half strip s in
+    [0, b/2], in units of b and E (so the tolerances mean the same for every state).
+    """
+    b, t = g.lumen_width, g.thickness
+    ei = bending_stiffness(E, t, NU) / (E * b**3)
+    ea, ga = t / (1 - NU**2) / b, shear_stiffness(t) / (E * b)
+    tau, zc = t / (2 * b), (g.half_opening + t / 2) / b
+
+    def rhs(s, y, pp):
+        _, _, phi, fy, fz, m = y
+        c, sn = np.cos(phi), np.sin(phi)
+        eps = (fy * c + fz * sn) / ea
+        gam = (-fy * sn + fz * c) / ga
+        kap = m / ei
+        dy = (1 + eps) * c - gam * sn
+        dz = (1 + eps) * sn + gam * c
+        # pressure on the outer face, per reference length: p Rm(r' + tau d')
+        qn = -(1 + eps - tau * kap) * pp          # along n = (-sin, cos)
+        qt = gam * pp                              # along t = (cos, sin)
+        qy, qz = -qn * sn + qt * c, qn * c + qt * sn
+        return np.vstack([dy, dz, kap, -qy, -qz, -(dy * fz - dz * fy)])
+
+    def bc(ya, yb):
+        return np.array([ya[0], ya[2], ya[4], yb[0] - 0.5, yb[1] - zc, yb[2]])
+
+    s = np.linspace(0, 0.5, 101)
+    y = np.zeros((6, s.size))
+    y[0], y[1] = s, zc
+    for pp in np.linspace(p / 10, p, 10) / E:
+        sol = solve_bvp(lambda s_, y_: rhs(s_, y_, pp), bc, s, y, tol=1e-8, max_nodes=20000)
+        assert sol.success, sol.message
+        s, y = sol.x, sol.y
+    return (zc - float(y[1, 0])) * b
+
+
+@pytest.mark.parametrize("p_kpa", [8.0, 25.0])
+def test_clamped_strip_large_deflection_matches_bvp(p_kpa):
+    g = strip()
+    w = _bvp_strip(g, p_kpa * 1e3)
+    assert w > (1.4 if p_kpa < 10 else 2.4) * g.thickness   # well past the linear range
+    p = frame_section_curve(g, np.array([g.z0 - w]), elements=60, law=AxialLaw.LINEAR).p[0]
+    # measured: 3.2e-5 (8 kPa, w = 1.5 t) and 8.1e-5 (25 kPa, w = 2.5 t) at 60 elements,
+    # falling as h^2 (1.3e-4 / 3.2e-4 at 30 elements)
+    assert p == pytest.approx(p_kpa * 1e3, rel=5e-4)
+
+
+# ------------------------------------------------------------------ (3) convergence
+
+@pytest.mark.parametrize("support", [Support.CLAMPED, Support.FREE_TUBE])
+def test_element_convergence_is_second_order(support):
+    g = strip(support)
+    z = np.array([g.z0 - 2.0 * g.thickness])
+    ps = [frame_section_curve(g, z, elements=n).p[0] for n in (20, 40, 80, 320)]
+    errs = np.abs(np.array(ps[:3]) - ps[3])
+    # measured ratios ~4 (h^2): assert the rate, not the constant
+    assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.25)
+    assert errs[1] / errs[2] == pytest.approx(4.0, rel=0.25)
+    assert errs[1] / abs(ps[3]) < 3e-3
+
+
+# ------------------------------------------------------------------ (4) exact scalings
+
+def test_pressure_proportional_to_e_and_invariant_under_length_scaling():
+    g = baseline(True)
+    z = np.linspace(g.z_in, g.z_out, 7)
+    f = np.linspace(2.0, -1.0, 7)                       # N/m, a made-up magnet force
+    p = frame_section_curve(g, z, f).p
+    g2 = dataclasses.replace(g, youngs_modulus=3 * g.youngs_modulus)
+    assert np.allclose(frame_section_curve(g2, z, 3 * f).p, 3 * p, rtol=1e-9, atol=0)
+    s = 2.5
+    assert np.allclose(frame_section_curve(g.scaled(s), s * z, s * f).p, p, rtol=1e-9, atol=0)
+
+
+# ------------------------------------------------------------------ (5) batching
+
+def test_batch_equals_one_by_one():
+    gs = [baseline(True), baseline(False), strip(), baseline(True, Support.CLAMPED),
+          dataclasses.replace(baseline(True), thickness=1.5e-3, lumen_width=12e-3)]
+    z = np.array([np.linspace(g.z_in, g.z_out, 9)[::-1] for g in gs])
+    f = np.zeros_like(z)
+    f[0] = np.linspace(-1.0, 3.0, 9)
+    batch = frame_section_curves(gs, z, f)
+    for i, g in enumerate(gs):
+        one = frame_section_curves([g], z[i:i + 1], f[i:i + 1])
+        assert np.allclose(batch[i], one[0], rtol=1e-8, atol=1e-9 * np.max(np.abs(one)))
+
+
+# ------------------------------------------------------------------ (6) sanity
+
+def test_bare_free_tube_is_monotone_with_zero_at_z0():
+    g = baseline(False)
+    z = np.r_[np.linspace(g.z_in, g.z_out, 25), g.z0]
+    p = frame_section_curve(g, z).p
+    assert np.all(np.isfinite(p))
+    assert p[-1] == pytest.approx(0.0, abs=1e-9)
+    assert np.all(np.diff(p[:-1]) < 0)           # pressing in takes more pressure
+
+
+def test_curves_are_finite_with_contact_and_magnet_force():
+    g = baseline(True)
+    z = np.linspace(g.z_in, g.z_out, 31)
+    c = frame_section_curve(g, z, np.full(31, 4.0))
+    assert np.all(np.isfinite(c.p)) and c.model == "frame"
+    assert any("pocket wall" in n for n in c.notes)   # the clearance closes on the way in
+
+
+def test_deformed_midline_starts_at_mid_span_and_ends_on_the_mirror_plane():
+    g = baseline(True)
+    y, z = frame_deformed_midline(g, g.z_in)
+    assert y[0] == 0.0 and z[-1] == pytest.approx(0.0, abs=1e-12)
+    assert z[0] == pytest.approx(g.z_in - (g.z0 - g.half_opening - g.thickness / 2), rel=1e-9)
+    assert np.all(np.isfinite(y)) and np.all(np.isfinite(z))
+
+
+def test_bad_input_raises():
+    g = baseline(False)
+    with pytest.raises(BadInput):
+        frame_section_curves([g], np.array([1e-3, 2e-3]))
+    with pytest.raises(BadInput):
+        frame_section_curves([g], np.array([[np.nan]]))
+    with pytest.raises(BadInput):
+        frame_section_curve(dataclasses.replace(g, cross_section=CrossSection.CIRCULAR),
+                            np.array([g.z0]))
+    with pytest.raises(BadInput):
+        frame_section_curve(g, np.array([g.z0]), elements=3)
+    assert math.isfinite(frame_section_curve(g, np.array([g.z0])).p[0])
