@@ -66,7 +66,7 @@ from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 __all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR", "frame_section_curves",
            "frame_section_curve", "frame_deformed_midline", "frame_contact_force"]
 
-DEFAULT_ELEMENTS = 40          #: elements on the quarter mid-line (the gap element included)
+DEFAULT_ELEMENTS = 24          #: elements on the quarter mid-line (the gap element included)
 SHEAR_COEFFICIENT = 5.0 / 6.0  #: k in k G t (rectangular section)
 #: the model's error bar on p relative to the pressure scale: a placeholder until
 #: `mehpp bench --suite section` measures it against the FE
@@ -75,9 +75,9 @@ CONTACT_STIFFNESS = 1.0        #: penalty, in units of E per unit penetration (d
 CONTACT_SMOOTHING = 0.01       #: softplus width as a fraction of the clearance
 FLOOR_HINGE = 0.65             #: floor length under the magnet's edge free to bend, / floor thickness
 CORNER_RIGIDITY = 2.0         #: stiffness factor of the corner block's mid-line elements
-MAX_STEP = 0.02                #: continuation sub-step, fraction of the lumen width b
+MAX_STEP = 0.05                #: continuation sub-step, fraction of the lumen width b
 _NEWTON_MAX = 25
-_NEWTON_TOL = 1e-11            #: on the update, in units of b (and of the pressure scale)
+_NEWTON_TOL = 1e-10            #: on the update, in units of b (and of the pressure scale)
 _RETRIES = 4                   #: sub-step halvings before giving up
 
 
@@ -581,17 +581,11 @@ def _pressure_scale(geoms: Sequence[SectionGeometry]) -> np.ndarray:
     return np.array([(384.0 / 12.0) * (g.thickness / g.lumen_width) ** 4 for g in geoms])
 
 
-@dataclass(frozen=True)
-class _Solution:
-    p: np.ndarray       # (D, P) Pa
-    u: np.ndarray       # (D, P, N, 3) dimensionless
-    contact: np.ndarray  # (D, P) contact force / (E b)
-    meshes: list        # per design: (mesh row index, mesh) for pictures
-
-
 def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None,
            lumen_pressure: float, elements: int, law: AxialLaw
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[_Mesh, int]]]:
+           ) -> tuple[np.ndarray, list[np.ndarray], np.ndarray, list[tuple[_Mesh, int]]]:
+    """p (D, P) in Pa, per design u (P, N, 3), contact force (D, P) in N/m, and per
+    design its batch mesh and row (for pictures)."""
     geoms = list(geoms)
     if not geoms:
         raise BadInput("geoms", geoms, "needs at least one design")
@@ -652,7 +646,7 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
                 lam_out[gi, slot[row, sel]] = lss[row, sel] * e[d] * b[d]
             u_out[gi] = uu
             where[gi] = (mesh, d)
-    return p_out, np.array(u_out, dtype=object), lam_out, where
+    return p_out, u_out, lam_out, where
 
 
 # ----------------------------------------------------------------- public API
