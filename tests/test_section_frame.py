@@ -53,7 +53,7 @@ def test_clamped_strip_small_load_matches_timoshenko_beam_with_shear():
     k_ref = 1.0 / (b**4 / (384 * d) + b**2 / (8 * shear_stiffness(t)))
     delta = 1e-6 * t
     p = frame_section_curve(g, np.array([g.z0 - delta]), elements=40).p[0]
-    # measured: 2.5e-4 (the h^2 discretisation error at 40 elements)
+    # measured: 5.7e-4 (the h^2 discretisation error at 40 elements; thin-plate k is 10.6 % stiffer)
     assert p / delta == pytest.approx(k_ref, rel=2e-3)
 
 
@@ -112,7 +112,7 @@ def test_free_tube_small_load_matches_unit_load_frame(b, t, h):
     k_ref = _frame_reference_stiffness(g, fr.CORNER_RIGIDITY)
     delta = 1e-6 * t
     p = frame_section_curve(g, np.array([g.z0 - delta]), elements=80).p[0]
-    # measured: 1.0e-4 and 4e-4 at 80 elements (h^2 discretisation)
+    # measured: 2.7e-4 and 4.8e-4 at 80 elements (2.9e-3, 2.4e-3 at 24: h^2 discretisation)
     assert p / delta == pytest.approx(k_ref, rel=2e-3)
 
 

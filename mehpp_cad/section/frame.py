@@ -5,49 +5,59 @@ strain: per unit channel length the wall of thickness t has bending stiffness
 D = E t^3 / (12 (1 - nu^2)) (`membrane.bending_stiffness`), axial stiffness
 EA = E t / (1 - nu^2) and shear stiffness k G t with k = 5/6. Strains at a
 section of reference arc length s, with r the mid-line position and phi the
-section's angle: eps = t.r' - 1, gam = n.r', kap = phi', stored energy
-(EA eps^2 + kGA gam^2 + D kap^2) / 2 per length; linear elements with one-
-point (reduced) integration, which is free of shear locking and converges
-as h^2.
+section's angle: eps = t.r' - 1, gam = n.r', kap = phi'; stored energy per
+length W = W_ax(eps) + (kGA gam^2 + D kap^2) / 2 with the stretching law
+W_ax neo-Hookean (plane-strain incompressible, EA/8 (lam^2 + lam^-2 - 2),
+lam = 1 + eps: the FE reference's material; 13 % softer than Hooke at
+lam = 1.1) or linear (EA eps^2 / 2). Linear elements with one-point (reduced)
+integration: free of shear locking, converging as h^2 (tested).
 
 Model of the quarter cross-section (`geometry` gives the frame):
 
 - FREE_TUBE: the mid-line from the upper wall's mid-span (y = 0, z = h + t/2)
-  to the corner (a rigid joint at y = b/2 + t/2) and down the side wall to the
+  to the corner (a joint at y = b/2 + t/2) and down the side wall to the
   mirror plane z = 0; symmetry at both ends (mid-span: u_y = 0, rotation 0;
-  foot: u_z = 0, rotation 0). CLAMPED: the upper wall from y = 0 to y = b/2,
-  clamped there.
-- Magnet station: the bonded magnet makes |y| < half_width a rigid segment
-  (by symmetry it only translates vertically, so it is the mid-span end of
-  the beam, offset to y = half_width); then one element of width `clearance`
-  thinned to t - pocket_depth (the pocket floor; its mid-line kept at the
-  floor's mid-plane, pocket_depth / 2 below the wall's, joined by rigid links); then the
-  full wall. The pocket wall's face (the section at y = half_width +
-  clearance) meets the magnet's side once the clearance closes: frictionless
-  penalty contact of the magnet's top edge against that face, and of the
-  face's floor corner against the magnet's side, stiffness 1000 E per unit
-  penetration, smoothed over 1 % of the clearance.
+  foot: u_z = 0, rotation 0). The corner is the solid t x t block where the
+  walls meet: the mid-lines' last t/2 inside it are CORNER_RIGIDITY = 2 times
+  stiffer (half of the block rigid; a zero-size joint is 7 % soft, a fully
+  rigid block 8 % stiff against the FE on the baseline). CLAMPED: the upper
+  wall from y = 0 to y = b/2, clamped there.
+- Magnet station: the bonded magnet is a rigid segment which by symmetry only
+  translates vertically, so it is the mid-span end of the beam. The pocket
+  floor (t - pocket_depth thick, its mid-plane pocket_depth / 2 below the
+  wall's, joined to the wall by rigid links) is one element from FLOOR_HINGE
+  floor thicknesses inside the magnet's edge (a bonded layer is not rigid
+  right at the inclusion's edge) to the pocket wall at half_width +
+  clearance; then the full wall. The pocket wall's face meets the magnet's
+  side once the clearance closes: frictionless penalty contact of the
+  magnet's top edge against that face and of the face's floor corner against
+  the magnet's side, stiffness CONTACT_STIFFNESS = 1 E per unit penetration
+  (the rubber corner's own indentation compliance is of that order),
+  smoothed over 1 % of the clearance. FLOOR_HINGE, CONTACT_STIFFNESS and
+  CORNER_RIGIDITY are calibrated on the baseline's FE curves (scikit-fem,
+  `fe.py`), not derived: the bench measures how well they carry over.
 - Loads: chamber pressure p on the outer face (offset t/2 from the mid-line)
   and lumen pressure on the inner face, both follower loads: each element
   carries the pressure on the chord of its face, so the face's length differs
-  from the mid-line's by the bending (1 -+ kap t/2) and the corner's outer and
-  inner faces add their t/2 overhangs. The magnet's top is taken flush with
-  the outer face (it is in the shipped designs), so the outer face stays at t/2.
+  from the mid-line's by the bending (1 -+ kap t/2), and the corner adds its
+  faces' t/2 overhangs. The magnet's top is taken flush with the outer face
+  (as in the shipped designs), so the loaded outer face stays at t/2.
   The net magnet force per length f (+ outward) is a dead vertical force on
   the rigid segment, f/2 in the half model.
 - Displacement control: the tracked height z (the rigid segment's, or the
   mid-span section's, vertical position z0 + u_z; rotation 0 there, so the
   point at z0 moves with the mid-line) is prescribed and p is the unknown, so
-  unstable branches are traced; Newton with the bordered block-tridiagonal
+  unstable branches are traced; Newton on the bordered block-tridiagonal
   system (the chain's nodes couple only to their neighbours), continuation
-  from z0 (undeformed, f ramped in) outward and inward through the requested
-  heights.
+  from z0 (undeformed, f ramped in with z) inward and outward through the
+  requested heights, the step halved where Newton fails.
 
 Not modelled: the lumen closing contact (curves end at z_in), the stop, the
-housing's side faces, through-thickness strain, 3-D end restraint.
+housing's side faces, through-thickness strain and thinning, 3-D end restraint.
 
-Vectorised: a leading design axis; designs of one topology (support, magnet,
-clearance) share the element count and are solved as one batch.
+Vectorised like magpylib's kernels: a leading design axis; designs of one
+topology (support, magnet, clearance) share the element count and are solved
+as one batch (component-major arrays, one Python loop over the chain's nodes).
 """
 
 from __future__ import annotations
@@ -63,18 +73,21 @@ from ..errors import BadInput, InternalError
 from ..membrane import bending_stiffness
 from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 
-__all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR", "frame_section_curves",
-           "frame_section_curve", "frame_deformed_midline", "frame_contact_force"]
+__all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR",
+           "frame_section_curves", "frame_section_curve", "frame_deformed_midline",
+           "frame_contact_force"]
 
 DEFAULT_ELEMENTS = 24          #: elements on the quarter mid-line (the gap element included)
 SHEAR_COEFFICIENT = 5.0 / 6.0  #: k in k G t (rectangular section)
 #: the model's error bar on p relative to the pressure scale: a placeholder until
-#: `mehpp bench --suite section` measures it against the FE
+#: `mehpp bench --suite section` measures it against the FE (on the baseline's free
+#: tube the max error over the travel is 1.2 % without and 4.3 % with the magnet)
 FRAME_REL_ERROR = 0.1
-CONTACT_STIFFNESS = 1.0        #: penalty, in units of E per unit penetration (dimensionless)
+# calibrated on the baseline's FE (see the module docstring)
+CONTACT_STIFFNESS = 1.0        #: pocket contact penalty, units of E per unit penetration
 CONTACT_SMOOTHING = 0.01       #: softplus width as a fraction of the clearance
-FLOOR_HINGE = 0.65             #: floor length under the magnet's edge free to bend, / floor thickness
-CORNER_RIGIDITY = 2.0         #: stiffness factor of the corner block's mid-line elements
+FLOOR_HINGE = 0.65             #: floor length inside the magnet's edge free to bend, / floor thickness
+CORNER_RIGIDITY = 2.0          #: stiffness factor of the corner block's mid-line elements
 MAX_STEP = 0.05                #: continuation sub-step, fraction of the lumen width b
 _NEWTON_MAX = 25
 _NEWTON_TOL = 1e-10            #: on the update, in units of b (and of the pressure scale)
