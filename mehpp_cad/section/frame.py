@@ -52,8 +52,12 @@ Model of the quarter cross-section (`geometry` gives the frame):
   from z0 (undeformed, f ramped in with z) inward and outward through the
   requested heights, the step halved where Newton fails.
 
-Not modelled: the lumen closing contact (curves end at z_in), the stop, the
-housing's side faces, through-thickness strain and thinning, 3-D end restraint.
+Also the side wall against the housing's side face (penalty 100 E, free tube).
+
+Not modelled: the lumen closing contact (curves end at z_in), the stop,
+through-thickness strain and thinning, 3-D end restraint. Validity: the
+wall beside the magnet should be a few thicknesses wide (a beam); below
+SHORT_WALL thicknesses the curve carries a warning note.
 
 Vectorised like magpylib's kernels: a leading design axis; designs of one
 topology (support, magnet, clearance) share the element count and are solved
@@ -87,7 +91,10 @@ FRAME_REL_ERROR = 0.1
 CONTACT_STIFFNESS = 1.0        #: pocket contact penalty, units of E per unit penetration
 CONTACT_SMOOTHING = 0.01       #: softplus width as a fraction of the clearance
 FLOOR_HINGE = 0.65             #: floor length inside the magnet's edge free to bend, / floor thickness
+HOUSING_STIFFNESS = 100.0      #: side wall vs housing penalty, units of E per unit penetration
+HOUSING_SMOOTHING = 0.01       #: its softplus width, fraction of the side clearance
 CORNER_RIGIDITY = 2.0          #: stiffness factor of the corner block's mid-line elements
+SHORT_WALL = 2.5               #: free wall beside the magnet, in thicknesses, below which to warn
 MAX_STEP = 0.05                #: continuation sub-step, fraction of the lumen width b
 _NEWTON_MAX = 25
 _NEWTON_TOL = 1e-10            #: on the update, in units of b (and of the pressure scale)
@@ -126,6 +133,9 @@ class _Mesh:
     mag_top: np.ndarray  # (D,) magnet top edge height as printed (contact)
     eta_floor: np.ndarray  # (D,) pocket floor corner's offset along the director (contact)
     width: np.ndarray    # (D,) softplus width (contact)
+    y_house: np.ndarray  # (D,) the housing's side face (free tube)
+    trib: np.ndarray     # (D, N) side-wall length each node carries against the housing
+    w_house: np.ndarray  # (D,) softplus width of the housing contact
     z0: np.ndarray       # (D,) tracked height as printed
     zc: np.ndarray       # (D,) mid-line height of the upper wall as printed
 
@@ -203,6 +213,12 @@ def _build_mesh(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw"
         tt = np.concatenate(thick)
         kk = np.concatenate(stiff)
         seg = np.diff(pts, axis=0)
+        trib = np.zeros(len(pts))
+        if free:   # the side wall's nodes, from the corner down, share its length
+            k0 = n_gap + n_up + 1
+            side_len = np.hypot(seg[k0:, 0], seg[k0:, 1])
+            trib[k0:-1] += 0.5 * side_len
+            trib[k0 + 1:] += 0.5 * side_len
         d_flex = bending_stiffness(1.0, 1.0, nu)  # D / (E t^3)
         rows.append(dict(
             x=pts, alpha=np.arctan2(seg[:, 1], seg[:, 0]), l0=np.hypot(seg[:, 0], seg[:, 1]),
@@ -213,6 +229,8 @@ def _build_mesh(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw"
             mag_top=0.0 if m is None else (h + t - m.pocket_depth + m.thickness) / b,
             eta_floor=0.0 if m is None else (t / 2 - m.pocket_depth) / b,
             width=1.0 if m is None or m.clearance == 0 else CONTACT_SMOOTHING * m.clearance / b,
+            y_house=0.5 + (t + g.side_clearance) / b, trib=trib,
+            w_house=HOUSING_SMOOTHING * max(g.side_clearance, 0.1 * t) / b,
             z0=g.z0 / b, zc=zc))
     st = {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0]}
     return _Mesh(corner=(n_gap + n_up + 1) if free else None,
@@ -407,6 +425,23 @@ def _assemble(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray,
         rp[1, :, k] -= tq * (-ct - sn)
         bb[0, 2, :, k] -= pq * (ct + sn)
         bb[1, 2, :, k] -= pq * (sn - ct)
+    if mesh.corner is not None:   # the side wall's outer face against the housing's side face
+        k = mesh.corner
+        ct, sn = np.cos(th[:, k:]), np.sin(th[:, k:])
+        tq = mesh.tau[:, None]
+        w = mesh.w_house[:, None]
+        gap = mesh.y_house[:, None] - (ry[:, k:] + tq * ct)     # outer face point r + tau d_side
+        x = -gap / w
+        kl = HOUSING_STIFFNESS * mesh.trib[:, k:]
+        lam = kl * w * (np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))
+        sig = kl * 0.5 * (1.0 + np.tanh(0.5 * x))
+        dgy, dgt = -1.0, tq * sn                                # dg/d(uy, theta)
+        res[0, :, k:] -= lam * dgy
+        res[2, :, k:] -= lam * dgt
+        bb[0, 0, :, k:] += sig
+        bb[0, 2, :, k:] += sig * dgy * dgt
+        bb[2, 0, :, k:] += sig * dgy * dgt
+        bb[2, 2, :, k:] += sig * dgt * dgt - lam * tq * ct
     # the rigid segment: pressure on its half width and the dead magnet force
     res[1, :, 0] += (p - pl) * mesh.hw_rigid - 0.5 * f
     rp[1, :, 0] += mesh.hw_rigid
@@ -698,6 +733,13 @@ def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | No
             zc = z[real & touch]
             notes.append(f"the pocket wall touches the magnet for z in [{zc.min() * 1e3:.3g}, "
                          f"{zc.max() * 1e3:.3g}] mm")
+    m = geom.magnet
+    if m is not None:
+        free = (geom.lumen_width / 2 - m.half_width - m.clearance) / geom.thickness
+        if free < SHORT_WALL:
+            # measured: a 12.3 mm magnet in a 16.1 mm lumen (free wall 1.3 t) is 12-30 % soft vs the FE
+            notes.append(f"the wall beside the magnet is only {free:.2g} thicknesses wide: a beam "
+                         "model is poor there (the FE is up to 30 % stiffer)")
     return SectionCurve(z=z.copy(), p=p[0], model="frame", rel_error_estimate=FRAME_REL_ERROR,
                         notes=tuple(notes))
 
