@@ -246,6 +246,8 @@ def test_bad_input_raises():
                             np.array([g.z0]))
     with pytest.raises(BadInput):
         frame_section_curve(g, np.array([g.z0]), elements=3)
+    with pytest.raises(BadInput):
+        frame_section_curve(g, np.array([g.z0]), np.array([1.0]))   # no magnet to pull
     assert math.isfinite(frame_section_curve(g, np.array([g.z0])).p[0])
 
 

@@ -647,8 +647,11 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
         raise BadInput("z", "non-finite", "heights, forces and the lumen pressure must be finite")
     if int(elements) != elements or elements < 8:
         raise BadInput("elements", elements, "must be an integer >= 8")
-    for g in geoms:
+    for i, g in enumerate(geoms):
         _check_geometry(g)
+        if g.magnet is None and np.any(f[i] != 0):
+            raise BadInput("magnet_force_per_length", float(np.max(np.abs(f[i]))),
+                           "must be 0 for a section without a magnet")
     dn, pn = z.shape
     p_out = np.empty((dn, pn))
     u_out: list = [None] * dn
