@@ -84,8 +84,10 @@ __all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR
 DEFAULT_ELEMENTS = 24          #: elements on the quarter mid-line (the gap element included)
 SHEAR_COEFFICIENT = 5.0 / 6.0  #: k in k G t (rectangular section)
 #: the model's error bar on p relative to the pressure scale: a placeholder until
-#: `mehpp bench --suite section` measures it against the FE (on the baseline's free
-#: tube the max error over the travel is 1.2 % without and 4.3 % with the magnet)
+#: `mehpp bench --suite section` measures it against the FE. Measured (max |dp| over
+#: the travel / max |p_FE|): baseline free tube 1.2 % without, 4.3 % with the magnet
+#: (1.0 % under the baseline's own magnet forces); 8 random designs 1.3-2.6 % without,
+#: 2.4-6.9 % with a magnet, and 26 % for a magnet leaving a wall of 1.3 t beside it
 FRAME_REL_ERROR = 0.1
 # calibrated on the baseline's FE (see the module docstring)
 CONTACT_STIFFNESS = 1.0        #: pocket contact penalty, units of E per unit penetration
