@@ -262,3 +262,18 @@ def test_side_wall_stops_at_the_housing():
     y, _ = frame_deformed_midline(g, g.z_in)
     # outer face within the housing up to the penalty's penetration (1e-3 of t)
     assert np.max(y) + g.thickness / 2 < g.lumen_width / 2 + g.thickness + g.side_clearance + 1e-3 * g.thickness
+
+
+def test_baseline_close_to_the_fe_reference():
+    """Regression pin of the calibration: the FE's baseline curves (fe.py at its first
+    commit, 4 Q2 elements through t, copied) are the data the three calibrated
+    constants were fitted to, so this guards the fit, it does not validate it."""
+    fe_kpa = {False: (1.916, 0.273, -1.512), True: (3.332, 0.339, -2.112)}  # z_in, z0 - 0.4 mm, z_out
+    for mag, ref in fe_kpa.items():
+        g = baseline(mag)
+        z = np.array([g.z_in, np.linspace(g.z_in, g.z_out, 13)[7], g.z_out])
+        p = frame_section_curve(g, z).p / 1e3
+        # measured: +1.2 %, +0.1 %, -0.5 % (no magnet); +1.4 %, +1.8 %, -6.8 % (magnet: the
+        # suction end is the model's worst point on the baseline, pinned at 3x)
+        tol = np.array([0.04, 0.04, 0.04]) if not mag else np.array([0.06, 0.06, 0.2])
+        assert np.all(np.abs(p / np.array(ref) - 1) < tol)
