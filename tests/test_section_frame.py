@@ -261,7 +261,8 @@ def test_side_wall_stops_at_the_housing():
     assert abs(p_held / p_free - 1) > 0.01
     y, _ = frame_deformed_midline(g, g.z_in)
     # outer face within the housing up to the penalty's penetration (1e-3 of t)
-    assert np.max(y) + g.thickness / 2 < g.lumen_width / 2 + g.thickness + g.side_clearance + 1e-3 * g.thickness
+    house = g.lumen_width / 2 + g.thickness + g.side_clearance
+    assert np.max(y) + g.thickness / 2 < house + 1e-3 * g.thickness
 
 
 def test_baseline_close_to_the_fe_reference():

@@ -185,7 +185,7 @@ def _build_mesh(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw"
     are made CORNER_RIGIDITY times stiffer: a rigid joint of the block's size,
     not of zero size at the mid-lines' intersection.
     """
-    support, has_mag, gap = _topology(geoms[0])
+    support, _, gap = _topology(geoms[0])
     n_gap, n_up, n_corner, n_side = _split(elements, support, gap)
     free = support is Support.FREE_TUBE
     rows = []
@@ -708,7 +708,7 @@ def frame_section_curves(geoms: Sequence[SectionGeometry], z: np.ndarray,
                          magnet_force_per_length: np.ndarray | None = None,
                          lumen_pressure: float = 0.0,
                          elements: int = DEFAULT_ELEMENTS,
-        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> np.ndarray:
+                         law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> np.ndarray:
     """Equilibrium chamber pressures p (Pa), shape (D, P), of D sections at tracked heights z.
 
     geoms: D section geometries (SI); z: (D, P) tracked heights (m), any order;
@@ -724,7 +724,7 @@ def frame_section_curves(geoms: Sequence[SectionGeometry], z: np.ndarray,
 def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
                         lumen_pressure: float = 0.0,
                         elements: int = DEFAULT_ELEMENTS,
-        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> SectionCurve:
+                        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> SectionCurve:
     """p(z) of one section by the frame model (the batch of one), as a SectionCurve."""
     z = np.asarray(z, dtype=float).ravel()
     ff = None if f is None else np.asarray(f, dtype=float).ravel()[None, :]
@@ -751,7 +751,7 @@ def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | No
 
 def frame_contact_force(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
                         lumen_pressure: float = 0.0, elements: int = DEFAULT_ELEMENTS,
-        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> np.ndarray:
+                        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> np.ndarray:
     """The magnet-pocket contact force per unit length (N/m, one side) at heights z."""
     z = np.asarray(z, dtype=float).ravel()
     ff = None if f is None else np.asarray(f, dtype=float).ravel()[None, :]
@@ -761,7 +761,7 @@ def frame_contact_force(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | No
 def frame_deformed_midline(geom: SectionGeometry, z: float, f: float | None = None,
                            lumen_pressure: float = 0.0,
                            elements: int = DEFAULT_ELEMENTS,
-        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> tuple[np.ndarray, np.ndarray]:
+                           law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> tuple[np.ndarray, np.ndarray]:
     """The deformed quarter mid-line (y, z) in m at tracked height z (from y = 0 outward).
 
     The first point is the mid-span (y = 0); with a magnet the rigid segment runs
