@@ -1,0 +1,777 @@
+"""The frame model: a geometrically exact plane beam of the tube wall's mid-surface (SI).
+
+Simo-Reissner beam (extensible, shear-deformable, finite rotations) in plane
+strain: per unit channel length the wall of thickness t has bending stiffness
+D = E t^3 / (12 (1 - nu^2)) (`membrane.bending_stiffness`), axial stiffness
+EA = E t / (1 - nu^2) and shear stiffness k G t with k = 5/6. Strains at a
+section of reference arc length s, with r the mid-line position and phi the
+section's angle: eps = t.r' - 1, gam = n.r', kap = phi'; stored energy per
+length W = W_ax(eps) + (kGA gam^2 + D kap^2) / 2 with the stretching law
+W_ax neo-Hookean (plane-strain incompressible, EA/8 (lam^2 + lam^-2 - 2),
+lam = 1 + eps: the FE reference's material; 13 % softer than Hooke at
+lam = 1.1) or linear (EA eps^2 / 2). Linear elements with one-point (reduced)
+integration: free of shear locking, converging as h^2 (tested).
+
+Model of the quarter cross-section (`geometry` gives the frame):
+
+- FREE_TUBE: the mid-line from the upper wall's mid-span (y = 0, z = h + t/2)
+  to the corner (a joint at y = b/2 + t/2) and down the side wall to the
+  mirror plane z = 0; symmetry at both ends (mid-span: u_y = 0, rotation 0;
+  foot: u_z = 0, rotation 0). The corner is the solid t x t block where the
+  walls meet: the mid-lines' last t/2 inside it are CORNER_RIGIDITY = 2 times
+  stiffer (half of the block rigid; a zero-size joint is 7 % soft, a fully
+  rigid block 8 % stiff against the FE on the baseline). CLAMPED: the upper
+  wall from y = 0 to y = b/2, clamped there.
+- Magnet station: the bonded magnet is a rigid segment which by symmetry only
+  translates vertically, so it is the mid-span end of the beam. The pocket
+  floor (t - pocket_depth thick, its mid-plane pocket_depth / 2 below the
+  wall's, joined to the wall by rigid links) is one element from FLOOR_HINGE
+  floor thicknesses inside the magnet's edge (a bonded layer is not rigid
+  right at the inclusion's edge) to the pocket wall at half_width +
+  clearance; then the full wall. The pocket wall's face meets the magnet's
+  side once the clearance closes: frictionless penalty contact of the
+  magnet's top edge against that face and of the face's floor corner against
+  the magnet's side, stiffness CONTACT_STIFFNESS = 1 E per unit penetration
+  (the rubber corner's own indentation compliance is of that order),
+  smoothed over 1 % of the clearance. FLOOR_HINGE, CONTACT_STIFFNESS and
+  CORNER_RIGIDITY are calibrated on the baseline's FE curves (scikit-fem,
+  `fe.py`), not derived: the bench measures how well they carry over.
+- Loads: chamber pressure p on the outer face (offset t/2 from the mid-line)
+  and lumen pressure on the inner face, both follower loads: each element
+  carries the pressure on the chord of its face, so the face's length differs
+  from the mid-line's by the bending (1 -+ kap t/2), and the corner adds its
+  faces' t/2 overhangs. The magnet's top is taken flush with the outer face
+  (as in the shipped designs), so the loaded outer face stays at t/2.
+  The net magnet force per length f (+ outward) is a dead vertical force on
+  the rigid segment, f/2 in the half model.
+- Displacement control: the tracked height z (the rigid segment's, or the
+  mid-span section's, vertical position z0 + u_z; rotation 0 there, so the
+  point at z0 moves with the mid-line) is prescribed and p is the unknown, so
+  unstable branches are traced; Newton on the bordered block-tridiagonal
+  system (the chain's nodes couple only to their neighbours), continuation
+  from z0 (undeformed, f ramped in with z) inward and outward through the
+  requested heights, the step halved where Newton fails.
+
+Also the side wall against the housing's side face (penalty 100 E, free tube).
+
+Not modelled: the lumen closing contact (curves end at z_in), the stop,
+through-thickness strain and thinning, 3-D end restraint. Validity: the
+wall beside the magnet should be a few thicknesses wide (a beam); below
+SHORT_WALL thicknesses the curve carries a warning note.
+
+Vectorised like magpylib's kernels: a leading design axis; designs of one
+topology (support, magnet, clearance) share the element count and are solved
+as one batch (component-major arrays, one Python loop over the chain's nodes).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import BadInput, InternalError
+from ..membrane import bending_stiffness
+from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
+
+__all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR",
+           "frame_section_curves", "frame_section_curve", "frame_deformed_midline",
+           "frame_contact_force"]
+
+DEFAULT_ELEMENTS = 24          #: elements on the quarter mid-line (the gap element included)
+SHEAR_COEFFICIENT = 5.0 / 6.0  #: k in k G t (rectangular section)
+#: the model's error bar on p relative to the pressure scale: a placeholder until
+#: `mehpp bench --suite section` measures it against the FE. Measured (max |dp| over
+#: the travel / max |p_FE|): baseline free tube 1.2 % without, 4.3 % with the magnet
+#: (1.0 % under the baseline's own magnet forces); 8 random designs 1.3-2.6 % without,
+#: 2.4-6.9 % with a magnet, and 26 % for a magnet leaving a wall of 1.3 t beside it
+FRAME_REL_ERROR = 0.1
+# calibrated on the baseline's FE (see the module docstring)
+CONTACT_STIFFNESS = 1.0        #: pocket contact penalty, units of E per unit penetration
+CONTACT_SMOOTHING = 0.01       #: softplus width as a fraction of the clearance
+FLOOR_HINGE = 0.65             #: floor length inside the magnet's edge free to bend, / floor thickness
+HOUSING_STIFFNESS = 100.0      #: side wall vs housing penalty, units of E per unit penetration
+HOUSING_SMOOTHING = 0.01       #: its softplus width, fraction of the side clearance
+CORNER_RIGIDITY = 2.0          #: stiffness factor of the corner block's mid-line elements
+SHORT_WALL = 2.5               #: free wall beside the magnet, in thicknesses, below which to warn
+MAX_STEP = 0.05                #: continuation sub-step, fraction of the lumen width b
+_NEWTON_MAX = 25
+_NEWTON_TOL = 1e-10            #: on the update, in units of b (and of the pressure scale)
+_RETRIES = 4                   #: sub-step halvings before giving up
+
+
+
+
+class AxialLaw(enum.Enum):
+    """The wall's stretching law (bending and shear stay linear in kap and gam)."""
+
+    NEO_HOOKEAN = "neo_hookean"  #: plane-strain incompressible neo-Hookean, as the FE reference
+    LINEAR = "linear"            #: N = EA eps (the classical Reissner beam)
+
+
+# ----------------------------------------------------------------- the batched mesh
+
+@dataclass(frozen=True)
+class _Mesh:
+    """Quarter mid-line of D designs of one topology, dimensionless (lengths / b, stress / E)."""
+
+    x: np.ndarray        # (D, N, 2) node reference positions
+    alpha: np.ndarray    # (D, E) element angle
+    l0: np.ndarray       # (D, E) element length
+    ea: np.ndarray       # (D, E)
+    ga: np.ndarray       # (D, E)
+    ei: np.ndarray       # (D, E)
+    ecc: np.ndarray      # (D, E) offset of the element's axis from the nodes, along d
+    tau: np.ndarray      # (D,) t/2, the faces' offset from the mid-line
+    hw: np.ndarray       # (D,) the magnet's half width (0 without a magnet)
+    hw_rigid: np.ndarray  # (D,) the rigid segment's half width (node 0's y)
+    corner: int | None   # node index of the corner (free tube)
+    clamped: bool
+    neo_hookean: bool    # the stretching law (else linear in eps)
+    contact: bool        # pocket wall vs magnet at node 1
+    mag_top: np.ndarray  # (D,) magnet top edge height as printed (contact)
+    eta_floor: np.ndarray  # (D,) pocket floor corner's offset along the director (contact)
+    width: np.ndarray    # (D,) softplus width (contact)
+    y_house: np.ndarray  # (D,) the housing's side face (free tube)
+    trib: np.ndarray     # (D, N) side-wall length each node carries against the housing
+    w_house: np.ndarray  # (D,) softplus width of the housing contact
+    z0: np.ndarray       # (D,) tracked height as printed
+    zc: np.ndarray       # (D,) mid-line height of the upper wall as printed
+
+
+def _check_geometry(g: SectionGeometry) -> None:
+    if g.cross_section is not CrossSection.RECTANGULAR:
+        raise BadInput("channel.cross_section", g.cross_section.value,
+                       "the frame model covers the rectangular lumen only")
+    for key, v in (("lumen_width", g.lumen_width), ("half_opening", g.half_opening),
+                   ("thickness", g.thickness), ("youngs_modulus", g.youngs_modulus)):
+        if not (math.isfinite(v) and v > 0):
+            raise BadInput(f"section.{key}", v, "must be positive and finite")
+    if not (0 <= g.poisson_ratio < 0.5):
+        raise BadInput("section.poisson_ratio", g.poisson_ratio, "must be in [0, 0.5)")
+    m = g.magnet
+    if m is not None:
+        if not (m.half_width > 0 and m.clearance >= 0 and 0 <= m.pocket_depth < g.thickness):
+            raise BadInput("magnets.inner", m, "needs a positive width, clearance >= 0 and a "
+                           "pocket shallower than the wall")
+        if m.half_width + m.clearance >= g.lumen_width / 2:
+            raise BadInput("magnets.inner.size_mm", 2e3 * m.half_width,
+                           "the magnet and its clearance must fit within the lumen width")
+
+
+def _topology(g: SectionGeometry) -> tuple[Support, bool, bool]:
+    has_mag = g.magnet is not None
+    return g.support, has_mag, has_mag and g.magnet.clearance > 0  # type: ignore[union-attr]
+
+
+def _split(elements: int, support: Support, gap: bool) -> tuple[int, int, int, int]:
+    """Elements in the gap, the upper wall, the corner block and the side wall (per topology)."""
+    n_gap = 1 if gap else 0
+    if support is Support.CLAMPED:
+        return n_gap, elements - n_gap, 0, 0
+    rest = elements - n_gap - 2
+    n_up = max(2, round(0.6 * rest))
+    return n_gap, n_up, 2, max(2, rest - n_up)
+
+
+def _build_mesh(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw") -> _Mesh:
+    """The quarter mid-line of each design: node positions and element properties (/ b, / E).
+
+    Free tube: the corner is the solid t x t block where the walls meet, so the
+    mid-lines' last t/2 inside it (one element on each side of the corner node)
+    are made CORNER_RIGIDITY times stiffer: a rigid joint of the block's size,
+    not of zero size at the mid-lines' intersection.
+    """
+    support, _, gap = _topology(geoms[0])
+    n_gap, n_up, n_corner, n_side = _split(elements, support, gap)
+    free = support is Support.FREE_TUBE
+    rows = []
+    for g in geoms:
+        b, t, h, nu = g.lumen_width, g.thickness, g.half_opening, g.poisson_ratio
+        zc = (h + t / 2) / b
+        m = g.magnet
+        hw = 0.0 if m is None else m.half_width / b
+        hinge = 0.0 if not gap else FLOOR_HINGE * (t - m.pocket_depth) / b  # type: ignore[union-attr]
+        ys = [np.array([hw - hinge])]
+        thick, ecc, stiff = [], [], []
+        if gap:
+            ecc.append(np.full(1, -m.pocket_depth / (2 * b)))  # type: ignore[union-attr]
+            ys.append(np.array([hw + m.clearance / b]))  # type: ignore[union-attr]
+            thick.append(np.full(1, (t - m.pocket_depth) / b))  # type: ignore[union-attr]
+            stiff.append(np.ones(1))
+        ys.append(np.linspace(ys[-1][0], 0.5, n_up + 1)[1:])
+        thick.append(np.full(n_up, t / b))
+        stiff.append(np.ones(n_up))
+        pts = np.stack([np.concatenate(ys), np.full(1 + n_gap + n_up, zc)], axis=1)
+        if free:
+            y_c = 0.5 + t / (2 * b)
+            zs = np.concatenate([[h / b], np.linspace(h / b, 0.0, n_side + 1)[1:]])
+            pts = np.concatenate([pts, [[y_c, zc]], np.stack([np.full(n_side + 1, y_c), zs], axis=1)])
+            thick.append(np.full(n_corner + n_side, t / b))
+            stiff.append(np.r_[np.full(n_corner, CORNER_RIGIDITY), np.ones(n_side)])
+        tt = np.concatenate(thick)
+        kk = np.concatenate(stiff)
+        seg = np.diff(pts, axis=0)
+        trib = np.zeros(len(pts))
+        if free:   # the side wall's nodes, from the corner down, share its length
+            k0 = n_gap + n_up + 1
+            side_len = np.hypot(seg[k0:, 0], seg[k0:, 1])
+            trib[k0:-1] += 0.5 * side_len
+            trib[k0 + 1:] += 0.5 * side_len
+        d_flex = bending_stiffness(1.0, 1.0, nu)  # D / (E t^3)
+        rows.append(dict(
+            x=pts, alpha=np.arctan2(seg[:, 1], seg[:, 0]), l0=np.hypot(seg[:, 0], seg[:, 1]),
+            ecc=np.concatenate([np.concatenate(ecc) if ecc else np.zeros(0),
+                                np.zeros(len(tt) - len(ecc))]),
+            ea=kk * tt / (1 - nu**2), ga=kk * SHEAR_COEFFICIENT * tt / (2 * (1 + nu)),
+            ei=kk * d_flex * tt**3, tau=t / (2 * b), hw=hw, hw_rigid=hw - hinge,
+            mag_top=0.0 if m is None else (h + t - m.pocket_depth + m.thickness) / b,
+            eta_floor=0.0 if m is None else (t / 2 - m.pocket_depth) / b,
+            width=1.0 if m is None or m.clearance == 0 else CONTACT_SMOOTHING * m.clearance / b,
+            y_house=0.5 + (t + g.side_clearance) / b, trib=trib,
+            w_house=HOUSING_SMOOTHING * max(g.side_clearance, 0.1 * t) / b,
+            z0=g.z0 / b, zc=zc))
+    st = {k: np.array([r[k] for r in rows], dtype=float) for k in rows[0]}
+    return _Mesh(corner=(n_gap + n_up + 1) if free else None,
+                 clamped=not free, neo_hookean=law is AxialLaw.NEO_HOOKEAN, contact=gap, **st)
+
+
+# ----------------------------------------------------------------- residual and tangent
+
+_RM = np.array([[0.0, 1.0], [-1.0, 0.0]])  # rotate by -90 degrees: a chord's inward normal
+
+
+@dataclass
+class _System:
+    """Residual and tangent, component-major (small dims first, so numpy works on long rows)."""
+
+    r: np.ndarray      # (3, D, N) residual f_int - f_ext
+    rp: np.ndarray     # (3, D, N) dR/dp
+    a: np.ndarray      # (3, 3, D, N) K[i, i-1]
+    b: np.ndarray      # (3, 3, D, N) K[i, i]
+    c: np.ndarray      # (3, 3, D, N) K[i, i+1]
+    lam: np.ndarray    # (D,) total contact force (0 without contact)
+
+
+def _contact_terms(mesh: _Mesh, u: np.ndarray, sysm: _System) -> None:
+    """Pocket wall (node 1) against the magnet's side (moves with node 0), penalty."""
+    k_c, w = CONTACT_STIFFNESS, mesh.width
+    th = u[:, 1, 2]
+    ct, sn = np.cos(th), np.sin(th)
+    ry = mesh.x[:, 1, 0] + u[:, 1, 0]
+    rz = mesh.x[:, 1, 1] + u[:, 1, 1]
+    my, mz = mesh.hw, mesh.mag_top + u[:, 0, 1]
+    one, zero = np.ones_like(ct), np.zeros_like(ct)
+    # (1) the magnet's top edge M against the pocket wall's face: g = (r1 - M) . t1
+    dy, dz = ry - my, rz - mz
+    g1 = dy * ct + dz * sn
+    dg1 = np.stack([ct, sn, -dy * sn + dz * ct, -sn])          # d/d(uy1, uz1, th1, uz0)
+    h21 = np.zeros((4, 4) + ct.shape)
+    h21[0, 2] = h21[2, 0] = -sn
+    h21[1, 2] = h21[2, 1] = ct
+    h21[2, 2] = -g1
+    h21[3, 2] = h21[2, 3] = -ct
+    # (3) the face's floor corner Q = r1 + eta d1 against the magnet's side: g = Q_y - hw
+    eta = mesh.eta_floor
+    g3 = ry - eta * sn - my
+    dg3 = np.stack([one, zero, -eta * ct, zero])
+    h23 = np.zeros((4, 4) + ct.shape)
+    h23[2, 2] = eta * sn
+    lam_tot = np.zeros_like(ct)
+    for g, dg, h2 in ((g1, dg1, h21), (g3, dg3, h23)):
+        x = -g / w
+        lam = k_c * w * (np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))  # softplus
+        sig = k_c * 0.5 * (1.0 + np.tanh(0.5 * x))                           # d lam / d(-g)
+        lam_tot += lam
+        # residual += dPi/dq = -lam dg/dq  (q = uy1, uz1, th1, uz0)
+        sysm.r[:, :, 1] -= lam * dg[:3]
+        sysm.r[1, :, 0] -= lam * dg[3]
+        kk = sig * dg[:, None] * dg[None, :] - lam * h2
+        sysm.b[:, :, :, 1] += kk[:3, :3]
+        # the z0 row: only its coupling to node 1 matters (node 0 is prescribed)
+        sysm.c[1, :, :, 0] += kk[3, :3]
+    sysm.lam = lam_tot
+
+
+def _assemble(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray,
+              f: np.ndarray) -> _System:
+    """Residual, dR/dp and the block-tridiagonal tangent at nodal dofs u = (uy, uz, theta).
+
+    u: (D, N, 3); p, pl, f: (D,). Element quantities are (D, E) arrays; the element
+    matrix is written entry by entry into a (6, 6, D, E) array.
+    """
+    dn, nn = u.shape[0], u.shape[1]
+    l0 = mesh.l0
+    uy, uz, th = u[..., 0], u[..., 1], u[..., 2]
+    ry, rz = mesh.x[..., 0] + uy, mesh.x[..., 1] + uz
+    dry, drz = ry[:, 1:] - ry[:, :-1], rz[:, 1:] - rz[:, :-1]
+    tha, thb = th[:, :-1], th[:, 1:]
+    # an eccentric element (the pocket floor) joins its nodes by rigid links of
+    # length ecc along the director d = (-sin, cos): its chord gains ecc (d_b - d_a)
+    ecc = mesh.ecc
+    sa, ca = np.sin(mesh.alpha + tha), np.cos(mesh.alpha + tha)
+    sb, cb = np.sin(mesh.alpha + thb), np.cos(mesh.alpha + thb)
+    inv = 1.0 / l0
+    dx = (dry - ecc * (sb - sa)) * inv
+    dz = (drz + ecc * (cb - ca)) * inv
+    phi = mesh.alpha + 0.5 * (tha + thb)
+    kap = (thb - tha) * inv
+    c, s = np.cos(phi), np.sin(phi)
+    eps = c * dx + s * dz - 1.0
+    gam = -s * dx + c * dz
+    ga, ei = mesh.ga, mesh.ei
+    if mesh.neo_hookean:
+        # plane-strain incompressible neo-Hookean stretching: W = EA/8 (lam^2 + lam^-2 - 2),
+        # N = EA/4 (lam - lam^-3); the floor on lam only guards a wild Newton iterate
+        lam = np.maximum(1.0 + eps, 0.1)
+        inv4 = 1.0 / (lam * lam) ** 2
+        he = 0.25 * mesh.ea * (lam - lam * inv4)
+        ea = 0.25 * mesh.ea * (1.0 + 3.0 * inv4)
+    else:
+        ea = mesh.ea
+        he = ea * eps
+    hg = ga * gam
+    g0, g1 = he * c - hg * s, he * s + hg * c
+    g2, g3 = he * gam - hg * (1.0 + eps), ei * kap
+    # Hessian of W in (dx, dz, phi); kap is uncoupled (d2W/dkap2 = ei)
+    ope = 1.0 + eps
+    h00 = ea * c * c + ga * s * s
+    h01 = (ea - ga) * c * s
+    h11 = ea * s * s + ga * c * c
+    h02 = ea * c * gam + ga * s * ope - he * s - hg * c
+    h12 = ea * s * gam - ga * c * ope + he * c - hg * s
+    h22 = ea * gam * gam + ga * ope * ope - he * ope - hg * gam
+    # K_e = l0 B^T H B + (the links' second derivatives), B mapping
+    # q = (uy_a, uz_a, th_a, uy_b, uz_b, th_b) to (dx, dz, phi, kap): the translations
+    # map to -+ e_k / l0, the rotations to the columns c_a, c_b
+    el = ecc * inv
+    ca0, ca1, cb0, cb1 = el * ca, el * sa, -el * cb, -el * sb
+    ha0 = h00 * ca0 + h01 * ca1 + 0.5 * h02
+    ha1 = h01 * ca0 + h11 * ca1 + 0.5 * h12
+    ha2 = h02 * ca0 + h12 * ca1 + 0.5 * h22
+    hb0 = h00 * cb0 + h01 * cb1 + 0.5 * h02
+    hb1 = h01 * cb0 + h11 * cb1 + 0.5 * h12
+    hb2 = h02 * cb0 + h12 * cb1 + 0.5 * h22
+    eil = ei * inv * inv
+    ke = np.empty((6, 6) + l0.shape)
+    for i, j, hv in ((0, 0, h00), (0, 1, h01), (1, 0, h01), (1, 1, h11)):
+        v = hv * inv
+        ke[i, j] = ke[i + 3, j + 3] = v
+        ke[i, j + 3] = ke[i + 3, j] = -v
+    for k, hak, hbk in ((0, ha0, hb0), (1, ha1, hb1)):
+        ke[k, 2] = ke[2, k] = -hak
+        ke[k + 3, 2] = ke[2, k + 3] = hak
+        ke[k, 5] = ke[5, k] = -hbk
+        ke[k + 3, 5] = ke[5, k + 3] = hbk
+    ke[2, 5] = ke[5, 2] = l0 * (ca0 * hb0 + ca1 * hb1 + 0.5 * hb2 - eil)
+    # the links' curvature: second derivatives of dx, dz in the rotations
+    ke[2, 2] = l0 * (ca0 * ha0 + ca1 * ha1 + 0.5 * ha2 + eil + el * (-g0 * sa + g1 * ca))
+    ke[5, 5] = l0 * (cb0 * hb0 + cb1 * hb1 + 0.5 * hb2 + eil + el * (g0 * sb - g1 * cb))
+    fe = np.empty((6,) + l0.shape)
+    fe[0], fe[1], fe[3], fe[4] = -g0, -g1, g0, g1
+    fe[2] = l0 * (ca0 * g0 + ca1 * g1 + 0.5 * g2) - g3
+    fe[5] = l0 * (cb0 * g0 + cb1 * g1 + 0.5 * g2) + g3
+
+    # follower pressure on the element's outer (+tau) and inner (-tau) face chords:
+    # each node carries half of p Rm (chord + tau (t_b - t_a)), t = (cos, sin)(alpha + theta)
+    tau = mesh.tau[:, None]
+    ta_c, ta_s = np.cos(mesh.alpha + tha), np.sin(mesh.alpha + tha)
+    tb_c, tb_s = np.cos(mesh.alpha + thb), np.sin(mesh.alpha + thb)
+    rmy, rmz = drz, -dry                                       # Rm (chord)
+    dty, dtz = tb_c - ta_c, tb_s - ta_s
+    gy, gz = 0.5 * (rmy + tau * dty), 0.5 * (rmz + tau * dtz)  # per unit p, at each node
+    pp, ps = (p - pl)[:, None], (p + pl)[:, None]
+    fly = 0.5 * (pp * rmy + ps * tau * dty)
+    flz = 0.5 * (pp * rmz + ps * tau * dtz)
+    hp = 0.5 * pp
+    half = 0.5 * ps * tau
+    for base in (0, 3):   # the same force on node a's and node b's translations
+        ke[base, 1] += hp
+        ke[base, 4] -= hp
+        ke[base + 1, 0] -= hp
+        ke[base + 1, 3] += hp
+        ke[base, 2] -= half * ta_s
+        ke[base + 1, 2] += half * ta_c
+        ke[base, 5] += half * tb_s
+        ke[base + 1, 5] -= half * tb_c
+        fe[base] -= fly
+        fe[base + 1] -= flz
+
+    res = np.zeros((3, dn, nn))
+    res[..., :-1] += fe[:3]
+    res[..., 1:] += fe[3:]
+    rp = np.zeros((3, dn, nn))
+    rp[0, :, :-1] -= gy
+    rp[0, :, 1:] -= gy
+    rp[1, :, :-1] -= gz
+    rp[1, :, 1:] -= gz
+    bb = np.zeros((3, 3, dn, nn))
+    bb[..., :-1] += ke[:3, :3]
+    bb[..., 1:] += ke[3:, 3:]
+    aa = np.zeros((3, 3, dn, nn))
+    cc = np.zeros((3, 3, dn, nn))
+    cc[..., :-1] = ke[:3, 3:]
+    aa[..., 1:] = ke[3:, :3]
+
+    if mesh.corner is not None:   # the corner's outer and inner overhangs, t/2 each way
+        k = mesh.corner
+        ct, sn = np.cos(th[:, k]), np.sin(th[:, k])
+        tq = mesh.tau
+        pq = (p + pl) * tq
+        res[0, :, k] -= pq * (sn - ct)                         # Rm (d_side - d_up)
+        res[1, :, k] -= pq * (-ct - sn)
+        rp[0, :, k] -= tq * (sn - ct)
+        rp[1, :, k] -= tq * (-ct - sn)
+        bb[0, 2, :, k] -= pq * (ct + sn)
+        bb[1, 2, :, k] -= pq * (sn - ct)
+    if mesh.corner is not None:   # the side wall's outer face against the housing's side face
+        k = mesh.corner
+        ct, sn = np.cos(th[:, k:]), np.sin(th[:, k:])
+        tq = mesh.tau[:, None]
+        w = mesh.w_house[:, None]
+        gap = mesh.y_house[:, None] - (ry[:, k:] + tq * ct)     # outer face point r + tau d_side
+        x = -gap / w
+        kl = HOUSING_STIFFNESS * mesh.trib[:, k:]
+        lam = kl * w * (np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))
+        sig = kl * 0.5 * (1.0 + np.tanh(0.5 * x))
+        dgy, dgt = -1.0, tq * sn                                # dg/d(uy, theta)
+        res[0, :, k:] -= lam * dgy
+        res[2, :, k:] -= lam * dgt
+        bb[0, 0, :, k:] += sig
+        bb[0, 2, :, k:] += sig * dgy * dgt
+        bb[2, 0, :, k:] += sig * dgy * dgt
+        bb[2, 2, :, k:] += sig * dgt * dgt - lam * tq * ct
+    # the rigid segment: pressure on its half width and the dead magnet force
+    res[1, :, 0] += (p - pl) * mesh.hw_rigid - 0.5 * f
+    rp[1, :, 0] += mesh.hw_rigid
+    sysm = _System(r=res, rp=rp, a=aa, b=bb, c=cc, lam=np.zeros(dn))
+    if mesh.contact:
+        _contact_terms(mesh, u, sysm)
+    return sysm
+
+
+def _fixed_mask(mesh: _Mesh, nn: int) -> np.ndarray:
+    """Dofs held by the supports, (3, N) (node 0 is entirely prescribed and leaves the system)."""
+    fx = np.zeros((3, nn), dtype=bool)
+    fx[:, 0] = True
+    if mesh.clamped:
+        fx[:, -1] = True
+    else:
+        fx[1, -1] = fx[2, -1] = True
+    return fx
+
+
+def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Batched small matrix product, component-major: (i, k, D) x (k, j, D) -> (i, j, D)."""
+    return (a[:, :, None] * b[None]).sum(axis=1)
+
+
+def _inv3(m: np.ndarray) -> np.ndarray:
+    """Batched inverse of 3x3 matrices (3, 3, D) by cofactors."""
+    a, b, c = m[0, 0], m[0, 1], m[0, 2]
+    d, e, f = m[1, 0], m[1, 1], m[1, 2]
+    g, h, i = m[2, 0], m[2, 1], m[2, 2]
+    co = np.empty_like(m)
+    co[0, 0], co[0, 1], co[0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
+    co[1, 0], co[1, 1], co[1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
+    co[2, 0], co[2, 1], co[2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
+    det = a * co[0, 0] + b * co[1, 0] + c * co[2, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return co / det
+
+
+def _block_solve(a: np.ndarray, b: np.ndarray, c: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Block-tridiagonal solve (block Thomas), batched, component-major.
+
+    a, b, c: (3, 3, D, N) the sub-, main and super-diagonal blocks; rhs (3, k, D, N).
+    Returns x (3, k, D, N).
+    """
+    a, b, c = (np.ascontiguousarray(np.moveaxis(x, -1, 0)) for x in (a, b, c))
+    rhs = np.ascontiguousarray(np.moveaxis(rhs, -1, 0))
+    n = b.shape[0]
+    gs = np.empty_like(c)
+    ys = np.empty_like(rhs)
+    inv = _inv3(b[0])
+    gs[0] = _mm(inv, c[0])
+    ys[0] = _mm(inv, rhs[0])
+    for i in range(1, n):
+        inv = _inv3(b[i] - _mm(a[i], gs[i - 1]))
+        gs[i] = _mm(inv, c[i])
+        ys[i] = _mm(inv, rhs[i] - _mm(a[i], ys[i - 1]))
+    x = np.empty_like(rhs)
+    x[-1] = ys[-1]
+    for i in range(n - 2, -1, -1):
+        x[i] = ys[i] - _mm(gs[i], x[i + 1])
+    return np.moveaxis(x, 0, -1)
+
+
+def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.ndarray,
+            pscale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve for (u, p) at the prescribed u[:, 0, 1]; returns u, p, converged (D,).
+
+    Node 0 is prescribed, so the unknowns are nodes 1.. and p: the bordered system
+    K du + R_p dp = -R (rows of nodes 1..) and the node-0 vertical row, which
+    couples only to node 1, solved by two block-tridiagonal solves.
+    """
+    nn = u.shape[1]
+    keep = (~_fixed_mask(mesh, nn)[:, 1:]).astype(float)       # (3, N-1)
+    rows = keep[:, None, None, :]                              # row mask of (3, 3, D, N-1)
+    cols = keep[None, :, None, :]
+    eye_fixed = np.eye(3)[:, :, None, None] * (1.0 - keep)[:, None, None, :]
+    u, p = u.copy(), p.copy()
+    ok = np.zeros(u.shape[0], dtype=bool)
+    for _ in range(_NEWTON_MAX):
+        sysm = _assemble(mesh, u, p, pl, f)
+        a = sysm.a[..., 1:] * rows
+        a[..., 0] = 0.0
+        a[..., 1:] *= cols[..., :-1]
+        b = sysm.b[..., 1:] * rows * cols + eye_fixed
+        c = sysm.c[..., 1:] * rows
+        c[..., :-1] *= cols[..., 1:]
+        c[..., -1] = 0.0
+        rhs = -np.stack([sysm.r[..., 1:], sysm.rp[..., 1:]], axis=1) * rows
+        sol = _block_solve(a, b, c, rhs)                       # (3, 2, D, N-1)
+        va, vb = sol[:, 0, :, 0], sol[:, 1, :, 0]              # node 1, (3, D)
+        c0 = sysm.c[1, :, :, 0]                                # the z0 row's coupling to node 1
+        den = np.sum(c0 * vb, axis=0) + sysm.rp[1, :, 0]
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            dp = (-sysm.r[1, :, 0] - np.sum(c0 * va, axis=0)) / den
+            du = sol[:, 0] + dp[:, None] * sol[:, 1]           # (3, D, N-1)
+            step = np.maximum(np.max(np.abs(du), axis=(0, 2)), np.abs(dp) / pscale)
+        bad = ~np.isfinite(step)
+        if np.any(bad):   # leave a failed design where it was; its flag stays False
+            du[:, bad], dp[bad], step[bad] = 0.0, 0.0, np.inf
+        u[:, 1:] += np.moveaxis(du, 0, -1)
+        p = p + dp
+        ok = step < _NEWTON_TOL
+        if np.all(ok | bad):
+            break
+    return u, p, ok
+
+
+# ----------------------------------------------------------------- continuation
+
+def _advance(mesh: _Mesh, u: np.ndarray, p: np.ndarray, du_last: np.ndarray,
+             zt: np.ndarray, ft: np.ndarray, pl: np.ndarray, pscale: np.ndarray,
+             depth: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One continuation step to tracked offset zt (D,) with force ft; halves the step on failure.
+
+    du_last: the previous step's change of u per unit change of the tracked offset
+    (the secant predictor). Returns u, p and the new du_last.
+    """
+    dz = zt - u[:, 0, 1]
+    guess = u + dz[:, None, None] * du_last
+    guess[:, 0, 1] = zt
+    un, pn, ok = _newton(mesh, guess, p, pl, ft, pscale)
+    if not np.all(ok):
+        bad = ~ok
+        if depth >= _RETRIES:
+            raise InternalError("frame model: Newton did not converge at a tracked offset of "
+                                f"{float(np.min(zt[bad])):.4g} lumen widths after "
+                                f"{_RETRIES} step halvings")
+        sub = _sub_mesh(mesh, bad)
+        fm = 0.5 * (ft[bad] + _force_now(mesh, u, p, pl)[bad])
+        zm = 0.5 * (zt[bad] + u[bad, 0, 1])
+        uu, pp, dl = _advance(sub, u[bad], p[bad], du_last[bad], zm, fm, pl[bad], pscale[bad],
+                              depth + 1)
+        uu, pp, dl = _advance(sub, uu, pp, dl, zt[bad], ft[bad], pl[bad], pscale[bad], depth + 1)
+        un[bad], pn[bad] = uu, pp
+    moved = np.abs(dz) > 1e-14
+    new_last = du_last.copy()
+    new_last[moved] = (un[moved] - u[moved]) / dz[moved, None, None]
+    return un, pn, new_last
+
+
+def _force_now(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray) -> np.ndarray:
+    """The magnet force that holds the current state in equilibrium (its node-0 residual at f = 0)."""
+    return 2.0 * _assemble(mesh, u, p, pl, np.zeros_like(p)).r[1, :, 0]
+
+
+def _sub_mesh(mesh: _Mesh, sel: np.ndarray) -> _Mesh:
+    kw = {k: (v[sel] if isinstance(v, np.ndarray) else v) for k, v in mesh.__dict__.items()}
+    return _Mesh(**kw)
+
+
+def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
+           pscale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Follow each design from the undeformed state at z0 (f = 0) through the tracked
+    offsets path (D, K) (monotone away from 0, dimensionless), f ramped in with z.
+
+    Returns p (D, K), u (D, K, N, 3) and the contact force (D, K).
+    """
+    dn, kk = path.shape
+    nn = mesh.x.shape[1]
+    u = np.zeros((dn, nn, 3))
+    du_last = np.zeros_like(u)
+    p = np.zeros(dn)
+    z_cur, f_cur = np.zeros(dn), np.zeros(dn)
+    ps, us, lams = np.empty((dn, kk)), np.empty((dn, kk, nn, 3)), np.zeros((dn, kk))
+    for j in range(kk):
+        z_to, f_to = path[:, j], fpath[:, j]
+        nsub = max(1, int(math.ceil(float(np.max(np.abs(z_to - z_cur))) / MAX_STEP - 1e-9)))
+        if np.any(f_to != f_cur) and nsub == 1 and not np.any(z_to != z_cur):
+            nsub = 4   # a force ramp at a fixed height (a request at z0 itself)
+        for i in range(1, nsub + 1):
+            w = i / nsub
+            u, p, du_last = _advance(mesh, u, p, du_last, z_cur + w * (z_to - z_cur),
+                                     f_cur + w * (f_to - f_cur), pl, pscale)
+        z_cur, f_cur = z_to, f_to
+        ps[:, j] = p
+        us[:, j] = u
+        if mesh.contact:
+            lams[:, j] = _assemble(mesh, u, p, pl, f_to).lam
+    return ps, us, lams
+
+
+def _pressure_scale(geoms: Sequence[SectionGeometry]) -> np.ndarray:
+    """p scale / E: the linear clamped strip's pressure at a travel of one thickness."""
+    return np.array([(384.0 / 12.0) * (g.thickness / g.lumen_width) ** 4 for g in geoms])
+
+
+def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None,
+           lumen_pressure: float, elements: int, law: AxialLaw
+           ) -> tuple[np.ndarray, list[np.ndarray], np.ndarray, list[tuple[_Mesh, int]]]:
+    """p (D, P) in Pa, per design u (P, N, 3), contact force (D, P) in N/m, and per
+    design its batch mesh and row (for pictures)."""
+    geoms = list(geoms)
+    if not geoms:
+        raise BadInput("geoms", geoms, "needs at least one design")
+    z = np.asarray(z, dtype=float)
+    if z.ndim != 2 or z.shape[0] != len(geoms) or z.shape[1] == 0:
+        raise BadInput("z", z.shape, f"must have shape ({len(geoms)}, P) with P >= 1")
+    f = np.zeros_like(z) if f is None else np.asarray(f, dtype=float)
+    if f.shape != z.shape:
+        raise BadInput("magnet_force_per_length", f.shape, f"must have the shape of z {z.shape}")
+    if not (np.all(np.isfinite(z)) and np.all(np.isfinite(f)) and math.isfinite(lumen_pressure)):
+        raise BadInput("z", "non-finite", "heights, forces and the lumen pressure must be finite")
+    if int(elements) != elements or elements < 8:
+        raise BadInput("elements", elements, "must be an integer >= 8")
+    for i, g in enumerate(geoms):
+        _check_geometry(g)
+        if g.magnet is None and np.any(f[i] != 0):
+            raise BadInput("magnet_force_per_length", float(np.max(np.abs(f[i]))),
+                           "must be 0 for a section without a magnet")
+    dn, pn = z.shape
+    p_out = np.empty((dn, pn))
+    u_out: list = [None] * dn
+    lam_out = np.zeros((dn, pn))
+    where: list = [None] * dn
+    groups: dict = {}
+    for i, g in enumerate(geoms):
+        groups.setdefault(_topology(g), []).append(i)
+    for members in groups.values():
+        gs = [geoms[i] for i in members]
+        mesh = _build_mesh(gs, int(elements), AxialLaw(law))
+        b = np.array([g.lumen_width for g in gs])
+        e = np.array([g.youngs_modulus for g in gs])
+        zz = (z[members] / b[:, None]) - mesh.z0[:, None]          # tracked offsets
+        ff = f[members] / (e * b)[:, None]
+        pl = np.full(len(gs), lumen_pressure) / e
+        # both branches as one batch: inward (offsets < 0) and outward (>= 0)
+        order = np.argsort(zz, axis=1, kind="stable")
+        zs = np.take_along_axis(zz, order, axis=1)
+        n_in = np.sum(zs < 0, axis=1)
+        k_in, k_out = max(int(n_in.max()), 1), max(int((pn - n_in).max()), 1)
+        m = len(gs)
+        path = np.zeros((2 * m, max(k_in, k_out)))
+        fpath = np.zeros_like(path)
+        slot = np.full(path.shape, -1)
+        for d in range(m):
+            down = order[d, :n_in[d]][::-1]
+            up = order[d, n_in[d]:]
+            for row, seq in ((d, down), (m + d, up)):
+                if len(seq):
+                    pad = np.concatenate([seq, np.full(path.shape[1] - len(seq), seq[-1])])
+                    path[row], fpath[row] = zz[d, pad], ff[d, pad]
+                    slot[row, :len(seq)] = seq
+        both = _sub_mesh(mesh, np.r_[np.arange(m), np.arange(m)])
+        pss, uss, lss = _trace(both, path, fpath, np.r_[pl, pl],
+                               np.r_[_pressure_scale(gs), _pressure_scale(gs)])
+        for d, gi in enumerate(members):
+            uu = np.empty((pn,) + uss.shape[2:])
+            for row in (d, m + d):
+                sel = slot[row] >= 0
+                p_out[gi, slot[row, sel]] = pss[row, sel] * e[d]
+                uu[slot[row, sel]] = uss[row, sel]
+                lam_out[gi, slot[row, sel]] = lss[row, sel] * e[d] * b[d]
+            u_out[gi] = uu
+            where[gi] = (mesh, d)
+    return p_out, u_out, lam_out, where
+
+
+# ----------------------------------------------------------------- public API
+
+def frame_section_curves(geoms: Sequence[SectionGeometry], z: np.ndarray,
+                         magnet_force_per_length: np.ndarray | None = None,
+                         lumen_pressure: float = 0.0,
+                         elements: int = DEFAULT_ELEMENTS,
+                         law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> np.ndarray:
+    """Equilibrium chamber pressures p (Pa), shape (D, P), of D sections at tracked heights z.
+
+    geoms: D section geometries (SI); z: (D, P) tracked heights (m), any order;
+    magnet_force_per_length: (D, P) net magnet force per unit channel length on
+    the inner magnet at those heights (N/m, + outward; None = 0; must be None or 0
+    for a section without a magnet); lumen_pressure (Pa, + pushes the wall out).
+    Each design is traced from z0 outward through its requested heights, so the
+    forces should be sampled densely enough that the path between them is smooth.
+    """
+    return _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law)[0]
+
+
+def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
+                        lumen_pressure: float = 0.0,
+                        elements: int = DEFAULT_ELEMENTS,
+                        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> SectionCurve:
+    """p(z) of one section by the frame model (the batch of one), as a SectionCurve."""
+    z = np.asarray(z, dtype=float).ravel()
+    ff = None if f is None else np.asarray(f, dtype=float).ravel()[None, :]
+    p, _, lam, _ = _solve([geom], z[None, :], ff, lumen_pressure, elements, law)
+    notes = ["frame: geometrically exact shear-deformable beam of the wall's mid-line, plane strain"]
+    if geom.magnet is not None and geom.magnet.clearance > 0:
+        touch = lam[0] > 1e-3 * np.max(np.abs(lam[0])) if np.any(lam[0] > 0) else lam[0] > 0
+        # report the magnet-pocket contact only where it carries a real force
+        real = lam[0] > 1e-6 * geom.youngs_modulus * geom.thickness
+        if np.any(real & touch):
+            zc = z[real & touch]
+            notes.append(f"the pocket wall touches the magnet for z in [{zc.min() * 1e3:.3g}, "
+                         f"{zc.max() * 1e3:.3g}] mm")
+    m = geom.magnet
+    if m is not None:
+        free = (geom.lumen_width / 2 - m.half_width - m.clearance) / geom.thickness
+        if free < SHORT_WALL:
+            # measured: a 12.3 mm magnet in a 16.1 mm lumen (free wall 1.3 t) is 12-30 % soft vs the FE
+            notes.append(f"the wall beside the magnet is only {free:.2g} thicknesses wide: a beam "
+                         "model is poor there (the FE is up to 30 % stiffer)")
+    return SectionCurve(z=z.copy(), p=p[0], model="frame", rel_error_estimate=FRAME_REL_ERROR,
+                        notes=tuple(notes))
+
+
+def frame_contact_force(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
+                        lumen_pressure: float = 0.0, elements: int = DEFAULT_ELEMENTS,
+                        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> np.ndarray:
+    """The magnet-pocket contact force per unit length (N/m, one side) at heights z."""
+    z = np.asarray(z, dtype=float).ravel()
+    ff = None if f is None else np.asarray(f, dtype=float).ravel()[None, :]
+    return _solve([geom], z[None, :], ff, lumen_pressure, elements, law)[2][0]
+
+
+def frame_deformed_midline(geom: SectionGeometry, z: float, f: float | None = None,
+                           lumen_pressure: float = 0.0,
+                           elements: int = DEFAULT_ELEMENTS,
+                           law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> tuple[np.ndarray, np.ndarray]:
+    """The deformed quarter mid-line (y, z) in m at tracked height z (from y = 0 outward).
+
+    The first point is the mid-span (y = 0); with a magnet the rigid segment runs
+    straight to y = half_width.
+    """
+    ff = None if f is None else np.array([[float(f)]])
+    _, us, _, where = _solve([geom], np.array([[float(z)]]), ff, lumen_pressure, elements, law)
+    mesh, d = where[0]
+    u = us[0][0]
+    r = (mesh.x[d] + u[:, :2]) * geom.lumen_width
+    if mesh.hw_rigid[d] > 0:
+        r = np.concatenate([[[0.0, r[0, 1]]], r])
+    return r[:, 0].copy(), r[:, 1].copy()
