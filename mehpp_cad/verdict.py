@@ -27,7 +27,7 @@ import numpy as np
 from .design import Design
 from .hysteresis import Loop, SampledCurve, SequenceVerdict, hysteresis_loop, two_section_sequence
 from .section.geometry import SectionGeometry, Support, section_geometry
-from .section.models import SectionModel, resolve_model, section_pressures
+from .section.models import SectionModel, resolve_model, section_reach
 
 __all__ = ["SectionVerdict", "section_verdicts", "section_verdict", "net_force_per_length"]
 
@@ -38,7 +38,10 @@ class SectionVerdict:
 
     z: tracked heights; p_right, p_left: equilibrium chamber pressures;
     right, left: loops in units of z0 and pressure_scale = k_secant z0;
-    sequence: the two-section verdict with the controller levels (Pa).
+    sequence: the two-section verdict with the controller levels (Pa);
+    right_range, left_range: the heights (m) the model's equilibrium path
+    reached (the whole [z_in, z_out] unless the branch folds); notes: what a
+    user must know (a fold and what it means for the switching pressures).
     """
 
     model: SectionModel
@@ -51,6 +54,9 @@ class SectionVerdict:
     right: Loop
     left: Loop
     sequence: SequenceVerdict
+    right_range: tuple[float, float]
+    left_range: tuple[float, float]
+    notes: tuple[str, ...]
 
     def kpa(self, p_star: float | None) -> float | None:
         """A loop pressure (units of pressure_scale) in kPa."""
@@ -100,6 +106,8 @@ def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarr
     p_right = np.empty_like(z)
     p_left = np.empty_like(z)
     p_el_in = np.empty(len(designs))
+    reach_right = np.ones(z.shape, bool)
+    reach_left = np.ones(z.shape, bool)
     for m in set(models):
         idx = [i for i, mi in enumerate(models) if mi is m]
         k = None
@@ -115,9 +123,14 @@ def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarr
         heights = np.concatenate([zi, zi, np.repeat(z_in, zi.shape[1], axis=1)])
         forces = np.concatenate([f[idx], np.zeros_like(zi), np.zeros_like(zi)])
         kk = None if k is None else np.concatenate([k, k, k])
-        p = section_pressures(m, geos, heights, forces, k_e=kk)
+        p, ok = section_reach(m, geos, heights, forces, k_e=kk)
         n = len(idx)
         p_right[idx], p_left[idx], p_el_in[idx] = p[:n], p[n:2 * n], p[2 * n:, 0]
+        reach_right[idx], reach_left[idx] = ok[:n], ok[n:2 * n]
+        if not np.all(ok[2 * n:, 0]):
+            from .errors import InternalError
+
+            raise InternalError(f"section model {m.value}: the bare wall does not reach lumen closure")
     out = []
     for i, d in enumerate(designs):
         g = right_geo[i]
@@ -128,14 +141,50 @@ def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarr
             raise InternalError(f"section model {models[i].value} gave a non-positive wall "
                                 f"stiffness {k_s} Pa/m for design {d.name}")
         scale = k_s * g.z0
-        zs = z[i] / g.z0
-        right = hysteresis_loop(SampledCurve(zs, p_right[i] / scale), float(zs[0]), float(zs[-1]))
-        left = hysteresis_loop(SampledCurve(zs, p_left[i] / scale), float(zs[0]), float(zs[-1]))
+        notes: list[str] = []
+        right, right_range = _loop(z[i], p_right[i], reach_right[i], g, scale, "right", notes)
+        left, left_range = _loop(z[i], p_left[i], reach_left[i], g, scale, "left", notes)
         seq = two_section_sequence(right, left, scale, scale, safety_factor)
         out.append(SectionVerdict(model=models[i], support=g.support, z=z[i], p_right=p_right[i],
                                   p_left=p_left[i], k_secant=k_s, pressure_scale=scale,
-                                  right=right, left=left, sequence=seq))
+                                  right=right, left=left, sequence=seq, right_range=right_range,
+                                  left_range=left_range, notes=tuple(notes)))
     return out
+
+
+def _loop(z: np.ndarray, p: np.ndarray, reached: np.ndarray, g: SectionGeometry, scale: float,
+          name: str, notes: list[str]) -> tuple[Loop, tuple[float, float]]:
+    """The loop of one section on the part of its curve the model reached (contiguous about z0).
+
+    Where the path folds before a contact, the last reached height acts as
+    that end of the range: the loop's switching pressure there is the
+    pressure at the last reached height, a bound on the true one (the
+    section snaps at the fold, which lies between that height and the next
+    sample), and a note says so.
+    """
+    from .errors import BadInput
+
+    k0 = int(np.argmin(np.abs(z - g.z0)))
+    lo = k0
+    while lo > 0 and reached[lo - 1]:
+        lo -= 1
+    hi = k0
+    while hi < len(z) - 1 and reached[hi + 1]:
+        hi += 1
+    if hi - lo + 1 < 4 or not reached[k0]:
+        raise BadInput("section.model", name, "the section model's equilibrium path ends within a few "
+                       "samples of the rest height: this wall cannot be screened by it (try section.model "
+                       "= \"fe\" or a stiffer wall)")
+    zs, ps = z[lo:hi + 1] / g.z0, p[lo:hi + 1] / scale
+    loop = hysteresis_loop(SampledCurve(zs, ps), float(zs[0]), float(zs[-1]))
+    for end, k, what in ((hi < len(z) - 1, hi, "outer stop"), (lo > 0, lo, "lumen closure")):
+        if end:
+            notes.append(f"{name} section: the wall's equilibrium path folds between z = "
+                         f"{z[k] * 1e3:.3g} and {z[k + (1 if k == hi else -1)] * 1e3:.3g} mm, before the "
+                         f"{what} (the tube collapses around the magnet there); the loop ends at "
+                         f"z = {z[k] * 1e3:.3g} mm, p = {p[k] / 1e3:.3g} kPa, so a switching pressure "
+                         f"there is a bound ({'at least' if k == hi else 'at most'} that value)")
+    return loop, (float(z[lo]), float(z[hi]))
 
 
 def section_verdict(design: Design, z: np.ndarray, closing: np.ndarray, opening: np.ndarray,

@@ -79,7 +79,7 @@ from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 
 __all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR",
            "frame_section_curves", "frame_section_curve", "frame_deformed_midline",
-           "frame_contact_force"]
+           "frame_contact_force", "frame_section_reach"]
 
 DEFAULT_ELEMENTS = 24          #: elements on the quarter mid-line (the gap element included)
 SHEAR_COEFFICIENT = 5.0 / 6.0  #: k in k G t (rectangular section)
@@ -556,33 +556,38 @@ def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.nda
 
 def _advance(mesh: _Mesh, u: np.ndarray, p: np.ndarray, du_last: np.ndarray,
              zt: np.ndarray, ft: np.ndarray, pl: np.ndarray, pscale: np.ndarray,
-             depth: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             depth: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One continuation step to tracked offset zt (D,) with force ft; halves the step on failure.
 
     du_last: the previous step's change of u per unit change of the tracked offset
-    (the secant predictor). Returns u, p and the new du_last.
+    (the secant predictor). Returns u, p, the new du_last and ok (D,): False where
+    Newton failed after _RETRIES halvings (the branch folds or ends there; the
+    row's u and p are then the last converged state).
     """
     dz = zt - u[:, 0, 1]
     guess = u + dz[:, None, None] * du_last
     guess[:, 0, 1] = zt
     un, pn, ok = _newton(mesh, guess, p, pl, ft, pscale)
+    ok = np.asarray(ok, bool).copy()
     if not np.all(ok):
-        bad = ~ok
+        bad = np.flatnonzero(~ok)
         if depth >= _RETRIES:
-            raise InternalError("frame model: Newton did not converge at a tracked offset of "
-                                f"{float(np.min(zt[bad])):.4g} lumen widths after "
-                                f"{_RETRIES} step halvings")
+            un[bad], pn[bad] = u[bad], p[bad]
+            return un, pn, du_last, ok
         sub = _sub_mesh(mesh, bad)
         fm = 0.5 * (ft[bad] + _force_now(mesh, u, p, pl)[bad])
         zm = 0.5 * (zt[bad] + u[bad, 0, 1])
-        uu, pp, dl = _advance(sub, u[bad], p[bad], du_last[bad], zm, fm, pl[bad], pscale[bad],
-                              depth + 1)
-        uu, pp, dl = _advance(sub, uu, pp, dl, zt[bad], ft[bad], pl[bad], pscale[bad], depth + 1)
-        un[bad], pn[bad] = uu, pp
-    moved = np.abs(dz) > 1e-14
+        uu, pp, dl, ok1 = _advance(sub, u[bad], p[bad], du_last[bad], zm, fm, pl[bad], pscale[bad],
+                                   depth + 1)
+        uu2, pp2, dl2, ok2 = _advance(sub, uu, pp, dl, zt[bad], ft[bad], pl[bad], pscale[bad], depth + 1)
+        good = ok1 & ok2
+        un[bad] = np.where(good[:, None, None], uu2, u[bad])
+        pn[bad] = np.where(good, pp2, p[bad])
+        ok[bad] = good
+    moved = (np.abs(dz) > 1e-14) & ok
     new_last = du_last.copy()
     new_last[moved] = (un[moved] - u[moved]) / dz[moved, None, None]
-    return un, pn, new_last
+    return un, pn, new_last, ok
 
 
 def _force_now(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray) -> np.ndarray:
@@ -600,7 +605,9 @@ def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
     """Follow each design from the undeformed state at z0 (f = 0) through the tracked
     offsets path (D, K) (monotone away from 0, dimensionless), f ramped in with z.
 
-    Returns p (D, K), u (D, K, N, 3) and the contact force (D, K).
+    Returns p (D, K), u (D, K, N, 3) and the contact force (D, K); where a row's
+    continuation fails (the branch folds), its p from there on is NaN and the row
+    is dropped from the batch.
     """
     dn, kk = path.shape
     nn = mesh.x.shape[1]
@@ -608,21 +615,37 @@ def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
     du_last = np.zeros_like(u)
     p = np.zeros(dn)
     z_cur, f_cur = np.zeros(dn), np.zeros(dn)
-    ps, us, lams = np.empty((dn, kk)), np.empty((dn, kk, nn, 3)), np.zeros((dn, kk))
+    ps, us, lams = np.full((dn, kk), np.nan), np.zeros((dn, kk, nn, 3)), np.zeros((dn, kk))
+    alive = np.ones(dn, bool)
     for j in range(kk):
-        z_to, f_to = path[:, j], fpath[:, j]
-        nsub = max(1, int(math.ceil(float(np.max(np.abs(z_to - z_cur))) / MAX_STEP - 1e-9)))
-        if np.any(f_to != f_cur) and nsub == 1 and not np.any(z_to != z_cur):
+        idx = np.flatnonzero(alive)
+        if idx.size == 0:
+            break
+        sub = mesh if idx.size == dn else _sub_mesh(mesh, idx)
+        z_to, f_to = path[idx, j], fpath[idx, j]
+        zc, fc = z_cur[idx], f_cur[idx]
+        nsub = max(1, int(math.ceil(float(np.max(np.abs(z_to - zc))) / MAX_STEP - 1e-9)))
+        if np.any(f_to != fc) and nsub == 1 and not np.any(z_to != zc):
             nsub = 4   # a force ramp at a fixed height (a request at z0 itself)
+        uu, pp, dl = u[idx], p[idx], du_last[idx]
+        ok = np.ones(idx.size, bool)
         for i in range(1, nsub + 1):
             w = i / nsub
-            u, p, du_last = _advance(mesh, u, p, du_last, z_cur + w * (z_to - z_cur),
-                                     f_cur + w * (f_to - f_cur), pl, pscale)
-        z_cur, f_cur = z_to, f_to
-        ps[:, j] = p
-        us[:, j] = u
-        if mesh.contact:
-            lams[:, j] = _assemble(mesh, u, p, pl, f_to).lam
+            live = np.flatnonzero(ok)
+            sm = sub if live.size == idx.size else _sub_mesh(sub, live)
+            u2, p2, d2, ok2 = _advance(sm, uu[live], pp[live], dl[live], zc[live] + w * (z_to - zc)[live],
+                                       fc[live] + w * (f_to - fc)[live], pl[idx][live], pscale[idx][live])
+            uu[live], pp[live], dl[live] = u2, p2, d2
+            ok[live] = ok2
+        u[idx], p[idx], du_last[idx] = uu, pp, dl
+        alive[idx[~ok]] = False
+        z_cur[idx], f_cur[idx] = z_to, f_to
+        done = idx[ok]
+        ps[done, j] = p[done]
+        us[done, j] = u[done]
+        if mesh.contact and done.size:
+            sm = mesh if done.size == dn else _sub_mesh(mesh, done)
+            lams[done, j] = _assemble(sm, u[done], p[done], pl[done], fpath[done, j]).lam
     return ps, us, lams
 
 
@@ -718,7 +741,28 @@ def frame_section_curves(geoms: Sequence[SectionGeometry], z: np.ndarray,
     Each design is traced from z0 outward through its requested heights, so the
     forces should be sampled densely enough that the path between them is smooth.
     """
-    return _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law)[0]
+    p = _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law)[0]
+    if not np.all(np.isfinite(p)):
+        d, k = np.argwhere(~np.isfinite(p))[0]
+        raise InternalError(f"frame model: no equilibrium reached at z = {float(np.asarray(z)[d, k]) * 1e3:.4g} mm "
+                            f"of design {d}: the branch folds before it (see frame_section_reach)")
+    return p
+
+
+def frame_section_reach(geoms: Sequence[SectionGeometry], z: np.ndarray,
+                        magnet_force_per_length: np.ndarray | None = None,
+                        lumen_pressure: float = 0.0, elements: int = DEFAULT_ELEMENTS,
+                        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> tuple[np.ndarray, np.ndarray]:
+    """(p, reached): `frame_section_curves` where the continuation may end early.
+
+    reached (D, P) is False at heights beyond the first one (counted from z0
+    outward or inward) where no equilibrium could be continued: the branch
+    folds (e.g. the tube collapses around a magnet held by its outer magnet);
+    p is 0 there, so it carries no NaN.
+    """
+    p = _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law)[0]
+    reached = np.isfinite(p)
+    return np.where(reached, p, 0.0), reached
 
 
 def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
@@ -729,6 +773,10 @@ def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | No
     z = np.asarray(z, dtype=float).ravel()
     ff = None if f is None else np.asarray(f, dtype=float).ravel()[None, :]
     p, _, lam, _ = _solve([geom], z[None, :], ff, lumen_pressure, elements, law)
+    if not np.all(np.isfinite(p)):
+        k = int(np.flatnonzero(~np.isfinite(p[0]))[0])
+        raise InternalError(f"frame model: no equilibrium reached at z = {z[k] * 1e3:.4g} mm: the branch "
+                            "folds before it (see frame_section_reach)")
     notes = ["frame: geometrically exact shear-deformable beam of the wall's mid-line, plane strain"]
     if geom.magnet is not None and geom.magnet.clearance > 0:
         touch = lam[0] > 1e-3 * np.max(np.abs(lam[0])) if np.any(lam[0] > 0) else lam[0] > 0

@@ -22,7 +22,8 @@ from ..errors import BadInput
 from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
-__all__ = ["SectionModel", "DEFAULT_MODEL", "resolve_model", "section_pressures", "fe_cache_info"]
+__all__ = ["SectionModel", "DEFAULT_MODEL", "resolve_model", "section_pressures", "section_reach",
+           "fe_cache_info", "deformed_outlines"]
 
 
 class SectionModel(enum.Enum):
@@ -65,8 +66,30 @@ def section_pressures(model: SectionModel, geoms: Sequence[SectionGeometry], z: 
     """Chamber pressures (D, P), Pa, of each section at heights z (D, P), m.
 
     f (D, P), N/m outward positive (None: no magnet force); k_e (D,) replaces
-    the linear model's plate stiffness (overrides, calibrations) and is only
-    accepted by the linear model.
+    the linear model's plate stiffness (overrides) and is only accepted by the
+    linear model. Raises InternalError where a model finds no equilibrium at a
+    requested height (see `section_reach`).
+    """
+    p, reached = section_reach(model, geoms, z, magnet_force_per_length, lumen_pressure, k_e)
+    if not np.all(reached):
+        from ..errors import InternalError
+
+        d, k = np.argwhere(~reached)[0]
+        raise InternalError(f"section model {model.value}: no equilibrium at z = "
+                            f"{float(np.atleast_2d(z)[d, k]) * 1e3:.4g} mm (the branch folds before it)")
+    return p
+
+
+def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.ndarray,
+                  magnet_force_per_length: np.ndarray | None = None,
+                  lumen_pressure: float = 0.0, k_e: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(p, reached), both (D, P): `section_pressures` where a branch may end early.
+
+    reached is False beyond the first height (counted from z0 outward or
+    inward) at which the model could not continue the equilibrium path (a
+    fold: e.g. the tube collapsing around a magnet held by its wall magnet);
+    p is 0 there.
     """
     z = np.atleast_2d(np.asarray(z, float))
     f = (np.zeros_like(z) if magnet_force_per_length is None
@@ -76,14 +99,14 @@ def section_pressures(model: SectionModel, geoms: Sequence[SectionGeometry], z: 
     if model is SectionModel.LINEAR:
         from .linear import linear_section_curves
 
-        return linear_section_curves(geoms, z, f, k_e=k_e)
+        return linear_section_curves(geoms, z, f, k_e=k_e), np.ones(z.shape, bool)
     if k_e is not None:
         raise BadInput("stiffness.k_e_kpa_per_mm", "given", f"applies to the linear section model only, "
                        f"not '{model.value}' (choose section.model = \"linear\")")
     if model is SectionModel.FRAME:
-        from .frame import frame_section_curves
+        from .frame import frame_section_reach
 
-        return np.asarray(frame_section_curves(list(geoms), z, f, lumen_pressure=lumen_pressure), float)
+        return frame_section_reach(list(geoms), z, f, lumen_pressure=lumen_pressure)
     from .fe import fe_section_curve
 
     out = np.empty_like(z)
@@ -94,7 +117,7 @@ def section_pressures(model: SectionModel, geoms: Sequence[SectionGeometry], z: 
             hit = _FE_CACHE.put(key, np.asarray(
                 fe_section_curve(g, z[i], f[i], lumen_pressure=lumen_pressure).p, float))
         out[i] = hit
-    return out
+    return out, np.ones(z.shape, bool)
 
 
 def deformed_outlines(model: SectionModel, geom: SectionGeometry, heights: Sequence[float],
