@@ -1,0 +1,765 @@
+"""The finite-element reference for the section law p(z) (scikit-fem, plane strain).
+
+Model (see `geometry` for the frame and the loads): the quarter cross-section
+y >= 0 (and z >= 0 for the free tube) with symmetry on y = 0 (u_y = 0) and,
+for the free tube, z = 0 (u_z = 0); the clamped strip is the upper wall alone,
+u = 0 on y = b/2. Large deformation, plane strain (F_33 = 1).
+
+- Silicone: nearly incompressible neo-Hookean in the mixed displacement-
+  pressure form W = mu/2 (J^-2/3 I1 - 3) + q (J - 1) - q^2/(2 kappa),
+  kappa = E / (3 (1 - 2 nu)), mu = E / (2 (1 + nu)), I1 = tr C (with C_33 = 1);
+  Taylor-Hood Q2/Q1 (biquadratic displacement, bilinear continuous q), which
+  is inf-sup stable, so it does not lock as nu -> 1/2. The form follows
+  scikit-fem's own nearly incompressible hyperelasticity example (ex36:
+  mixed u-p, Newton with the consistent tangent), written for plane strain
+  and assembled here with vectorised numpy on scikit-fem's bases.
+- Magnet: a stiff inclusion, compressible neo-Hookean with mu_m = 1e4 mu,
+  nu_m = 0.3, bonded to the pocket floor only; its sides face the pocket
+  walls across the clearance (a gap in the mesh).
+- Loads: the chamber pressure p on every exposed outer surface (the outer
+  faces, the pocket's gap, the magnet's top and sides), the lumen pressure on
+  the lumen faces, both follower loads: on a boundary line of outward normal
+  N and tangent T = R^T N (counter-clockwise), traction times current length
+  is -p R dx/dS with dx/dS = T + grad(u) T and R the rotation by -90 degrees,
+  which is LINEAR in u (its tangent is a constant non-symmetric matrix). The
+  net magnet force per length f(z) (+ outward) is a dead vertical load spread
+  over the magnet's area; the half model carries f/2.
+- Displacement control: the tracked point's vertical displacement is
+  prescribed (z - z0) and the chamber pressure p is the extra unknown that
+  takes its equation's place (a bordered Newton system), so unstable
+  branches are traced. Continuation from z0 outward and inward, the previous
+  two solutions extrapolated as the guess, the step halved when Newton fails.
+- Contacts, frictionless, by node penalties (stiffness 1e3 mu per unit
+  length, so penetration ~ 1e-4 of the element size): the wall's lumen face
+  against the mirror plane z = 0 (the lumen closing), the outer face against
+  the stop z = stop_height, the side wall against the housing's side face,
+  and the pocket walls against the magnet's sides (each pocket-wall node
+  paired with the magnet-side node at the same printed height; the magnet
+  cannot rotate on the mirror plane y = 0, so its side stays vertical and
+  the gap is linear in u). Self-contact of the tube's walls is not modelled.
+  Where each contact first closes is reported in the notes.
+
+Everything runs in units of the wall thickness t and of mu, so p(z)/E is
+exactly invariant under length scaling (to rounding) and p is exactly
+proportional to E. The circular lumen is not modelled yet (BadInput).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import BadInput, InternalError
+from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
+
+__all__ = ["FEMesh", "DeformedShape", "fe_section_curve", "fe_deformed_shape",
+           "fe_convergence_study", "DEFAULT_MESH"]
+
+MAGNET_STIFFNESS_RATIO = 1.0e4     #: mu_magnet / mu_silicone (a stiff inclusion)
+MAGNET_POISSON = 0.3
+PENALTY = 1.0e3                    #: contact penalty per node, units of mu (per unit length)
+_MAX_STEP = 0.25                   #: largest continuation step, units of t
+_MAX_HALVINGS = 10
+_NEWTON_MAX = 30
+_TOL_U = 1e-10                     #: Newton correction, units of t
+
+
+@dataclass(frozen=True)
+class FEMesh:
+    """Mesh density: elements through the wall thickness, and their aspect along the wall."""
+
+    through_thickness: int = 4     #: Q2 elements across t (the pocket splits it further)
+    aspect: float = 1.0            #: element length along the wall / (t / through_thickness)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.through_thickness, (int, np.integer)) and self.through_thickness >= 1):
+            raise BadInput("mesh.through_thickness", self.through_thickness, "must be an integer >= 1")
+        if not (math.isfinite(self.aspect) and 0.25 <= self.aspect <= 8):
+            raise BadInput("mesh.aspect", self.aspect, "must be within [0.25, 8]")
+
+
+DEFAULT_MESH = FEMesh()
+
+
+@dataclass(frozen=True)
+class DeformedShape:
+    """Boundary polylines (m) of the quarter model in the current configuration.
+
+    silicone: closed loops (each (n, 2) array of (y, z)), magnet: its loop or
+    None; mirror in y (and z for the free tube) for the whole section.
+    """
+
+    z: float
+    p: float
+    silicone: tuple[np.ndarray, ...]
+    magnet: np.ndarray | None
+
+
+# --------------------------------------------------------------------------- mesh
+
+
+def _subdivide(breaks: list[float], size: float) -> np.ndarray:
+    """Breakpoints refined so that no interval exceeds size (units of t)."""
+    pts = [breaks[0]]
+    for a, b in zip(breaks[:-1], breaks[1:]):
+        n = max(1, int(math.ceil((b - a) / size - 1e-9)))
+        pts.extend(a + (b - a) * np.arange(1, n + 1) / n)
+    return np.array(pts)
+
+
+def _unique_breaks(vals: list[float], lo: float, hi: float) -> list[float]:
+    out: list[float] = []
+    for v in sorted(v for v in vals if lo - 1e-12 <= v <= hi + 1e-12):
+        if not out or v - out[-1] > 1e-9:
+            out.append(v)
+    return out
+
+
+@dataclass
+class _Dims:
+    """The cross-section in units of t."""
+
+    half_b: float
+    h: float
+    z0: float
+    a: float | None          # magnet half width
+    c: float                 # pocket clearance
+    floor: float             # pocket floor height
+    mag_top: float
+    clamped: bool
+
+
+def _dims(geom: SectionGeometry) -> _Dims:
+    t = geom.thickness
+    m = geom.magnet
+    h = geom.half_opening / t
+    if m is None:
+        return _Dims(geom.lumen_width / 2 / t, h, geom.z0 / t, None, 0.0, 0.0, 0.0,
+                     geom.support is Support.CLAMPED)
+    floor = h + 1.0 - m.pocket_depth / t
+    return _Dims(geom.lumen_width / 2 / t, h, geom.z0 / t, m.half_width / t, m.clearance / t, floor,
+                 floor + m.thickness / t, geom.support is Support.CLAMPED)
+
+
+def _build_mesh(d: _Dims, fem: FEMesh):
+    """Structured quad mesh of the quarter (units of t); returns mesh, silicone and magnet element ids."""
+    from skfem import MeshQuad
+
+    hb, h = d.half_b, d.h
+    top = h + 1.0
+    s_t = 1.0 / fem.through_thickness
+    s_l = s_t * fem.aspect
+    y_max = hb if d.clamped else hb + 1.0
+    z_min = h if d.clamped else 0.0
+    yb = [0.0, hb, y_max]
+    zb = [z_min, h, top, d.z0]
+    if d.a is not None:
+        yb += [d.a, d.a + d.c]
+        zb += [d.floor, d.mag_top, d.z0]
+    yb = _unique_breaks(yb, 0.0, y_max)
+    zb = _unique_breaks(zb, z_min, max(top, d.mag_top))
+    # thickness-wise intervals get the fine size, along-wall intervals the longer one
+    ys = [0.0]
+    for a, b in zip(yb[:-1], yb[1:]):
+        size = s_t if a >= hb - 1e-9 else s_l
+        ys.extend(_subdivide([a, b], size)[1:])
+    zs = [z_min]
+    for a, b in zip(zb[:-1], zb[1:]):
+        size = s_t if a >= h - 1e-9 else s_l
+        zs.extend(_subdivide([a, b], size)[1:])
+    mesh = MeshQuad.init_tensor(np.array(ys), np.array(zs))
+    cy, cz = mesh.p[:, mesh.t].mean(axis=1)
+    in_wall = (cz < top) & ~((cy < hb) & (cz < h))
+    if d.a is not None:
+        in_pocket = (cy < d.a + d.c) & (cz > d.floor)
+        magnet = (cy < d.a) & (cz > d.floor) & (cz < d.mag_top)
+    else:
+        in_pocket = np.zeros_like(in_wall)
+        magnet = np.zeros_like(in_wall)
+    silicone = in_wall & ~in_pocket
+    keep = silicone | magnet
+    mesh = mesh.remove_elements(np.nonzero(~keep)[0])
+    cy, cz = mesh.p[:, mesh.t].mean(axis=1)
+    if d.a is not None:
+        mag = (cy < d.a) & (cz > d.floor) & (cz < d.mag_top)
+    else:
+        mag = np.zeros(mesh.t.shape[1], dtype=bool)
+    return mesh, np.nonzero(~mag)[0], np.nonzero(mag)[0]
+
+
+# --------------------------------------------------------------------------- model
+
+
+@dataclass
+class _Model:
+    dims: _Dims
+    mesh: object
+    n_u: int
+    n_q: int
+    kappa: float
+    # element data: grads (nloc, 2, 2, ne, nq), dofs (nloc, ne), weights (ne, nq)
+    sil_grad: np.ndarray
+    sil_dofs: np.ndarray
+    sil_qval: np.ndarray
+    sil_qdofs: np.ndarray
+    sil_dx: np.ndarray
+    mag_grad: np.ndarray | None
+    mag_dofs: np.ndarray | None
+    mag_dx: np.ndarray | None
+    doflocs: np.ndarray
+    nodal_dofs: np.ndarray
+    fixed_u: np.ndarray
+    tracked: int
+    q_used: np.ndarray
+    b_out: np.ndarray        # reference load vector of unit chamber pressure
+    a_out: object            # its follower matrix (sparse)
+    b_lum: np.ndarray
+    a_lum: object
+    m_vec: np.ndarray        # unit dead vertical load on the magnet
+    contacts: dict = field(default_factory=dict)   # name -> (dofs, sign, bound)
+    pairs: tuple = ()        # (silicone dof, magnet dof, gap) arrays
+    sil_elems: np.ndarray | None = None
+    mag_elems: np.ndarray | None = None
+
+
+def _stack_grads(basis) -> np.ndarray:
+    return np.stack([basis.basis[i][0].grad for i in range(len(basis.basis))])
+
+
+def _pressure_load(mesh, eu, facets, n_u):
+    """b0 and the follower matrix A of a unit pressure on the given boundary facets."""
+    from scipy.sparse import coo_matrix
+    from skfem import FacetBasis
+
+    if len(facets) == 0:
+        return np.zeros(n_u), coo_matrix((n_u, n_u)).tocsr()
+    fb = FacetBasis(mesh, eu, facets=facets, intorder=4)
+    nrm = fb.normals                                  # (2, nf, nq), outward
+    tan = np.stack([-nrm[1], nrm[0]])                 # counter-clockwise tangent
+    vals = np.stack([fb.basis[i][0].value for i in range(len(fb.basis))])   # (nloc, 2, nf, nq)
+    grads = np.stack([fb.basis[i][0].grad for i in range(len(fb.basis))])   # (nloc, 2, 2, nf, nq)
+    dx = fb.dx
+    dofs = fb.element_dofs
+    # b0_a = -int N . phi_a dS
+    b_loc = -np.einsum("aieq,ieq,eq->ae", vals, nrm, dx)
+    b0 = np.zeros(n_u)
+    np.add.at(b0, dofs, b_loc)
+    # A_ab = -int R(grad(phi_b) T) . phi_a dS,  R(v) = (v_z, -v_y)
+    gt = np.einsum("biJeq,Jeq->bieq", grads, tan)     # (nloc, 2, nf, nq)
+    rgt = np.stack([gt[:, 1], -gt[:, 0]], axis=1)
+    a_loc = -np.einsum("aieq,bieq,eq->abe", vals, rgt, dx)
+    nl = dofs.shape[0]
+    rows = np.broadcast_to(dofs[:, None, :], (nl, nl, dofs.shape[1]))
+    cols = np.broadcast_to(dofs[None, :, :], (nl, nl, dofs.shape[1]))
+    a = coo_matrix((a_loc.ravel(), (rows.ravel(), cols.ravel())), shape=(n_u, n_u)).tocsr()
+    return b0, a
+
+
+def _build_model(geom: SectionGeometry, fem: FEMesh) -> _Model:
+    from skfem import Basis, ElementQuad1, ElementQuad2, ElementVector
+
+    d = _dims(geom)
+    mesh, sil, mag = _build_mesh(d, fem)
+    eu = ElementVector(ElementQuad2())
+    bu = Basis(mesh, eu, intorder=4)
+    n_u = bu.N
+    bus = Basis(mesh, eu, elements=sil, intorder=4)
+    bqs = Basis(mesh, ElementQuad1(), elements=sil, intorder=4)
+    nu = geom.poisson_ratio
+    # kappa / mu in units of mu: 2 (1 + nu) / (3 (1 - 2 nu))
+    kappa = 2.0 * (1.0 + nu) / (3.0 * (1.0 - 2.0 * nu))
+    mag_grad = mag_dofs = mag_dx = None
+    if len(mag):
+        bum = Basis(mesh, eu, elements=mag, intorder=4)
+        mag_grad, mag_dofs, mag_dx = _stack_grads(bum), bum.element_dofs, bum.dx
+    loc = bu.doflocs
+    tol = 1e-9
+    hb, h, top = d.half_b, d.h, d.h + 1.0
+    all_y = np.concatenate([bu.nodal_dofs[0], bu.facet_dofs[0], bu.interior_dofs[0]])
+    all_z = np.concatenate([bu.nodal_dofs[1], bu.facet_dofs[1], bu.interior_dofs[1]])
+    fixed = [all_y[np.abs(loc[0, all_y]) < tol]]
+    if d.clamped:
+        fixed += [all_y[np.abs(loc[0, all_y] - hb) < tol], all_z[np.abs(loc[0, all_z] - hb) < tol]]
+    else:
+        fixed.append(all_z[np.abs(loc[1, all_z]) < tol])
+    fixed_u = np.unique(np.concatenate(fixed))
+    hit = np.nonzero((np.abs(loc[0, all_z]) < tol) & (np.abs(loc[1, all_z] - d.z0) < tol))[0]
+    if len(hit) != 1:
+        raise InternalError(f"FE mesh: no unique node at the tracked point (0, z0) ({len(hit)})")
+    tracked = int(all_z[hit[0]])
+    # boundary facets: symmetry / clamp (no load), lumen, chamber
+    bf = mesh.boundary_facets()
+    fy, fz = mesh.p[:, mesh.facets[:, bf]].mean(axis=1)
+    on_sym = np.abs(fy) < tol
+    if d.clamped:
+        on_sym |= np.abs(fy - hb) < tol
+    else:
+        on_sym |= np.abs(fz) < tol
+    lumen = (np.abs(fz - h) < tol) & (fy < hb) | (np.abs(fy - hb) < tol) & (fz < h)
+    lumen &= ~on_sym
+    chamber = ~on_sym & ~lumen
+    b_out, a_out = _pressure_load(mesh, eu, bf[chamber], n_u)
+    b_lum, a_lum = _pressure_load(mesh, eu, bf[lumen], n_u)
+    m_vec = np.zeros(n_u)
+    if len(mag):
+        vals = np.stack([bum.basis[i][0].value for i in range(len(bum.basis))])
+        loc_m = np.einsum("aeq,eq->ae", vals[:, 1], bum.dx) / bum.dx.sum()
+        np.add.at(m_vec, bum.element_dofs, loc_m)
+    # contact node sets (units of t): (dofs, axis, sign, bound) with sign * x[axis] <= bound
+    contacts = {}
+    lum_z = all_z[(np.abs(loc[1, all_z] - h) < tol) & (loc[0, all_z] <= hb + tol)]
+    contacts["lumen closing (mirror plane z = 0)"] = (lum_z, 1, -1.0, 0.0)
+    top_face = np.abs(loc[1, all_z] - top) < tol
+    if d.a is not None:
+        top_face |= np.abs(loc[1, all_z] - d.mag_top) < tol
+    contacts["outer stop"] = (all_z[top_face], 1, 1.0, geom.stop_height / geom.thickness)
+    if not d.clamped:
+        side = all_y[np.abs(loc[0, all_y] - (hb + 1.0)) < tol]
+        contacts["housing side face"] = (side, 0, 1.0, hb + 1.0 + geom.side_clearance / geom.thickness)
+    pairs: tuple = ()
+    if d.a is not None and d.c > 0:
+        wall = all_y[(np.abs(loc[0, all_y] - (d.a + d.c)) < tol) & (loc[1, all_y] > d.floor + tol)]
+        side_m = all_y[(np.abs(loc[0, all_y] - d.a) < tol) & (loc[1, all_y] > d.floor + tol)]
+        si, mi = [], []
+        for w in wall:
+            k = np.argmin(np.abs(loc[1, side_m] - loc[1, w]))
+            if abs(loc[1, side_m[k]] - loc[1, w]) < 1e-6:
+                si.append(w)
+                mi.append(side_m[k])
+        pairs = (np.array(si, dtype=int), np.array(mi, dtype=int), d.c)
+    q_used = np.unique(bqs.element_dofs)
+    qval = np.stack([bqs.basis[i][0].value for i in range(len(bqs.basis))])
+    return _Model(dims=d, mesh=mesh, n_u=n_u, n_q=bqs.N, kappa=kappa,
+                  sil_grad=_stack_grads(bus), sil_dofs=bus.element_dofs, sil_qval=qval,
+                  sil_qdofs=bqs.element_dofs, sil_dx=bus.dx, mag_grad=mag_grad,
+                  mag_dofs=mag_dofs, mag_dx=mag_dx, doflocs=loc, nodal_dofs=bu.nodal_dofs,
+                  fixed_u=fixed_u, tracked=tracked, q_used=q_used, b_out=b_out, a_out=a_out,
+                  b_lum=b_lum, a_lum=a_lum, m_vec=m_vec, contacts=contacts, pairs=pairs,
+                  sil_elems=sil, mag_elems=mag)
+
+
+# --------------------------------------------------------------------------- assembly
+
+
+def _kinematics(grad_u: np.ndarray):
+    f = grad_u.copy()
+    f[0, 0] += 1.0
+    f[1, 1] += 1.0
+    jac = f[0, 0] * f[1, 1] - f[0, 1] * f[1, 0]
+    # G = F^-T
+    g = np.empty_like(f)
+    g[0, 0] = f[1, 1] / jac
+    g[1, 1] = f[0, 0] / jac
+    g[0, 1] = -f[1, 0] / jac
+    g[1, 0] = -f[0, 1] / jac
+    i1 = np.einsum("iJeq,iJeq->eq", f, f) + 1.0
+    return f, jac, g, i1
+
+
+def _coo(dofs_r: np.ndarray, dofs_c: np.ndarray, vals: np.ndarray):
+    nr, nc = dofs_r.shape[0], dofs_c.shape[0]
+    ne = dofs_r.shape[1]
+    rows = np.broadcast_to(dofs_r[:, None, :], (nr, nc, ne)).ravel()
+    cols = np.broadcast_to(dofs_c[None, :, :], (nr, nc, ne)).ravel()
+    return rows, cols, vals.ravel()
+
+
+def _internal(m: _Model, u: np.ndarray, q: np.ndarray):
+    """Internal force, pressure-field residual and their tangent (global, sparse)."""
+    from scipy.sparse import coo_matrix
+
+    n = m.n_u + m.n_q
+    rows, cols, vals = [], [], []
+    r = np.zeros(n)
+    # silicone, mixed u-q
+    gr, dofs, dx = m.sil_grad, m.sil_dofs, m.sil_dx
+    grad_u = np.einsum("aiJeq,ae->iJeq", gr, u[dofs])
+    qv = np.einsum("aeq,ae->eq", m.sil_qval, q[m.sil_qdofs])
+    f, jac, g, i1 = _kinematics(grad_u)
+    jm = jac ** (-2.0 / 3.0)
+    p_stress = jm * (f - i1 / 3.0 * g) + qv * jac * g
+    np.add.at(r, dofs, np.einsum("aiJeq,iJeq,eq->ae", gr, p_stress, dx))
+    qd = m.sil_qdofs + m.n_u
+    np.add.at(r, qd, np.einsum("aeq,eq,eq->ae", m.sil_qval, jac - 1.0 - qv / m.kappa, dx))
+    eye = np.eye(2)
+    a4 = (jm * (np.einsum("ik,JL->iJkL", eye, eye)[..., None, None]
+                - 2.0 / 3.0 * (np.einsum("iJeq,kLeq->iJkLeq", f, g) + np.einsum("iJeq,kLeq->iJkLeq", g, f))
+                + 2.0 / 9.0 * i1 * np.einsum("iJeq,kLeq->iJkLeq", g, g)
+                + i1 / 3.0 * np.einsum("iLeq,kJeq->iJkLeq", g, g))
+          + qv * jac * (np.einsum("iJeq,kLeq->iJkLeq", g, g) - np.einsum("iLeq,kJeq->iJkLeq", g, g)))
+    ag = np.einsum("iJkLeq,bkLeq,eq->biJeq", a4, gr, dx)
+    k_uu = np.einsum("aiJeq,biJeq->abe", gr, ag)
+    for blk in (_coo(dofs, dofs, k_uu),):
+        rows.append(blk[0]), cols.append(blk[1]), vals.append(blk[2])
+    k_uq = np.einsum("aiJeq,iJeq,beq,eq->abe", gr, jac * g, m.sil_qval, dx)
+    for blk in (_coo(dofs, qd, k_uq), _coo(qd, dofs, np.transpose(k_uq, (1, 0, 2)))):
+        rows.append(blk[0]), cols.append(blk[1]), vals.append(blk[2])
+    k_qq = -np.einsum("aeq,beq,eq->abe", m.sil_qval, m.sil_qval, dx) / m.kappa
+    blk = _coo(qd, qd, k_qq)
+    rows.append(blk[0]), cols.append(blk[1]), vals.append(blk[2])
+    # magnet, compressible neo-Hookean
+    if m.mag_grad is not None:
+        gr, dofs, dx = m.mag_grad, m.mag_dofs, m.mag_dx
+        mu_m = MAGNET_STIFFNESS_RATIO
+        lam = 2.0 * mu_m * MAGNET_POISSON / (1.0 - 2.0 * MAGNET_POISSON)
+        f, jac, g, _ = _kinematics(np.einsum("aiJeq,ae->iJeq", gr, u[dofs]))
+        lj = np.log(jac)
+        p_stress = mu_m * (f - g) + lam * lj * g
+        np.add.at(r, dofs, np.einsum("aiJeq,iJeq,eq->ae", gr, p_stress, dx))
+        a4 = (mu_m * np.einsum("ik,JL->iJkL", eye, eye)[..., None, None]
+              + (mu_m - lam * lj) * np.einsum("iLeq,kJeq->iJkLeq", g, g)
+              + lam * np.einsum("iJeq,kLeq->iJkLeq", g, g))
+        ag = np.einsum("iJkLeq,bkLeq,eq->biJeq", a4, gr, dx)
+        blk = _coo(dofs, dofs, np.einsum("aiJeq,biJeq->abe", gr, ag))
+        rows.append(blk[0]), cols.append(blk[1]), vals.append(blk[2])
+    k = coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                   shape=(n, n)).tocsr()
+    return r, k
+
+
+def _contact(m: _Model, u: np.ndarray):
+    """Penalty residual and diagonal/pair tangent of the contacts; and which are active."""
+    from scipy.sparse import coo_matrix
+
+    r = np.zeros(m.n_u)
+    rows, cols, vals = [], [], []
+    active = {}
+    for name, (dofs, axis, sign, bound) in m.contacts.items():
+        pen = sign * (m.doflocs[axis, dofs] + u[dofs]) - bound
+        on = pen > 0
+        active[name] = bool(on.any())
+        r[dofs[on]] += PENALTY * pen[on] * sign
+        rows.append(dofs[on]), cols.append(dofs[on]), vals.append(np.full(on.sum(), PENALTY))
+    if m.pairs:
+        si, mi, gap0 = m.pairs
+        gap = gap0 + u[si] - u[mi]
+        on = gap < 0
+        active["magnet against pocket wall"] = bool(on.any())
+        s, t_ = si[on], mi[on]
+        np.add.at(r, s, PENALTY * gap[on])
+        np.add.at(r, t_, -PENALTY * gap[on])
+        rows += [s, s, t_, t_]
+        cols += [s, t_, s, t_]
+        vals += [np.full(len(s), PENALTY), np.full(len(s), -PENALTY), np.full(len(s), -PENALTY),
+                 np.full(len(s), PENALTY)]
+    k = coo_matrix((np.concatenate(vals) if vals else np.zeros(0),
+                    (np.concatenate(rows).astype(int) if rows else np.zeros(0, int),
+                     np.concatenate(cols).astype(int) if cols else np.zeros(0, int))),
+                   shape=(m.n_u, m.n_u)).tocsr()
+    return r, k, active
+
+
+# --------------------------------------------------------------------------- solver
+
+
+@dataclass
+class _State:
+    z: float                 # tracked height, units of t
+    u: np.ndarray
+    q: np.ndarray
+    p: float                 # chamber pressure, units of mu
+    active: dict
+
+
+class _Solver:
+    """Newton on the bordered system: u (less the tracked dof), q, and the chamber pressure p."""
+
+    def __init__(self, m: _Model, lumen_p: float, follower: bool):
+        self.m = m
+        self.lumen_p = lumen_p
+        self.follower = follower
+        fixed = np.zeros(m.n_u, dtype=bool)
+        fixed[m.fixed_u] = True
+        eq_u = np.nonzero(~fixed)[0]
+        free = fixed.copy()
+        free[m.tracked] = True
+        free_u = np.nonzero(~free)[0]
+        q = m.q_used + m.n_u
+        self.rows = np.concatenate([eq_u, q])
+        self.cols = np.concatenate([free_u, q])
+        self.free_u = free_u
+
+    def _residual(self, s: _State, fm: float):
+        m = self.m
+        r_int, k = _internal(m, s.u, s.q)
+        r_c, k_c, active = _contact(m, s.u)
+        g = m.b_out + (m.a_out @ s.u if self.follower else 0.0)
+        g_l = m.b_lum + (m.a_lum @ s.u if self.follower else 0.0)
+        r = r_int.copy()
+        r[:m.n_u] += r_c - s.p * g - self.lumen_p * g_l - fm * m.m_vec
+        kuu = k_c
+        if self.follower:
+            kuu = kuu - s.p * m.a_out - self.lumen_p * m.a_lum
+        k = k + _pad(kuu, k.shape)
+        return r, k, g, active
+
+    def newton(self, s: _State, fm: float) -> _State | None:
+        """Solve at s.z from the guess s (u[tracked] is set here); None if it fails."""
+        from scipy.sparse import hstack, csc_matrix
+        from scipy.sparse.linalg import splu
+
+        m = self.m
+        u = s.u.copy()
+        q = s.q.copy()
+        p = s.p
+        u[m.tracked] = s.z - m.dims.z0
+        cur = _State(s.z, u, q, p, {})
+        with np.errstate(all="ignore"):
+            for _ in range(_NEWTON_MAX):
+                r, k, g, active = self._residual(cur, fm)
+                if not np.all(np.isfinite(r)):
+                    return None
+                kr = k[self.rows][:, self.cols]
+                mat = hstack([kr, csc_matrix(_col(-g, self.rows, m.n_u))]).tocsc()
+                try:
+                    sol = splu(mat).solve(-r[self.rows])
+                except RuntimeError:
+                    return None
+                if not np.all(np.isfinite(sol)):
+                    return None
+                nf = len(self.free_u)
+                du = sol[:nf]
+                dq = sol[nf:-1]
+                dp = sol[-1]
+                cur.u[self.free_u] += du
+                cur.q[m.q_used] += dq
+                cur.p += dp
+                if np.max(np.abs(du)) > 1.0:       # a step of a whole wall thickness: diverging
+                    return None
+                if np.max(np.abs(du), initial=0.0) < _TOL_U and abs(dp) < 1e-9 * max(abs(cur.p), 1e-6):
+                    _, _, act = _contact(m, cur.u)
+                    cur.active = act
+                    return cur
+        return None
+
+
+def _pad(a, shape):
+    """Sparse n_u x n_u block a placed top-left in a matrix of the given shape."""
+    from scipy.sparse import coo_matrix
+
+    a = a.tocoo()
+    return coo_matrix((a.data, (a.row, a.col)), shape=shape).tocsr()
+
+
+def _col(g_u: np.ndarray, rows: np.ndarray, n_u: int) -> np.ndarray:
+    """The column d r / d p (= -g on the u rows, 0 on the q rows)."""
+    out = np.zeros(len(rows))
+    is_u = rows < n_u
+    out[is_u] = g_u[rows[is_u]]
+    return out.reshape(-1, 1)
+
+
+def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: bool):
+    """Converged states at the targets (units of t), by continuation from z0; force_nd(z) -> f/2."""
+    sol = _Solver(m, lumen_p, follower)
+    z0 = m.dims.z0
+    s0 = _State(z0, np.zeros(m.n_u), np.zeros(m.n_q), 0.0, {})
+    start = None
+    for frac in (1.0, 0.5, 0.25, 0.125):
+        # at z0, ramp the magnet force if the full force is too much for one Newton solve
+        guess, ok = s0, True
+        for k in range(1, int(round(1 / frac)) + 1):
+            guess = sol.newton(guess, force_nd(z0) * k * frac)
+            if guess is None:
+                ok = False
+                break
+        if ok:
+            start = guess
+            break
+    if start is None:
+        raise InternalError("FE section: no equilibrium at the printed height z0")
+    out: dict[float, _State] = {}
+    first: dict[str, float] = {}
+    for branch in (np.sort(targets[targets > z0]), np.sort(targets[targets < z0])[::-1]):
+        hist = [start]
+        for zt in branch:
+            while abs(hist[-1].z - zt) > 1e-12:
+                step = float(np.clip(zt - hist[-1].z, -_MAX_STEP, _MAX_STEP))
+                for _ in range(_MAX_HALVINGS):
+                    zn = hist[-1].z + step
+                    if abs(zt - zn) < 1e-9 * max(1.0, abs(zt)):
+                        zn = float(zt)
+                    guess = _predict(hist, zn)
+                    new = sol.newton(guess, force_nd(zn))
+                    if new is not None:
+                        break
+                    step /= 2
+                else:
+                    raise InternalError(f"FE section: Newton failed near z = {hist[-1].z:.4g} t")
+                for name, on in new.active.items():
+                    if on and name not in first:
+                        first[name] = new.z
+                hist = (hist + [new])[-2:]
+            out[float(zt)] = hist[-1]
+    for zt in targets[targets == z0]:
+        out[float(zt)] = start
+    for name, on in start.active.items():
+        if on and name not in first:
+            first[name] = z0
+    return out, first
+
+
+def _predict(hist: list, zn: float) -> _State:
+    """Linear extrapolation of the last two states to zn (the last state alone at the start)."""
+    s1 = hist[-1]
+    if len(hist) < 2 or hist[-2].z == s1.z:
+        return _State(zn, s1.u.copy(), s1.q.copy(), s1.p, {})
+    s0 = hist[-2]
+    w = (zn - s1.z) / (s1.z - s0.z)
+    return _State(zn, s1.u + w * (s1.u - s0.u), s1.q + w * (s1.q - s0.q), s1.p + w * (s1.p - s0.p), {})
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def _check(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pressure: float):
+    if geom.cross_section is not CrossSection.RECTANGULAR:
+        raise BadInput("channel.cross_section", geom.cross_section.value,
+                       "the FE section model handles the rectangular lumen only (circular: not yet)")
+    z = np.asarray(z, dtype=float)
+    if z.ndim != 1 or z.size == 0 or not np.all(np.isfinite(z)):
+        raise BadInput("z", z, "must be a non-empty 1-D array of finite heights (m)")
+    span = 1e-9 * geom.thickness
+    if np.any(z < geom.z_in - span) or np.any(z > geom.z_out + span):
+        raise BadInput("z", z, f"heights must lie within [z_in, z_out] = [{geom.z_in:g}, {geom.z_out:g}] m")
+    if f is not None:
+        f = np.asarray(f, dtype=float)
+        if f.shape != z.shape or not np.all(np.isfinite(f)):
+            raise BadInput("magnet_force_per_length", f, "must be finite, one value per height")
+    if not math.isfinite(lumen_pressure):
+        raise BadInput("lumen_pressure", lumen_pressure, "must be finite (Pa)")
+    return z, f
+
+
+def _as_mesh(mesh: FEMesh | int) -> FEMesh:
+    return mesh if isinstance(mesh, FEMesh) else FEMesh(through_thickness=int(mesh))
+
+
+def _solve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pressure: float,
+           fem: FEMesh, follower: bool):
+    """Model, states at each z (units of t, mu) and the first-contact heights."""
+    t, mu = geom.thickness, geom.shear_modulus
+    m = _build_model(geom, fem)
+    zn = z / t
+    if f is None:
+        force = lambda _z: 0.0  # noqa: E731
+    else:
+        order = np.argsort(zn)
+        zs, fs = zn[order], f[order] / (2.0 * mu * t)      # the half model carries f / 2
+        force = lambda zz: float(np.interp(zz, zs, fs))   # noqa: E731
+    targets = np.unique(zn)
+    states, first = _trace(m, targets, force, lumen_pressure / mu, follower)
+    return m, states, first
+
+
+def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower: bool) -> tuple[str, ...]:
+    t = geom.thickness
+    notes = [f"plane-strain large-deformation neo-Hookean FE (Q2/Q1 mixed u-p), "
+             f"{fem.through_thickness} elements through t, {m.n_u + len(m.q_used)} dofs; "
+             f"{geom.support.value} support; symmetric quarter model (a sideways, asymmetric collapse "
+             f"is excluded by the mirror planes)"]
+    if not follower:
+        notes.append("chamber pressure as a DEAD load (not normal to the deformed surface)")
+    if geom.magnet is not None:
+        notes.append("magnet: stiff inclusion (mu x 1e4) bonded to the pocket floor; the 3-D magnet is "
+                     "smeared along the channel (force per length = force per magnet / pitch)")
+    ends = {"lumen closing (mirror plane z = 0)": geom.z_in, "outer stop": geom.z_out}
+    for name in list(m.contacts) + (["magnet against pocket wall"] if m.pairs else []):
+        if name in first:
+            zc = first[name] * t
+            end = ends.get(name)
+            where = f"reached at z = {zc * 1e3:.3f} mm"
+            if end is not None and abs(zc - end) <= 0.02 * t:
+                notes.append(f"{name}: {where}, at the range end ({end * 1e3:.3f} mm)")
+            else:
+                notes.append(f"{name}: {where}, inside the range; enforced by a penalty (frictionless)")
+        else:
+            notes.append(f"{name}: not reached within the computed heights")
+    return tuple(notes)
+
+
+def _pressures(states: dict, z: np.ndarray, geom: SectionGeometry) -> np.ndarray:
+    zn = z / geom.thickness
+    keys = np.array(sorted(states))
+    return np.array([states[float(keys[np.argmin(np.abs(keys - v))])].p for v in zn]) * geom.shear_modulus
+
+
+def fe_section_curve(geom: SectionGeometry, z: np.ndarray, magnet_force_per_length: np.ndarray | None = None,
+                     lumen_pressure: float = 0.0, mesh: FEMesh | int = DEFAULT_MESH, *,
+                     follower: bool = True, error_estimate: bool = True) -> SectionCurve:
+    """Equilibrium chamber pressure p (Pa) at the tracked heights z (m) by the FE reference.
+
+    magnet_force_per_length: the net force on the inner magnet per unit channel
+    length at each z (N/m, + outward; None = 0); lumen_pressure (Pa, pushes the
+    wall outward); mesh: FEMesh or elements through the thickness.
+    rel_error_estimate: max |p(mesh) - p(mesh with half the elements through t)|
+    / max |p| over the curve, divided by 3 (second-order convergence, measured
+    in the tests); 0 when error_estimate is False is NOT claimed: then it is
+    the stated default 0.01.
+    """
+    z, f = _check(geom, z, magnet_force_per_length, lumen_pressure)
+    fem = _as_mesh(mesh)
+    m, states, first = _solve(geom, z, f, lumen_pressure, fem, follower)
+    p = _pressures(states, z, geom)
+    rel = 0.01
+    notes = list(_notes(geom, first, m, fem, follower))
+    if error_estimate and fem.through_thickness >= 2:
+        coarse = FEMesh(max(1, fem.through_thickness // 2), fem.aspect)
+        _, st_c, _ = _solve(geom, z, f, lumen_pressure, coarse, follower)
+        pc = _pressures(st_c, z, geom)
+        scale = float(np.max(np.abs(p)))
+        rel = float(np.max(np.abs(p - pc)) / scale / 3.0) if scale > 0 else 0.0
+        notes.append(f"error estimate from the mesh with {coarse.through_thickness} elements through t")
+    else:
+        notes.append("error estimate not computed: 1 % assumed (the default mesh's measured order)")
+    return SectionCurve(z=z.copy(), p=p, model="fe", rel_error_estimate=rel, notes=tuple(notes))
+
+
+def _loops(m: _Model, elems: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Closed boundary loops of a set of quad elements, as (n, 2) arrays of xy rows."""
+    t = m.mesh.t[:, elems]
+    edges = np.concatenate([t[[0, 1]], t[[1, 2]], t[[2, 3]], t[[3, 0]]], axis=1).T
+    key = np.sort(edges, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    bnd = edges[cnt[inv.ravel()] == 1]
+    nxt = {int(a): int(b) for a, b in bnd}        # quads are counter-clockwise: a unique successor
+    loops = []
+    while nxt:
+        start = next(iter(nxt))
+        seq = [start]
+        cur = nxt.pop(start)
+        while cur != start:
+            seq.append(cur)
+            cur = nxt.pop(cur)
+        seq.append(start)
+        loops.append(xy[:, seq].T.copy())
+    return tuple(loops)
+
+
+def fe_deformed_shape(geom: SectionGeometry, z: float, f: float = 0.0, lumen_pressure: float = 0.0,
+                      mesh: FEMesh | int = DEFAULT_MESH) -> DeformedShape:
+    """The deformed quarter cross-section at tracked height z (m) under magnet force f (N/m)."""
+    zz, ff = _check(geom, np.array([float(z)]), np.array([float(f)]), lumen_pressure)
+    fem = _as_mesh(mesh)
+    m, states, _ = _solve(geom, zz, ff, lumen_pressure, fem, True)
+    s = states[float(zz[0] / geom.thickness)]
+    xy = (m.mesh.p + s.u[m.nodal_dofs]) * geom.thickness
+    sil = _loops(m, m.sil_elems, xy)
+    mag = _loops(m, m.mag_elems, xy)[0] if len(m.mag_elems) else None
+    return DeformedShape(z=float(z), p=s.p * geom.shear_modulus, silicone=sil, magnet=mag)
+
+
+def fe_convergence_study(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
+                         levels: tuple[int, ...] = (2, 4, 8)) -> list[tuple[int, int, float, np.ndarray]]:
+    """(elements through t, dofs, seconds, p (Pa)) at each mesh level, for a benchmark."""
+    z, f = _check(geom, z, f, 0.0)
+    out = []
+    for n in levels:
+        fem = FEMesh(n)
+        t0 = time.perf_counter()
+        m, states, _ = _solve(geom, z, f, 0.0, fem, True)
+        out.append((n, m.n_u + len(m.q_used), time.perf_counter() - t0, _pressures(states, z, geom)))
+    return out
