@@ -239,7 +239,7 @@ def _pressure_load(mesh, eu, facets, n_u):
     fb = FacetBasis(mesh, eu, facets=facets, intorder=4)
     nrm = fb.normals                                  # (2, nf, nq), outward
     tan = np.stack([-nrm[1], nrm[0]])                 # counter-clockwise tangent
-    vals = np.stack([fb.basis[i][0].value for i in range(len(fb.basis))])   # (nloc, 2, nf, nq)
+    vals = np.stack([fb.basis[i][0] for i in range(len(fb.basis))])   # (nloc, 2, nf, nq)
     grads = np.stack([fb.basis[i][0].grad for i in range(len(fb.basis))])   # (nloc, 2, 2, nf, nq)
     dx = fb.dx
     dofs = fb.element_dofs
@@ -305,7 +305,7 @@ def _build_model(geom: SectionGeometry, fem: FEMesh) -> _Model:
     b_lum, a_lum = _pressure_load(mesh, eu, bf[lumen], n_u)
     m_vec = np.zeros(n_u)
     if len(mag):
-        vals = np.stack([bum.basis[i][0].value for i in range(len(bum.basis))])
+        vals = np.stack([bum.basis[i][0] for i in range(len(bum.basis))])
         loc_m = np.einsum("aeq,eq->ae", vals[:, 1], bum.dx) / bum.dx.sum()
         np.add.at(m_vec, bum.element_dofs, loc_m)
     # contact node sets (units of t): (dofs, axis, sign, bound) with sign * x[axis] <= bound
@@ -331,7 +331,7 @@ def _build_model(geom: SectionGeometry, fem: FEMesh) -> _Model:
                 mi.append(side_m[k])
         pairs = (np.array(si, dtype=int), np.array(mi, dtype=int), d.c)
     q_used = np.unique(bqs.element_dofs)
-    qval = np.stack([bqs.basis[i][0].value for i in range(len(bqs.basis))])
+    qval = np.stack([bqs.basis[i][0] for i in range(len(bqs.basis))])
     return _Model(dims=d, mesh=mesh, n_u=n_u, n_q=bqs.N, kappa=kappa,
                   sil_grad=_stack_grads(bus), sil_dofs=bus.element_dofs, sil_qval=qval,
                   sil_qdofs=bqs.element_dofs, sil_dx=bus.dx, mag_grad=mag_grad,
