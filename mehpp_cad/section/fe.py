@@ -655,7 +655,19 @@ def _solve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pre
     return m, states, first
 
 
-def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower: bool) -> tuple[str, ...]:
+def _gaps(m: _Model, s: _State) -> dict[str, float]:
+    """Smallest remaining clearance of each contact (units of t; <= 0 when closed)."""
+    out = {}
+    for name, (dofs, axis, sign, bound) in m.contacts.items():
+        out[name] = float(np.min(bound - sign * (m.doflocs[axis, dofs] + s.u[dofs])))
+    if m.pairs:
+        si, mi, gap0 = m.pairs
+        out["magnet against pocket wall"] = float(np.min(gap0 + s.u[si] - s.u[mi]))
+    return out
+
+
+def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower: bool,
+           states: dict) -> tuple[str, ...]:
     t = geom.thickness
     notes = [f"plane-strain large-deformation neo-Hookean FE (Q2/Q1 mixed u-p), "
              f"{fem.through_thickness} elements through t, {m.n_u + len(m.q_used)} dofs; "
@@ -678,6 +690,10 @@ def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower:
                 notes.append(f"{name}: {where}, inside the range; enforced by a penalty (frictionless)")
         else:
             notes.append(f"{name}: not reached within the computed heights")
+    lo, hi = states[min(states)], states[max(states)]
+    for label, st in (("lowest", lo), ("highest", hi)):
+        gaps = ", ".join(f"{k} {v * t * 1e3:.3f} mm" for k, v in _gaps(m, st).items())
+        notes.append(f"clearances at the {label} height z = {st.z * t * 1e3:.3f} mm: {gaps}")
     return tuple(notes)
 
 
@@ -696,22 +712,22 @@ def fe_section_curve(geom: SectionGeometry, z: np.ndarray, magnet_force_per_leng
     length at each z (N/m, + outward; None = 0); lumen_pressure (Pa, pushes the
     wall outward); mesh: FEMesh or elements through the thickness.
     rel_error_estimate: max |p(mesh) - p(mesh with half the elements through t)|
-    / max |p| over the curve, divided by 3 (second-order convergence, measured
-    in the tests); 0 when error_estimate is False is NOT claimed: then it is
-    the stated default 0.01.
+    / max |p| over the curve (conservative: the measured convergence is 2.5-5x
+    per halving); with error_estimate False it is the stated default 0.01.
+    follower False applies the chamber pressure as a dead load (for tests).
     """
     z, f = _check(geom, z, magnet_force_per_length, lumen_pressure)
     fem = _as_mesh(mesh)
     m, states, first = _solve(geom, z, f, lumen_pressure, fem, follower)
     p = _pressures(states, z, geom)
     rel = 0.01
-    notes = list(_notes(geom, first, m, fem, follower))
+    notes = list(_notes(geom, first, m, fem, follower, states))
     if error_estimate and fem.through_thickness >= 2:
         coarse = FEMesh(max(1, fem.through_thickness // 2), fem.aspect)
         _, st_c, _ = _solve(geom, z, f, lumen_pressure, coarse, follower)
         pc = _pressures(st_c, z, geom)
         scale = float(np.max(np.abs(p)))
-        rel = float(np.max(np.abs(p - pc)) / scale / 3.0) if scale > 0 else 0.0
+        rel = float(np.max(np.abs(p - pc)) / scale) if scale > 0 else 0.0
         notes.append(f"error estimate from the mesh with {coarse.through_thickness} elements through t")
     else:
         notes.append("error estimate not computed: 1 % assumed (the default mesh's measured order)")
