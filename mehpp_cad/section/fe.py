@@ -41,7 +41,20 @@ u = 0 on y = b/2. Large deformation, plane strain (F_33 = 1).
 
 Everything runs in units of the wall thickness t and of mu, so p(z)/E is
 exactly invariant under length scaling (to rounding) and p is exactly
-proportional to E. The circular lumen is not modelled yet (BadInput).
+proportional to E.
+
+The circular lumen (a ring quarter of inner radius h and wall t, the CAD's
+flat land and pocket over the magnet, meshed by mapped blocks in
+`_circular_mesh`) is UNFINISHED and refused with BadInput by the public
+functions. A perfect ring under uniform pressure follows the axisymmetric
+compression path past its buckling pressure, so a 1 % of t ovality is seeded
+and the continuation starts with small steps; the plain ring (left section)
+then buckles at the thin-ring pressure 3 D / R^3 (to 0.5 %, tested) and
+stiffens after it. The land section's path turns back in z a few
+micrometres from z0 (a snap-back of the magnet's height: the crown with its
+land and magnet stays up while the flanks flatten), which displacement
+control of the magnet cannot follow: it needs arc-length control or another
+controlled quantity (e.g. the lumen area).
 """
 
 from __future__ import annotations
@@ -62,9 +75,11 @@ MAGNET_STIFFNESS_RATIO = 1.0e4     #: mu_magnet / mu_silicone (a stiff inclusion
 MAGNET_POISSON = 0.3
 PENALTY = 1.0e3                    #: contact penalty per node, units of mu (per unit length)
 _MAX_STEP = 0.25                   #: largest continuation step, units of t
+_FIRST_STEP = 0.01                 #: first continuation step from z0, units of t
 _MAX_HALVINGS = 10
 _NEWTON_MAX = 30
 _TOL_U = 1e-10                     #: Newton correction, units of t
+OVALITY = 0.01                     #: circular tube without magnet: seed ovality, units of t
 
 
 @dataclass(frozen=True)
@@ -130,23 +145,157 @@ class _Dims:
     floor: float             # pocket floor height
     mag_top: float
     clamped: bool
+    circular: bool = False
+    land: float | None = None     # circular: half width of the flat land over the magnet
 
 
 def _dims(geom: SectionGeometry) -> _Dims:
     t = geom.thickness
     m = geom.magnet
     h = geom.half_opening / t
+    circ = geom.cross_section is CrossSection.CIRCULAR
+    clamped = geom.support is Support.CLAMPED
     if m is None:
-        return _Dims(geom.lumen_width / 2 / t, h, geom.z0 / t, None, 0.0, 0.0, 0.0,
-                     geom.support is Support.CLAMPED)
+        return _Dims(geom.lumen_width / 2 / t, h, geom.z0 / t, None, 0.0, 0.0, 0.0, clamped, circ)
     floor = h + 1.0 - m.pocket_depth / t
+    land = None
+    if circ:
+        land = (geom.land_half_width if geom.land_half_width is not None
+                else m.half_width + m.clearance + 0.5 * t) / t
     return _Dims(geom.lumen_width / 2 / t, h, geom.z0 / t, m.half_width / t, m.clearance / t, floor,
-                 floor + m.thickness / t, geom.support is Support.CLAMPED)
+                 floor + m.thickness / t, clamped, circ, land)
+
+
+def _grid_quads(pts: np.ndarray, offset: int) -> np.ndarray:
+    """Quads (4, n) of a structured (ni+1, nj+1) point grid, node ids from offset (row-major)."""
+    ni, nj = pts.shape[0] - 1, pts.shape[1] - 1
+    idx = offset + np.arange((ni + 1) * (nj + 1)).reshape(ni + 1, nj + 1)
+    return np.stack([idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(),
+                     idx[:-1, 1:].ravel()])
+
+
+def _merge_blocks(blocks: list[tuple[np.ndarray, bool]]):
+    """A conforming quad mesh from structured blocks sharing edge nodes; quads made counter-clockwise."""
+    from skfem import MeshQuad
+
+    pts, quads, flags, off = [], [], [], 0
+    for grid, is_mag in blocks:
+        pts.append(grid.reshape(-1, 2))
+        q = _grid_quads(grid, off)
+        quads.append(q)
+        flags.append(np.full(q.shape[1], is_mag))
+        off += grid.shape[0] * grid.shape[1]
+    p = np.concatenate(pts)
+    key = np.round(p * 1e8).astype(np.int64)
+    _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    t = inv.ravel()[np.concatenate(quads, axis=1)]
+    p = p[first]
+    x, y = p[t, 0], p[t, 1]
+    area = 0.5 * np.sum(x * np.roll(y, -1, axis=0) - np.roll(x, -1, axis=0) * y, axis=0)
+    t[:, area < 0] = t[::-1, area < 0]
+    mag = np.concatenate(flags)
+    mesh = MeshQuad(p.T.copy(), t)
+    return mesh, np.nonzero(~mag)[0], np.nonzero(mag)[0]
+
+
+def _n(length: float, size: float) -> int:
+    return max(1, int(math.ceil(length / size - 1e-9)))
+
+
+def _circular_mesh(d: _Dims, fem: FEMesh):
+    """Ring quarter of inner radius h, wall 1 (units of t), with the flat land and pocket over the magnet.
+
+    Blocks: vertical columns under the land (bottom on the lumen circle) and a
+    transfinite (Coons) patch for the rest of the ring, conforming on y = land.
+    """
+    h, s_t = d.h, 1.0 / fem.through_thickness
+    s_l = s_t * fem.aspect
+    ro, top = h + 1.0, h + 1.0
+    if d.a is None:
+        rb = _unique_breaks([h, d.z0, ro], h, ro)
+        r = np.concatenate([[h]] + [_subdivide([a, b], s_t)[1:] for a, b in zip(rb[:-1], rb[1:])])
+        th = np.linspace(0.0, math.pi / 2, _n(math.pi / 2 * (h + 0.5), s_l) + 1)
+        grid = np.stack([r[None, :] * np.cos(th)[:, None], r[None, :] * np.sin(th)[:, None]], axis=-1)
+        return _ovalise(*_merge_blocks([(grid, False)]))
+    am, ap, a, zf = d.a, d.a + d.c, d.land, d.floor
+
+    def zb(y):
+        return np.sqrt(h * h - y * y)
+
+    zc = math.sqrt(ro * ro - a * a)
+    n_ring = max(fem.through_thickness, _n(zc - zb(a), s_t))
+    n1 = _n(zf - zb(ap), s_t)
+    n2 = _n(top - zf, s_t)
+    n3 = _n(top - zc, s_t)
+    tot = max(n1 + n2, n_ring + n3)
+    n1 += tot - (n1 + n2)
+    n3 += tot - (n_ring + n3)
+    ys = [_subdivide([0.0, am], s_l), _subdivide([am, ap], s_l), _subdivide([ap, a], s_l)]
+    k1 = np.arange(n1 + 1) / n1
+    blocks = []
+    for yy in ys[:2]:              # silicone under the magnet and under the gap
+        z = zb(yy)[:, None] + (zf - zb(yy))[:, None] * k1[None, :]
+        blocks.append((np.stack([np.broadcast_to(yy[:, None], z.shape), z], axis=-1), False))
+    zm = np.concatenate([[zf]] + [_subdivide([lo, hi], s_t)[1:] for lo, hi in
+                                  zip(*(lambda b: (b[:-1], b[1:]))(_unique_breaks([zf, d.z0, d.mag_top],
+                                                                                  zf, d.mag_top)))])
+    y0 = ys[0]
+    blocks.append((np.stack([np.broadcast_to(y0[:, None], (len(y0), len(zm))),
+                             np.broadcast_to(zm[None, :], (len(y0), len(zm)))], axis=-1), True))
+    # column beside the pocket: left edge (floor, then pocket wall), right edge (ring, then land side)
+    zl = np.concatenate([zb(ap) + (zf - zb(ap)) * k1, zf + (top - zf) * np.arange(1, n2 + 1) / n2])
+    zr = np.concatenate([zb(a) + (zc - zb(a)) * np.arange(n_ring + 1) / n_ring,
+                         zc + (top - zc) * np.arange(1, n3 + 1) / n3])
+    sl = (zl - zb(ap)) / (top - zb(ap))
+    sr = (zr - zb(a)) / (top - zb(a))
+    y3 = ys[2]
+    w = (y3 - ap) / (a - ap)
+    frac = (1 - w)[:, None] * sl[None, :] + w[:, None] * sr[None, :]
+    z3 = zb(y3)[:, None] + (top - zb(y3))[:, None] * frac
+    z3[0, : n1 + 1] = zl[: n1 + 1]
+    z3[-1, : n_ring + 1] = zr[: n_ring + 1]
+    blocks.append((np.stack([np.broadcast_to(y3[:, None], z3.shape), z3], axis=-1), False))
+    # the rest of the ring: Coons patch, xi from the land edge to z = 0, eta inner -> outer
+    t1, t2 = math.atan2(zb(a), a), math.atan2(zc, a)
+    n_arc = _n((h + 0.5) * 0.5 * (t1 + t2), s_l)
+    xi = np.arange(n_arc + 1)[:, None] / n_arc
+    eta = np.arange(n_ring + 1)[None, :] / n_ring
+    cin = h * np.stack([np.cos(t1 * (1 - xi)), np.sin(t1 * (1 - xi))], axis=-1)
+    cout = ro * np.stack([np.cos(t2 * (1 - xi)), np.sin(t2 * (1 - xi))], axis=-1)
+    left = np.stack([np.full_like(eta, a), zr[None, : n_ring + 1]], axis=-1)
+    right = np.stack([h + eta, np.zeros_like(eta)], axis=-1)
+    xi3, eta3 = xi[..., None], eta[..., None]
+    grid = ((1 - eta3) * cin + eta3 * cout + (1 - xi3) * left + xi3 * right
+            - ((1 - xi3) * (1 - eta3) * left[:, :1] + (1 - xi3) * eta3 * left[:, -1:]
+               + xi3 * (1 - eta3) * right[:, :1] + xi3 * eta3 * right[:, -1:]))
+    grid[0] = left[0]
+    blocks.append((grid, False))
+    return _ovalise(*_merge_blocks(blocks))
+
+
+def _ovalise(mesh, sil, mag):
+    """Seed the ovalisation: every node moved out radially by OVALITY (1 + cos 2 theta) / 2.
+
+    A perfect ring under uniform pressure follows the axisymmetric compression
+    path far past its buckling pressure (found by Newton from the symmetric
+    guess); a 1 % of t ovality, wider than tall with the crown (the tracked
+    point) untouched, selects the flattening that a real tube takes.
+    """
+    from skfem import MeshQuad
+
+    p = mesh.p
+    th = np.arctan2(p[1], p[0])
+    r = np.hypot(p[0], p[1])
+    scale = np.where(r > 0, 1.0 + OVALITY * 0.5 * (1.0 + np.cos(2.0 * th)) / np.maximum(r, 1e-30), 1.0)
+    return MeshQuad(p * scale, mesh.t), sil, mag
 
 
 def _build_mesh(d: _Dims, fem: FEMesh):
     """Structured quad mesh of the quarter (units of t); returns mesh, silicone and magnet element ids."""
     from skfem import MeshQuad
+
+    if d.circular:
+        return _circular_mesh(d, fem)
 
     hb, h = d.half_b, d.h
     top = h + 1.0
@@ -298,7 +447,12 @@ def _build_model(geom: SectionGeometry, fem: FEMesh) -> _Model:
         on_sym |= np.abs(fy - hb) < tol
     else:
         on_sym |= np.abs(fz) < tol
-    lumen = (np.abs(fz - h) < tol) & (fy < hb) | (np.abs(fy - hb) < tol) & (fz < h)
+    if d.circular:
+        # the lumen face is the boundary nearer the centre than half the thinnest wall (the floor)
+        floor_wall = 1.0 if d.a is None else d.floor - h
+        lumen = np.hypot(fy, fz) < h + 0.5 * floor_wall
+    else:
+        lumen = (np.abs(fz - h) < tol) & (fy < hb) | (np.abs(fy - hb) < tol) & (fz < h)
     lumen &= ~on_sym
     chamber = ~on_sym & ~lumen
     b_out, a_out = _pressure_load(mesh, eu, bf[chamber], n_u)
@@ -310,23 +464,32 @@ def _build_model(geom: SectionGeometry, fem: FEMesh) -> _Model:
         np.add.at(m_vec, bum.element_dofs, loc_m)
     # contact node sets (units of t): (dofs, axis, sign, bound) with sign * x[axis] <= bound
     contacts = {}
-    lum_z = all_z[(np.abs(loc[1, all_z] - h) < tol) & (loc[0, all_z] <= hb + tol)]
-    contacts["lumen closing (mirror plane z = 0)"] = (lum_z, 1, -1.0, 0.0)
-    top_face = np.abs(loc[1, all_z] - top) < tol
-    if d.a is not None:
-        top_face |= np.abs(loc[1, all_z] - d.mag_top) < tol
-    contacts["outer stop"] = (all_z[top_face], 1, 1.0, geom.stop_height / geom.thickness)
-    if not d.clamped:
-        side = all_y[np.abs(loc[0, all_y] - (hb + 1.0)) < tol]
-        contacts["housing side face"] = (side, 0, 1.0, hb + 1.0 + geom.side_clearance / geom.thickness)
+    stop = geom.stop_height / geom.thickness
+    if d.circular:
+        # every node: the boundary nodes are the extreme ones, so this is exact and simple
+        contacts["lumen closing (mirror plane z = 0)"] = (all_z[loc[1, all_z] > tol], 1, -1.0, 0.0)
+        contacts["outer stop"] = (all_z, 1, 1.0, stop)
+        contacts["housing side face"] = (all_y, 0, 1.0, h + 1.0 + geom.side_clearance / geom.thickness)
+    else:
+        lum_z = all_z[(np.abs(loc[1, all_z] - h) < tol) & (loc[0, all_z] <= hb + tol)]
+        contacts["lumen closing (mirror plane z = 0)"] = (lum_z, 1, -1.0, 0.0)
+        top_face = np.abs(loc[1, all_z] - top) < tol
+        if d.a is not None:
+            top_face |= np.abs(loc[1, all_z] - d.mag_top) < tol
+        contacts["outer stop"] = (all_z[top_face], 1, 1.0, stop)
+        if not d.clamped:
+            side = all_y[np.abs(loc[0, all_y] - (hb + 1.0)) < tol]
+            contacts["housing side face"] = (side, 0, 1.0, hb + 1.0 + geom.side_clearance / geom.thickness)
     pairs: tuple = ()
     if d.a is not None and d.c > 0:
         wall = all_y[(np.abs(loc[0, all_y] - (d.a + d.c)) < tol) & (loc[1, all_y] > d.floor + tol)]
         side_m = all_y[(np.abs(loc[0, all_y] - d.a) < tol) & (loc[1, all_y] > d.floor + tol)]
         si, mi = [], []
         for w in wall:
-            k = np.argmin(np.abs(loc[1, side_m] - loc[1, w]))
-            if abs(loc[1, side_m[k]] - loc[1, w]) < 1e-6:
+            # the magnet cannot rotate (mirror plane y = 0) and is stiff: its side stays a vertical
+            # line, so the nearest side node in height stands for it
+            if loc[1, w] <= d.mag_top + tol:
+                k = np.argmin(np.abs(loc[1, side_m] - loc[1, w]))
                 si.append(w)
                 mi.append(side_m[k])
         pairs = (np.array(si, dtype=int), np.array(mi, dtype=int), d.c)
@@ -575,9 +738,13 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
     first: dict[str, float] = {}
     for branch in (np.sort(targets[targets > z0]), np.sort(targets[targets < z0])[::-1]):
         hist = [start]
+        # start small and double after each success: the first steps set the branch (a ring's
+        # flattening, not its axisymmetric compression) that the predictor then follows
+        cap = _FIRST_STEP
         for zt in branch:
             while abs(hist[-1].z - zt) > 1e-12:
-                step = float(np.clip(zt - hist[-1].z, -_MAX_STEP, _MAX_STEP))
+                step = float(np.clip(zt - hist[-1].z, -cap, cap))
+                cap = min(2.0 * cap, _MAX_STEP)
                 for _ in range(_MAX_HALVINGS):
                     zn = hist[-1].z + step
                     if abs(zt - zn) < 1e-9 * max(1.0, abs(zt)):
@@ -615,10 +782,25 @@ def _predict(hist: list, zn: float) -> _State:
 # --------------------------------------------------------------------------- public API
 
 
-def _check(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pressure: float):
-    if geom.cross_section is not CrossSection.RECTANGULAR:
+def _check(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pressure: float,
+           allow_circular: bool = False):
+    if geom.cross_section is CrossSection.CIRCULAR and not allow_circular:
+        # the plain ring (left section) is verified against ring buckling (tests); the land
+        # section snaps back under displacement control of the magnet; see the module docstring
         raise BadInput("channel.cross_section", geom.cross_section.value,
-                       "the FE section model handles the rectangular lumen only (circular: not yet)")
+                       "the FE section model is verified for the rectangular lumen only "
+                       "(the circular ring model is unfinished)")
+    if geom.cross_section is CrossSection.CIRCULAR:
+        if geom.support is Support.CLAMPED:
+            raise BadInput("section.support", geom.support.value,
+                           "the clamped strip is defined for the rectangular lumen only")
+        m, land = geom.magnet, geom.land_half_width
+        if m is not None and land is not None and not (
+                m.half_width + m.clearance < land < geom.half_opening):
+            raise BadInput("magnets.inner.size_mm", 2 * m.half_width * 1e3,
+                           "the FE model of a circular tube needs the magnet land "
+                           f"({2 * land * 1e3:.3g} mm wide) narrower than the lumen "
+                           f"({2 * geom.half_opening * 1e3:.3g} mm) and wider than the pocket")
     z = np.asarray(z, dtype=float)
     if z.ndim != 1 or z.size == 0 or not np.all(np.isfinite(z)):
         raise BadInput("z", z, "must be a non-empty 1-D array of finite heights (m)")
@@ -679,6 +861,7 @@ def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower:
         notes.append("magnet: stiff inclusion (mu x 1e4) bonded to the pocket floor; the 3-D magnet is "
                      "smeared along the channel (force per length = force per magnet / pitch)")
     ends = {"lumen closing (mirror plane z = 0)": geom.z_in, "outer stop": geom.z_out}
+    lo, hi = states[min(states)], states[max(states)]
     for name in list(m.contacts) + (["magnet against pocket wall"] if m.pairs else []):
         if name in first:
             zc = first[name] * t
@@ -689,8 +872,11 @@ def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower:
             else:
                 notes.append(f"{name}: {where}, inside the range; enforced by a penalty (frictionless)")
         else:
-            notes.append(f"{name}: not reached within the computed heights")
-    lo, hi = states[min(states)], states[max(states)]
+            closest = min(_gaps(m, st)[name] for st in (lo, hi))
+            if closest < 0.01:
+                notes.append(f"{name}: touches (clearance {closest * t * 1e3:.3f} mm) only at the range end")
+            else:
+                notes.append(f"{name}: not reached within the computed heights")
     for label, st in (("lowest", lo), ("highest", hi)):
         gaps = ", ".join(f"{k} {v * t * 1e3:.3f} mm" for k, v in _gaps(m, st).items())
         notes.append(f"clearances at the {label} height z = {st.z * t * 1e3:.3f} mm: {gaps}")

@@ -95,6 +95,9 @@ class SectionGeometry:
     youngs_modulus: float       #: E (Pa), small-strain
     poisson_ratio: float
     magnet: MagnetInclusion | None
+    #: circular lumen with a magnet: half width of the flat-topped land over the magnets
+    #: (the CAD's `magnet_land`: the pocket plus 1.5 soft minimum walls, at most the tube's)
+    land_half_width: float | None = None
 
     @property
     def shear_modulus(self) -> float:
@@ -117,7 +120,8 @@ class SectionGeometry:
             thickness=self.thickness * factor, z0=self.z0 * factor, z_in=self.z_in * factor,
             z_out=self.z_out * factor, stop_height=self.stop_height * factor,
             side_clearance=self.side_clearance * factor, youngs_modulus=self.youngs_modulus,
-            poisson_ratio=self.poisson_ratio, magnet=mag)
+            poisson_ratio=self.poisson_ratio, magnet=mag,
+            land_half_width=None if self.land_half_width is None else self.land_half_width * factor)
 
 
 @dataclass(frozen=True)
@@ -150,6 +154,10 @@ def section_geometry(design: Design, with_magnet: bool, support: Support | None 
                               pocket_depth=mi.pocket_depth, clearance=mi.pocket_clearance,
                               length=mi.length, pitch=mi.pitch)
     sup = support if support is not None else Support(design.section.support)
+    land = None
+    if with_magnet and ch.cross_section == CrossSection.CIRCULAR.value:
+        land = min(mi.width / 2 + mi.pocket_clearance + 1.5 * ch.material.min_wall,
+                   g.lumen_half_opening + ch.membrane_thickness)
     if not math.isfinite(e_mod) or e_mod <= 0:  # pragma: no cover - validated upstream
         raise ValueError(f"youngs_modulus must be positive; instead received {e_mod}")
     return SectionGeometry(
@@ -157,4 +165,5 @@ def section_geometry(design: Design, with_magnet: bool, support: Support | None 
         lumen_width=g.lumen_width, half_opening=g.lumen_half_opening,
         thickness=ch.membrane_thickness, z0=g.z0, z_in=g.z_in, z_out=g.z_out,
         stop_height=g.stop_surface, side_clearance=hs.side_clearance,
-        youngs_modulus=e_mod, poisson_ratio=ch.material.poisson_ratio, magnet=mag)
+        youngs_modulus=e_mod, poisson_ratio=ch.material.poisson_ratio, magnet=mag,
+        land_half_width=land)
