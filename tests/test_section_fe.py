@@ -110,8 +110,9 @@ def test_mesh_convergence_decreases():
     p = [r[3] for r in res]
     d1 = np.max(np.abs(p[1] - p[0]))
     d2 = np.max(np.abs(p[2] - p[1]))
-    # measured: d1 / scale = x, d2 / scale = y
+    # measured (of max |p| = 3.33 kPa): d1 = 0.51 %, d2 = 0.15 % (ratio 3.3)
     assert d2 < 0.5 * d1
+    assert d2 < 0.01 * np.max(np.abs(p[2]))
     assert [r[0] for r in res] == [1, 2, 4]
     assert res[0][1] < res[1][1] < res[2][1]
 
@@ -203,3 +204,20 @@ def test_thin_ring_buckles_at_ring_pressure():
     assert p[1] > p[0]
     with pytest.raises(BadInput):
         fe_section_curve(g, z)
+
+
+def test_magnet_force_balanced_by_pressure_at_small_load():
+    """Clamped strip held at z0 under a small outward magnet force f per length: a central line
+    load and a uniform load give the same mid-span deflection when p = 2 f / b (clamped beam,
+    b^3/192 vs b^4/384, and the shear terms b/4 vs b^2/8 have the same ratio). The magnet here
+    is narrow (width b/10), so the load is nearly a line load."""
+    from mehpp_cad.section import MagnetInclusion
+
+    mag = MagnetInclusion(half_width=0.05 * B, thickness=0.25 * T, pocket_depth=0.25 * T,
+                          clearance=0.05 * T, length=5e-3, pitch=8e-3)
+    z0 = H + T - 0.125 * T
+    g = dataclasses.replace(strip(), z0=z0, z_in=z0 - H, z_out=z0 + 1e-3, magnet=mag)
+    f = 1e-4 * E * T                                 # N/m: a deflection of ~1e-3 t if free
+    c = fe_section_curve(g, np.array([z0]), np.array([f]), mesh=FEMesh(2, 1.0), error_estimate=False)
+    # measured: p b / (2 f) = 0.9916 (0.9913 at 2 elements through t; 1.038 for a b/25 magnet)
+    assert c.p[0] * B / (2 * f) == pytest.approx(1.0, rel=0.05)

@@ -963,5 +963,5 @@ def fe_convergence_study(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | N
         fem = FEMesh(n)
         t0 = time.perf_counter()
         m, states, _ = _solve(geom, z, f, 0.0, fem, True)
-        out.append((n, m.n_u + len(m.q_used), time.perf_counter() - t0, _pressures(states, z, geom)))
+        out.append((n, int(m.n_u + len(m.q_used)), time.perf_counter() - t0, _pressures(states, z, geom)))
     return out
