@@ -26,9 +26,14 @@ def draw_section(design, verdict, linear, curves):
     fig, (ax_p, ax_s) = plt.subplots(1, 2, figsize=(13, 4.8))
     z_mm = verdict.z * 1e3
     name = verdict.model.value
-    ax_p.plot(z_mm, verdict.p_right / 1e3, "-", color="C3", label=f"right (magnets), {name}")
+
+    def reached(rng):
+        return (verdict.z >= rng[0]) & (verdict.z <= rng[1])
+
+    r, lf = reached(verdict.right_range), reached(verdict.left_range)
+    ax_p.plot(z_mm[r], verdict.p_right[r] / 1e3, "-", color="C3", label=f"right (magnets), {name}")
     ax_p.plot(z_mm, linear.p_right / 1e3, "--", color="C3", lw=1, label="right, linear plate")
-    ax_p.plot(z_mm, verdict.p_left / 1e3, "-", color="C0", label=f"left (no magnets), {name}")
+    ax_p.plot(z_mm[lf], verdict.p_left[lf] / 1e3, "-", color="C0", label=f"left (no magnets), {name}")
     ax_p.plot(z_mm, linear.p_left / 1e3, "--", color="C0", lw=1, label="left, linear plate")
     for v, style in ((verdict, "o"), (linear, "x")):
         for loop, color in ((v.right, "C3"), (v.left, "C0")):
@@ -43,7 +48,8 @@ def draw_section(design, verdict, linear, curves):
 
     geom = section_geometry(design, with_magnet=True)
     f = net_force_per_length(design, curves.closing, curves.opening)
-    heights = [geom.z_in, geom.z0, geom.z_out]
+    lo, hi = verdict.right_range        # the heights the model's path reached
+    heights = [lo, geom.z0, hi]
     f_at = [float(np.interp(h, curves.z, f)) for h in heights]
     outlines = deformed_outlines(verdict.model, geom, heights, f_at)
     for h, lines, color in zip(heights, outlines, ("C3", "k", "C2")):
@@ -57,7 +63,7 @@ def draw_section(design, verdict, linear, curves):
     ax_s.set_aspect("equal")
     ax_s.set_xlabel("y across the channel (mm)")
     ax_s.set_ylabel("z (mm)")
-    ax_s.set_title(f"upper half of the right section's cross-section ({name})", fontsize=9)
+    ax_s.set_title(f"right section, upper half ({name}); black line: the stop", fontsize=9)
     ax_s.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     return fig

@@ -11,10 +11,11 @@ closing and opening pressures, and `two_section_sequence` the peristaltic
 verdict and the controller's two levels.
 
 Pressure scale. Loops are traced on p / (k_s z0), z / z0 with k_s the secant
-stiffness of the right section's magnet-free wall over the closing travel,
-k_s = p_el(z_in) / (z0 - z_in): the linear spring that agrees with the
-section model at lumen closure. It also defines the paper's a = k/(k_s z0^4)
-when the screen compares the paper's criterion with the section model.
+stiffness of the magnet-free wall (the left section) over the closing travel,
+k_s = p_L(z_in) / (z0 - z_in): the linear spring that agrees with the section
+model at lumen closure (and the quantity a calibration measures). It also
+defines the paper's a = k/(k_s z0^4) when the screen compares the paper's
+criterion with the section model.
 """
 
 from __future__ import annotations
@@ -117,24 +118,20 @@ def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarr
             k = np.array([overrides[i] if overrides[i] is not None else linear_stiffness(right_geo[i])
                           for i in idx])
         zi = z[idx]
-        z_in = np.array([[right_geo[i].z_in] for i in idx])
-        # one batched call: right with its magnet force, left, and the right's bare wall at z_in
-        geos = [right_geo[i] for i in idx] + [left_geo[i] for i in idx] + [right_geo[i] for i in idx]
-        heights = np.concatenate([zi, zi, np.repeat(z_in, zi.shape[1], axis=1)])
-        forces = np.concatenate([f[idx], np.zeros_like(zi), np.zeros_like(zi)])
-        kk = None if k is None else np.concatenate([k, k, k])
-        p, ok = section_reach(m, geos, heights, forces, k_e=kk)
+        # one batched call: the right sections with their magnet forces and the left sections
+        geos = [right_geo[i] for i in idx] + [left_geo[i] for i in idx]
+        kk = None if k is None else np.concatenate([k, k])
+        p, ok = section_reach(m, geos, np.concatenate([zi, zi]),
+                              np.concatenate([f[idx], np.zeros_like(zi)]), k_e=kk)
         n = len(idx)
-        p_right[idx], p_left[idx], p_el_in[idx] = p[:n], p[n:2 * n], p[2 * n:, 0]
-        reach_right[idx], reach_left[idx] = ok[:n], ok[n:2 * n]
-        if not np.all(ok[2 * n:, 0]):
-            from .errors import InternalError
-
-            raise InternalError(f"section model {m.value}: the bare wall does not reach lumen closure")
+        p_right[idx], p_left[idx] = p[:n], p[n:]
+        reach_right[idx], reach_left[idx] = ok[:n], ok[n:]
+        k_in = np.argmin(np.abs(zi - np.array([[right_geo[i].z_in] for i in idx])), axis=1)
+        p_el_in[idx] = np.where(ok[n:][np.arange(n), k_in], p[n:][np.arange(n), k_in], np.nan)
     out = []
     for i, d in enumerate(designs):
         g = right_geo[i]
-        k_s = float(p_el_in[i] / (g.z0 - g.z_in))
+        k_s = float(p_el_in[i] / (g.z0 - g.z_in))   # the left section's secant (nan: not reached)
         if not (np.isfinite(k_s) and k_s > 0):
             from .errors import InternalError
 

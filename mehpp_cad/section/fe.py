@@ -69,7 +69,7 @@ from ..errors import BadInput, InternalError
 from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 
 __all__ = ["FEMesh", "DeformedShape", "fe_section_curve", "fe_deformed_shape",
-           "fe_convergence_study", "DEFAULT_MESH"]
+           "fe_convergence_study", "fe_section_reach", "DEFAULT_MESH"]
 
 MAGNET_STIFFNESS_RATIO = 1.0e4     #: mu_magnet / mu_silicone (a stiff inclusion)
 MAGNET_POISSON = 0.3
@@ -741,7 +741,10 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
         # start small and double after each success: the first steps set the branch (a ring's
         # flattening, not its axisymmetric compression) that the predictor then follows
         cap = _FIRST_STEP
+        folded = False
         for zt in branch:
+            if folded:
+                break   # the path folded before this height: it stays unreached
             while abs(hist[-1].z - zt) > 1e-12:
                 step = float(np.clip(zt - hist[-1].z, -cap, cap))
                 cap = min(2.0 * cap, _MAX_STEP)
@@ -755,12 +758,14 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
                         break
                     step /= 2
                 else:
-                    raise InternalError(f"FE section: Newton failed near z = {hist[-1].z:.4g} t")
+                    folded = True   # no equilibrium beyond hist[-1] on this branch (a fold)
+                    break
                 for name, on in new.active.items():
                     if on and name not in first:
                         first[name] = new.z
                 hist = (hist + [new])[-2:]
-            out[float(zt)] = hist[-1]
+            if not folded:
+                out[float(zt)] = hist[-1]
     for zt in targets[targets == z0]:
         out[float(zt)] = start
     for name, on in start.active.items():
@@ -883,10 +888,29 @@ def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower:
     return tuple(notes)
 
 
-def _pressures(states: dict, z: np.ndarray, geom: SectionGeometry) -> np.ndarray:
+def _pressures(states: dict, z: np.ndarray, geom: SectionGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """(p in Pa, reached) at z; p = 0 where the continuation did not reach that height."""
     zn = z / geom.thickness
     keys = np.array(sorted(states))
-    return np.array([states[float(keys[np.argmin(np.abs(keys - v))])].p for v in zn]) * geom.shear_modulus
+    near = keys[np.argmin(np.abs(keys[None, :] - zn[:, None]), axis=1)]
+    reached = np.abs(near - zn) <= 1e-9 * np.maximum(1.0, np.abs(zn))
+    p = np.array([states[float(k)].p for k in near]) * geom.shear_modulus
+    return np.where(reached, p, 0.0), reached
+
+
+def fe_section_reach(geom: SectionGeometry, z: np.ndarray, magnet_force_per_length: np.ndarray | None = None,
+                     lumen_pressure: float = 0.0, mesh: FEMesh | int = DEFAULT_MESH
+                     ) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """(p in Pa, reached, notes) at z: the curve where the continuation may fold before a height.
+
+    reached is False at the heights beyond a fold (counted from z0 outward or
+    inward), where the wall has no equilibrium continuing this path; p is 0 there.
+    """
+    z, f = _check(geom, z, magnet_force_per_length, lumen_pressure)
+    fem = _as_mesh(mesh)
+    m, states, first = _solve(geom, z, f, lumen_pressure, fem, True)
+    p, reached = _pressures(states, z, geom)
+    return p, reached, _notes(geom, first, m, fem, True, states)
 
 
 def fe_section_curve(geom: SectionGeometry, z: np.ndarray, magnet_force_per_length: np.ndarray | None = None,
@@ -905,13 +929,19 @@ def fe_section_curve(geom: SectionGeometry, z: np.ndarray, magnet_force_per_leng
     z, f = _check(geom, z, magnet_force_per_length, lumen_pressure)
     fem = _as_mesh(mesh)
     m, states, first = _solve(geom, z, f, lumen_pressure, fem, follower)
-    p = _pressures(states, z, geom)
+    p, reached = _pressures(states, z, geom)
+    if not np.all(reached):
+        raise InternalError(f"FE section: no equilibrium reached at z = {z[~reached][0] * 1e3:.4g} mm: the "
+                            "path folds before it (see fe_section_reach)")
     rel = 0.01
     notes = list(_notes(geom, first, m, fem, follower, states))
     if error_estimate and fem.through_thickness >= 2:
         coarse = FEMesh(max(1, fem.through_thickness // 2), fem.aspect)
         _, st_c, _ = _solve(geom, z, f, lumen_pressure, coarse, follower)
-        pc = _pressures(st_c, z, geom)
+        pc, reached_c = _pressures(st_c, z, geom)
+        if not np.all(reached_c):
+            raise InternalError("FE section: the coarse mesh of the error estimate folds where the "
+                                "default mesh does not")
         scale = float(np.max(np.abs(p)))
         rel = float(np.max(np.abs(p - pc)) / scale) if scale > 0 else 0.0
         notes.append(f"error estimate from the mesh with {coarse.through_thickness} elements through t")
@@ -963,5 +993,5 @@ def fe_convergence_study(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | N
         fem = FEMesh(n)
         t0 = time.perf_counter()
         m, states, _ = _solve(geom, z, f, 0.0, fem, True)
-        out.append((n, int(m.n_u + len(m.q_used)), time.perf_counter() - t0, _pressures(states, z, geom)))
+        out.append((n, int(m.n_u + len(m.q_used)), time.perf_counter() - t0, _pressures(states, z, geom)[0]))
     return out

@@ -107,17 +107,18 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
         from .frame import frame_section_reach
 
         return frame_section_reach(list(geoms), z, f, lumen_pressure=lumen_pressure)
-    from .fe import fe_section_curve
+    from .fe import fe_section_reach
 
     out = np.empty_like(z)
+    reached = np.empty(z.shape, bool)
     for i, g in enumerate(geoms):
         key = _key(g, z[i], f[i], lumen_pressure)
         hit = _FE_CACHE.get(key)
         if hit is None:
-            hit = _FE_CACHE.put(key, np.asarray(
-                fe_section_curve(g, z[i], f[i], lumen_pressure=lumen_pressure).p, float))
-        out[i] = hit
-    return out, np.ones(z.shape, bool)
+            p_i, ok_i, _ = fe_section_reach(g, z[i], f[i], lumen_pressure=lumen_pressure)
+            hit = _FE_CACHE.put(key, (np.asarray(p_i, float), np.asarray(ok_i, bool)))
+        out[i], reached[i] = hit
+    return out, reached
 
 
 def deformed_outlines(model: SectionModel, geom: SectionGeometry, heights: Sequence[float],
@@ -143,7 +144,9 @@ def deformed_outlines(model: SectionModel, geom: SectionGeometry, heights: Seque
         else:
             from .fe import fe_deformed_shape
 
-            out.append([np.asarray(line, float) for line in fe_deformed_shape(geom, h, f)])
+            shape = fe_deformed_shape(geom, h, f)
+            out.append([np.asarray(line, float) for line in shape.silicone]
+                       + ([] if shape.magnet is None else [np.asarray(shape.magnet, float)]))
     return out
 
 
