@@ -29,11 +29,15 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def section_dict(design, verdict, linear) -> dict:
     """The command's JSON: per section z_mm and p_kpa for the model and the linear law."""
+    def side(v, p, loop, rng):
+        sel = (v.z >= rng[0]) & (v.z <= rng[1])   # only the heights the model's path reached
+        return {"z_mm": (v.z[sel] * 1e3).tolist(), "p_kpa": (p[sel] / 1e3).tolist(),
+                "p_close_kpa": v.kpa(loop.p_close), "p_open_kpa": v.kpa(loop.p_open)}
+
     def block(v):
-        return {"right": {"z_mm": (v.z * 1e3).tolist(), "p_kpa": (v.p_right / 1e3).tolist(),
-                          "p_close_kpa": v.kpa(v.right.p_close), "p_open_kpa": v.kpa(v.right.p_open)},
-                "left": {"z_mm": (v.z * 1e3).tolist(), "p_kpa": (v.p_left / 1e3).tolist(),
-                         "p_close_kpa": v.kpa(v.left.p_close), "p_open_kpa": v.kpa(v.left.p_open)},
+        return {"right": side(v, v.p_right, v.right, v.right_range),
+                "left": side(v, v.p_left, v.left, v.left_range),
+                "notes": list(v.notes),
                 "k_secant_kpa_per_mm": v.k_secant / 1e6,
                 "peristaltic": v.sequence.peristaltic, "direction": v.sequence.direction,
                 "controller": {"p_high_kpa": None if v.sequence.p_high is None else v.sequence.p_high / 1e3,
@@ -78,14 +82,21 @@ def run(args: argparse.Namespace) -> int:
     idx = list(range(0, len(verdict.z), step))
     if idx[-1] != len(verdict.z) - 1:
         idx.append(len(verdict.z) - 1)
+    def cell(v, p, rng, i, width):
+        inside = rng[0] <= v.z[i] <= rng[1]
+        return f"{p[i] / 1e3:{width}.4g}" if inside else f"{'no eq.':>{width}}"
+
     for i in idx:
-        print(f"  {verdict.z[i] * 1e3:8.3f} {verdict.p_right[i] / 1e3:12.4g} {linear.p_right[i] / 1e3:9.4g} "
-              f"{verdict.p_left[i] / 1e3:11.4g} {linear.p_left[i] / 1e3:9.4g}")
+        print(f"  {verdict.z[i] * 1e3:8.3f} {cell(verdict, verdict.p_right, verdict.right_range, i, 12)} "
+              f"{linear.p_right[i] / 1e3:9.4g} {cell(verdict, verdict.p_left, verdict.left_range, i, 11)} "
+              f"{linear.p_left[i] / 1e3:9.4g}")
     for name, v in ((verdict.model.value, verdict), ("linear", linear)):
         s = v.sequence
         print(f"  {name:>7}: right closes {_kpa(v.kpa(v.right.p_close))}, opens {_kpa(v.kpa(v.right.p_open))}; "
               f"left closes {_kpa(v.kpa(v.left.p_close))}; "
               + (f"peristaltic {s.direction.replace('_', ' ')}" if s.peristaltic else "not peristaltic"))
+    for note in verdict.notes:
+        print(f"  note: {note}")
     if args.plot:
         print(f"wrote {args.plot}")
     return 0
