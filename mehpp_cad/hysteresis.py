@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -44,6 +45,8 @@ from . import model
 from .errors import BadInput
 
 __all__ = [
+    "Classification",
+    "ZeroPressureState",
     "PressureCurve",
     "Curve",
     "PowerLawCurve",
@@ -62,6 +65,37 @@ __all__ = [
 _BRANCH_SAMPLES = 200
 #: Gauss-Legendre nodes for integrating p(z) over a branch piece (smooth there)
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+
+
+# --------------------------------------------------------------------------- verdict names
+
+class Classification(StrEnum):
+    """What kind of loop a section has (the values are the JSON strings)."""
+
+    NO_HYSTERESIS = "no_hysteresis"               # no jump: every pressure has one state
+    LATCHING = "latching"                         # every jump goes from one contact to the other
+    INTERIOR_BRANCH = "hysteresis_interior_branch"  # some jump starts or ends on an interior branch
+    DOES_NOT_CLOSE = "does_not_close"             # inner contact never reached within the cycle
+
+
+class ZeroPressureState(StrEnum):
+    """The section's state at p = 0 on its loop."""
+
+    OPEN = "open"           # p_open > 0: reopens by itself
+    BISTABLE = "bistable"   # p_open <= 0 < p_close: latches closed, needs suction below p_open
+    CLOSED = "closed"       # p_close <= 0
+    UNKNOWN = "unknown"     # never closed
+
+
+def zero_pressure_state(p_close: float | None, p_open: float | None) -> ZeroPressureState:
+    """The state at p = 0 from the switching pressures (None: never)."""
+    if p_close is None:
+        return ZeroPressureState.UNKNOWN
+    if p_close <= 0:
+        return ZeroPressureState.CLOSED
+    if p_open is not None and p_open > 0:
+        return ZeroPressureState.OPEN
+    return ZeroPressureState.BISTABLE
 
 
 # --------------------------------------------------------------------------- curves

@@ -39,8 +39,11 @@ __all__ = [
     "is_monotonic",
     "Extrema",
     "extrema",
-    "extrema_in_range",
     "validate_bounds",
+    "p_star_kernel",
+    "dp_star_dz_kernel",
+    "p_star_antiderivative",
+    "bisect",
 ]
 
 #: relative tolerance on a / a_crit inside which the two extrema are reported
@@ -107,6 +110,21 @@ def _z_in_domain(z: np.ndarray, z1: np.ndarray) -> None:
 
 # --------------------------------------------------------------------------- the curve
 
+def p_star_kernel(z, a_mi, a_mo, z1):
+    """p*(z) without validation, for callers that keep 0 < z < z1 and a >= 0 by construction."""
+    return 1.0 - z + a_mo / (z1 - z) ** 3 - a_mi / (8.0 * z**3)
+
+
+def dp_star_dz_kernel(z, a_mi, a_mo, z1):
+    """dp*/dz without validation (see `p_star_kernel`)."""
+    return -1.0 + 3.0 * a_mo / (z1 - z) ** 4 + 3.0 * a_mi / (8.0 * z**4)
+
+
+def p_star_antiderivative(z, a_mi, a_mo, z1):
+    """An antiderivative of p*: z - z^2/2 + a_mo/(2 (z1 - z)^2) + a_mi/(16 z^2) (no validation)."""
+    return z - 0.5 * z * z + a_mo / (2.0 * (z1 - z) ** 2) + a_mi / (16.0 * z * z)
+
+
 def p_star(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any:
     """Equilibrium pressure p*(z) (units k_e z0) at height z (units z0), 0 < z < z1.
 
@@ -116,7 +134,7 @@ def p_star(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any
     z, a_mi, a_mo, z1 = _array("z", z), _nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1)
     _z_in_domain(z, z1)
     with np.errstate(over="ignore", divide="ignore"):
-        p = 1.0 - z + a_mo / (z1 - z) ** 3 - a_mi / (8.0 * z**3)
+        p = p_star_kernel(z, a_mi, a_mo, z1)
     # inf - inf cannot occur: each magnet term only blows up at its own end
     return _out(np.clip(p, -_BIG, _BIG))
 
@@ -126,7 +144,7 @@ def dp_star_dz(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) ->
     z, a_mi, a_mo, z1 = _array("z", z), _nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1)
     _z_in_domain(z, z1)
     with np.errstate(over="ignore", divide="ignore"):
-        d = -1.0 + 3.0 * a_mo / (z1 - z) ** 4 + 3.0 * a_mi / (8.0 * z**4)
+        d = dp_star_dz_kernel(z, a_mi, a_mo, z1)
     return _out(np.clip(d, -_BIG, _BIG))
 
 
@@ -249,7 +267,7 @@ class Extrema:
         return sorted(out, key=lambda e: e["z"])
 
 
-def _bisect(f, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
+def bisect(f, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
     """Vectorised bisection for f increasing on [lo, hi] with f(lo) <= 0 <= f(hi).
 
     Why bisection: each root is bracketed by construction and f is monotone on
@@ -313,7 +331,7 @@ def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
     # z >= (3/8)^(1/4) c. Bisect in u = log z over [log z_lo, log z*]; h(e^u) decreasing.
     z_lo = np.where(two, np.minimum((0.375**0.25) * c, safe_zs), 0.5 * z1)
     z_lo = np.where(z_lo > 0, z_lo, np.finfo(float).tiny)
-    u = _bisect(lambda u: -h(np.exp(u), z1 - np.exp(u)),
+    u = bisect(lambda u: -h(np.exp(u), z1 - np.exp(u)),
                 np.log(z_lo), np.log(safe_zs))
     z_left = np.exp(u)
     # right root (the min): in w = z1 - z, h decreases in w on (0, z1 - z*) and
@@ -321,7 +339,7 @@ def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
     w_hi = z1 - safe_zs
     w_lo = np.where(two, np.minimum((3.0**0.25) * d, w_hi), 0.5 * z1)
     w_lo = np.where(w_lo > 0, w_lo, np.finfo(float).tiny)
-    v = _bisect(lambda v: -h(z1 - np.exp(v), np.exp(v)), np.log(w_lo), np.log(w_hi))
+    v = bisect(lambda v: -h(z1 - np.exp(v), np.exp(v)), np.log(w_lo), np.log(w_hi))
     w_right = np.exp(v)
     z_right = z1 - w_right
 
@@ -350,16 +368,4 @@ def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
         z_max=z_max.reshape(shape), p_max=p_max.reshape(shape), has_max=has_max.reshape(shape),
         z_min=z_min.reshape(shape), p_min=p_min.reshape(shape), has_min=has_min.reshape(shape),
         inflection=infl.reshape(shape),
-    )
-
-
-def extrema_in_range(ext: Extrema, z_in: ArrayLike, z_out: ArrayLike) -> Extrema:
-    """The same extrema with those outside [z_in, z_out] switched off (placeholders kept)."""
-    z_in, z_out = _array("z_in", z_in), _array("z_out", z_out)
-    inside_max = (ext.z_max >= z_in) & (ext.z_max <= z_out)
-    inside_min = (ext.z_min >= z_in) & (ext.z_min <= z_out)
-    return Extrema(
-        z_max=ext.z_max, p_max=ext.p_max, has_max=ext.has_max & inside_max,
-        z_min=ext.z_min, p_min=ext.p_min, has_min=ext.has_min & inside_min,
-        inflection=ext.inflection & inside_max,
     )

@@ -264,11 +264,3 @@ def test_no_nan_or_inf_and_max_before_min(a, ratio, z1):
         assert math.isfinite(m)
         m2 = model.margin(a * 1.5, ratio, z1)
         assert m2 < m or m == m2 == np.finfo(float).max  # strictly decreasing unless saturated
-
-
-def test_extrema_in_range_filters_to_the_contacts():
-    ext = model.extrema(np.array([0.1, 0.1]), np.array([0.1, 0.1]), 1.5)
-    inside = model.extrema_in_range(ext, np.array([0.25, 0.5]), np.array([1.25, 0.7]))
-    assert inside.as_list((0,)) == ext.as_list((0,))      # both extrema in [0.25, 1.25]
-    assert inside.as_list((1,)) == []                       # 0.4767 < 0.5 and 0.7339 > 0.7
-    assert np.array_equal(inside.z_max, ext.z_max)          # placeholders kept, only masks change
