@@ -29,6 +29,7 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -180,11 +181,14 @@ class Design:
     stiffness: Stiffness
     source: dict[str, Any]  # the normalized file content, mm units, defaults filled
 
-    @property
+    # computed once per design: cached_property stores into the instance __dict__ directly,
+    # which a frozen dataclass allows (only attribute assignment is blocked); replace() makes
+    # a new instance, so a changed design never sees a stale value
+    @cached_property
     def geometry(self) -> Geometry:
         return _derive_geometry(self.channel, self.inner, self.outer, self.housing)
 
-    @property
+    @cached_property
     def content_hash(self) -> str:
         """sha256 of the normalized design (name excluded), hex."""
         body = {k: v for k, v in self.source.items() if k not in ("name", "description")}

@@ -17,7 +17,8 @@ import numpy as np
 
 from .errors import BadInput
 
-__all__ = ["PowerLawFit", "fit_power_law", "fit_free_exponent"]
+__all__ = ["PowerLawFit", "PowerLawFits", "fit_power_law", "fit_free_exponent", "fit_power_law_rows",
+           "fit_free_exponent_rows"]
 
 
 @dataclass(frozen=True)
@@ -41,11 +42,32 @@ class PowerLawFit:
         return self.k / np.asarray(d, dtype=float) ** self.n
 
 
+@dataclass(frozen=True)
+class PowerLawFits:
+    """Fits of D curves at once: each field an array (D,) with the meaning of `PowerLawFit`'s."""
+
+    k: np.ndarray
+    n: np.ndarray
+    max_rel_error: np.ndarray
+    r_squared: np.ndarray
+    d_min: np.ndarray
+    d_max: np.ndarray
+
+    def row(self, i: int) -> PowerLawFit:
+        return PowerLawFit(k=float(self.k[i]), n=float(self.n[i]), max_rel_error=float(self.max_rel_error[i]),
+                           r_squared=float(self.r_squared[i]), d_min=float(self.d_min[i]),
+                           d_max=float(self.d_max[i]))
+
+
 def _clean(d, p, name: str) -> tuple[np.ndarray, np.ndarray]:
-    d = np.asarray(d, dtype=float).ravel()
-    p = np.asarray(p, dtype=float).ravel()
-    if d.shape != p.shape or d.size < 2:
-        raise BadInput(name, d.size, "needs at least two (distance, pressure) samples of equal length")
+    """(D, P) float arrays of distances and pressures; 1-d input is one row."""
+    d = np.asarray(d, dtype=float)
+    p = np.asarray(p, dtype=float)
+    if d.ndim <= 1:
+        d, p = d.reshape(1, -1), p.reshape(1, -1)
+    if d.shape != p.shape or d.ndim != 2 or d.shape[1] < 2:
+        raise BadInput(name, d.shape[-1] if d.ndim else d.size,
+                       "needs at least two (distance, pressure) samples of equal length")
     if not (np.all(np.isfinite(d)) and np.all(np.isfinite(p))):
         raise BadInput(name, "non-finite", "distances and pressures must be finite")
     if np.any(d <= 0) or np.any(p <= 0):
@@ -53,41 +75,55 @@ def _clean(d, p, name: str) -> tuple[np.ndarray, np.ndarray]:
     return d, p
 
 
-def _quality(k: float, n: float, d: np.ndarray, p: np.ndarray) -> tuple[float, float]:
-    fit = k / d**n
-    rel = float(np.max(np.abs(fit / p - 1.0)))
-    ss_tot = float(np.sum((p - p.mean()) ** 2))
-    ss_res = float(np.sum((p - fit) ** 2))
-    r2 = 1.0 - ss_res / ss_tot if ss_tot > 0 else (1.0 if ss_res == 0 else 0.0)
+def _quality(k: np.ndarray, n, d: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """max |fit/p - 1| and R^2 = 1 - SS_res/SS_tot of the pressures, row-wise."""
+    fit = k[:, None] / d ** np.asarray(n, dtype=float).reshape(-1, 1)
+    rel = np.max(np.abs(fit / p - 1.0), axis=1)
+    ss_tot = np.sum((p - p.mean(axis=1, keepdims=True)) ** 2, axis=1)
+    ss_res = np.sum((p - fit) ** 2, axis=1)
+    flat = ss_tot == 0
+    r2 = np.where(flat, np.where(ss_res == 0, 1.0, 0.0), 1.0 - ss_res / np.where(flat, 1.0, ss_tot))
     return rel, r2
 
 
-def fit_power_law(d, p, n: float = 3.0, name: str = "pressure curve") -> PowerLawFit:
-    """Fit k in p = k / d^n with n fixed, minimising sum (k/(d^n p) - 1)^2.
+def fit_power_law_rows(d, p, n: float = 3.0, name: str = "pressure curve") -> PowerLawFits:
+    """Fit k in p = k / d^n with n fixed, row by row over (D, P), minimising sum (k/(d^n p) - 1)^2.
 
     With u = 1 / (d^n p) the residuals are k u - 1, so the minimiser is the
     closed form k = sum(u) / sum(u^2): exact, no iteration.
     """
     d, p = _clean(d, p, name)
     u = 1.0 / (d**n * p)
-    k = float(np.sum(u) / np.sum(u * u))
+    k = np.sum(u, axis=1) / np.sum(u * u, axis=1)
     rel, r2 = _quality(k, n, d, p)
-    return PowerLawFit(k=k, n=float(n), max_rel_error=rel, r_squared=r2,
-                       d_min=float(d.min()), d_max=float(d.max()))
+    return PowerLawFits(k=k, n=np.full(len(k), float(n)), max_rel_error=rel, r_squared=r2,
+                        d_min=d.min(axis=1), d_max=d.max(axis=1))
 
 
-def fit_free_exponent(d, p, name: str = "pressure curve") -> PowerLawFit:
-    """Fit k and n in p = k / d^n by least squares in log space.
+def fit_free_exponent_rows(d, p, name: str = "pressure curve") -> PowerLawFits:
+    """Fit k and n in p = k / d^n row by row, by least squares in log space.
 
     log p = log k - n log d is linear; its residuals are log(fit/p), which is
-    the relative error to first order, consistent with `fit_power_law`.
+    the relative error to first order, consistent with `fit_power_law_rows`.
+    The line's slope and intercept in closed form (the normal equations).
     """
     d, p = _clean(d, p, name)
     x, y = np.log(d), np.log(p)
-    if np.ptp(x) == 0:
+    xm, ym = x.mean(axis=1, keepdims=True), y.mean(axis=1, keepdims=True)
+    sxx = np.sum((x - xm) ** 2, axis=1)
+    if np.any(sxx == 0):
         raise BadInput(name, "one distance", "needs at least two different distances")
-    slope, intercept = np.polyfit(x, y, 1)
-    n, k = float(-slope), float(np.exp(intercept))
+    slope = np.sum((x - xm) * (y - ym), axis=1) / sxx
+    n, k = -slope, np.exp(ym[:, 0] - slope * xm[:, 0])
     rel, r2 = _quality(k, n, d, p)
-    return PowerLawFit(k=k, n=n, max_rel_error=rel, r_squared=r2,
-                       d_min=float(d.min()), d_max=float(d.max()))
+    return PowerLawFits(k=k, n=n, max_rel_error=rel, r_squared=r2, d_min=d.min(axis=1), d_max=d.max(axis=1))
+
+
+def fit_power_law(d, p, n: float = 3.0, name: str = "pressure curve") -> PowerLawFit:
+    """`fit_power_law_rows` for one curve (1-d d and p)."""
+    return fit_power_law_rows(np.ravel(d), np.ravel(p), n, name).row(0)
+
+
+def fit_free_exponent(d, p, name: str = "pressure curve") -> PowerLawFit:
+    """`fit_free_exponent_rows` for one curve (1-d d and p)."""
+    return fit_free_exponent_rows(np.ravel(d), np.ravel(p), name).row(0)

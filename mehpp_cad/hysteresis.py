@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import StrEnum
+from enum import Enum, StrEnum
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -58,6 +58,9 @@ __all__ = [
     "default_pressure_range",
     "SectionEvent",
     "SequenceVerdict",
+    "SequenceReason",
+    "SequenceArrays",
+    "sequence_arrays",
     "two_section_sequence",
 ]
 
@@ -654,13 +657,111 @@ class SequenceVerdict:
     reason: str
 
 
-def two_section_sequence(right_loop: Loop, left_loop: Loop, right_scale: float = 1.0,
+class SequenceReason(Enum):
+    """Why two sections do or do not pump; `message` gives the sentence the reports print."""
+
+    TIE = "both sections switch at the same pressure: no ordering, no net flow"
+    PERISTALTIC = ("{first} closes first and opens first: closing, {second} then squeezes the fluid "
+                   "out on its far side; opening, {first} refills from its side while {second} is "
+                   "still closed: net flow {first} to {second}")
+    REVERSED = ("the section that closes first opens last: the stroke's flow is reversed on "
+                "depressurising, no net flow")
+    NEVER_SWITCHES = "{missing} section never closes and reopens within its cycle"
+
+    def message(self, first: str = "", second: str = "", missing: str = "") -> str:
+        return self.value.format(first=first, second=second, missing=missing)
+
+
+_REASONS = tuple(SequenceReason)
+
+
+@dataclass(frozen=True)
+class SequenceArrays:
+    """`two_section_sequence` for D pairs of sections, as arrays (D,).
+
+    right_close, right_open, left_close, left_open: the physical switching
+    pressures (scale x loop pressure); left_closes_first / left_opens_first:
+    the closing and opening orders (a tie puts left first, as a stable sort
+    would); peristaltic; reason: codes into `tuple(SequenceReason)`; p_high,
+    p_low: the controller levels (physical units).
+    """
+
+    right_close: np.ndarray
+    right_open: np.ndarray
+    left_close: np.ndarray
+    left_open: np.ndarray
+    left_closes_first: np.ndarray
+    left_opens_first: np.ndarray
+    peristaltic: np.ndarray
+    reason: np.ndarray
+    p_high: np.ndarray
+    p_low: np.ndarray
+    safety_factor: float
+
+    def verdict(self, i: int) -> SequenceVerdict:
+        """Row i as a SequenceVerdict."""
+        lc_first, lo_first = bool(self.left_closes_first[i]), bool(self.left_opens_first[i])
+        close_order = ["left", "right"] if lc_first else ["right", "left"]
+        open_order = ["left", "right"] if lo_first else ["right", "left"]
+        p = {("left", "close"): float(self.left_close[i]), ("right", "close"): float(self.right_close[i]),
+             ("left", "open"): float(self.left_open[i]), ("right", "open"): float(self.right_open[i])}
+        events = ([SectionEvent(s, "close", p[(s, "close")]) for s in close_order]
+                  + [SectionEvent(s, "open", p[(s, "open")]) for s in open_order])
+        peristaltic = bool(self.peristaltic[i])
+        direction = "none"
+        if peristaltic:
+            direction = "left_to_right" if lc_first else "right_to_left"
+        reason = _REASONS[int(self.reason[i])]
+        return SequenceVerdict(events=events, closing_order=close_order, opening_order=open_order,
+                               peristaltic=peristaltic, direction=direction, p_high=float(self.p_high[i]),
+                               p_low=float(self.p_low[i]), safety_factor=self.safety_factor,
+                               reason=reason.message(*close_order))
+
+
+def sequence_arrays(right_close, right_open, left_close, left_open, right_scale=1.0, left_scale=1.0,
+                    safety_factor: float = 1.2) -> SequenceArrays:
+    """Two sections on one chamber pressure, D pairs at once; see `two_section_sequence`.
+
+    The four switching pressures are loop pressures (arrays (D,), every
+    section closing and reopening); the scales (D,) or scalars convert them
+    to physical pressures.
+    """
+    rs, ls = (np.broadcast_to(np.asarray(v, dtype=float), np.shape(right_close)) for v in
+              (right_scale, left_scale))
+    for name, v in (("right_scale", rs), ("left_scale", ls)):
+        if not np.all(np.isfinite(v) & (v > 0)):
+            raise BadInput(name, "non-positive or non-finite", "must be a finite number > 0")
+    if not math.isfinite(safety_factor) or safety_factor < 1:
+        raise BadInput("safety_factor", safety_factor, "must be a finite number >= 1")
+    rc, ro = rs * np.asarray(right_close, float), rs * np.asarray(right_open, float)
+    lc, lo = ls * np.asarray(left_close, float), ls * np.asarray(left_open, float)
+    left_closes_first = lc <= rc
+    left_opens_first = lo >= ro
+    tie = (lc == rc) | (lo == ro)
+    peristaltic = ~tie & (left_closes_first == left_opens_first)
+    reason = np.where(tie, _REASONS.index(SequenceReason.TIE),
+                      np.where(peristaltic, _REASONS.index(SequenceReason.PERISTALTIC),
+                               _REASONS.index(SequenceReason.REVERSED))).astype(np.int8)
+    # controller levels: the switching window [P_o, P_c] widened about its centre
+    p_c, p_o = np.maximum(lc, rc), np.minimum(lo, ro)
+    c, h = 0.5 * (p_c + p_o), 0.5 * (p_c - p_o)
+    h = np.where(h <= 0, 0.05 * np.maximum(np.abs(c), np.maximum(ls, rs)), h)
+    return SequenceArrays(right_close=rc, right_open=ro, left_close=lc, left_open=lo,
+                          left_closes_first=left_closes_first, left_opens_first=left_opens_first,
+                          peristaltic=peristaltic, reason=reason, p_high=c + safety_factor * h,
+                          p_low=c - safety_factor * h, safety_factor=float(safety_factor))
+
+
+def two_section_sequence(right_loop, left_loop, right_scale: float = 1.0,
                          left_scale: float = 1.0, safety_factor: float = 1.2) -> SequenceVerdict:
     """Two sections (left: usually magnet-free, right: the design) on one chamber pressure.
 
-    Physical switching pressure = scale x loop pressure (scale = k_e z0 in Pa
-    of each section; 1 keeps it non-dimensional). Pressurising, a section
-    closes at its p_close; depressurising, it opens at its p_open.
+    right_loop, left_loop: anything with p_close and p_open (a `Loop`, a
+    `loops.LoopSummary`). Physical switching pressure = scale x loop pressure
+    (scale = k_e z0 in Pa of each section; 1 keeps it non-dimensional).
+    Pressurising, a section closes at its p_close; depressurising, it opens at
+    its p_open. peristaltic: the same section closes first and opens first
+    (a tie in either order is not peristaltic).
 
     Controller levels. With P_c = the last closing pressure (max of the two
     p_close) and P_o = the last opening pressure (min of the two p_open), the
@@ -675,38 +776,12 @@ def two_section_sequence(right_loop: Loop, left_loop: Loop, right_scale: float =
             raise BadInput(name, v, "must be a finite number > 0")
     if not math.isfinite(safety_factor) or safety_factor < 1:
         raise BadInput("safety_factor", safety_factor, "must be a finite number >= 1")
-    sections = (("left", left_loop, left_scale), ("right", right_loop, right_scale))
-    missing = [n for n, lp, _ in sections if lp.p_close is None or lp.p_open is None]
+    missing = [n for n, lp in (("left", left_loop), ("right", right_loop))
+               if lp.p_close is None or lp.p_open is None]
     if missing:
         return SequenceVerdict([], [], [], False, "none", None, None, safety_factor,
-                               f"{' and '.join(missing)} section never closes and reopens within its cycle")
-    closes = sorted((SectionEvent(n, "close", s * lp.p_close) for n, lp, s in sections),  # type: ignore[operator]
-                    key=lambda e: e.pressure)
-    opens = sorted((SectionEvent(n, "open", s * lp.p_open) for n, lp, s in sections),  # type: ignore[operator]
-                   key=lambda e: -e.pressure)
-    close_order = [e.section for e in closes]
-    open_order = [e.section for e in opens]
-    tie = closes[0].pressure == closes[1].pressure or opens[0].pressure == opens[1].pressure
-    peristaltic = (not tie) and close_order[0] == open_order[0]
-    direction = "none"
-    if peristaltic:
-        direction = "left_to_right" if close_order[0] == "left" else "right_to_left"
-    if tie:
-        reason = "both sections switch at the same pressure: no ordering, no net flow"
-    elif peristaltic:
-        first, second = close_order
-        reason = (f"{first} closes first and opens first: closing, {second} then squeezes the fluid "
-                  f"out on its far side; opening, {first} refills from its side while {second} is "
-                  f"still closed: net flow {first} to {second}")
-    else:
-        reason = ("the section that closes first opens last: the stroke's flow is reversed on "
-                  "depressurising, no net flow")
-    p_c, p_o = closes[-1].pressure, opens[-1].pressure
-    c, h = 0.5 * (p_c + p_o), 0.5 * (p_c - p_o)
-    if h <= 0:
-        h = 0.05 * max(abs(c), max(left_scale, right_scale))
-    return SequenceVerdict(
-        events=closes + opens, closing_order=close_order, opening_order=open_order,
-        peristaltic=peristaltic, direction=direction, p_high=c + safety_factor * h,
-        p_low=c - safety_factor * h, safety_factor=float(safety_factor), reason=reason,
-    )
+                               SequenceReason.NEVER_SWITCHES.message(missing=" and ".join(missing)))
+    arrays = sequence_arrays(np.array([right_loop.p_close]), np.array([right_loop.p_open]),
+                             np.array([left_loop.p_close]), np.array([left_loop.p_open]),
+                             right_scale, left_scale, safety_factor)
+    return arrays.verdict(0)

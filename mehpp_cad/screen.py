@@ -23,29 +23,46 @@ Pipeline for one design (SI inside; kPa and mm only in `ScreenResult.to_dict`):
    two-section sequence verdict with the controller's levels.
 7. Optional high fidelity: the same loop on the computed pressure curve itself
    (cubic spline through the force samples) instead of the power law.
+
+One pipeline: `screen_batch(designs)` runs every step with a leading design
+axis D (force curves per magnet family in shared engine calls, fits row-wise,
+a_crit, the loops of `loops.power_law_loops` / `loops.sampled_loops`, the
+sequence of `hysteresis.sequence_arrays`); `screen(design)` is a batch of one
+and the sweep calls the same function with a chunk. The full traced path of a
+loop (plots, the CLI table) is computed on demand: `ScreenResult.right_loop`.
 """
 
 from __future__ import annotations
 
-
+import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from functools import cached_property
+from typing import Any, Sequence
 
 import numpy as np
 
 from . import model
 from .design import Design
-from .fit import PowerLawFit, fit_free_exponent, fit_power_law
-from .hysteresis import Loop, PowerLawCurve, SampledCurve, SequenceVerdict, hysteresis_loop, two_section_sequence
+from .fit import PowerLawFit, fit_free_exponent_rows, fit_power_law_rows
+from .hysteresis import (Classification, Loop, PowerLawCurve, SampledCurve, SequenceVerdict,
+                         hysteresis_loop, sequence_arrays)
+from .loops import LoopSummary, power_law_loops, sampled_loops
+from .lru import BoundedCache
 from .membrane import MembraneStiffness, membrane_stiffness
 
-__all__ = ["screen_warnings", "summary_dict", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult", "magnet_curves", "screen",
-           "screen_from_curves", "Z_SAMPLES"]
+__all__ = ["screen_warnings", "summary_dict", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
+           "magnet_curves", "magnet_curves_batch", "screen", "screen_batch", "screen_from_curves",
+           "screen_batch_from_curves", "clear_caches", "curve_cache_info", "Z_SAMPLES"]
 
 #: heights sampled over [z_in, z_out] for the force curves
 Z_SAMPLES = 41
 #: the free exponent is reported as far from the paper's law when |n - 3| exceeds this
 EXPONENT_WARNING = 0.25
+#: relative difference between the fitted and the hi-fi switching pressures reported
+HIFI_DIFFERENCE = 0.05
+
+#: unit-polarization force curves per exact magnet geometry: (closing, opening, method, estimate)
+_CURVES = BoundedCache(4096)
 
 
 @dataclass(frozen=True)
@@ -70,19 +87,34 @@ class ForceFit:
 
 @dataclass(frozen=True)
 class HiFiComparison:
-    """The loop on the computed pressure curve against the fitted power law's loop."""
+    """The loop on the computed pressure curve against the fitted power law's loop.
 
-    loop: Loop
+    z, p: the computed curve (units z0 and k_e z0) the loop runs on; summary:
+    its loop's numbers (`loops.sampled_loops`); `loop`: the traced path, on demand.
+    """
+
+    z: np.ndarray
+    p: np.ndarray
+    summary: LoopSummary
     left_sequence: SequenceVerdict
     p_close_kpa: float | None
     p_open_kpa: float | None
-    classification: str
+    classification: Classification
     differences: list[str]
+
+    @cached_property
+    def loop(self) -> Loop:
+        """The traced cycle on the sampled curve (for plots)."""
+        return hysteresis_loop(SampledCurve(self.z, self.p), float(self.z[0]), float(self.z[-1]))
 
 
 @dataclass(frozen=True)
 class ScreenResult:
-    """Everything the screen found for one design (SI units; see `to_dict`)."""
+    """Everything the screen found for one design (SI units; see `to_dict`).
+
+    right / left: the loops' numbers (units k_e z0); right_loop / left_loop:
+    their traced paths, computed on first use.
+    """
 
     design: Design
     stiffness: MembraneStiffness
@@ -96,16 +128,28 @@ class ScreenResult:
     a_crit: float
     margin: float
     passes: bool
-    right: Loop
-    left: Loop
+    right: LoopSummary
+    left: LoopSummary
     sequence: SequenceVerdict
     pressure_scale: float  # k_e z0, Pa: multiplies p* to give pressure
     hifi: HiFiComparison | None
     warnings: list[str]
 
     @property
-    def classification(self) -> str:
+    def classification(self) -> Classification:
         return self.right.classification
+
+    @cached_property
+    def right_loop(self) -> Loop:
+        """The traced cycle of the right section on the fitted power law (for plots)."""
+        nd = self.design.geometry.nondimensional
+        return hysteresis_loop(PowerLawCurve(self.a_mi, self.a_mo, nd["z1"]), nd["z_in"], nd["z_out"])
+
+    @cached_property
+    def left_loop(self) -> Loop:
+        """The traced cycle of the magnet-free left section."""
+        nd = self.design.geometry.nondimensional
+        return hysteresis_loop(PowerLawCurve(0.0, 0.0, nd["z1"]), nd["z_in"], nd["z_out"])
 
     def kpa(self, p_star: float | None) -> float | None:
         """A non-dimensional pressure in kPa."""
@@ -120,8 +164,8 @@ class ScreenResult:
             a_mi=self.a_mi, a_mo=self.a_mo, a_crit=self.a_crit,
             right=(self.right.p_close, self.right.p_open, self.right.loop_area),
             left=(self.left.p_close, self.left.p_open),
-            classification=self.right.classification,
-            zero_pressure_state=self.right.zero_pressure_state,
+            classification=str(self.right.classification),
+            zero_pressure_state=str(self.right.zero_pressure_state),
             pressure_scale=self.pressure_scale,
             sequence={"peristaltic": seq.peristaltic, "direction": seq.direction,
                       "closing_order": seq.closing_order, "opening_order": seq.opening_order,
@@ -135,7 +179,7 @@ class ScreenResult:
         if self.hifi is not None:
             h = self.hifi
             out["hifi"] = {"p_close_kpa": h.p_close_kpa, "p_open_kpa": h.p_open_kpa,
-                           "classification": h.classification,
+                           "classification": str(h.classification),
                            "peristaltic": h.left_sequence.peristaltic,
                            "direction": h.left_sequence.direction,
                            "differences": h.differences}
@@ -150,11 +194,11 @@ def summary_dict(design: Design, stiffness: MembraneStiffness, area: float, *,
                  warnings: list[str]) -> dict[str, Any]:
     """The screen's JSON for one design, from its numbers (SI in, mm/kPa out).
 
-    The one definition of the keys, shared by `ScreenResult.to_dict` and the
-    sweep's vectorised batch. right = (p_close, p_open, loop_area), left =
-    (p_close, p_open) in units of k_e z0 (None: never); sequence carries
-    peristaltic, direction, closing_order, opening_order, reason and p_high /
-    p_low in Pa (None where undefined); fits maps "mi"/"mo" to (1/d^3 fit, free fit).
+    The one definition of the keys (`ScreenResult.to_dict`). right =
+    (p_close, p_open, loop_area), left = (p_close, p_open) in units of k_e z0
+    (None: never); sequence carries peristaltic, direction, closing_order,
+    opening_order, reason and p_high / p_low in Pa (None where undefined);
+    fits maps "mi"/"mo" to (1/d^3 fit, free fit).
     """
     g = design.geometry
 
@@ -201,12 +245,7 @@ def summary_dict(design: Design, stiffness: MembraneStiffness, area: float, *,
     }
 
 
-def _force_fit(z, distance, force, area, method, est) -> ForceFit:
-    pressure = np.asarray(force, float) / area
-    return ForceFit(z=np.asarray(z), distance=distance, force=np.asarray(force), pressure=pressure,
-                    cube=fit_power_law(distance, pressure, 3.0),
-                    free=fit_free_exponent(distance, pressure), method=method, rel_error_estimate=est)
-
+# --------------------------------------------------------------------------- step 1: forces
 
 @dataclass(frozen=True)
 class MagnetCurves:
@@ -223,48 +262,166 @@ class MagnetCurves:
     rel_error_estimate: float
 
 
-def magnet_curves(design: Design, method: str = "auto", rtol: float = 1e-3) -> MagnetCurves:
-    """The array's force curves over Z_SAMPLES heights in [z_in, z_out]."""
-    from .magnets.scenes import array_forces
+def _geometry_key(design: Design, method: str, rtol: float) -> tuple:
+    """What the unit-polarization curves depend on, exactly (no rounding)."""
+    g, mi, mo = design.geometry, design.inner, design.outer
+    return (mi.shape, mi.dimensions, mo.shape, mo.dimensions, mi.count, mi.pitch,
+            float(g.z_in), float(g.z_out), float(g.z1), method, float(rtol))
 
-    g = design.geometry
-    z = np.linspace(g.z_in, g.z_out, Z_SAMPLES)
-    forces = array_forces(design, z, method=method, rtol=rtol)
-    mem, wall = forces.mean_membrane, forces.mean_wall
-    used = mem.method if mem.method == wall.method else f"{mem.method}; {wall.method}"
-    return MagnetCurves(z=z, closing=np.asarray(mem.force), opening=np.asarray(wall.force), method=used,
-                        rel_error_estimate=max(mem.rel_error_estimate, wall.rel_error_estimate))
+
+def _unit(design: Design) -> Design:
+    return dataclasses.replace(design, inner=dataclasses.replace(design.inner, polarization=1.0),
+                               outer=dataclasses.replace(design.outer, polarization=1.0))
+
+
+def magnet_curves_batch(designs: Sequence[Design], method: str = "auto",
+                        rtol: float = 1e-3) -> list[MagnetCurves]:
+    """The arrays' force curves over Z_SAMPLES heights in [z_in, z_out], design by design.
+
+    Every force in the scene is proportional to J_source J_target (closed forms,
+    quadratures and the far-field bounds alike, and the far-term drop rule
+    compares forces of one part, so its decisions do not depend on J): the
+    curves are computed once per magnet geometry at J = 1 T (cached, exact
+    keys) and scaled, closing by J_in^2, opening by J_in J_out. Geometries
+    not cached go to `magnets.scenes.array_forces_batch` together.
+    """
+    from .magnets.scenes import array_forces_batch
+
+    keys = [_geometry_key(d, method, rtol) for d in designs]
+    found: dict[tuple, Any] = {}
+    todo: dict[tuple, Design] = {}
+    for key, d in zip(keys, designs):
+        if key in found or key in todo:
+            continue
+        hit = _CURVES.get(key)
+        if hit is None:
+            todo[key] = d
+        else:
+            found[key] = hit
+    if todo:
+        reps = [_unit(d) for d in todo.values()]
+        z = np.stack([np.linspace(d.geometry.z_in, d.geometry.z_out, Z_SAMPLES) for d in reps])
+        for key, forces in zip(todo, array_forces_batch(reps, z, method=method, rtol=rtol)):
+            mem, wall = forces.mean_membrane, forces.mean_wall
+            used = mem.method if mem.method == wall.method else f"{mem.method}; {wall.method}"
+            found[key] = _CURVES.put(key, (np.asarray(mem.force), np.asarray(wall.force), used,
+                                           max(mem.rel_error_estimate, wall.rel_error_estimate)))
+    out = []
+    for key, d in zip(keys, designs):
+        closing, opening, used, est = found[key]
+        g, ji, jo = d.geometry, d.inner.polarization, d.outer.polarization
+        out.append(MagnetCurves(z=np.linspace(g.z_in, g.z_out, Z_SAMPLES), closing=(ji * ji) * closing,
+                                opening=(ji * jo) * opening, method=used, rel_error_estimate=est))
+    return out
+
+
+def magnet_curves(design: Design, method: str = "auto", rtol: float = 1e-3) -> MagnetCurves:
+    """The array's force curves of one design (`magnet_curves_batch` of one)."""
+    return magnet_curves_batch([design], method, rtol)[0]
+
+
+def clear_caches() -> None:
+    """Empty the screen's force-curve cache and the force engine's (a cold start)."""
+    from .magnets.engine import clear_cache
+
+    _CURVES.clear()
+    clear_cache()
+
+
+def curve_cache_info() -> dict[str, int]:
+    """Hits, misses and size of the per-process force-curve cache (one miss per new geometry)."""
+    return _CURVES.info()
+
+
+# --------------------------------------------------------------------------- the pipeline
+
+def screen_batch(designs: Sequence[Design], method: str = "auto", rtol: float = 1e-3, hifi: bool = False,
+                 safety_factor: float = 1.2) -> list[ScreenResult]:
+    """Screen D designs at once; see the module docstring. method/rtol: the force engine's.
+
+    A design the screen rejects (BadInput, e.g. a non-attracting force curve
+    the fit cannot take) raises for the whole batch: screen such designs one
+    by one to isolate them.
+    """
+    designs = list(designs)
+    if not designs:
+        return []
+    return screen_batch_from_curves(designs, magnet_curves_batch(designs, method, rtol), hifi,
+                                    safety_factor)
 
 
 def screen(design: Design, method: str = "auto", rtol: float = 1e-3, hifi: bool = False,
            safety_factor: float = 1.2) -> ScreenResult:
-    """Screen one design; see the module docstring. method/rtol: the force engine's."""
-    return screen_from_curves(design, magnet_curves(design, method, rtol), hifi, safety_factor)
+    """Screen one design: `screen_batch` of one."""
+    return screen_batch([design], method, rtol, hifi, safety_factor)[0]
 
 
 def screen_from_curves(design: Design, curves: MagnetCurves, hifi: bool = False,
                        safety_factor: float = 1.2) -> ScreenResult:
     """Steps 2-7 of the screen on given force curves (computed, or synthetic in tests)."""
-    g = design.geometry
-    z = curves.z
-    area = design.inner.pitch * g.lumen_width
-    mi = _force_fit(z, 2 * z, curves.closing, area, curves.method, curves.rel_error_estimate)
-    mo = _force_fit(z, g.z1 - z, curves.opening, area, curves.method, curves.rel_error_estimate)
-    stiff = membrane_stiffness(design)
-    k_e, z0 = stiff.k_e, g.z0
-    a_mi, a_mo = mi.cube.k / (k_e * z0**4), mo.cube.k / (k_e * z0**4)
-    nd = g.nondimensional
-    a_crit = float(model.a_crit(a_mo / a_mi, nd["z1"]))
-    right = hysteresis_loop(PowerLawCurve(a_mi, a_mo, nd["z1"]), nd["z_in"], nd["z_out"])
-    left = hysteresis_loop(PowerLawCurve(0.0, 0.0, nd["z1"]), nd["z_in"], nd["z_out"])
+    return screen_batch_from_curves([design], [curves], hifi, safety_factor)[0]
+
+
+def screen_batch_from_curves(designs: Sequence[Design], curves: Sequence[MagnetCurves], hifi: bool = False,
+                             safety_factor: float = 1.2) -> list[ScreenResult]:
+    """Steps 2-7 for D designs and their force curves (all curves with the same number of heights)."""
+    D = len(designs)
+    geo = [d.geometry for d in designs]
+    z = np.stack([np.asarray(c.z, float) for c in curves])
+    closing = np.stack([np.asarray(c.closing, float) for c in curves])
+    opening = np.stack([np.asarray(c.opening, float) for c in curves])
+    area = np.array([d.inner.pitch * g.lumen_width for d, g in zip(designs, geo)])
+    z0 = np.array([g.z0 for g in geo])
+    z1 = np.array([g.z1 for g in geo])
+    zi_nd = np.array([g.z_in for g in geo]) / z0
+    zo_nd = np.array([g.z_out for g in geo]) / z0
+    z1_nd = z1 / z0
+
+    # steps 2-3: pressures and their fits
+    p_mi, p_mo = closing / area[:, None], opening / area[:, None]
+    d_mi, d_mo = 2 * z, z1[:, None] - z
+    cube_mi, free_mi = fit_power_law_rows(d_mi, p_mi, 3.0), fit_free_exponent_rows(d_mi, p_mi)
+    cube_mo, free_mo = fit_power_law_rows(d_mo, p_mo, 3.0), fit_free_exponent_rows(d_mo, p_mo)
+    # steps 4-5: membrane, a_mi, a_mo, a_crit
+    stiff = [membrane_stiffness(d) for d in designs]
+    k_e = np.array([s.k_e for s in stiff])
+    a_mi, a_mo = cube_mi.k / (k_e * z0**4), cube_mo.k / (k_e * z0**4)
+    a_crit = np.asarray(model.a_crit(a_mo / a_mi, z1_nd), dtype=float)
+    # step 6: the right section's loop (fitted law) and the magnet-free left one, in one call
+    zeros = np.zeros(D)
+    both = power_law_loops(np.concatenate([a_mi, zeros]), np.concatenate([a_mo, zeros]),
+                           np.concatenate([z1_nd, z1_nd]), np.concatenate([zi_nd, zi_nd]),
+                           np.concatenate([zo_nd, zo_nd]))
     scale = k_e * z0
-    sequence = two_section_sequence(right, left, scale, scale, safety_factor)
-    warnings = screen_warnings(mi, mo, stiff)
-    hifi_result = _hifi(design, mi, mo, k_e, right, left, sequence, scale, safety_factor) if hifi else None
-    return ScreenResult(design=design, stiffness=stiff, area=area, mi=mi, mo=mo, k_mi=mi.cube.k,
-                        k_mo=mo.cube.k, a_mi=a_mi, a_mo=a_mo, a_crit=a_crit, margin=a_crit / a_mi,
-                        passes=a_mi < a_crit, right=right, left=left, sequence=sequence,
-                        pressure_scale=scale, hifi=hifi_result, warnings=warnings)
+    seq = sequence_arrays(both.p_close[:D], both.p_open[:D], both.p_close[D:], both.p_open[D:], scale, scale,
+                          safety_factor)
+    # step 7: the loop on the computed curve p*(z) = 1 - z + (p_mo(z) - p_mi(z)) / (k_e z0)
+    if hifi:
+        zs = z / z0[:, None]
+        p_hifi = 1.0 - zs + (p_mo - p_mi) / scale[:, None]
+        hl = sampled_loops(zs, p_hifi)
+        hseq = sequence_arrays(hl.p_close, hl.p_open, both.p_close[D:], both.p_open[D:], scale, scale,
+                               safety_factor)
+
+    out = []
+    for i, d in enumerate(designs):
+        c = curves[i]
+        mi = ForceFit(z=z[i], distance=d_mi[i], force=closing[i], pressure=p_mi[i], cube=cube_mi.row(i),
+                      free=free_mi.row(i), method=c.method, rel_error_estimate=c.rel_error_estimate)
+        mo = ForceFit(z=z[i], distance=d_mo[i], force=opening[i], pressure=p_mo[i], cube=cube_mo.row(i),
+                      free=free_mo.row(i), method=c.method, rel_error_estimate=c.rel_error_estimate)
+        right, left, sequence = both.row(i), both.row(D + i), seq.verdict(i)
+        hifi_result = None
+        if hifi:
+            hifi_result = _hifi_comparison(zs[i], p_hifi[i], hl.row(i), hseq.verdict(i), right, sequence,
+                                           float(scale[i]))
+        out.append(ScreenResult(
+            design=d, stiffness=stiff[i], area=float(area[i]), mi=mi, mo=mo, k_mi=mi.cube.k, k_mo=mo.cube.k,
+            a_mi=float(a_mi[i]), a_mo=float(a_mo[i]), a_crit=float(a_crit[i]),
+            margin=float(a_crit[i] / a_mi[i]), passes=bool(a_mi[i] < a_crit[i]), right=right, left=left,
+            sequence=sequence, pressure_scale=float(scale[i]), hifi=hifi_result,
+            warnings=screen_warnings(mi, mo, stiff[i])))
+    return out
 
 
 def screen_warnings(mi: ForceFit, mo: ForceFit, stiff: MembraneStiffness) -> list[str]:
@@ -281,33 +438,20 @@ def screen_warnings(mi: ForceFit, mo: ForceFit, stiff: MembraneStiffness) -> lis
     return out
 
 
-def _hifi(design: Design, mi: ForceFit, mo: ForceFit, k_e: float, right: Loop, left: Loop,
-          fitted_sequence: SequenceVerdict, scale: float, safety_factor: float) -> HiFiComparison:
-    """Loop on the computed curve p*(z) = 1 - z + (p_mo(z) - p_mi(z)) / (k_e z0)."""
-    g = design.geometry
-    zs = mi.z / g.z0
-    p = 1.0 - zs + (mo.pressure - mi.pressure) / (k_e * g.z0)
-    curve = SampledCurve(zs, p)
-    loop = hysteresis_loop(curve, float(zs[0]), float(zs[-1]))
-    seq = two_section_sequence(loop, left, scale, scale, safety_factor)
+def _hifi_comparison(z: np.ndarray, p: np.ndarray, loop: LoopSummary, seq: SequenceVerdict,
+                     right: LoopSummary, fitted_sequence: SequenceVerdict, scale: float) -> HiFiComparison:
+    """The hi-fi loop's numbers against the fitted law's, with plain-language differences."""
     kpa = (lambda v: None if v is None else v * scale / 1e3)
     diffs = []
     for name, a, b in (("closing pressure", right.p_close, loop.p_close),
                        ("opening pressure", right.p_open, loop.p_open)):
-        if a is None or b is None:
-            if (a is None) != (b is None):
-                diffs.append(f"{name}: fitted {kpa(a)} kPa, hi-fi {kpa(b)} kPa (one never switches)")
-            continue
         rel = abs(b - a) / max(abs(a), abs(b), 1e-12)
-        if rel > 0.05:
+        if rel > HIFI_DIFFERENCE:
             diffs.append(f"{name}: fitted {kpa(a):.3g} kPa vs hi-fi {kpa(b):.3g} kPa ({100 * rel:.0f} % apart)")
     if loop.classification != right.classification:
         diffs.append(f"classification: fitted '{right.classification}' vs hi-fi '{loop.classification}'")
     if seq.peristaltic != fitted_sequence.peristaltic:
         diffs.append(f"sequence: hi-fi peristaltic={seq.peristaltic} ({seq.reason})")
-    return HiFiComparison(loop=loop, left_sequence=seq, p_close_kpa=kpa(loop.p_close),
+    return HiFiComparison(z=z, p=p, summary=loop, left_sequence=seq, p_close_kpa=kpa(loop.p_close),
                           p_open_kpa=kpa(loop.p_open), classification=loop.classification,
                           differences=diffs)
-
-
-

@@ -46,17 +46,18 @@ def draw_screen(result: ScreenResult):
     ax_r.legend(fontsize=7)
 
     g, s = result.design.geometry, result.pressure_scale / 1e3
-    zz = np.linspace(result.right.z_in, result.right.z_out, 600)
-    ax_l.plot(zz * g.z0 * 1e3, result.right.curve.p(zz) * s, color="0.75", lw=1, label="equilibrium (fit)")
-    ax_l.plot(result.right.dense_z * g.z0 * 1e3, result.right.dense_p * s, color="C0", lw=2,
+    right, left = result.right_loop, result.left_loop
+    zz = np.linspace(right.z_in, right.z_out, 600)
+    ax_l.plot(zz * g.z0 * 1e3, right.curve.p(zz) * s, color="0.75", lw=1, label="equilibrium (fit)")
+    ax_l.plot(right.dense_z * g.z0 * 1e3, right.dense_p * s, color="C0", lw=2,
               label="right section cycle (fit)")
-    ax_l.plot(result.left.dense_z * g.z0 * 1e3, result.left.dense_p * s, color="C2", lw=1.5,
+    ax_l.plot(left.dense_z * g.z0 * 1e3, left.dense_p * s, color="C2", lw=1.5,
               label="left section (no magnets)")
     if result.hifi is not None:
         h = result.hifi.loop
         ax_l.plot(h.dense_z * g.z0 * 1e3, h.dense_p * s, color="C1", lw=1.2, ls="--",
                   label="right section, hi-fi curve")
-    for pt in result.right.path:
+    for pt in right.path:
         if pt.point:
             ax_l.annotate(pt.point, (pt.z * g.z0 * 1e3, pt.p * s), color="C3", fontsize=10,
                           weight="bold", textcoords="offset points", xytext=(5, 5))
@@ -67,7 +68,7 @@ def draw_screen(result: ScreenResult):
     if seq.p_high is not None:
         for level in (seq.p_high, seq.p_low):
             ax_l.axhline(level / 1e3, color="C4", lw=0.8, ls="-.")
-    lo, hi = result.right.p_min * s, result.right.p_max * s
+    lo, hi = right.p_min * s, right.p_max * s
     pad = 0.05 * (hi - lo)
     ax_l.set_ylim(lo - pad, hi + pad)
     ax_l.set_xlabel("z (mm)")

@@ -283,8 +283,8 @@ def test_cache_returns_identical_read_only_arrays():
     assert f1 is f2
     with pytest.raises(ValueError):
         f1[0, 0] = 1.0  # read-only: callers cannot corrupt the cache
-    # a different distance (beyond the 1 pm rounding) is a different entry
-    pair_force("cuboid", CUBOID, CUBOID, J, J, dist + 1e-9, method="surface:8")
+    # keys are exact: a distance one ulp away is a different entry, never a neighbour's result
+    pair_force("cuboid", CUBOID, CUBOID, J, J, np.nextafter(dist, 1.0), method="surface:8")
     assert engine.cache_info()["misses"] == 2
 
 

@@ -38,8 +38,7 @@ def _process_time(args: list[str], repeats: int) -> float:
 
 def run(quick: bool) -> SuiteResult:
     from ..design import load_design
-    from ..magnets import engine
-    from ..screen import screen
+    from ..screen import clear_caches, screen
 
     repeats = 3 if quick else 10
     rows = []
@@ -48,7 +47,7 @@ def run(quick: bool) -> SuiteResult:
         design = load_design(DESIGNS / f"{name}.toml")
 
         def cold(design=design):
-            engine.clear_cache()
+            clear_caches()
             return screen(design)
 
         rows.append({"what": "screen() in-process, cold cache", "design": name, "setting": "auto",
@@ -56,7 +55,7 @@ def run(quick: bool) -> SuiteResult:
         rows.append({"what": "screen() in-process, warm cache", "design": name, "setting": "auto",
                      "median_s": median_time(lambda design=design: screen(design), repeats)})
         rows.append({"what": "screen(hifi=True) in-process, cold", "design": name, "setting": "auto",
-                     "median_s": median_time(lambda design=design: (engine.clear_cache(),
+                     "median_s": median_time(lambda design=design: (clear_caches(),
                                                                     screen(design, hifi=True)), repeats)})
 
     design = load_design(DESIGNS / "baseline.toml")
@@ -64,7 +63,7 @@ def run(quick: bool) -> SuiteResult:
     methods = ["analytic", "auto", "surface:4", "surface:8"] + ([] if quick else ["surface:16", "mesh:64"])
     for method in methods:
         def one(method=method):
-            engine.clear_cache()
+            clear_caches()
             return screen(design, method=method)
 
         a = one().a_mi

@@ -122,8 +122,7 @@ def _run_case(spec_text: str, workers: int) -> dict:
 def _screen_reference(n: int) -> float:
     """Seconds per design of screen() one by one (fresh force cache each time)."""
     from ..design import design_from_dict
-    from ..magnets.engine import clear_cache
-    from ..screen import screen
+    from ..screen import clear_caches, screen
     from ..sweep.spec import spec_from_dict
 
     from ..toml_files import parse_toml
@@ -132,7 +131,7 @@ def _screen_reference(n: int) -> float:
     designs = [design_from_dict(spec.point_raw(i)) for i in range(0, spec.n_points, spec.n_points // n)][:n]
     t0 = time.perf_counter()
     for d in designs:
-        clear_cache()
+        clear_caches()
         screen(d)
     return (time.perf_counter() - t0) / len(designs)
 
@@ -168,6 +167,6 @@ def run(quick: bool) -> SuiteResult:
         f"Every geometry distinct: {rows[len(grid_sizes)]['designs_per_s']:.0f} designs/s; the "
         "closed-form pair forces of all new geometries of a chunk (9 pairs x 41 heights for the "
         "3-magnet baseline array) go in a few vectorised calls, shared geometries are a cache "
-        "hit; fits, a_crit, loops and sequence are vectorised across the chunk (sweep/batch.py).",
+        "hit; fits, a_crit, loops and sequence are vectorised across the chunk (screen.screen_batch).",
     ]
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes)

@@ -45,6 +45,7 @@ __all__ = [
     "parse_method",
     "analytic_applies",
     "offset_forces",
+    "offset_forces_batch",
     "refine_surface",
     "pair_force",
     "clear_cache",
@@ -214,17 +215,9 @@ def refine_surface(sources, shape_t: str, dims_t: Sequence[float], j_t: float, o
 
 
 def _key(*parts) -> tuple:
-    out = []
-    for p in parts:
-        if isinstance(p, np.ndarray):
-            out.append((p.shape, np.round(p * 1e12).astype(np.int64).tobytes()))
-        elif isinstance(p, tuple):
-            out.append(tuple(round(v * 1e12) for v in p))
-        elif isinstance(p, float):
-            out.append(round(p, 12))
-        else:
-            out.append(p)
-    return tuple(out)
+    """An exact cache key: arrays by shape and bytes, everything else as given (no rounding:
+    two geometries that differ in the last bit are two entries, never one's result for both)."""
+    return tuple((p.shape, p.tobytes()) if isinstance(p, np.ndarray) else p for p in parts)
 
 
 def offset_forces(shape_source: str, dims_source: Sequence[float], shape_target: str,
@@ -239,27 +232,75 @@ def offset_forces(shape_source: str, dims_source: Sequence[float], shape_target:
     fine). scale: optional (P,) N, a force magnitude the error estimate is
     taken relative to where |F| is smaller (for terms of a sum whose own
     force passes through zero). Returns (forces (P, 3) read-only, method used,
-    relative error estimate). Identical inputs (lengths rounded to 1 pm,
-    polarizations to 1e-12 T, scales to 1 pN) return the identical cached array.
+    relative error estimate). Identical inputs (exactly) return the identical
+    cached array. One row of `offset_forces_batch`.
     """
+    offs = np.atleast_2d(np.asarray(offsets, dtype=float))
+    if offs.ndim != 2 or offs.shape[1] != 3:
+        raise BadInput("offsets", offsets, "must be finite, shape (P, 3), in m")
+    sc = None if scale is None else np.broadcast_to(np.asarray(scale, float), (len(offs),))[None, :]
+    return _cached_rows(shape_source, dims_source, shape_target, dims_target, j_source, j_target,
+                        offs[None], method, rtol, sc)[0]
+
+
+def offset_forces_batch(shape_source: str, dims_source: Sequence[float], shape_target: str,
+                        dims_target: Sequence[float], j_source: float, j_target: float,
+                        offsets: np.ndarray, method: str = "auto", rtol: float = 1e-3,
+                        scale: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """`offset_forces` for D rows of offsets at once, each row its own curve.
+
+    offsets: (D, P, 3) m; scale: optional (D, P) N. Returns (forces (D, P, 3)
+    read-only, the method used per row, the error estimate per row (D,)).
+    Each row is cached under its own exact key, so a row's result does not
+    depend on the rows it is computed with. Closed forms evaluate all missing
+    rows in one vectorised call; the quadrature methods (and auto's
+    refinement) run row by row, each choosing its own order.
+    """
+    out = _cached_rows(shape_source, dims_source, shape_target, dims_target, j_source, j_target,
+                       offsets, method, rtol, scale)
+    forces = np.stack([o[0] for o in out]) if out else np.zeros((0,) + np.shape(offsets)[1:])
+    forces.setflags(write=False)
+    return forces, [o[1] for o in out], np.array([o[2] for o in out], dtype=float)
+
+
+def _cached_rows(shape_source, dims_source, shape_target, dims_target, j_source, j_target, offsets,
+                 method, rtol, scale) -> list[tuple[np.ndarray, str, float]]:
+    """(forces (P, 3) read-only, method, estimate) per row of offsets (D, P, 3), cached per row."""
     dims_s = _check_shape(shape_source, dims_source, "dims_source")
     dims_t = _check_shape(shape_target, dims_target, "dims_target")
-    offs = np.atleast_2d(np.asarray(offsets, dtype=float))
-    if offs.ndim != 2 or offs.shape[1] != 3 or not np.all(np.isfinite(offs)):
-        raise BadInput("offsets", offsets, "must be finite, shape (P, 3), in m")
+    offs = np.asarray(offsets, dtype=float)
+    if offs.ndim != 3 or offs.shape[2] != 3 or not np.all(np.isfinite(offs)):
+        raise BadInput("offsets", "shape " + str(offs.shape), "must be finite, shape (D, P, 3), in m")
     if not (rtol > 0 and math.isfinite(rtol)):
         raise BadInput("rtol", rtol, "must be a finite number > 0")
     parse_method(method)
-    _check_no_overlap(shape_source, dims_s, shape_target, dims_t, offs)
-    sc = None if scale is None else np.broadcast_to(np.abs(np.asarray(scale, float)), (len(offs),))
-    key = _key(shape_source, dims_s, shape_target, dims_t, float(j_source), float(j_target),
-               offs, method, float(rtol), None if sc is None else np.asarray(sc, dtype=float))
-    hit = _CACHE.get(key)
-    if hit is not None:
-        return hit
-    f, used, est = _compute(shape_source, dims_s, shape_target, dims_t, float(j_source),
-                            float(j_target), offs, method, float(rtol), sc)
-    return _CACHE.put(key, (_readonly(f), used, float(est)))
+    D, P = offs.shape[:2]
+    _check_no_overlap(shape_source, dims_s, shape_target, dims_t, offs.reshape(-1, 3))
+    sc = None if scale is None else np.abs(np.broadcast_to(np.asarray(scale, float), (D, P)))
+    head = (shape_source, dims_s, shape_target, dims_t, float(j_source), float(j_target), method,
+            float(rtol))
+    keys = [_key(*head, np.ascontiguousarray(offs[d]), None if sc is None else np.ascontiguousarray(sc[d]))
+            for d in range(D)]
+    out: list = [_CACHE.get(k) for k in keys]
+    todo = [d for d in range(D) if out[d] is None]
+    if todo:
+        name, _ = parse_method(method)
+        if (name in ("auto", "analytic")
+                and analytic_applies(shape_source, shape_target, offs[todo].reshape(-1, 3))):
+            f, err = _analytic(shape_source, dims_s, shape_target, dims_t, float(j_source),
+                               float(j_target), offs[todo].reshape(-1, 3))
+            f, err = f.reshape(len(todo), P, 3), err.reshape(len(todo), P)
+            for n, d in enumerate(todo):
+                est = _analytic_estimate(f[n], err[n], None if sc is None else sc[d])
+                out[d] = _CACHE.put(keys[d], (_readonly(f[n]), "analytic", est))
+        else:
+            for d in todo:
+                f, used, est = _compute(shape_source, dims_s, shape_target, dims_t, float(j_source),
+                                        float(j_target), offs[d], method, float(rtol),
+                                        None if sc is None else sc[d])
+                out[d] = _CACHE.put(keys[d], (_readonly(f), used, float(est)))
+    return out
 
 
 def clear_cache() -> None:

@@ -55,20 +55,23 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
 from ..design import Design, MagnetSpec
 from ..errors import BadInput
-from .engine import ForceCurve, offset_forces
+from .engine import ForceCurve, offset_forces, offset_forces_batch
 
-__all__ = ["far_bound", 
+__all__ = [
+    "far_bound",
     "ArrayForces",
     "z_grid",
     "build_scene",
     "inner_pair",
     "inner_outer_pair",
     "array_forces",
+    "array_forces_batch",
 ]
 
 
@@ -213,116 +216,190 @@ def array_forces(design: Design, z=None, method: str = "auto", rtol: float = 1e-
     rtol: if their combined estimate exceeds it (many terms, or a net wall
     force smaller than its parts), the terms are recomputed with a tighter
     per-term tolerance (at most 4 passes; the estimate is reported either
-    way). drop_tol: the allowed relative size of the dropped far terms
-    (default rtol / 10; 0 keeps every source). See ArrayForces.
+    way; closed forms need no second pass). drop_tol: the allowed relative
+    size of the dropped far terms (default rtol / 10; 0 keeps every source).
+    See ArrayForces. One row of `array_forces_batch`.
     """
     z = _heights(design, z)
-    mi = design.inner
-    n = mi.count
+    return array_forces_batch([design], z[None, :], method, rtol, drop_tol)[0]
+
+
+def _family(d: Design) -> tuple:
+    mi, mo = d.inner, d.outer
+    return (mi.shape, _dims(mi), mi.polarization, mo.shape, _dims(mo), mo.polarization, mi.count, mi.pitch)
+
+
+def array_forces_batch(designs: Sequence[Design], z, method: str = "auto", rtol: float = 1e-3,
+                       drop_tol: float | None = None) -> list[ArrayForces]:
+    """`array_forces` of D designs at once: z is (D, P), row d the heights (m) of design d.
+
+    Designs with the same magnets (shapes, sizes, polarizations, count,
+    pitch) form one family and share each engine call (offsets of all their
+    rows together); the far-term drop rule and the estimates are row by row,
+    so a design's forces do not depend on the designs it is computed with.
+    """
+    z = np.asarray(z, dtype=float)
+    if z.ndim != 2 or z.shape[0] != len(designs) or z.shape[1] == 0 \
+            or not np.all(np.isfinite(z)) or np.any(z <= 0):
+        raise BadInput("z", f"shape {z.shape}", "heights must be (D, P), finite and positive (m)")
+    if not (rtol > 0 and math.isfinite(rtol)):
+        raise BadInput("rtol", rtol, "must be a finite number > 0")
     drop_tol = rtol / 10 if drop_tol is None else float(drop_tol)
+    out: list[ArrayForces | None] = [None] * len(designs)
+    groups: dict[tuple, list[int]] = {}
+    for i, d in enumerate(designs):
+        groups.setdefault(_family(d), []).append(i)
+    for idx in groups.values():
+        members = [designs[i] for i in idx]
+        for i, res in zip(idx, _array_family(members, z[idx], method, rtol, drop_tol)):
+            out[i] = res
+    return out  # type: ignore[return-value]
+
+
+def _array_family(designs: list[Design], z: np.ndarray, method: str, rtol: float,
+                  drop_tol: float) -> list[ArrayForces]:
+    """array_forces for designs of one family; auto's extra passes row by row where needed."""
+    n = designs[0].inner.count
     c = n // 2
     k = np.arange(n)
     w_central = np.array([sum(1 for j in range(n) if abs(c - j) == kk) for kk in k], float)
     w_mean = np.where(k == 0, 1.0, 2.0 * (n - k) / n)
-    term_rtol = rtol
-    for _ in range(4):
-        out = _array_pass(design, z, method, term_rtol, drop_tol, c, w_central, w_mean)
-        worst = max(getattr(out, f).rel_error_estimate for f in
-                    ("central_membrane", "mean_membrane", "central_wall", "mean_wall"))
-        if method != "auto" or worst < rtol:
-            break
-        term_rtol *= 0.5 * rtol / worst
+    z1 = np.array([d.geometry.z1 for d in designs])
+    out = _array_pass(designs, z, z1, method, rtol, drop_tol, c, w_central, w_mean)
+    if method != "auto":
+        return out
+    for i, res in enumerate(out):
+        term_rtol = rtol
+        for _ in range(3):
+            worst = max(getattr(res, f).rel_error_estimate for f in
+                        ("central_membrane", "mean_membrane", "central_wall", "mean_wall"))
+            # a closed form's result does not depend on the tolerance: another pass changes nothing
+            if worst < rtol or res.mean_membrane.method == res.mean_wall.method == "analytic":
+                break
+            term_rtol *= 0.5 * rtol / worst
+            res = _array_pass([designs[i]], z[i:i + 1], z1[i:i + 1], method, term_rtol, drop_tol, c,
+                              w_central, w_mean)[0]
+        out[i] = res
     return out
 
 
-def _array_pass(design: Design, z: np.ndarray, method: str, rtol: float, drop_tol: float, c: int,
-                w_central: np.ndarray, w_mean: np.ndarray) -> ArrayForces:
-    """One evaluation of array_forces with a per-term tolerance rtol."""
-    mi, mo = design.inner, design.outer
-    z1 = design.geometry.z1
+def _array_pass(designs: list[Design], z: np.ndarray, z1: np.ndarray, method: str, rtol: float,
+                drop_tol: float, c: int, w_central: np.ndarray, w_mean: np.ndarray) -> list[ArrayForces]:
+    """One evaluation of array_forces for rows of one family with a per-term tolerance rtol."""
+    mi, mo = designs[0].inner, designs[0].outer
     n, pitch = mi.count, mi.pitch
+    D, P = z.shape
     k = np.arange(n)
     w_max = np.maximum(w_central, w_mean)
+    everyone = np.arange(D)
 
-    # family: (name, source spec, vertical offset target - source (P,), part)
+    # family: (name, source spec, vertical offset target - source (D, P), part)
     families = [("membrane", mi, 2 * z, "membrane"),
-                ("upper wall", mo, z - z1, "wall"),
-                ("lower wall", mo, z + z1, "wall")]
-    p = z.size
-    results: dict[str, np.ndarray] = {}  # family -> (n, P) fz per k (0 where dropped)
-    ests: dict[str, list[tuple[float, np.ndarray]]] = {"membrane": [], "wall": []}
-    methods: list[str] = []
+                ("upper wall", mo, z - z1[:, None], "wall"),
+                ("lower wall", mo, z + z1[:, None], "wall")]
+    results = {name: np.zeros((D, n, P)) for name, *_ in families}  # fz per k (0 where dropped)
+    # per part: (estimate (D,), the force scale it multiplies (D, P)) of each engine call
+    ests: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {"membrane": [], "wall": []}
+    methods: list[list[str]] = [[] for _ in range(D)]
 
-    def run(spec, dz, ks, scale=None):
-        off = np.zeros((len(ks), p, 3))
-        off[:, :, 0] = np.asarray(ks, float)[:, None] * pitch
-        off[:, :, 2] = dz[None, :]
-        sc = None if scale is None else np.tile(scale, len(ks))
-        f, used, est = offset_forces(spec.shape, _dims(spec), mi.shape, _dims(mi), spec.polarization,
-                                     mi.polarization, off.reshape(-1, 3), method, rtol, sc)
-        methods.append(used)
-        return f[:, 2].reshape(len(ks), p), est
+    def run(rows, spec, dz, ks, scale=None):
+        off = np.zeros((len(rows), len(ks), P, 3))
+        off[..., 0] = np.asarray(ks, float)[None, :, None] * pitch
+        off[..., 2] = dz[:, None, :]
+        sc = None if scale is None else np.tile(scale, (1, len(ks)))
+        f, used, est = offset_forces_batch(spec.shape, _dims(spec), mi.shape, _dims(mi), spec.polarization,
+                                           mi.polarization, off.reshape(len(rows), -1, 3), method, rtol, sc)
+        for r, u in zip(rows, used):
+            methods[r].append(u)
+        return f[..., 2].reshape(len(rows), len(ks), P), est
+
+    def spread(rows, est, s):
+        e_full, s_full = np.zeros(D), np.zeros((D, P))
+        e_full[rows], s_full[rows] = est, s
+        return e_full, s_full
 
     # the nearest pairs first: they set the scale for dropping and for estimates
     ref = {}
     for name, spec, dz, part in families[:2]:
-        f0, est0 = run(spec, dz, [0])
-        results[name] = np.zeros((n, p))
-        results[name][0] = f0[0]
-        ref[part] = np.abs(f0[0])
+        f0, est0 = run(everyone, spec, dz, [0])
+        results[name][:, 0] = f0[:, 0]
+        ref[part] = np.abs(f0[:, 0])
         ests[part].append((est0, ref[part] * w_max[0]))
 
-    # candidate terms and their bounds relative to the part's reference force
-    cands = []
+    # candidate terms and their bounds relative to the part's reference force, per row
+    cands = sorted((name, int(kk)) for name, *_ in families for kk in k if name == "lower wall" or kk > 0)
+    spec_of = {f[0]: f for f in families}
+    rel = np.empty((D, len(cands)))
+    for col, (name, kk) in enumerate(cands):
+        _, spec, dz, part = spec_of[name]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel[:, col] = np.max(w_max[kk] * far_bound(spec, mi, np.hypot(kk * pitch, dz)) / ref[part], axis=1)
+    # the drop rule per part: smallest bounds first while their sum stays <= drop_tol (a
+    # stable sort, so ties go in (name, k) order)
+    dropped = np.zeros((D, len(cands)), bool)
+    total = {}
+    for part in ("membrane", "wall"):
+        cols = np.array([i for i, (name, _) in enumerate(cands) if spec_of[name][3] == part], int)
+        r = rel[:, cols]
+        order = np.argsort(r, axis=1, kind="stable")
+        rs = np.take_along_axis(r, order, axis=1)
+        take = np.logical_and.accumulate(np.isfinite(rs) & (np.cumsum(rs, axis=1) <= drop_tol), axis=1)
+        drop_part = np.zeros_like(take)
+        np.put_along_axis(drop_part, order, take, axis=1)
+        dropped[:, cols] = drop_part
+        total[part] = np.sum(np.where(take, rs, 0.0), axis=1)
+
     for name, spec, dz, part in families:
-        for kk in k:
-            if name != "lower wall" and kk == 0:
+        cols = [i for i, (nm, _) in enumerate(cands) if nm == name]
+        ks_all = np.array([cands[i][1] for i in cols], int)
+        if not len(cols):
+            continue
+        kept = ~dropped[:, cols]
+        patterns: dict[bytes, list[int]] = {}
+        for d in range(D):
+            patterns.setdefault(kept[d].tobytes(), []).append(d)
+        for rows_list in patterns.values():
+            rows = np.array(rows_list)
+            ks = ks_all[kept[rows[0]]]
+            if not len(ks):
                 continue
-            dist = np.hypot(kk * pitch, dz)
-            rel = float(np.max(w_max[kk] * far_bound(spec, mi, dist) / ref[part]))
-            cands.append((rel, name, int(kk)))
-    cands.sort()
-    dropped, total = [], {"membrane": 0.0, "wall": 0.0}
-    part_of = {f[0]: f[3] for f in families}
-    for rel, name, kk in cands:
-        part = part_of[name]
-        if not math.isfinite(rel) or total[part] + rel > drop_tol:
-            continue
-        total[part] += rel
-        dropped.append((name, kk))
-    drop_names = set(dropped)
+            f, est = run(rows, spec, dz[rows], ks, scale=ref[part][rows])
+            results[name][rows[:, None], ks[None, :]] = f
+            scale_abs = np.maximum(np.abs(f), ref[part][rows][:, None, :])
+            ests[part].append(spread(rows, est, (w_max[ks][None, :, None] * scale_abs).sum(axis=1)))
 
-    for name, spec, dz, part in families:
-        ks = [int(kk) for kk in k if (name == "lower wall" or kk > 0) and (name, kk) not in drop_names]
-        results.setdefault(name, np.zeros((n, p)))
-        if not ks:
-            continue
-        f, est = run(spec, dz, ks, scale=ref[part])
-        results[name][ks] = f
-        scale_abs = np.maximum(np.abs(f), ref[part][None, :])
-        ests[part].append((est, (w_max[ks][:, None] * scale_abs).sum(axis=0)))
-
-    def curve(part: str, weights: np.ndarray) -> ForceCurve:
+    def curve(part: str, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         names = [f[0] for f in families if f[3] == part]
-        fz = sum(weights @ results[nm] for nm in names)
+        # an explicit sum over k (not a matmul): the same operations for a row whatever D is
+        fz = np.zeros((D, P))
+        for nm in names:
+            for kk in k:
+                fz = fz + weights[kk] * results[nm][:, kk]
         # each term's error <= its estimate x max(|F_k|, ref); summed with the
         # weights, plus the dropped terms' bound
-        err = sum(e * s for e, s in ests[part]) + total[part] * ref[part]
+        err = sum(e[:, None] * s for e, s in ests[part]) + total[part][:, None] * ref[part]
         with np.errstate(divide="ignore", invalid="ignore"):
-            rel = np.where(np.abs(fz) > 0, err / np.abs(fz), np.inf)
-        sign = -1.0 if part == "membrane" else 1.0
-        used = "+".join(dict.fromkeys(methods))
-        return ForceCurve(x=_ro(z), force=_ro(sign * fz), fz=_ro(fz), method=used,
-                          rel_error_estimate=float(max(np.max(rel), 1e-15)), kind="z")
+            rel_err = np.where(np.abs(fz) > 0, err / np.abs(fz), np.inf)
+        return fz, np.maximum(np.max(rel_err, axis=1), 1e-15)
 
-    return ArrayForces(
-        z=_ro(z),
-        central_membrane=curve("membrane", w_central),
-        mean_membrane=curve("membrane", w_mean),
-        central_wall=curve("wall", w_central),
-        mean_wall=curve("wall", w_mean),
-        central_index=c,
-        dropped=tuple(f"{nm} k={kk} (weight central {w_central[kk]:g}, mean {w_mean[kk]:g})"
-                      for nm, kk in dropped),
-        drop_bound=float(max(total.values())),
-    )
+    parts = {(part, which): curve(part, w) for part in ("membrane", "wall")
+             for which, w in (("central", w_central), ("mean", w_mean))}
+    out = []
+    for d in range(D):
+        used = "+".join(dict.fromkeys(methods[d]))
+        zd = _ro(z[d])
+
+        def fc(part, which, d=d, used=used, zd=zd):
+            fz, est = parts[(part, which)]
+            sign = -1.0 if part == "membrane" else 1.0
+            return ForceCurve(x=zd, force=_ro(sign * fz[d]), fz=_ro(fz[d]), method=used,
+                              rel_error_estimate=float(est[d]), kind="z")
+
+        order = sorted((rel[d, i], cands[i]) for i in range(len(cands)) if dropped[d, i])
+        out.append(ArrayForces(
+            z=zd, central_membrane=fc("membrane", "central"), mean_membrane=fc("membrane", "mean"),
+            central_wall=fc("wall", "central"), mean_wall=fc("wall", "mean"), central_index=c,
+            dropped=tuple(f"{nm} k={kk} (weight central {w_central[kk]:g}, mean {w_mean[kk]:g})"
+                          for _, (nm, kk) in order),
+            drop_bound=float(max(total["membrane"][d], total["wall"][d]))))
+    return out

@@ -185,7 +185,7 @@ def _plot_best(results: list[tuple[dict, Any]]) -> bytes:
         nd = res.design.geometry.nondimensional
         plot_profiles(axes[0, j], res.a_mi, res.a_mo, nd["z1"], nd["z_in"], nd["z_out"])
         axes[0, j].set_title(f"point {row['idx']} ({row['hash'][:12]}): p*(z)", fontsize=9)
-        plot_loop(axes[1, j], res.right)
+        plot_loop(axes[1, j], res.right_loop)
     fig.tight_layout()
     return figure_png(fig)
 
