@@ -30,8 +30,8 @@ b_j are the only pressures where anything happens:
 
 Each raise or lower step is one masked numpy pass over the rows that still
 move, so a row with many extrema costs more passes, never a Python loop per
-row. Landing points by bisection on the piece (the root is bracketed and the
-piece monotone).
+row. Landing points by safeguarded Newton on the piece (the root is bracketed and the
+piece monotone): `model.solve_increasing`.
 """
 
 from __future__ import annotations
@@ -240,7 +240,7 @@ def _land(curve, rows, target, lo, hi):
     """
     f_lo = curve.p(rows, lo) - target
     f_hi = curve.p(rows, hi) - target
-    z = model.bisect(lambda z: target - curve.p(rows, z), lo, hi)
+    z = model.solve_increasing(lambda z: target - curve.p(rows, z), lambda z: -curve.dpdz(rows, z), lo, hi)
     z = np.where(f_lo * f_hi > 0, np.where(np.abs(f_lo) < np.abs(f_hi), lo, hi), z)
     z = np.where(f_hi == 0, hi, z)
     return np.where(f_lo == 0, lo, z)

@@ -44,6 +44,7 @@ __all__ = [
     "dp_star_dz_kernel",
     "p_star_antiderivative",
     "bisect",
+    "solve_increasing",
 ]
 
 #: relative tolerance on a / a_crit inside which the two extrema are reported
@@ -51,6 +52,8 @@ __all__ = [
 DOUBLE_ROOT_RTOL = 1e-12
 
 _BIG = float(np.finfo(float).max)
+_EPS = float(np.finfo(float).eps)
+_TINY = float(np.finfo(float).tiny)
 
 
 # --------------------------------------------------------------------------- validation
@@ -270,24 +273,53 @@ class Extrema:
 def bisect(f, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
     """Vectorised bisection for f increasing on [lo, hi] with f(lo) <= 0 <= f(hi).
 
-    Why bisection: each root is bracketed by construction and f is monotone on
-    its bracket, so bisection cannot fail or leave the bracket (Newton could,
-    near the double root where f' -> 0). We bisect in a log variable (see
-    callers), so the bracket shrinks relative to the root's own scale; 200
-    halvings are far more than the ~60 needed to reach adjacent floats, which is
-    well below the 1e-12 asked for. We stop early once no bracket shrinks.
+    Each root is bracketed and f is monotone on its bracket, so bisection cannot
+    fail or leave the bracket; 200 halvings are far more than the ~60 needed
+    to reach adjacent floats. We stop early once no bracket shrinks.
     """
     lo, hi = lo.copy(), hi.copy()
     for _ in range(iters):
         mid = 0.5 * (lo + hi)
-        fm = f(mid)
-        right = fm > 0
+        right = f(mid) > 0
         new_hi = np.where(right, mid, hi)
         new_lo = np.where(right, lo, mid)
         if np.array_equal(new_hi, hi) and np.array_equal(new_lo, lo):
             break
         lo, hi = new_lo, new_hi
     return 0.5 * (lo + hi)
+
+
+def solve_increasing(f, df, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
+    """Root of f increasing on [lo, hi] (f(lo) <= 0 <= f(hi)), vectorised: safeguarded Newton.
+
+    Why not plain Newton: near a double root f' -> 0 and a Newton step can
+    leave the bracket. Here every evaluation shrinks the bracket by the sign of
+    f, and a Newton step that would land outside it (or is not finite) is
+    replaced by the bracket's midpoint, so the iteration never leaves the
+    bracket and is at worst bisection; away from a double root it converges
+    quadratically (a handful of steps instead of ~60 halvings). Stops when
+    every row's step is below 2 ulp of its root, f is exactly 0, or the
+    bracket has collapsed to adjacent floats.
+    """
+    lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
+    x = 0.5 * (lo + hi)
+    for _ in range(iters):
+        fx = f(x)
+        exact = fx == 0
+        above = fx > 0
+        hi = np.where(above, x, hi)
+        lo = np.where(above | exact, lo, x)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            xn = x - fx / df(x)
+        tiny = 2 * _EPS * np.maximum(np.abs(x), _TINY)
+        converged = exact | (np.abs(xn - x) <= tiny)
+        outside = ~np.isfinite(xn) | (xn < lo) | (xn > hi)
+        xn = np.where(converged, x, np.where(outside, 0.5 * (lo + hi), xn))
+        done = converged | (hi - lo <= tiny)
+        x = xn
+        if np.all(done):
+            break
+    return x
 
 
 def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
@@ -331,15 +363,34 @@ def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
     # z >= (3/8)^(1/4) c. Bisect in u = log z over [log z_lo, log z*]; h(e^u) decreasing.
     z_lo = np.where(two, np.minimum((0.375**0.25) * c, safe_zs), 0.5 * z1)
     z_lo = np.where(z_lo > 0, z_lo, np.finfo(float).tiny)
-    u = bisect(lambda u: -h(np.exp(u), z1 - np.exp(u)),
-                np.log(z_lo), np.log(safe_zs))
+    def left(u):
+        z = np.exp(u)
+        return -h(z, z1 - z)
+
+    def d_left(u):   # d/du of -h(e^u, z1 - e^u)
+        z = np.exp(u)
+        w = z1 - z
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            return 1.5 * (c / z) ** 4 - 12.0 * (d / w) ** 4 * (z / w)
+
+    u = solve_increasing(left, d_left, np.log(z_lo), np.log(safe_zs))
     z_left = np.exp(u)
     # right root (the min): in w = z1 - z, h decreases in w on (0, z1 - z*) and
     # h <= 0 needs w >= 3^(1/4) d. Bisect in v = log w.
     w_hi = z1 - safe_zs
     w_lo = np.where(two, np.minimum((3.0**0.25) * d, w_hi), 0.5 * z1)
     w_lo = np.where(w_lo > 0, w_lo, np.finfo(float).tiny)
-    v = bisect(lambda v: -h(z1 - np.exp(v), np.exp(v)), np.log(w_lo), np.log(w_hi))
+    def right(v):
+        w = np.exp(v)
+        return -h(z1 - w, w)
+
+    def d_right(v):   # d/dv of -h(z1 - e^v, e^v)
+        w = np.exp(v)
+        z = z1 - w
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            return 12.0 * (d / w) ** 4 - 1.5 * (c / z) ** 4 * (w / z)
+
+    v = solve_increasing(right, d_right, np.log(w_lo), np.log(w_hi))
     w_right = np.exp(v)
     z_right = z1 - w_right
 
