@@ -47,8 +47,9 @@ from .errors import BadInput
 __all__ = [
     "Classification",
     "ZeroPressureState",
+    "zero_pressure_state",
+    "Event",
     "PressureCurve",
-    "Curve",
     "PowerLawCurve",
     "SampledCurve",
     "CurveExtremum",
@@ -125,50 +126,7 @@ class PressureCurve(Protocol):
         ...
 
 
-class Curve:
-    """Base class for a generic curve: extrema by dense sampling + bracketed root solve.
-
-    Subclasses provide `p` and `dpdz`. `samples` sets the sampling density of
-    dp/dz on [z_in, z_out]; extrema closer together than the sample spacing
-    (a near-double root) are missed, which only matters within ~1e-6 of a
-    critical parameter value.
-    """
-
-    samples: int = 4001
-
-    def p(self, z: ArrayLike) -> Any:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-    def dpdz(self, z: ArrayLike) -> Any:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-    def extrema(self, z_in: float, z_out: float) -> list[CurveExtremum]:
-        from scipy.optimize import brentq
-
-        zs = np.linspace(z_in, z_out, self.samples)
-        d = np.asarray(self.dpdz(zs), dtype=float)
-        out: list[CurveExtremum] = []
-        sign = np.sign(d)
-        for i in range(len(zs) - 1):
-            if sign[i] == 0 and 0 < i:
-                continue  # handled as the right end of the previous interval
-            if sign[i] * sign[i + 1] < 0 or (sign[i + 1] == 0 and i + 1 < len(zs) - 1):
-                if sign[i + 1] == 0:
-                    zr = float(zs[i + 1])
-                    after = sign[i + 2] if i + 2 < len(zs) else 0
-                    before = sign[i]
-                else:
-                    zr = brentq(lambda t: float(self.dpdz(t)), float(zs[i]), float(zs[i + 1]),
-                                xtol=1e-14, rtol=4 * np.finfo(float).eps)
-                    before, after = sign[i], sign[i + 1]
-                if zr <= z_in or zr >= z_out:
-                    continue
-                kind = "max" if before > 0 > after else "min" if before < 0 < after else "inflection"
-                out.append(CurveExtremum(zr, float(self.p(zr)), kind))
-        return out
-
-
-class PowerLawCurve(Curve):
+class PowerLawCurve:
     """The paper's p*(z) = 1 - z + a_mo/(z1 - z)^3 - a_mi/(8 z^3), with exact extrema."""
 
     def __init__(self, a_mi: float, a_mo: float, z1: float):
@@ -189,13 +147,13 @@ class PowerLawCurve(Curve):
         return f"PowerLawCurve(a_mi={self.a_mi!r}, a_mo={self.a_mo!r}, z1={self.z1!r})"
 
 
-class SampledCurve(Curve):
+class SampledCurve:
     """A not-a-knot cubic spline through samples (z_i, p_i), z strictly increasing.
 
     Evaluation outside [z_0, z_n] raises BadInput: the loop must not extrapolate.
     """
 
-    def __init__(self, z: ArrayLike, p: ArrayLike, samples: int = 4001):
+    def __init__(self, z: ArrayLike, p: ArrayLike):
         from scipy.interpolate import CubicSpline
 
         z = np.asarray(z, dtype=float)
@@ -209,7 +167,6 @@ class SampledCurve(Curve):
         self._spline = CubicSpline(z, p)
         self._dspline = self._spline.derivative()
         self.z_lo, self.z_hi = float(z[0]), float(z[-1])
-        self.samples = int(samples)
 
     def _check(self, z: ArrayLike) -> np.ndarray:
         z = np.asarray(z, dtype=float)
@@ -248,12 +205,72 @@ class SampledCurve(Curve):
 
 # --------------------------------------------------------------------------- the loop
 
+class Event(StrEnum):
+    """What happens at a path point (the values are the names `PathPoint.event` carries)."""
+
+    START = "start"
+    OUTER_RELEASE = "outer_release"                    # the outer stop lets go
+    INNER_RELEASE = "inner_release"                    # the inner contact lets go (lumen opens)
+    INNER_REACHED = "inner_reached"                    # inner contact reached along a branch
+    OUTER_REACHED = "outer_reached"                    # outer stop reached along a branch
+    INNER_REACHED_BY_JUMP = "inner_reached_by_jump"
+    OUTER_REACHED_BY_JUMP = "outer_reached_by_jump"
+    LAND_ON_BRANCH_BY_JUMP = "land_on_branch_by_jump"  # a jump caught by a stable branch
+    BRANCH_END = "branch_end"                          # a stable branch ends: a jump starts here
+    CLOSING_START = "closing_start"                    # point 2 when the lumen closes smoothly
+    P_MAX = "p_max"
+    P_MIN = "p_min"
+    P_END = "p_end"
+
+    @property
+    def reaches_inner(self) -> bool:
+        return self in (Event.INNER_REACHED, Event.INNER_REACHED_BY_JUMP)
+
+    @property
+    def reaches_outer(self) -> bool:
+        return self in (Event.OUTER_REACHED, Event.OUTER_REACHED_BY_JUMP)
+
+    @property
+    def by_jump(self) -> bool:
+        return self in (Event.INNER_REACHED_BY_JUMP, Event.OUTER_REACHED_BY_JUMP,
+                        Event.LAND_ON_BRANCH_BY_JUMP)
+
+
+class Where(Enum):
+    """Where the membrane rests: on one of the two contacts or on a stable branch."""
+
+    INNER = "inner"
+    OUTER = "outer"
+    BRANCH = "branch"
+
+
+@dataclass(frozen=True)
+class _State:
+    """The membrane's state: where, the monotone piece index, the height z."""
+
+    where: Where
+    piece: int
+    z: float
+
+
+@dataclass(frozen=True)
+class _Jump:
+    """A snap-through at constant pressure: whether it left from / landed on a contact."""
+
+    from_contact: bool
+    to_contact: bool
+
+
+_LANDING_EVENT = {Where.INNER: Event.INNER_REACHED_BY_JUMP, Where.OUTER: Event.OUTER_REACHED_BY_JUMP,
+                  Where.BRANCH: Event.LAND_ON_BRANCH_BY_JUMP}
+
+
 @dataclass(frozen=True)
 class PathPoint:
-    """A state on the loop: label '1'..'5' (or '' for unnumbered), event name, z, p."""
+    """A state on the loop: label '1'..'5' (or '' for unnumbered), event, z, p."""
 
     point: str
-    event: str
+    event: Event
     z: float
     p: float
 
@@ -272,13 +289,7 @@ class Loop:
     loop_area: |closed integral of p dz| over the cycle (work per cycle per unit
         area, units k_e z0^2); exact for contacts and jumps, 64-point
         Gauss-Legendre on branch pieces.
-    classification: 'no_hysteresis' (no jump: every pressure has one state),
-        'latching' (every jump goes straight from one contact to the other),
-        'hysteresis_interior_branch' (some jump starts or ends on an interior
-        stable branch), 'does_not_close' (inner contact never reached).
-    zero_pressure_state: 'open' (p_open > 0: opens by itself at p = 0),
-        'bistable' (p_open <= 0 < p_close: latches closed, needs suction below
-        p_open to open), 'closed' (p_close <= 0), 'unknown' (never closed).
+    classification / zero_pressure_state: see `Classification`, `ZeroPressureState`.
     n_jumps: snap-through jumps in the cycle.
     from_rest: True if point 1 is the rest state reached from the natural height;
         False if the cycle from rest did not return to it (a bistable rest
@@ -300,8 +311,8 @@ class Loop:
     p_outer_release: float | None
     p_outer_reached: float | None
     loop_area: float
-    classification: str
-    zero_pressure_state: str
+    classification: Classification
+    zero_pressure_state: ZeroPressureState
     latches_closed: bool
     n_jumps: int
     from_rest: bool = True
@@ -313,193 +324,179 @@ class Loop:
 
 
 class _Tracer:
-    """Event-driven quasi-static tracing over the monotone pieces of the curve."""
+    """Event-driven quasi-static tracing over the monotone pieces of the curve.
+
+    breaks: z_in, the extrema inside the range, z_out; p_breaks: p there;
+    stable[i]: piece i (between breaks i and i+1) is decreasing, i.e. a stable branch.
+    """
 
     def __init__(self, curve: PressureCurve, z_in: float, z_out: float):
-        self.c = curve
+        self.curve = curve
         self.z_in, self.z_out = z_in, z_out
-        self.ext = list(curve.extrema(z_in, z_out))
-        self.bp = [z_in] + [e.z for e in self.ext] + [z_out]
-        self.pb = [float(curve.p(z)) for z in self.bp]
-        # sign of dp/dz on each monotone piece, from its midpoint (robust: no zero inside)
-        self.dec = [float(curve.dpdz(0.5 * (a + b))) < 0 for a, b in zip(self.bp[:-1], self.bp[1:])]
-        self.events: list[tuple[str, float, float]] = []
+        self.extrema = list(curve.extrema(z_in, z_out))
+        self.breaks = [z_in] + [e.z for e in self.extrema] + [z_out]
+        self.p_breaks = [float(curve.p(z)) for z in self.breaks]
+        # the direction of each piece from its midpoint (robust: no zero of dp/dz inside)
+        self.stable = [float(curve.dpdz(0.5 * (a + b))) < 0 for a, b in zip(self.breaks[:-1], self.breaks[1:])]
+        self.n_pieces = len(self.breaks) - 1
+        self.events: list[tuple[Event, float, float]] = []
         self.dense: list[tuple[float, float]] = []
-        self.integral = 0.0
-        self.jumps: list[tuple[str, str]] = []  # (from-kind, to-kind): 'contact'/'branch'
+        self.integral = 0.0   # of p dz along the path
+        self.jumps: list[_Jump] = []
 
-    # -- helpers
-    def _root(self, i: int, p: float, lo: float, hi: float) -> float:
-        """z in [lo, hi] (within piece i) with p(z) = p; p(z) - p changes sign there."""
+    # -- geometry of the curve
+    def _root(self, p: float, lo: float, hi: float) -> float:
+        """z in [lo, hi] with p(z) = p; p(z) - p changes sign there."""
         from scipy.optimize import brentq
 
-        f = lambda t: float(self.c.p(t)) - p  # noqa: E731
-        flo, fhi = f(lo), f(hi)
-        if flo == 0:
+        f = lambda t: float(self.curve.p(t)) - p  # noqa: E731
+        f_lo, f_hi = f(lo), f(hi)
+        if f_lo == 0:
             return lo
-        if fhi == 0:
+        if f_hi == 0:
             return hi
-        if flo * fhi > 0:  # rounding at a piece end: take the closer end
-            return lo if abs(flo) < abs(fhi) else hi
+        if f_lo * f_hi > 0:  # rounding at a piece end: take the closer end
+            return lo if abs(f_lo) < abs(f_hi) else hi
         return brentq(f, lo, hi, xtol=1e-14, rtol=4 * np.finfo(float).eps, maxiter=200)
 
     def _piece_of(self, z: float, going_up: bool) -> int:
         """Index of the piece containing z; at a breakpoint, the one in the direction of travel."""
-        n = len(self.bp) - 1
-        for i in range(n):
-            lo, hi = self.bp[i], self.bp[i + 1]
-            if going_up and lo <= z < hi:
+        for i in range(self.n_pieces):
+            lo, hi = self.breaks[i], self.breaks[i + 1]
+            if (going_up and lo <= z < hi) or (not going_up and lo < z <= hi):
                 return i
-            if not going_up and lo < z <= hi:
-                return i
-        return n - 1 if going_up else 0
+        return self.n_pieces - 1 if going_up else 0
 
+    # -- recording the path
     def _add(self, z: float, p: float) -> None:
-        if self.dense:
-            z0, p0 = self.dense[-1]
-            if z0 == z and p0 == p:
-                return
-        self.dense.append((z, p))
+        if not self.dense or self.dense[-1] != (z, p):
+            self.dense.append((z, p))
 
-    def _branch(self, za: float, zb: float) -> None:
-        """Follow the curve from za to zb: dense samples and the exact integral of p dz."""
+    def _event(self, event: Event, z: float, p: float) -> None:
+        self.events.append((event, z, p))
+
+    def _follow(self, za: float, zb: float) -> None:
+        """Follow the curve from za to zb: dense samples and the integral of p dz."""
         if za == zb:
             return
         zz = np.linspace(za, zb, _BRANCH_SAMPLES)
-        pp = np.asarray(self.c.p(zz), dtype=float)
-        for z, p in zip(zz, pp):
+        for z, p in zip(zz, np.asarray(self.curve.p(zz), dtype=float)):
             self._add(float(z), float(p))
         mid, half = 0.5 * (za + zb), 0.5 * (zb - za)
-        self.integral += half * float(np.dot(_GL_W, np.asarray(self.c.p(mid + half * _GL_X), dtype=float)))
+        self.integral += half * float(np.dot(_GL_W, np.asarray(self.curve.p(mid + half * _GL_X), dtype=float)))
 
-    def _contact(self, z: float, p_to: float) -> None:
-        self._add(z, p_to)
+    # -- jumps
+    def _jump(self, z_from: float, p: float, inward: bool, from_contact: bool) -> _State:
+        """Snap through at constant p from z_from; the first stable state in that direction catches it.
 
-    def _jump(self, z_from: float, p: float, direction: int, from_kind: str) -> tuple[str, int, float]:
-        """Jump at constant p from z_from (direction -1 inward, +1 outward); return the new state."""
-        n = len(self.bp) - 1
-        if direction < 0:
-            i = self._piece_of(z_from, going_up=False)
-            for j in range(i, -1, -1):
-                lo, hi = self.bp[j], min(self.bp[j + 1], z_from)
-                # only a decreasing piece (larger p at its left end) can catch an inward jump
-                if self.dec[j] and self.pb[j] >= p and hi > lo:
-                    z = self._root(j, p, lo, hi)
-                    return self._land(z_from, z, p, from_kind, ("branch", j, z))
-            return self._land(z_from, self.z_in, p, from_kind, ("inner", 0, self.z_in))
-        i = self._piece_of(z_from, going_up=True)
-        for j in range(i, n):
-            lo, hi = max(self.bp[j], z_from), self.bp[j + 1]
-            if self.dec[j] and self.pb[j + 1] <= p and hi > lo:
-                z = self._root(j, p, lo, hi)
-                return self._land(z_from, z, p, from_kind, ("branch", j, z))
-        return self._land(z_from, self.z_out, p, from_kind, ("outer", n - 1, self.z_out))
+        Inward, a stable piece catches the membrane where its left end lies at or
+        above p; outward, where its right end lies at or below p; else the contact.
+        """
+        if inward:
+            for j in range(self._piece_of(z_from, going_up=False), -1, -1):
+                lo, hi = self.breaks[j], min(self.breaks[j + 1], z_from)
+                if self.stable[j] and self.p_breaks[j] >= p and hi > lo:
+                    return self._land(z_from, p, from_contact, _State(Where.BRANCH, j, self._root(p, lo, hi)))
+            return self._land(z_from, p, from_contact, _State(Where.INNER, 0, self.z_in))
+        for j in range(self._piece_of(z_from, going_up=True), self.n_pieces):
+            lo, hi = max(self.breaks[j], z_from), self.breaks[j + 1]
+            if self.stable[j] and self.p_breaks[j + 1] <= p and hi > lo:
+                return self._land(z_from, p, from_contact, _State(Where.BRANCH, j, self._root(p, lo, hi)))
+        return self._land(z_from, p, from_contact, _State(Where.OUTER, self.n_pieces - 1, self.z_out))
 
-    def _land(self, z_from, z, p, from_kind, state):
-        kind, j, zz = state
-        if kind == "branch" and (zz == self.z_in or zz == self.z_out):
-            kind = "inner" if zz == self.z_in else "outer"  # landed exactly on the contact
-        self.jumps.append((from_kind, "contact" if kind in ("inner", "outer") else "branch"))
-        self.integral += p * (z - z_from)
-        self._add(z, p)
-        ev = {"inner": "inner_reached", "outer": "outer_reached", "branch": "land_on_branch"}[kind]
-        self.events.append((ev + "_by_jump", z, p))
-        return kind, j, z
+    def _land(self, z_from: float, p: float, from_contact: bool, to: _State) -> _State:
+        if to.where is Where.BRANCH and to.z in (self.z_in, self.z_out):   # landed exactly on a contact
+            to = _State(Where.INNER if to.z == self.z_in else Where.OUTER, to.piece, to.z)
+        self.jumps.append(_Jump(from_contact, to.where is not Where.BRANCH))
+        self.integral += p * (to.z - z_from)
+        self._add(to.z, p)
+        self._event(_LANDING_EVENT[to.where], to.z, p)
+        return to
 
     # -- the driver
-    def leg(self, state: tuple[str, int, float], p_from: float, p_to: float) -> tuple[str, int, float]:
+    def leg(self, state: _State, p_from: float, p_to: float) -> _State:
         """Move p monotonically from p_from to p_to; returns the final state."""
-        kind, i, z = state
         p = p_from
         up = p_to > p_from
-        n = len(self.bp) - 1
-        for _ in range(4 * (n + 2) + 8):  # each pass consumes an event; the bound guards bugs
+        last = self.n_pieces - 1
+        for _ in range(4 * (self.n_pieces + 2) + 8):  # each pass consumes an event; the bound guards bugs
             if p == p_to:
-                return kind, i, z
-            if kind == "outer":
-                pr = self.pb[-1]
-                if not up or p_to <= pr:
-                    self._contact(z, p_to)
-                    return kind, i, z
-                self._contact(z, pr)
-                p = pr
-                self.events.append(("outer_release", z, p))
-                if self.dec[n - 1]:
-                    kind, i = "branch", n - 1
+                return state
+            where, i, z = state.where, state.piece, state.z
+            if where is Where.OUTER:   # held by the stop while p <= p(z_out)
+                p_release = self.p_breaks[-1]
+                if not up or p_to <= p_release:
+                    self._add(z, p_to)
+                    return state
+                self._add(z, p_release)
+                p = p_release
+                self._event(Event.OUTER_RELEASE, z, p)
+                state = (_State(Where.BRANCH, last, z) if self.stable[last]
+                         else self._jump(z, p, inward=True, from_contact=True))
+            elif where is Where.INNER:   # held by the contact while p >= p(z_in)
+                p_release = self.p_breaks[0]
+                if up or p_to >= p_release:
+                    self._add(z, p_to)
+                    return state
+                self._add(z, p_release)
+                p = p_release
+                self._event(Event.INNER_RELEASE, z, p)
+                state = (_State(Where.BRANCH, 0, z) if self.stable[0]
+                         else self._jump(z, p, inward=False, from_contact=True))
+            elif up:   # on the stable branch of piece i, p = p(z): z moves to the piece's left end
+                z_end, p_end = self.breaks[i], self.p_breaks[i]
+                if p_to <= p_end:
+                    z_new = self._root(p_to, z_end, z)
+                    self._follow(z, z_new)
+                    return _State(Where.BRANCH, i, z_new)
+                self._follow(z, z_end)
+                p = p_end
+                if i == 0:
+                    state = _State(Where.INNER, 0, z_end)
+                    self._event(Event.INNER_REACHED, z_end, p)
+                elif self.stable[i - 1]:   # an inflection: the branch goes on
+                    state = _State(Where.BRANCH, i - 1, z_end)
                 else:
-                    kind, i, z = self._jump(z, p, -1, "contact")
-            elif kind == "inner":
-                pr = self.pb[0]
-                if up or p_to >= pr:
-                    self._contact(z, p_to)
-                    return kind, i, z
-                self._contact(z, pr)
-                p = pr
-                self.events.append(("inner_release", z, p))
-                if self.dec[0]:
-                    kind, i = "branch", 0
+                    self._event(Event.BRANCH_END, z_end, p)
+                    state = self._jump(z_end, p, inward=True, from_contact=False)
+            else:   # on the branch, p falling: z moves to the piece's right end
+                z_end, p_end = self.breaks[i + 1], self.p_breaks[i + 1]
+                if p_to >= p_end:
+                    z_new = self._root(p_to, z, z_end)
+                    self._follow(z, z_new)
+                    return _State(Where.BRANCH, i, z_new)
+                self._follow(z, z_end)
+                p = p_end
+                if i == last:
+                    state = _State(Where.OUTER, i, z_end)
+                    self._event(Event.OUTER_REACHED, z_end, p)
+                elif self.stable[i + 1]:
+                    state = _State(Where.BRANCH, i + 1, z_end)
                 else:
-                    kind, i, z = self._jump(z, p, +1, "contact")
-            else:  # on the stable branch of piece i at height z, p = p(z)
-                if up:  # z moves toward the piece's left end
-                    zl, pe = self.bp[i], self.pb[i]
-                    if p_to <= pe:
-                        z_new = self._root(i, p_to, zl, z)
-                        self._branch(z, z_new)
-                        return kind, i, z_new
-                    self._branch(z, zl)
-                    z, p = zl, pe
-                    if i == 0:
-                        kind = "inner"
-                        self.events.append(("inner_reached", z, p))
-                    elif self.dec[i - 1]:
-                        i -= 1
-                    else:
-                        self.events.append(("branch_end", z, p))
-                        kind, i, z = self._jump(z, p, -1, "branch")
-                else:
-                    zr, pe = self.bp[i + 1], self.pb[i + 1]
-                    if p_to >= pe:
-                        z_new = self._root(i, p_to, z, zr)
-                        self._branch(z, z_new)
-                        return kind, i, z_new
-                    self._branch(z, zr)
-                    z, p = zr, pe
-                    if i == n - 1:
-                        kind = "outer"
-                        self.events.append(("outer_reached", z, p))
-                    elif self.dec[i + 1]:
-                        i += 1
-                    else:
-                        self.events.append(("branch_end", z, p))
-                        kind, i, z = self._jump(z, p, +1, "branch")
-        raise model_internal_error("hysteresis tracing did not terminate")
+                    self._event(Event.BRANCH_END, z_end, p)
+                    state = self._jump(z_end, p, inward=False, from_contact=False)
+        from .errors import InternalError
 
-    def start_state(self, z_rest: float = 1.0) -> tuple[str, int, float]:
+        raise InternalError("hysteresis tracing did not terminate")
+
+    def start_state(self, z_rest: float = 1.0) -> _State:
         """The p = 0 state reached by relaxing from the natural height (clipped to the contacts)."""
         z = min(max(z_rest, self.z_in), self.z_out)
-        f = float(self.c.p(z))
+        f = float(self.curve.p(z))
         self._add(z, 0.0)
-        n = len(self.bp) - 1
         if z == self.z_out and f >= 0:
-            return "outer", n - 1, z
+            return _State(Where.OUTER, self.n_pieces - 1, z)
         if z == self.z_in and f <= 0:
-            return "inner", 0, z
-        if f == 0 and float(self.c.dpdz(z)) < 0:
-            return "branch", self._piece_of(z, True), z
+            return _State(Where.INNER, 0, z)
+        if f == 0 and float(self.curve.dpdz(z)) < 0:
+            return _State(Where.BRANCH, self._piece_of(z, True), z)
         # the free relaxation at p = 0 is not a pressure-driven jump: `reset` forgets it
-        return self._jump(z, 0.0, +1 if f >= 0 else -1, "start")
+        return self._jump(z, 0.0, inward=f < 0, from_contact=False)
 
-    def reset(self, state: tuple[str, int, float]) -> None:
+    def reset(self, state: _State) -> None:
         """Forget the traced path; continue from `state` at p = 0."""
         self.events, self.jumps, self.integral = [], [], 0.0
-        self.dense = [(state[2], 0.0)]
-
-
-def model_internal_error(msg: str) -> Exception:
-    from .errors import InternalError
-
-    return InternalError(msg)
+        self.dense = [(state.z, 0.0)]
 
 
 def default_pressure_range(curve: PressureCurve, z_in: float, z_out: float) -> tuple[float, float]:
@@ -512,6 +509,37 @@ def default_pressure_range(curve: PressureCurve, z_in: float, z_out: float) -> t
     hi, lo = max(crit), min(crit)
     pad = max(0.1 * (hi - lo), 0.05)
     return max(hi + pad, pad), min(lo - pad, -pad)
+
+
+def _label(events: list[tuple[Event, float, float]]) -> list[PathPoint]:
+    """Number the paper's points 2-5 on the cycle's events (1 is the start, already labelled)."""
+    labels = ["1"] + [""] * (len(events) - 1)
+    events = list(events)
+    i3 = next((k for k, e in enumerate(events) if e[0].reaches_inner), None)
+    if i3 is not None:
+        labels[i3] = "3"
+        if events[i3][0].by_jump:   # point 2: where the closing jump starts
+            labels[i3 - 1] = labels[i3 - 1] or "2"
+        else:                        # reached smoothly: 2 coincides with 3
+            events.insert(i3, (Event.CLOSING_START, events[i3][1], events[i3][2]))
+            labels.insert(i3, "2")
+    i4 = next((k for k, e in enumerate(events) if e[0] is Event.INNER_RELEASE), None)
+    if i4 is not None:
+        labels[i4] = "4"
+        i5 = next((k for k in range(i4 + 1, len(events)) if events[k][0].reaches_outer), None)
+        if i5 is not None:
+            labels[i5] = "5"
+    return [PathPoint(lab, ev, float(z), float(p)) for lab, (ev, z, p) in zip(labels, events)]
+
+
+def _classify(p_close: float | None, jumps: list[_Jump]) -> Classification:
+    if p_close is None:
+        return Classification.DOES_NOT_CLOSE
+    if not jumps:
+        return Classification.NO_HYSTERESIS
+    if all(j.from_contact and j.to_contact for j in jumps):
+        return Classification.LATCHING
+    return Classification.INTERIOR_BRANCH
 
 
 def hysteresis_loop(curve: PressureCurve, z_in: float = 0.25, z_out: float = 1.25,
@@ -555,70 +583,30 @@ def hysteresis_loop(curve: PressureCurve, z_in: float = 0.25, z_out: float = 1.2
     for _ in range(3):
         start = state
         tr.reset(start)
-        events: list[tuple[str, str, float, float]] = [("1", "start", start[2], 0.0)]
-        n_ev = 0
-        for p_from, p_to, leg in ((0.0, p_max, "raise"), (p_max, p_min, "lower"), (p_min, 0.0, "return")):
+        events: list[tuple[Event, float, float]] = [(Event.START, start.z, 0.0)]
+        for p_from, p_to, end in ((0.0, p_max, Event.P_MAX), (p_max, p_min, Event.P_MIN),
+                                  (p_min, 0.0, Event.P_END)):
+            n_before = len(tr.events)
             state = tr.leg(state, p_from, p_to)
-            for ev, z, p in tr.events[n_ev:]:
-                events.append(("", ev, z, p))
-            n_ev = len(tr.events)
-            events.append(("", f"p_{'max' if leg == 'raise' else 'min' if leg == 'lower' else 'end'}",
-                           state[2], p_to))
-        if state[0] == start[0] and abs(state[2] - start[2]) <= 1e-12 * max(1.0, abs(start[2])):
+            events += tr.events[n_before:]
+            events.append((end, state.z, p_to))
+        if state.where is start.where and abs(state.z - start.z) <= 1e-12 * max(1.0, abs(start.z)):
             break
         from_rest = False
 
-    # number the paper's points
-    labelled = [list(e) for e in events]
-    i3 = next((k for k, e in enumerate(labelled) if e[1].startswith("inner_reached")), None)
-    if i3 is not None:
-        labelled[i3][0] = "3"
-        if labelled[i3][1].endswith("_by_jump"):
-            labelled[i3 - 1][0] = "2" if labelled[i3 - 1][0] == "" else labelled[i3 - 1][0]
-        else:
-            labelled.insert(i3, ["2", "closing_start", labelled[i3][2], labelled[i3][3]])
-            i3 += 1
-    i4 = next((k for k, e in enumerate(labelled) if e[1] == "inner_release"), None)
-    if i4 is not None:
-        labelled[i4][0] = "4"
-        i5 = next((k for k in range(i4 + 1, len(labelled)) if labelled[k][1].startswith("outer_reached")),
-                  None)
-        if i5 is not None:
-            labelled[i5][0] = "5"
-    path = [PathPoint(e[0], e[1], float(e[2]), float(e[3])) for e in labelled]
-
-    def first(prefix: str) -> float | None:
-        return next((pt.p for pt in path if pt.event.startswith(prefix)), None)
-
-    p_close = path[i3].p if i3 is not None else None
-    p_open = first("inner_release")
-    p_outer_release = first("outer_release")
-    p_outer_reached = next((pt.p for pt in path if pt.point == "5"), None)
-
-    if p_close is None:
-        classification = "does_not_close"
-    elif not tr.jumps:
-        classification = "no_hysteresis"
-    elif all(a == "contact" and b == "contact" for a, b in tr.jumps):
-        classification = "latching"
-    else:
-        classification = "hysteresis_interior_branch"
-    if p_close is None:
-        zero_state = "unknown"
-    elif p_close <= 0:
-        zero_state = "closed"
-    elif p_open is not None and p_open > 0:
-        zero_state = "open"
-    else:
-        zero_state = "bistable"
+    path = _label(events)
+    p_close = next((pt.p for pt in path if pt.point == "3"), None)
+    p_open = next((pt.p for pt in path if pt.event is Event.INNER_RELEASE), None)
     dense = np.array(tr.dense, dtype=float)
     return Loop(
         curve=curve, z_in=float(z_in), z_out=float(z_out), p_max=float(p_max), p_min=float(p_min),
-        path=path, dense_z=dense[:, 0], dense_p=dense[:, 1],
-        p_close=p_close, p_open=p_open, p_outer_release=p_outer_release, p_outer_reached=p_outer_reached,
-        loop_area=abs(tr.integral), classification=classification, zero_pressure_state=zero_state,
+        path=path, dense_z=dense[:, 0], dense_p=dense[:, 1], p_close=p_close, p_open=p_open,
+        p_outer_release=next((pt.p for pt in path if pt.event is Event.OUTER_RELEASE), None),
+        p_outer_reached=next((pt.p for pt in path if pt.point == "5"), None),
+        loop_area=abs(tr.integral), classification=_classify(p_close, tr.jumps),
+        zero_pressure_state=zero_pressure_state(p_close, p_open),
         latches_closed=p_close is not None and (p_open is None or p_open <= 0),
-        n_jumps=len(tr.jumps), from_rest=from_rest, extrema=tr.ext,
+        n_jumps=len(tr.jumps), from_rest=from_rest, extrema=tr.extrema,
     )
 
 

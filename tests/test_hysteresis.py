@@ -34,7 +34,6 @@ from scipy.integrate import quad
 from mehpp_cad import model
 from mehpp_cad.errors import BadInput
 from mehpp_cad.hysteresis import (
-    Curve,
     PowerLawCurve,
     PressureCurve,
     SampledCurve,
@@ -146,17 +145,6 @@ def test_sampled_curve_reproduces_the_exact_loop(a, zo):
     assert sampled.p_open == pytest.approx(exact.p_open, abs=1e-6)
     assert sampled.loop_area == pytest.approx(exact.loop_area, abs=1e-6)
     assert [pt.point for pt in sampled.path] == [pt.point for pt in exact.path]
-
-
-def test_generic_extrema_agree_with_exact_ones():
-    curve = PowerLawCurve(0.1, 0.1, Z1)
-    assert isinstance(curve, PressureCurve)
-    generic = Curve.extrema(curve, ZIN, ZOUT)
-    exact = curve.extrema(ZIN, ZOUT)
-    assert [e.kind for e in generic] == [e.kind for e in exact] == ["max", "min"]
-    for g, e in zip(generic, exact):
-        assert g.z == pytest.approx(e.z, abs=1e-11)
-        assert g.p == pytest.approx(e.p, abs=1e-12)
 
 
 def test_switching_pressures_continuous_across_a_crit():
