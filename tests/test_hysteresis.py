@@ -141,9 +141,11 @@ def test_sampled_curve_reproduces_the_exact_loop(a, zo):
     z = np.linspace(ZIN - 0.0123, zo + 0.0117, 1500)
     sampled = hysteresis_loop(SampledCurve(z, pstar(z, a)), ZIN, zo, exact.p_max, exact.p_min)
     assert sampled.classification == exact.classification
-    assert sampled.p_close == pytest.approx(exact.p_close, abs=1e-6)
-    assert sampled.p_open == pytest.approx(exact.p_open, abs=1e-6)
-    assert sampled.loop_area == pytest.approx(exact.loop_area, abs=1e-6)
+    # measured: at most 1.3e-10 (p_close and area of a = 0.2, the spline's interpolation error
+    # at the interpolated contact), 3e-12 on p_open
+    assert sampled.p_close == pytest.approx(exact.p_close, abs=5e-10)
+    assert sampled.p_open == pytest.approx(exact.p_open, abs=2e-11)
+    assert sampled.loop_area == pytest.approx(exact.loop_area, abs=5e-10)
     assert [pt.point for pt in sampled.path] == [pt.point for pt in exact.path]
 
 

@@ -177,6 +177,31 @@ def test_dropping_far_sources_stays_within_its_bound(baseline):
     assert dense.drop_bound <= 1e-4
 
 
+@pytest.mark.parametrize("shape, dims", [("cuboid", (6e-3, 6e-3, 0.5e-3)), ("cuboid", (3e-3, 5e-3, 2e-3)),
+                                         ("cylinder", (4e-3, 1e-3)), ("cylinder", (3e-3, 3e-3))])
+def test_far_bound_is_an_upper_bound_on_axis(baseline, shape, dims):
+    """The drop rule's bound where it is tightest: coaxial neighbours (the dipole force is
+    largest on the axis), from contact to 40 circumscribed radii, against the exact closed form."""
+    m = dataclasses.replace(baseline.inner, shape=shape, dimensions=dims)
+    radius = scenes._radius(m)[0]
+    dist = np.geomspace(dims[-1] * 1.001, 40 * radius, 120)
+    off = np.zeros((dist.size, 3))
+    off[:, 2] = dist
+    f, used, _ = engine.offset_forces(shape, dims, shape, dims, m.polarization, m.polarization, off, "analytic")
+    exact = np.abs(f[:, 2])
+    bound = scenes.far_bound(m, m, dist)
+    assert np.all(bound >= exact)
+    # and tight: bound / exact measured 1.014-1.021 at 40 radii (1.59-1.87 at 10); a bound
+    # without its far-field error term (the pure dipole 6 C / R^4) falls below the tall
+    # cylinder's force
+    assert bound[-1] / exact[-1] < 1.1
+    from scipy.constants import mu_0
+
+    dipole = 6 * mu_0 * (m.polarization * m.volume / mu_0) ** 2 / (4 * np.pi) / dist**4
+    if shape == "cylinder" and dims[1] == dims[0]:
+        assert np.any(dipole < exact)
+
+
 def test_scene_curves_are_cached(baseline):
     z = scenes.z_grid(baseline, 11)
     engine.clear_cache()

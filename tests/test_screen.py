@@ -59,8 +59,13 @@ def test_hifi_agrees_with_fit_when_the_curve_is_inverse_cube():
     k = 0.1 * membrane_stiffness(design).k_e * design.geometry.z0**4
     r = screen_from_curves(design, _synthetic(design, k, k), hifi=True)
     h = r.hifi
-    assert h.loop.p_close == pytest.approx(r.right.p_close, rel=1e-4)
-    assert h.loop.p_open == pytest.approx(r.right.p_open, abs=1e-4)
+    # the spline interpolates the samples, and both switching pressures are sample values
+    # (p at the contacts): measured 4e-16 relative on p_close, 1e-16 absolute on p_open
+    # (0.0012, the paper's); the traced hi-fi loop agrees with its vectorised numbers
+    for got in (h.summary, h.loop):
+        assert got.p_close == pytest.approx(r.right.p_close, rel=1e-14)
+        assert got.p_open == pytest.approx(r.right.p_open, abs=1e-15)
+    assert h.summary.loop_area == pytest.approx(r.right.loop_area, rel=1e-14)
     assert h.classification == r.right.classification
     assert h.differences == []
 
