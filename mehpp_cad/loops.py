@@ -240,7 +240,8 @@ def _land(curve, rows, target, lo, hi):
     """
     f_lo = curve.p(rows, lo) - target
     f_hi = curve.p(rows, hi) - target
-    z = model.solve_increasing(lambda z: target - curve.p(rows, z), lambda z: -curve.dpdz(rows, z), lo, hi)
+    z = model.solve_increasing(lambda z, r: target[r] - curve.p(rows[r], z),
+                               lambda z, r: -curve.dpdz(rows[r], z), lo, hi)
     z = np.where(f_lo * f_hi > 0, np.where(np.abs(f_lo) < np.abs(f_hi), lo, hi), z)
     z = np.where(f_hi == 0, hi, z)
     return np.where(f_lo == 0, lo, z)

@@ -43,7 +43,6 @@ __all__ = [
     "p_star_kernel",
     "dp_star_dz_kernel",
     "p_star_antiderivative",
-    "bisect",
     "solve_increasing",
 ]
 
@@ -270,55 +269,45 @@ class Extrema:
         return sorted(out, key=lambda e: e["z"])
 
 
-def bisect(f, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
-    """Vectorised bisection for f increasing on [lo, hi] with f(lo) <= 0 <= f(hi).
-
-    Each root is bracketed and f is monotone on its bracket, so bisection cannot
-    fail or leave the bracket; 200 halvings are far more than the ~60 needed
-    to reach adjacent floats. We stop early once no bracket shrinks.
-    """
-    lo, hi = lo.copy(), hi.copy()
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        right = f(mid) > 0
-        new_hi = np.where(right, mid, hi)
-        new_lo = np.where(right, lo, mid)
-        if np.array_equal(new_hi, hi) and np.array_equal(new_lo, lo):
-            break
-        lo, hi = new_lo, new_hi
-    return 0.5 * (lo + hi)
-
-
 def solve_increasing(f, df, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
-    """Root of f increasing on [lo, hi] (f(lo) <= 0 <= f(hi)), vectorised: safeguarded Newton.
+    """Roots of f increasing on [lo, hi] (f(lo) <= 0 <= f(hi)), row-wise: safeguarded Newton.
+
+    f(x, rows) and df(x, rows) evaluate f and f' for the rows `rows` (an index
+    array into lo/hi) at x (one value per listed row): only rows still
+    iterating are evaluated.
 
     Why not plain Newton: near a double root f' -> 0 and a Newton step can
     leave the bracket. Here every evaluation shrinks the bracket by the sign of
     f, and a Newton step that would land outside it (or is not finite) is
     replaced by the bracket's midpoint, so the iteration never leaves the
     bracket and is at worst bisection; away from a double root it converges
-    quadratically (a handful of steps instead of ~60 halvings). Stops when
-    every row's step is below 2 ulp of its root, f is exactly 0, or the
-    bracket has collapsed to adjacent floats.
+    quadratically (a handful of steps instead of ~60 halvings). A row stops
+    when its step or bracket is below 8 ulp of its root (or of the initial
+    bracket's width where the root is near 0, e.g. a log variable near z = 1:
+    below that f is rounding noise), or f is exactly 0. A stopped row is not
+    touched again, so its root never depends on the other rows of the batch.
     """
-    lo, hi = np.array(lo, dtype=float), np.array(hi, dtype=float)
+    lo, hi = np.array(lo, dtype=float).ravel(), np.array(hi, dtype=float).ravel()
     x = 0.5 * (lo + hi)
+    floor = np.abs(hi - lo)
+    active = np.arange(x.size)
     for _ in range(iters):
-        fx = f(x)
+        if active.size == 0:
+            break
+        xa, la, ha = x[active], lo[active], hi[active]
+        fx = f(xa, active)
         exact = fx == 0
         above = fx > 0
-        hi = np.where(above, x, hi)
-        lo = np.where(above | exact, lo, x)
+        ha = np.where(above, xa, ha)
+        la = np.where(above | exact, la, xa)
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            xn = x - fx / df(x)
-        tiny = 2 * _EPS * np.maximum(np.abs(x), _TINY)
-        converged = exact | (np.abs(xn - x) <= tiny)
-        outside = ~np.isfinite(xn) | (xn < lo) | (xn > hi)
-        xn = np.where(converged, x, np.where(outside, 0.5 * (lo + hi), xn))
-        done = converged | (hi - lo <= tiny)
-        x = xn
-        if np.all(done):
-            break
+            xn = xa - fx / df(xa, active)
+        tol = 8 * _EPS * np.maximum(np.abs(xa), floor[active])
+        converged = exact | (np.abs(xn - xa) <= tol)
+        outside = ~np.isfinite(xn) | (xn < la) | (xn > ha)
+        x[active] = np.where(converged, xa, np.where(outside, 0.5 * (la + ha), xn))
+        lo[active], hi[active] = la, ha
+        active = active[~(converged | (ha - la <= tol))]
     return x
 
 
@@ -355,42 +344,44 @@ def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
     d = a_mo**0.25
     safe_zs = np.where(two, zs, 0.5 * z1)
 
-    def h(z: np.ndarray, w: np.ndarray) -> np.ndarray:  # dp*/dz + 1 - 1 = a g(z) - 1
-        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            return 0.375 * (c / z) ** 4 + 3.0 * (d / w) ** 4 - 1.0
-
     # left root (the max): h decreases on (0, z*); h <= 0 needs 3 a_mi/(8 z^4) <= 1, so
     # z >= (3/8)^(1/4) c. Bisect in u = log z over [log z_lo, log z*]; h(e^u) decreasing.
     z_lo = np.where(two, np.minimum((0.375**0.25) * c, safe_zs), 0.5 * z1)
     z_lo = np.where(z_lo > 0, z_lo, np.finfo(float).tiny)
-    def left(u):
-        z = np.exp(u)
-        return -h(z, z1 - z)
+    cf, df_, z1f = c.ravel(), d.ravel(), z1.ravel()
 
-    def d_left(u):   # d/du of -h(e^u, z1 - e^u)
-        z = np.exp(u)
-        w = z1 - z
+    def h_rows(z, w, r):   # a_mi g(z) - 1 = dp*/dz on the listed rows (flat indices)
         with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            return 1.5 * (c / z) ** 4 - 12.0 * (d / w) ** 4 * (z / w)
+            return 0.375 * (cf[r] / z) ** 4 + 3.0 * (df_[r] / w) ** 4 - 1.0
 
-    u = solve_increasing(left, d_left, np.log(z_lo), np.log(safe_zs))
+    def left(u, r):
+        z = np.exp(u)
+        return -h_rows(z, z1f[r] - z, r)
+
+    def d_left(u, r):   # d/du of -h(e^u, z1 - e^u)
+        z = np.exp(u)
+        w = z1f[r] - z
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            return 1.5 * (cf[r] / z) ** 4 - 12.0 * (df_[r] / w) ** 4 * (z / w)
+
+    u = solve_increasing(left, d_left, np.log(z_lo), np.log(safe_zs)).reshape(shape)
     z_left = np.exp(u)
     # right root (the min): in w = z1 - z, h decreases in w on (0, z1 - z*) and
     # h <= 0 needs w >= 3^(1/4) d. Bisect in v = log w.
     w_hi = z1 - safe_zs
     w_lo = np.where(two, np.minimum((3.0**0.25) * d, w_hi), 0.5 * z1)
     w_lo = np.where(w_lo > 0, w_lo, np.finfo(float).tiny)
-    def right(v):
+    def right(v, r):
         w = np.exp(v)
-        return -h(z1 - w, w)
+        return -h_rows(z1f[r] - w, w, r)
 
-    def d_right(v):   # d/dv of -h(z1 - e^v, e^v)
+    def d_right(v, r):   # d/dv of -h(z1 - e^v, e^v)
         w = np.exp(v)
-        z = z1 - w
+        z = z1f[r] - w
         with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            return 12.0 * (d / w) ** 4 - 1.5 * (c / z) ** 4 * (w / z)
+            return 12.0 * (df_[r] / w) ** 4 - 1.5 * (cf[r] / z) ** 4 * (w / z)
 
-    v = solve_increasing(right, d_right, np.log(w_lo), np.log(w_hi))
+    v = solve_increasing(right, d_right, np.log(w_lo), np.log(w_hi)).reshape(shape)
     w_right = np.exp(v)
     z_right = z1 - w_right
 

@@ -164,14 +164,15 @@ def _analytic(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets):
     return out, np.asarray(err, dtype=float).reshape(-1)
 
 
-def _analytic_estimate(f: np.ndarray, err: np.ndarray, scale: np.ndarray | None) -> float:
-    """max over points of err |F| / max(|F|, scale): the closed form's estimate,
-    relative to the scale where the force itself is smaller (see offset_forces)."""
+def _analytic_estimate(f: np.ndarray, err: np.ndarray, scale: np.ndarray | None) -> np.ndarray:
+    """Per row, max over points of err |F| / max(|F|, scale): the closed form's estimate,
+    relative to the scale where the force itself is smaller (see offset_forces).
+    f (..., P, 3), err and scale (..., P); returns (...)."""
     if scale is not None:
-        norm = np.linalg.norm(f, axis=-1)
+        norm = np.sqrt(np.sum(f * f, axis=-1))
         with np.errstate(invalid="ignore"):
             err = np.where(norm > 0, err * norm / np.maximum(norm, scale), err)
-    return float(max(np.max(err, initial=0.0), 1e-16))
+    return np.maximum(np.max(err, axis=-1, initial=0.0), 1e-16)
 
 
 def _compute(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets, method, rtol, scale):
@@ -183,7 +184,7 @@ def _compute(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets, method, rtol, 
                            f"{shape_t} target at these offsets (closed forms: cuboid pairs at any "
                            "parallel offset, coaxial cylinder pairs); use auto or surface:N")
         f, err = _analytic(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets)
-        return f, "analytic", _analytic_estimate(f, err, scale)
+        return f, "analytic", float(_analytic_estimate(f, err, scale))
     from .mesh_ft import make_target, mesh_force_estimate
     from .surface_charge import surface_force_estimate
 
@@ -239,8 +240,10 @@ def offset_forces(shape_source: str, dims_source: Sequence[float], shape_target:
     if offs.ndim != 2 or offs.shape[1] != 3:
         raise BadInput("offsets", offsets, "must be finite, shape (P, 3), in m")
     sc = None if scale is None else np.broadcast_to(np.asarray(scale, float), (len(offs),))[None, :]
-    return _cached_rows(shape_source, dims_source, shape_target, dims_target, j_source, j_target,
-                        offs[None], method, rtol, sc)[0]
+    dims_s, dims_t, offs3, sc = _checked(shape_source, dims_source, shape_target, dims_target, offs[None],
+                                         rtol, method, sc)
+    return _cached_rows(shape_source, dims_s, shape_target, dims_t, j_source, j_target, offs3, method,
+                        rtol, sc)[0]
 
 
 def offset_forces_batch(shape_source: str, dims_source: Sequence[float], shape_target: str,
@@ -252,21 +255,40 @@ def offset_forces_batch(shape_source: str, dims_source: Sequence[float], shape_t
 
     offsets: (D, P, 3) m; scale: optional (D, P) N. Returns (forces (D, P, 3)
     read-only, the method used per row, the error estimate per row (D,)).
-    Each row is cached under its own exact key, so a row's result does not
-    depend on the rows it is computed with. Closed forms evaluate all missing
-    rows in one vectorised call; the quadrature methods (and auto's
-    refinement) run row by row, each choosing its own order.
+    A row's result does not depend on the rows it is computed with. Closed
+    forms evaluate all rows in one vectorised call; the quadrature methods
+    (and auto's refinement) run row by row, each choosing its own order. A
+    single row goes through the cache (exact keys); larger batches (a sweep's
+    new geometries, cached by the screen per geometry) bypass it rather than
+    churn it.
     """
-    out = _cached_rows(shape_source, dims_source, shape_target, dims_target, j_source, j_target,
-                       offsets, method, rtol, scale)
-    forces = np.stack([o[0] for o in out]) if out else np.zeros((0,) + np.shape(offsets)[1:])
+    dims_s, dims_t, offs, sc = _checked(shape_source, dims_source, shape_target, dims_target, offsets,
+                                        rtol, method, scale)
+    D, P = offs.shape[:2]
+    if D == 1:
+        out = _cached_rows(shape_source, dims_s, shape_target, dims_t, j_source, j_target, offs, method,
+                           rtol, sc)
+    elif _uses_closed_form(method, shape_source, shape_target, offs):
+        f, err = _analytic(shape_source, dims_s, shape_target, dims_t, float(j_source), float(j_target),
+                           offs.reshape(-1, 3))
+        f, err = f.reshape(D, P, 3), err.reshape(D, P)
+        f.setflags(write=False)
+        return f, ["analytic"] * D, _analytic_estimate(f, err, sc)
+    else:
+        out = [_compute(shape_source, dims_s, shape_target, dims_t, float(j_source), float(j_target),
+                        offs[d], method, float(rtol), None if sc is None else sc[d]) for d in range(D)]
+    forces = np.stack([o[0] for o in out]) if out else np.zeros((0, P, 3))
     forces.setflags(write=False)
     return forces, [o[1] for o in out], np.array([o[2] for o in out], dtype=float)
 
 
-def _cached_rows(shape_source, dims_source, shape_target, dims_target, j_source, j_target, offsets,
-                 method, rtol, scale) -> list[tuple[np.ndarray, str, float]]:
-    """(forces (P, 3) read-only, method, estimate) per row of offsets (D, P, 3), cached per row."""
+def _uses_closed_form(method: str, shape_source: str, shape_target: str, offs: np.ndarray) -> bool:
+    return parse_method(method)[0] in ("auto", "analytic") and \
+        analytic_applies(shape_source, shape_target, offs.reshape(-1, 3))
+
+
+def _checked(shape_source, dims_source, shape_target, dims_target, offsets, rtol, method, scale):
+    """Validated (dims_s, dims_t, offsets (D, P, 3), |scale| (D, P) or None)."""
     dims_s = _check_shape(shape_source, dims_source, "dims_source")
     dims_t = _check_shape(shape_target, dims_target, "dims_target")
     offs = np.asarray(offsets, dtype=float)
@@ -275,31 +297,26 @@ def _cached_rows(shape_source, dims_source, shape_target, dims_target, j_source,
     if not (rtol > 0 and math.isfinite(rtol)):
         raise BadInput("rtol", rtol, "must be a finite number > 0")
     parse_method(method)
-    D, P = offs.shape[:2]
     _check_no_overlap(shape_source, dims_s, shape_target, dims_t, offs.reshape(-1, 3))
-    sc = None if scale is None else np.abs(np.broadcast_to(np.asarray(scale, float), (D, P)))
+    sc = None if scale is None else np.abs(np.broadcast_to(np.asarray(scale, float), offs.shape[:2]))
+    return dims_s, dims_t, offs, sc
+
+
+def _cached_rows(shape_source, dims_s, shape_target, dims_t, j_source, j_target, offs, method, rtol,
+                 sc) -> list[tuple[np.ndarray, str, float]]:
+    """(forces (P, 3) read-only, method, estimate) per row of checked offsets (D, P, 3), cached per row."""
+    D, P = offs.shape[:2]
     head = (shape_source, dims_s, shape_target, dims_t, float(j_source), float(j_target), method,
             float(rtol))
     keys = [_key(*head, np.ascontiguousarray(offs[d]), None if sc is None else np.ascontiguousarray(sc[d]))
             for d in range(D)]
     out: list = [_CACHE.get(k) for k in keys]
-    todo = [d for d in range(D) if out[d] is None]
-    if todo:
-        name, _ = parse_method(method)
-        if (name in ("auto", "analytic")
-                and analytic_applies(shape_source, shape_target, offs[todo].reshape(-1, 3))):
-            f, err = _analytic(shape_source, dims_s, shape_target, dims_t, float(j_source),
-                               float(j_target), offs[todo].reshape(-1, 3))
-            f, err = f.reshape(len(todo), P, 3), err.reshape(len(todo), P)
-            for n, d in enumerate(todo):
-                est = _analytic_estimate(f[n], err[n], None if sc is None else sc[d])
-                out[d] = _CACHE.put(keys[d], (_readonly(f[n]), "analytic", est))
-        else:
-            for d in todo:
-                f, used, est = _compute(shape_source, dims_s, shape_target, dims_t, float(j_source),
-                                        float(j_target), offs[d], method, float(rtol),
-                                        None if sc is None else sc[d])
-                out[d] = _CACHE.put(keys[d], (_readonly(f), used, float(est)))
+    for d in range(D):
+        if out[d] is None:
+            f, used, est = _compute(shape_source, dims_s, shape_target, dims_t, float(j_source),
+                                    float(j_target), offs[d], method, float(rtol),
+                                    None if sc is None else sc[d])
+            out[d] = _CACHE.put(keys[d], (_readonly(f), used, float(est)))
     return out
 
 
