@@ -285,7 +285,7 @@ def magnet_curves_batch(designs: Sequence[Design], method: str = "auto",
     keys) and scaled, closing by J_in^2, opening by J_in J_out. Geometries
     not cached go to `magnets.scenes.array_forces_batch` together.
     """
-    from .magnets.scenes import array_forces_batch
+    from .magnets.scenes import array_forces_batch, z_grid
 
     keys = [_geometry_key(d, method, rtol) for d in designs]
     found: dict[tuple, Any] = {}
@@ -300,7 +300,7 @@ def magnet_curves_batch(designs: Sequence[Design], method: str = "auto",
             found[key] = hit
     if todo:
         reps = [_unit(d) for d in todo.values()]
-        z = np.stack([np.linspace(d.geometry.z_in, d.geometry.z_out, Z_SAMPLES) for d in reps])
+        z = np.stack([z_grid(d, Z_SAMPLES) for d in reps])
         for key, forces in zip(todo, array_forces_batch(reps, z, method=method, rtol=rtol)):
             mem, wall = forces.mean_membrane, forces.mean_wall
             used = mem.method if mem.method == wall.method else f"{mem.method}; {wall.method}"
@@ -309,8 +309,8 @@ def magnet_curves_batch(designs: Sequence[Design], method: str = "auto",
     out = []
     for key, d in zip(keys, designs):
         closing, opening, used, est = found[key]
-        g, ji, jo = d.geometry, d.inner.polarization, d.outer.polarization
-        out.append(MagnetCurves(z=np.linspace(g.z_in, g.z_out, Z_SAMPLES), closing=(ji * ji) * closing,
+        ji, jo = d.inner.polarization, d.outer.polarization
+        out.append(MagnetCurves(z=z_grid(d, Z_SAMPLES), closing=(ji * ji) * closing,
                                 opening=(ji * jo) * opening, method=used, rel_error_estimate=est))
     return out
 
