@@ -12,6 +12,7 @@ Units: distances in m, pressures in Pa, k in Pa m^n.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -53,10 +54,15 @@ class PowerLawFits:
     d_min: np.ndarray
     d_max: np.ndarray
 
+    @cached_property
+    def _lists(self) -> tuple[list, ...]:
+        # Python lists once: indexing them is much cheaper than numpy scalars, row by row
+        return tuple(a.tolist() for a in (self.k, self.n, self.max_rel_error, self.r_squared, self.d_min,
+                                          self.d_max))
+
     def row(self, i: int) -> PowerLawFit:
-        return PowerLawFit(k=float(self.k[i]), n=float(self.n[i]), max_rel_error=float(self.max_rel_error[i]),
-                           r_squared=float(self.r_squared[i]), d_min=float(self.d_min[i]),
-                           d_max=float(self.d_max[i]))
+        k, n, rel, r2, lo, hi = self._lists
+        return PowerLawFit(k=k[i], n=n[i], max_rel_error=rel[i], r_squared=r2[i], d_min=lo[i], d_max=hi[i])
 
 
 def _clean(d, p, name: str) -> tuple[np.ndarray, np.ndarray]:

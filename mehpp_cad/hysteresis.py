@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from enum import Enum, StrEnum
 from typing import Any, Protocol, runtime_checkable
 
@@ -686,24 +687,25 @@ class SequenceArrays:
     p_low: np.ndarray
     safety_factor: float
 
+    @cached_property
+    def _lists(self) -> tuple[list, ...]:
+        # Python lists once: indexing them is much cheaper than numpy scalars, row by row
+        return tuple(a.tolist() for a in (self.right_close, self.right_open, self.left_close, self.left_open,
+                                          self.left_closes_first, self.left_opens_first, self.peristaltic,
+                                          self.reason, self.p_high, self.p_low))
+
     def verdict(self, i: int) -> SequenceVerdict:
         """Row i as a SequenceVerdict."""
-        lc_first, lo_first = bool(self.left_closes_first[i]), bool(self.left_opens_first[i])
-        close_order = ["left", "right"] if lc_first else ["right", "left"]
-        open_order = ["left", "right"] if lo_first else ["right", "left"]
-        p = {("left", "close"): float(self.left_close[i]), ("right", "close"): float(self.right_close[i]),
-             ("left", "open"): float(self.left_open[i]), ("right", "open"): float(self.right_open[i])}
-        events = ([SectionEvent(s, "close", p[(s, "close")]) for s in close_order]
-                  + [SectionEvent(s, "open", p[(s, "open")]) for s in open_order])
-        peristaltic = bool(self.peristaltic[i])
-        direction = "none"
-        if peristaltic:
-            direction = "left_to_right" if lc_first else "right_to_left"
-        reason = _REASONS[int(self.reason[i])]
+        rc, ro, lc, lo, lcf, lof, per, reason, hi, low = (v[i] for v in self._lists)
+        close_order = ["left", "right"] if lcf else ["right", "left"]
+        open_order = ["left", "right"] if lof else ["right", "left"]
+        closes = [SectionEvent("left", "close", lc), SectionEvent("right", "close", rc)]
+        opens = [SectionEvent("left", "open", lo), SectionEvent("right", "open", ro)]
+        events = (closes if lcf else closes[::-1]) + (opens if lof else opens[::-1])
+        direction = ("left_to_right" if lcf else "right_to_left") if per else "none"
         return SequenceVerdict(events=events, closing_order=close_order, opening_order=open_order,
-                               peristaltic=peristaltic, direction=direction, p_high=float(self.p_high[i]),
-                               p_low=float(self.p_low[i]), safety_factor=self.safety_factor,
-                               reason=reason.message(*close_order))
+                               peristaltic=per, direction=direction, p_high=hi, p_low=low,
+                               safety_factor=self.safety_factor, reason=_REASONS[reason].message(*close_order))
 
 
 def sequence_arrays(right_close, right_open, left_close, left_open, right_scale=1.0, left_scale=1.0,

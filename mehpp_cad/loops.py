@@ -37,6 +37,7 @@ piece monotone): `model.solve_increasing`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -84,13 +85,17 @@ class LoopArrays:
     def __len__(self) -> int:
         return len(self.p_close)
 
+    @cached_property
+    def _lists(self) -> tuple[list, ...]:
+        # Python lists once: indexing them is much cheaper than numpy scalars, row by row
+        return (self.p_close.tolist(), self.p_open.tolist(), self.loop_area.tolist(),
+                self.classification.tolist(), self.zero_pressure_state.tolist(), self.n_jumps.tolist())
+
     def row(self, i: int) -> LoopSummary:
         """Row i as a LoopSummary with the enums."""
-        return LoopSummary(p_close=float(self.p_close[i]), p_open=float(self.p_open[i]),
-                           loop_area=float(self.loop_area[i]),
-                           classification=_CLASSES[int(self.classification[i])],
-                           zero_pressure_state=_ZERO[int(self.zero_pressure_state[i])],
-                           n_jumps=int(self.n_jumps[i]))
+        pc, po, area, cls, zero, nj = self._lists
+        return LoopSummary(p_close=pc[i], p_open=po[i], loop_area=area[i], classification=_CLASSES[cls[i]],
+                           zero_pressure_state=_ZERO[zero[i]], n_jumps=nj[i])
 
 
 # --------------------------------------------------------------------------- curves, row-wise

@@ -61,7 +61,7 @@ EXPONENT_WARNING = 0.25
 #: relative difference between the fitted and the hi-fi switching pressures reported
 HIFI_DIFFERENCE = 0.05
 
-#: unit-polarization force curves per exact magnet geometry: (closing, opening, method, estimate)
+#: unit-polarization force curves per exact magnet geometry: (z, closing, opening, method, estimate)
 _CURVES = BoundedCache(4096)
 
 
@@ -300,18 +300,19 @@ def magnet_curves_batch(designs: Sequence[Design], method: str = "auto",
             found[key] = hit
     if todo:
         reps = [_unit(d) for d in todo.values()]
-        z = np.stack([z_grid(d, Z_SAMPLES) for d in reps])
-        for key, forces in zip(todo, array_forces_batch(reps, z, method=method, rtol=rtol)):
+        z = [z_grid(d, Z_SAMPLES) for d in reps]
+        for zi, key, forces in zip(z, todo, array_forces_batch(reps, np.stack(z), method=method, rtol=rtol)):
             mem, wall = forces.mean_membrane, forces.mean_wall
             used = mem.method if mem.method == wall.method else f"{mem.method}; {wall.method}"
-            found[key] = _CURVES.put(key, (np.asarray(mem.force), np.asarray(wall.force), used,
+            zi.setflags(write=False)
+            found[key] = _CURVES.put(key, (zi, np.asarray(mem.force), np.asarray(wall.force), used,
                                            max(mem.rel_error_estimate, wall.rel_error_estimate)))
     out = []
     for key, d in zip(keys, designs):
-        closing, opening, used, est = found[key]
+        z_d, closing, opening, used, est = found[key]   # z depends on the geometry only
         ji, jo = d.inner.polarization, d.outer.polarization
-        out.append(MagnetCurves(z=z_grid(d, Z_SAMPLES), closing=(ji * ji) * closing,
-                                opening=(ji * jo) * opening, method=used, rel_error_estimate=est))
+        out.append(MagnetCurves(z=z_d, closing=(ji * ji) * closing, opening=(ji * jo) * opening, method=used,
+                                rel_error_estimate=est))
     return out
 
 
