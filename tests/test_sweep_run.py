@@ -115,6 +115,30 @@ def test_resume_with_another_spec_is_refused(tmp_path, spec_path, capsys):
     assert table(out) == before
 
 
+def test_rows_record_their_code_and_resume_across_code_versions_is_refused(tmp_path, spec_path, capsys):
+    import sqlite3
+
+    from mehpp_cad import __version__
+    from mehpp_cad.provenance import code_hash
+
+    out = tmp_path / "o"
+    assert main(["sweep", str(spec_path), "--out", str(out), "--no-report", "--quiet"]) == 0
+    con = sqlite3.connect(out / "results.sqlite")
+    assert set(con.execute("SELECT tool_version, code_hash FROM results").fetchall()) == {(__version__, code_hash())}
+    meta = dict(con.execute("SELECT key, value FROM meta").fetchall())
+    assert meta["code_hash"] == code_hash() and meta["tool_version"] == __version__
+    # a database screened by other code (here: its recorded hash changed) is not resumed
+    con.execute("UPDATE meta SET value = 'f00' WHERE key = 'code_hash'")
+    con.commit()
+    con.close()
+    before = table(out)
+    capsys.readouterr()
+    assert main(["sweep", str(spec_path), "--out", str(out), "--resume", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "other code" in err and "f00" in err and code_hash()[:12] in err
+    assert table(out) == before
+
+
 def test_dask_and_local_runs_agree_and_csv_matches(tmp_path, spec_path):
     distributed = pytest.importorskip("distributed")
     local = tmp_path / "local"

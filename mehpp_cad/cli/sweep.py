@@ -79,6 +79,14 @@ def run(args: argparse.Namespace) -> int:
             raise BadInput("--resume", args.spec, f"the database in {out} was made by a different "
                            f"spec (or base design, or chunk); its spec hash is "
                            f"{meta.get('spec_hash', '?')[:12]}, this one {spec.spec_hash[:12]}")
+        from ..provenance import code_hash, tool_version
+
+        if meta.get("code_hash", code_hash()) != code_hash():
+            raise BadInput("--resume", str(out), f"the database in {out} was screened by other code "
+                           f"(mehpp-cad {meta.get('tool_version', '?')}, code hash "
+                           f"{meta.get('code_hash', '?')[:12]}; this is {tool_version()}, "
+                           f"{code_hash()[:12]}): its rows and new ones would not be comparable; "
+                           "sweep into another --out")
         if meta.get("hifi", "0") != str(int(args.hifi)):
             raise BadInput("--hifi", args.hifi, f"the database in {out} was computed "
                            f"{'with' if meta.get('hifi') == '1' else 'without'} --hifi")
@@ -166,9 +174,12 @@ def _sigterm_as_interrupt():
 
 
 def _store_meta(store, spec, hifi: bool) -> None:
+    from ..provenance import code_hash, tool_version
+
     con = store.con
     con.execute("BEGIN")
-    for k, v in (("hifi", str(int(hifi))), ("spec_path", str(Path(spec.path).resolve())),
+    for k, v in (("hifi", str(int(hifi))), ("tool_version", tool_version()), ("code_hash", code_hash()),
+                 ("spec_path", str(Path(spec.path).resolve())),
                  ("spec_raw", json.dumps(spec.raw, default=str)),
                  ("base_raw", json.dumps(spec.base_raw, default=str))):
         con.execute("INSERT OR IGNORE INTO meta VALUES (?, ?)", (k, v))

@@ -44,14 +44,18 @@ def _error_text(exc: BaseException) -> str:
 def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> list[dict[str, Any]]:
     """Rows of the given point indices (see store.py for the columns)."""
     from ..design import design_from_dict
+    from ..provenance import code_hash, tool_version
     from .batch import screen_rows
+
+    version, code = tool_version(), code_hash()
 
     with _LOCK:
         rows: list[dict[str, Any]] = []
         designs, slots = [], []
         for i in indices:
             vals = spec.values(i)
-            row: dict[str, Any] = {"idx": int(i), "hash": None, **vals, "error": None}
+            row: dict[str, Any] = {"idx": int(i), "hash": None, **vals, "error": None,
+                                   "tool_version": version, "code_hash": code}
             try:
                 d = design_from_dict(spec.point_raw(i))
             except BadInput as exc:

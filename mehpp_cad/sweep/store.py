@@ -3,10 +3,13 @@
 Table `results`: `idx` (the point index, primary key), `hash` (the design's
 content hash, indexed; empty for a point that is not a valid design), one
 column per varied spec key (its value; lists as JSON), `error` (why the
-point is not a valid design or could not be screened; NULL otherwise), then
-one column per scalar of the screen's `to_dict()` flattened with dots
+point is not a valid design or could not be screened; NULL otherwise),
+`tool_version` and `code_hash` (the mehpp-cad version and the sha256 of the
+package sources that screened the row, `mehpp_cad.provenance`), then one
+column per scalar of the screen's `to_dict()` flattened with dots
 ('right.p_close_kpa'; lists as JSON text; booleans 0/1). Columns are added as
-they first appear. Table `meta`: spec_hash, spec_name, n_points, keys.
+they first appear. Table `meta`: spec_hash, spec_name, n_points, keys, hifi, tool_version,
+code_hash (`--resume` refuses a database screened by other code).
 
 WAL journal, one transaction per chunk: a killed sweep leaves whole chunks;
 `--resume` computes only the missing indices. The CSV export holds the same
