@@ -239,6 +239,22 @@ def test_best_build_writes_parts_of_the_best_design(tmp_path, spec_path, capsys)
     assert f"best 1: point {best[col['idx']]}" in capsys.readouterr().out
 
 
+def test_failed_best_build_exits_1(tmp_path, spec_path, capsys, monkeypatch):
+    from mehpp_cad.cad import build as cad_build
+    from mehpp_cad.errors import BadInput
+
+    def refuse(design):
+        raise BadInput("magnets.inner.size_mm", "x", "does not fit (a stand-in for a failed check)")
+
+    monkeypatch.setattr(cad_build, "build", refuse)
+    out = tmp_path / "o"
+    assert main(["sweep", str(spec_path), "--out", str(out), "--workers", "1", "--no-report",
+                 "--best", "1", "--build", "--quiet"]) == 1
+    captured = capsys.readouterr()
+    assert "build of point" in captured.out and "1 of 1 --best builds failed" in captured.err
+    assert (out / "results.csv").is_file()   # the sweep itself is kept
+
+
 def test_build_needs_best(tmp_path, spec_path, capsys):
     assert main(["sweep", str(spec_path), "--out", str(tmp_path / "o"), "--build"]) == 2
     assert "--build" in capsys.readouterr().err

@@ -150,8 +150,7 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
     for rank, r in enumerate(best, 1):
         print(f"  best {rank}: point {r['idx']} ({r['hash'][:12]}) margin {r['margin']:.4g}, "
               f"p_high {r.get('controller.p_high_kpa'):.4g} kPa, {r['classification']}")
-    if args.build and best:
-        _build_best(spec, best, out)
+    failed_builds = _build_best(spec, best, out) if args.build and best else 0
     if not args.no_report:
         from ..report.sweep_report import write_sweep_report
 
@@ -159,6 +158,9 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
         for p in paths:
             print(f"wrote {p}")
     store.close()
+    if failed_builds:
+        sys.stderr.write(f"mehpp sweep: {failed_builds} of {len(best)} --best builds failed (see above)\n")
+        return 1
     return 0
 
 
@@ -200,11 +202,13 @@ def _summary(store) -> dict[str, int]:
             "errors": q("SELECT COUNT(*) FROM results WHERE error IS NOT NULL")}
 
 
-def _build_best(spec, best: list[dict], out: Path) -> None:
+def _build_best(spec, best: list[dict], out: Path) -> int:
+    """Build the best designs into <out>/best/; returns how many builds failed."""
     from ..cad.build import CheckFailed, build, write_build
     from ..design import design_from_dict
     from ..errors import BadInput
 
+    failed = 0
     for r in best:
         design = design_from_dict(spec.point_raw(int(r["idx"])))
         folder = out / "best" / design.content_hash[:12]
@@ -212,6 +216,8 @@ def _build_best(spec, best: list[dict], out: Path) -> None:
             result = build(design)
         except (BadInput, CheckFailed) as exc:
             print(f"  build of point {r['idx']} failed: {exc}")
+            failed += 1
             continue
         write_build(result, folder)
         print(f"  built point {r['idx']} into {folder}")
+    return failed
