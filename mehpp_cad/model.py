@@ -39,8 +39,11 @@ __all__ = [
     "is_monotonic",
     "Extrema",
     "extrema",
-    "extrema_in_range",
     "validate_bounds",
+    "p_star_kernel",
+    "dp_star_dz_kernel",
+    "p_star_antiderivative",
+    "solve_increasing",
 ]
 
 #: relative tolerance on a / a_crit inside which the two extrema are reported
@@ -48,6 +51,8 @@ __all__ = [
 DOUBLE_ROOT_RTOL = 1e-12
 
 _BIG = float(np.finfo(float).max)
+_EPS = float(np.finfo(float).eps)
+_TINY = float(np.finfo(float).tiny)
 
 
 # --------------------------------------------------------------------------- validation
@@ -107,6 +112,21 @@ def _z_in_domain(z: np.ndarray, z1: np.ndarray) -> None:
 
 # --------------------------------------------------------------------------- the curve
 
+def p_star_kernel(z, a_mi, a_mo, z1):
+    """p*(z) without validation, for callers that keep 0 < z < z1 and a >= 0 by construction."""
+    return 1.0 - z + a_mo / (z1 - z) ** 3 - a_mi / (8.0 * z**3)
+
+
+def dp_star_dz_kernel(z, a_mi, a_mo, z1):
+    """dp*/dz without validation (see `p_star_kernel`)."""
+    return -1.0 + 3.0 * a_mo / (z1 - z) ** 4 + 3.0 * a_mi / (8.0 * z**4)
+
+
+def p_star_antiderivative(z, a_mi, a_mo, z1):
+    """An antiderivative of p*: z - z^2/2 + a_mo/(2 (z1 - z)^2) + a_mi/(16 z^2) (no validation)."""
+    return z - 0.5 * z * z + a_mo / (2.0 * (z1 - z) ** 2) + a_mi / (16.0 * z * z)
+
+
 def p_star(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any:
     """Equilibrium pressure p*(z) (units k_e z0) at height z (units z0), 0 < z < z1.
 
@@ -116,7 +136,7 @@ def p_star(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any
     z, a_mi, a_mo, z1 = _array("z", z), _nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1)
     _z_in_domain(z, z1)
     with np.errstate(over="ignore", divide="ignore"):
-        p = 1.0 - z + a_mo / (z1 - z) ** 3 - a_mi / (8.0 * z**3)
+        p = p_star_kernel(z, a_mi, a_mo, z1)
     # inf - inf cannot occur: each magnet term only blows up at its own end
     return _out(np.clip(p, -_BIG, _BIG))
 
@@ -126,7 +146,7 @@ def dp_star_dz(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) ->
     z, a_mi, a_mo, z1 = _array("z", z), _nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1)
     _z_in_domain(z, z1)
     with np.errstate(over="ignore", divide="ignore"):
-        d = -1.0 + 3.0 * a_mo / (z1 - z) ** 4 + 3.0 * a_mi / (8.0 * z**4)
+        d = dp_star_dz_kernel(z, a_mi, a_mo, z1)
     return _out(np.clip(d, -_BIG, _BIG))
 
 
@@ -249,27 +269,46 @@ class Extrema:
         return sorted(out, key=lambda e: e["z"])
 
 
-def _bisect(f, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
-    """Vectorised bisection for f increasing on [lo, hi] with f(lo) <= 0 <= f(hi).
+def solve_increasing(f, df, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
+    """Roots of f increasing on [lo, hi] (f(lo) <= 0 <= f(hi)), row-wise: safeguarded Newton.
 
-    Why bisection: each root is bracketed by construction and f is monotone on
-    its bracket, so bisection cannot fail or leave the bracket (Newton could,
-    near the double root where f' -> 0). We bisect in a log variable (see
-    callers), so the bracket shrinks relative to the root's own scale; 200
-    halvings are far more than the ~60 needed to reach adjacent floats, which is
-    well below the 1e-12 asked for. We stop early once no bracket shrinks.
+    f(x, rows) and df(x, rows) evaluate f and f' for the rows `rows` (an index
+    array into lo/hi) at x (one value per listed row): only rows still
+    iterating are evaluated.
+
+    Why not plain Newton: near a double root f' -> 0 and a Newton step can
+    leave the bracket. Here every evaluation shrinks the bracket by the sign of
+    f, and a Newton step that would land outside it (or is not finite) is
+    replaced by the bracket's midpoint, so the iteration never leaves the
+    bracket and is at worst bisection; away from a double root it converges
+    quadratically (a handful of steps instead of ~60 halvings). A row stops
+    when its step or bracket is below 8 ulp of its root (or of the initial
+    bracket's width where the root is near 0, e.g. a log variable near z = 1:
+    below that f is rounding noise), or f is exactly 0. A stopped row is not
+    touched again, so its root never depends on the other rows of the batch.
     """
-    lo, hi = lo.copy(), hi.copy()
+    lo, hi = np.array(lo, dtype=float).ravel(), np.array(hi, dtype=float).ravel()
+    x = 0.5 * (lo + hi)
+    floor = np.abs(hi - lo)
+    active = np.arange(x.size)
     for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        fm = f(mid)
-        right = fm > 0
-        new_hi = np.where(right, mid, hi)
-        new_lo = np.where(right, lo, mid)
-        if np.array_equal(new_hi, hi) and np.array_equal(new_lo, lo):
+        if active.size == 0:
             break
-        lo, hi = new_lo, new_hi
-    return 0.5 * (lo + hi)
+        xa, la, ha = x[active], lo[active], hi[active]
+        fx = f(xa, active)
+        exact = fx == 0
+        above = fx > 0
+        ha = np.where(above, xa, ha)
+        la = np.where(above | exact, la, xa)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            xn = xa - fx / df(xa, active)
+        tol = 8 * _EPS * np.maximum(np.abs(xa), floor[active])
+        converged = exact | (np.abs(xn - xa) <= tol)
+        outside = ~np.isfinite(xn) | (xn < la) | (xn > ha)
+        x[active] = np.where(converged, xa, np.where(outside, 0.5 * (la + ha), xn))
+        lo[active], hi[active] = la, ha
+        active = active[~(converged | (ha - la <= tol))]
+    return x
 
 
 def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
@@ -305,23 +344,44 @@ def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
     d = a_mo**0.25
     safe_zs = np.where(two, zs, 0.5 * z1)
 
-    def h(z: np.ndarray, w: np.ndarray) -> np.ndarray:  # dp*/dz + 1 - 1 = a g(z) - 1
-        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            return 0.375 * (c / z) ** 4 + 3.0 * (d / w) ** 4 - 1.0
-
     # left root (the max): h decreases on (0, z*); h <= 0 needs 3 a_mi/(8 z^4) <= 1, so
     # z >= (3/8)^(1/4) c. Bisect in u = log z over [log z_lo, log z*]; h(e^u) decreasing.
     z_lo = np.where(two, np.minimum((0.375**0.25) * c, safe_zs), 0.5 * z1)
     z_lo = np.where(z_lo > 0, z_lo, np.finfo(float).tiny)
-    u = _bisect(lambda u: -h(np.exp(u), z1 - np.exp(u)),
-                np.log(z_lo), np.log(safe_zs))
+    cf, df_, z1f = c.ravel(), d.ravel(), z1.ravel()
+
+    def h_rows(z, w, r):   # a_mi g(z) - 1 = dp*/dz on the listed rows (flat indices)
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            return 0.375 * (cf[r] / z) ** 4 + 3.0 * (df_[r] / w) ** 4 - 1.0
+
+    def left(u, r):
+        z = np.exp(u)
+        return -h_rows(z, z1f[r] - z, r)
+
+    def d_left(u, r):   # d/du of -h(e^u, z1 - e^u)
+        z = np.exp(u)
+        w = z1f[r] - z
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            return 1.5 * (cf[r] / z) ** 4 - 12.0 * (df_[r] / w) ** 4 * (z / w)
+
+    u = solve_increasing(left, d_left, np.log(z_lo), np.log(safe_zs)).reshape(shape)
     z_left = np.exp(u)
     # right root (the min): in w = z1 - z, h decreases in w on (0, z1 - z*) and
     # h <= 0 needs w >= 3^(1/4) d. Bisect in v = log w.
     w_hi = z1 - safe_zs
     w_lo = np.where(two, np.minimum((3.0**0.25) * d, w_hi), 0.5 * z1)
     w_lo = np.where(w_lo > 0, w_lo, np.finfo(float).tiny)
-    v = _bisect(lambda v: -h(z1 - np.exp(v), np.exp(v)), np.log(w_lo), np.log(w_hi))
+    def right(v, r):
+        w = np.exp(v)
+        return -h_rows(z1f[r] - w, w, r)
+
+    def d_right(v, r):   # d/dv of -h(z1 - e^v, e^v)
+        w = np.exp(v)
+        z = z1f[r] - w
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            return 12.0 * (df_[r] / w) ** 4 - 1.5 * (cf[r] / z) ** 4 * (w / z)
+
+    v = solve_increasing(right, d_right, np.log(w_lo), np.log(w_hi)).reshape(shape)
     w_right = np.exp(v)
     z_right = z1 - w_right
 
@@ -350,16 +410,4 @@ def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
         z_max=z_max.reshape(shape), p_max=p_max.reshape(shape), has_max=has_max.reshape(shape),
         z_min=z_min.reshape(shape), p_min=p_min.reshape(shape), has_min=has_min.reshape(shape),
         inflection=infl.reshape(shape),
-    )
-
-
-def extrema_in_range(ext: Extrema, z_in: ArrayLike, z_out: ArrayLike) -> Extrema:
-    """The same extrema with those outside [z_in, z_out] switched off (placeholders kept)."""
-    z_in, z_out = _array("z_in", z_in), _array("z_out", z_out)
-    inside_max = (ext.z_max >= z_in) & (ext.z_max <= z_out)
-    inside_min = (ext.z_min >= z_in) & (ext.z_min <= z_out)
-    return Extrema(
-        z_max=ext.z_max, p_max=ext.p_max, has_max=ext.has_max & inside_max,
-        z_min=ext.z_min, p_min=ext.p_min, has_min=ext.has_min & inside_min,
-        inflection=ext.inflection & inside_max,
     )

@@ -79,6 +79,14 @@ def run(args: argparse.Namespace) -> int:
             raise BadInput("--resume", args.spec, f"the database in {out} was made by a different "
                            f"spec (or base design, or chunk); its spec hash is "
                            f"{meta.get('spec_hash', '?')[:12]}, this one {spec.spec_hash[:12]}")
+        from ..provenance import code_hash, tool_version
+
+        if meta.get("code_hash", code_hash()) != code_hash():
+            raise BadInput("--resume", str(out), f"the database in {out} was screened by other code "
+                           f"(mehpp-cad {meta.get('tool_version', '?')}, code hash "
+                           f"{meta.get('code_hash', '?')[:12]}; this is {tool_version()}, "
+                           f"{code_hash()[:12]}): its rows and new ones would not be comparable; "
+                           "sweep into another --out")
         if meta.get("hifi", "0") != str(int(args.hifi)):
             raise BadInput("--hifi", args.hifi, f"the database in {out} was computed "
                            f"{'with' if meta.get('hifi') == '1' else 'without'} --hifi")
@@ -142,8 +150,7 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
     for rank, r in enumerate(best, 1):
         print(f"  best {rank}: point {r['idx']} ({r['hash'][:12]}) margin {r['margin']:.4g}, "
               f"p_high {r.get('controller.p_high_kpa'):.4g} kPa, {r['classification']}")
-    if args.build and best:
-        _build_best(spec, best, out)
+    failed_builds = _build_best(spec, best, out) if args.build and best else 0
     if not args.no_report:
         from ..report.sweep_report import write_sweep_report
 
@@ -151,6 +158,9 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
         for p in paths:
             print(f"wrote {p}")
     store.close()
+    if failed_builds:
+        sys.stderr.write(f"mehpp sweep: {failed_builds} of {len(best)} --best builds failed (see above)\n")
+        return 1
     return 0
 
 
@@ -166,9 +176,12 @@ def _sigterm_as_interrupt():
 
 
 def _store_meta(store, spec, hifi: bool) -> None:
+    from ..provenance import code_hash, tool_version
+
     con = store.con
     con.execute("BEGIN")
-    for k, v in (("hifi", str(int(hifi))), ("spec_path", str(Path(spec.path).resolve())),
+    for k, v in (("hifi", str(int(hifi))), ("tool_version", tool_version()), ("code_hash", code_hash()),
+                 ("spec_path", str(Path(spec.path).resolve())),
                  ("spec_raw", json.dumps(spec.raw, default=str)),
                  ("base_raw", json.dumps(spec.base_raw, default=str))):
         con.execute("INSERT OR IGNORE INTO meta VALUES (?, ?)", (k, v))
@@ -189,11 +202,13 @@ def _summary(store) -> dict[str, int]:
             "errors": q("SELECT COUNT(*) FROM results WHERE error IS NOT NULL")}
 
 
-def _build_best(spec, best: list[dict], out: Path) -> None:
+def _build_best(spec, best: list[dict], out: Path) -> int:
+    """Build the best designs into <out>/best/; returns how many builds failed."""
     from ..cad.build import CheckFailed, build, write_build
     from ..design import design_from_dict
     from ..errors import BadInput
 
+    failed = 0
     for r in best:
         design = design_from_dict(spec.point_raw(int(r["idx"])))
         folder = out / "best" / design.content_hash[:12]
@@ -201,6 +216,8 @@ def _build_best(spec, best: list[dict], out: Path) -> None:
             result = build(design)
         except (BadInput, CheckFailed) as exc:
             print(f"  build of point {r['idx']} failed: {exc}")
+            failed += 1
             continue
         write_build(result, folder)
         print(f"  built point {r['idx']} into {folder}")
+    return failed
