@@ -27,6 +27,7 @@ deflection) pair gives k_e = p / w directly.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -36,7 +37,7 @@ from .design import Design
 from .errors import BadInput
 
 __all__ = ["MembraneStiffness", "bending_stiffness", "strip_stiffness", "ring_stiffness",
-           "membrane_stiffness", "calibrated_stiffness"]
+           "membrane_stiffness", "calibrated_stiffness", "secant_stiffness"]
 
 RING_FLATTENING = math.pi / 4 - 2 / math.pi  #: Roark: diameter change coefficient, 0.1488
 
@@ -112,3 +113,25 @@ def membrane_stiffness(design: Design) -> MembraneStiffness:
         source, note = "calibration", "k_e fitted to the measured (pressure, deflection) points"
     return MembraneStiffness(k_e=k, source=source, youngs_modulus=e_mod, span=span,
                              deflection_ratio=ratio, note=note)
+
+
+def secant_stiffness(design: Design, k_secant: float, model: str) -> MembraneStiffness:
+    """The k_e the paper's criterion uses when a section model gives the wall law.
+
+    k_secant (Pa/m): the magnet-free wall's secant over the closing travel,
+    p_L(z_in) / (z0 - z_in), from section model `model` (its name). With the
+    linear model this is the plate (or ring) value itself; an override is kept.
+    """
+    plate = membrane_stiffness(design)
+    if plate.source in ("override", "calibration") and model == "linear":
+        return dataclasses.replace(plate, k_e=k_secant)
+    if plate.source == "override":
+        return plate
+    if model == "linear":
+        return dataclasses.replace(plate, k_e=k_secant)
+    source = "calibration" if plate.source == "calibration" else f"section_{model}"
+    note = (f"secant of the {model} section model's magnet-free wall over the closing travel, "
+            "p_L(z_in) / (z0 - z_in)"
+            + ("; modulus fitted to the calibration points through that model"
+               if plate.source == "calibration" else ""))
+    return dataclasses.replace(plate, k_e=k_secant, source=source, note=note)

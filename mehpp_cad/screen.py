@@ -48,7 +48,8 @@ from .hysteresis import (Classification, Loop, PowerLawCurve, SampledCurve, Sequ
                          hysteresis_loop, sequence_arrays)
 from .loops import LoopSummary, power_law_loops, sampled_loops
 from .lru import BoundedCache
-from .membrane import MembraneStiffness, membrane_stiffness
+from .membrane import MembraneStiffness, secant_stiffness
+from .verdict import SectionVerdict, section_verdicts
 
 __all__ = ["screen_warnings", "summary_dict", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
            "magnet_curves", "magnet_curves_batch", "screen", "screen_batch", "screen_from_curves",
@@ -112,8 +113,11 @@ class HiFiComparison:
 class ScreenResult:
     """Everything the screen found for one design (SI units; see `to_dict`).
 
-    right / left: the loops' numbers (units k_e z0); right_loop / left_loop:
-    their traced paths, computed on first use.
+    section: the verdict (switching pressures, sequence, controller levels)
+    from the section model's wall law under the computed magnet forces: the
+    headline. right / left / sequence: the paper's fitted 1/d^3 model with the
+    linear spring k_e = the section model's secant (units k_e z0);
+    right_loop / left_loop: their traced paths, computed on first use.
     """
 
     design: Design
@@ -134,10 +138,16 @@ class ScreenResult:
     pressure_scale: float  # k_e z0, Pa: multiplies p* to give pressure
     hifi: HiFiComparison | None
     warnings: list[str]
+    section: SectionVerdict
 
     @property
     def classification(self) -> Classification:
         return self.right.classification
+
+    @property
+    def controller_levels(self) -> tuple[float | None, float | None]:
+        """(p_high, p_low) in Pa that a controller should alternate: from the verdict the screen trusts."""
+        return self.section.sequence.p_high, self.section.sequence.p_low
 
     @cached_property
     def right_loop(self) -> Loop:
@@ -174,7 +184,7 @@ class ScreenResult:
             force_method=self.mi.method if self.mi.method == self.mo.method
             else f"{self.mi.method}; {self.mo.method}",
             force_rel_error_estimate=max(self.mi.rel_error_estimate, self.mo.rel_error_estimate),
-            warnings=self.warnings,
+            warnings=self.warnings, section=self.section,
         )
         if self.hifi is not None:
             h = self.hifi
@@ -191,20 +201,39 @@ def summary_dict(design: Design, stiffness: MembraneStiffness, area: float, *,
                  a_crit: float, right: tuple, left: tuple, classification: str,
                  zero_pressure_state: str, pressure_scale: float, sequence: dict[str, Any],
                  safety_factor: float, force_method: str, force_rel_error_estimate: float,
-                 warnings: list[str]) -> dict[str, Any]:
+                 warnings: list[str], section: SectionVerdict) -> dict[str, Any]:
     """The screen's JSON for one design, from its numbers (SI in, mm/kPa out).
 
     The one definition of the keys (`ScreenResult.to_dict`). right =
     (p_close, p_open, loop_area), left = (p_close, p_open) in units of k_e z0
     (None: never); sequence carries peristaltic, direction, closing_order,
     opening_order, reason and p_high / p_low in Pa (None where undefined);
-    fits maps "mi"/"mo" to (1/d^3 fit, free fit).
+    fits maps "mi"/"mo" to (1/d^3 fit, free fit). The headline keys right,
+    left, classification, zero_pressure_state, sequence and controller come
+    from the section verdict; the same keys of the paper's fitted model sit
+    under "paper".
     """
+    from .section.models import model_error
+
     g = design.geometry
 
     def kpa(p_star):
         return None if p_star is None else p_star * pressure_scale / 1e3
 
+    def levels(p_high, p_low):
+        return {"p_high_kpa": None if p_high is None else p_high / 1e3,
+                "p_low_kpa": None if p_low is None else p_low / 1e3, "safety_factor": safety_factor}
+
+    sv, ss = section, section.sequence
+    paper = {
+        "classification": classification,
+        "zero_pressure_state": zero_pressure_state,
+        "right": {"p_close_kpa": kpa(right[0]), "p_open_kpa": kpa(right[1]), "loop_area": right[2]},
+        "left": {"p_close_kpa": kpa(left[0]), "p_open_kpa": kpa(left[1])},
+        "sequence": {k: sequence[k] for k in ("peristaltic", "direction", "closing_order",
+                                              "opening_order", "reason")},
+        "controller": levels(sequence["p_high"], sequence["p_low"]),
+    }
     return {
         "design": design.name,
         "content_hash": design.content_hash,
@@ -224,16 +253,23 @@ def summary_dict(design: Design, stiffness: MembraneStiffness, area: float, *,
         "a_crit": a_crit,
         "margin": a_crit / a_mi,
         "passes": bool(a_mi < a_crit),
-        "classification": classification,
-        "zero_pressure_state": zero_pressure_state,
+        "classification": str(sv.right.classification),
+        "zero_pressure_state": str(sv.right.zero_pressure_state),
         "pressure_scale_kpa": pressure_scale / 1e3,
-        "right": {"p_close_kpa": kpa(right[0]), "p_open_kpa": kpa(right[1]), "loop_area": right[2]},
-        "left": {"p_close_kpa": kpa(left[0]), "p_open_kpa": kpa(left[1])},
-        "sequence": {k: sequence[k] for k in ("peristaltic", "direction", "closing_order",
-                                              "opening_order", "reason")},
-        "controller": {"p_high_kpa": None if sequence["p_high"] is None else sequence["p_high"] / 1e3,
-                       "p_low_kpa": None if sequence["p_low"] is None else sequence["p_low"] / 1e3,
-                       "safety_factor": safety_factor},
+        "right": {"p_close_kpa": sv.kpa(sv.right.p_close), "p_open_kpa": sv.kpa(sv.right.p_open),
+                  "loop_area": sv.right.loop_area},
+        "left": {"p_close_kpa": sv.kpa(sv.left.p_close), "p_open_kpa": sv.kpa(sv.left.p_open)},
+        "sequence": {"peristaltic": ss.peristaltic, "direction": ss.direction,
+                     "closing_order": ss.closing_order, "opening_order": ss.opening_order,
+                     "reason": ss.reason},
+        "controller": levels(ss.p_high, ss.p_low),
+        "section": {"model": sv.model.value, "support": sv.support.value,
+                    "k_secant_kpa_per_mm": sv.k_secant / 1e6,
+                    "rel_error_estimate": model_error(sv.model),
+                    "right_range_mm": [v * 1e3 for v in sv.right_range],
+                    "left_range_mm": [v * 1e3 for v in sv.left_range],
+                    "notes": list(sv.notes)},
+        "paper": paper,
         "fit": {name: {"k_pa_m3": cube.k, "max_rel_error": cube.max_rel_error,
                        "r_squared": cube.r_squared, "free_n": free.n, "free_k": free.k,
                        "free_max_rel_error": free.max_rel_error,
@@ -337,8 +373,9 @@ def curve_cache_info() -> dict[str, int]:
 # --------------------------------------------------------------------------- the pipeline
 
 def screen_batch(designs: Sequence[Design], method: str = "auto", rtol: float = 1e-3, hifi: bool = False,
-                 safety_factor: float = 1.2) -> list[ScreenResult]:
-    """Screen D designs at once; see the module docstring. method/rtol: the force engine's.
+                 safety_factor: float = 1.2, section_model: str | None = None) -> list[ScreenResult]:
+    """Screen D designs at once; see the module docstring. method/rtol: the force engine's;
+    section_model: a section model's name for every design (None: each design's section.model).
 
     A design the screen rejects (BadInput, e.g. a non-attracting force curve
     the fit cannot take) raises for the whole batch: screen such designs one
@@ -348,23 +385,24 @@ def screen_batch(designs: Sequence[Design], method: str = "auto", rtol: float = 
     if not designs:
         return []
     return screen_batch_from_curves(designs, magnet_curves_batch(designs, method, rtol), hifi,
-                                    safety_factor)
+                                    safety_factor, section_model)
 
 
 def screen(design: Design, method: str = "auto", rtol: float = 1e-3, hifi: bool = False,
-           safety_factor: float = 1.2) -> ScreenResult:
+           safety_factor: float = 1.2, section_model: str | None = None) -> ScreenResult:
     """Screen one design: `screen_batch` of one."""
-    return screen_batch([design], method, rtol, hifi, safety_factor)[0]
+    return screen_batch([design], method, rtol, hifi, safety_factor, section_model)[0]
 
 
 def screen_from_curves(design: Design, curves: MagnetCurves, hifi: bool = False,
-                       safety_factor: float = 1.2) -> ScreenResult:
-    """Steps 2-7 of the screen on given force curves (computed, or synthetic in tests)."""
-    return screen_batch_from_curves([design], [curves], hifi, safety_factor)[0]
+                       safety_factor: float = 1.2, section_model: str | None = None) -> ScreenResult:
+    """Steps 2-8 of the screen on given force curves (computed, or synthetic in tests)."""
+    return screen_batch_from_curves([design], [curves], hifi, safety_factor, section_model)[0]
 
 
 def screen_batch_from_curves(designs: Sequence[Design], curves: Sequence[MagnetCurves], hifi: bool = False,
-                             safety_factor: float = 1.2) -> list[ScreenResult]:
+                             safety_factor: float = 1.2,
+                             section_model: str | None = None) -> list[ScreenResult]:
     """Steps 2-7 for D designs and their force curves (all curves with the same number of heights)."""
     D = len(designs)
     geo = [d.geometry for d in designs]
@@ -383,8 +421,11 @@ def screen_batch_from_curves(designs: Sequence[Design], curves: Sequence[MagnetC
     d_mi, d_mo = 2 * z, z1[:, None] - z
     cube_mi, free_mi = fit_power_law_rows(d_mi, p_mi, 3.0), fit_free_exponent_rows(d_mi, p_mi)
     cube_mo, free_mo = fit_power_law_rows(d_mo, p_mo, 3.0), fit_free_exponent_rows(d_mo, p_mo)
-    # steps 4-5: membrane, a_mi, a_mo, a_crit
-    stiff = [membrane_stiffness(d) for d in designs]
+    # step 4: the section mechanics' verdict (the headline), and its secant k_e for the paper's a
+    verdicts = section_verdicts(designs, z, closing, opening, model=section_model,
+                                safety_factor=safety_factor)
+    stiff = [secant_stiffness(d, v.k_secant, v.model.value) for d, v in zip(designs, verdicts)]
+    # step 5: a_mi, a_mo, a_crit
     k_e = np.array([s.k_e for s in stiff])
     a_mi, a_mo = cube_mi.k / (k_e * z0**4), cube_mo.k / (k_e * z0**4)
     a_crit = np.asarray(model.a_crit(a_mo / a_mi, z1_nd), dtype=float)
@@ -421,7 +462,7 @@ def screen_batch_from_curves(designs: Sequence[Design], curves: Sequence[MagnetC
             a_mi=float(a_mi[i]), a_mo=float(a_mo[i]), a_crit=float(a_crit[i]),
             margin=float(a_crit[i] / a_mi[i]), passes=bool(a_mi[i] < a_crit[i]), right=right, left=left,
             sequence=sequence, pressure_scale=float(scale[i]), hifi=hifi_result,
-            warnings=screen_warnings(mi, mo, stiff[i])))
+            warnings=screen_warnings(mi, mo, stiff[i]) + list(verdicts[i].notes), section=verdicts[i]))
     return out
 
 

@@ -6,27 +6,35 @@ outward positive; from the force engine's array curves), enters the chosen
 section model (`section.models`) as a load on the magnet inclusion, which
 gives the right section's equilibrium chamber pressure p_R(z); the left
 section (no magnets, no pockets) gives p_L(z). Each curve's hysteresis loop
-(`hysteresis.hysteresis_loop` on a spline through the samples) gives the
-closing and opening pressures, and `two_section_sequence` the peristaltic
-verdict and the controller's two levels.
+(`loops.sampled_loops`: a spline through the samples, vectorised across
+designs; the tracer `hysteresis_loop` for the plotted path) gives the
+closing and opening pressures, and `sequence_arrays` the peristaltic
+verdict and the controller's two levels. Where a model's equilibrium path
+folds before a contact (the tube collapsing around a magnet that its wall
+magnet holds), the loop runs on the reached heights and the note says that
+the switching pressure at that end is a bound.
 
 Pressure scale. Loops are traced on p / (k_s z0), z / z0 with k_s the secant
-stiffness of the magnet-free wall (the left section) over the closing travel,
-k_s = p_L(z_in) / (z0 - z_in): the linear spring that agrees with the section
-model at lumen closure (and the quantity a calibration measures). It also
-defines the paper's a = k/(k_s z0^4) when the screen compares the paper's
-criterion with the section model.
+stiffness of the right section's wall without magnet forces (the magnet
+sitting in its pocket as an inclusion) over the closing travel,
+k_s = p_el(z_in) / (z0 - z_in): the linear spring that agrees with the
+section model at lumen closure, for the membrane that carries the magnets.
+It defines the paper's a = k/(k_s z0^4) when the screen compares the
+paper's criterion with the section model.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
 
 from .design import Design
-from .hysteresis import Loop, SampledCurve, SequenceVerdict, hysteresis_loop, two_section_sequence
+from .errors import BadInput, InternalError
+from .hysteresis import Loop, SampledCurve, SequenceVerdict, hysteresis_loop, sequence_arrays
+from .loops import LoopSummary, sampled_loops
 from .section.geometry import SectionGeometry, Support, section_geometry
 from .section.models import SectionModel, resolve_model, section_reach
 
@@ -37,12 +45,12 @@ __all__ = ["SectionVerdict", "section_verdicts", "section_verdict", "net_force_p
 class SectionVerdict:
     """One design's verdict from its section curves (SI: m, Pa).
 
-    z: tracked heights; p_right, p_left: equilibrium chamber pressures;
-    right, left: loops in units of z0 and pressure_scale = k_secant z0;
-    sequence: the two-section verdict with the controller levels (Pa);
-    right_range, left_range: the heights (m) the model's equilibrium path
-    reached (the whole [z_in, z_out] unless the branch folds); notes: what a
-    user must know (a fold and what it means for the switching pressures).
+    z: tracked heights; p_right, p_left: equilibrium chamber pressures (0 where
+    not reached); right, left: the loops' numbers in units of
+    pressure_scale = k_secant z0 (heights in z0); sequence: the two-section
+    verdict with the controller levels (Pa); right_range, left_range: the
+    heights (m) the model's path reached (all of [z_in, z_out] unless it
+    folds); notes: what a user must know about those ends.
     """
 
     model: SectionModel
@@ -52,8 +60,8 @@ class SectionVerdict:
     p_left: np.ndarray
     k_secant: float
     pressure_scale: float
-    right: Loop
-    left: Loop
+    right: LoopSummary
+    left: LoopSummary
     sequence: SequenceVerdict
     right_range: tuple[float, float]
     left_range: tuple[float, float]
@@ -63,14 +71,30 @@ class SectionVerdict:
         """A loop pressure (units of pressure_scale) in kPa."""
         return None if p_star is None else p_star * self.pressure_scale / 1e3
 
+    def _traced(self, p: np.ndarray, rng: tuple[float, float]) -> Loop:
+        sel = (self.z >= rng[0]) & (self.z <= rng[1])
+        zs = self.z[sel] / self._z0
+        return hysteresis_loop(SampledCurve(zs, p[sel] / self.pressure_scale), float(zs[0]), float(zs[-1]))
+
+    @property
+    def _z0(self) -> float:
+        """z0 (m): pressure_scale = k_secant z0."""
+        return self.pressure_scale / self.k_secant
+
+    @cached_property
+    def right_loop(self) -> Loop:
+        """The right section's traced cycle (units z0, pressure_scale), for plots and tables."""
+        return self._traced(self.p_right, self.right_range)
+
+    @cached_property
+    def left_loop(self) -> Loop:
+        """The left section's traced cycle."""
+        return self._traced(self.p_left, self.left_range)
+
 
 def net_force_per_length(design: Design, closing: np.ndarray, opening: np.ndarray) -> np.ndarray:
     """f = (opening - closing) / pitch, N/m, from the mean force per magnet (N, attraction > 0)."""
     return (np.asarray(opening, float) - np.asarray(closing, float)) / design.inner.pitch
-
-
-def _k_override(design: Design) -> float | None:
-    return design.stiffness.k_e
 
 
 def _geometries(design: Design, model: SectionModel) -> tuple[SectionGeometry, SectionGeometry]:
@@ -86,82 +110,9 @@ def _geometries(design: Design, model: SectionModel) -> tuple[SectionGeometry, S
             section_geometry(design, False, youngs_modulus=e_fit))
 
 
-def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
-                     opening: np.ndarray, model: str | SectionModel | None = None,
-                     safety_factor: float = 1.2) -> list[SectionVerdict]:
-    """Verdicts of D designs whose magnet curves (D, P) are sampled at heights z (D, P).
-
-    model None: each design's own `section.model`. Designs are grouped by
-    model and each group's section curves come from one batched call.
-    """
-    z = np.atleast_2d(np.asarray(z, float))
-    closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
-    models = [resolve_model(model if model is not None else d.section.model) for d in designs]
-    overrides = [_k_override(d) for d in designs]
-    # a k_e override only defines a linear spring
-    models = [SectionModel.LINEAR if k is not None else m for m, k in zip(models, overrides)]
-    geos = [_geometries(d, m) for d, m in zip(designs, models)]
-    right_geo = [g[0] for g in geos]
-    left_geo = [g[1] for g in geos]
-    f = np.stack([net_force_per_length(d, c, o) for d, c, o in zip(designs, closing, opening)])
-    p_right = np.empty_like(z)
-    p_left = np.empty_like(z)
-    p_el_in = np.empty(len(designs))
-    reach_right = np.ones(z.shape, bool)
-    reach_left = np.ones(z.shape, bool)
-    for m in set(models):
-        idx = [i for i, mi in enumerate(models) if mi is m]
-        k = None
-        if m is SectionModel.LINEAR and any(overrides[i] is not None for i in idx):
-            from .section.linear import linear_stiffness
-
-            k = np.array([overrides[i] if overrides[i] is not None else linear_stiffness(right_geo[i])
-                          for i in idx])
-        zi = z[idx]
-        # one batched call: the right sections with their magnet forces and the left sections
-        geos = [right_geo[i] for i in idx] + [left_geo[i] for i in idx]
-        kk = None if k is None else np.concatenate([k, k])
-        p, ok = section_reach(m, geos, np.concatenate([zi, zi]),
-                              np.concatenate([f[idx], np.zeros_like(zi)]), k_e=kk)
-        n = len(idx)
-        p_right[idx], p_left[idx] = p[:n], p[n:]
-        reach_right[idx], reach_left[idx] = ok[:n], ok[n:]
-        k_in = np.argmin(np.abs(zi - np.array([[right_geo[i].z_in] for i in idx])), axis=1)
-        p_el_in[idx] = np.where(ok[n:][np.arange(n), k_in], p[n:][np.arange(n), k_in], np.nan)
-    out = []
-    for i, d in enumerate(designs):
-        g = right_geo[i]
-        k_s = float(p_el_in[i] / (g.z0 - g.z_in))   # the left section's secant (nan: not reached)
-        if not (np.isfinite(k_s) and k_s > 0):
-            from .errors import InternalError
-
-            raise InternalError(f"section model {models[i].value} gave a non-positive wall "
-                                f"stiffness {k_s} Pa/m for design {d.name}")
-        scale = k_s * g.z0
-        notes: list[str] = []
-        right, right_range = _loop(z[i], p_right[i], reach_right[i], g, scale, "right", notes)
-        left, left_range = _loop(z[i], p_left[i], reach_left[i], g, scale, "left", notes)
-        seq = two_section_sequence(right, left, scale, scale, safety_factor)
-        out.append(SectionVerdict(model=models[i], support=g.support, z=z[i], p_right=p_right[i],
-                                  p_left=p_left[i], k_secant=k_s, pressure_scale=scale,
-                                  right=right, left=left, sequence=seq, right_range=right_range,
-                                  left_range=left_range, notes=tuple(notes)))
-    return out
-
-
-def _loop(z: np.ndarray, p: np.ndarray, reached: np.ndarray, g: SectionGeometry, scale: float,
-          name: str, notes: list[str]) -> tuple[Loop, tuple[float, float]]:
-    """The loop of one section on the part of its curve the model reached (contiguous about z0).
-
-    Where the path folds before a contact, the last reached height acts as
-    that end of the range: the loop's switching pressure there is the
-    pressure at the last reached height, a bound on the true one (the
-    section snaps at the fold, which lies between that height and the next
-    sample), and a note says so.
-    """
-    from .errors import BadInput
-
-    k0 = int(np.argmin(np.abs(z - g.z0)))
+def _reached_range(z: np.ndarray, reached: np.ndarray, z0: float, name: str) -> tuple[int, int]:
+    """Indices (lo, hi) of the contiguous reached samples around the rest height z0."""
+    k0 = int(np.argmin(np.abs(z - z0)))
     lo = k0
     while lo > 0 and reached[lo - 1]:
         lo -= 1
@@ -172,16 +123,121 @@ def _loop(z: np.ndarray, p: np.ndarray, reached: np.ndarray, g: SectionGeometry,
         raise BadInput("section.model", name, "the section model's equilibrium path ends within a few "
                        "samples of the rest height: this wall cannot be screened by it (try section.model "
                        "= \"fe\" or a stiffer wall)")
-    zs, ps = z[lo:hi + 1] / g.z0, p[lo:hi + 1] / scale
-    loop = hysteresis_loop(SampledCurve(zs, ps), float(zs[0]), float(zs[-1]))
-    for end, k, what in ((hi < len(z) - 1, hi, "outer stop"), (lo > 0, lo, "lumen closure")):
+    return lo, hi
+
+
+def _fold_notes(name: str, z: np.ndarray, p: np.ndarray, lo: int, hi: int) -> list[str]:
+    out = []
+    for end, k, nxt, what, bound in ((hi < len(z) - 1, hi, hi + 1, "outer stop", "at least"),
+                                     (lo > 0, lo, lo - 1, "lumen closure", "at most")):
         if end:
-            notes.append(f"{name} section: the wall's equilibrium path folds between z = "
-                         f"{z[k] * 1e3:.3g} and {z[k + (1 if k == hi else -1)] * 1e3:.3g} mm, before the "
-                         f"{what} (the tube collapses around the magnet there); the loop ends at "
-                         f"z = {z[k] * 1e3:.3g} mm, p = {p[k] / 1e3:.3g} kPa, so a switching pressure "
-                         f"there is a bound ({'at least' if k == hi else 'at most'} that value)")
-    return loop, (float(z[lo]), float(z[hi]))
+            out.append(f"{name} section: the wall's equilibrium path folds between z = {z[k] * 1e3:.3g} and "
+                       f"{z[nxt] * 1e3:.3g} mm, before the {what} (the tube collapses around the magnet "
+                       f"there); the loop ends at z = {z[k] * 1e3:.3g} mm, p = {p[k] / 1e3:.3g} kPa, so a "
+                       f"switching pressure there is a bound ({bound} that value)")
+    return out
+
+
+def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overrides: list,
+             designs: Sequence[Design]) -> np.ndarray:
+    """k_s = p_el(z_in) / (z0 - z_in) of each right section's wall without magnet forces (Pa/m)."""
+    k_s = np.empty(len(models))
+    for m in dict.fromkeys(models):
+        idx = [i for i, mi in enumerate(models) if mi is m]
+        k = None
+        if m is SectionModel.LINEAR and any(overrides[i] is not None for i in idx):
+            from .section.linear import linear_stiffness
+
+            k = np.array([overrides[i] if overrides[i] is not None else linear_stiffness(right_geo[i])
+                          for i in idx])
+        geos = [right_geo[i] for i in idx]
+        heights = np.array([[g.z_in] for g in geos])
+        p, ok = section_reach(m, geos, heights, None, k_e=k)
+        if not np.all(ok):
+            bad = idx[int(np.flatnonzero(~ok[:, 0])[0])]
+            raise BadInput("section.model", m.value, f"design {designs[bad].name}: the wall's equilibrium "
+                           "path folds before the lumen closes even without magnet forces; this model "
+                           "cannot screen it")
+        k_s[idx] = p[:, 0] / np.array([g.z0 - g.z_in for g in geos])
+    return k_s
+
+
+def _grouped_loops(zs: np.ndarray, ps: np.ndarray, ranges: list[tuple[int, int]]) -> list[LoopSummary]:
+    """sampled_loops row by row on each row's range, one vectorised call per distinct range."""
+    out: list[LoopSummary | None] = [None] * len(ranges)
+    groups: dict[tuple[int, int], list[int]] = {}
+    for i, r in enumerate(ranges):
+        groups.setdefault(r, []).append(i)
+    for (lo, hi), rows in groups.items():
+        arr = sampled_loops(zs[rows, lo:hi + 1], ps[rows, lo:hi + 1])
+        for j, i in enumerate(rows):
+            out[i] = arr.row(j)
+    return out  # type: ignore[return-value]
+
+
+def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
+                     opening: np.ndarray, model: str | SectionModel | None = None,
+                     safety_factor: float = 1.2) -> list[SectionVerdict]:
+    """Verdicts of D designs whose magnet curves (D, P) are sampled at heights z (D, P).
+
+    model None: each design's own `section.model`. Designs are grouped by
+    model and each group's section curves come from one batched call; the
+    loops and the sequence are vectorised across all designs.
+    """
+    D = len(designs)
+    z = np.atleast_2d(np.asarray(z, float))
+    closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
+    models = [resolve_model(model if model is not None else d.section.model) for d in designs]
+    overrides = [d.stiffness.k_e for d in designs]
+    # a k_e override only defines a linear spring
+    models = [SectionModel.LINEAR if k is not None else m for m, k in zip(models, overrides)]
+    geos = [_geometries(d, m) for d, m in zip(designs, models)]
+    right_geo, left_geo = [g[0] for g in geos], [g[1] for g in geos]
+    f = np.stack([net_force_per_length(d, c, o) for d, c, o in zip(designs, closing, opening)])
+    p_right, p_left = np.empty_like(z), np.empty_like(z)
+    reach_right, reach_left = np.ones(z.shape, bool), np.ones(z.shape, bool)
+    for m in dict.fromkeys(models):
+        idx = [i for i, mi in enumerate(models) if mi is m]
+        k = None
+        if m is SectionModel.LINEAR and any(overrides[i] is not None for i in idx):
+            from .section.linear import linear_stiffness
+
+            k = np.array([overrides[i] if overrides[i] is not None else linear_stiffness(right_geo[i])
+                          for i in idx])
+        zi = z[idx]
+        # one batched call: the right sections with their magnet forces and the left sections
+        p, ok = section_reach(m, [right_geo[i] for i in idx] + [left_geo[i] for i in idx],
+                              np.concatenate([zi, zi]), np.concatenate([f[idx], np.zeros_like(zi)]),
+                              k_e=None if k is None else np.concatenate([k, k]))
+        n = len(idx)
+        p_right[idx], p_left[idx] = p[:n], p[n:]
+        reach_right[idx], reach_left[idx] = ok[:n], ok[n:]
+    z0 = np.array([g.z0 for g in right_geo])
+    z_in = np.array([g.z_in for g in right_geo])
+    k_s = _secants(models, right_geo, overrides, designs)
+    if not np.all(np.isfinite(k_s) & (k_s > 0)):
+        bad = int(np.flatnonzero(~(np.isfinite(k_s) & (k_s > 0)))[0])
+        raise InternalError(f"section model {models[bad].value} gave a non-positive wall stiffness "
+                            f"{k_s[bad]} Pa/m for design {designs[bad].name}")
+    scale = k_s * z0
+    zs = z / z0[:, None]
+    r_ranges = [_reached_range(z[i], reach_right[i], z0[i], "right") for i in range(D)]
+    l_ranges = [_reached_range(z[i], reach_left[i], z0[i], "left") for i in range(D)]
+    right = _grouped_loops(zs, p_right / scale[:, None], r_ranges)
+    left = _grouped_loops(zs, p_left / scale[:, None], l_ranges)
+    seq = sequence_arrays(np.array([r.p_close for r in right]), np.array([r.p_open for r in right]),
+                          np.array([lf.p_close for lf in left]), np.array([lf.p_open for lf in left]),
+                          scale, scale, safety_factor)
+    out = []
+    for i in range(D):
+        (rl, rh), (ll, lh) = r_ranges[i], l_ranges[i]
+        notes = (_fold_notes("right", z[i], p_right[i], rl, rh) + _fold_notes("left", z[i], p_left[i], ll, lh))
+        out.append(SectionVerdict(model=models[i], support=right_geo[i].support, z=z[i], p_right=p_right[i],
+                                  p_left=p_left[i], k_secant=float(k_s[i]), pressure_scale=float(scale[i]),
+                                  right=right[i], left=left[i], sequence=seq.verdict(i),
+                                  right_range=(float(z[i, rl]), float(z[i, rh])),
+                                  left_range=(float(z[i, ll]), float(z[i, lh])), notes=tuple(notes)))
+    return out
 
 
 def section_verdict(design: Design, z: np.ndarray, closing: np.ndarray, opening: np.ndarray,

@@ -23,7 +23,7 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "fe_cache_info", "deformed_outlines"]
+           "fe_cache_info", "deformed_outlines", "model_error"]
 
 
 class SectionModel(enum.Enum):
@@ -36,6 +36,25 @@ class SectionModel(enum.Enum):
 DEFAULT_MODEL = SectionModel.FRAME
 
 _FE_CACHE = BoundedCache(256)
+
+#: each model's error bar: max error of the switching pressures against the FE, in units of the
+#: magnet-free section's closing pressure, as `mehpp bench --suite section` measured it (written
+#: into bench_errors.json by that bench; the FE's own entry is its mesh error)
+_ERRORS_FILE = "bench_errors.json"
+
+
+def model_error(model: SectionModel) -> float | None:
+    """The bench's error bar for a model (None if the bench has not measured it)."""
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).with_name(_ERRORS_FILE)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    value = data.get("errors", {}).get(model.value)
+    return float(value) if isinstance(value, (int, float)) else None
 
 
 def resolve_model(name: str | SectionModel) -> SectionModel:
