@@ -1,7 +1,5 @@
 """`python -m mehpp_cad` runs the `mehpp` command line."""
 
-import sys
+from .cli import entry
 
-from .cli import main
-
-sys.exit(main())
+entry()

@@ -35,6 +35,7 @@ from typing import Any
 from .design_schema import REQUIRED, SCHEMA, KeySpec
 from .errors import BadInput
 from .materials import GRADE_REMANENCE_T, MATERIALS, PRINTERS, Material, Printer
+from .paths import check_name
 from .toml_files import read_toml
 from .units import mm_to_m
 
@@ -326,6 +327,7 @@ def design_from_dict(raw: dict[str, Any]) -> Design:
     src = normalized_dict(raw)
     if src["name"] is None:
         src["name"] = "design"
+    check_name("name", src["name"])
     ch_src, hs_src, st_src = src["channel"], src["housing"], src["stiffness"]
     channel = _build_channel(ch_src)
     inner = _build_magnet("magnets.inner", src["magnets"]["inner"], None, channel)
@@ -411,6 +413,12 @@ def _build_stiffness(s: dict[str, Any]) -> Stiffness:
     if s["k_e_kpa_per_mm"] is not None and pair[0] is not None:
         raise BadInput("stiffness.k_e_kpa_per_mm", s["k_e_kpa_per_mm"],
                        "give either k_e_kpa_per_mm or a calibration pair, not both")
+    if s["youngs_modulus_mpa"] is not None and (s["k_e_kpa_per_mm"] is not None
+                                                or pair[0] is not None):
+        other = "k_e_kpa_per_mm" if s["k_e_kpa_per_mm"] is not None else "the calibration pair"
+        raise BadInput("stiffness.youngs_modulus_mpa", s["youngs_modulus_mpa"],
+                       f"conflicts with {other}, which sets k_e directly and would silently "
+                       "ignore the modulus; give one of them")
     return Stiffness(
         youngs_modulus=None if s["youngs_modulus_mpa"] is None else s["youngs_modulus_mpa"] * 1e6,
         k_e=None if s["k_e_kpa_per_mm"] is None else s["k_e_kpa_per_mm"] * 1e6,
@@ -423,9 +431,25 @@ def _fmt(value_m: float) -> str:
     return f"{value_m * 1e3:.4g} mm"
 
 
+#: a membrane must be an elastomer (rubbers: about 0.5-50 MPa) and the housing
+#: rigid (printing resins: GPa); this modulus separates the two.
+ELASTOMER_MAX_MODULUS = 100e6
+
+
 def _check_cross_rules(d: Design) -> None:
     """Rules that involve more than one key; each names the key to change."""
     ch, mi, mo, hs = d.channel, d.inner, d.outer, d.housing
+    if ch.material.youngs_modulus > ELASTOMER_MAX_MODULUS:
+        raise BadInput("channel.material", ch.material.key,
+                       f"{ch.material.name} is rigid (E = {ch.material.youngs_modulus / 1e6:.3g} MPa): "
+                       "the membrane must be an elastomer that deflects under the chamber "
+                       "pressure; choose " + ", ".join(
+                           k for k, m in MATERIALS.items() if m.youngs_modulus <= ELASTOMER_MAX_MODULUS))
+    if hs.material.youngs_modulus <= ELASTOMER_MAX_MODULUS:
+        raise BadInput("housing.material", hs.material.key,
+                       f"{hs.material.name} is an elastomer: the housing must be rigid (its stop "
+                       "surfaces and magnet pockets must not move); choose " + ", ".join(
+                           k for k, m in MATERIALS.items() if m.youngs_modulus > ELASTOMER_MAX_MODULUS))
     soft, rigid = ch.material.min_wall, hs.material.min_wall
     for table, m in (("magnets.inner", mi), ("magnets.outer", mo)):
         if m.pocket_depth < m.thickness - 1e-12:

@@ -7,11 +7,15 @@ files (`_mm`), pressures kilopascals (`_kpa`), polarizations tesla (`_t`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .materials import GRADE_REMANENCE_T, MATERIALS, PRINTERS
 
-__all__ = ["REQUIRED", "KeySpec", "SCHEMA", "all_keys"]
+__all__ = ["REQUIRED", "KeySpec", "SCHEMA", "all_keys", "MAX_LENGTH_MM"]
+
+#: upper bound of every length (mm): the longest side of the largest printer's
+#: build volume (Form 4L, 353 mm); no printed part or magnet pocket can be longer.
+MAX_LENGTH_MM = max(max(p.build_volume) for p in PRINTERS.values()) * 1e3
 
 
 class _Required:
@@ -68,7 +72,8 @@ def _magnet_keys(role: str) -> tuple[KeySpec, ...]:
                 if role == "inner" else
                 "Pocket depth from the housing's outer face; default: the magnet thickness."),
         KeySpec("pocket_clearance_mm", "float", 0.1,
-                "Clearance per side between magnet and pocket wall.", positive=False),
+                "Clearance per side between magnet and pocket wall (more than 2 mm "
+                "would leave the magnet loose).", positive=False, maximum=2.0),
     )
 
 
@@ -134,16 +139,30 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
     ),
     "stiffness": (
         KeySpec("youngs_modulus_mpa", "float", None,
-                "Override of the membrane material's Young's modulus."),
+                "Override of the membrane material's Young's modulus (at most diamond's, "
+                "1.2e6 MPa). Not together with k_e_kpa_per_mm or a calibration, which "
+                "replace the modulus.", maximum=1.2e6),
         KeySpec("k_e_kpa_per_mm", "float", None,
-                "Override of the membrane stiffness k_e (pressure per deflection)."),
+                "Override of the membrane stiffness k_e (pressure per deflection).",
+                maximum=1e6),
         KeySpec("calibration_pressure_kpa", "float", None,
                 "Measured chamber pressure of one calibration point (with "
-                "calibration_deflection_mm, magnets absent or removed)."),
+                "calibration_deflection_mm, magnets absent or removed; at most 1000 kPa, "
+                "beyond any printed chamber's burst pressure).", maximum=1000.0),
         KeySpec("calibration_deflection_mm", "float", None,
                 "Measured membrane deflection at calibration_pressure_kpa."),
     ),
 }
+
+
+def _bounded(specs: tuple[KeySpec, ...]) -> tuple[KeySpec, ...]:
+    """Every length without a tighter bound gets MAX_LENGTH_MM."""
+    return tuple(replace(s, maximum=MAX_LENGTH_MM)
+                 if s.name.endswith("_mm") and s.maximum is None and s.kind in ("float", "floats")
+                 else s for s in specs)
+
+
+SCHEMA = {table: _bounded(specs) for table, specs in SCHEMA.items()}
 
 
 def all_keys() -> list[str]:

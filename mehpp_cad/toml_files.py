@@ -24,9 +24,15 @@ def parse_toml(text: str) -> dict[str, Any]:
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
     """The file's content; BadInput(what, path, ...) if it is missing or not TOML."""
     path = Path(path)
-    if not path.is_file():
+    if path.is_dir():
+        raise BadInput(what, str(path), "is a folder, not a .toml file")
+    if not path.exists():
         raise BadInput(what, str(path), "file does not exist")
+    if not path.is_file():
+        raise BadInput(what, str(path), "is not a regular file")
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise BadInput(what, str(path), f"not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise BadInput(what, str(path), f"cannot be read ({exc.strerror or exc})") from None

@@ -29,6 +29,8 @@ def table() -> str:
             default = ("**required**" if s.default is REQUIRED else
                        "—" if s.default is None else f"`{s.default!r}`".replace("'", '"'))
             doc = s.doc + (f" One of: {', '.join(s.choices)}." if s.choices else "")
+            if s.maximum is not None:
+                doc += f" At most {s.maximum:g}."
             rows.append(f"| `{key}` | {_unit(s.name)} | {default} | {doc} |")
     return "\n".join(rows) + "\n"
 

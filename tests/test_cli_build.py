@@ -132,7 +132,30 @@ def test_part_too_large_for_the_printer_fails_and_writes_nothing(tmp_path, capsy
     out = tmp_path / "out"
     assert main(["build", str(path), "--out", str(out), "--formats", "stl"]) == 2
     err = capsys.readouterr().err
-    assert "fits_build_volume" in err and "printer" in err and "nothing written" in err
+    assert "printer = 'form3'" in err and "build volume" in err
+    assert not out.exists()
+    # refused before the CAD, and `check` applies the same rule
+    assert main(["check", str(path)]) == 2
+    assert "printer = 'form3'" in capsys.readouterr().err
+
+
+def test_the_mesh_check_of_the_printer_volume_still_refuses_with_exit_2(tmp_path, capsys,
+                                                                          monkeypatch):
+    monkeypatch.setattr("mehpp_cad.cad.check_buildable", lambda design: None)
+    import copy
+
+    d = copy.deepcopy(BASE)
+    d["printer"] = "form3"
+    d["channel"]["left_length_mm"] = 170.0
+    out = tmp_path / "out"
+    path = tmp_path / "long.toml"
+    from conftest import dump_toml
+
+    path.write_text(dump_toml(d))
+    assert main(["build", str(path), "--out", str(out), "--formats", "stl",
+                 "--parts", "cap_inlet,membrane"]) == 2
+    err = capsys.readouterr().err
+    assert "fits_build_volume" in err and "nothing written" in err
     assert not out.exists()
 
 

@@ -31,7 +31,8 @@ from ..design import Design, MagnetSpec
 from ..errors import BadInput
 from ..units import m_to_mm
 
-__all__ = ["Layout", "MagnetLayout", "layout", "PRINTABLE_PARTS", "PART_MATERIAL_ROLE"]
+__all__ = ["Layout", "MagnetLayout", "layout", "PRINTABLE_PARTS", "PART_MATERIAL_ROLE",
+           "part_envelopes", "check_buildable"]
 
 #: printable parts in build order
 PRINTABLE_PARTS = ("membrane", "housing_body", "cap_inlet", "cap_outlet")
@@ -184,3 +185,35 @@ def _check_fit(lay: Layout) -> None:
         raise BadInput("housing.bond_gap_mm", lay.bond_gap,
                        f"must be smaller than housing.stop_gap_mm = {lay.stop - lay.outer:g} and "
                        f"housing.side_clearance_mm = {side:g} (the collars locate the membrane)")
+
+
+def part_envelopes(lay: Layout) -> dict[str, tuple[float, float, float]]:
+    """An upper bound of each printable part's bounding box (x, y, z extents, mm).
+
+    Exact for the housing body and the caps (box plus hose barb); the membrane
+    sits inside the body's chamber, so the body's box bounds it.
+    """
+    length = lay.x_max - lay.x_min
+    body = (length, 2 * lay.body_half_width + lay.barb_length, 2 * lay.top)
+    cap = (lay.cap_plate + lay.cap_socket + lay.barb_length, 2 * lay.cap_half_width,
+           2 * lay.cap_half_height)
+    return {"membrane": (length, 2 * lay.body_half_width, 2 * lay.top), "housing_body": body,
+            "cap_inlet": cap, "cap_outlet": cap}
+
+
+def check_buildable(design: Design) -> Layout:
+    """Every rule `build` applies that needs no CAD: the layout rules and the printer's volume.
+
+    Fast (no CadQuery); `mehpp check` and `mehpp run` call it so that a design
+    they accept builds. BadInput names the key (`printer` for the volume).
+    """
+    lay = layout(design)
+    room = sorted(m_to_mm(v) for v in design.printer.build_volume)
+    for part, ext in part_envelopes(lay).items():
+        if not all(e <= r for e, r in zip(sorted(ext), room)):
+            dims = " x ".join(f"{e:.1f}" for e in ext)
+            raise BadInput("printer", design.printer.key,
+                           f"the {part} is {dims} mm, larger than the {design.printer.name}'s "
+                           f"build volume {' x '.join(f'{r:g}' for r in room)} mm in any "
+                           "orientation: choose a larger printer or a smaller design")
+    return lay

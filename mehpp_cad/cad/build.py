@@ -28,7 +28,7 @@ from . import PART_MATERIAL_ROLE, PRINTABLE_PARTS, Layout, layout
 from .checks import Passage, PartSpec, PocketSpec, Probe, load_mesh, run_checks
 
 __all__ = ["BuildResult", "CheckFailed", "build", "write_build", "part_solids", "FORMATS",
-           "ALL_PARTS", "DEFAULT_TOLERANCE_MM"]
+           "ALL_PARTS", "DEFAULT_TOLERANCE_MM", "record_extra_files", "listed_files"]
 
 FORMATS = ("stl", "step", "svg")
 #: printable parts plus the assembly STEP
@@ -250,8 +250,39 @@ def build(design: Design, parts: tuple[str, ...] | None = None,
     return BuildResult(design=design, files=files, manifest=manifest, solids=solids)
 
 
+def record_extra_files(folder: str | Path, names: list[str]) -> None:
+    """List the export's other files (screen.json, the report) in folder/manifest.json.
+
+    So that the folder holds exactly what its manifest lists: `files` (the
+    build), `extra_files` (name -> kind, bytes, sha256) and manifest.json.
+    """
+    from ..atomic import atomic_write_text
+
+    folder = Path(folder)
+    path = folder / "manifest.json"
+    manifest = json.loads(path.read_text(encoding="utf-8"))
+    extra = dict(manifest.get("extra_files", {}))
+    for name in names:
+        if name == "manifest.json" or name in manifest["files"]:
+            continue
+        data = (folder / name).read_bytes()
+        extra[name] = {"kind": Path(name).suffix.lstrip("."), "bytes": len(data),
+                       "sha256": hashlib.sha256(data).hexdigest()}
+    manifest["extra_files"] = dict(sorted(extra.items()))
+    atomic_write_text(path, json.dumps(manifest, indent=2, sort_keys=False) + "\n")
+
+
+def listed_files(manifest: dict[str, Any]) -> set[str]:
+    """Every file name a manifest accounts for (itself included)."""
+    return set(manifest.get("files", {})) | set(manifest.get("extra_files", {})) | {"manifest.json"}
+
+
 def write_build(result: BuildResult, out_dir: str | Path) -> list[Path]:
-    """Write a checked build into out_dir, each file atomically, the manifest last."""
+    """Write a checked build into out_dir, each file atomically, the manifest last.
+
+    out_dir is normally a fresh staging folder (`mehpp_cad.atomic.atomic_dir`),
+    so that the export appears whole and holds nothing its manifest omits.
+    """
     from ..atomic import atomic_write_bytes
 
     out_dir = Path(out_dir)

@@ -4,20 +4,31 @@ Each sub-command lives in its own module with `add_parser(subparsers)` and
 `run(args) -> int`; modules import their heavy dependencies inside `run`, so
 `mehpp check` or `mehpp hysteresis` never load cadquery.
 
-Exit codes: 0 ok, 2 bad input (one line on stderr, nothing written),
-1 internal error.
+Exit codes: 0 ok, 2 bad input (one line on stderr, nothing written) or a
+file-system situation of the user's (a full disk, a folder not writable: the
+path and the reason), 1 internal error, 130 interrupted (Ctrl-C or SIGTERM
+wherever it lands: in a library's import, in the work, after the last file).
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
+import os
+import signal
 import sys
+import threading
 
 from .. import __version__
 from ..errors import BadInput
 
-__all__ = ["main", "COMMANDS"]
+__all__ = ["main", "entry", "COMMANDS"]
+
+#: errors of the user's file system (not of the tool): exit 2 with the path and reason
+_USER_ERRNOS = {errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.ENOTDIR,
+                errno.EISDIR, errno.EEXIST, errno.ENAMETOOLONG, errno.ENOENT, errno.ENOTEMPTY,
+                errno.EFBIG, errno.EMFILE, errno.ELOOP, errno.EXDEV}
 
 #: sub-command name -> module under mehpp_cad.cli
 COMMANDS = {
@@ -66,22 +77,105 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Interrupts:
+    """SIGINT/SIGTERM during a command: remembered, then raised as KeyboardInterrupt.
+
+    Remembering matters because a library may turn the KeyboardInterrupt into
+    something else (OCP's extension module reports "ImportError:
+    initialization failed" when Ctrl-C lands in its import): any failure
+    after an interrupt is reported as the interrupt.
+    """
+
+    def __init__(self) -> None:
+        self.seen = False
+        self.previous: dict[int, object] = {}
+
+    def _handler(self, signum, frame) -> None:
+        self.seen = True
+        raise KeyboardInterrupt
+
+    def __enter__(self) -> "_Interrupts":
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.previous[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, old in self.previous.items():
+            signal.signal(sig, old)  # type: ignore[arg-type]
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "_run", None):
-        parser.print_help()
-        return 2
+    """Run one command; returns the exit code (0, 1, 2 or 130)."""
+    with _Interrupts() as seen:
+        command = "mehpp"
+        try:
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            command = f"mehpp {args.command}" if getattr(args, "command", None) else "mehpp"
+            if not getattr(args, "_run", None):
+                parser.print_help()
+                return 2
+            code = int(args._run(args) or 0)
+        except SystemExit:  # argparse: --help (0) or a usage error (2)
+            if seen.seen:
+                return _interrupted(command)
+            raise
+        except KeyboardInterrupt:
+            return _interrupted(command)
+        except BadInput as exc:
+            if seen.seen:
+                return _interrupted(command)
+            sys.stderr.write(f"{command}: error: {exc}\n")
+            return 2
+        except BrokenPipeError:  # pragma: no cover
+            return 0
+        except OSError as exc:
+            if seen.seen:
+                return _interrupted(command)
+            if exc.errno in _USER_ERRNOS:
+                from ..paths import os_error_text
+
+                sys.stderr.write(f"{command}: error: {os_error_text(exc)}\n")
+                return 2
+            return _internal(command, exc)
+        except Exception as exc:  # noqa: BLE001 - the CLI's last line of defence
+            if seen.seen:
+                return _interrupted(command)
+            return _internal(command, exc)
+        if seen.seen:  # an interrupt some library swallowed
+            return _interrupted(command)
+        return code
+
+
+def _interrupted(command: str) -> int:
+    sys.stderr.write(f"{command}: interrupted\n")
+    return 130
+
+
+def _internal(command: str, exc: BaseException) -> int:
+    sys.stderr.write(f"{command}: internal error: {type(exc).__name__}: {exc}\n")
+    return 1
+
+
+def _late_interrupt(signum, frame) -> None:
+    """Ctrl-C after the command finished (while Python shuts down): still 130, with a word."""
     try:
-        return int(args._run(args) or 0)
-    except BadInput as exc:
-        sys.stderr.write(f"mehpp {args.command}: error: {exc}\n")
-        return 2
-    except KeyboardInterrupt:
-        sys.stderr.write(f"mehpp {args.command}: interrupted\n")
-        return 130
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        pass
+    os.write(2, b"mehpp: interrupted\n")
+    os._exit(130)
+
+
+def entry() -> None:
+    """The `mehpp` executable: main(), with interrupts before and after it exiting 130 too."""
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, _late_interrupt)
+    code = main()
+    try:
+        sys.stdout.flush()
     except BrokenPipeError:  # pragma: no cover
-        return 0
-    except Exception as exc:  # noqa: BLE001 - the CLI's last line of defence
-        sys.stderr.write(f"mehpp {args.command}: internal error: {type(exc).__name__}: {exc}\n")
-        return 1
+        pass
+    sys.exit(code)

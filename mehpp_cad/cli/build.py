@@ -34,7 +34,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     )
     p.add_argument("design", help="path to a design .toml file")
     p.add_argument("--out", default=None,
-                   help="output folder (default exports/<design name>/)")
+                   help="output folder (default exports/<design name>/); replaced whole (it then "
+                   "holds exactly what manifest.json lists), so it must be new, empty or an "
+                   "earlier export")
     p.add_argument("--parts", type=_csv, default=None,
                    help="comma-separated subset of membrane,housing_body,cap_inlet,cap_outlet,"
                    "assembly (default: all)")
@@ -44,13 +46,6 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="absolute chord tolerance of the STL tessellation, mm (default 0.01)")
     p.add_argument("--json", action="store_true", help="print the manifest as JSON")
     return p
-
-
-def output_folder(design, out: str | None):
-    """--out, or exports/<design name>/ by default."""
-    from pathlib import Path
-
-    return Path(out) if out else Path("exports") / design.name
 
 
 def checked_build(design, command: str, **options):
@@ -73,17 +68,21 @@ def checked_build(design, command: str, **options):
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cad.build import write_build
+    from ..atomic import atomic_dir
+    from ..cad import check_buildable
     from ..design import load_design
     from ._common import print_json
+    from ._export import BUILD_BYTES, export_folder, write_export
 
     design = load_design(args.design)
+    check_buildable(design)
+    out = export_folder(design.name, args.out, BUILD_BYTES)
     result, code = checked_build(design, "build", parts=args.parts, formats=args.formats,
                                  tolerance_mm=args.tolerance_mm)
     if result is None:
         return code
-    out = output_folder(design, args.out)
-    written = write_build(result, out)
+    with atomic_dir(out) as stage:
+        written = write_export(stage, build_result=result)
     if args.json:
         print_json(result.manifest)
         return 0

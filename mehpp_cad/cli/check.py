@@ -11,7 +11,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "check",
         help="validate a design file and print its derived geometry",
-        description="Load and validate a design file (TOML, millimetres). Prints the heights "
+        description="Load and validate a design file (TOML, millimetres) with every rule "
+        "`mehpp build` applies that needs no CAD (part layout, the printer's build volume), "
+        "so a design check accepts builds. Prints the heights "
         "the model uses -- z0, z_in (lumen closed), z_out (membrane on the stop) and z1 "
         "(outer magnet centre) -- in mm and in units of z0. Exit code 2 names the bad key.",
     )
@@ -21,9 +23,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..cad import check_buildable
     from ..design import load_design
 
     design = load_design(args.design)
+    check_buildable(design)
     g = design.geometry
     rows = {"z0": g.z0, "z_in": g.z_in, "z_out": g.z_out, "z1": g.z1}
     if args.json:

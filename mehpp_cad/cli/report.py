@@ -27,16 +27,19 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.dir)
     if args.design:
+        from ..atomic import atomic_dir
         from ..design import load_design
-        from ..report.design_report import write_design_report
+        from ..paths import check_replaceable, preflight_folder
         from ..screen import screen
+        from ._export import REPORT_BYTES, write_export
 
-        if out.exists() and not out.is_dir():
-            raise BadInput("DIR", str(out), "exists and is not a folder")
         design = load_design(args.design)
-        manifest = out / "manifest.json"
-        paths = write_design_report(out, screen(design, hifi=args.hifi),
-                                    manifest if manifest.is_file() else None)
+        preflight_folder(out, "DIR", REPORT_BYTES)
+        check_replaceable(out, "DIR")
+        result = screen(design, hifi=args.hifi)
+        # the folder is renewed whole: its build (what its manifest lists) is carried over
+        with atomic_dir(out) as stage:
+            paths = [out / p.name for p in write_export(stage, result, keep_from=out)]
     else:
         from ..report.sweep_report import write_sweep_report
 

@@ -16,12 +16,16 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description="Screen a design (magnet forces -> k_mi, k_mo -> a vs a_crit -> hysteresis "
         "loop, with the high-fidelity comparison), build and check its printable parts "
         "(STL, STEP, SVG, manifest.json) and write a report (report.html, report.md) into "
-        "exports/<design name>/. Everything is computed and checked in memory first: an "
-        "invalid design or a failed check writes nothing.",
+        "exports/<design name>/ of the current directory. Everything is computed and checked "
+        "in memory first, then written as one unit (a staging folder swapped in): an invalid "
+        "design, a failed check or an interrupt leaves any earlier export untouched.",
     )
-    p.add_argument("design", nargs="?", default=DEFAULT_DESIGN,
-                   help=f"path to a design .toml file (default {DEFAULT_DESIGN})")
-    p.add_argument("--out", default=None, help="output folder (default exports/<design name>/)")
+    p.add_argument("design", nargs="?", default=None,
+                   help=f"path to a design .toml file (default {DEFAULT_DESIGN} of the current "
+                   "directory, else the baseline shipped with mehpp-cad)")
+    p.add_argument("--out", default=None,
+                   help="output folder (default exports/<design name>/); replaced whole, so it "
+                   "must be new, empty or an earlier export")
     p.add_argument("--tolerance-mm", type=positive_float, default=0.01,
                    help="absolute STL chord tolerance, mm (default 0.01)")
     p.add_argument("--no-build", action="store_true", help="screen and report only, no CAD")
@@ -29,32 +33,39 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    import json
+    import time
 
-    from ..atomic import atomic_write_text
+    from ..atomic import atomic_dir
     from ..design import load_design
     from ..screen import screen
-    from .build import checked_build, output_folder
+    from ._export import BUILD_BYTES, REPORT_BYTES, default_design, export_folder, list_written, \
+        say, write_export
+    from .build import checked_build
     from .screen import print_report
 
-    design = load_design(args.design)
+    design = load_design(args.design if args.design else default_design())
+    if not args.no_build:
+        from ..cad import check_buildable
+
+        check_buildable(design)
+    out = export_folder(design.name, args.out, REPORT_BYTES if args.no_build else BUILD_BYTES)
+    t0 = time.perf_counter()
+    say(f"screening {design.name}: magnet forces, 1/d^3 fits, the hysteresis loops "
+        "(fitted and on the computed curves) ...")
     result = screen(design, hifi=True)
     build_result = None
     if not args.no_build:
+        say(f"  screened in {time.perf_counter() - t0:.1f} s; building the printable parts "
+            "(CadQuery) and checking their meshes ...")
+        t1 = time.perf_counter()
         build_result, code = checked_build(design, "run", tolerance_mm=args.tolerance_mm)
         if build_result is None:
             return code
-    out = output_folder(design, args.out)
-    written = []
-    if build_result is not None:
-        from ..cad.build import write_build
-
-        written += write_build(build_result, out)
-    written.append(atomic_write_text(out / "screen.json", json.dumps(result.to_dict(), indent=2)))
-    from ..report.design_report import write_design_report
-
-    written += write_design_report(out, result, out / "manifest.json" if build_result is not None else None)
-
+        say(f"  built and checked in {time.perf_counter() - t1:.1f} s")
+    say(f"writing the export and its report into {out}/ ...")
+    with atomic_dir(out) as stage:
+        written = write_export(stage, result, build_result)
+    print()
     print_report(result)
     print()
     verdict = "PASSES" if result.passes else "FAILS"
@@ -63,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"{design.name}: {verdict} the screen (a_mi = {result.a_mi:.4g} vs a_crit = {result.a_crit:.4g}, "
           f"margin {result.margin:.3g}) and {pump}")
     stls = sorted(p.name for p in written if p.suffix == ".stl")
-    print(f"wrote {len(written)} files to {out}/" + (f": {', '.join(stls)} (print these), " if stls else ": ")
-          + ", ".join(sorted(p.name for p in written if p.suffix in (".html", ".md", ".json", ".png"))))
+    if stls:
+        print(f"print these: {', '.join(stls)}; open {out / 'report.html'} for the builder's page")
+    list_written(out, written)
     return 0

@@ -52,6 +52,7 @@ import numpy as np
 from ..design import check_value
 from ..design_schema import SCHEMA, KeySpec, all_keys
 from ..errors import BadInput
+from ..paths import check_name
 from ..toml_files import read_toml
 
 __all__ = ["SweepSpec", "VaryKey", "load_spec", "spec_from_dict", "MAX_POINTS", "SPEC_KEYS"]
@@ -390,9 +391,7 @@ def spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml",
 
     path = Path(path)
     _check_table(raw, "")
-    name = raw.get("name", path.stem)
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-        raise BadInput("name", name, "must be a non-empty string of letters, digits, '_', '-', '.'")
+    name = check_name("name", raw.get("name", path.stem))
     description = raw.get("description", "")
     if not isinstance(description, str):
         raise BadInput("description", description, "must be a string")
