@@ -12,6 +12,7 @@ import numpy as np
 
 from .atomic import atomic_write_bytes
 from .model_plots import _pyplot
+from .plot_warnings import quiet_glyphs
 from .screen import ScreenResult
 
 __all__ = ["draw_screen", "write_screen_plot"]
@@ -76,7 +77,8 @@ def draw_screen(result: ScreenResult):
     ax_l.set_title(f"{result.design.name}: a_mi = {result.a_mi:.3g}, a_crit = {result.a_crit:.3g} ({verdict})\n"
                    "loop in kPa; controller levels dash-dot", fontsize=9)
     ax_l.legend(fontsize=7)
-    fig.tight_layout()
+    with quiet_glyphs():  # the design's name may be in any script
+        fig.tight_layout()
     return fig
 
 
@@ -86,7 +88,8 @@ def write_screen_plot(result: ScreenResult, path: str | Path, dpi: int = 110) ->
     fig = draw_screen(result)
     try:
         buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
+        with quiet_glyphs():
+            fig.savefig(buf, format="png", dpi=dpi)
     finally:
         plt.close(fig)
     return atomic_write_bytes(path, buf.getvalue())

@@ -61,6 +61,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
+#: the command's physical range of magnet sizes and distances (mm)
+MAX_MM = 1000.0
+MIN_MM = 1e-3
+
+
 def _inputs(args: argparse.Namespace) -> tuple[tuple[float, ...], float, list[float]]:
     import math
 
@@ -80,6 +85,16 @@ def _inputs(args: argparse.Namespace) -> tuple[tuple[float, ...], float, list[fl
         j = GRADE_REMANENCE_T[grade]
     else:
         j = args.polarization_t
+    for opt, values in (("--size-mm", args.size_mm), ("--distance-mm", args.distance_mm)):
+        big = [v for v in values if not math.isfinite(v) or v > MAX_MM]
+        if big:
+            raise BadInput(opt, big, f"must be at most {MAX_MM:g} mm (the tool's physical range: "
+                           "magnets and distances up to a metre)")
+    tiny = [v for v in args.size_mm if v < MIN_MM]
+    if tiny:
+        raise BadInput("--size-mm", tiny, f"must be at least {MIN_MM:g} mm")
+    if not 0 < args.rtol < 1:
+        raise BadInput("--rtol", args.rtol, "must lie in (0, 1)")
     thickness = args.size_mm[-1]
     bad = [d for d in args.distance_mm if not math.isfinite(d) or d < thickness]
     if bad:

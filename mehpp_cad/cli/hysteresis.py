@@ -89,6 +89,13 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
+#: physical ranges of the non-dimensional inputs (beyond them the loop is a pure
+#: snap switch or the pressures overflow); see README "The model"
+MAX_A = 1e4
+MAX_Z = 100.0
+MAX_P = 1e9
+
+
 def _rename(exc: BadInput) -> BadInput:
     return BadInput(_OPTION.get(exc.key, exc.key), exc.value, exc.rule)
 
@@ -100,6 +107,16 @@ def compute(args: argparse.Namespace) -> dict[str, Any]:
 
     a_mi = args.a if args.a_mi is None else args.a_mi
     a_mo = args.a if args.a_mo is None else args.a_mo
+    for opt, v in (("--a", args.a), ("--a-mi", args.a_mi), ("--a-mo", args.a_mo)):
+        if v is not None and v > MAX_A:
+            raise BadInput(opt, v, f"must be at most {MAX_A:g} (the command's range; real pumps "
+                           "have a of order 0.01-1)")
+    for opt, v in (("--z1", args.z1), ("--z-in", args.z_in), ("--z-out", args.z_out)):
+        if abs(v) > MAX_Z:
+            raise BadInput(opt, v, f"must lie within +-{MAX_Z:g} (units of z0)")
+    for opt, v in (("--p-max", args.p_max), ("--p-min", args.p_min)):
+        if v is not None and abs(v) > MAX_P:
+            raise BadInput(opt, v, f"must lie within +-{MAX_P:g} (units of k_e z0)")
     if args.z_in <= 0:
         raise BadInput("--z-in", args.z_in, "must be > 0")
     if args.z_in >= args.z_out:
@@ -121,6 +138,9 @@ def compute(args: argparse.Namespace) -> dict[str, Any]:
         # both sections see one chamber pressure: one cycle range for both
         p_max = max(r_max, l_max) if args.p_max is None else args.p_max
         p_min = min(r_min, l_min) if args.p_min is None else args.p_min
+        if not (math.isfinite(p_max) and math.isfinite(p_min)):
+            raise BadInput("--z-in", args.z_in, "gives pressures that overflow with these "
+                           "coefficients; choose a larger --z-in or smaller --a")
         loop = hysteresis_loop(curve, args.z_in, args.z_out, p_max, p_min)
         left = hysteresis_loop(left_curve, args.z_in, args.z_out, p_max, p_min)
     except BadInput as exc:

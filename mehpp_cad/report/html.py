@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..atomic import atomic_write_bytes, atomic_write_text
+from ..plot_warnings import quiet_glyphs
 
 __all__ = ["Report", "figure_png", "fmt"]
 
@@ -51,7 +52,8 @@ def figure_png(fig: Any, dpi: int = 100) -> bytes:
 
     try:
         buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
+        with quiet_glyphs():  # user text (a design name) may lack glyphs in the font
+            fig.savefig(buf, format="png", dpi=dpi)
     finally:
         plt.close(fig)
     return buf.getvalue()
