@@ -1,0 +1,201 @@
+"""Issue 13, part 1: the tool cannot be tricked into writing the wrong place.
+
+Safe names, output folders proven under their root, an export written as one
+unit (staging folder swapped in), a build folder holding exactly what its
+manifest lists, and every interrupt exiting 130 with 'interrupted'.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mehpp_cad.cli import main
+from mehpp_cad.design import design_from_dict
+from mehpp_cad.errors import BadInput
+from mehpp_cad.paths import check_name, folder_under
+
+from conftest import DESIGNS, ROOT, SMALL_DESIGN, dump_toml, load_raw, set_dotted
+
+BAD_NAMES = ["../../evil", "/tmp/absolute", "", " ", ".", "..", "a/b", "a\\b", "a:b", "a*b", "a?b",
+             "a|b", 'a"b', "a<b", "tab\there", "nl\nx", "nul\x00x", "trailing.", "trailing ",
+             " leading", "CON", "nul.txt", "x" * 81, "bidi\u202eevil"]
+
+
+@pytest.mark.parametrize("name", BAD_NAMES)
+def test_unsafe_design_names_are_refused(name):
+    with pytest.raises(BadInput, match="^name = "):
+        design_from_dict({**SMALL_DESIGN, "name": name})
+
+
+@pytest.mark.parametrize("name", ["泵设计", "Pumpe-Größe 2", "s 设计", "baseline.v2", "a_b-c"])
+def test_unicode_names_are_fine(name):
+    assert design_from_dict({**SMALL_DESIGN, "name": name}).name == name
+
+
+@pytest.mark.parametrize("name", ["../../evil", "/tmp/absolute-evil", "", "a:b", "tab\there"])
+def test_run_with_an_unsafe_name_writes_nothing_anywhere(name, tmp_path, monkeypatch, capsys):
+    work = tmp_path / "work" / "deep"
+    work.mkdir(parents=True)
+    monkeypatch.chdir(work)
+    design = work / "d.toml"
+    design.write_text(dump_toml({**load_raw(), "name": name}))
+    before = sorted(p for p in tmp_path.rglob("*"))
+    assert main(["run", str(design), "--no-build"]) == 2
+    assert capsys.readouterr().err.startswith("mehpp run: error: name = ")
+    assert sorted(p for p in tmp_path.rglob("*")) == before
+    assert not Path("/tmp/absolute-evil").exists()
+
+
+def test_sweep_names_accept_unicode(tmp_path):
+    from mehpp_cad.sweep.spec import load_spec
+
+    base = tmp_path / "base.toml"
+    base.write_text(dump_toml(SMALL_DESIGN))
+    spec = tmp_path / "s 设计.toml"
+    spec.write_text('base = "base.toml"\n[vary]\n"channel.z0_mm" = [4.0, 4.2]\n')
+    assert load_spec(spec).name == "s 设计"
+    spec.write_text('name = "../x"\nbase = "base.toml"\n[vary]\n"channel.z0_mm" = [4.0]\n')
+    with pytest.raises(BadInput, match="^name = '../x'"):
+        load_spec(spec)
+
+
+def test_folder_under_refuses_a_symlink_out_of_the_root(tmp_path):
+    root = tmp_path / "exports"
+    root.mkdir()
+    (root / "evil").symlink_to(tmp_path)
+    with pytest.raises(BadInput, match="symbolic link"):
+        folder_under(root, "evil")
+    assert folder_under(root, "good") == root.resolve() / "good"
+    with pytest.raises(BadInput):
+        check_name("name", 3)
+
+
+# ------------------------------------------------------------------ one unit
+
+def _digest(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir())}
+
+
+def test_an_interrupted_run_leaves_the_old_export_intact_and_no_debris(tmp_path, monkeypatch,
+                                                                        capsys):
+    out = tmp_path / "exports" / "baseline"
+    assert main(["run", str(DESIGNS / "paper.toml"), "--out", str(out), "--no-build"]) == 0
+    old = _digest(out)
+    capsys.readouterr()
+
+    import mehpp_cad.report.design_report as dr
+
+    real = dr.write_design_report
+
+    def interrupted(out_dir, *a, **k):
+        paths = real(out_dir, *a, **k)     # every file written into the staging folder ...
+        signal.raise_signal(signal.SIGINT)  # ... then Ctrl-C before the swap
+        return paths
+
+    monkeypatch.setattr(dr, "write_design_report", interrupted)
+    assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(out), "--no-build"]) == 130
+    assert capsys.readouterr().err.strip().endswith("interrupted")
+    assert _digest(out) == old
+    assert sorted(p.name for p in out.parent.iterdir()) == ["baseline"]
+
+
+def test_a_rerun_replaces_the_export_whole(tmp_path, capsys):
+    out = tmp_path / "x"
+    assert main(["run", str(DESIGNS / "paper.toml"), "--out", str(out), "--no-build"]) == 0
+    (out / "stale.md").write_text("from an older version")
+    assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(out), "--no-build"]) == 0
+    assert not (out / "stale.md").exists()
+    assert json.loads((out / "screen.json").read_text())["design"] == "baseline"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x"]
+    text = capsys.readouterr().out
+    assert "screening baseline" in text and "wrote 4 files" in text and "report.html" in text
+
+
+def test_after_any_build_the_folder_holds_exactly_what_its_manifest_lists(tmp_path, capsys):
+    from mehpp_cad.cad.build import listed_files
+
+    out = tmp_path / "b"
+    assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(out)]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert {p.name for p in out.iterdir()} == listed_files(manifest)
+    assert {"report.html", "screen.json"} <= set(manifest["extra_files"])
+    for name, entry in manifest["extra_files"].items():
+        assert hashlib.sha256((out / name).read_bytes()).hexdigest() == entry["sha256"]
+    # a partial rebuild replaces the folder: nothing of the earlier build is left unlisted
+    assert main(["build", str(DESIGNS / "baseline.toml"), "--out", str(out), "--parts", "membrane",
+                 "--formats", "stl"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert {p.name for p in out.iterdir()} == listed_files(manifest) == {"membrane.stl",
+                                                                          "manifest.json"}
+    # a design report into a build folder keeps the build and lists itself
+    assert main(["report", str(out), "--design", str(DESIGNS / "baseline.toml")]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert {p.name for p in out.iterdir()} == listed_files(manifest)
+    assert "membrane.stl" in manifest["files"] and "report.html" in manifest["extra_files"]
+
+
+def test_out_that_is_not_an_export_is_refused_not_deleted(tmp_path, capsys):
+    mine = tmp_path / "documents"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    assert main(["run", str(DESIGNS / "paper.toml"), "--out", str(mine), "--no-build"]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "does not hold an mehpp export" in err
+    assert [p.name for p in mine.iterdir()] == ["thesis.tex"]
+
+
+# ------------------------------------------------------------------ interrupts
+
+def test_ctrl_c_turned_into_an_import_error_is_still_an_interrupt(tmp_path, monkeypatch, capsys):
+    """OCP reports 'ImportError: initialization failed' when Ctrl-C lands in its import."""
+    import mehpp_cad.cli.build as cli_build
+
+    def import_interrupted(*a, **k):
+        try:
+            signal.raise_signal(signal.SIGINT)
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed") from None
+
+    monkeypatch.setattr(cli_build, "checked_build", import_interrupted)
+    out = tmp_path / "o"
+    assert main(["run", str(DESIGNS / "paper.toml"), "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert err.strip() == "mehpp run: interrupted"
+    assert not out.exists()
+
+
+def _python(code: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                          cwd=ROOT)
+
+
+def test_ctrl_c_after_the_command_finished_exits_130_with_a_word():
+    code = ("import atexit, os, signal, sys, time\n"
+            "atexit.register(lambda: (os.kill(os.getpid(), signal.SIGINT), time.sleep(5)))\n"
+            f"sys.argv = ['mehpp', 'check', {str(DESIGNS / 'baseline.toml')!r}]\n"
+            "from mehpp_cad.cli import entry\nentry()\n")
+    res = _python(code)
+    assert res.returncode == 130, res
+    assert "design baseline: valid" in res.stdout
+    assert res.stderr.strip().endswith("interrupted")
+    assert "Traceback" not in res.stderr
+
+
+def test_sigterm_during_the_work_is_an_interrupt():
+    code = ("import os, signal, sys\n"
+            "import mehpp_cad.screen as s\n"
+            "def slow(*a, **k):\n    os.kill(os.getpid(), signal.SIGTERM)\n"
+            "s.screen = slow\n"
+            f"sys.argv = ['mehpp', 'screen', {str(DESIGNS / 'paper.toml')!r}]\n"
+            "from mehpp_cad.cli import entry\nentry()\n")
+    res = _python(code)
+    assert res.returncode == 130 and res.stderr.strip() == "mehpp screen: interrupted", res
