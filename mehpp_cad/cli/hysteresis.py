@@ -94,6 +94,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 MAX_A = 1e4
 MAX_Z = 100.0
 MAX_P = 1e9
+MIN_Z_IN = 1e-3
 
 
 def _rename(exc: BadInput) -> BadInput:
@@ -117,8 +118,9 @@ def compute(args: argparse.Namespace) -> dict[str, Any]:
     for opt, v in (("--p-max", args.p_max), ("--p-min", args.p_min)):
         if v is not None and abs(v) > MAX_P:
             raise BadInput(opt, v, f"must lie within +-{MAX_P:g} (units of k_e z0)")
-    if args.z_in <= 0:
-        raise BadInput("--z-in", args.z_in, "must be > 0")
+    if args.z_in < MIN_Z_IN:
+        raise BadInput("--z-in", args.z_in, f"must be at least {MIN_Z_IN:g} (the inner pair's "
+                       "1/(8 z^3) term diverges at the mid-plane)")
     if args.z_in >= args.z_out:
         raise BadInput("--z-in", args.z_in, f"must be < --z-out = {args.z_out}")
     if args.z_out >= args.z1:

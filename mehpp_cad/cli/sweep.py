@@ -9,6 +9,8 @@ import sys
 import threading
 from pathlib import Path
 
+from ..sweep.spec import LARGE_SWEEP
+
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser(
@@ -39,6 +41,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="screen every point with the hi-fi loop too (slow: no batch path)")
     p.add_argument("--no-report", action="store_true", help="skip report.html / report.md")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--yes", action="store_true",
+                   help=f"start a sweep of more than {LARGE_SWEEP:,} points (without it, or the "
+                   "spec's [run] yes = true, a large sweep only prints its point count, "
+                   "estimated time and disk, and exits 2)")
     return p
 
 
@@ -66,9 +72,15 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler and args.workers is not None:
         raise BadInput("--workers", args.workers, "applies to local runs; the Dask cluster sets "
                        "its own workers (drop --workers or --scheduler)")
-    out = Path(args.out) if args.out else Path("exports") / "sweeps" / spec.name
-    if out.exists() and not out.is_dir():
-        raise BadInput("--out", str(out), "exists and is not a folder")
+    from ..paths import folder_under, preflight_folder
+    from ..sweep.spec import sweep_cost
+
+    out = Path(args.out) if args.out else folder_under(Path("exports") / "sweeps", spec.name, "name")
+    cost = sweep_cost(spec.n_points, 1 if args.scheduler else workers)
+    if spec.n_points > LARGE_SWEEP and not (args.yes or spec.raw.get("run", {}).get("yes")):
+        raise BadInput("--yes", False, f"this is a large sweep: {cost.describe(workers)}; pass "
+                       "--yes (or set [run] yes = true in the spec) to start it")
+    preflight_folder(out, "--out", cost.bytes)
     existing = Store.existing_rows(out)
     meta = Store.stored_meta(out)
     if existing and not args.resume:
@@ -92,19 +104,20 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _sweep(args, spec, out: Path, workers: int, client) -> int:
-    from ..sweep.runner import chunks_to_run, run_dask, run_local
+    from ..sweep.runner import iter_chunks, run_dask, run_local
     from ..sweep.store import Store
 
     store = Store(out).open(spec.spec_hash, spec.name, spec.n_points, spec.keys)
     _store_meta(store, spec, args.hifi)
-    done = store.done()
-    chunks = chunks_to_run(spec, done)
+    n_done = store.count()
+    # streamed: one chunk's indices at a time, whatever the sweep's size
+    chunks = iter_chunks(spec, store.done_in if n_done else None)
     bar = None
     if not args.quiet:
         from tqdm import tqdm
 
         tqdm.monitor_interval = 0  # no monitor thread: worker processes are forked
-        bar = tqdm(total=spec.n_points, initial=len(done), unit="design", file=sys.stderr,
+        bar = tqdm(total=spec.n_points, initial=n_done, unit="design", file=sys.stderr,
                    desc=f"sweep {spec.name}", dynamic_ncols=True, smoothing=0.1)
 
     def on_rows(rows: list[dict]) -> None:

@@ -14,25 +14,36 @@ from __future__ import annotations
 import os
 import signal
 import threading
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 
 from ..errors import BadInput
 from .spec import SweepSpec
 
-__all__ = ["run_chunk", "chunks_to_run", "run_local", "run_dask", "connect_dask", "default_workers"]
+__all__ = ["run_chunk", "chunks_to_run", "iter_chunks", "run_local", "run_dask", "connect_dask",
+           "default_workers"]
 
 _LOCK = threading.Lock()  # threads of one process (Dask processes=False) share the caches
 _WORKER_SPEC: SweepSpec | None = None
 
 
-def chunks_to_run(spec: SweepSpec, done: set[int]) -> list[list[int]]:
-    """The missing indices of each fixed chunk (whole chunks: a chunk commits at once)."""
-    out = []
+def iter_chunks(spec: SweepSpec, done_in: Callable[[int, int], set[int]] | None = None
+                ) -> Iterator[list[int]]:
+    """The missing indices of each fixed chunk, one chunk at a time (memory stays flat).
+
+    done_in(start, stop): the finished indices in [start, stop) (a database
+    query), or None for a fresh sweep. Whole chunks: a chunk commits at once.
+    """
     for start in range(0, spec.n_points, spec.chunk):
-        idx = [i for i in range(start, min(start + spec.chunk, spec.n_points)) if i not in done]
+        stop = min(start + spec.chunk, spec.n_points)
+        done = done_in(start, stop) if done_in is not None else ()
+        idx = [i for i in range(start, stop) if i not in done]
         if idx:
-            out.append(idx)
-    return out
+            yield idx
+
+
+def chunks_to_run(spec: SweepSpec, done: set[int]) -> list[list[int]]:
+    """All missing chunks as a list (small sweeps and tests; see `iter_chunks`)."""
+    return list(iter_chunks(spec, lambda a, b: done))
 
 
 def _error_text(exc: BaseException) -> str:
@@ -103,10 +114,10 @@ def _worker_chunk(indices: list[int], hifi: bool) -> list[dict[str, Any]]:
     return run_chunk(_WORKER_SPEC, indices, hifi)
 
 
-def run_local(spec: SweepSpec, chunks: list[list[int]], workers: int, hifi: bool,
+def run_local(spec: SweepSpec, chunks: Iterable[list[int]], workers: int, hifi: bool,
               on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
     """Run chunks on `workers` local processes (1: in this process)."""
-    if workers <= 1 or len(chunks) <= 1:
+    if workers <= 1 or spec.n_points <= spec.chunk:
         for c in chunks:
             on_rows(run_chunk(spec, c, hifi))
         return
@@ -161,7 +172,7 @@ def connect_dask(address: str):
         raise BadInput("--scheduler", address, f"cannot connect ({exc})") from None
 
 
-def run_dask(spec: SweepSpec, chunks: list[list[int]], client: Any, hifi: bool,
+def run_dask(spec: SweepSpec, chunks: Iterable[list[int]], client: Any, hifi: bool,
              on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
     """Run chunks on a Dask distributed client (see `connect_dask`); the caller closes it."""
     from distributed import as_completed

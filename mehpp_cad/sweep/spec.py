@@ -55,14 +55,26 @@ from ..errors import BadInput
 from ..paths import check_name
 from ..toml_files import read_toml
 
-__all__ = ["SweepSpec", "VaryKey", "load_spec", "spec_from_dict", "MAX_POINTS", "SPEC_KEYS"]
+__all__ = ["SweepSpec", "VaryKey", "load_spec", "spec_from_dict", "MAX_POINTS", "SPEC_KEYS",
+           "LARGE_SWEEP", "MAX_SAMPLES", "SECONDS_PER_POINT_WORKER", "BYTES_PER_POINT", "SweepCost",
+           "sweep_cost"]
 
 MAX_POINTS = 10_000_000
+#: [sample] points are held in memory (n x keys floats): at most this many
+MAX_SAMPLES = 1_000_000
+#: above this many points a sweep starts only with --yes or [run] yes = true
+LARGE_SWEEP = 200_000
+#: cost model of the estimate printed for a large sweep. Time: the slower of the
+#: measured rates (README: 890-3,880 designs/s on 2 workers, distinct geometries
+#: the slow end), i.e. 1/450 s per point and worker. Disk: SQLite 2.1 kB per row
+#: (406 MB at 190,000 rows, measured) plus the CSV export, about as large again.
+SECONDS_PER_POINT_WORKER = 1 / 450
+BYTES_PER_POINT = 4_300
 DEFAULT_CHUNK = 256
 SPEC_KEYS = {
     "": ("name", "description", "base", "vary", "sample", "run", "report"),
     "sample": ("method", "n", "seed", "bounds", "log"),
-    "run": ("chunk",),
+    "run": ("chunk", "yes"),
     "report": ("map", "top", "hifi"),
 }
 _RANGE_KINDS = ("linspace", "logspace")
@@ -127,7 +139,9 @@ class SweepSpec:
             "base": self.base_raw,
             "grid": [[vk.key, list(v)] for vk, v in self.grid],
             "sample": self.sample_info,
-            "samples": [[float(x) for x in row] for row in self.samples.tolist()],
+            # a digest, not the list: 1e6 samples as JSON would cost the parent 100s of MB
+            "samples": hashlib.sha256(np.ascontiguousarray(self.samples, dtype="<f8").tobytes()
+                                      ).hexdigest() + f":{self.samples.shape}",
             "chunk": self.chunk,
         }
         text = json.dumps(body, sort_keys=True, separators=(",", ":"), default=str)
@@ -310,6 +324,9 @@ def _samples(raw: dict[str, Any], taken: set[str]) -> tuple[tuple[VaryKey, ...],
     if "n" not in raw:
         raise BadInput("sample.n", None, "is required")
     n = _count(raw["n"], "sample.n")
+    if n > MAX_SAMPLES:
+        raise BadInput("sample.n", n, f"must be at most {MAX_SAMPLES} (the samples are held in "
+                       "memory; grid the other keys with [vary] instead)")
     seed = raw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise BadInput("sample.seed", seed, "must be a non-negative integer")
@@ -428,6 +445,8 @@ def spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml",
 
     run = _check_table(raw.get("run", {}), "run")
     chunk = _count(run.get("chunk", DEFAULT_CHUNK), "run.chunk")
+    if not isinstance(run.get("yes", False), bool):
+        raise BadInput("run.yes", run["yes"], "must be true or false")
     report = _check_table(raw.get("report", {}), "report")
     keys = [vk.key for vk, _ in grid] + [vk.key for vk in sample_keys]
     rmap = report.get("map")
@@ -462,3 +481,25 @@ def _check_base_index(vk: VaryKey, base_raw: dict[str, Any], where: str) -> None
         value = node.get(name) if isinstance(node, dict) else None
         if not isinstance(value, list) or idx >= len(value):
             raise BadInput(where, None, f"the base design's {table}.{name} has no element [{idx}]")
+
+
+@dataclass(frozen=True)
+class SweepCost:
+    """What a sweep will take, estimated before it starts (see the cost constants)."""
+
+    points: int
+    seconds: float
+    bytes: int
+
+    def describe(self, workers: int) -> str:
+        hours = self.seconds / 3600
+        when = f"{hours:.1f} h" if hours >= 1 else f"{self.seconds / 60:.0f} min"
+        return (f"{self.points:,} points, about {when} on {workers} worker(s) and "
+                f"{self.bytes / 1e9:.2f} GB of disk")
+
+
+def sweep_cost(n_points: int, workers: int) -> SweepCost:
+    """Estimated time and disk of n_points on `workers` local workers."""
+    return SweepCost(points=n_points,
+                     seconds=n_points * SECONDS_PER_POINT_WORKER / max(1, workers),
+                     bytes=n_points * BYTES_PER_POINT)

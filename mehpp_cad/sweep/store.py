@@ -110,6 +110,12 @@ class Store:
         assert self.con is not None
         return {r[0] for r in self.con.execute("SELECT idx FROM results")}
 
+    def done_in(self, start: int, stop: int) -> set[int]:
+        """The stored indices in [start, stop) (one chunk: memory stays flat)."""
+        assert self.con is not None
+        return {r[0] for r in self.con.execute(
+            "SELECT idx FROM results WHERE idx >= ? AND idx < ?", (start, stop))}
+
     def write_chunk(self, rows: Iterable[dict[str, Any]]) -> int:
         """Insert rows (dicts with idx, hash, error, keys and outputs) in one transaction."""
         assert self.con is not None
