@@ -40,7 +40,7 @@ from .hysteresis import Loop, PowerLawCurve, SampledCurve, SequenceVerdict, hyst
 from .membrane import MembraneStiffness, membrane_stiffness
 
 __all__ = ["screen_warnings", "summary_dict", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult", "magnet_curves", "screen",
-           "screen_from_curves", "Z_SAMPLES"]
+           "screen_from_curves", "Z_SAMPLES", "ControllerLevels"]
 
 #: heights sampled over [z_in, z_out] for the force curves
 Z_SAMPLES = 41
@@ -81,6 +81,19 @@ class HiFiComparison:
 
 
 @dataclass(frozen=True)
+class ControllerLevels:
+    """The controller's two chamber pressures (kPa; None where undefined) and their source."""
+
+    p_high_kpa: float | None
+    p_low_kpa: float | None
+    safety_factor: float
+    source: str        # "hifi" or "fitted"
+    label: str         # the source in words
+    peristaltic: bool
+    direction: str
+
+
+@dataclass(frozen=True)
 class ScreenResult:
     """Everything the screen found for one design (SI units; see `to_dict`)."""
 
@@ -110,6 +123,24 @@ class ScreenResult:
     def kpa(self, p_star: float | None) -> float | None:
         """A non-dimensional pressure in kPa."""
         return None if p_star is None else p_star * self.pressure_scale / 1e3
+
+    def controller_levels(self) -> ControllerLevels:
+        """The two pressures a controller alternates, from the verdict the screen trusts.
+
+        The one place that decides which verdict that is (the report takes its
+        levels from here): the loop on the computed force curves when the
+        screen ran it (hi-fi: the 1/d^3 fit misses the real forces by up to
+        ~130 %), otherwise the fitted power law's loop.
+        """
+        if self.hifi is not None:
+            seq, source = self.hifi.left_sequence, "hifi"
+            label = "the loop on the computed force curves (hi-fi)"
+        else:
+            seq, source, label = self.sequence, "fitted", "the fitted 1/d^3 law's loop"
+        kpa = (lambda v: None if v is None else v / 1e3)
+        return ControllerLevels(p_high_kpa=kpa(seq.p_high), p_low_kpa=kpa(seq.p_low),
+                                safety_factor=seq.safety_factor, source=source, label=label,
+                                peristaltic=seq.peristaltic, direction=seq.direction)
 
     def to_dict(self) -> dict[str, Any]:
         """Stable, documented JSON keys (README: 'mehpp screen JSON')."""

@@ -298,5 +298,5 @@ def test_design_report_without_a_build(tmp_path):
     from mehpp_cad.screen import screen
 
     paths = write_design_report(tmp_path, screen(load_design(ROOT / "designs" / "baseline.toml")), None)
-    assert {p.name for p in paths} == {"design_screen.png", "report.md", "report.html"}
+    assert {p.name for p in paths} == {"cross_section.png", "design_screen.png", "report.md", "report.html"}
     check_images(tmp_path)

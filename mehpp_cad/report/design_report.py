@@ -68,7 +68,8 @@ def _numbers(x: dict[str, Any]) -> list[list[Any]]:
         ["sequence", ("peristaltic, " + x["sequence"]["direction"]) if x["sequence"]["peristaltic"]
          else "not peristaltic"],
         ["", x["sequence"]["reason"]],
-        ["controller levels", f"{_k(x['controller']['p_high_kpa'])} / {_k(x['controller']['p_low_kpa'])} kPa"],
+        ["controller levels (fitted 1/d^3 loop)",
+         f"{_k(x['controller']['p_high_kpa'])} / {_k(x['controller']['p_low_kpa'])} kPa"],
         ["force method", f"{x['force_method']} (rel. error <= {x['force_rel_error_estimate']:.1e})"],
     ]
     for name, f in x["fit"].items():
@@ -97,14 +98,18 @@ def write_design_report(out_dir: str | Path, screen_result: Any,
     x = res.to_dict()
     rep = Report(f"Design {x['design']}")
     rep.para(f"Content hash {x['content_hash']}. {res.design.description}".strip())
+    manifest = None
+    if manifest_path is not None:
+        manifest_path = Path(manifest_path)
+        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    _builder_page(rep, res, manifest, Path(manifest_path).parent if manifest_path else None,
+                  out_dir)
     rep.heading("Screen")
     rep.table(["quantity", "value"], _numbers(x), text_cols=2)
     rep.image("design_screen.png", figure_png(draw_screen(res)),
               "force fits, residuals of the 1/d^3 law and the loop in kPa")
-    if manifest_path is not None:
-        manifest_path = Path(manifest_path)
-        manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
-        folder = manifest_path.parent
+    if manifest_path is not None and manifest is not None:
+        folder = Path(manifest_path).parent
         files = manifest.get("files", {})
         svgs = [(name, (folder / name).read_text(encoding="utf-8"))
                 for name, f in sorted(files.items()) if f.get("kind") == "svg" and (folder / name).is_file()]
@@ -145,3 +150,50 @@ def write_design_report(out_dir: str | Path, screen_result: Any,
                   [[name, f.get("part"), f.get("kind"), f.get("bytes"), str(f.get("sha256", ""))[:16]]
                    for name, f in sorted(files.items())], text_cols=3)
     return rep.write(out_dir)
+
+
+def _controller_text(res: Any) -> str:
+    c = res.controller_levels()
+    if c.p_high_kpa is None or c.p_low_kpa is None:
+        return (f"No controller levels: by {c.label} the two sections do not pump "
+                "(no peristaltic sequence).")
+    return (f"Controller: alternate the chamber pressure between {c.p_high_kpa:.3g} kPa and "
+            f"{c.p_low_kpa:.3g} kPa (gauge), from {c.label}, the verdict the screen trusts; the "
+            f"switching window widened by the safety factor {c.safety_factor:g}. The pump then "
+            f"moves fluid {c.direction.replace('_', ' ')}.")
+
+
+def _builder_page(rep: Report, res: Any, manifest: dict[str, Any] | None, folder: Path | None,
+                  out_dir: Path) -> None:
+    """The builder's page: controller levels, dimensioned sections, parts, printing, assembly."""
+    from .builder import assembly_steps, bill_of_materials, cross_section_figure, print_guidance
+
+    design = res.design
+    rep.heading("Builder's page")
+    rep.para(_controller_text(res))
+    rep.image("cross_section.png", figure_png(cross_section_figure(design), dpi=110),
+              "dimensioned cross-sections: z0, z_in, z_out, z1, magnets with pole direction, "
+              "inlet, outlet and port")
+    rep.heading("Bill of materials")
+    rep.table(["item", "what", "quantity", "note"], bill_of_materials(design, manifest),
+              text_cols=4)
+    rep.heading("Print guidance (PreForm)")
+    rep.para("Each STL is exported in the assembled frame, millimetres (x along the channel, z "
+             "normal to the membrane), as PreForm imports it; rotate it as below before adding "
+             "supports. Keep supports off the faces listed: they seal or locate.")
+    rep.table(["part", "exported in", "orient in PreForm", "why", "keep supports off",
+               "checks"], print_guidance(manifest), text_cols=6)
+    rep.heading("Assembly")
+    files = (manifest or {}).get("files", {})
+    same = folder is not None and folder.resolve() == out_dir.resolve()
+    for text, picture in assembly_steps():
+        rep.para(text)
+        if picture and picture.endswith(".svg") and picture in files and folder is not None \
+                and (folder / picture).is_file():
+            rep.svgs([(picture if same else f"preview_{picture}",
+                       (folder / picture).read_text(encoding="utf-8"))], copy=not same)
+        elif picture in ("section", "section_along"):
+            rep.para("(see the cross-sections above: "
+                     + ("the section across the channel for the magnet polarity)"
+                        if picture == "section" else "the section along the channel for the "
+                        "port, inlet and outlet)"))
