@@ -157,8 +157,8 @@ def _controller_text(res: Any) -> str:
     if c.p_high_kpa is None or c.p_low_kpa is None:
         return (f"No controller levels: by {c.label} the two sections do not pump "
                 "(no peristaltic sequence).")
-    return (f"Controller: alternate the chamber pressure between {c.p_high_kpa:.3g} kPa and "
-            f"{c.p_low_kpa:.3g} kPa (gauge), from {c.label}, the verdict the screen trusts; the "
+    return (f"Controller: alternate the chamber pressure between {c.p_high_kpa:.4g} kPa and "
+            f"{c.p_low_kpa:.4g} kPa (gauge), from {c.label}, the verdict the screen trusts; the "
             f"switching window widened by the safety factor {c.safety_factor:g}. The pump then "
             f"moves fluid {c.direction.replace('_', ' ')}.")
 
