@@ -79,7 +79,11 @@ def _magnet_keys(role: str) -> tuple[KeySpec, ...]:
 
 SCHEMA: dict[str, tuple[KeySpec, ...]] = {
     "": (
-        KeySpec("name", "str", None, "Design name; default: the file name without .toml."),
+        KeySpec("name", "str", None, "Design name, also its export folder's name; default: the "
+                "file name without .toml. One path component: letters of any script, digits, "
+                "spaces and punctuation, but no path separator, none of the characters Windows "
+                "forbids in file names, no control characters; not empty, '.' or '..'; no "
+                "trailing dot or space; at most 80 characters."),
         KeySpec("description", "str", "", "Free text."),
         KeySpec("printer", "str", "form4", "Target printer (build volume check).",
                 choices=tuple(PRINTERS)),

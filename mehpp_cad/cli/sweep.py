@@ -203,6 +203,7 @@ def _summary(store) -> dict[str, int]:
 
 
 def _build_best(spec, best: list[dict], out: Path) -> None:
+    from ..atomic import atomic_dir
     from ..cad.build import CheckFailed, build, write_build
     from ..design import design_from_dict
     from ..errors import BadInput
@@ -215,5 +216,6 @@ def _build_best(spec, best: list[dict], out: Path) -> None:
         except (BadInput, CheckFailed) as exc:
             print(f"  build of point {r['idx']} failed: {exc}")
             continue
-        write_build(result, folder)
+        with atomic_dir(folder) as stage:   # one unit, exactly what its manifest lists
+            write_build(result, stage)
         print(f"  built point {r['idx']} into {folder}")
