@@ -138,6 +138,19 @@ def test_a_folder_that_is_not_writable_is_exit_2_before_the_work(tmp_path, monke
         ro.chmod(0o700)
 
 
+def test_a_folder_the_user_may_not_write_is_exit_2_before_the_work(tmp_path, monkeypatch, capsys):
+    """The same rule as above, where the suite runs as root (root may write anywhere)."""
+    import mehpp_cad.paths as paths
+
+    _no_work(monkeypatch)
+    monkeypatch.setattr(paths.os, "access", lambda p, mode: False)
+    out = tmp_path / "x"
+    assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(out), "--no-build"]) == 2
+    err = capsys.readouterr().err
+    assert f"{tmp_path} is not writable (Permission denied)" in err
+    assert not out.exists()
+
+
 def test_a_full_disk_is_exit_2_before_the_work(tmp_path, monkeypatch, capsys):
     import shutil
     from collections import namedtuple

@@ -39,11 +39,12 @@ def _magnet(ax, x, z, w, h, label: str | None = None) -> None:
         ax.text(x, z + max(h, 1.2) + 0.2, label, ha="center", va="bottom", fontsize=6)
 
 
-def _dimension(ax, x, z, text: str, side: float) -> None:
-    """A height from the mid-plane: arrow from z = 0 to z with its label."""
+def _dimension(ax, x, z, text: str, x_label: float, z_label: float) -> None:
+    """A height from the mid-plane: arrow from z = 0 to z, a leader to its label."""
     ax.annotate("", (x, z), (x, 0), arrowprops={"arrowstyle": "<->", "lw": 0.7, "color": "#333"})
-    ax.plot([x - side * 0.2, x + side * 0.2], [z, z], color="#333", lw=0.7)
-    ax.text(x + side * 0.35, z, text, fontsize=7, va="center", ha="left" if side > 0 else "right")
+    ax.plot([x - 0.2, x + 0.2], [z, z], color="#333", lw=0.7)
+    ax.plot([x + 0.2, x_label - 0.2], [z, z_label], color="#999", lw=0.5)
+    ax.text(x_label, z_label, text, fontsize=7, va="center", ha="left")
 
 
 def _across(ax, lay: Layout) -> None:
@@ -72,13 +73,18 @@ def _across(ax, lay: Layout) -> None:
     ax.axhline(0, color="#888", lw=0.5, ls="-.")
     ax.text(-bw, 0.2, "mid-plane", fontsize=6, color="#555")
     x = bw + 1.5
+    x_label = x + 4 * 1.6 + 0.5
+    z_label = -1e9
+    gap = 0.09 * (2 * top)   # labels at least this far apart (mm)
     for name, z, what in (("z_in", lay.z_in, "lumen closed"), ("z0", mi.z, "as printed"),
                           ("z_out", lay.z_out, "on the stop"), ("z1", mo.z, "outer magnet")):
-        _dimension(ax, x, z, f"{name} = {z:.2f} mm ({what})", 1.0)
+        z_label = max(z, z_label + gap)
+        _dimension(ax, x, z, f"{name} = {z:.2f} mm ({what})", x_label, z_label)
         x += 1.6
+    x = x_label
     ax.text(0, -top - 1.2, "membrane (Silicone 40A) orange, housing (Clear V4) blue; magnets: "
             "red = north, arrow = pole direction (+z)", ha="center", va="top", fontsize=6)
-    ax.set_xlim(-bw - 2, x + 13)
+    ax.set_xlim(-bw - 2, x + 15)
     ax.set_ylim(-top - 3, top + 2.5)
     ax.set_aspect("equal")
     ax.set_xlabel("y (mm), across the channel")
@@ -138,7 +144,7 @@ def cross_section_figure(design: Design) -> Any:
 
     plt = _pyplot()
     lay = layout(design)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 9.5),
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(10, 7.2),
                                  gridspec_kw={"height_ratios": [1.1, 1.0]})
     _across(a1, lay)
     _along(a2, lay)
