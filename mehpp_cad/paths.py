@@ -115,6 +115,10 @@ def check_replaceable(path: str | Path, key: str) -> None:
     a sweep database, files but no export marker) is refused, never deleted.
     """
     path = Path(path)
+    here = Path.cwd().resolve()
+    if path.resolve() == here or path.resolve() in here.parents:
+        raise BadInput(key, str(path), "is the current folder or contains it; an export "
+                       "replaces its folder whole, so name a folder inside it")
     if not path.is_dir():
         return
     entries = list(path.iterdir())

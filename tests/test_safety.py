@@ -152,6 +152,14 @@ def test_out_that_is_not_an_export_is_refused_not_deleted(tmp_path, capsys):
     assert [p.name for p in mine.iterdir()] == ["thesis.tex"]
 
 
+def test_out_that_is_the_current_folder_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    for out in (".", str(tmp_path.parent)):
+        assert main(["run", str(DESIGNS / "paper.toml"), "--out", out, "--no-build"]) == 2
+        assert "is the current folder or contains it" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
 # ------------------------------------------------------------------ interrupts
 
 def test_ctrl_c_turned_into_an_import_error_is_still_an_interrupt(tmp_path, monkeypatch, capsys):

@@ -50,7 +50,7 @@ def export_folder(name: str, out: str | None, need_bytes: int) -> Path:
         path, key = folder_under(EXPORTS_ROOT, name, "name"), "name"
     preflight_folder(path, key, need_bytes)
     check_replaceable(path, key)
-    return path
+    return path.resolve()
 
 
 def write_export(stage: Path, screen_result: Any | None = None, build_result: Any | None = None,
