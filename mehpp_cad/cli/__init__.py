@@ -176,6 +176,12 @@ def entry() -> None:
     code = main()
     try:
         sys.stdout.flush()
+        sys.stderr.flush()
     except BrokenPipeError:  # pragma: no cover
         pass
+    if code == 130:
+        # an interrupt may have left a library's objects half-built (OCC); their
+        # destructors at interpreter shutdown are not worth a crash (once seen:
+        # a segfault, exit 139, after Ctrl-C in the CAD build)
+        os._exit(130)
     sys.exit(code)
