@@ -7,11 +7,15 @@ files (`_mm`), pressures kilopascals (`_kpa`), polarizations tesla (`_t`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .materials import GRADE_REMANENCE_T, MATERIALS, PRINTERS
 
-__all__ = ["REQUIRED", "KeySpec", "SCHEMA", "all_keys"]
+__all__ = ["REQUIRED", "KeySpec", "SCHEMA", "all_keys", "MAX_LENGTH_MM"]
+
+#: upper bound of every length (mm): the longest side of the largest printer's
+#: build volume (Form 4L, 353 mm); no printed part or magnet pocket can be longer.
+MAX_LENGTH_MM = max(max(p.build_volume) for p in PRINTERS.values()) * 1e3
 
 
 class _Required:
@@ -69,13 +73,18 @@ def _magnet_keys(role: str) -> tuple[KeySpec, ...]:
                 if role == "inner" else
                 "Pocket depth from the housing's outer face; default: the magnet thickness."),
         KeySpec("pocket_clearance_mm", "float", 0.1,
-                "Clearance per side between magnet and pocket wall.", positive=False),
+                "Clearance per side between magnet and pocket wall (more than 2 mm "
+                "would leave the magnet loose).", positive=False, maximum=2.0),
     )
 
 
 SCHEMA: dict[str, tuple[KeySpec, ...]] = {
     "": (
-        KeySpec("name", "str", None, "Design name; default: the file name without .toml."),
+        KeySpec("name", "str", None, "Design name, also its export folder's name; default: the "
+                "file name without .toml. One path component: letters of any script, digits, "
+                "spaces and punctuation, but no path separator, none of the characters Windows "
+                "forbids in file names, no control characters; not empty, '.' or '..'; no "
+                "trailing dot or space; at most 80 characters."),
         KeySpec("description", "str", "", "Free text."),
         KeySpec("printer", "str", "form4", "Target printer (build volume check).",
                 choices=tuple(PRINTERS)),
@@ -135,18 +144,33 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
     ),
     "stiffness": (
         KeySpec("youngs_modulus_mpa", "float", None,
-                "Override of the membrane material's Young's modulus."),
+                "Override of the membrane material's Young's modulus (at most diamond's, "
+                "1.2e6 MPa). Not together with k_e_kpa_per_mm or a calibration, which "
+                "replace the modulus.", maximum=1.2e6),
         KeySpec("k_e_kpa_per_mm", "float", None,
-                "Override of the membrane stiffness k_e (pressure per deflection)."),
+                "Override of the membrane stiffness k_e (pressure per deflection).",
+                maximum=1e6),
         KeySpec("calibration_pressure_kpa", "numbers", None,
                 "Measured chamber pressure(s) of calibration points on the magnet-free left "
-                "section (a number or a list; with calibration_deflection_mm). They fit the "
-                "membrane's modulus through the section model (README: calibration)."),
+                "section (a number or a list; with calibration_deflection_mm; each at most "
+                "1000 kPa, beyond any printed chamber's burst pressure). They fit the "
+                "membrane's modulus through the section model (README: calibration).",
+                maximum=1000.0),
         KeySpec("calibration_deflection_mm", "numbers", None,
                 "Measured inward mid-span deflection(s) of the left section's upper wall at "
                 "calibration_pressure_kpa (one per pressure)."),
     ),
 }
+
+
+def _bounded(specs: tuple[KeySpec, ...]) -> tuple[KeySpec, ...]:
+    """Every length without a tighter bound gets MAX_LENGTH_MM."""
+    return tuple(replace(s, maximum=MAX_LENGTH_MM)
+                 if s.name.endswith("_mm") and s.maximum is None and s.kind in ("float", "floats")
+                 else s for s in specs)
+
+
+SCHEMA = {table: _bounded(specs) for table, specs in SCHEMA.items()}
 
 
 def all_keys() -> list[str]:

@@ -53,7 +53,7 @@ from .verdict import SectionVerdict, section_verdicts
 
 __all__ = ["screen_warnings", "summary_dict", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
            "magnet_curves", "magnet_curves_batch", "screen", "screen_batch", "screen_from_curves",
-           "screen_batch_from_curves", "clear_caches", "curve_cache_info", "Z_SAMPLES"]
+           "screen_batch_from_curves", "clear_caches", "curve_cache_info", "Z_SAMPLES", "ControllerLevels"]
 
 #: heights sampled over [z_in, z_out] for the force curves
 Z_SAMPLES = 41
@@ -110,6 +110,19 @@ class HiFiComparison:
 
 
 @dataclass(frozen=True)
+class ControllerLevels:
+    """The controller's two chamber pressures (kPa; None where undefined) and their source."""
+
+    p_high_kpa: float | None
+    p_low_kpa: float | None
+    safety_factor: float
+    source: str        # "section_<model>"
+    label: str         # the source in words
+    peristaltic: bool
+    direction: str
+
+
+@dataclass(frozen=True)
 class ScreenResult:
     """Everything the screen found for one design (SI units; see `to_dict`).
 
@@ -144,11 +157,6 @@ class ScreenResult:
     def classification(self) -> Classification:
         return self.right.classification
 
-    @property
-    def controller_levels(self) -> tuple[float | None, float | None]:
-        """(p_high, p_low) in Pa that a controller should alternate: from the verdict the screen trusts."""
-        return self.section.sequence.p_high, self.section.sequence.p_low
-
     @cached_property
     def right_loop(self) -> Loop:
         """The traced cycle of the right section on the fitted power law (for plots)."""
@@ -164,6 +172,21 @@ class ScreenResult:
     def kpa(self, p_star: float | None) -> float | None:
         """A non-dimensional pressure in kPa."""
         return None if p_star is None else p_star * self.pressure_scale / 1e3
+
+    def controller_levels(self) -> ControllerLevels:
+        """The two pressures a controller alternates, from the verdict the screen trusts.
+
+        The one place that decides which verdict that is (the report takes its
+        levels from here): the section mechanics' loops under the computed
+        magnet forces (`section`).
+        """
+        seq, source = self.section.sequence, f"section_{self.section.model.value}"
+        label = (f"the {self.section.model.value} section model's wall law under the computed "
+                 "magnet forces")
+        kpa = (lambda v: None if v is None else v / 1e3)
+        return ControllerLevels(p_high_kpa=kpa(seq.p_high), p_low_kpa=kpa(seq.p_low),
+                                safety_factor=seq.safety_factor, source=source, label=label,
+                                peristaltic=seq.peristaltic, direction=seq.direction)
 
     def to_dict(self) -> dict[str, Any]:
         """Stable, documented JSON keys (README: 'mehpp screen JSON')."""
