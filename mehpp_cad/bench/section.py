@@ -147,6 +147,8 @@ def run(quick: bool) -> SuiteResult:
         + ("" if cheapest == DEFAULT_MODEL.value else " -- they differ: update DEFAULT_MODEL"),
         fe_note["text"],
     ]
+    if not quick:
+        write_error_bars(rows)
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
                        extra={"per_design": per_design},
                        readme=_readme(rows, per_design, names, len(designs), quick, notes))
@@ -200,3 +202,26 @@ def _fe_mesh_error(design, curve, quick: bool) -> dict[str, Any]:
             "text": f"FE mesh error on the baseline (default {DEFAULT_LAYERS} vs {fine_layers} "
                     f"elements through the wall): {err:.2g} P_L; {t_base:.1f} s vs {t_fine:.1f} s "
                     "per right-section curve"}
+
+
+def write_error_bars(rows: list[dict[str, Any]]) -> Path:
+    """Write each model's measured error bar where the screen reads it (section/bench_errors.json).
+
+    linear / frame: the max error of the switching pressures over the bench set;
+    fe: its mesh error; all in units of the FE's left-section closing pressure.
+    """
+    import json
+    from datetime import date
+
+    from ..atomic import atomic_write_text
+    from ..section import models
+
+    errors = {r["model"]: (r["max_curve_error"] if r["model"] == "fe" else r["max_switch_error"])
+              for r in rows}
+    path = Path(models.__file__).with_name(models._ERRORS_FILE)
+    atomic_write_text(path, json.dumps({
+        "written_by": "mehpp bench --suite section", "date": date.today().isoformat(),
+        "unit": "max error of the switching pressures against the FE, in units of the FE's "
+                "left-section closing pressure (fe: its mesh error)",
+        "errors": errors}, indent=2) + "\n")
+    return path

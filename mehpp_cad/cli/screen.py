@@ -1,4 +1,4 @@
-"""`mehpp screen DESIGN`: fitted k_mi, k_mo, k_e, a vs a_crit and the two-section verdict."""
+"""`mehpp screen DESIGN`: the verdict from the section mechanics, and the paper's fitted a vs a_crit."""
 
 from __future__ import annotations
 
@@ -12,10 +12,11 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description="Compute the magnet forces of a design with magpylib/closed forms, fit the "
         "paper's coefficients k_mi (inner pair, p = k_mi/(2z)^3) and k_mo (inner-outer pair, "
         "p = k_mo/(z1-z)^3), divide by the membrane stiffness k_e z0^4 to get a_mi and a_mo, "
-        "and check a_mi < a_crit (hysteresis exists). Then trace the pneumatic cycle of the "
-        "right (magnet) and left (magnet-free) sections and report whether the pump is "
-        "peristaltic, with the two pressure levels a controller must alternate between. "
-        "Never builds geometry.",
+        "and check a_mi < a_crit (the paper's criterion). The verdict -- the switching "
+        "pressures of the right (magnet) and left (magnet-free) sections, whether the pump is "
+        "peristaltic, and the two pressure levels a controller must alternate between -- comes "
+        "from the section model's wall law (large-deflection mechanics of the tube's "
+        "cross-section) under the computed magnet forces. Never builds geometry.",
     )
     p.add_argument("design", help="path to a design .toml file")
     p.add_argument("--json", action="store_true", help="print one JSON object (keys in README.md)")
@@ -26,6 +27,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--method", default="auto",
                    help="force method: auto | analytic | surface:N | mesh:N (default auto)")
     p.add_argument("--rtol", type=float, default=1e-3, help="force tolerance for auto (default 1e-3)")
+    p.add_argument("--section", default=None, choices=("auto", "linear", "frame", "fe"),
+                   help="section model for the verdict (default: the design's section.model, auto)")
     return p
 
 
@@ -52,10 +55,19 @@ def print_report(r) -> None:
     print(_row("a_mi, a_mo", f"{x['a_mi']:.4g}, {x['a_mo']:.4g}"))
     print(_row("a_crit, margin", f"{x['a_crit']:.4g}, {x['margin']:.3g} (a_crit / a_mi)"))
     verdict = "PASS" if x["passes"] else "FAIL"
-    print(_row("screen (a_mi < a_crit)", f"{verdict}; {x['classification']}, "
-                                         f"at p = 0 {x['zero_pressure_state']}"))
+    pp = x["paper"]
+    print(_row("paper's criterion a_mi < a_crit", f"{verdict}; fitted 1/d^3 loop {pp['classification']}: "
+                                                  f"right closes {_kpa(pp['right']['p_close_kpa'])}, "
+                                                  f"opens {_kpa(pp['right']['p_open_kpa'])}"))
+    sec = x["section"]
+    err = sec["rel_error_estimate"]
+    print(_row("verdict from", f"the {sec['model']} section model ({sec['support']}), magnet forces on "
+                               f"the magnet" + ("" if err is None else
+                                                f"; bench error <= {100 * err:.2g} % of the left "
+                                                "section's closing pressure")))
     print(_row("right section", f"closes at {_kpa(x['right']['p_close_kpa'])}, "
-                                f"opens at {_kpa(x['right']['p_open_kpa'])}"))
+                                f"opens at {_kpa(x['right']['p_open_kpa'])}; {x['classification']}, "
+                                f"at p = 0 {x['zero_pressure_state']}"))
     print(_row("left section (no magnets)", f"closes at {_kpa(x['left']['p_close_kpa'])}, "
                                             f"opens at {_kpa(x['left']['p_open_kpa'])}"))
     s = x["sequence"]
@@ -89,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput("--plot", args.plot, "must name a .png file")
     parse_method(args.method)
     design = load_design(args.design)
-    result = screen(design, method=args.method, rtol=args.rtol, hifi=args.hifi)
+    result = screen(design, method=args.method, rtol=args.rtol, hifi=args.hifi, section_model=args.section)
     if args.plot:
         from ..screen_plots import write_screen_plot
 
