@@ -1,0 +1,119 @@
+"""A `PumpModel` from a design, its section verdict and the flow settings (SI inside).
+
+The right (magnet) and left (magnet-free) sections' laws are the verdict's
+sampled curves p_right(z), p_left(z) (the section model is a black box here);
+the left section is upstream (the inlet reservoir is on its side), as the
+verdict's left_to_right direction means. Drive levels default to the
+verdict's controller levels p_high, p_low.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design import Design
+from ..errors import BadInput
+from ..section.geometry import CrossSection, section_geometry
+from ..verdict import SectionVerdict
+from .drive import Drive
+from .duct import corner_leak_conductance, line_inertance, line_resistance
+from .fluids import Fluid, fluid as fluid_preset
+from .network import Line, PumpModel, coupling_coefficients
+from .wall import SectionLaw
+
+__all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws"]
+
+
+@dataclass(frozen=True)
+class Tubing:
+    """Inlet and outlet lines (m): inner diameter and length of each."""
+
+    inner_diameter: float = 4.0e-3
+    inlet_length: float = 0.2
+    outlet_length: float = 0.2
+
+    def __post_init__(self) -> None:
+        for key in ("inner_diameter", "inlet_length", "outlet_length"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and v > 0):
+                raise BadInput(f"tubing.{key}", v, "must be a finite length > 0")
+
+
+@dataclass(frozen=True)
+class FlowSettings:
+    """Everything the flow model needs besides the design (SI: Hz, s, Pa, m).
+
+    cells_left, cells_right: cells per section (1, 1 is the lumped tier);
+    p_high, p_low: drive levels (None: the verdict's controller levels);
+    corner: side of each corner leak channel (None: a quarter of the wall
+    thickness, an estimate of the rounded-corner channel a flattened
+    rectangular tube keeps; no section model resolves it yet).
+    coupling: the axial bending coupling between cells (N-cell tier).
+    """
+
+    frequency: float = 1.0
+    rise_time: float = 0.02
+    fluid: Fluid = fluid_preset("water")
+    back_pressure: float = 0.0
+    tubing: Tubing = Tubing()
+    p_high: float | None = None
+    p_low: float | None = None
+    cells_left: int = 1
+    cells_right: int = 1
+    corner: float | None = None
+    coupling: bool = True
+
+
+def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, SectionLaw]:
+    """(left, right) tabulated wall laws from the verdict's curves."""
+    g = section_geometry(design, with_magnet=False)
+    if g.cross_section is not CrossSection.RECTANGULAR:
+        raise BadInput("channel.cross_section", g.cross_section.value,
+                       "mehpp simulate supports rectangular lumens only (the circular lens is not modelled yet)")
+    kw = dict(z0=g.z0, z_in=g.z_in, z_out=g.z_out, b=g.lumen_width, h=g.half_opening)
+    return (SectionLaw(np.asarray(verdict.z), np.asarray(verdict.p_left), **kw),
+            SectionLaw(np.asarray(verdict.z), np.asarray(verdict.p_right), **kw))
+
+
+def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings = FlowSettings(),
+               laws: tuple[SectionLaw, SectionLaw] | None = None) -> PumpModel:
+    """The cell chain of a design: left cells then right cells, lines, reservoirs, drive.
+
+    laws: (left, right) to replace the verdict's (tests use ideal or magnet-free sections).
+    """
+    s = settings
+    for key in ("cells_left", "cells_right"):
+        v = getattr(s, key)
+        if not (isinstance(v, int) and 1 <= v <= 400):
+            raise BadInput(key, v, "must be an integer from 1 to 400")
+    if not math.isfinite(s.back_pressure):
+        raise BadInput("back_pressure", s.back_pressure, "must be finite")
+    left, right = section_laws(design, verdict) if laws is None else laws
+    p_high = s.p_high if s.p_high is not None else verdict.sequence.p_high
+    p_low = s.p_low if s.p_low is not None else verdict.sequence.p_low
+    if p_high is None or p_low is None:
+        raise BadInput("drive", design.name, "the design has no controller levels (it does not pump "
+                       "in the screen); give p_high and p_low")
+    ch = design.channel
+    cells = np.array([0] * s.cells_left + [1] * s.cells_right)
+    dx = np.concatenate([np.full(s.cells_left, ch.left_length / s.cells_left),
+                         np.full(s.cells_right, ch.right_length / s.cells_right)])
+    t = s.tubing
+    mu, rho = s.fluid.viscosity, s.fluid.density
+    inlet = Line(line_resistance(t.inner_diameter, t.inlet_length, mu),
+                 line_inertance(t.inner_diameter, t.inlet_length, rho))
+    outlet = Line(line_resistance(t.inner_diameter, t.outlet_length, mu),
+                  line_inertance(t.inner_diameter, t.outlet_length, rho))
+    corner = s.corner if s.corner is not None else 0.25 * ch.membrane_thickness
+    d_x, t_x = 0.0, 0.0
+    if s.coupling and len(dx) > 2:
+        geo = section_geometry(design, with_magnet=False)
+        d_x, t_x = coupling_coefficients(geo.youngs_modulus, geo.thickness, geo.poisson_ratio,
+                                         geo.lumen_width)
+    return PumpModel(laws=(left, right), cell_law=cells, dx=dx, fluid=s.fluid, inlet=inlet,
+                     outlet=outlet, drive=Drive(p_high, p_low, s.frequency, s.rise_time),
+                     leak=corner_leak_conductance(corner, mu), d_x=d_x, t_x=t_x,
+                     p_in=0.0, p_out=s.back_pressure, section_names=("left", "right"))
