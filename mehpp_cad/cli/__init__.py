@@ -27,6 +27,7 @@ COMMANDS = {
     "force": "force",
     "screen": "screen",
     "section": "section",
+    "simulate": "simulate",
     "build": "build",
     "sweep": "sweep",
     "report": "report",

@@ -119,7 +119,7 @@ class QuasiStaticCycle:
     fwd_in: float           #: forward inlet volume per cycle (m^3)
 
 
-def quasi_static_cycle(model: PumpModel, samples: int = 801) -> QuasiStaticCycle:
+def quasi_static_cycle(model: PumpModel, samples: int = 401) -> QuasiStaticCycle:
     """The closed-form quasi-static cycle between the drive's levels (see the module docstring).
 
     Snaps are resolved as dense straight segments of z at the switching pressure.

@@ -85,7 +85,7 @@ class SectionLaw:
         inside = (z >= self.z_in) & (z <= self.z_out)
         return np.where(inside, self._dpchip(np.clip(z, self.z_in, self.z_out)), -self.k_contact)
 
-    def fine_table(self, samples: int = 4001) -> tuple[np.ndarray, np.ndarray]:
+    def fine_table(self, samples: int = 1601) -> tuple[np.ndarray, np.ndarray]:
         """(z, P(z)) on a fine uniform grid over [z_in, z_out], computed once (for path following)."""
         cache = self.__dict__.setdefault("_fine", {})
         if samples not in cache:
