@@ -97,7 +97,7 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
     atol[n:n + 2] = rtol * scale_v / period
     atol[n + 2:n + 6] = rtol * scale_v
     atol[n + 6:] = rtol * scale_v * max(abs(model.drive.p_high), abs(model.drive.p_low), 1.0)
-    sparsity = model.jac_sparsity()
+    jac = _conserving_jacobian(model, np.maximum(atol / rtol, 1e-300))
     corners = model.drive.corners()
     records: list[CycleRecord] = []
     starts: list[np.ndarray] = []
@@ -111,7 +111,7 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
         t_last, y_last = [], []
         for a, b in zip(corners[:-1], corners[1:]):
             sol = solve_ivp(model.rhs, (c * period + a, c * period + b), y, method="BDF",
-                            rtol=rtol, atol=atol, jac_sparsity=sparsity,
+                            rtol=rtol, atol=atol, jac=jac,
                             max_step=max_step_fraction * period)
             if sol.status != 0 or not np.all(np.isfinite(sol.y)):
                 raise InternalError(f"flow integration failed in cycle {c}: {sol.message}")
@@ -134,6 +134,32 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
             break
     return Run(model=model, cycles=records, t=np.concatenate(t_last), y=np.concatenate(y_last, axis=1),
                y0=start, y_end=y, periodicity=status, steps=steps)
+
+
+def _conserving_jacobian(model: PumpModel, scale: np.ndarray):
+    """Forward-difference Jacobian whose Q_in row is rebuilt as sum(V rows) + Q_out row.
+
+    BDF's Newton keeps the linear invariant c.y (sum V - Q_in + Q_out) only if
+    c.J = 0; a difference quotient of a stiff system breaks that by ~1e-8 |J|,
+    which with h |J| ~ 1e4 leaves a volume drift of 1e-6 of the stroke. Rebuilding
+    one row makes c.J vanish to rounding.
+    """
+    n = model.n_cells
+    eps = np.sqrt(np.finfo(float).eps)
+
+    def jac(t: float, y: np.ndarray) -> np.ndarray:
+        f0 = model.rhs(t, y)
+        cols = n + 2           # only V and q feed the right-hand side
+        j = np.zeros((y.size, y.size))
+        for k in range(cols):
+            h = eps * max(abs(y[k]), scale[k])
+            yk = y.copy()
+            yk[k] += h
+            j[:, k] = (model.rhs(t, yk) - f0) / h
+        j[n + 2, :] = j[:n, :].sum(axis=0) + j[n + 3, :]
+        return j
+
+    return jac
 
 
 def _agree(r1: CycleRecord, r2: CycleRecord, s1: np.ndarray, s2: np.ndarray, scale_v: float,
