@@ -26,6 +26,7 @@ SUITES = {
     "build": "build",
     "sweep": "sweep",
     "section": "section",
+    "simulate": "simulate",
 }
 
 
