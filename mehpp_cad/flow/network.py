@@ -38,8 +38,9 @@ closed, and a closed cell must be able to refill from an open neighbour
 (an opening front moves into it, as in the porous-medium equation) while a
 closed cell still seals against flow *through* it; with the harmonic mean of
 the two cells a closed cell could never reopen. A sealed cell is pushed open
-when the fluid pressure upstream exceeds p_c - P(z_in), the seal pressure. The
-scheme is first-order in dx (measured against Shapiro et al. in the tests).
+when the fluid pressure upstream exceeds p_c - P(z_in), the seal pressure.
+Against Shapiro, Jaffrin & Weinberg's mean flow of a prescribed wave the
+scheme converges at second order in dx (`shapiro`, tests).
 Exact continuity dV_i/dt = q_{i-1/2} -
 q_{i+1/2}. The lines: I dq/dt = (pressure drop) - (R + half-cell) q between the
 reservoirs (p_in at the inlet, p_out = back-pressure at the outlet) and the end
