@@ -38,7 +38,7 @@ def duct_shape_factor(aspect: np.ndarray) -> np.ndarray:
     Terms n >= 5 take tanh = 1: tanh(5 pi / 2) = 1 - 8e-7, and they carry 1/n^5 <= 3e-4,
     so the bracket is exact to 1e-9.
     """
-    a = np.clip(np.asarray(aspect, float), 1e-12, 1.0)
+    a = np.minimum(np.maximum(aspect, 1e-12), 1.0)
     s = np.tanh(np.pi / (2.0 * a)) + np.tanh(3.0 * np.pi / (2.0 * a)) / 243.0 + _TAIL
     return 1.0 - 192.0 * a / np.pi**5 * s
 

@@ -161,11 +161,17 @@ class PumpModel:
             z0, b, h, rate, dx = z0[:, None], b[:, None], h[:, None], rate[:, None], dx[:, None]
         return (2.0 * b * h - rate * (z0 - z)) * dx
 
+    def _masks(self) -> list[np.ndarray]:
+        if "masks" not in self._cache:
+            self._cache["masks"] = [self.cell_law == k for k in range(len(self.laws))]
+        return self._cache["masks"]
+
     def wall_pressure(self, z: np.ndarray) -> np.ndarray:
         """P_k(z_i): the section laws per cell (Pa); z (N,) or (M, N)."""
+        if len(self.laws) == 1:
+            return self.laws[0].pressure(z)
         out = np.empty_like(z)
-        for k, law in enumerate(self.laws):
-            m = self.cell_law == k
+        for law, m in zip(self.laws, self._masks()):
             out[..., m] = law.pressure(z[..., m])
         return out
 
@@ -177,9 +183,12 @@ class PumpModel:
 
     def conductance(self, z: np.ndarray) -> np.ndarray:
         """G_i (m^4/(Pa s)) per cell: duct of the gap plus the leak floor."""
+        widths = {(law.b, law.z_in) for law in self.laws}
+        if len(widths) == 1:            # one lumen width: one call (the gap law is shared)
+            law = self.laws[0]
+            return rect_duct_conductance(law.b, law.gap(z), self.fluid.viscosity) + self.leak
         g = np.empty_like(z)
-        for k, law in enumerate(self.laws):
-            m = self.cell_law == k
+        for law, m in zip(self.laws, self._masks()):
             g[..., m] = rect_duct_conductance(law.b, law.gap(z[..., m]), self.fluid.viscosity)
         return g + self.leak
 

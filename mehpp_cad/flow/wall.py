@@ -72,7 +72,7 @@ class SectionLaw:
         z = np.asarray(z, float)
         zc = np.minimum(np.maximum(z, self.z_in), self.z_out)
         pp = self._pchip
-        i = np.clip(np.searchsorted(pp.x, zc, side="right") - 1, 0, len(pp.x) - 2)
+        i = np.minimum(np.maximum(np.searchsorted(pp.x, zc, side="right") - 1, 0), len(pp.x) - 2)
         d = zc - pp.x[i]
         c = pp.c
         inner = ((c[0, i] * d + c[1, i]) * d + c[2, i]) * d + c[3, i]
