@@ -31,7 +31,23 @@ def test_simulate_json_on_the_baseline(capsys):
     assert data["mean_flow_ml_min"] == pytest.approx(out["net_ul"] * 1e-3 * 2 * 60, rel=1e-9)
 
 
-@pytest.mark.parametrize("argv", [["--back-pressure-kpa", "1"], ["--plot", "x.svg"], ["--cycles", "1"]])
+@pytest.mark.parametrize("argv", [["--back-pressure-kpa", "1"], ["--plot", "x.svg"], ["--plot", "x.png"], ["--cycles", "1"], ["--pump-curve", "0,1"], ["--frequency-sweep", "1"]])
 def test_simulate_bad_input_exits_2(argv, capsys):
     assert main(["simulate", str(DESIGNS / "baseline.toml")] + argv) == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_curve_summaries():
+    from mehpp_cad.flow.curves import optimum, stall_pressure
+
+    assert stall_pressure([0.0, 1e3, 2e3, 3e3], [4.0, 2.0, -1.0, -3.0]) == pytest.approx(1e3 + 2 / 3 * 1e3)
+    assert stall_pressure([0.0, 1e3], [1.0, 0.5]) is None
+    assert optimum([0.5, 1.0, 2.0], [1.0, 3.0, 2.0]) == 1.0
+    assert optimum([0.5, 1.0], [-1.0, -2.0]) is None
+
+
+def test_quasi_static_frequency_sweep_scales_with_frequency(capsys):
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--json", "--frequency-sweep", "0.5,1,2"]) == 0
+    pts = json.loads(capsys.readouterr().out)["frequency_sweep"]["points"]
+    flows = [p["mean_flow_ml_min"] for p in pts]
+    assert flows[1] == pytest.approx(2 * flows[0], rel=1e-9) and flows[2] == pytest.approx(4 * flows[0], rel=1e-9)

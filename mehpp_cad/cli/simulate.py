@@ -20,8 +20,11 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
   closing_time_s, reopening_time_s: {left, right}   from the switch (null: not reached / quasi-static)
   periodicity ("periodic", "period_2", "not_reached", "fixed"), cycles, solver_steps, run_time_s
   section_model                        the section law's model
-With --frequency-sweep / --pump-curve the object has "frequency_sweep" /
-"pump_curve": lists of the above per point.
+With --frequency-sweep F1,F2,... the object is {design, tier, section_model,
+frequency_sweep: {points: [the above per point], optimum_frequency_hz,
+no_reopening_frequency_hz}}; with --pump-curve P1,P2,... (kPa) it has
+pump_curve: {points, stall_pressure_kpa}. Both are slow on the dynamic tiers
+(minutes per point for the baseline on this machine).
 """
 
 from __future__ import annotations
@@ -41,6 +44,10 @@ def _float(text: str) -> float:
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"{text!r} must be finite")
     return v
+
+
+def _floats(text: str) -> list[float]:
+    return [_float(t) for t in text.split(",") if t.strip()]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -69,6 +76,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--cells-right", type=int, default=6)
     p.add_argument("--section", default="linear", choices=("auto", "linear", "frame", "fe"),
                    help="section model for the wall law (default linear)")
+    p.add_argument("--frequency-sweep", metavar="F1,F2,...", type=_floats, default=None,
+                   help="mean flow at these frequencies (Hz): the optimum, where the magnet section stops reopening")
+    p.add_argument("--pump-curve", metavar="P1,P2,...", type=_floats, default=None,
+                   help="net flow at these back-pressures (kPa) and the stall pressure (dynamic tiers)")
     p.add_argument("--json", action="store_true", help="print one JSON object (keys in the module docstring)")
     p.add_argument("--plot", metavar="FILE.png", help="space-time wall heights, flows and volume (dynamic tiers)")
     return p
@@ -84,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plot and not args.plot.lower().endswith(".png"):
         raise BadInput("--plot", args.plot, "must name a .png file")
+    if args.plot:
+        raise BadInput("--plot", args.plot, "figures are not implemented yet")
     if args.cycles < 2:
         raise BadInput("--cycles", args.cycles, "must be at least 2")
     design = load_design(args.design)
@@ -99,18 +112,60 @@ def run(args: argparse.Namespace) -> int:
     if tier is Tier.QUASI_STATIC and args.back_pressure_kpa != 0.0:
         raise BadInput("--back-pressure-kpa", args.back_pressure_kpa,
                        "needs a dynamic tier (--tier lumped or cells); the quasi-static limit has none")
+    if args.frequency_sweep is not None and any(f <= 0 for f in args.frequency_sweep):
+        raise BadInput("--frequency-sweep", args.frequency_sweep, "frequencies must be > 0 Hz")
+    if args.pump_curve is not None and tier is Tier.QUASI_STATIC:
+        raise BadInput("--pump-curve", args.pump_curve, "needs a dynamic tier (--tier lumped or cells)")
     verdict = design_verdict(design, args.section)
+    if args.frequency_sweep is not None or args.pump_curve is not None:
+        return _curves(args, design, settings, tier, verdict)
     result = simulate(design, settings, tier, verdict=verdict, max_cycles=args.cycles)
     data = result.to_dict()
     data["section_model"] = verdict.model.value
-    if args.plot:
-        if tier is Tier.QUASI_STATIC:
-            raise BadInput("--plot", args.plot, "needs a dynamic tier (--tier lumped or cells)")
-        raise BadInput("--plot", args.plot, "figures are not implemented yet")
     if args.json:
         print_json(data)
         return 0
-    d = data
+    _print_point(design, data)
+    return 0
+
+
+def _curves(args, design, settings, tier, verdict) -> int:
+    from ..flow.curves import frequency_sweep, pump_curve
+    from ._common import print_json
+
+    out: dict = {"design": design.name, "tier": tier.value, "section_model": verdict.model.value}
+    if args.frequency_sweep is not None:
+        sw = frequency_sweep(design, settings, args.frequency_sweep, tier, verdict=verdict,
+                             max_cycles=args.cycles)
+        out["frequency_sweep"] = {"points": [p.to_dict() for p in sw.points],
+                                  "optimum_frequency_hz": sw.optimum_frequency,
+                                  "no_reopening_frequency_hz": sw.no_reopening_frequency}
+    if args.pump_curve is not None:
+        pc = pump_curve(design, settings, [p * 1e3 for p in args.pump_curve], tier, verdict=verdict,
+                        max_cycles=args.cycles)
+        out["pump_curve"] = {"points": [p.to_dict() for p in pc.points],
+                             "stall_pressure_kpa": None if pc.stall_pressure is None else pc.stall_pressure / 1e3}
+    if args.json:
+        print_json(out)
+        return 0
+    if "frequency_sweep" in out:
+        print(f"design {design.name}: frequency sweep, {tier.value} tier")
+        for p in out["frequency_sweep"]["points"]:
+            print(f"  {p['frequency_hz']:8.3g} Hz  net {p['net_volume_per_cycle_ul']:9.1f} uL  "
+                  f"{p['mean_flow_ml_min']:8.3g} mL/min")
+        fs = out["frequency_sweep"]
+        print(f"  optimum {fs['optimum_frequency_hz']} Hz; magnet section no longer reopens from "
+              f"{fs['no_reopening_frequency_hz']} Hz")
+    if "pump_curve" in out:
+        print(f"design {design.name}: pump curve, {tier.value} tier")
+        for p in out["pump_curve"]["points"]:
+            print(f"  {p['back_pressure_kpa']:8.3g} kPa  net {p['net_volume_per_cycle_ul']:9.1f} uL  "
+                  f"{p['mean_flow_ml_min']:8.3g} mL/min")
+        print(f"  stall pressure {out['pump_curve']['stall_pressure_kpa']} kPa")
+    return 0
+
+
+def _print_point(design, d: dict) -> None:
     print(f"design {design.name}: {d['tier']} tier, section model {d['section_model']}, "
           f"{d['frequency_hz']:g} Hz, {d['fluid']}, back-pressure {d['back_pressure_kpa']:g} kPa, "
           f"drive {d['p_low_kpa']:.3g} -> {d['p_high_kpa']:.3g} kPa")
@@ -128,4 +183,3 @@ def run(args: argparse.Namespace) -> int:
               f"{d['pneumatic_work_mj']:.3g} mJ per cycle")
         print(f"  {d['periodicity']} after {d['cycles']} cycles ({d['solver_steps']} steps, "
               f"{d['run_time_s']:.2f} s)")
-    return 0
