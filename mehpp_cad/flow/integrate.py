@@ -2,8 +2,9 @@
 
 Each drive period is integrated as its four smooth segments (`Drive.corners`),
 each by scipy's variable-order BDF (error control on every state, Newton with
-the sparse finite-difference Jacobian from `PumpModel.jac_sparsity`), so no
-step straddles a switch. After every cycle the cycle's net outlet volume and
+a dense forward-difference Jacobian corrected to keep the volume invariant;
+see `_conserving_jacobian`), so no step straddles a switch. A banded analytic
+Jacobian is not written yet. After every cycle the cycle's net outlet volume and
 the state at the cycle's start are compared with those of the previous cycle
 and of the one before: the run stops at the periodic state when consecutive
 cycles agree to `periodic_tol` (relative to the largest cell stroke), and a

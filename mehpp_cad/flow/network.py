@@ -218,24 +218,6 @@ class PumpModel:
                    -pc * dv.sum(), self.p_out * q_out - self.p_in * q_in)
         return out
 
-    def jac_sparsity(self) -> sparse.csr_matrix:
-        """Which dy_i/dt depend on which y_j (the band of 3 from p's 5-point stencil)."""
-        n = self.n_cells
-        band = 3 if (self.d_x or self.t_x) else 1
-        m = sparse.lil_matrix((n + N_EXTRA, n + N_EXTRA), dtype=np.int8)
-        for i in range(n):
-            m[i, max(0, i - band - 1 + 1):min(n, i + band + 1)] = 1
-        m[0, n] = 1
-        m[n - 1, n + 1] = 1
-        edge = 2 * band + 1
-        m[n, :min(n, edge)] = 1
-        m[n, n] = 1
-        m[n + 1, max(0, n - edge):n] = 1
-        m[n + 1, n + 1] = 1
-        m[n + 2:, n:n + 2] = 1
-        m[n + 6, :n + 2] = 1
-        return m.tocsr()
-
     def invariant(self, y: np.ndarray) -> np.ndarray:
         """sum V - Q_in + Q_out (m^3): constant in exact arithmetic; y (n+8,) or (n+8, M)."""
         n = self.n_cells
