@@ -1,9 +1,9 @@
 """Hydraulic conductances and inertances of the lumen and the tubing (SI).
 
 Lumen: a rectangular duct of width b and height H carries, in fully developed
-laminar flow, Q = G (-dp/dx) with (Shah & London, Laminar Flow Forced
-Convection in Ducts, 1978, eq. 331; White, Viscous Fluid Flow, 3rd ed., 2006,
-eq. 3-48)
+laminar flow, Q = G (-dp/dx) with (the series solution for the rectangular
+duct: Shah & London, Laminar Flow Forced Convection in Ducts, 1978; White,
+Viscous Fluid Flow, 3rd ed., 2006, section 3-3)
 
     G = b H^3 / (12 mu) * [1 - (192 H / (pi^5 b)) sum_{n odd} tanh(n pi b / (2 H)) / n^5],
 
@@ -11,7 +11,8 @@ H <= b (the formula is symmetric in b and H, so the smaller side goes in the
 bracket). The bracket is the aspect-ratio correction: 1 for a slit, 0.4217 for
 a square. Closed lumen: the flattened rectangular tube keeps a channel in each
 of its two corners; each is taken as an equilateral triangle of side c, whose
-exact Poiseuille conductance is sqrt(3) c^4 / (320 mu) (White 2006, eq. 3-52).
+exact Poiseuille conductance is sqrt(3) c^4 / (320 mu) (the equilateral-triangle
+duct solution, White 2006, section 3-3).
 
 Tubing: Hagen-Poiseuille resistance R = 128 mu L / (pi d^4) and the plug-flow
 inertance I = rho L / A (A = pi d^2 / 4); the Poiseuille profile's low-frequency
