@@ -30,7 +30,7 @@ class Tier(enum.Enum):
     CELLS = "cells"
 
 
-def design_verdict(design: Design, section_model: str | None = "linear") -> SectionVerdict:
+def design_verdict(design: Design, section_model: str | None = None) -> SectionVerdict:
     """The section verdict the flow model takes its laws from (magnet curves from the screen)."""
     from ..screen import magnet_curves
     from ..verdict import section_verdict

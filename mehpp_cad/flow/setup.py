@@ -73,9 +73,16 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
     if g.cross_section is not CrossSection.RECTANGULAR:
         raise BadInput("channel.cross_section", g.cross_section.value,
                        "mehpp simulate supports rectangular lumens only (the circular lens is not modelled yet)")
-    kw = dict(z0=g.z0, z_in=g.z_in, z_out=g.z_out, b=g.lumen_width, h=g.half_opening)
-    return (SectionLaw(np.asarray(verdict.z), np.asarray(verdict.p_left), **kw),
-            SectionLaw(np.asarray(verdict.z), np.asarray(verdict.p_right), **kw))
+    z = np.asarray(verdict.z)
+
+    def law(p: np.ndarray, reach: tuple[float, float]) -> SectionLaw:
+        # where the section model's path folds before a contact (verdict.notes), the last
+        # reached height acts as that contact: the wall is held there (a bound, as in the screen)
+        sel = (z >= reach[0]) & (z <= reach[1])
+        return SectionLaw(z[sel], np.asarray(p)[sel], z0=g.z0, z_in=float(z[sel][0]), z_out=float(z[sel][-1]),
+                          b=g.lumen_width, h=g.half_opening)
+
+    return law(verdict.p_left, verdict.left_range), law(verdict.p_right, verdict.right_range)
 
 
 def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings = FlowSettings(),
