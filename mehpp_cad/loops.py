@@ -254,106 +254,87 @@ def _land(curve, rows, target, lo, hi):
 
 def _cycle(curve, b, P, dec, K) -> LoopArrays:
     """The major loop of each row's alternating pieces; see the module docstring."""
-    D, M = b.shape
-    rows = np.arange(D)
-    z_in, z_out = b[:, 0], b[rows, K]
-    piece_idx = np.arange(M - 1)[None, :]
+    D = len(b)
     area = np.zeros(D)
     n_jumps = np.zeros(D, int)
     all_contact = np.ones(D, bool)   # every jump so far contact -> contact
-
-    def F(r, z):
-        return curve.antiderivative(r, z)
-
-    # ---- raise: from the outer stop to the inner contact
-    p_close = np.empty(D)
-    last_dec = dec[rows, K - 1]
-    j = np.where(last_dec, K - 1, K)                       # where the first inward jump starts
-    p = np.where(last_dec, P[rows, K - 1], P[rows, K])
-    from_contact = ~last_dec
-    r = rows[last_dec]
-    area[r] += F(r, b[r, K[r] - 1]) - F(r, z_out[r])
-    smooth = last_dec & (K == 1)                           # the outer branch reaches z_in
-    p_close[smooth] = P[smooth, 0]
-    active = ~smooth
-    while active.any():
-        a = rows[active]
-        pa, ja = p[a], j[a]
-        z_from = b[a, ja]
-        cand = dec[a] & (P[a, :-1] >= pa[:, None]) & (piece_idx < ja[:, None])
-        i = np.where(cand, piece_idx, -1).max(axis=1)
-        caught = i >= 0
-        n_jumps[a] += 1
-        # inner contact by the jump
-        miss = a[~caught]
-        area[miss] += pa[~caught] * (z_in[miss] - z_from[~caught])
-        all_contact[miss] &= from_contact[miss]
-        p_close[miss] = pa[~caught]
-        active[miss] = False
-        # landing on piece i
-        c = a[caught]
-        if c.size:
-            ic, pc = i[caught], pa[caught]
-            zl = _land(curve, c, pc, b[c, ic], b[c, ic + 1])
-            area[c] += pc * (zl - z_from[caught])
-            on_contact = zl == z_in[c]
-            all_contact[c] &= from_contact[c] & on_contact
-            done = c[on_contact]
-            p_close[done] = pc[on_contact]
-            active[done] = False
-            go = ~on_contact
-            g, ig = c[go], ic[go]
-            area[g] += F(g, b[g, ig]) - F(g, zl[go])
-            smooth_in = ig == 0
-            p_close[g[smooth_in]] = P[g[smooth_in], 0]
-            active[g[smooth_in]] = False
-            nxt = g[~smooth_in]
-            j[nxt], p[nxt] = ig[~smooth_in], P[nxt, ig[~smooth_in]]
-            from_contact[nxt] = False
-
-    # ---- lower: from the inner contact to the outer stop
-    p_open = P[:, 0].copy()
-    first_dec = dec[:, 0]
-    j = np.where(first_dec, 1, 0)
-    p = np.where(first_dec, P[:, 1], P[:, 0])
-    from_contact = ~first_dec
-    r = rows[first_dec]
-    area[r] += F(r, b[r, 1]) - F(r, z_in[r])
-    active = ~(first_dec & (K == 1))
-    while active.any():
-        a = rows[active]
-        pa, ja = p[a], j[a]
-        z_from = b[a, ja]
-        cand = dec[a] & (P[a, 1:] <= pa[:, None]) & (piece_idx >= ja[:, None]) & (piece_idx < K[a, None])
-        i = np.where(cand, piece_idx, M).min(axis=1)
-        caught = i < M
-        n_jumps[a] += 1
-        miss = a[~caught]
-        area[miss] += pa[~caught] * (z_out[miss] - z_from[~caught])
-        all_contact[miss] &= from_contact[miss]
-        active[miss] = False
-        c = a[caught]
-        if c.size:
-            ic, pc = i[caught], pa[caught]
-            zl = _land(curve, c, pc, b[c, ic], b[c, ic + 1])
-            area[c] += pc * (zl - z_from[caught])
-            on_contact = zl == z_out[c]
-            all_contact[c] &= from_contact[c] & on_contact
-            active[c[on_contact]] = False
-            go = ~on_contact
-            g, ig = c[go], ic[go]
-            area[g] += F(g, b[g, ig + 1]) - F(g, zl[go])
-            reach = ig + 1 == K[g]
-            active[g[reach]] = False
-            nxt = g[~reach]
-            j[nxt], p[nxt] = ig[~reach] + 1, P[nxt, ig[~reach] + 1]
-            from_contact[nxt] = False
-
+    p_close = _leg(curve, b, P, dec, K, area, n_jumps, all_contact, inward=True)
+    _leg(curve, b, P, dec, K, area, n_jumps, all_contact, inward=False)
+    p_open = P[:, 0].copy()          # the inner contact always lets go at p(z_in)
     cls = np.where(n_jumps == 0, _NO_HYST, np.where(all_contact, _LATCH, _INTERIOR))
     zero = np.where(p_close <= 0, _CLOSED, np.where(p_open > 0, _OPEN, _BISTABLE))
     return LoopArrays(p_close=p_close, p_open=p_open, loop_area=np.abs(area),
                       classification=cls.astype(np.int8), zero_pressure_state=zero.astype(np.int8),
                       n_jumps=n_jumps)
+
+
+def _leg(curve, b, P, dec, K, area, n_jumps, all_contact, inward: bool) -> np.ndarray:
+    """Raise p from the outer stop to the inner contact (inward) or lower it back (outward).
+
+    Adds the leg's integral of p dz to `area`, counts its jumps into `n_jumps`
+    and clears `all_contact` where a jump leaves or reaches a branch; returns
+    the pressure at which each row reaches the far contact.
+    """
+    D, M = b.shape
+    rows = np.arange(D)
+    idx = np.arange(M - 1)[None, :]
+    F = curve.antiderivative
+    start = K if inward else np.zeros(D, int)           # breakpoint index of the contact left
+    goal = np.zeros(D, int) if inward else K            # ... and of the contact to reach
+    contact = b[rows, goal]
+    first = K - 1 if inward else np.zeros(D, int)       # the piece next to the start
+    # released onto a stable piece the membrane follows it to the piece's far end; else it jumps
+    on_branch = dec[rows, first]
+    end = np.where(inward, first, first + 1)
+    j = np.where(on_branch, end, start)                 # where the next jump starts
+    p = P[rows, j].copy()
+    from_contact = ~on_branch
+    r = rows[on_branch]
+    area[r] += F(r, b[r, end[r]]) - F(r, b[r, start[r]])
+    reached = np.empty(D)
+    smooth = on_branch & (end == goal)
+    reached[smooth] = P[smooth, goal[smooth]]
+    active = ~smooth
+    while active.any():
+        a = rows[active]
+        pa, ja = p[a], j[a]
+        z_from = b[a, ja]
+        # the first stable piece in the jump's direction that reaches p catches the membrane
+        if inward:
+            cand = dec[a] & (P[a, :-1] >= pa[:, None]) & (idx < ja[:, None])
+            i = np.where(cand, idx, -1).max(axis=1)
+            caught = i >= 0
+        else:
+            cand = dec[a] & (P[a, 1:] <= pa[:, None]) & (idx >= ja[:, None]) & (idx < K[a, None])
+            i = np.where(cand, idx, M).min(axis=1)
+            caught = i < M
+        n_jumps[a] += 1
+        miss = a[~caught]                               # nothing catches it: the far contact
+        area[miss] += pa[~caught] * (contact[miss] - z_from[~caught])
+        all_contact[miss] &= from_contact[miss]
+        reached[miss] = pa[~caught]
+        active[miss] = False
+        c = a[caught]
+        if not c.size:
+            continue
+        ic, pc = i[caught], pa[caught]
+        zl = _land(curve, c, pc, b[c, ic], b[c, ic + 1])
+        area[c] += pc * (zl - z_from[caught])
+        on_contact = zl == contact[c]                   # landed exactly on the contact
+        all_contact[c] &= from_contact[c] & on_contact
+        reached[c[on_contact]] = pc[on_contact]
+        active[c[on_contact]] = False
+        g, ig, zg = c[~on_contact], ic[~on_contact], zl[~on_contact]
+        e = ig if inward else ig + 1                    # follow the branch to its far end
+        area[g] += F(g, b[g, e]) - F(g, zg)
+        fin = e == goal[g]
+        reached[g[fin]] = P[g[fin], e[fin]]
+        active[g[fin]] = False
+        nxt = g[~fin]
+        j[nxt] = e[~fin]
+        p[nxt] = P[nxt, e[~fin]]
+        from_contact[nxt] = False
+    return reached
 
 
 # --------------------------------------------------------------------------- public
