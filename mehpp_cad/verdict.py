@@ -138,10 +138,8 @@ def _fold_notes(name: str, z: np.ndarray, p: np.ndarray, lo: int, hi: int) -> li
     return out
 
 
-def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overrides: list,
-             designs: Sequence[Design]) -> np.ndarray:
-    """k_s = p_el(z_in) / (z0 - z_in) of each right section's wall without magnet forces (Pa/m)."""
-    k_s = np.empty(len(models))
+def _model_groups(models: list[SectionModel], overrides: list, right_geo: list[SectionGeometry]):
+    """(model, indices, k_e overrides or None) for each model among the designs."""
     for m in dict.fromkeys(models):
         idx = [i for i, mi in enumerate(models) if mi is m]
         k = None
@@ -150,6 +148,14 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
 
             k = np.array([overrides[i] if overrides[i] is not None else linear_stiffness(right_geo[i])
                           for i in idx])
+        yield m, idx, k
+
+
+def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overrides: list,
+             designs: Sequence[Design]) -> np.ndarray:
+    """k_s = p_el(z_in) / (z0 - z_in) of each right section's wall without magnet forces (Pa/m)."""
+    k_s = np.empty(len(models))
+    for m, idx, k in _model_groups(models, overrides, right_geo):
         geos = [right_geo[i] for i in idx]
         heights = np.array([[g.z_in] for g in geos])
         p, ok = section_reach(m, geos, heights, None, k_e=k)
@@ -196,14 +202,7 @@ def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarr
     f = np.stack([net_force_per_length(d, c, o) for d, c, o in zip(designs, closing, opening)])
     p_right, p_left = np.empty_like(z), np.empty_like(z)
     reach_right, reach_left = np.ones(z.shape, bool), np.ones(z.shape, bool)
-    for m in dict.fromkeys(models):
-        idx = [i for i, mi in enumerate(models) if mi is m]
-        k = None
-        if m is SectionModel.LINEAR and any(overrides[i] is not None for i in idx):
-            from .section.linear import linear_stiffness
-
-            k = np.array([overrides[i] if overrides[i] is not None else linear_stiffness(right_geo[i])
-                          for i in idx])
+    for m, idx, k in _model_groups(models, overrides, right_geo):
         zi = z[idx]
         # one batched call: the right sections with their magnet forces and the left sections
         p, ok = section_reach(m, [right_geo[i] for i in idx] + [left_geo[i] for i in idx],

@@ -36,7 +36,7 @@ def test_linear_law_is_the_plate_spring_plus_smeared_magnet_force(baseline):
 
 def test_linear_verdict_reproduces_the_hifi_loop(baseline):
     # the same physics by two routes: screen's hi-fi spline of p* and the section verdict
-    r = screen(baseline, hifi=True)
+    r = screen(baseline, hifi=True, section_model="linear")   # the hi-fi spring is then the plate
     c = magnet_curves(baseline)
     v = section_verdict(baseline, c.z, c.closing, c.opening, model="linear")
     assert v.kpa(v.right.p_close) == pytest.approx(r.hifi.p_close_kpa, rel=1e-9)

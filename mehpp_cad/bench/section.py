@@ -85,6 +85,7 @@ def _switching(v) -> np.ndarray:
 
 
 def _evaluate(designs, curves, model: str, repeats: int) -> tuple[list, float]:
+    """Verdicts of all designs by one model (one batched call) and the median time per design."""
     from ..verdict import section_verdicts
 
     z = np.stack([c.z for c in curves])
@@ -110,7 +111,23 @@ def run(quick: bool) -> SuiteResult:
     names = ("baseline",) if quick else ("baseline", "paper", "too_strong")
     designs = [load_design(DESIGNS / f"{n}.toml") for n in names] + random_designs(3 if quick else 20)
     curves = [magnet_curves(d) for d in designs]
-    fe, fe_time = _evaluate(designs, curves, "fe", 1)
+    # the FE one design at a time: a design none of the models can screen (its path folds at
+    # the rest height) is reported and left out of the comparison
+    from ..errors import BadInput
+
+    kept, skipped, fe, fe_times = [], [], [], []
+    for d, c in zip(designs, curves):
+        try:
+            v, t = _evaluate([d], [c], "fe", 1)
+            _evaluate([d], [c], "frame", 1)
+        except BadInput as exc:
+            skipped.append(f"{d.name}: {exc}")
+            continue
+        kept.append((d, c))
+        fe.append(v[0])
+        fe_times.append(t)
+    designs, curves = [d for d, _ in kept], [c for _, c in kept]
+    fe_time = median(fe_times)
     ref_scale = np.array([v.p_left[0] for v in fe])           # p_L,FE(z_in), z[0] = z_in
     ref_switch = np.stack([_switching(v) for v in fe])
     rows: list[dict[str, Any]] = []
@@ -141,7 +158,8 @@ def run(quick: bool) -> SuiteResult:
     cheapest = min(ok, key=lambda r: r["time_per_design_s"])["model"] if ok else "fe"
     notes = [
         f"errors in units of the FE's left-section closing pressure P_L; set: {', '.join(names)} "
-        f"and {len(designs) - len(names)} random valid designs (seed 2026)",
+        f"and random valid designs (seed 2026), {len(designs)} in all",
+        *[f"left out (no model can screen it): {s}" for s in skipped],
         f"cheapest model within {100 * SWITCH_TOLERANCE:.0f} % on the switching pressures: "
         f"{cheapest}; DEFAULT_MODEL is {DEFAULT_MODEL.value}"
         + ("" if cheapest == DEFAULT_MODEL.value else " -- they differ: update DEFAULT_MODEL"),

@@ -733,7 +733,7 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
             start = guess
             break
     if start is None:
-        raise InternalError("FE section: no equilibrium at the printed height z0")
+        raise _NoRestEquilibrium("FE section: no equilibrium at the printed height z0")
     out: dict[float, _State] = {}
     first: dict[str, float] = {}
     for branch in (np.sort(targets[targets > z0]), np.sort(targets[targets < z0])[::-1]):
@@ -772,6 +772,10 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
         if on and name not in first:
             first[name] = z0
     return out, first
+
+
+class _NoRestEquilibrium(InternalError):
+    """The magnet force cannot be held at the printed height: no curve at all."""
 
 
 def _predict(hist: list, zn: float) -> _State:
@@ -908,7 +912,11 @@ def fe_section_reach(geom: SectionGeometry, z: np.ndarray, magnet_force_per_leng
     """
     z, f = _check(geom, z, magnet_force_per_length, lumen_pressure)
     fem = _as_mesh(mesh)
-    m, states, first = _solve(geom, z, f, lumen_pressure, fem, True)
+    try:
+        m, states, first = _solve(geom, z, f, lumen_pressure, fem, True)
+    except _NoRestEquilibrium:
+        return (np.zeros_like(z), np.zeros(z.shape, bool),
+                ("no equilibrium with the magnet held at its printed height z0 under its magnet force",))
     p, reached = _pressures(states, z, geom)
     return p, reached, _notes(geom, first, m, fem, True, states)
 
