@@ -138,6 +138,15 @@ def _fold_notes(name: str, z: np.ndarray, p: np.ndarray, lo: int, hi: int) -> li
     return out
 
 
+def _model_for(design: Design, model: str | SectionModel | None) -> SectionModel:
+    """The design's section model; `auto` on a circular lumen is the linear ring (frame and FE
+    cover the rectangular lumen only)."""
+    name = model if model is not None else design.section.model
+    if name == "auto" and design.channel.cross_section != "rectangular":
+        return SectionModel.LINEAR
+    return resolve_model(name)
+
+
 def _model_groups(models: list[SectionModel], overrides: list, right_geo: list[SectionGeometry]):
     """(model, indices, k_e overrides or None) for each model among the designs."""
     for m in dict.fromkeys(models):
@@ -193,7 +202,7 @@ def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarr
     D = len(designs)
     z = np.atleast_2d(np.asarray(z, float))
     closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
-    models = [resolve_model(model if model is not None else d.section.model) for d in designs]
+    models = [_model_for(d, model) for d in designs]
     overrides = [d.stiffness.k_e for d in designs]
     # a k_e override only defines a linear spring
     models = [SectionModel.LINEAR if k is not None else m for m, k in zip(models, overrides)]

@@ -43,7 +43,8 @@ def test_fit_recovers_k_and_a_exactly_on_the_papers_law():
     k_e = membrane_stiffness(design).k_e
     z0 = design.geometry.z0
     k = 0.1 * k_e * z0**4  # a = 0.1, as in the paper's Fig. 3
-    r = screen_from_curves(design, _synthetic(design, k, k), hifi=True)
+    # the paper's a uses the plate k_e when the section model is the linear one
+    r = screen_from_curves(design, _synthetic(design, k, k), hifi=True, section_model="linear")
     assert r.k_mi == pytest.approx(k, rel=1e-12) and r.k_mo == pytest.approx(k, rel=1e-12)
     assert r.a_mi == pytest.approx(0.1, rel=1e-12) and r.a_mo == pytest.approx(r.a_mi, rel=1e-12)
     assert r.mi.cube.max_rel_error < 1e-12 and r.mi.free.n == pytest.approx(3.0, abs=1e-9)
@@ -135,8 +136,8 @@ def test_real_identical_magnets_give_different_a_mi_and_a_mo(baseline):
     assert baseline.a_mo / baseline.a_mi == pytest.approx(0.384, abs=0.01)
 
 
-def test_a_follows_from_k_and_the_membrane(baseline):
-    x = baseline.to_dict()
+def test_a_follows_from_k_and_the_membrane():
+    x = screen(load_design(DESIGNS / "baseline.toml"), section_model="linear").to_dict()
     z0 = x["z0_mm"] * 1e-3
     k_e = x["k_e_kpa_per_mm"] * 1e6
     assert x["a_mi"] == pytest.approx(x["k_mi_pa_m3"] / (k_e * z0**4), rel=1e-12)
@@ -150,13 +151,16 @@ def test_a_follows_from_k_and_the_membrane(baseline):
 
 
 def test_shipped_designs_verdicts(baseline):
-    assert baseline.passes and baseline.margin == pytest.approx(2.38, abs=0.02)
+    # regression pins of the default (frame) section model's verdicts (README's shipped table)
+    assert baseline.passes and baseline.margin == pytest.approx(1.41, abs=0.02)
+    assert baseline.section.sequence.peristaltic and baseline.section.sequence.direction == "left_to_right"
     assert baseline.sequence.peristaltic and baseline.hifi.left_sequence.peristaltic
     strong = screen(load_design(DESIGNS / "too_strong.toml"))
-    assert not strong.passes and strong.margin < 0.6  # a_mi about twice a_crit
-    assert strong.right.classification == "latching"
+    assert not strong.passes and strong.margin < 0.75  # a_mi above a_crit
+    assert strong.right.classification == "latching" and strong.section.right.classification == "latching"
     assert bool(model.is_monotonic(strong.a_mi, strong.a_mo, strong.design.geometry.nondimensional["z1"]))
-    paper = screen(load_design(DESIGNS / "paper.toml"))
+    # with the plate k_e (the linear section model) the paper design sits at the paper's a = 0.1
+    paper = screen(load_design(DESIGNS / "paper.toml"), section_model="linear")
     assert paper.a_mi == pytest.approx(0.1, abs=0.005)
     assert paper.design.geometry.nondimensional == pytest.approx({"z_in": 0.25, "z_out": 1.25, "z1": 1.5})
 
@@ -178,7 +182,7 @@ JSON_KEYS = {"design", "content_hash", "z0_mm", "z_in", "z_out", "z1", "k_e_kpa_
              "k_e_note", "area_mm2", "k_mi_pa_m3", "k_mo_pa_m3", "a_mi", "a_mo", "ratio", "a_crit",
              "margin", "passes", "classification", "zero_pressure_state", "pressure_scale_kpa", "right",
              "left", "sequence", "controller", "fit", "force_method", "force_rel_error_estimate",
-             "warnings"}
+             "warnings", "section", "paper"}
 
 
 def test_cli_json_keys_and_no_cadquery(tmp_path):

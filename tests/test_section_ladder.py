@@ -64,11 +64,12 @@ def test_one_calibration_point_gives_the_measured_spring_in_the_linear_model():
     assert v.k_secant == pytest.approx(3e3 / 0.75e-3, rel=1e-12)
 
 
-@pytest.mark.parametrize("w_mm, rule", [(10.0, "closing travel"), (-1.0, "between 0")])
-def test_calibration_deflection_beyond_the_travel_is_refused(baseline, w_mm, rule):
+@pytest.mark.parametrize("model, w_mm, rule", [(SectionModel.FRAME, 10.0, "closing travel"),
+                                               (SectionModel.LINEAR, -1.0, "between 0")])
+def test_calibration_deflection_beyond_the_travel_is_refused(baseline, model, w_mm, rule):
     left = section_geometry(baseline, with_magnet=False)
     with pytest.raises(BadInput, match=rule):
-        fit_modulus(SectionModel.LINEAR, left, [3e3], [w_mm * 1e-3])
+        fit_modulus(model, left, [3e3], [w_mm * 1e-3])
 
 
 def test_calibration_lists_must_pair_up():

@@ -35,6 +35,9 @@ def random_designs(n: int, seed: int, sparse: bool = False, mixed: bool = False)
     out = []
     while len(out) < n:
         r = copy.deepcopy(base)
+        # the paper's pipeline (forces, fits, loops, sequence) against its oracles: the linear wall
+        # keeps these hundreds of designs fast; the section models have their own tests
+        r["section"] = {"model": "linear"}
         ch, hs, mi, mo = r["channel"], r["housing"], r["magnets"]["inner"], r["magnets"]["outer"]
         ch["z0_mm"] = rng.uniform(1.5, 6.0)
         ch["membrane_thickness_mm"] = rng.uniform(0.6, 2.0)

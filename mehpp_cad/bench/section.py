@@ -165,8 +165,7 @@ def run(quick: bool) -> SuiteResult:
         + ("" if cheapest == DEFAULT_MODEL.value else " -- they differ: update DEFAULT_MODEL"),
         fe_note["text"],
     ]
-    if not quick:
-        write_error_bars(rows)
+    write_error_bars(rows, len(designs), quick)
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
                        extra={"per_design": per_design},
                        readme=_readme(rows, per_design, names, len(designs), quick, notes))
@@ -198,31 +197,32 @@ def _readme(rows, per_design, names, n, quick: bool, notes) -> str:
 
 
 def _fe_mesh_error(design, curve, quick: bool) -> dict[str, Any]:
-    """The FE's own error on the baseline: default mesh against one refinement."""
-    from ..section.fe import DEFAULT_LAYERS, fe_section_curve
+    """The FE's own error on the baseline: default mesh against one refinement (reached heights)."""
+    from ..section.fe import DEFAULT_MESH, FEMesh, fe_section_reach
     from ..section.geometry import section_geometry
     from ..verdict import net_force_per_length
 
     g = section_geometry(design, with_magnet=True)
     f = net_force_per_length(design, curve.closing, curve.opening)
     z = curve.z
+    fine_mesh = FEMesh(DEFAULT_MESH.through_thickness * 2, DEFAULT_MESH.aspect)
     t0 = time.perf_counter()
-    base = fe_section_curve(g, z, f).p
+    base, ok_b, _ = fe_section_reach(g, z, f)
     t_base = time.perf_counter() - t0
-    fine_layers = DEFAULT_LAYERS * 2
     t0 = time.perf_counter()
-    fine = fe_section_curve(g, z, f, mesh=fine_layers).p
+    fine, ok_f, _ = fe_section_reach(g, z, f, mesh=fine_mesh)
     t_fine = time.perf_counter() - t0
     left = section_geometry(design, with_magnet=False)
-    p_l = fe_section_curve(left, z[:1], None).p[0]
-    err = float(np.max(np.abs(base - fine)) / p_l)
+    p_l = fe_section_reach(left, z[:1], None)[0][0]
+    both = ok_b & ok_f
+    err = float(np.max(np.abs(base[both] - fine[both])) / p_l)
     return {"mesh_error": err,
-            "text": f"FE mesh error on the baseline (default {DEFAULT_LAYERS} vs {fine_layers} "
-                    f"elements through the wall): {err:.2g} P_L; {t_base:.1f} s vs {t_fine:.1f} s "
-                    "per right-section curve"}
+            "text": f"FE mesh error on the baseline (default {DEFAULT_MESH.through_thickness} vs "
+                    f"{fine_mesh.through_thickness} elements through the wall, over the heights both "
+                    f"reach): {err:.2g} P_L; {t_base:.1f} s vs {t_fine:.1f} s per right-section curve"}
 
 
-def write_error_bars(rows: list[dict[str, Any]]) -> Path:
+def write_error_bars(rows: list[dict[str, Any]], n_designs: int, quick: bool) -> Path:
     """Write each model's measured error bar where the screen reads it (section/bench_errors.json).
 
     linear / frame: the max error of the switching pressures over the bench set;
@@ -238,7 +238,8 @@ def write_error_bars(rows: list[dict[str, Any]]) -> Path:
               for r in rows}
     path = Path(models.__file__).with_name(models._ERRORS_FILE)
     atomic_write_text(path, json.dumps({
-        "written_by": "mehpp bench --suite section", "date": date.today().isoformat(),
+        "written_by": "mehpp bench --suite section" + (" --quick" if quick else ""),
+        "date": date.today().isoformat(), "designs": n_designs,
         "unit": "max error of the switching pressures against the FE, in units of the FE's "
                 "left-section closing pressure (fe: its mesh error)",
         "errors": errors}, indent=2) + "\n")

@@ -141,14 +141,14 @@ def run(quick: bool) -> SuiteResult:
 
     workers = min(2, default_workers())
     rows = []
-    grid_sizes = (2, 5) if quick else (5, 20)  # moduli: x 1000 designs
+    grid_sizes = (1, 2) if quick else (5, 20)  # moduli: x 1000 designs
     for n_mod in grid_sizes:
         r = _run_case(_grid_spec(n_mod), workers)
         n = 1000 * n_mod
         rows.append({"case": "grid (shared force geometries)", "designs": n, "workers": workers,
                      "force_geometries": 100, "wall_s": round(r["wall_s"], 3),
                      "designs_per_s": round(n / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
-    n_sob = 500 if quick else 20000
+    n_sob = 200 if quick else 20000
     r = _run_case(_sobol_spec(n_sob), workers)
     rows.append({"case": "sobol (every geometry distinct)", "designs": n_sob, "workers": workers,
                  "force_geometries": n_sob, "wall_s": round(r["wall_s"], 3),

@@ -49,7 +49,10 @@ def fit_modulus(model: SectionModel, left: SectionGeometry, pressures: Sequence[
     if not (np.all(np.isfinite(p)) and np.all(p > 0)):
         raise BadInput("stiffness.calibration_pressure_kpa", (p / 1e3).tolist(), "must be positive")
     travel = left.z0 - left.z_in
-    if not (np.all(np.isfinite(w)) and np.all(w > 0) and np.all(w < travel)):
+    # a linear spring has no contact range to respect; the nonlinear models are only defined up to
+    # lumen closure
+    limit = np.inf if model is SectionModel.LINEAR else travel
+    if not (np.all(np.isfinite(w)) and np.all(w > 0) and np.all(w < limit)):
         raise BadInput("stiffness.calibration_deflection_mm", (w * 1e3).tolist(),
                        f"must lie between 0 and the closing travel {travel * 1e3:.4g} mm "
                        "(beyond it the lumen is closed)")
