@@ -37,7 +37,7 @@ def screen_table() -> str:
         ("z0, z_in, z_out, z1", f"{x['z0_mm']:.4g} mm; {x['z_in']:.4g}, {x['z_out']:.4g}, {x['z1']:.4g} z0",
          "derived from thicknesses (designs/README.md)"),
         ("section model", f"{sec['model']} ({sec['support']})",
-         "`section.model` = auto: the cheapest model the bench finds within 5 % of the FE"),
+         "`section.model` = auto: the fast large-deflection model (its error against the FE: the bench table)"),
         ("right section", f"closes {_kpa(x['right']['p_close_kpa'])}, opens {_kpa(x['right']['p_open_kpa'])}",
          "loop of the section model's p(z) with the computed magnet forces on the magnet"),
         ("left section", f"closes {_kpa(x['left']['p_close_kpa'])}, opens {_kpa(x['left']['p_open_kpa'])}",

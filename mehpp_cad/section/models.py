@@ -6,9 +6,11 @@ magnet forces per unit length f (D, P), whatever the model; the FE runs one
 design at a time and is cached in memory by its exact inputs (a design's FE
 runs once per process).
 
-`auto` resolves to `DEFAULT_MODEL`: the cheapest model that `mehpp bench
---suite section` finds within 5 % of the mesh-converged FE on the switching
-pressures of the shipped and random designs (README: section mechanics).
+`auto` resolves to `DEFAULT_MODEL`, meant to be the cheapest model that
+`mehpp bench --suite section` finds within 5 % of the FE on the switching
+pressures of the shipped and random designs. Today no fast model is (README:
+section mechanics, the bench table): the frame is the default because the FE
+costs about 40 s per design, and its measured error bar is reported.
 """
 
 from __future__ import annotations
