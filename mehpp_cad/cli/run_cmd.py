@@ -50,8 +50,8 @@ def run(args: argparse.Namespace) -> int:
         check_buildable(design)
     out = export_folder(design.name, args.out, REPORT_BYTES if args.no_build else BUILD_BYTES)
     t0 = time.perf_counter()
-    say(f"screening {design.name}: magnet forces, 1/d^3 fits, the hysteresis loops "
-        "(fitted and on the computed curves) ...")
+    say(f"screening {design.name}: magnet forces, the section mechanics' wall law, the hysteresis "
+        "loops (and the paper's 1/d^3 model beside them) ...")
     result = screen(design, hifi=True)
     build_result = None
     if not args.no_build:
