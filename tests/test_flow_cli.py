@@ -21,7 +21,7 @@ def test_simulate_json_on_the_baseline(capsys):
     assert main(["simulate", str(DESIGNS / "baseline.toml"), "--json", "--frequency-hz", "2"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert set(data) == KEYS
-    assert data["tier"] == "quasi-static" and data["section_model"] == "linear"
+    assert data["tier"] == "quasi-static" and data["section_model"] == "frame"   # the design's default (auto)
     out, inlet = data["outlet"], data["inlet"]
     # continuity over a closed cycle: the same net volume through both lines
     assert out["net_ul"] == pytest.approx(inlet["net_ul"], rel=1e-9)
