@@ -178,16 +178,14 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
 
 
 def _grouped_loops(zs: np.ndarray, ps: np.ndarray, ranges: list[tuple[int, int]]) -> list[LoopSummary]:
-    """sampled_loops row by row on each row's range, one vectorised call per distinct range."""
-    out: list[LoopSummary | None] = [None] * len(ranges)
-    groups: dict[tuple[int, int], list[int]] = {}
-    for i, r in enumerate(ranges):
-        groups.setdefault(r, []).append(i)
-    for (lo, hi), rows in groups.items():
-        arr = sampled_loops(zs[rows, lo:hi + 1], ps[rows, lo:hi + 1])
-        for j, i in enumerate(rows):
-            out[i] = arr.row(j)
-    return out  # type: ignore[return-value]
+    """sampled_loops on each row's reached range.
+
+    Row by row: the batched spline solve rounds differently with the batch's
+    composition (last-bit differences), and a sweep's rows must not depend on
+    the chunk they were screened in (local, Dask and resumed tables identical).
+    """
+    return [sampled_loops(zs[i:i + 1, lo:hi + 1], ps[i:i + 1, lo:hi + 1]).row(0)
+            for i, (lo, hi) in enumerate(ranges)]
 
 
 def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
