@@ -101,6 +101,7 @@ MAX_STEP = 0.05                #: continuation sub-step, fraction of the lumen w
 _NEWTON_MAX = 25
 _NEWTON_TOL = 1e-10            #: on the update, in units of b (and of the pressure scale)
 _RETRIES = 4                   #: sub-step halvings before giving up
+_BRANCH_JUMP = 2.0             #: Newton's correction / the predictor's step above which a step is refused
 
 
 
@@ -569,6 +570,13 @@ def _advance(mesh: _Mesh, u: np.ndarray, p: np.ndarray, du_last: np.ndarray,
     guess[:, 0, 1] = zt
     un, pn, ok = _newton(mesh, guess, p, pl, ft, pscale)
     ok = np.asarray(ok, bool).copy()
+    # a converged state far from the predictor is another branch (e.g. the side wall
+    # snapped through), not this one's continuation: refuse it, so the step is halved
+    # (only where a previous step informs the predictor)
+    informed = np.any(du_last != 0.0, axis=(1, 2))
+    moved_by = np.maximum(np.max(np.abs(guess - u), axis=(1, 2)), np.abs(dz))
+    jumped = np.max(np.abs(un - guess), axis=(1, 2)) > _BRANCH_JUMP * moved_by + _NEWTON_TOL
+    ok &= ~(informed & jumped)
     if not np.all(ok):
         bad = np.flatnonzero(~ok)
         if depth >= _RETRIES:
