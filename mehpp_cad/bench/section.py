@@ -10,8 +10,9 @@ left section in the FE, P_L = p_L,FE(z_in), the natural pressure scale of the
 pump (a relative error of a switching pressure near 0 kPa would be
 meaningless):
 
-- curve error: max over the travel of |p_model(z) - p_FE(z)| / P_L, right
-  and left sections;
+- curve error: max over the travel both paths reached (a path that folds
+  has no pressure past its fold; the fold itself shows in the switching
+  pressures) of |p_model(z) - p_FE(z)| / P_L, right and left sections;
 - switching error: max of |Delta p| / P_L over the right section's closing and
   opening pressures and the left section's closing pressure;
 - verdict: whether the model's peristaltic verdict equals the FE's.
@@ -84,6 +85,23 @@ def _switching(v) -> np.ndarray:
     return np.array([np.nan if x is None else x * v.pressure_scale for x in vals])
 
 
+def _common(v, r, side: str) -> np.ndarray:
+    """Heights both verdicts' paths reached on one side (a folded path has no p past its fold)."""
+    a, b = getattr(v, f"{side}_range"), getattr(r, f"{side}_range")
+    lo, hi = max(a[0], b[0]), min(a[1], b[1])
+    return (v.z >= lo - 1e-12) & (v.z <= hi + 1e-12)
+
+
+def _curve_error(v, r) -> float:
+    """max |p_model - p_FE| (Pa) over the heights both reached, right and left sections."""
+    err = 0.0
+    for side in ("right", "left"):
+        sel = _common(v, r, side)
+        if np.any(sel):
+            err = max(err, float(np.max(np.abs(getattr(v, f"p_{side}")[sel] - getattr(r, f"p_{side}")[sel]))))
+    return err
+
+
 def _evaluate(designs, curves, model: str, repeats: int) -> tuple[list, float]:
     """Verdicts of all designs by one model (one batched call) and the median time per design."""
     from ..verdict import section_verdicts
@@ -134,8 +152,7 @@ def run(quick: bool) -> SuiteResult:
     per_design: list[dict[str, Any]] = []
     for model in ("linear", "frame"):
         vs, t = _evaluate(designs, curves, model, 3 if quick else 5)
-        curve_err = np.array([max(np.max(np.abs(v.p_right - r.p_right)), np.max(np.abs(v.p_left - r.p_left)))
-                              for v, r in zip(vs, fe)]) / ref_scale
+        curve_err = np.array([_curve_error(v, r) for v, r in zip(vs, fe)]) / ref_scale
         sw = np.abs(np.stack([_switching(v) for v in vs]) - ref_switch) / ref_scale[:, None]
         sw = np.where(np.isnan(sw), np.where(np.isnan(ref_switch), 0.0, np.inf), sw)
         sw_max = sw.max(axis=1)
