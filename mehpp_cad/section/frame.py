@@ -98,7 +98,8 @@ HOUSING_SMOOTHING = 0.01       #: its softplus width, fraction of the side clear
 CORNER_RIGIDITY = 2.0          #: stiffness factor of the corner block's mid-line elements
 SHORT_WALL = 2.5               #: free wall beside the magnet, in thicknesses, below which to warn
 MAX_STEP = 0.05                #: continuation sub-step, fraction of the lumen width b
-_NEWTON_MAX = 25
+_NEWTON_MAX = 12              #: 98 % of converging solves take <= 9 (a fold's fail all 25)
+_DIVERGED = 1.0                #: a Newton update above this (units of b) has left the branch
 _NEWTON_TOL = 1e-10            #: on the update, in units of b (and of the pressure scale)
 _RETRIES = 4                   #: sub-step halvings before giving up
 _BRANCH_JUMP = 2.0             #: Newton's correction / the predictor's step above which a step is refused
@@ -515,7 +516,9 @@ def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.nda
 
     Node 0 is prescribed, so the unknowns are nodes 1.. and p: the bordered system
     K du + R_p dp = -R (rows of nodes 1..) and the node-0 vertical row, which
-    couples only to node 1, solved by two block-tridiagonal solves.
+    couples only to node 1, solved by two block-tridiagonal solves. Only the
+    rows still iterating are assembled (a row that converged, or diverged past
+    _DIVERGED, leaves the batch), so one hard row does not cost the whole batch.
     """
     nn = u.shape[1]
     keep = (~_fixed_mask(mesh, nn)[:, 1:]).astype(float)       # (3, N-1)
@@ -523,9 +526,12 @@ def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.nda
     cols = keep[None, :, None, :]
     eye_fixed = np.eye(3)[:, :, None, None] * (1.0 - keep)[:, None, None, :]
     u, p = u.copy(), p.copy()
-    ok = np.zeros(u.shape[0], dtype=bool)
+    dn = u.shape[0]
+    ok = np.zeros(dn, dtype=bool)
+    act = np.arange(dn)
     for _ in range(_NEWTON_MAX):
-        sysm = _assemble(mesh, u, p, pl, f)
+        sub = mesh if act.size == dn else _sub_mesh(mesh, act)
+        sysm = _assemble(sub, u[act], p[act], pl[act], f[act])
         a = sysm.a[..., 1:] * rows
         a[..., 0] = 0.0
         a[..., 1:] *= cols[..., :-1]
@@ -541,14 +547,15 @@ def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.nda
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             dp = (-sysm.r[1, :, 0] - np.sum(c0 * va, axis=0)) / den
             du = sol[:, 0] + dp[:, None] * sol[:, 1]           # (3, D, N-1)
-            step = np.maximum(np.max(np.abs(du), axis=(0, 2)), np.abs(dp) / pscale)
-        bad = ~np.isfinite(step)
-        if np.any(bad):   # leave a failed design where it was; its flag stays False
-            du[:, bad], dp[bad], step[bad] = 0.0, 0.0, np.inf
-        u[:, 1:] += np.moveaxis(du, 0, -1)
-        p = p + dp
-        ok = step < _NEWTON_TOL
-        if np.all(ok | bad):
+            step = np.maximum(np.max(np.abs(du), axis=(0, 2)), np.abs(dp) / pscale[act])
+        bad = ~np.isfinite(step) | (step > _DIVERGED)
+        live = ~bad                                            # a failed row stays where it was
+        u[act[live], 1:] += np.moveaxis(du[:, live], 0, -1)
+        p[act[live]] += dp[live]
+        conv = live & (step < _NEWTON_TOL)
+        ok[act[conv]] = True
+        act = act[live & ~conv]
+        if act.size == 0:
             break
     return u, p, ok
 
