@@ -49,7 +49,7 @@ from .hysteresis import (Classification, Loop, PowerLawCurve, SampledCurve, Sequ
 from .loops import LoopSummary, power_law_loops, sampled_loops
 from .lru import BoundedCache
 from .membrane import MembraneStiffness, secant_stiffness
-from .verdict import SectionVerdict, section_verdicts
+from .verdict import SectionVerdict, section_verdicts_or_errors
 
 __all__ = ["screen_warnings", "summary_dict", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
            "magnet_curves", "magnet_curves_batch", "screen", "screen_batch", "screen_from_curves",
@@ -411,6 +411,18 @@ def screen_batch(designs: Sequence[Design], method: str = "auto", rtol: float = 
                                     safety_factor, section_model)
 
 
+def screen_batch_or_errors(designs: Sequence[Design], method: str = "auto", rtol: float = 1e-3,
+                           hifi: bool = False, safety_factor: float = 1.2,
+                           section_model: str | None = None) -> list[ScreenResult | Exception]:
+    """`screen_batch` with each design the section model cannot screen as its error in its
+    place (other rejections, e.g. by the force fit, still raise for the batch)."""
+    designs = list(designs)
+    if not designs:
+        return []
+    return screen_batch_from_curves_or_errors(designs, magnet_curves_batch(designs, method, rtol), hifi,
+                                              safety_factor, section_model)
+
+
 def screen(design: Design, method: str = "auto", rtol: float = 1e-3, hifi: bool = False,
            safety_factor: float = 1.2, section_model: str | None = None) -> ScreenResult:
     """Screen one design: `screen_batch` of one."""
@@ -426,7 +438,39 @@ def screen_from_curves(design: Design, curves: MagnetCurves, hifi: bool = False,
 def screen_batch_from_curves(designs: Sequence[Design], curves: Sequence[MagnetCurves], hifi: bool = False,
                              safety_factor: float = 1.2,
                              section_model: str | None = None) -> list[ScreenResult]:
-    """Steps 2-7 for D designs and their force curves (all curves with the same number of heights)."""
+    """Steps 2-7 for D designs and their force curves (all curves with the same number of heights);
+    the first design the section model cannot screen raises its error."""
+    out = screen_batch_from_curves_or_errors(designs, curves, hifi, safety_factor, section_model)
+    for r in out:
+        if isinstance(r, Exception):
+            raise r
+    return out  # type: ignore[return-value]
+
+
+def screen_batch_from_curves_or_errors(designs: Sequence[Design], curves: Sequence[MagnetCurves],
+                                       hifi: bool = False, safety_factor: float = 1.2,
+                                       section_model: str | None = None) -> list[ScreenResult | Exception]:
+    """`screen_batch_from_curves` with each design the section model cannot screen as its
+    error in its place (a sweep's chunk keeps the others)."""
+    z = np.stack([np.asarray(c.z, float) for c in curves])
+    closing = np.stack([np.asarray(c.closing, float) for c in curves])
+    opening = np.stack([np.asarray(c.opening, float) for c in curves])
+    # step 4 first: the section mechanics' verdict (the headline), and its secant k_e
+    verdicts = section_verdicts_or_errors(designs, z, closing, opening, model=section_model,
+                                          safety_factor=safety_factor)
+    good = [i for i, v in enumerate(verdicts) if not isinstance(v, Exception)]
+    out: list[ScreenResult | Exception] = list(verdicts)  # type: ignore[arg-type]
+    if good:
+        results = _results(designs=[designs[i] for i in good], curves=[curves[i] for i in good],
+                           verdicts=[verdicts[i] for i in good], hifi=hifi, safety_factor=safety_factor)
+        for i, r in zip(good, results):
+            out[i] = r
+    return out
+
+
+def _results(designs: Sequence[Design], curves: Sequence[MagnetCurves], verdicts: Sequence[SectionVerdict],
+             hifi: bool, safety_factor: float) -> list[ScreenResult]:
+    """Steps 2-3 and 5-7 for designs whose section verdicts are known."""
     D = len(designs)
     geo = [d.geometry for d in designs]
     z = np.stack([np.asarray(c.z, float) for c in curves])
@@ -444,9 +488,7 @@ def screen_batch_from_curves(designs: Sequence[Design], curves: Sequence[MagnetC
     d_mi, d_mo = 2 * z, z1[:, None] - z
     cube_mi, free_mi = fit_power_law_rows(d_mi, p_mi, 3.0), fit_free_exponent_rows(d_mi, p_mi)
     cube_mo, free_mo = fit_power_law_rows(d_mo, p_mo, 3.0), fit_free_exponent_rows(d_mo, p_mo)
-    # step 4: the section mechanics' verdict (the headline), and its secant k_e for the paper's a
-    verdicts = section_verdicts(designs, z, closing, opening, model=section_model,
-                                safety_factor=safety_factor)
+    # step 4's secant k_e for the paper's a
     stiff = [secant_stiffness(d, v.k_secant, v.model.value) for d, v in zip(designs, verdicts)]
     # step 5: a_mi, a_mo, a_crit
     k_e = np.array([s.k_e for s in stiff])

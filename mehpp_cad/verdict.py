@@ -25,6 +25,7 @@ paper's criterion with the section model.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Sequence
@@ -38,7 +39,8 @@ from .loops import LoopSummary, sampled_loops
 from .section.geometry import SectionGeometry, Support, section_geometry
 from .section.models import SectionModel, resolve_model, section_reach
 
-__all__ = ["SectionVerdict", "section_verdicts", "section_verdict", "net_force_per_length"]
+__all__ = ["SectionVerdict", "section_verdicts", "section_verdicts_or_errors", "section_verdict",
+           "net_force_per_length"]
 
 
 @dataclass(frozen=True)
@@ -161,19 +163,25 @@ def _model_groups(models: list[SectionModel], overrides: list, right_geo: list[S
 
 
 def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overrides: list,
-             designs: Sequence[Design]) -> np.ndarray:
-    """k_s = p_el(z_in) / (z0 - z_in) of each right section's wall without magnet forces (Pa/m)."""
-    k_s = np.empty(len(models))
+             designs: Sequence[Design], errors: dict[int, Exception]) -> np.ndarray:
+    """k_s = p_el(z_in) / (z0 - z_in) of each right section's wall without magnet forces (Pa/m);
+    NaN, with the reason in errors, where the model cannot give it."""
+    k_s = np.full(len(models), np.nan)
     for m, idx, k in _model_groups(models, overrides, right_geo):
         geos = [right_geo[i] for i in idx]
         heights = np.array([[g.z_in] for g in geos])
         p, ok = section_reach(m, geos, heights, None, k_e=k)
-        if not np.all(ok):
-            bad = idx[int(np.flatnonzero(~ok[:, 0])[0])]
-            raise BadInput("section.model", m.value, f"design {designs[bad].name}: the wall's equilibrium "
-                           "path folds before the lumen closes even without magnet forces; this model "
-                           "cannot screen it")
-        k_s[idx] = p[:, 0] / np.array([g.z0 - g.z_in for g in geos])
+        for j, i in enumerate(idx):
+            ks = p[j, 0] / (geos[j].z0 - geos[j].z_in)
+            if not ok[j, 0]:
+                errors[i] = BadInput("section.model", m.value, f"design {designs[i].name}: the wall's "
+                                     "equilibrium path folds before the lumen closes even without magnet "
+                                     "forces; this model cannot screen it")
+            elif not (math.isfinite(ks) and ks > 0):
+                errors[i] = InternalError(f"section model {m.value} gave a non-positive wall stiffness "
+                                          f"{ks} Pa/m for design {designs[i].name}")
+            else:
+                k_s[i] = ks
     return k_s
 
 
@@ -195,8 +203,22 @@ def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarr
 
     model None: each design's own `section.model`. Designs are grouped by
     model and each group's section curves come from one batched call; the
-    loops and the sequence are vectorised across all designs.
+    loops and the sequence are vectorised across all designs. A design the
+    model cannot screen raises its error (the first one) for the batch; see
+    `section_verdicts_or_errors` to keep the others.
     """
+    out = section_verdicts_or_errors(designs, z, closing, opening, model, safety_factor)
+    for v in out:
+        if isinstance(v, Exception):
+            raise v
+    return out  # type: ignore[return-value]
+
+
+def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
+                               opening: np.ndarray, model: str | SectionModel | None = None,
+                               safety_factor: float = 1.2) -> list[SectionVerdict | Exception]:
+    """`section_verdicts`, with each design the model cannot screen as its error (BadInput,
+    or InternalError for a model's bug) in its place, so a sweep's chunk keeps the rest."""
     D = len(designs)
     z = np.atleast_2d(np.asarray(z, float))
     closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
@@ -219,30 +241,36 @@ def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarr
         p_right[idx], p_left[idx] = p[:n], p[n:]
         reach_right[idx], reach_left[idx] = ok[:n], ok[n:]
     z0 = np.array([g.z0 for g in right_geo])
-    z_in = np.array([g.z_in for g in right_geo])
-    k_s = _secants(models, right_geo, overrides, designs)
-    if not np.all(np.isfinite(k_s) & (k_s > 0)):
-        bad = int(np.flatnonzero(~(np.isfinite(k_s) & (k_s > 0)))[0])
-        raise InternalError(f"section model {models[bad].value} gave a non-positive wall stiffness "
-                            f"{k_s[bad]} Pa/m for design {designs[bad].name}")
-    scale = k_s * z0
-    zs = z / z0[:, None]
-    r_ranges = [_reached_range(z[i], reach_right[i], z0[i], "right") for i in range(D)]
-    l_ranges = [_reached_range(z[i], reach_left[i], z0[i], "left") for i in range(D)]
-    right = _grouped_loops(zs, p_right / scale[:, None], r_ranges)
-    left = _grouped_loops(zs, p_left / scale[:, None], l_ranges)
+    errors: dict[int, Exception] = {}
+    k_s = _secants(models, right_geo, overrides, designs, errors)
+    ranges: dict[int, tuple[tuple[int, int], tuple[int, int]]] = {}
+    for i in range(D):
+        if i in errors:
+            continue
+        try:
+            ranges[i] = (_reached_range(z[i], reach_right[i], z0[i], "right"),
+                         _reached_range(z[i], reach_left[i], z0[i], "left"))
+        except BadInput as exc:
+            errors[i] = exc
+    good = np.array(sorted(ranges), dtype=int)
+    out: list[SectionVerdict | Exception] = [errors.get(i) for i in range(D)]  # type: ignore[misc]
+    if good.size == 0:
+        return out
+    scale = k_s[good] * z0[good]
+    zs = z[good] / z0[good, None]
+    right = _grouped_loops(zs, p_right[good] / scale[:, None], [ranges[i][0] for i in good])
+    left = _grouped_loops(zs, p_left[good] / scale[:, None], [ranges[i][1] for i in good])
     seq = sequence_arrays(np.array([r.p_close for r in right]), np.array([r.p_open for r in right]),
                           np.array([lf.p_close for lf in left]), np.array([lf.p_open for lf in left]),
                           scale, scale, safety_factor)
-    out = []
-    for i in range(D):
-        (rl, rh), (ll, lh) = r_ranges[i], l_ranges[i]
+    for j, i in enumerate(good):
+        (rl, rh), (ll, lh) = ranges[i]
         notes = (_fold_notes("right", z[i], p_right[i], rl, rh) + _fold_notes("left", z[i], p_left[i], ll, lh))
-        out.append(SectionVerdict(model=models[i], support=right_geo[i].support, z=z[i], p_right=p_right[i],
-                                  p_left=p_left[i], k_secant=float(k_s[i]), pressure_scale=float(scale[i]),
-                                  right=right[i], left=left[i], sequence=seq.verdict(i),
-                                  right_range=(float(z[i, rl]), float(z[i, rh])),
-                                  left_range=(float(z[i, ll]), float(z[i, lh])), notes=tuple(notes)))
+        out[i] = SectionVerdict(model=models[i], support=right_geo[i].support, z=z[i], p_right=p_right[i],
+                                p_left=p_left[i], k_secant=float(k_s[i]), pressure_scale=float(scale[j]),
+                                right=right[j], left=left[j], sequence=seq.verdict(j),
+                                right_range=(float(z[i, rl]), float(z[i, rh])),
+                                left_range=(float(z[i, ll]), float(z[i, lh])), notes=tuple(notes))
     return out
 
 

@@ -205,7 +205,28 @@ def test_batch_equals_one_by_one():
     batch = frame_section_curves(gs, z, f)
     for i, g in enumerate(gs):
         one = frame_section_curves([g], z[i:i + 1], f[i:i + 1])
-        assert np.allclose(batch[i], one[0], rtol=1e-8, atol=1e-9 * np.max(np.abs(one)))
+        # bitwise: a sweep's rows must not depend on the chunk they were screened in
+        assert np.array_equal(batch[i], one[0])
+
+
+def test_a_dense_path_stays_on_the_branch_a_sparse_one_follows():
+    """A wide magnet (7.9 mm in a 15.4 mm lumen, the section bench's random2): sampled
+    densely, the path once jumped at z = 5.52 mm to a branch with the side wall snapped
+    inward (20 kPa where the FE has 0.6-2.7 kPa). An equilibrium on one branch does not
+    depend on how densely the path to it is sampled."""
+    g = section_geometry(load_design(DESIGNS / "baseline.toml"), True)
+    g = dataclasses.replace(g, lumen_width=15.37e-3, thickness=1.022e-3, z0=5.779e-3, z_in=0.8445e-3,
+                            half_opening=4.9345e-3, z_out=7.298e-3, stop_height=7.4755e-3,
+                            magnet=MagnetInclusion(half_width=3.9495e-3, thickness=0.355e-3,
+                                                   pocket_depth=0.355e-3, clearance=1e-4,
+                                                   length=7.899e-3, pitch=9.899e-3))
+    dense = np.linspace(5.685e-3, 2.135e-3, 23)
+    force = lambda z: 21.4 - 28.6 * (5.685e-3 - z) / 3.55e-3           # N/m, about random2's
+    p_dense = frame_section_curve(g, dense, force(dense)).p
+    sparse = dense[[0, 11, 22]]
+    p_sparse = frame_section_curve(g, sparse, force(sparse)).p
+    assert np.allclose(p_dense[[0, 11, 22]], p_sparse, rtol=0.01)
+    assert np.all(p_dense < 4e3)     # the FE's branch stays below 3.3 kPa over these heights
 
 
 # ------------------------------------------------------------------ (6) sanity

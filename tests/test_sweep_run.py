@@ -259,3 +259,22 @@ def test_build_needs_best(tmp_path, spec_path, capsys):
     assert main(["sweep", str(spec_path), "--out", str(tmp_path / "o"), "--build"]) == 2
     assert "--build" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_failing_design_is_isolated_by_halving_not_one_by_one():
+    from mehpp_cad.errors import BadInput
+    from mehpp_cad.sweep.runner import _screen_isolating
+
+    calls = []
+
+    def fake_rows(designs, hifi=False):
+        calls.append(len(designs))
+        if any(d in (13, 40) for d in designs):
+            raise BadInput("section.model", "frame", "cannot screen it")
+        return [{"d": d} for d in designs]
+
+    out = _screen_isolating(fake_rows, list(range(64)), False)
+    assert [o if isinstance(o, str) else o["d"] for o in out] == [
+        "section.model = 'frame': cannot screen it" if d in (13, 40) else d for d in range(64)]
+    assert len(calls) <= 2 * 2 * 6 + 1          # 2 bad designs, log2(64) = 6 levels
+    assert _screen_isolating(fake_rows, [], False) == []

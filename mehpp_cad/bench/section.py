@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import random
 import time
+import warnings
 from pathlib import Path
 from statistics import median
 from typing import Any
@@ -38,7 +39,7 @@ from . import SuiteResult
 NAME = "section"
 README_BLOCK = True
 COLUMNS = ["model", "designs", "time_per_design_s", "max_curve_error", "max_switch_error",
-           "median_switch_error", "verdicts_equal", "notes"]
+           "median_switch_error", "median_closing_rel_error", "verdicts_equal", "notes"]
 
 ROOT = Path(__file__).resolve().parents[2]
 DESIGNS = ROOT / "designs"
@@ -83,6 +84,11 @@ def _switching(v) -> np.ndarray:
     """[right close, right open, left close] in Pa (nan where a section never switches)."""
     vals = [v.right.p_close, v.right.p_open, v.left.p_close]
     return np.array([np.nan if x is None else x * v.pressure_scale for x in vals])
+
+
+def _nanmedian(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(np.median(x)) if x.size else float("nan")
 
 
 def _common(v, r, side: str) -> np.ndarray:
@@ -156,10 +162,16 @@ def run(quick: bool) -> SuiteResult:
         sw = np.abs(np.stack([_switching(v) for v in vs]) - ref_switch) / ref_scale[:, None]
         sw = np.where(np.isnan(sw), np.where(np.isnan(ref_switch), 0.0, np.inf), sw)
         sw_max = sw.max(axis=1)
+        # the closing pressures (right and left; far from 0 kPa) relative to the FE's own
+        closing = np.abs(np.stack([_switching(v) for v in vs])[:, [0, 2]] - ref_switch[:, [0, 2]])
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)   # all-NaN rows: neither switches
+            closing_rel = np.nanmax(closing / np.abs(ref_switch[:, [0, 2]]), axis=1)
         same = sum(v.sequence.peristaltic == r.sequence.peristaltic for v, r in zip(vs, fe))
         rows.append({"model": model, "designs": len(designs), "time_per_design_s": t,
                      "max_curve_error": float(curve_err.max()), "max_switch_error": float(sw_max.max()),
                      "median_switch_error": float(np.median(sw_max)),
+                     "median_closing_rel_error": _nanmedian(closing_rel),
                      "verdicts_equal": f"{same}/{len(designs)}", "notes": ""})
         for d, v, e, s in zip(designs, vs, curve_err, sw_max):
             per_design.append({"model": model, "design": d.name, "curve_error": float(e),
@@ -169,7 +181,8 @@ def run(quick: bool) -> SuiteResult:
     fe_note = _fe_mesh_error(designs[0], curves[0], quick)
     rows.append({"model": "fe", "designs": len(designs), "time_per_design_s": fe_time,
                  "max_curve_error": fe_note["mesh_error"], "max_switch_error": float("nan"),
-                 "median_switch_error": float("nan"), "verdicts_equal": "reference",
+                 "median_switch_error": float("nan"), "median_closing_rel_error": float("nan"),
+                 "verdicts_equal": "reference",
                  "notes": fe_note["text"]})
     ok = [r for r in rows if r["model"] != "fe" and r["max_switch_error"] <= SWITCH_TOLERANCE]
     cheapest = min(ok, key=lambda r: r["time_per_design_s"])["model"] if ok else "fe"
@@ -194,15 +207,16 @@ def _readme(rows, per_design, names, n, quick: bool, notes) -> str:
              f"({', '.join(names)} and {n - len(names)} random valid ones); errors in units of the "
              "FE's left-section closing pressure P_L.", "",
              "| model | time per design | max error of p(z) | max error of the switching pressures "
-             "| median | same verdict as FE |", "|---|---|---|---|---|---|"]
+             "| median | median relative error of the closing pressures | same verdict as FE |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["model"] == "fe":
             lines.append(f"| fe (reference) | {r['time_per_design_s']:.3g} s | mesh error "
-                         f"{r['max_curve_error']:.2g} | — | — | — |")
+                         f"{r['max_curve_error']:.2g} | — | — | — | — |")
         else:
             lines.append(f"| {r['model']} | {r['time_per_design_s']:.3g} s | {r['max_curve_error']:.3g} "
                          f"| {r['max_switch_error']:.3g} | {r['median_switch_error']:.3g} "
-                         f"| {r['verdicts_equal']} |")
+                         f"| {100 * r['median_closing_rel_error']:.2g} % | {r['verdicts_equal']} |")
     lines += ["", "Shipped designs, error of the switching pressures (units of P_L):", "",
               "| design | " + " | ".join(r["model"] for r in rows if r["model"] != "fe") + " |",
               "|---|" + "---|" * sum(r["model"] != "fe" for r in rows)]

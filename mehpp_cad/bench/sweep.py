@@ -82,14 +82,15 @@ top = max([hwm_kb("self")] + list(peak.values()))
 print(json.dumps({"rc": rc, "wall_s": dt, "peak_rss_mb": top / 1024}))
 """
 
-def _grid_spec(n_modulus: int) -> str:
+def _grid_spec(n_modulus: int, n_side: int = 10) -> str:
+    """n_side^3 geometries (z0, stop gap, lumen width) times n_modulus moduli."""
     return f"""name = "bench_grid"
 base = "{_BASE}"
 [vary]
-"channel.z0_mm" = {{linspace = [2.5, 6.0, 10]}}
-"housing.stop_gap_mm" = {{linspace = [0.6, 3.0, 10]}}
+"channel.z0_mm" = {{linspace = [2.5, 6.0, {n_side}]}}
+"housing.stop_gap_mm" = {{linspace = [0.6, 3.0, {n_side}]}}
 "stiffness.youngs_modulus_mpa" = {{logspace = [0.3, 6.0, {n_modulus}]}}
-"channel.lumen_width_mm" = {{linspace = [8.0, 24.0, 10]}}
+"channel.lumen_width_mm" = {{linspace = [8.0, 24.0, {n_side}]}}
 [run]
 chunk = 500
 """
@@ -122,6 +123,7 @@ def _run_case(spec_text: str, workers: int) -> dict:
 def _screen_reference(n: int) -> float:
     """Seconds per design of screen() one by one (fresh force cache each time)."""
     from ..design import design_from_dict
+    from ..errors import BadInput
     from ..screen import clear_caches, screen
     from ..sweep.spec import spec_from_dict
 
@@ -132,7 +134,10 @@ def _screen_reference(n: int) -> float:
     t0 = time.perf_counter()
     for d in designs:
         clear_caches()
-        screen(d)
+        try:
+            screen(d)
+        except BadInput:   # a design the section model cannot screen: timed all the same
+            pass
     return (time.perf_counter() - t0) / len(designs)
 
 
@@ -141,19 +146,21 @@ def run(quick: bool) -> SuiteResult:
 
     workers = min(2, default_workers())
     rows = []
-    grid_sizes = (1, 2) if quick else (5, 20)  # moduli: x 1000 designs
+    # quick (the test of the suite's plumbing): 4^3 geometries; full: 10^3, x moduli
+    n_side = 4 if quick else 10
+    grid_sizes = (1, 2) if quick else (5, 20)
     for n_mod in grid_sizes:
-        r = _run_case(_grid_spec(n_mod), workers)
-        n = 1000 * n_mod
+        r = _run_case(_grid_spec(n_mod, n_side), workers)
+        n = n_side ** 3 * n_mod
         rows.append({"case": "grid (shared force geometries)", "designs": n, "workers": workers,
-                     "force_geometries": 100, "wall_s": round(r["wall_s"], 3),
+                     "force_geometries": n_side ** 2, "wall_s": round(r["wall_s"], 3),
                      "designs_per_s": round(n / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
-    n_sob = 200 if quick else 20000
+    n_sob = 64 if quick else 20000
     r = _run_case(_sobol_spec(n_sob), workers)
     rows.append({"case": "sobol (every geometry distinct)", "designs": n_sob, "workers": workers,
                  "force_geometries": n_sob, "wall_s": round(r["wall_s"], 3),
                  "designs_per_s": round(n_sob / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
-    n_ref = 20 if quick else 60
+    n_ref = 8 if quick else 60
     per = _screen_reference(n_ref)
     rows.append({"case": "screen() one by one (reference)", "designs": n_ref, "workers": 1,
                  "force_geometries": n_ref, "wall_s": round(per * n_ref, 3),

@@ -639,14 +639,19 @@ def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
         sub = mesh if idx.size == dn else _sub_mesh(mesh, idx)
         z_to, f_to = path[idx, j], fpath[idx, j]
         zc, fc = z_cur[idx], f_cur[idx]
-        nsub = max(1, int(math.ceil(float(np.max(np.abs(z_to - zc))) / MAX_STEP - 1e-9)))
-        if np.any(f_to != fc) and nsub == 1 and not np.any(z_to != zc):
-            nsub = 4   # a force ramp at a fixed height (a request at z0 itself)
+        # each row's own sub-steps (not the batch's largest), so a row's result does not
+        # depend on the rows it is batched with
+        nsub = np.maximum(1, np.ceil(np.abs(z_to - zc) / MAX_STEP - 1e-9)).astype(int)
+        same_z = z_to == zc
+        nsub[same_z & (f_to != fc)] = 4   # a force ramp at a fixed height (a request at z0)
+        nsub[same_z & (f_to == fc)] = 0   # a padded path: the row stays where it is
         uu, pp, dl = u[idx], p[idx], du_last[idx]
         ok = np.ones(idx.size, bool)
-        for i in range(1, nsub + 1):
-            w = i / nsub
-            live = np.flatnonzero(ok)
+        for i in range(1, int(nsub.max(initial=0)) + 1):
+            live = np.flatnonzero(ok & (i <= nsub))
+            if live.size == 0:
+                break
+            w = i / nsub[live]
             sm = sub if live.size == idx.size else _sub_mesh(sub, live)
             u2, p2, d2, ok2 = _advance(sm, uu[live], pp[live], dl[live], zc[live] + w * (z_to - zc)[live],
                                        fc[live] + w * (f_to - fc)[live], pl[idx][live], pscale[idx][live])

@@ -50,12 +50,14 @@ def clear_curve_cache() -> None:
 
 
 def screen_rows(designs: Sequence[Design], rtol: float = 1e-3, hifi: bool = False,
-                safety_factor: float = 1.2) -> list[dict[str, Any]]:
-    """Flattened `ScreenResult.to_dict()` of each design, in order (force method "auto").
+                safety_factor: float = 1.2) -> list[dict[str, Any] | Exception]:
+    """Flattened `ScreenResult.to_dict()` of each design, in order (force method "auto"), or
+    the error of a design the section model cannot screen.
 
-    A design the screen rejects raises its BadInput for the whole chunk:
-    callers that must not stop (the sweep) screen such designs one by one.
+    Other rejections (e.g. a force curve the fit cannot take) raise for the
+    whole chunk: the sweep then isolates the failing designs (runner.py).
     """
-    from ..screen import screen_batch
+    from ..screen import screen_batch_or_errors
 
-    return [flatten(r.to_dict()) for r in screen_batch(designs, "auto", rtol, hifi, safety_factor)]
+    return [r if isinstance(r, Exception) else flatten(r.to_dict())
+            for r in screen_batch_or_errors(designs, "auto", rtol, hifi, safety_factor)]

@@ -52,6 +52,21 @@ def _error_text(exc: BaseException) -> str:
     return f"internal error: {type(exc).__name__}: {exc}"
 
 
+def _screen_isolating(screen_rows, designs: list, hifi: bool) -> list[Any]:
+    """screen_rows on the batch; where it raises, on each half in turn, down to the
+    failing designs, whose rows get the error text (k bad designs in a chunk of n
+    cost about 2 k log2 n batches, not n screens one by one)."""
+    if not designs:
+        return []
+    try:
+        return list(screen_rows(designs, hifi=hifi))
+    except Exception as exc:  # noqa: BLE001 - recorded in the row, not fatal
+        if len(designs) == 1:
+            return [_error_text(exc)]
+    mid = len(designs) // 2
+    return _screen_isolating(screen_rows, designs[:mid], hifi) + _screen_isolating(screen_rows, designs[mid:], hifi)
+
+
 def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> list[dict[str, Any]]:
     """Rows of the given point indices (see store.py for the columns)."""
     from ..design import design_from_dict
@@ -76,16 +91,10 @@ def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> li
                 designs.append(d)
                 slots.append(len(rows))
             rows.append(row)
-        try:
-            outs: list[Any] = screen_rows(designs, hifi=hifi)
-        except Exception:  # noqa: BLE001 - isolate the failing design(s) one by one
-            outs = []
-            for d in designs:
-                try:
-                    outs.append(screen_rows([d], hifi=hifi)[0])
-                except Exception as exc:  # noqa: BLE001 - recorded in the row, not fatal
-                    outs.append(_error_text(exc))
+        outs = _screen_isolating(screen_rows, designs, hifi)
         for slot, out in zip(slots, outs):
+            if isinstance(out, Exception):
+                out = _error_text(out)
             if isinstance(out, str):
                 rows[slot]["error"] = out
             else:
