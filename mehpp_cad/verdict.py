@@ -112,7 +112,8 @@ def _geometries(design: Design, model: SectionModel) -> tuple[SectionGeometry, S
             section_geometry(design, False, youngs_modulus=e_fit))
 
 
-def _reached_range(z: np.ndarray, reached: np.ndarray, z0: float, name: str) -> tuple[int, int]:
+def _reached_range(z: np.ndarray, reached: np.ndarray, z0: float, name: str,
+                   model: SectionModel) -> tuple[int, int]:
     """Indices (lo, hi) of the contiguous reached samples around the rest height z0."""
     k0 = int(np.argmin(np.abs(z - z0)))
     lo = k0
@@ -122,9 +123,11 @@ def _reached_range(z: np.ndarray, reached: np.ndarray, z0: float, name: str) -> 
     while hi < len(z) - 1 and reached[hi + 1]:
         hi += 1
     if hi - lo + 1 < 4 or not reached[k0]:
-        raise BadInput("section.model", name, "the section model's equilibrium path ends within a few "
-                       "samples of the rest height: this wall cannot be screened by it (try section.model "
-                       "= \"fe\" or a stiffer wall)")
+        hint = "a stiffer wall or weaker magnets" if model is SectionModel.FE else \
+            "section.model = \"fe\", a stiffer wall or weaker magnets"
+        raise BadInput("section.model", model.value, f"the {name} section's equilibrium path ends within a "
+                       "few samples of the rest height (the wall cannot hold its magnet near rest): this "
+                       f"model cannot screen it (try {hint})")
     return lo, hi
 
 
@@ -248,8 +251,8 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
         if i in errors:
             continue
         try:
-            ranges[i] = (_reached_range(z[i], reach_right[i], z0[i], "right"),
-                         _reached_range(z[i], reach_left[i], z0[i], "left"))
+            ranges[i] = (_reached_range(z[i], reach_right[i], z0[i], "right", models[i]),
+                         _reached_range(z[i], reach_left[i], z0[i], "left", models[i]))
         except BadInput as exc:
             errors[i] = exc
     good = np.array(sorted(ranges), dtype=int)

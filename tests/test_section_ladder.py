@@ -110,3 +110,22 @@ def test_cli_section_json_and_plot(tmp_path, capsys):
     assert png.stat().st_size > 10_000
     assert main(["section", str(DESIGNS / "baseline.toml"), "--plot", str(tmp_path / "x.svg")]) == 2
     assert not (tmp_path / "x.svg").exists()
+
+
+def test_a_design_the_model_cannot_screen_is_its_rows_error_and_the_others_are_unchanged(baseline):
+    from mehpp_cad.bench.section import random_designs
+    from mehpp_cad.screen import screen_batch_or_errors
+    from mehpp_cad.verdict import section_verdicts_or_errors
+
+    stuck = random_designs(4)[3]     # its path folds within a few samples of z0 (frame and FE)
+    ds = [baseline, stuck]
+    cs = [magnet_curves(d) for d in ds]
+    z, cl, op = (np.stack([getattr(c, k) for c in cs]) for k in ("z", "closing", "opening"))
+    out = section_verdicts_or_errors(ds, z, cl, op, model="frame")
+    assert isinstance(out[1], BadInput) and "rest height" in str(out[1]) and "frame" in str(out[1])
+    alone = section_verdict(baseline, cs[0].z, cs[0].closing, cs[0].opening, model="frame")
+    assert np.array_equal(out[0].p_right, alone.p_right) and out[0].right == alone.right
+    rows = screen_batch_or_errors(ds)
+    assert isinstance(rows[1], BadInput) and rows[0].section.right == alone.right
+    with pytest.raises(BadInput, match="rest height"):
+        screen(stuck)
