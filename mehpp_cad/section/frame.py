@@ -466,48 +466,41 @@ def _fixed_mask(mesh: _Mesh, nn: int) -> np.ndarray:
     return fx
 
 
-def _mm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Batched small matrix product, component-major: (i, k, D) x (k, j, D) -> (i, j, D)."""
-    return (a[:, :, None] * b[None]).sum(axis=1)
-
-
-def _inv3(m: np.ndarray) -> np.ndarray:
-    """Batched inverse of 3x3 matrices (3, 3, D) by cofactors."""
-    a, b, c = m[0, 0], m[0, 1], m[0, 2]
-    d, e, f = m[1, 0], m[1, 1], m[1, 2]
-    g, h, i = m[2, 0], m[2, 1], m[2, 2]
-    co = np.empty_like(m)
-    co[0, 0], co[0, 1], co[0, 2] = e * i - f * h, c * h - b * i, b * f - c * e
-    co[1, 0], co[1, 1], co[1, 2] = f * g - d * i, a * i - c * g, c * d - a * f
-    co[2, 0], co[2, 1], co[2, 2] = d * h - e * g, b * g - a * h, a * e - b * d
-    det = a * co[0, 0] + b * co[1, 0] + c * co[2, 0]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return co / det
+def _solve3(s: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """Batched solve of 3x3 systems s (D, 3, 3) x = r (D, 3, k); NaN rows where s is singular."""
+    try:
+        return np.linalg.solve(s, r)
+    except np.linalg.LinAlgError:
+        with np.errstate(all="ignore"):
+            sing = ~np.isfinite(1.0 / np.linalg.det(s)) | ~np.all(np.isfinite(s), axis=(1, 2))
+        x = np.linalg.solve(np.where(sing[:, None, None], np.eye(3), s), r)
+        x[sing] = np.nan
+        return x
 
 
 def _block_solve(a: np.ndarray, b: np.ndarray, c: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Block-tridiagonal solve (block Thomas), batched, component-major.
+    """Block-tridiagonal solve (block Thomas), batched.
 
     a, b, c: (3, 3, D, N) the sub-, main and super-diagonal blocks; rhs (3, k, D, N).
-    Returns x (3, k, D, N).
+    Returns x (3, k, D, N). Node-major inside ((N, D, 3, 3), LAPACK's batched solve and
+    matmul per node): a few numpy calls per node, whatever the batch size.
     """
-    a, b, c = (np.ascontiguousarray(np.moveaxis(x, -1, 0)) for x in (a, b, c))
-    rhs = np.ascontiguousarray(np.moveaxis(rhs, -1, 0))
-    n = b.shape[0]
+    a, b, c = (np.transpose(x, (3, 2, 0, 1)) for x in (a, b, c))        # (N, D, 3, 3)
+    r = np.transpose(rhs, (3, 2, 0, 1))                                  # (N, D, 3, k)
+    n, k = b.shape[0], r.shape[-1]
     gs = np.empty_like(c)
-    ys = np.empty_like(rhs)
-    inv = _inv3(b[0])
-    gs[0] = _mm(inv, c[0])
-    ys[0] = _mm(inv, rhs[0])
+    ys = np.empty_like(r)
+    both = _solve3(b[0], np.concatenate([c[0], r[0]], axis=-1))
+    gs[0], ys[0] = both[..., :3], both[..., 3:]
     for i in range(1, n):
-        inv = _inv3(b[i] - _mm(a[i], gs[i - 1]))
-        gs[i] = _mm(inv, c[i])
-        ys[i] = _mm(inv, rhs[i] - _mm(a[i], ys[i - 1]))
-    x = np.empty_like(rhs)
+        s = b[i] - a[i] @ gs[i - 1]
+        both = _solve3(s, np.concatenate([c[i], r[i] - a[i] @ ys[i - 1]], axis=-1))
+        gs[i], ys[i] = both[..., :3], both[..., 3:]
+    x = np.empty_like(ys)
     x[-1] = ys[-1]
     for i in range(n - 2, -1, -1):
-        x[i] = ys[i] - _mm(gs[i], x[i + 1])
-    return np.moveaxis(x, 0, -1)
+        x[i] = ys[i] - gs[i] @ x[i + 1]
+    return np.transpose(x, (2, 3, 1, 0))                                 # (3, k, D, N)
 
 
 def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.ndarray,
@@ -590,11 +583,17 @@ def _advance(mesh: _Mesh, u: np.ndarray, p: np.ndarray, du_last: np.ndarray,
             un[bad], pn[bad] = u[bad], p[bad]
             return un, pn, du_last, ok
         sub = _sub_mesh(mesh, bad)
-        fm = 0.5 * (ft[bad] + _force_now(mesh, u, p, pl)[bad])
+        fm = 0.5 * (ft[bad] + _force_now(sub, u[bad], p[bad], pl[bad]))
         zm = 0.5 * (zt[bad] + u[bad, 0, 1])
         uu, pp, dl, ok1 = _advance(sub, u[bad], p[bad], du_last[bad], zm, fm, pl[bad], pscale[bad],
                                    depth + 1)
-        uu2, pp2, dl2, ok2 = _advance(sub, uu, pp, dl, zt[bad], ft[bad], pl[bad], pscale[bad], depth + 1)
+        # the second half only where the first one held (a failed row is finished)
+        uu2, pp2, ok2 = uu.copy(), pp.copy(), np.zeros(bad.size, bool)
+        h = np.flatnonzero(ok1)
+        if h.size:
+            sub2 = sub if h.size == bad.size else _sub_mesh(sub, h)
+            uu2[h], pp2[h], dl[h], ok2[h] = _advance(sub2, uu[h], pp[h], dl[h], zt[bad][h], ft[bad][h],
+                                                     pl[bad][h], pscale[bad][h], depth + 1)
         good = ok1 & ok2
         un[bad] = np.where(good[:, None, None], uu2, u[bad])
         pn[bad] = np.where(good, pp2, p[bad])
