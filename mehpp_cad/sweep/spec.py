@@ -65,10 +65,13 @@ MAX_SAMPLES = 1_000_000
 #: above this many points a sweep starts only with --yes or [run] yes = true
 LARGE_SWEEP = 200_000
 #: cost model of the estimate printed for a large sweep. Time: the slower of the
-#: measured rates (README: 890-3,880 designs/s on 2 workers, distinct geometries
-#: the slow end), i.e. 1/450 s per point and worker. Disk: SQLite 2.1 kB per row
-#: (406 MB at 190,000 rows, measured) plus the CSV export, about as large again.
-SECONDS_PER_POINT_WORKER = 1 / 450
+#: measured rates per point and worker -- the frame section model (the default):
+#: 76-110 ms per screenable design in batches, 0.3 s on the bench grid where most
+#: designs fail slowly (README, Sweeps); the linear model: 890-3,880 designs/s on
+#: 2 workers, i.e. 1/450 s. Disk: SQLite 2.1 kB per row (406 MB at 190,000 rows,
+#: measured) plus the CSV export, about as large again.
+SECONDS_PER_POINT_WORKER = 0.3
+SECONDS_PER_POINT_WORKER_LINEAR = 1 / 450
 BYTES_PER_POINT = 4_300
 DEFAULT_CHUNK = 256
 SPEC_KEYS = {
@@ -498,8 +501,9 @@ class SweepCost:
                 f"{self.bytes / 1e9:.2f} GB of disk")
 
 
-def sweep_cost(n_points: int, workers: int) -> SweepCost:
+def sweep_cost(n_points: int, workers: int, section_model: str = "auto") -> SweepCost:
     """Estimated time and disk of n_points on `workers` local workers."""
     return SweepCost(points=n_points,
-                     seconds=n_points * SECONDS_PER_POINT_WORKER / max(1, workers),
+                     seconds=n_points * (SECONDS_PER_POINT_WORKER_LINEAR if section_model == "linear"
+                                         else SECONDS_PER_POINT_WORKER) / max(1, workers),
                      bytes=n_points * BYTES_PER_POINT)
