@@ -22,3 +22,12 @@ class BadInput(ValueError):
 
 class InternalError(RuntimeError):
     """A failure of the tool itself (a bug or an unexpected library failure)."""
+
+
+def raise_first_error(items: list) -> list:
+    """items unchanged if none is an exception; else the first exception among them is raised
+    (the strict form of a batch function that returns each row's error in its place)."""
+    for item in items:
+        if isinstance(item, Exception):
+            raise item
+    return items

@@ -43,6 +43,7 @@ import numpy as np
 
 from . import model
 from .design import Design
+from .errors import raise_first_error
 from .fit import PowerLawFit, fit_free_exponent_rows, fit_power_law_rows
 from .hysteresis import (Classification, Loop, PowerLawCurve, SampledCurve, SequenceVerdict,
                          hysteresis_loop, sequence_arrays)
@@ -441,10 +442,7 @@ def screen_batch_from_curves(designs: Sequence[Design], curves: Sequence[MagnetC
     """Steps 2-7 for D designs and their force curves (all curves with the same number of heights);
     the first design the section model cannot screen raises its error."""
     out = screen_batch_from_curves_or_errors(designs, curves, hifi, safety_factor, section_model)
-    for r in out:
-        if isinstance(r, Exception):
-            raise r
-    return out  # type: ignore[return-value]
+    return raise_first_error(out)
 
 
 def screen_batch_from_curves_or_errors(designs: Sequence[Design], curves: Sequence[MagnetCurves],

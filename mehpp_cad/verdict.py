@@ -33,7 +33,7 @@ from typing import Sequence
 import numpy as np
 
 from .design import Design
-from .errors import BadInput, InternalError
+from .errors import BadInput, InternalError, raise_first_error
 from .hysteresis import Loop, SampledCurve, SequenceVerdict, hysteresis_loop, sequence_arrays
 from .loops import LoopSummary, sampled_loops
 from .section.geometry import SectionGeometry, Support, section_geometry
@@ -211,10 +211,7 @@ def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarr
     `section_verdicts_or_errors` to keep the others.
     """
     out = section_verdicts_or_errors(designs, z, closing, opening, model, safety_factor)
-    for v in out:
-        if isinstance(v, Exception):
-            raise v
-    return out  # type: ignore[return-value]
+    return raise_first_error(out)
 
 
 def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,

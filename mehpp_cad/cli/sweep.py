@@ -76,9 +76,9 @@ def run(args: argparse.Namespace) -> int:
     from ..sweep.spec import sweep_cost
 
     out = Path(args.out) if args.out else folder_under(Path("exports") / "sweeps", spec.name, "name")
-    base_model = spec.base_raw.get("section", {}).get("model", "auto") \
-        if isinstance(spec.base_raw.get("section"), dict) else "auto"
-    cost = sweep_cost(spec.n_points, 1 if args.scheduler else workers, str(base_model))
+    section = spec.base_raw.get("section")
+    base_model = str(section.get("model", "auto")) if isinstance(section, dict) else "auto"
+    cost = sweep_cost(spec.n_points, 1 if args.scheduler else workers, base_model)
     if spec.n_points > LARGE_SWEEP and not (args.yes or spec.raw.get("run", {}).get("yes")):
         raise BadInput("--yes", False, f"this is a large sweep: {cost.describe(workers)}; pass "
                        "--yes (or set [run] yes = true in the spec) to start it")

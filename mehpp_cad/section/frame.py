@@ -98,7 +98,7 @@ HOUSING_SMOOTHING = 0.01       #: its softplus width, fraction of the side clear
 CORNER_RIGIDITY = 2.0          #: stiffness factor of the corner block's mid-line elements
 SHORT_WALL = 2.5               #: free wall beside the magnet, in thicknesses, below which to warn
 MAX_STEP = 0.05                #: continuation sub-step, fraction of the lumen width b
-_NEWTON_MAX = 12              #: 98 % of converging solves take <= 9 (a fold's fail all 25)
+_NEWTON_MAX = 12               #: 98 % of converging solves take <= 9 (those failing at folds ran all 25)
 _DIVERGED = 1.0                #: a Newton update above this (units of b) has left the branch
 _NEWTON_TOL = 1e-10            #: on the update, in units of b (and of the pressure scale)
 _RETRIES = 4                   #: sub-step halvings before giving up
