@@ -240,6 +240,7 @@ def summary_dict(design: Design, stiffness: MembraneStiffness, area: float, *,
     from .section.models import model_error
 
     g = design.geometry
+    error_bar = model_error(section.model, design.content_hash)
 
     def kpa(p_star):
         return None if p_star is None else p_star * pressure_scale / 1e3
@@ -289,7 +290,8 @@ def summary_dict(design: Design, stiffness: MembraneStiffness, area: float, *,
         "controller": levels(ss.p_high, ss.p_low),
         "section": {"model": sv.model.value, "support": sv.support.value,
                     "k_secant_kpa_per_mm": sv.k_secant / 1e6,
-                    "rel_error_estimate": model_error(sv.model),
+                    "rel_error_estimate": None if error_bar is None else error_bar.estimate,
+                    "error_bar": None if error_bar is None else error_bar.to_dict(),
                     "right_range_mm": [v * 1e3 for v in sv.right_range],
                     "left_range_mm": [v * 1e3 for v in sv.left_range],
                     "notes": list(sv.notes)},

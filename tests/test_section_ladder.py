@@ -129,3 +129,23 @@ def test_a_design_the_model_cannot_screen_is_its_rows_error_and_the_others_are_u
     assert isinstance(rows[1], BadInput) and rows[0].section.right == alone.right
     with pytest.raises(BadInput, match="rest height"):
         screen(stuck)
+
+
+def test_error_bar_is_the_designs_own_only_for_the_exact_design_the_bench_measured(baseline):
+    from mehpp_cad.section.models import _error_table, describe_error_bar, model_error
+
+    table = _error_table()
+    assert table is not None, "section/bench_errors.json is missing: run mehpp bench --suite section"
+    own = model_error(SectionModel.FRAME, baseline.content_hash)
+    assert own is not None and own.this_design is not None
+    # the bench's own record for this hash (a lookup check, not physics)
+    assert own.this_design == table["errors"]["frame"]["by_design"][baseline.content_hash]["switch_error"]
+    assert own.median <= own.max and own.estimate == own.this_design
+    edited = design_from_dict(set_dotted(load_raw("baseline"), "channel.membrane_thickness_mm", 1.3))
+    other = model_error(SectionModel.FRAME, edited.content_hash)
+    assert other is not None and other.this_design is None and other.estimate == other.max
+    assert "not measured for this design" in describe_error_bar(other.to_dict())
+    assert "this design" in describe_error_bar(own.to_dict())
+    assert "not measured" in describe_error_bar(None)
+    x = screen(edited).to_dict()["section"]
+    assert x["error_bar"] == other.to_dict() and x["rel_error_estimate"] == other.max

@@ -174,7 +174,8 @@ def run(quick: bool) -> SuiteResult:
                      "median_closing_rel_error": _nanmedian(closing_rel),
                      "verdicts_equal": f"{same}/{len(designs)}", "notes": ""})
         for d, v, e, s in zip(designs, vs, curve_err, sw_max):
-            per_design.append({"model": model, "design": d.name, "curve_error": float(e),
+            per_design.append({"model": model, "design": d.name, "hash": d.content_hash,
+                               "curve_error": float(e),
                                "switch_error": float(s), "peristaltic": v.sequence.peristaltic})
     from ..section.models import DEFAULT_MODEL
 
@@ -195,7 +196,7 @@ def run(quick: bool) -> SuiteResult:
         + ("" if cheapest == DEFAULT_MODEL.value else " -- they differ: update DEFAULT_MODEL"),
         fe_note["text"],
     ]
-    write_error_bars(rows, len(designs), quick)
+    write_error_bars(rows, per_design, len(designs), quick)
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
                        extra={"per_design": per_design},
                        readme=_readme(rows, per_design, names, len(designs), quick, notes))
@@ -253,11 +254,13 @@ def _fe_mesh_error(design, curve, quick: bool) -> dict[str, Any]:
                     f"reach): {err:.2g} P_L; {t_base:.1f} s vs {t_fine:.1f} s per right-section curve"}
 
 
-def write_error_bars(rows: list[dict[str, Any]], n_designs: int, quick: bool) -> Path:
+def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]], n_designs: int,
+                     quick: bool) -> Path:
     """Write each model's measured error bar where the screen reads it (section/bench_errors.json).
 
-    linear / frame: the max error of the switching pressures over the bench set;
-    fe: its mesh error; all in units of the FE's left-section closing pressure.
+    linear / frame: the max and median error of the switching pressures over the bench set and
+    each design's own (by content hash, so an edited design does not claim it); fe: its mesh
+    error; all in units of the FE's left-section closing pressure.
     """
     import json
     from datetime import date
@@ -265,13 +268,22 @@ def write_error_bars(rows: list[dict[str, Any]], n_designs: int, quick: bool) ->
     from ..atomic import atomic_write_text
     from ..section import models
 
-    errors = {r["model"]: (r["max_curve_error"] if r["model"] == "fe" else r["max_switch_error"])
-              for r in rows}
+    errors: dict[str, Any] = {}
+    for r in rows:
+        if r["model"] == "fe":
+            errors["fe"] = {"max": r["max_curve_error"], "median": r["max_curve_error"]}
+            continue
+        errors[r["model"]] = {
+            "max": r["max_switch_error"], "median": r["median_switch_error"],
+            "by_design": {p["hash"]: {"name": p["design"], "switch_error": p["switch_error"]}
+                          for p in per_design if p["model"] == r["model"]}}
     path = Path(models.__file__).with_name(models._ERRORS_FILE)
     atomic_write_text(path, json.dumps({
         "written_by": "mehpp bench --suite section" + (" --quick" if quick else ""),
         "date": date.today().isoformat(), "designs": n_designs,
-        "unit": "max error of the switching pressures against the FE, in units of the FE's "
+        "unit": "error of the switching pressures against the FE (max over the right section's "
+                "closing and opening and the left section's closing pressure), in units of the FE's "
                 "left-section closing pressure (fe: its mesh error)",
         "errors": errors}, indent=2) + "\n")
+    models._error_table.cache_clear()
     return path

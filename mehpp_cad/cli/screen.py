@@ -60,11 +60,11 @@ def print_report(r) -> None:
                                                   f"right closes {_kpa(pp['right']['p_close_kpa'])}, "
                                                   f"opens {_kpa(pp['right']['p_open_kpa'])}"))
     sec = x["section"]
-    err = sec["rel_error_estimate"]
     print(_row("verdict from", f"the {sec['model']} section model ({sec['support']}), magnet forces on "
-                               f"the magnet" + ("" if err is None else
-                                                f"; bench error <= {100 * err:.2g} % of the left "
-                                                "section's closing pressure")))
+                               "the magnet"))
+    from ..section.models import describe_error_bar
+
+    print(_row("its error vs the FE", describe_error_bar(sec["error_bar"])))
     print(_row("right section", f"closes at {_kpa(x['right']['p_close_kpa'])}, "
                                 f"opens at {_kpa(x['right']['p_open_kpa'])}; {x['classification']}, "
                                 f"at p = 0 {x['zero_pressure_state']}"))

@@ -54,6 +54,8 @@ def _k(v: Any) -> str:
 
 
 def _numbers(x: dict[str, Any]) -> list[list[Any]]:
+    from ..section.models import describe_error_bar
+
     rows = [
         ["z0", f"{x['z0_mm']:.4g} mm"],
         ["z_in, z_out, z1 (units of z0)", f"{x['z_in']:.4g}, {x['z_out']:.4g}, {x['z1']:.4g}"],
@@ -68,8 +70,9 @@ def _numbers(x: dict[str, Any]) -> list[list[Any]]:
         ["sequence", ("peristaltic, " + x["sequence"]["direction"]) if x["sequence"]["peristaltic"]
          else "not peristaltic"],
         ["", x["sequence"]["reason"]],
-        ["controller levels (fitted 1/d^3 loop)",
-         f"{_k(x['controller']['p_high_kpa'])} / {_k(x['controller']['p_low_kpa'])} kPa"],
+        ["controller levels", f"{_k(x['controller']['p_high_kpa'])} / {_k(x['controller']['p_low_kpa'])} kPa"],
+        ["section model (verdict)", f"{x['section']['model']} ({x['section']['support']}); error vs the FE: "
+                                    f"{describe_error_bar(x['section']['error_bar'])}"],
         ["force method", f"{x['force_method']} (rel. error <= {x['force_rel_error_estimate']:.1e})"],
     ]
     for name, f in x["fit"].items():

@@ -16,6 +16,8 @@ costs about 40 s per design, and its measured error bar is reported.
 from __future__ import annotations
 
 import enum
+import functools
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
@@ -25,7 +27,7 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "fe_cache_info", "deformed_outlines", "model_error"]
+           "fe_cache_info", "deformed_outlines", "model_error", "ErrorBar", "describe_error_bar"]
 
 
 class SectionModel(enum.Enum):
@@ -39,24 +41,71 @@ DEFAULT_MODEL = SectionModel.FRAME
 
 _FE_CACHE = BoundedCache(256)
 
-#: each model's error bar: max error of the switching pressures against the FE, in units of the
-#: magnet-free section's closing pressure, as `mehpp bench --suite section` measured it (written
-#: into bench_errors.json by that bench; the FE's own entry is its mesh error)
+#: each model's error bar: the error of the switching pressures against the FE, in units of the
+#: magnet-free section's closing pressure, as `mehpp bench --suite section` measured it over its
+#: set (max, median, and per design by content hash; written into bench_errors.json by that
+#: bench; the FE's own entry is its mesh error)
 _ERRORS_FILE = "bench_errors.json"
 
 
-def model_error(model: SectionModel) -> float | None:
-    """The bench's error bar for a model (None if the bench has not measured it)."""
+@dataclass(frozen=True)
+class ErrorBar:
+    """A section model's measured error against the FE, units of the FE's left closing pressure.
+
+    max / median: over the bench's designs (count `designs`); this_design: the design's own
+    error where the bench measured that exact design (same content hash), else None.
+    """
+
+    max: float
+    median: float
+    designs: int
+    this_design: float | None
+
+    @property
+    def estimate(self) -> float:
+        """The design's own measured error if known, else the worst over the bench set."""
+        return self.this_design if self.this_design is not None else self.max
+
+    def to_dict(self) -> dict[str, float | int | None]:
+        return {"max": self.max, "median": self.median, "designs": self.designs,
+                "this_design": self.this_design}
+
+
+@functools.lru_cache(maxsize=1)
+def _error_table() -> dict | None:
+    """bench_errors.json, read once per process (None if missing or unreadable)."""
     import json
     from pathlib import Path
 
-    path = Path(__file__).with_name(_ERRORS_FILE)
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(Path(__file__).with_name(_ERRORS_FILE).read_text())
     except (OSError, ValueError):
         return None
-    value = data.get("errors", {}).get(model.value)
-    return float(value) if isinstance(value, (int, float)) else None
+    return data if isinstance(data, dict) else None
+
+
+def model_error(model: SectionModel, content_hash: str | None = None) -> ErrorBar | None:
+    """The bench's error bar for a model (None if the bench has not measured it)."""
+    data = _error_table()
+    try:
+        entry = data["errors"][model.value]  # type: ignore[index]
+        own = entry.get("by_design", {}).get(content_hash) if content_hash is not None else None
+        return ErrorBar(max=float(entry["max"]), median=float(entry["median"]),
+                        designs=int(data["designs"]),  # type: ignore[index]
+                        this_design=None if own is None else float(own["switch_error"]))
+    except (KeyError, TypeError, ValueError, AttributeError):
+        return None
+
+
+def describe_error_bar(bar: dict | None) -> str:
+    """One line for an error bar (`ErrorBar.to_dict()` or None), in % of the left closing pressure."""
+    if bar is None:
+        return "not measured (run `mehpp bench --suite section`)"
+    spread = (f"over the bench's {bar['designs']} designs median {100 * bar['median']:.3g} %, "
+              f"max {100 * bar['max']:.3g} %")
+    own = ("not measured for this design" if bar['this_design'] is None
+           else f"this design {100 * bar['this_design']:.3g} %")
+    return f"{own}; {spread} (switching pressures, % of the left section's closing pressure)"
 
 
 def resolve_model(name: str | SectionModel) -> SectionModel:
