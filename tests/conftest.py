@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import atexit
 import copy
 import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -20,6 +23,12 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
+
+# the FE's disk store (section/fe_store.py) of this test session, never the user's: a test
+# must compute what it checks (subprocesses inherit it)
+_STORE = tempfile.mkdtemp(prefix="mehpp-test-store-")
+os.environ["MEHPP_CACHE_DIR"] = _STORE
+atexit.register(shutil.rmtree, _STORE, True)
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGNS = ROOT / "designs"

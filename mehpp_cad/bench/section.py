@@ -115,13 +115,17 @@ def _evaluate(designs, curves, model: str, repeats: int) -> tuple[list, float]:
     z = np.stack([c.z for c in curves])
     cl = np.stack([c.closing for c in curves])
     op = np.stack([c.opening for c in curves])
+    if model == "fe":
+        # the FE's compute time behind the curves (recorded when each was computed, so a curve
+        # from the store of an earlier run still counts its real cost)
+        from ..section.models import fe_cache_info
+
+        before = fe_cache_info()["fe_seconds"]
+        verdicts = section_verdicts(designs, z, cl, op, model=model)
+        return verdicts, (fe_cache_info()["fe_seconds"] - before) / len(designs)
     times = []
     verdicts = None
     for _ in range(repeats):
-        if model == "fe":
-            from ..section import models
-
-            models._FE_CACHE.clear()
         t0 = time.perf_counter()
         verdicts = section_verdicts(designs, z, cl, op, model=model)
         times.append((time.perf_counter() - t0) / len(designs))
@@ -230,22 +234,20 @@ def _readme(rows, per_design, names, n, quick: bool, notes) -> str:
 
 def _fe_mesh_error(design, curve, quick: bool) -> dict[str, Any]:
     """The FE's own error on the baseline: default mesh against one refinement (reached heights)."""
-    from ..section.fe import DEFAULT_MESH, FEMesh, fe_section_reach
+    from ..section.fe import DEFAULT_MESH, FEMesh
     from ..section.geometry import section_geometry
+    from ..section.models import fe_curve
     from ..verdict import net_force_per_length
 
     g = section_geometry(design, with_magnet=True)
     f = net_force_per_length(design, curve.closing, curve.opening)
     z = curve.z
     fine_mesh = FEMesh(DEFAULT_MESH.through_thickness * 2, DEFAULT_MESH.aspect)
-    t0 = time.perf_counter()
-    base, ok_b, _ = fe_section_reach(g, z, f)
-    t_base = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    fine, ok_f, _ = fe_section_reach(g, z, f, mesh=fine_mesh)
-    t_fine = time.perf_counter() - t0
+    base_curve, fine_curve = fe_curve(g, z, f), fe_curve(g, z, f, mesh=fine_mesh)
+    base, ok_b, t_base = base_curve.p, base_curve.reached, base_curve.seconds
+    fine, ok_f, t_fine = fine_curve.p, fine_curve.reached, fine_curve.seconds
     left = section_geometry(design, with_magnet=False)
-    p_l = fe_section_reach(left, z[:1], None)[0][0]
+    p_l = fe_curve(left, z[:1]).p[0]
     both = ok_b & ok_f
     err = float(np.max(np.abs(base[both] - fine[both])) / p_l)
     return {"mesh_error": err,

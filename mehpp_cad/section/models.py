@@ -27,7 +27,7 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "fe_cache_info", "deformed_outlines", "model_error", "ErrorBar", "describe_error_bar"]
+           "fe_cache_info", "fe_curve", "deformed_outlines", "model_error", "ErrorBar", "describe_error_bar"]
 
 
 class SectionModel(enum.Enum):
@@ -40,6 +40,7 @@ class SectionModel(enum.Enum):
 DEFAULT_MODEL = SectionModel.FRAME
 
 _FE_CACHE = BoundedCache(256)
+_FE_SECONDS = [0.0]   #: FE compute seconds behind the curves served (fe_cache_info)
 
 #: each model's error bar: the error of the switching pressures against the FE, in units of the
 #: magnet-free section's closing pressure, as `mehpp bench --suite section` measured it over its
@@ -125,9 +126,11 @@ def _key(geom: SectionGeometry, z: np.ndarray, f: np.ndarray, lumen_pressure: fl
     return (geom, z.tobytes(), f.tobytes(), float(lumen_pressure))
 
 
-def fe_cache_info() -> dict[str, int]:
-    """Hits, misses and size of the in-memory FE curve cache."""
-    return _FE_CACHE.info()
+def fe_cache_info() -> dict[str, float]:
+    """Hits, misses and size of the in-memory FE curve cache, and `fe_seconds`: the FE's
+    compute time behind every curve served so far (a stored curve counts the time it took
+    when it was computed, so a benchmark reading the store still reports the FE's cost)."""
+    return {**_FE_CACHE.info(), "fe_seconds": _FE_SECONDS[0]}
 
 
 def section_pressures(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.ndarray,
@@ -177,18 +180,44 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
         from .frame import frame_section_reach
 
         return frame_section_reach(list(geoms), z, f, lumen_pressure=lumen_pressure)
-    from .fe import fe_section_reach
-
     out = np.empty_like(z)
     reached = np.empty(z.shape, bool)
     for i, g in enumerate(geoms):
-        key = _key(g, z[i], f[i], lumen_pressure)
-        hit = _FE_CACHE.get(key)
-        if hit is None:
-            p_i, ok_i, _ = fe_section_reach(g, z[i], f[i], lumen_pressure=lumen_pressure)
-            hit = _FE_CACHE.put(key, (np.asarray(p_i, float), np.asarray(ok_i, bool)))
-        out[i], reached[i] = hit
+        curve = fe_curve(g, z[i], f[i], lumen_pressure)
+        out[i], reached[i] = curve.p, curve.reached
     return out, reached
+
+
+def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
+             lumen_pressure: float = 0.0, mesh=None):
+    """The FE's `StoredCurve` at one section's heights z (m) under forces f (N/m; None: 0).
+
+    mesh: an `fe.FEMesh` (None: the default). From memory, else from the disk store
+    (`fe_store`), else computed and kept in both.
+    """
+    import time
+
+    from . import fe_store
+    from .fe import DEFAULT_MESH, fe_section_reach
+
+    z = np.asarray(z, float)
+    f = np.zeros_like(z) if f is None else np.asarray(f, float)
+    mesh = DEFAULT_MESH if mesh is None else mesh
+    key = (*_key(geom, z, f, lumen_pressure), mesh)
+    hit = _FE_CACHE.get(key)
+    if hit is not None:
+        _FE_SECONDS[0] += hit.seconds
+        return hit
+    name = fe_store.curve_key(geom, z, f, lumen_pressure, mesh)
+    stored = fe_store.load_curve(name)
+    if stored is None or stored.p.shape != z.shape:
+        t0 = time.perf_counter()
+        p, ok, notes = fe_section_reach(geom, z, f, lumen_pressure=lumen_pressure, mesh=mesh)
+        stored = fe_store.StoredCurve(p=np.asarray(p, float), reached=np.asarray(ok, bool),
+                                      notes=tuple(notes), seconds=time.perf_counter() - t0)
+        fe_store.save_curve(name, stored)
+    _FE_SECONDS[0] += stored.seconds
+    return _FE_CACHE.put(key, stored)
 
 
 def deformed_outlines(model: SectionModel, geom: SectionGeometry, heights: Sequence[float],

@@ -1,0 +1,106 @@
+"""The FE's disk store: a curve is computed once per machine, keyed by every input and the FE's code."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import numpy as np
+import pytest
+
+from mehpp_cad.design import load_design
+from mehpp_cad.section import fe, fe_store, models
+from mehpp_cad.section.geometry import section_geometry
+
+from conftest import DESIGNS
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch):
+    monkeypatch.setenv("MEHPP_CACHE_DIR", str(tmp_path))
+    models._FE_CACHE.clear()
+    yield tmp_path / "fe"
+    models._FE_CACHE.clear()
+
+
+@pytest.fixture
+def geom():
+    return section_geometry(load_design(DESIGNS / "baseline.toml"), with_magnet=True)
+
+
+@pytest.fixture
+def fake_fe(monkeypatch):
+    """A stand-in for the FE that counts its calls (the store's logic, not physics, is tested)."""
+    calls = []
+
+    def run(g, z, f, lumen_pressure=0.0, mesh=fe.DEFAULT_MESH):
+        calls.append(mesh)
+        return 1e3 * (g.z0 - z) + f, np.ones(z.shape, bool), ("a note",)
+
+    monkeypatch.setattr(fe, "fe_section_reach", run)
+    return calls
+
+
+def test_a_curve_is_computed_once_then_read_from_the_store(store, geom, fake_fe):
+    z = np.linspace(geom.z_in, geom.z_out, 7)
+    first = models.fe_curve(geom, z, np.full(7, 0.5))
+    models._FE_CACHE.clear()                       # a new process: memory empty, store kept
+    second = models.fe_curve(geom, z, np.full(7, 0.5))
+    assert len(fake_fe) == 1 and len(list(store.glob("*.npz"))) == 1
+    np.testing.assert_array_equal(first.p, second.p)
+    assert second.notes == ("a note",) and second.seconds == first.seconds >= 0
+
+
+def test_every_input_changes_the_key(geom):
+    z, f = np.linspace(geom.z_in, geom.z_out, 5), np.zeros(5)
+    base = fe_store.curve_key(geom, z, f, 0.0, fe.DEFAULT_MESH)
+    variants = [
+        fe_store.curve_key(dataclasses.replace(geom, thickness=geom.thickness * (1 + 1e-15)), z, f, 0.0,
+                           fe.DEFAULT_MESH),
+        fe_store.curve_key(dataclasses.replace(geom, youngs_modulus=2 * geom.youngs_modulus), z, f, 0.0,
+                           fe.DEFAULT_MESH),
+        fe_store.curve_key(geom, z + 1e-12, f, 0.0, fe.DEFAULT_MESH),
+        fe_store.curve_key(geom, z, f + 1e-9, 0.0, fe.DEFAULT_MESH),
+        fe_store.curve_key(geom, z, f, 10.0, fe.DEFAULT_MESH),
+        fe_store.curve_key(geom, z, f, 0.0, fe.FEMesh(8)),
+    ]
+    assert len({base, *variants}) == len(variants) + 1
+
+
+def test_a_damaged_file_is_recomputed_and_replaced(store, geom, fake_fe):
+    z = np.linspace(geom.z_in, geom.z_out, 4)
+    models.fe_curve(geom, z)
+    (path,) = store.glob("*.npz")
+    path.write_bytes(b"not an npz")
+    models._FE_CACHE.clear()
+    again = models.fe_curve(geom, z)
+    assert len(fake_fe) == 2 and np.all(np.isfinite(again.p))
+    assert fe_store.load_curve(path.stem) is not None
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes anywhere")
+def test_an_unwritable_store_is_skipped_and_the_fe_still_answers(store, geom, fake_fe):
+    store.mkdir(parents=True)
+    store.chmod(0o500)
+    try:
+        c = models.fe_curve(geom, np.linspace(geom.z_in, geom.z_out, 3))
+    finally:
+        store.chmod(0o700)
+    assert len(fake_fe) == 1 and np.all(np.isfinite(c.p)) and not list(store.glob("*.npz"))
+
+
+def test_save_reports_failure_instead_of_raising(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    monkeypatch.setenv("MEHPP_CACHE_DIR", str(blocker))     # a file where the folder should be
+    curve = fe_store.StoredCurve(p=np.zeros(2), reached=np.ones(2, bool), notes=(), seconds=1.0)
+    assert fe_store.save_curve("k", curve) is False
+
+
+def test_fe_seconds_count_the_stored_compute_time(store, geom, fake_fe):
+    z = np.linspace(geom.z_in, geom.z_out, 3)
+    c = models.fe_curve(geom, z)
+    before = models.fe_cache_info()["fe_seconds"]
+    models._FE_CACHE.clear()
+    models.fe_curve(geom, z)
+    assert models.fe_cache_info()["fe_seconds"] - before == pytest.approx(c.seconds, abs=0)
