@@ -144,8 +144,8 @@ def test_error_bar_is_the_designs_own_only_for_the_exact_design_the_bench_measur
     edited = design_from_dict(set_dotted(load_raw("baseline"), "channel.membrane_thickness_mm", 1.3))
     other = model_error(SectionModel.FRAME, edited.content_hash)
     assert other is not None and other.this_design is None and other.estimate == other.max
-    assert "not measured for this design" in describe_error_bar(other.to_dict())
-    assert "this design" in describe_error_bar(own.to_dict())
-    assert "not measured" in describe_error_bar(None)
+    assert "not measured for this design" in describe_error_bar(other.to_dict(), "frame")
+    assert "this design" in describe_error_bar(own.to_dict(), "frame")
+    assert "not measured" in describe_error_bar(None, "frame")
     x = screen(edited).to_dict()["section"]
     assert x["error_bar"] == other.to_dict() and x["rel_error_estimate"] == other.max

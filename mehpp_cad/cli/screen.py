@@ -64,7 +64,7 @@ def print_report(r) -> None:
                                "the magnet"))
     from ..section.models import describe_error_bar
 
-    print(_row("its error vs the FE", describe_error_bar(sec["error_bar"])))
+    print(_row("its error vs the FE", describe_error_bar(sec["error_bar"], sec["model"])))
     print(_row("right section", f"closes at {_kpa(x['right']['p_close_kpa'])}, "
                                 f"opens at {_kpa(x['right']['p_open_kpa'])}; {x['classification']}, "
                                 f"at p = 0 {x['zero_pressure_state']}"))

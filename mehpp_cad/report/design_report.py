@@ -72,7 +72,7 @@ def _numbers(x: dict[str, Any]) -> list[list[Any]]:
         ["", x["sequence"]["reason"]],
         ["controller levels", f"{_k(x['controller']['p_high_kpa'])} / {_k(x['controller']['p_low_kpa'])} kPa"],
         ["section model (verdict)", f"{x['section']['model']} ({x['section']['support']}); error vs the FE: "
-                                    f"{describe_error_bar(x['section']['error_bar'])}"],
+                                    f"{describe_error_bar(x['section']['error_bar'], x['section']['model'])}"],
         ["force method", f"{x['force_method']} (rel. error <= {x['force_rel_error_estimate']:.1e})"],
     ]
     for name, f in x["fit"].items():

@@ -98,10 +98,16 @@ def model_error(model: SectionModel, content_hash: str | None = None) -> ErrorBa
         return None
 
 
-def describe_error_bar(bar: dict | None) -> str:
-    """One line for an error bar (`ErrorBar.to_dict()` or None), in % of the left closing pressure."""
+def describe_error_bar(bar: dict | None, model: str) -> str:
+    """One line for a model's error bar (`ErrorBar.to_dict()` or None), % of the left closing pressure.
+
+    The FE's entry is its own mesh error (default against a refined mesh, on the baseline).
+    """
     if bar is None:
         return "not measured (run `mehpp bench --suite section`)"
+    if model == SectionModel.FE.value:
+        return (f"it is the reference; its mesh error {100 * bar['max']:.3g} % of the left section's "
+                "closing pressure (default vs refined mesh, baseline)")
     spread = (f"over the bench's {bar['designs']} designs median {100 * bar['median']:.3g} %, "
               f"max {100 * bar['max']:.3g} %")
     own = ("not measured for this design" if bar['this_design'] is None
