@@ -58,16 +58,17 @@ def test_the_controller_levels_come_from_the_trusted_verdict(export):
     from mehpp_cad.design import load_design
     from mehpp_cad.screen import screen
 
-    levels = screen(load_design(DESIGNS / "baseline.toml"), hifi=True).controller_levels()
-    assert levels.source == "section_frame"
+    # `mehpp run` screens with the FE unless told otherwise
+    levels = screen(load_design(DESIGNS / "baseline.toml"), hifi=True, section_model="fe").controller_levels()
+    assert levels.source == "section_fe"
     md = (export / "report.md").read_text(encoding="utf-8")
     m = re.search(r"alternate the chamber pressure between ([-0-9.]+) kPa and ([-0-9.]+) kPa", md)
     assert m, md[:500]
     assert float(m.group(1)) == pytest.approx(levels.p_high_kpa, rel=1e-3)
     assert float(m.group(2)) == pytest.approx(levels.p_low_kpa, rel=1e-3)
-    # regression pin (the code's own output, 2026-12): the frame section model's loop
-    assert levels.p_high_kpa == pytest.approx(17.1, abs=0.05)
-    assert levels.p_low_kpa == pytest.approx(-3.34, abs=0.05)
+    # regression pin (the code's own output, 2026-12): the FE section model's loop
+    assert levels.p_high_kpa == pytest.approx(17.27, abs=0.05)
+    assert levels.p_low_kpa == pytest.approx(-3.37, abs=0.05)
 
 
 def test_the_3d_view_renders_in_headless_chromium(export, tmp_path):

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from mehpp_cad.cli import main
 
 from conftest import DESIGNS, load_raw, set_dotted
@@ -23,6 +25,24 @@ def test_run_writes_parts_screen_and_report(tmp_path, capsys):
     assert screen["content_hash"] == manifest["content_hash"]
     assert screen["passes"] is True and manifest["model"]["passed"] is True
     assert not [n for n in names if n.endswith(".tmp")]
+    # the verdict is the FE's, with the fast model's numbers printed beside it
+    assert screen["section"]["model"] == "fe" and screen["controller"]["p_high_kpa"] is not None
+    assert "the fast frame model (sweeps, screens) gives" in text
+
+
+def test_run_section_option_and_design_key_choose_the_verdict_model(write_design, tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", str(DESIGNS / "paper.toml"), "--out", str(out), "--no-build",
+                 "--section", "frame"]) == 0
+    assert json.loads((out / "screen.json").read_text())["section"]["model"] == "frame"
+    assert "the fast frame model" not in capsys.readouterr().out
+    linear = write_design(set_dotted(load_raw("paper"), "section.model", "linear"))
+    assert main(["run", str(linear), "--out", str(out), "--no-build"]) == 0
+    assert json.loads((out / "screen.json").read_text())["section"]["model"] == "linear"
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["run", str(linear), "--out", str(out), "--no-build", "--section", "bogus"])
+    assert exc.value.code == 2 and "--section" in capsys.readouterr().err
 
 
 def test_run_on_an_invalid_design_writes_nothing(write_design, tmp_path, capsys):

@@ -132,7 +132,8 @@ def _check_and_screen(design, out):
 
 
 def _run(design, out):
-    return [["run", str(design), "--no-build", "--out", str(out)]]
+    # the frame: input robustness, not the FE's minute per generated design
+    return [["run", str(design), "--no-build", "--out", str(out), "--section", "frame"]]
 
 
 _FAST = settings(max_examples=40, deadline=None,

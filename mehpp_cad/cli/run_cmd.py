@@ -29,7 +29,42 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--tolerance-mm", type=positive_float, default=0.01,
                    help="absolute STL chord tolerance, mm (default 0.01)")
     p.add_argument("--no-build", action="store_true", help="screen and report only, no CAD")
+    p.add_argument("--section", choices=["auto", "linear", "frame", "fe"], default=None,
+                   help="section model of the verdict (default: the design's section.model; its "
+                   "auto here means fe, the finite-element reference: about a minute per design "
+                   "the first time, then read from its store; the fast frame model's numbers are "
+                   "printed beside it)")
     return p
+
+
+def verdict_model(design, requested: str | None) -> str:
+    """The section model `run` screens with: --section, else the design's, with auto -> RUN_MODEL."""
+    from ..section.models import RUN_MODEL
+
+    name = requested if requested is not None else design.section.model
+    return RUN_MODEL.value if name == "auto" else name
+
+
+def _fast_model_line(design, result) -> str | None:
+    """The default fast model's switching pressures beside the FE's (None unless run used the FE)."""
+    from ..errors import BadInput
+    from ..screen import screen
+    from ..section.models import DEFAULT_MODEL, SectionModel
+
+    if result.section.model is not SectionModel.FE:
+        return None
+    try:
+        fast = screen(design, section_model=DEFAULT_MODEL.value).to_dict()
+    except BadInput as exc:
+        return f"the fast {DEFAULT_MODEL.value} model (sweeps, screens) cannot screen this design: {exc}"
+    fe = result.to_dict()
+
+    def fmt(x):
+        return "/".join("never" if v is None else f"{v:.4g}" for v in
+                        (x["right"]["p_close_kpa"], x["right"]["p_open_kpa"], x["left"]["p_close_kpa"]))
+
+    return (f"the fast {DEFAULT_MODEL.value} model (sweeps, screens) gives right close/open, left close "
+            f"{fmt(fast)} kPa where the FE gives {fmt(fe)} kPa")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -50,9 +85,12 @@ def run(args: argparse.Namespace) -> int:
         check_buildable(design)
     out = export_folder(design.name, args.out, REPORT_BYTES if args.no_build else BUILD_BYTES)
     t0 = time.perf_counter()
-    say(f"screening {design.name}: magnet forces, the section mechanics' wall law, the hysteresis "
-        "loops (and the paper's 1/d^3 model beside them) ...")
-    result = screen(design, hifi=True)
+    model = verdict_model(design, args.section)
+    say(f"screening {design.name}: magnet forces, the section mechanics' wall law ({model} model"
+        + (", about a minute the first time" if model == "fe" else "")
+        + "), the hysteresis loops (and the paper's 1/d^3 model beside them) ...")
+    result = screen(design, hifi=True, section_model=model)
+    fast_line = _fast_model_line(design, result)
     build_result = None
     if not args.no_build:
         say(f"  screened in {time.perf_counter() - t0:.1f} s; building the printable parts "
@@ -71,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
     verdict = "PASSES" if result.passes else "FAILS"
     pump = ("pumps " + result.sequence.direction.replace("_", " ")) if result.sequence.peristaltic \
         else "does not pump (no peristaltic sequence)"
+    if fast_line:
+        print(fast_line)
     print(f"{design.name}: {verdict} the screen (a_mi = {result.a_mi:.4g} vs a_crit = {result.a_crit:.4g}, "
           f"margin {result.margin:.3g}) and {pump}")
     stls = sorted(p.name for p in written if p.suffix == ".stl")

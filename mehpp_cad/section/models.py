@@ -26,7 +26,7 @@ from ..errors import BadInput
 from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
-__all__ = ["SectionModel", "DEFAULT_MODEL", "resolve_model", "section_pressures", "section_reach",
+__all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
            "fe_cache_info", "fe_curve", "deformed_outlines", "model_error", "ErrorBar", "describe_error_bar"]
 
 
@@ -36,8 +36,13 @@ class SectionModel(enum.Enum):
     FE = "fe"           #: plane-strain large-deformation finite elements (section/fe.py)
 
 
-#: what `auto` means (see the module docstring and the README's bench table)
+#: what `auto` means in screens, sweeps and simulations (see the module docstring and the
+#: README's bench table)
 DEFAULT_MODEL = SectionModel.FRAME
+#: what `auto` means for `mehpp run`, the one design a user builds from: the reference itself
+#: (about a minute per design on 2 cores, once: its curves are stored on disk), since the bench
+#: finds no fast model within 5 % of it
+RUN_MODEL = SectionModel.FE
 
 _FE_CACHE = BoundedCache(256)
 _FE_SECONDS = [0.0]   #: FE compute seconds behind the curves served (fe_cache_info)
