@@ -139,7 +139,7 @@ def test_error_bar_is_the_designs_own_only_for_the_exact_design_the_bench_measur
     own = model_error(SectionModel.FRAME, baseline.content_hash)
     assert own is not None and own.this_design is not None
     # the bench's own record for this hash (a lookup check, not physics)
-    assert own.this_design == table["errors"]["frame"]["by_design"][baseline.content_hash]["switch_error"]
+    assert own.this_design == table["errors"]["frame"]["by_design"][baseline.content_hash]["switch_rel_error"]
     assert own.median <= own.max and own.estimate == own.this_design
     edited = design_from_dict(set_dotted(load_raw("baseline"), "channel.membrane_thickness_mm", 1.3))
     other = model_error(SectionModel.FRAME, edited.content_hash)

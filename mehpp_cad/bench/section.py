@@ -14,20 +14,21 @@ meaningless):
   has no pressure past its fold; the fold itself shows in the switching
   pressures) of |p_model(z) - p_FE(z)| / P_L, right and left sections;
 - switching error: max of |Delta p| / P_L over the right section's closing and
-  opening pressures and the left section's closing pressure;
+  opening pressures and the left section's closing pressure, and the same
+  relative to each pressure, |Delta p| / max(|p_FE|, P_L) (an opening pressure
+  near 0 kPa is judged against P_L): the 5 % rule is on the relative one;
 - verdict: whether the model's peristaltic verdict equals the FE's.
 
 Time: median per design of the section curves (both sections and the bare
 wall, one batched call for the batchable models), medians of repeats.
 `DEFAULT_MODEL` (section/models.py) should be the cheapest model whose
-switching error stays within 5 % over the set; the notes say whether it does.
+relative switching error stays within 5 % over the set; the notes say whether it does.
 """
 
 from __future__ import annotations
 
 import random
 import time
-import warnings
 from pathlib import Path
 from statistics import median
 from typing import Any
@@ -39,7 +40,8 @@ from . import SuiteResult
 NAME = "section"
 README_BLOCK = True
 COLUMNS = ["model", "designs", "time_per_design_s", "max_curve_error", "max_switch_error",
-           "median_switch_error", "median_closing_rel_error", "verdicts_equal", "notes"]
+           "median_switch_error", "max_switch_rel_error", "median_switch_rel_error", "verdicts_equal",
+           "notes"]
 
 ROOT = Path(__file__).resolve().parents[2]
 DESIGNS = ROOT / "designs"
@@ -84,11 +86,6 @@ def _switching(v) -> np.ndarray:
     """[right close, right open, left close] in Pa (nan where a section never switches)."""
     vals = [v.right.p_close, v.right.p_open, v.left.p_close]
     return np.array([np.nan if x is None else x * v.pressure_scale for x in vals])
-
-
-def _nanmedian(x: np.ndarray) -> float:
-    x = x[np.isfinite(x)]
-    return float(np.median(x)) if x.size else float("nan")
 
 
 def _common(v, r, side: str) -> np.ndarray:
@@ -166,36 +163,41 @@ def run(quick: bool) -> SuiteResult:
         sw = np.abs(np.stack([_switching(v) for v in vs]) - ref_switch) / ref_scale[:, None]
         sw = np.where(np.isnan(sw), np.where(np.isnan(ref_switch), 0.0, np.inf), sw)
         sw_max = sw.max(axis=1)
-        # the closing pressures (right and left; far from 0 kPa) relative to the FE's own
-        closing = np.abs(np.stack([_switching(v) for v in vs])[:, [0, 2]] - ref_switch[:, [0, 2]])
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)   # all-NaN rows: neither switches
-            closing_rel = np.nanmax(closing / np.abs(ref_switch[:, [0, 2]]), axis=1)
+        # each switching pressure relative to the FE's own, near-zero ones (an opening pressure
+        # about 0 kPa) relative to P_L instead: what "within 5 %" is judged on
+        floor = np.maximum(np.abs(np.nan_to_num(ref_switch)), ref_scale[:, None])
+        rel = sw * ref_scale[:, None] / floor
+        rel_max = rel.max(axis=1)
         same = sum(v.sequence.peristaltic == r.sequence.peristaltic for v, r in zip(vs, fe))
         rows.append({"model": model, "designs": len(designs), "time_per_design_s": t,
                      "max_curve_error": float(curve_err.max()), "max_switch_error": float(sw_max.max()),
                      "median_switch_error": float(np.median(sw_max)),
-                     "median_closing_rel_error": _nanmedian(closing_rel),
+                     "max_switch_rel_error": float(rel_max.max()),
+                     "median_switch_rel_error": float(np.median(rel_max)),
                      "verdicts_equal": f"{same}/{len(designs)}", "notes": ""})
-        for d, v, e, s in zip(designs, vs, curve_err, sw_max):
+        for d, v, e, s, r in zip(designs, vs, curve_err, sw_max, rel_max):
             per_design.append({"model": model, "design": d.name, "hash": d.content_hash,
-                               "curve_error": float(e),
-                               "switch_error": float(s), "peristaltic": v.sequence.peristaltic})
+                               "curve_error": float(e), "switch_error": float(s),
+                               "switch_rel_error": float(r), "peristaltic": v.sequence.peristaltic})
     from ..section.models import DEFAULT_MODEL
 
     fe_note = _fe_mesh_error(designs[0], curves[0], quick)
     rows.append({"model": "fe", "designs": len(designs), "time_per_design_s": fe_time,
                  "max_curve_error": fe_note["mesh_error"], "max_switch_error": float("nan"),
-                 "median_switch_error": float("nan"), "median_closing_rel_error": float("nan"),
+                 "median_switch_error": float("nan"), "max_switch_rel_error": fe_note["mesh_error"],
+                 "median_switch_rel_error": float("nan"),
                  "verdicts_equal": "reference",
                  "notes": fe_note["text"]})
-    ok = [r for r in rows if r["model"] != "fe" and r["max_switch_error"] <= SWITCH_TOLERANCE]
+    ok = [r for r in rows if r["model"] != "fe" and r["max_switch_rel_error"] <= SWITCH_TOLERANCE]
     cheapest = min(ok, key=lambda r: r["time_per_design_s"])["model"] if ok else "fe"
     notes = [
         f"errors in units of the FE's left-section closing pressure P_L; set: {', '.join(names)} "
         f"and random valid designs (seed 2026), {len(designs)} in all",
         *[f"left out (no model can screen it): {s}" for s in skipped],
-        f"cheapest model within {100 * SWITCH_TOLERANCE:.0f} % on the switching pressures: "
+        "relative error of a switching pressure: |p - p_FE| / max(|p_FE|, P_L) (an opening pressure "
+        "near 0 kPa is judged against P_L)",
+        f"cheapest model within {100 * SWITCH_TOLERANCE:.0f} % on the switching pressures (relative, "
+        "max over the set): "
         f"{cheapest}; DEFAULT_MODEL is {DEFAULT_MODEL.value}"
         + ("" if cheapest == DEFAULT_MODEL.value else " -- they differ: update DEFAULT_MODEL"),
         fe_note["text"],
@@ -211,22 +213,24 @@ def _readme(rows, per_design, names, n, quick: bool, notes) -> str:
     lines = [f"`mehpp bench --suite section{' --quick' if quick else ''}`: {n} designs "
              f"({', '.join(names)} and {n - len(names)} random valid ones); errors in units of the "
              "FE's left-section closing pressure P_L.", "",
-             "| model | time per design | max error of p(z) | max error of the switching pressures "
-             "| median | median relative error of the closing pressures | same verdict as FE |",
-             "|---|---|---|---|---|---|---|"]
+             "| model | time per design | max error of p(z) | switching pressures: max error "
+             "| median | relative error: max | median | same verdict as FE |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["model"] == "fe":
             lines.append(f"| fe (reference) | {r['time_per_design_s']:.3g} s | mesh error "
-                         f"{r['max_curve_error']:.2g} | — | — | — | — |")
+                         f"{r['max_curve_error']:.2g} | — | — | — | — | — |")
         else:
             lines.append(f"| {r['model']} | {r['time_per_design_s']:.3g} s | {r['max_curve_error']:.3g} "
                          f"| {r['max_switch_error']:.3g} | {r['median_switch_error']:.3g} "
-                         f"| {100 * r['median_closing_rel_error']:.2g} % | {r['verdicts_equal']} |")
-    lines += ["", "Shipped designs, error of the switching pressures (units of P_L):", "",
+                         f"| {100 * r['max_switch_rel_error']:.3g} % "
+                         f"| {100 * r['median_switch_rel_error']:.3g} % | {r['verdicts_equal']} |")
+    lines += ["", "Shipped designs, error of the switching pressures (units of P_L; relative):", "",
               "| design | " + " | ".join(r["model"] for r in rows if r["model"] != "fe") + " |",
               "|---|" + "---|" * sum(r["model"] != "fe" for r in rows)]
     for name in names:
-        cells = [f"{p['switch_error']:.3g}" for p in per_design if p["design"] == name]
+        cells = [f"{p['switch_error']:.3g}; {100 * p['switch_rel_error']:.3g} %"
+                 for p in per_design if p["design"] == name]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += [""] + [f"- {x}" for x in notes]
     return "\n".join(lines) + "\n"
@@ -276,16 +280,18 @@ def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]
             errors["fe"] = {"max": r["max_curve_error"], "median": r["max_curve_error"]}
             continue
         errors[r["model"]] = {
-            "max": r["max_switch_error"], "median": r["median_switch_error"],
-            "by_design": {p["hash"]: {"name": p["design"], "switch_error": p["switch_error"]}
+            "max": r["max_switch_rel_error"], "median": r["median_switch_rel_error"],
+            "by_design": {p["hash"]: {"name": p["design"], "switch_rel_error": p["switch_rel_error"],
+                                      "switch_error": p["switch_error"]}
                           for p in per_design if p["model"] == r["model"]}}
     path = Path(models.__file__).with_name(models._ERRORS_FILE)
     atomic_write_text(path, json.dumps({
         "written_by": "mehpp bench --suite section" + (" --quick" if quick else ""),
         "date": date.today().isoformat(), "designs": n_designs,
-        "unit": "error of the switching pressures against the FE (max over the right section's "
-                "closing and opening and the left section's closing pressure), in units of the FE's "
-                "left-section closing pressure (fe: its mesh error)",
+        "unit": "relative error of the switching pressures against the FE, |p - p_FE| / max(|p_FE|, "
+                "P_L) with P_L the FE's left-section closing pressure, max over the right section's "
+                "closing and opening and the left section's closing pressure (switch_error: "
+                "|p - p_FE| / P_L; fe: its mesh error in units of P_L)",
         "errors": errors}, indent=2) + "\n")
     models._error_table.cache_clear()
     return path

@@ -47,16 +47,19 @@ RUN_MODEL = SectionModel.FE
 _FE_CACHE = BoundedCache(256)
 _FE_SECONDS = [0.0]   #: FE compute seconds behind the curves served (fe_cache_info)
 
-#: each model's error bar: the error of the switching pressures against the FE, in units of the
-#: magnet-free section's closing pressure, as `mehpp bench --suite section` measured it over its
-#: set (max, median, and per design by content hash; written into bench_errors.json by that
-#: bench; the FE's own entry is its mesh error)
+#: each model's error bar: the relative error of the switching pressures against the FE (near-zero
+#: pressures relative to the magnet-free section's closing pressure), as `mehpp bench --suite
+#: section` measured it over its set (max, median, and per design by content hash; written into
+#: bench_errors.json by that bench; the FE's own entry is its mesh error)
 _ERRORS_FILE = "bench_errors.json"
 
 
 @dataclass(frozen=True)
 class ErrorBar:
-    """A section model's measured error against the FE, units of the FE's left closing pressure.
+    """A section model's measured relative error of the switching pressures against the FE.
+
+    Each pressure's error relative to the FE's, or to the FE's left closing pressure where that
+    is larger (an opening pressure near 0 kPa).
 
     max / median: over the bench's designs (count `designs`); this_design: the design's own
     error where the bench measured that exact design (same content hash), else None.
@@ -98,13 +101,13 @@ def model_error(model: SectionModel, content_hash: str | None = None) -> ErrorBa
         own = entry.get("by_design", {}).get(content_hash) if content_hash is not None else None
         return ErrorBar(max=float(entry["max"]), median=float(entry["median"]),
                         designs=int(data["designs"]),  # type: ignore[index]
-                        this_design=None if own is None else float(own["switch_error"]))
+                        this_design=None if own is None else float(own["switch_rel_error"]))
     except (KeyError, TypeError, ValueError, AttributeError):
         return None
 
 
 def describe_error_bar(bar: dict | None, model: str) -> str:
-    """One line for a model's error bar (`ErrorBar.to_dict()` or None), % of the left closing pressure.
+    """One line for a model's error bar (`ErrorBar.to_dict()` or None).
 
     The FE's entry is its own mesh error (default against a refined mesh, on the baseline).
     """
@@ -117,7 +120,8 @@ def describe_error_bar(bar: dict | None, model: str) -> str:
               f"max {100 * bar['max']:.3g} %")
     own = ("not measured for this design" if bar['this_design'] is None
            else f"this design {100 * bar['this_design']:.3g} %")
-    return f"{own}; {spread} (switching pressures, % of the left section's closing pressure)"
+    return (f"{own}; {spread} (switching pressures relative to the FE's; near 0 kPa relative to "
+            "the left section's closing pressure)")
 
 
 def resolve_model(name: str | SectionModel) -> SectionModel:
