@@ -59,9 +59,11 @@ through-thickness strain and thinning, 3-D end restraint. Validity: the
 wall beside the magnet should be a few thicknesses wide (a beam); below
 SHORT_WALL thicknesses the curve carries a warning note.
 
-Vectorised like magpylib's kernels: a leading design axis; designs of one
-topology (support, magnet, clearance) share the element count and are solved
-as one batch (component-major arrays, one Python loop over the chain's nodes).
+Batched: a leading design axis; designs of one topology (support, magnet,
+clearance) share the element count and are traced in one call of the compiled
+kernel (`frame_kernel`, numba, cached on disk), which follows each design on
+its own, so a row's result does not depend on its batch. That kernel is the
+only implementation of the residual, tangent, Newton and continuation above.
 """
 
 from __future__ import annotations
@@ -241,372 +243,26 @@ def _build_mesh(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw"
                  clamped=not free, neo_hookean=law is AxialLaw.NEO_HOOKEAN, contact=gap, **st)
 
 
-# ----------------------------------------------------------------- residual and tangent
+# ----------------------------------------------------------------- the compiled kernel
 
-_RM = np.array([[0.0, 1.0], [-1.0, 0.0]])  # rotate by -90 degrees: a chord's inward normal
+def _kernel_args(mesh: _Mesh) -> tuple:
+    """The mesh as the kernel's arguments (frame_kernel.trace's first 14)."""
+    from . import frame_kernel as fk
 
-
-@dataclass
-class _System:
-    """Residual and tangent, component-major (small dims first, so numpy works on long rows)."""
-
-    r: np.ndarray      # (3, D, N) residual f_int - f_ext
-    rp: np.ndarray     # (3, D, N) dR/dp
-    a: np.ndarray      # (3, 3, D, N) K[i, i-1]
-    b: np.ndarray      # (3, 3, D, N) K[i, i]
-    c: np.ndarray      # (3, 3, D, N) K[i, i+1]
-    lam: np.ndarray    # (D,) total contact force (0 without contact)
-
-
-def _contact_terms(mesh: _Mesh, u: np.ndarray, sysm: _System) -> None:
-    """Pocket wall (node 1) against the magnet's side (moves with node 0), penalty."""
-    k_c, w = CONTACT_STIFFNESS, mesh.width
-    th = u[:, 1, 2]
-    ct, sn = np.cos(th), np.sin(th)
-    ry = mesh.x[:, 1, 0] + u[:, 1, 0]
-    rz = mesh.x[:, 1, 1] + u[:, 1, 1]
-    my, mz = mesh.hw, mesh.mag_top + u[:, 0, 1]
-    one, zero = np.ones_like(ct), np.zeros_like(ct)
-    # (1) the magnet's top edge M against the pocket wall's face: g = (r1 - M) . t1
-    dy, dz = ry - my, rz - mz
-    g1 = dy * ct + dz * sn
-    dg1 = np.stack([ct, sn, -dy * sn + dz * ct, -sn])          # d/d(uy1, uz1, th1, uz0)
-    h21 = np.zeros((4, 4) + ct.shape)
-    h21[0, 2] = h21[2, 0] = -sn
-    h21[1, 2] = h21[2, 1] = ct
-    h21[2, 2] = -g1
-    h21[3, 2] = h21[2, 3] = -ct
-    # (3) the face's floor corner Q = r1 + eta d1 against the magnet's side: g = Q_y - hw
-    eta = mesh.eta_floor
-    g3 = ry - eta * sn - my
-    dg3 = np.stack([one, zero, -eta * ct, zero])
-    h23 = np.zeros((4, 4) + ct.shape)
-    h23[2, 2] = eta * sn
-    lam_tot = np.zeros_like(ct)
-    for g, dg, h2 in ((g1, dg1, h21), (g3, dg3, h23)):
-        x = -g / w
-        lam = k_c * w * (np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))  # softplus
-        sig = k_c * 0.5 * (1.0 + np.tanh(0.5 * x))                           # d lam / d(-g)
-        lam_tot += lam
-        # residual += dPi/dq = -lam dg/dq  (q = uy1, uz1, th1, uz0)
-        sysm.r[:, :, 1] -= lam * dg[:3]
-        sysm.r[1, :, 0] -= lam * dg[3]
-        kk = sig * dg[:, None] * dg[None, :] - lam * h2
-        sysm.b[:, :, :, 1] += kk[:3, :3]
-        # the z0 row: only its coupling to node 1 matters (node 0 is prescribed)
-        sysm.c[1, :, :, 0] += kk[3, :3]
-    sysm.lam = lam_tot
-
-
-def _assemble(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray,
-              f: np.ndarray) -> _System:
-    """Residual, dR/dp and the block-tridiagonal tangent at nodal dofs u = (uy, uz, theta).
-
-    u: (D, N, 3); p, pl, f: (D,). Element quantities are (D, E) arrays; the element
-    matrix is written entry by entry into a (6, 6, D, E) array.
-    """
-    dn, nn = u.shape[0], u.shape[1]
-    l0 = mesh.l0
-    uy, uz, th = u[..., 0], u[..., 1], u[..., 2]
-    ry, rz = mesh.x[..., 0] + uy, mesh.x[..., 1] + uz
-    dry, drz = ry[:, 1:] - ry[:, :-1], rz[:, 1:] - rz[:, :-1]
-    tha, thb = th[:, :-1], th[:, 1:]
-    # an eccentric element (the pocket floor) joins its nodes by rigid links of
-    # length ecc along the director d = (-sin, cos): its chord gains ecc (d_b - d_a)
-    ecc = mesh.ecc
-    sa, ca = np.sin(mesh.alpha + tha), np.cos(mesh.alpha + tha)
-    sb, cb = np.sin(mesh.alpha + thb), np.cos(mesh.alpha + thb)
-    inv = 1.0 / l0
-    dx = (dry - ecc * (sb - sa)) * inv
-    dz = (drz + ecc * (cb - ca)) * inv
-    phi = mesh.alpha + 0.5 * (tha + thb)
-    kap = (thb - tha) * inv
-    c, s = np.cos(phi), np.sin(phi)
-    eps = c * dx + s * dz - 1.0
-    gam = -s * dx + c * dz
-    ga, ei = mesh.ga, mesh.ei
-    if mesh.neo_hookean:
-        # plane-strain incompressible neo-Hookean stretching: W = EA/8 (lam^2 + lam^-2 - 2),
-        # N = EA/4 (lam - lam^-3); the floor on lam only guards a wild Newton iterate
-        lam = np.maximum(1.0 + eps, 0.1)
-        inv4 = 1.0 / (lam * lam) ** 2
-        he = 0.25 * mesh.ea * (lam - lam * inv4)
-        ea = 0.25 * mesh.ea * (1.0 + 3.0 * inv4)
-    else:
-        ea = mesh.ea
-        he = ea * eps
-    hg = ga * gam
-    g0, g1 = he * c - hg * s, he * s + hg * c
-    g2, g3 = he * gam - hg * (1.0 + eps), ei * kap
-    # Hessian of W in (dx, dz, phi); kap is uncoupled (d2W/dkap2 = ei)
-    ope = 1.0 + eps
-    h00 = ea * c * c + ga * s * s
-    h01 = (ea - ga) * c * s
-    h11 = ea * s * s + ga * c * c
-    h02 = ea * c * gam + ga * s * ope - he * s - hg * c
-    h12 = ea * s * gam - ga * c * ope + he * c - hg * s
-    h22 = ea * gam * gam + ga * ope * ope - he * ope - hg * gam
-    # K_e = l0 B^T H B + (the links' second derivatives), B mapping
-    # q = (uy_a, uz_a, th_a, uy_b, uz_b, th_b) to (dx, dz, phi, kap): the translations
-    # map to -+ e_k / l0, the rotations to the columns c_a, c_b
-    el = ecc * inv
-    ca0, ca1, cb0, cb1 = el * ca, el * sa, -el * cb, -el * sb
-    ha0 = h00 * ca0 + h01 * ca1 + 0.5 * h02
-    ha1 = h01 * ca0 + h11 * ca1 + 0.5 * h12
-    ha2 = h02 * ca0 + h12 * ca1 + 0.5 * h22
-    hb0 = h00 * cb0 + h01 * cb1 + 0.5 * h02
-    hb1 = h01 * cb0 + h11 * cb1 + 0.5 * h12
-    hb2 = h02 * cb0 + h12 * cb1 + 0.5 * h22
-    eil = ei * inv * inv
-    ke = np.empty((6, 6) + l0.shape)
-    for i, j, hv in ((0, 0, h00), (0, 1, h01), (1, 0, h01), (1, 1, h11)):
-        v = hv * inv
-        ke[i, j] = ke[i + 3, j + 3] = v
-        ke[i, j + 3] = ke[i + 3, j] = -v
-    for k, hak, hbk in ((0, ha0, hb0), (1, ha1, hb1)):
-        ke[k, 2] = ke[2, k] = -hak
-        ke[k + 3, 2] = ke[2, k + 3] = hak
-        ke[k, 5] = ke[5, k] = -hbk
-        ke[k + 3, 5] = ke[5, k + 3] = hbk
-    ke[2, 5] = ke[5, 2] = l0 * (ca0 * hb0 + ca1 * hb1 + 0.5 * hb2 - eil)
-    # the links' curvature: second derivatives of dx, dz in the rotations
-    ke[2, 2] = l0 * (ca0 * ha0 + ca1 * ha1 + 0.5 * ha2 + eil + el * (-g0 * sa + g1 * ca))
-    ke[5, 5] = l0 * (cb0 * hb0 + cb1 * hb1 + 0.5 * hb2 + eil + el * (g0 * sb - g1 * cb))
-    fe = np.empty((6,) + l0.shape)
-    fe[0], fe[1], fe[3], fe[4] = -g0, -g1, g0, g1
-    fe[2] = l0 * (ca0 * g0 + ca1 * g1 + 0.5 * g2) - g3
-    fe[5] = l0 * (cb0 * g0 + cb1 * g1 + 0.5 * g2) + g3
-
-    # follower pressure on the element's outer (+tau) and inner (-tau) face chords:
-    # each node carries half of p Rm (chord + tau (t_b - t_a)), t = (cos, sin)(alpha + theta)
-    tau = mesh.tau[:, None]
-    ta_c, ta_s = np.cos(mesh.alpha + tha), np.sin(mesh.alpha + tha)
-    tb_c, tb_s = np.cos(mesh.alpha + thb), np.sin(mesh.alpha + thb)
-    rmy, rmz = drz, -dry                                       # Rm (chord)
-    dty, dtz = tb_c - ta_c, tb_s - ta_s
-    gy, gz = 0.5 * (rmy + tau * dty), 0.5 * (rmz + tau * dtz)  # per unit p, at each node
-    pp, ps = (p - pl)[:, None], (p + pl)[:, None]
-    fly = 0.5 * (pp * rmy + ps * tau * dty)
-    flz = 0.5 * (pp * rmz + ps * tau * dtz)
-    hp = 0.5 * pp
-    half = 0.5 * ps * tau
-    for base in (0, 3):   # the same force on node a's and node b's translations
-        ke[base, 1] += hp
-        ke[base, 4] -= hp
-        ke[base + 1, 0] -= hp
-        ke[base + 1, 3] += hp
-        ke[base, 2] -= half * ta_s
-        ke[base + 1, 2] += half * ta_c
-        ke[base, 5] += half * tb_s
-        ke[base + 1, 5] -= half * tb_c
-        fe[base] -= fly
-        fe[base + 1] -= flz
-
-    res = np.zeros((3, dn, nn))
-    res[..., :-1] += fe[:3]
-    res[..., 1:] += fe[3:]
-    rp = np.zeros((3, dn, nn))
-    rp[0, :, :-1] -= gy
-    rp[0, :, 1:] -= gy
-    rp[1, :, :-1] -= gz
-    rp[1, :, 1:] -= gz
-    bb = np.zeros((3, 3, dn, nn))
-    bb[..., :-1] += ke[:3, :3]
-    bb[..., 1:] += ke[3:, 3:]
-    aa = np.zeros((3, 3, dn, nn))
-    cc = np.zeros((3, 3, dn, nn))
-    cc[..., :-1] = ke[:3, 3:]
-    aa[..., 1:] = ke[3:, :3]
-
-    if mesh.corner is not None:   # the corner's outer and inner overhangs, t/2 each way
-        k = mesh.corner
-        ct, sn = np.cos(th[:, k]), np.sin(th[:, k])
-        tq = mesh.tau
-        pq = (p + pl) * tq
-        res[0, :, k] -= pq * (sn - ct)                         # Rm (d_side - d_up)
-        res[1, :, k] -= pq * (-ct - sn)
-        rp[0, :, k] -= tq * (sn - ct)
-        rp[1, :, k] -= tq * (-ct - sn)
-        bb[0, 2, :, k] -= pq * (ct + sn)
-        bb[1, 2, :, k] -= pq * (sn - ct)
-    if mesh.corner is not None:   # the side wall's outer face against the housing's side face
-        k = mesh.corner
-        ct, sn = np.cos(th[:, k:]), np.sin(th[:, k:])
-        tq = mesh.tau[:, None]
-        w = mesh.w_house[:, None]
-        gap = mesh.y_house[:, None] - (ry[:, k:] + tq * ct)     # outer face point r + tau d_side
-        x = -gap / w
-        kl = HOUSING_STIFFNESS * mesh.trib[:, k:]
-        lam = kl * w * (np.maximum(x, 0.0) + np.log1p(np.exp(-np.abs(x))))
-        sig = kl * 0.5 * (1.0 + np.tanh(0.5 * x))
-        dgy, dgt = -1.0, tq * sn                                # dg/d(uy, theta)
-        res[0, :, k:] -= lam * dgy
-        res[2, :, k:] -= lam * dgt
-        bb[0, 0, :, k:] += sig
-        bb[0, 2, :, k:] += sig * dgy * dgt
-        bb[2, 0, :, k:] += sig * dgy * dgt
-        bb[2, 2, :, k:] += sig * dgt * dgt - lam * tq * ct
-    # the rigid segment: pressure on its half width and the dead magnet force
-    res[1, :, 0] += (p - pl) * mesh.hw_rigid - 0.5 * f
-    rp[1, :, 0] += mesh.hw_rigid
-    sysm = _System(r=res, rp=rp, a=aa, b=bb, c=cc, lam=np.zeros(dn))
-    if mesh.contact:
-        _contact_terms(mesh, u, sysm)
-    return sysm
-
-
-def _fixed_mask(mesh: _Mesh, nn: int) -> np.ndarray:
-    """Dofs held by the supports, (3, N) (node 0 is entirely prescribed and leaves the system)."""
-    fx = np.zeros((3, nn), dtype=bool)
-    fx[:, 0] = True
-    if mesh.clamped:
-        fx[:, -1] = True
-    else:
-        fx[1, -1] = fx[2, -1] = True
-    return fx
-
-
-def _solve3(s: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Batched solve of 3x3 systems s (D, 3, 3) x = r (D, 3, k); NaN rows where s is singular."""
-    try:
-        return np.linalg.solve(s, r)
-    except np.linalg.LinAlgError:
-        with np.errstate(all="ignore"):
-            sing = ~np.isfinite(1.0 / np.linalg.det(s)) | ~np.all(np.isfinite(s), axis=(1, 2))
-        x = np.linalg.solve(np.where(sing[:, None, None], np.eye(3), s), r)
-        x[sing] = np.nan
-        return x
-
-
-def _block_solve(a: np.ndarray, b: np.ndarray, c: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Block-tridiagonal solve (block Thomas), batched.
-
-    a, b, c: (3, 3, D, N) the sub-, main and super-diagonal blocks; rhs (3, k, D, N).
-    Returns x (3, k, D, N). Node-major inside ((N, D, 3, 3), LAPACK's batched solve and
-    matmul per node): a few numpy calls per node, whatever the batch size.
-    """
-    a, b, c = (np.transpose(x, (3, 2, 0, 1)) for x in (a, b, c))        # (N, D, 3, 3)
-    r = np.transpose(rhs, (3, 2, 0, 1))                                  # (N, D, 3, k)
-    n, k = b.shape[0], r.shape[-1]
-    gs = np.empty_like(c)
-    ys = np.empty_like(r)
-    both = _solve3(b[0], np.concatenate([c[0], r[0]], axis=-1))
-    gs[0], ys[0] = both[..., :3], both[..., 3:]
-    for i in range(1, n):
-        s = b[i] - a[i] @ gs[i - 1]
-        both = _solve3(s, np.concatenate([c[i], r[i] - a[i] @ ys[i - 1]], axis=-1))
-        gs[i], ys[i] = both[..., :3], both[..., 3:]
-    x = np.empty_like(ys)
-    x[-1] = ys[-1]
-    for i in range(n - 2, -1, -1):
-        x[i] = ys[i] - gs[i] @ x[i + 1]
-    return np.transpose(x, (2, 3, 1, 0))                                 # (3, k, D, N)
-
-
-def _newton(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray, f: np.ndarray,
-            pscale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Solve for (u, p) at the prescribed u[:, 0, 1]; returns u, p, converged (D,).
-
-    Node 0 is prescribed, so the unknowns are nodes 1.. and p: the bordered system
-    K du + R_p dp = -R (rows of nodes 1..) and the node-0 vertical row, which
-    couples only to node 1, solved by two block-tridiagonal solves. Only the
-    rows still iterating are assembled (a row that converged, or diverged past
-    _DIVERGED, leaves the batch), so one hard row does not cost the whole batch.
-    """
-    nn = u.shape[1]
-    keep = (~_fixed_mask(mesh, nn)[:, 1:]).astype(float)       # (3, N-1)
-    rows = keep[:, None, None, :]                              # row mask of (3, 3, D, N-1)
-    cols = keep[None, :, None, :]
-    eye_fixed = np.eye(3)[:, :, None, None] * (1.0 - keep)[:, None, None, :]
-    u, p = u.copy(), p.copy()
-    dn = u.shape[0]
-    ok = np.zeros(dn, dtype=bool)
-    act = np.arange(dn)
-    for _ in range(_NEWTON_MAX):
-        sub = mesh if act.size == dn else _sub_mesh(mesh, act)
-        sysm = _assemble(sub, u[act], p[act], pl[act], f[act])
-        a = sysm.a[..., 1:] * rows
-        a[..., 0] = 0.0
-        a[..., 1:] *= cols[..., :-1]
-        b = sysm.b[..., 1:] * rows * cols + eye_fixed
-        c = sysm.c[..., 1:] * rows
-        c[..., :-1] *= cols[..., 1:]
-        c[..., -1] = 0.0
-        rhs = -np.stack([sysm.r[..., 1:], sysm.rp[..., 1:]], axis=1) * rows
-        sol = _block_solve(a, b, c, rhs)                       # (3, 2, D, N-1)
-        va, vb = sol[:, 0, :, 0], sol[:, 1, :, 0]              # node 1, (3, D)
-        c0 = sysm.c[1, :, :, 0]                                # the z0 row's coupling to node 1
-        den = np.sum(c0 * vb, axis=0) + sysm.rp[1, :, 0]
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            dp = (-sysm.r[1, :, 0] - np.sum(c0 * va, axis=0)) / den
-            du = sol[:, 0] + dp[:, None] * sol[:, 1]           # (3, D, N-1)
-            step = np.maximum(np.max(np.abs(du), axis=(0, 2)), np.abs(dp) / pscale[act])
-        bad = ~np.isfinite(step) | (step > _DIVERGED)
-        live = ~bad                                            # a failed row stays where it was
-        u[act[live], 1:] += np.moveaxis(du[:, live], 0, -1)
-        p[act[live]] += dp[live]
-        conv = live & (step < _NEWTON_TOL)
-        ok[act[conv]] = True
-        act = act[live & ~conv]
-        if act.size == 0:
-            break
-    return u, p, ok
-
-
-# ----------------------------------------------------------------- continuation
-
-def _advance(mesh: _Mesh, u: np.ndarray, p: np.ndarray, du_last: np.ndarray,
-             zt: np.ndarray, ft: np.ndarray, pl: np.ndarray, pscale: np.ndarray,
-             depth: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One continuation step to tracked offset zt (D,) with force ft; halves the step on failure.
-
-    du_last: the previous step's change of u per unit change of the tracked offset
-    (the secant predictor). Returns u, p, the new du_last and ok (D,): False where
-    Newton failed after _RETRIES halvings (the branch folds or ends there; the
-    row's u and p are then the last converged state).
-    """
-    dz = zt - u[:, 0, 1]
-    guess = u + dz[:, None, None] * du_last
-    guess[:, 0, 1] = zt
-    un, pn, ok = _newton(mesh, guess, p, pl, ft, pscale)
-    ok = np.asarray(ok, bool).copy()
-    # a converged state far from the predictor is another branch (e.g. the side wall
-    # snapped through), not this one's continuation: refuse it, so the step is halved
-    # (only where a previous step informs the predictor)
-    informed = np.any(du_last != 0.0, axis=(1, 2))
-    moved_by = np.maximum(np.max(np.abs(guess - u), axis=(1, 2)), np.abs(dz))
-    jumped = np.max(np.abs(un - guess), axis=(1, 2)) > _BRANCH_JUMP * moved_by + _NEWTON_TOL
-    ok &= ~(informed & jumped)
-    if not np.all(ok):
-        bad = np.flatnonzero(~ok)
-        if depth >= _RETRIES:
-            un[bad], pn[bad] = u[bad], p[bad]
-            return un, pn, du_last, ok
-        sub = _sub_mesh(mesh, bad)
-        fm = 0.5 * (ft[bad] + _force_now(sub, u[bad], p[bad], pl[bad]))
-        zm = 0.5 * (zt[bad] + u[bad, 0, 1])
-        uu, pp, dl, ok1 = _advance(sub, u[bad], p[bad], du_last[bad], zm, fm, pl[bad], pscale[bad],
-                                   depth + 1)
-        # the second half only where the first one held (a failed row is finished)
-        uu2, pp2, ok2 = uu.copy(), pp.copy(), np.zeros(bad.size, bool)
-        h = np.flatnonzero(ok1)
-        if h.size:
-            sub2 = sub if h.size == bad.size else _sub_mesh(sub, h)
-            uu2[h], pp2[h], dl[h], ok2[h] = _advance(sub2, uu[h], pp[h], dl[h], zt[bad][h], ft[bad][h],
-                                                     pl[bad][h], pscale[bad][h], depth + 1)
-        good = ok1 & ok2
-        un[bad] = np.where(good[:, None, None], uu2, u[bad])
-        pn[bad] = np.where(good, pp2, p[bad])
-        ok[bad] = good
-    moved = (np.abs(dz) > 1e-14) & ok
-    new_last = du_last.copy()
-    new_last[moved] = (un[moved] - u[moved]) / dz[moved, None, None]
-    return un, pn, new_last, ok
-
-
-def _force_now(mesh: _Mesh, u: np.ndarray, p: np.ndarray, pl: np.ndarray) -> np.ndarray:
-    """The magnet force that holds the current state in equilibrium (its node-0 residual at f = 0)."""
-    return 2.0 * _assemble(mesh, u, p, pl, np.zeros_like(p)).r[1, :, 0]
+    sc = np.empty((mesh.x.shape[0], fk.N_SCALARS))
+    for col, v in ((fk.TAU, mesh.tau), (fk.HW, mesh.hw), (fk.HW_RIGID, mesh.hw_rigid),
+                   (fk.MAG_TOP, mesh.mag_top), (fk.ETA_FLOOR, mesh.eta_floor), (fk.WIDTH, mesh.width),
+                   (fk.Y_HOUSE, mesh.y_house), (fk.W_HOUSE, mesh.w_house)):
+        sc[:, col] = v
+    prm = np.empty(fk.N_PARAMS)
+    for col, v in ((fk.K_HOUSE, HOUSING_STIFFNESS), (fk.K_CONTACT, CONTACT_STIFFNESS),
+                   (fk.NEWTON_MAX, _NEWTON_MAX), (fk.DIVERGED, _DIVERGED), (fk.NEWTON_TOL, _NEWTON_TOL),
+                   (fk.RETRIES, _RETRIES), (fk.BRANCH_JUMP, _BRANCH_JUMP), (fk.MAX_STEP, MAX_STEP)):
+        prm[col] = v
+    arrays = (mesh.x, mesh.alpha, mesh.l0, mesh.ea, mesh.ga, mesh.ei, mesh.ecc, sc, mesh.trib)
+    return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in arrays) + (
+        -1 if mesh.corner is None else int(mesh.corner), bool(mesh.neo_hookean), bool(mesh.contact),
+        prm, bool(mesh.clamped))
 
 
 def _sub_mesh(mesh: _Mesh, sel: np.ndarray) -> _Mesh:
@@ -620,51 +276,20 @@ def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
     offsets path (D, K) (monotone away from 0, dimensionless), f ramped in with z.
 
     Returns p (D, K), u (D, K, N, 3) and the contact force (D, K); where a row's
-    continuation fails (the branch folds), its p from there on is NaN and the row
-    is dropped from the batch.
+    continuation fails (the branch folds), its p from there on is NaN. Each row is
+    traced on its own (`frame_kernel.trace`: sub-steps of at most MAX_STEP, Newton on
+    the bordered block-tridiagonal system, the step halved up to _RETRIES times where
+    Newton fails or jumps to another branch), so a row does not depend on its batch.
     """
+    from . import frame_kernel as fk
+
     dn, kk = path.shape
     nn = mesh.x.shape[1]
-    u = np.zeros((dn, nn, 3))
-    du_last = np.zeros_like(u)
-    p = np.zeros(dn)
-    z_cur, f_cur = np.zeros(dn), np.zeros(dn)
     ps, us, lams = np.full((dn, kk), np.nan), np.zeros((dn, kk, nn, 3)), np.zeros((dn, kk))
-    alive = np.ones(dn, bool)
-    for j in range(kk):
-        idx = np.flatnonzero(alive)
-        if idx.size == 0:
-            break
-        sub = mesh if idx.size == dn else _sub_mesh(mesh, idx)
-        z_to, f_to = path[idx, j], fpath[idx, j]
-        zc, fc = z_cur[idx], f_cur[idx]
-        # each row's own sub-steps (not the batch's largest), so a row's result does not
-        # depend on the rows it is batched with
-        nsub = np.maximum(1, np.ceil(np.abs(z_to - zc) / MAX_STEP - 1e-9)).astype(int)
-        same_z = z_to == zc
-        nsub[same_z & (f_to != fc)] = 4   # a force ramp at a fixed height (a request at z0)
-        nsub[same_z & (f_to == fc)] = 0   # a padded path: the row stays where it is
-        uu, pp, dl = u[idx], p[idx], du_last[idx]
-        ok = np.ones(idx.size, bool)
-        for i in range(1, int(nsub.max(initial=0)) + 1):
-            live = np.flatnonzero(ok & (i <= nsub))
-            if live.size == 0:
-                break
-            w = i / nsub[live]
-            sm = sub if live.size == idx.size else _sub_mesh(sub, live)
-            u2, p2, d2, ok2 = _advance(sm, uu[live], pp[live], dl[live], zc[live] + w * (z_to - zc)[live],
-                                       fc[live] + w * (f_to - fc)[live], pl[idx][live], pscale[idx][live])
-            uu[live], pp[live], dl[live] = u2, p2, d2
-            ok[live] = ok2
-        u[idx], p[idx], du_last[idx] = uu, pp, dl
-        alive[idx[~ok]] = False
-        z_cur[idx], f_cur[idx] = z_to, f_to
-        done = idx[ok]
-        ps[done, j] = p[done]
-        us[done, j] = u[done]
-        if mesh.contact and done.size:
-            sm = mesh if done.size == dn else _sub_mesh(mesh, done)
-            lams[done, j] = _assemble(sm, u[done], p[done], pl[done], fpath[done, j]).lam
+    counts = np.zeros((dn, 4))
+    fk.trace(*_kernel_args(mesh), np.ascontiguousarray(path, dtype=np.float64),
+             np.ascontiguousarray(fpath, dtype=np.float64), np.ascontiguousarray(pl, dtype=np.float64),
+             np.ascontiguousarray(pscale, dtype=np.float64), ps, us, lams, counts)
     return ps, us, lams
 
 
