@@ -345,6 +345,7 @@ def newton(m, ws, u, p, pl, f, pscale):
     first_fixed = 0 if clamped else 1          # the last node's supported dofs: first_fixed..2
     counts = ws[20]
     counts[1] += 1.0
+    prev = np.inf
     for it in range(int(prm[NEWTON_MAX])):
         counts[0] += 1.0
         assemble(m, ws, u, p, pl, f)
@@ -386,8 +387,16 @@ def newton(m, ws, u, p, pl, f, pscale):
             for r in range(3):
                 u[i + 1, r] += rhs[i, r, 0]
         p += dp
-        if step < prm[NEWTON_TOL]:
+        # converged: this update is below the tolerance, or the next one, predicted from
+        # the quadratic rate (d_next = C d^2, C = d / d_prev^2) with a 1000x margin, is,
+        # once the updates contract 1000x (deep in the quadratic regime): saves most
+        # solves' last, confirming iteration (22 % of all; the curves move by 3e-10 of
+        # the left section's closing pressure on the shipped and 20 random designs;
+        # without the margin 30 % and 2e-6)
+        if step < prm[NEWTON_TOL] or (it > 0 and step < 1e-3 * prev
+                                      and step * step * step < 1e-3 * prm[NEWTON_TOL] * prev * prev):
             return p, True
+        prev = step
     counts[3] += prm[NEWTON_MAX]
     return p, False
 
