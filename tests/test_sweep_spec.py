@@ -122,11 +122,11 @@ def test_example_specs_load():
 
 
 def test_the_cost_estimate_follows_the_section_model():
-    """The frame's measured ~0.1-0.3 s per design and worker, the linear model's 1/450 s
-    (README, Sweeps): 1,000,000 points on 2 workers are days with the default, minutes linear."""
+    """The frame's measured ~0.06 s per point and worker, the linear model's 1/450 s
+    (README, Sweeps): 1,000,000 points on 2 workers are hours with the default, minutes linear."""
     from mehpp_cad.sweep.spec import sweep_cost
 
     frame, linear = sweep_cost(1_000_000, 2), sweep_cost(1_000_000, 2, "linear")
-    assert 24 * 3600 < frame.seconds < 7 * 24 * 3600
+    assert 3 * 3600 < frame.seconds < 24 * 3600
     assert 10 * 60 < linear.seconds < 60 * 60
     assert frame.bytes == linear.bytes

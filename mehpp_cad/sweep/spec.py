@@ -64,13 +64,13 @@ MAX_POINTS = 10_000_000
 MAX_SAMPLES = 1_000_000
 #: above this many points a sweep starts only with --yes or [run] yes = true
 LARGE_SWEEP = 200_000
-#: cost model of the estimate printed for a large sweep. Time: the slower of the
-#: measured rates per point and worker -- the frame section model (the default):
-#: 76-110 ms per screenable design in batches, 0.3 s on the bench grid where most
-#: designs fail slowly (README, Sweeps); the linear model: 890-3,880 designs/s on
+#: cost model of the estimate printed for a large sweep. Time: the measured rates
+#: per point and worker -- the frame section model (the default, compiled kernel):
+#: 0.062 s (median of 3 runs of 1,200 baseline-like points on 2 workers, 37 s end to
+#: end, a shared machine; README, Sweeps); the linear model: 890-3,880 designs/s on
 #: 2 workers, i.e. 1/450 s. Disk: SQLite 2.1 kB per row (406 MB at 190,000 rows,
 #: measured) plus the CSV export, about as large again.
-SECONDS_PER_POINT_WORKER = 0.3
+SECONDS_PER_POINT_WORKER = 0.062
 SECONDS_PER_POINT_WORKER_LINEAR = 1 / 450
 BYTES_PER_POINT = 4_300
 DEFAULT_CHUNK = 256
