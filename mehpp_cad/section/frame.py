@@ -102,7 +102,7 @@ SHORT_WALL = 2.5               #: free wall beside the magnet, in thicknesses, b
 MAX_STEP = 0.05                #: continuation sub-step, fraction of the lumen width b
 _NEWTON_MAX = 12               #: 98 % of converging solves take <= 9 (those failing at folds ran all 25)
 _DIVERGED = 1.0                #: a Newton update above this (units of b) has left the branch
-_NEWTON_TOL = 1e-10            #: on the update, in units of b (and of the pressure scale)
+_NEWTON_TOL = 1e-10            #: on the update (or the next one, predicted), units of b (and of the pressure scale)
 _RETRIES = 4                   #: sub-step halvings before giving up
 _BRANCH_JUMP = 2.0             #: Newton's correction / the predictor's step above which a step is refused
 

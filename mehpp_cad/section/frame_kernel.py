@@ -322,7 +322,7 @@ def workspace(nn, depth_max):
             np.empty((nn, 3)), np.empty((nn, 3)), np.zeros(4))
     # 0-4 res rp aa bb cc, 5-6 ke fe, 7-8 contact dg h2, 9-13 rhs gs ys s w (the solve),
     # 14-15 guess un (a step), 16-19 su sdl cu dl (the halving stack), 20 counters
-    # (Newton iterations, Newton solves, halvings)
+    # (Newton iterations, Newton solves, halvings, iterations of failed solves)
 
 
 @njit(**_JIT)
@@ -508,7 +508,8 @@ def trace(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, cl
     """Follow each design d from the undeformed state at z0 (f = 0) through its tracked
     offsets path[d] (monotone away from 0), f ramped in with z; fills ps (D, K) (NaN from
     where a row's continuation fails), us (D, K, N, 3), the contact force lams (D, K) and
-    counts (D, 3): each row's Newton iterations, Newton solves and step halvings.
+    counts (D, 4): each row's Newton iterations, Newton solves, step halvings and the
+    iterations spent in solves that failed (diagnostics for profiling).
 
     The mesh (frame._Mesh, dimensionless): x (D, N, 2) node positions; alpha, l0, ea,
     ga, ei, ecc (D, E) element angle, length, stiffnesses and eccentricity; sc (D, 8)
