@@ -133,39 +133,32 @@ def run(quick: bool) -> SuiteResult:
 
 
 def _readme(rows: list[dict], quick: bool, repeats: int, n_gaps: int) -> str:
-    """The README's forces table (time and error per method), written by `--readme`.
+    """The README's forces timing table, written by `--readme`.
 
-    Wall-clock figures live only here, never in a test; the errors beside them are
-    the same rows' (the deterministic accuracy table is report/readme_tables.py's).
+    Wall clock only: it changes with the machine and its load, so no test holds it;
+    the methods' errors are the README's forces-table (report/readme_tables.py), which one does.
     """
     def levels(shape, method):
         return [r for r in rows if r["shape"] == shape and r["method"] == method
                 and r["setting"] != "batch"]
 
-    def joined(rs, key, fmt):
-        return " / ".join(fmt(r[key]) for r in rs)
-
-    lines = [f"`mehpp bench --suite forces{' --quick' if quick else ''}`: coaxial N52 pairs, "
-             f"{n_gaps} gaps (contact, 0.1-20 mm); time = median of {repeats} runs of one "
-             "vectorised call, per point; error = max relative error against the exact reference.",
-             "", "| shape | method | setting | time per point | max rel. error | error at contact |",
-             "|---|---|---|---|---|---|"]
+    lines = [f"`mehpp bench --suite forces{' --quick' if quick else ''}`: the pairs of the table above, "
+             f"{n_gaps} gaps; time = median of {repeats} runs of one vectorised call, per point.",
+             "", "| shape | method | setting | time per point |", "|---|---|---|---|"]
     for shape in PAIRS:
         closed = levels(shape, "analytic")
         batch = [r for r in rows if r["shape"] == shape and r["setting"] == "batch"]
         through = f" ({batch[0]['points_per_s']:.2g} points/s in batches of {batch[0]['points']:,})" if batch else ""
-        lines.append(f"| {shape} | analytic / auto | closed form | {closed[0]['time_per_point_s']:.2g} s{through} "
-                     f"| {closed[0]['max_rel_error']:.2g} | {closed[0]['error_at_contact']:.2g} |")
-        for method, label in (("surface", "N = "), ("auto fallback", ""), ("mesh", "")):
+        lines.append(f"| {shape} | analytic / auto | closed form | {closed[0]['time_per_point_s']:.2g} s{through} |")
+        for method, name in (("surface", "surface"), ("auto fallback", "auto without closed form"),
+                             ("mesh", "mesh (getFT)")):
             rs = levels(shape, method)
             if not rs:
                 continue
-            setting = (label + " / ".join(r["setting"][2:] for r in rs)) if method == "surface" else \
+            setting = ("N = " + " / ".join(r["setting"][2:] for r in rs)) if method == "surface" else \
                 " / ".join(r["setting"].split(" -> ")[-1] for r in rs)
-            name = {"auto fallback": "auto without closed form", "mesh": "mesh (getFT)"}.get(method, method)
-            lines.append(f"| {shape} | {name} | {setting} | {joined(rs, 'time_per_point_s', lambda v: f'{v:.2g}')} s "
-                         f"| {joined(rs, 'max_rel_error', lambda v: f'{v:.2g}')} "
-                         f"| {joined(rs, 'error_at_contact', lambda v: f'{v:.2g}')} |")
+            times = " / ".join(f"{r['time_per_point_s']:.2g}" for r in rs)
+            lines.append(f"| {shape} | {name} | {setting} | {times} s |")
     return "\n".join(lines) + "\n"
 
 

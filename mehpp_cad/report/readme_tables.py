@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-__all__ = ["BLOCKS", "screen_table", "shipped_table", "render", "replace_blocks"]
+__all__ = ["BLOCKS", "screen_table", "shipped_table", "forces_table", "render", "replace_blocks"]
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ("baseline", "paper", "too_strong")
@@ -105,7 +105,41 @@ def simulate_table() -> str:
     return "\n".join(lines) + "\n"
 
 
-BLOCKS = {"screen-table": screen_table, "shipped-table": shipped_table, "simulate-table": simulate_table}
+#: force methods in the README's accuracy table (mesh:4096 and finer cost seconds per shape;
+#: their errors are in `mehpp bench --suite forces`)
+FORCE_METHODS = ("surface:4", "surface:8", "surface:16", "surface:32", "mesh:64", "mesh:512")
+
+
+def _err(v: float) -> str:
+    # below 1e-13 the difference is rounding of two exact-to-rounding values: platform-dependent digits
+    return "< 1e-13" if v < 1e-13 else f"{v:.2g}"
+
+
+def forces_table() -> str:
+    """Each force method's max relative error against the closed form on the forces bench's pairs.
+
+    The same pairs and gaps as `mehpp bench --suite forces` (coaxial N52 5 x 5 x 2 mm cuboids
+    and 5 mm x 2 mm discs, contact and 0.1-20 mm); deterministic, so a test holds it.
+    """
+    import numpy as np
+
+    from ..bench.forces import PAIRS, _curve, _gaps
+
+    lines = ["| shape | method | setting | max rel. error | error at contact |", "|---|---|---|---|---|"]
+    for shape, dims in PAIRS.items():
+        dist = dims[-1] + _gaps(quick=False)
+        ref, _, _ = _curve(shape, "analytic", dist)
+        for method in FORCE_METHODS:
+            force, _, _ = _curve(shape, method, dist)
+            rel = np.abs(force / ref - 1)
+            kind, n = method.split(":")
+            setting = f"N = {n}" if kind == "surface" else f"{n} cells"
+            lines.append(f"| {shape} | {'mesh (getFT)' if kind == 'mesh' else kind} | {setting} | "
+                         f"{_err(float(rel.max()))} | {_err(float(rel[0]))} |")
+    return "\n".join(lines) + "\n"
+
+
+BLOCKS = {"screen-table": screen_table, "forces-table": forces_table, "shipped-table": shipped_table, "simulate-table": simulate_table}
 
 
 def render() -> dict[str, str]:
