@@ -17,7 +17,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
-__all__ = ["SUITES", "SuiteResult", "median_time", "load_suite", "replace_readme_block"]
+__all__ = ["SUITES", "SuiteResult", "median_time", "load_suite", "replace_readme_block", "rows_markdown",
+           "readme_summary"]
 
 #: suite name -> module under mehpp_cad.bench
 SUITES = {
@@ -76,3 +77,23 @@ def replace_readme_block(text: str, name: str, block: str) -> str:
     if i < 0 or j < i:
         raise KeyError(f"README has no {start} ... {end} block")
     return text[:i + len(start)] + "\n" + block.rstrip("\n") + "\n" + text[j:]
+
+
+def rows_markdown(columns: list[str], rows: list[dict[str, Any]]) -> str:
+    """A Markdown table of a suite's rows (floats to 3 significant digits)."""
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for row in rows:
+        cells = []
+        for c in columns:
+            v = row.get(c, "")
+            cells.append(f"{v:.3g}" if isinstance(v, float) else str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def readme_summary(name: str, quick: bool, columns: list[str], rows: list[dict[str, Any]],
+                   notes: list[str]) -> str:
+    """A suite's README block: the command that measured it, its rows and notes (wall clock:
+    rewritten by `mehpp bench --readme`, never held by a test)."""
+    head = f"`mehpp bench --suite {name}{' --quick' if quick else ''}`:\n\n"
+    return head + rows_markdown(columns, rows) + "".join(f"\n- {n}" for n in notes) + ("\n" if notes else "")

@@ -15,9 +15,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from . import SuiteResult, median_time
+from . import SuiteResult, median_time, readme_summary
 
 NAME = "build"
+README_BLOCK = True  # `--readme` writes the rows between <!-- bench:build:start/end -->
 
 COLUMNS = ["task", "tolerance_mm", "repeats", "median_s", "target_s", "max_volume_error_pct"]
 _DESIGN = Path(__file__).resolve().parents[2] / "designs" / "baseline.toml"
@@ -77,4 +78,4 @@ def run(quick: bool) -> SuiteResult:
                  "max_volume_error_pct": ""})
     notes = [f"design {design.name} ({_DESIGN.name}); times are wall-clock medians on a shared machine",
              "max_volume_error_pct: worst |STL volume / CAD volume - 1| over the four parts"]
-    return SuiteResult(NAME, COLUMNS, rows, notes)
+    return SuiteResult(NAME, COLUMNS, rows, notes, readme=readme_summary(NAME, quick, COLUMNS, rows, notes))

@@ -18,9 +18,10 @@ import time
 from pathlib import Path
 from statistics import median
 
-from . import SuiteResult, median_time
+from . import SuiteResult, median_time, readme_summary
 
 NAME = "screen"
+README_BLOCK = True  # `--readme` writes the rows between <!-- bench:screen:start/end -->
 COLUMNS = ["what", "design", "setting", "median_s", "a_mi", "rel_error_a_mi"]
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -87,4 +88,5 @@ def run(quick: bool) -> SuiteResult:
         "it never imports cadquery",
         f"medians of {repeats} in-process and {proc_repeats} process repeats",
     ]
-    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes)
+    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
+                       readme=readme_summary(NAME, quick, COLUMNS, rows, notes))

@@ -30,14 +30,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def _markdown(result) -> str:
-    lines = [f"### {result.name}", "", "| " + " | ".join(result.columns) + " |",
-             "|" + "---|" * len(result.columns)]
-    for row in result.rows:
-        cells = []
-        for c in result.columns:
-            v = row.get(c, "")
-            cells.append(f"{v:.3g}" if isinstance(v, float) else str(v))
-        lines.append("| " + " | ".join(cells) + " |")
+    from ..bench import rows_markdown
+
+    lines = [f"### {result.name}", "", rows_markdown(result.columns, result.rows).rstrip("\n")]
     lines += [""] + [f"- {n}" for n in result.notes]
     return "\n".join(lines) + "\n"
 
