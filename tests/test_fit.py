@@ -57,3 +57,17 @@ def test_fit_scales_with_polarization_squared():
 def test_bad_samples_raise(d, p):
     with pytest.raises(BadInput):
         fit_power_law(d, p)
+
+
+def test_r_squared_of_a_hand_computed_fit():
+    """Three points whose R^2 is worked by hand: d = 1, 2, 4 and p = 8, 2, 1/4 against p = k/d^3.
+
+    u = 1/(d^3 p) = 1/8, 1/16, 1/16; k = sum u / sum u^2 = (1/4)/(6/256) = 32/3, so the fit is
+    32/3, 4/3, 1/6; residuals 8 - 32/3 = -8/3, 2 - 4/3 = 2/3, 1/4 - 1/6 = 1/12; SS_res = 64/9 +
+    4/9 + 1/144 = 1089/144; mean p = 41/12, SS_tot = (55/12)^2 + (17/12)^2 + (38/12)^2 =
+    4758/144; R^2 = 1 - 1089/4758 = 3669/4758. Max relative error: |32/3/8 - 1| = 1/3.
+    """
+    fit = fit_power_law(np.array([1.0, 2.0, 4.0]), np.array([8.0, 2.0, 0.25]))
+    assert fit.k == pytest.approx(32 / 3, rel=1e-14)
+    assert fit.r_squared == pytest.approx(3669 / 4758, rel=1e-13)
+    assert fit.max_rel_error == pytest.approx(1 / 3, rel=1e-13)

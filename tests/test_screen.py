@@ -219,3 +219,33 @@ def test_bad_cli_arguments(capsys):
     assert "method" in capsys.readouterr().err
     assert main(["screen", str(DESIGNS / "baseline.toml"), "--plot", "x.jpg"]) == 2
     assert "--plot" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("free_n,cube_error,warns", [
+    (3.30, 0.05, True),    # exponent 0.30 off 3 (the rule: more than 0.25)
+    (2.70, 0.05, True),
+    (3.20, 0.05, False),
+    (3.10, 0.12, True),    # the 1/d^3 fit misses by 12 % (the rule: more than 10 %)
+    (3.10, 0.08, False),
+])
+def test_the_fit_warning_fires_where_the_law_is_not_inverse_cube(free_n, cube_error, warns):
+    """`screen_warnings`' documented rule on fits built by hand: |n - 3| > 0.25 or a 1/d^3 fit
+    error above 10 % says the paper's law misleads."""
+    from mehpp_cad.fit import PowerLawFit
+    from mehpp_cad.membrane import MembraneStiffness
+    from mehpp_cad.screen import ForceFit, screen_warnings
+
+    z = np.linspace(1e-3, 3e-3, 4)
+
+    def force_fit(n, err):
+        law = PowerLawFit(k=1e-6, n=3.0, max_rel_error=err, r_squared=0.99, d_min=2e-3, d_max=6e-3)
+        free = PowerLawFit(k=1e-6, n=n, max_rel_error=0.01, r_squared=0.999, d_min=2e-3, d_max=6e-3)
+        return ForceFit(z=z, distance=2 * z, force=np.ones(4), pressure=np.ones(4), cube=law, free=free,
+                        method="analytic", rel_error_estimate=1e-12)
+
+    stiff = MembraneStiffness(k_e=1e6, source="plate_strip", youngs_modulus=1e6, span=1e-2,
+                              deflection_ratio=0.1, note="")
+    good = force_fit(3.0, 0.01)
+    got = screen_warnings(force_fit(free_n, cube_error), good, stiff)
+    assert bool(got) == warns and (not got or "inner pair (k_mi)" in got[0])
+    assert bool(screen_warnings(good, force_fit(free_n, cube_error), stiff)) == warns
