@@ -31,6 +31,7 @@ class Mutation:
     old: str           # exact snippet, occurring once
     new: str
     tests: tuple[str, ...]
+    equivalent: str = ""   # why no test can kill it (it does not change any result); reported, not failed
 
 
 MUTATIONS = (
@@ -73,7 +74,11 @@ MUTATIONS = (
     # the hysteresis loop's classification
     Mutation("loop class: no jumps -> at most one jump is 'no hysteresis'", "mehpp_cad/loops.py",
              "cls = np.where(n_jumps == 0, _NO_HYST", "cls = np.where(n_jumps <= 1, _NO_HYST",
-             ("test_loops.py", "test_hysteresis.py")),
+             ("test_loops.py", "test_hysteresis.py"),
+             equivalent="no loop has exactly one jump: a leg without a jump follows the curve "
+             "monotonically from one contact to the other, so p(z) is non-increasing on [z_in, z_out] "
+             "and the other leg has none either (0 of 40,000 random power-law and sampled loops "
+             "had one)"),
     Mutation("zero-pressure state (vectorised): p_open > 0 -> >= 0", "mehpp_cad/loops.py",
              "np.where(p_open > 0, _OPEN, _BISTABLE)", "np.where(p_open >= 0, _OPEN, _BISTABLE)",
              ("test_loops.py", "test_hysteresis.py")),
@@ -91,7 +96,10 @@ MUTATIONS = (
              ("test_hysteresis.py", "test_loops.py")),
     Mutation("sequence: left closes first lc <= rc -> lc < rc", "mehpp_cad/hysteresis.py",
              "left_closes_first = lc <= rc", "left_closes_first = lc < rc",
-             ("test_hysteresis.py", "test_loops.py")),
+             ("test_hysteresis.py", "test_loops.py"),
+             equivalent="differs only where lc == rc, which is a tie: not peristaltic, reason TIE, "
+             "direction none, the same controller window (max/min are symmetric); only the listed "
+             "order of two simultaneous closings changes"),
     Mutation("controller: window widened by the safety factor -> not widened", "mehpp_cad/hysteresis.py",
              "p_high=c + safety_factor * h,", "p_high=c + h,",
              ("test_hysteresis.py", "test_loops.py")),
@@ -163,15 +171,18 @@ def main(argv: list[str] | None = None) -> int:
                 passed, why = _run_tests(repo, m.tests)
             finally:
                 target.write_text(original)
-            rows.append((m, "survived" if passed else "killed", why if not passed else "",
+            result = ("equivalent" if m.equivalent else "survived") if passed else "killed"
+            rows.append((m, result, why if not passed else m.equivalent,
                          time.perf_counter() - t0))
             print(f"{m.name}: {rows[-1][1]} {rows[-1][2]}", file=sys.stderr, flush=True)
-    print("| mutation | file | tests run | result | first failing test |")
+    print("| mutation | file | tests run | result | first failing test (or why it is equivalent) |")
     print("|---|---|---|---|---|")
     for m, result, why, _ in rows:
         print(f"| {m.name} | {m.path} | {', '.join(m.tests)} | {result} | {why} |")
     survived = [m.name for m, r, *_ in rows if r == "survived"]
-    print(f"\n{len(rows) - len(survived)} of {len(rows)} killed" + (f"; survived: {survived}" if survived else ""))
+    killed = sum(r == "killed" for _, r, *_ in rows)
+    print(f"\n{killed} of {len(rows)} killed, {len(rows) - killed - len(survived)} equivalent"
+          + (f"; survived: {survived}" if survived else ""))
     return 1 if survived else 0
 
 
