@@ -68,7 +68,7 @@ MUTATIONS = (
     Mutation("fit quality warning: max rel. error > 0.1 -> > 0.5", "mehpp_cad/screen.py",
              "f.cube.max_rel_error > 0.1", "f.cube.max_rel_error > 0.5",
              ("test_screen.py", "test_fit.py")),
-    Mutation("fit quality warning: |n - 3| > 0.25 -> > 2.5", "mehpp_cad/screen.py",
+    Mutation("fit quality warning: abs(n - 3) > 0.25 -> > 2.5", "mehpp_cad/screen.py",
              "EXPONENT_WARNING = 0.25", "EXPONENT_WARNING = 2.5",
              ("test_screen.py", "test_fit.py")),
     # the hysteresis loop's classification
