@@ -15,6 +15,7 @@ import numpy as np
 from . import SuiteResult, median_time
 
 NAME = "forces"
+README_BLOCK = True  # `--readme` writes the timed table between <!-- bench:forces:start/end -->
 
 COLUMNS = ["shape", "method", "setting", "points", "time_per_point_s", "points_per_s",
            "max_rel_error", "error_at_contact", "rel_error_estimate"]
@@ -127,7 +128,38 @@ def run(quick: bool) -> SuiteResult:
         "converged quadrature); rel_error_estimate = the method's own estimate; time = "
         f"median of {repeats} runs of one vectorised call per curve, divided by the points.",
     ]
-    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes, plot=lambda out: _plot(rows, out))
+    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes, plot=lambda out: _plot(rows, out),
+                       readme=_readme(rows, quick, repeats, len(gaps)))
+
+
+def _readme(rows: list[dict], quick: bool, repeats: int, n_gaps: int) -> str:
+    """The README's forces timing table, written by `--readme`.
+
+    Wall clock only: it changes with the machine and its load, so no test holds it;
+    the methods' errors are the README's forces-table (report/readme_tables.py), which one does.
+    """
+    def levels(shape, method):
+        return [r for r in rows if r["shape"] == shape and r["method"] == method
+                and r["setting"] != "batch"]
+
+    lines = [f"`mehpp bench --suite forces{' --quick' if quick else ''}`: the pairs of the table above, "
+             f"{n_gaps} gaps; time = median of {repeats} runs of one vectorised call, per point.",
+             "", "| shape | method | setting | time per point |", "|---|---|---|---|"]
+    for shape in PAIRS:
+        closed = levels(shape, "analytic")
+        batch = [r for r in rows if r["shape"] == shape and r["setting"] == "batch"]
+        through = f" ({batch[0]['points_per_s']:.2g} points/s in batches of {batch[0]['points']:,})" if batch else ""
+        lines.append(f"| {shape} | analytic / auto | closed form | {closed[0]['time_per_point_s']:.2g} s{through} |")
+        for method, name in (("surface", "surface"), ("auto fallback", "auto without closed form"),
+                             ("mesh", "mesh (getFT)")):
+            rs = levels(shape, method)
+            if not rs:
+                continue
+            setting = ("N = " + " / ".join(r["setting"][2:] for r in rs)) if method == "surface" else \
+                " / ".join(r["setting"].split(" -> ")[-1] for r in rs)
+            times = " / ".join(f"{r['time_per_point_s']:.2g}" for r in rs)
+            lines.append(f"| {shape} | {name} | {setting} | {times} s |")
+    return "\n".join(lines) + "\n"
 
 
 def _mesh_trend(rows: list[dict]) -> str:
