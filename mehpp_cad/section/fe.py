@@ -29,8 +29,19 @@ u = 0 on y = b/2. Large deformation, plane strain (F_33 = 1).
   takes its equation's place (a bordered Newton system), so unstable
   branches are traced. Continuation from z0 outward and inward, the previous
   two solutions extrapolated as the guess, the step halved when Newton fails.
+  Where it fails at the smallest step, a pseudo-arc-length continuation (z an
+  unknown too, the step along the path's tangent) probes the end: if its
+  tangent's z-component changes sign and z then recedes, the end is a FOLD
+  (a limit point in z, where the displacement-control matrix is singular);
+  if it carries the path past the stall, displacement control resumes; if it
+  fails too, the end is a NEWTON_FAILURE, labelled and noted as such (never
+  read as a fold; `models` then refuses to screen the design).
 - Contacts, frictionless, by node penalties (stiffness 1e3 mu per unit
-  length, so penetration ~ 1e-4 of the element size): the wall's lumen face
+  length, so penetration ~ 1e-4 of the element size), each switched on over
+  a width of CONTACT_SMOOTHING of its clearance (the force grows as pen^2 /
+  2w, then linearly): an on/off penalty's jump in stiffness stalled Newton at
+  a contact's onset (too_strong's inward path ended 1.1 mm short of the lumen
+  closure at the housing contact's onset, read as a fold). The wall's lumen face
   against the mirror plane z = 0 (the lumen closing), the outer face against
   the stop z = stop_height, the side wall against the housing's side face,
   and the pocket walls against the magnet's sides (each pocket-wall node
@@ -59,6 +70,7 @@ controlled quantity (e.g. the lumen area).
 
 from __future__ import annotations
 
+import enum
 import math
 import time
 from dataclasses import dataclass, field
@@ -69,7 +81,8 @@ from ..errors import BadInput, InternalError
 from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 
 __all__ = ["FEMesh", "DeformedShape", "fe_section_curve", "fe_deformed_shape",
-           "fe_convergence_study", "fe_section_reach", "DEFAULT_MESH"]
+           "fe_convergence_study", "fe_section_reach", "fe_section_trace", "FETrace", "BranchEnd",
+           "PathEnd", "DEFAULT_MESH", "CONTACT_SMOOTHING"]
 
 MAGNET_STIFFNESS_RATIO = 1.0e4     #: mu_magnet / mu_silicone (a stiff inclusion)
 MAGNET_POISSON = 0.3
@@ -77,8 +90,15 @@ PENALTY = 1.0e3                    #: contact penalty per node, units of mu (per
 _MAX_STEP = 0.25                   #: largest continuation step, units of t
 _FIRST_STEP = 0.01                 #: first continuation step from z0, units of t
 _MAX_HALVINGS = 10
+_ARC_STEPS = 20                    #: pseudo-arc-length steps tried past a displacement-control stall
+_ARC_HALVINGS = 8
+_RESUME_MARGIN = 1e-3              #: z past the stall (units of t) at which displacement control resumes
+_FOLD_DEPTH = 0.005                #: z must recede this far (units of t) past a turn to be a fold
+_MAX_PROBES = 20                   #: stalls passed by arc-length per branch before giving up
 _NEWTON_MAX = 30
 _TOL_U = 1e-10                     #: Newton correction, units of t
+CONTACT_SMOOTHING = 0.01           #: penalty switch-on width, fraction of each contact's clearance
+_MIN_SMOOTH_CLEARANCE = 0.1        #: ... of at least this clearance (units of t), as frame.py does
 OVALITY = 0.01                     #: circular tube without magnet: seed ovality, units of t
 
 
@@ -370,6 +390,7 @@ class _Model:
     m_vec: np.ndarray        # unit dead vertical load on the magnet
     contacts: dict = field(default_factory=dict)   # name -> (dofs, sign, bound)
     pairs: tuple = ()        # (silicone dof, magnet dof, gap) arrays
+    smooth: dict = field(default_factory=dict)     # contact name -> switch-on width (units of t)
     sil_elems: np.ndarray | None = None
     mag_elems: np.ndarray | None = None
 
@@ -407,7 +428,7 @@ def _pressure_load(mesh, eu, facets, n_u):
     return b0, a
 
 
-def _build_model(geom: SectionGeometry, fem: FEMesh) -> _Model:
+def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_SMOOTHING) -> _Model:
     from skfem import Basis, ElementQuad1, ElementQuad2, ElementVector
 
     d = _dims(geom)
@@ -493,6 +514,13 @@ def _build_model(geom: SectionGeometry, fem: FEMesh) -> _Model:
                 si.append(w)
                 mi.append(side_m[k])
         pairs = (np.array(si, dtype=int), np.array(mi, dtype=int), d.c)
+    # each contact's smoothing width from its printed clearance (the smallest over its nodes)
+    smooth = {}
+    for name, (dofs, axis, sign, bound) in contacts.items():
+        clear = float(np.min(bound - sign * loc[axis, dofs])) if len(dofs) else 1.0
+        smooth[name] = smoothing * max(clear, _MIN_SMOOTH_CLEARANCE)
+    if pairs:
+        smooth["magnet against pocket wall"] = smoothing * max(d.c, _MIN_SMOOTH_CLEARANCE)
     q_used = np.unique(bqs.element_dofs)
     qval = np.stack([bqs.basis[i][0] for i in range(len(bqs.basis))])
     return _Model(dims=d, mesh=mesh, n_u=n_u, n_q=bqs.N, kappa=kappa,
@@ -501,7 +529,7 @@ def _build_model(geom: SectionGeometry, fem: FEMesh) -> _Model:
                   mag_dofs=mag_dofs, mag_dx=mag_dx, doflocs=loc, nodal_dofs=bu.nodal_dofs,
                   fixed_u=fixed_u, tracked=tracked, q_used=q_used, b_out=b_out, a_out=a_out,
                   b_lum=b_lum, a_lum=a_lum, m_vec=m_vec, contacts=contacts, pairs=pairs,
-                  sil_elems=sil, mag_elems=mag)
+                  smooth=smooth, sil_elems=sil, mag_elems=mag)
 
 
 # --------------------------------------------------------------------------- assembly
@@ -583,8 +611,27 @@ def _internal(m: _Model, u: np.ndarray, q: np.ndarray):
     return r, k
 
 
+def _ramp(pen: np.ndarray, w: float) -> tuple[np.ndarray, np.ndarray]:
+    """Smoothed penetration and its derivative: 0 for pen <= 0, pen^2 / (2 w) up to w, then pen - w / 2.
+
+    C1 (the contact stiffness grows linearly from 0 to the penalty over the
+    width w) and exactly 0 out of contact: a softplus would push with
+    PENALTY w ln 2 already at zero gap, which with this stiff penalty (1e3 mu)
+    is larger than the pressure loads for any useful w.
+    """
+    x = np.maximum(pen, 0.0)
+    lin = x >= w
+    return np.where(lin, x - 0.5 * w, x * x / (2.0 * w)), np.where(lin, 1.0, x / w)
+
+
 def _contact(m: _Model, u: np.ndarray):
-    """Penalty residual and diagonal/pair tangent of the contacts; and which are active."""
+    """Penalty residual and diagonal/pair tangent of the contacts; and which are active.
+
+    The penalty force is PENALTY * _ramp(penetration, w), w the contact's
+    smoothing width (`_Model.smooth`): the switch-on spread over a small
+    fraction of its clearance, so Newton meets a continuous contact stiffness
+    instead of an active-set jump (active = penetrating).
+    """
     from scipy.sparse import coo_matrix
 
     r = np.zeros(m.n_u)
@@ -592,22 +639,25 @@ def _contact(m: _Model, u: np.ndarray):
     active = {}
     for name, (dofs, axis, sign, bound) in m.contacts.items():
         pen = sign * (m.doflocs[axis, dofs] + u[dofs]) - bound
-        on = pen > 0
-        active[name] = bool(on.any())
-        r[dofs[on]] += PENALTY * pen[on] * sign
-        rows.append(dofs[on]), cols.append(dofs[on]), vals.append(np.full(on.sum(), PENALTY))
+        active[name] = bool((pen > 0).any())
+        near = pen > 0
+        force, stiff = _ramp(pen[near], m.smooth[name])
+        r[dofs[near]] += PENALTY * force * sign
+        rows.append(dofs[near]), cols.append(dofs[near]), vals.append(PENALTY * stiff)
     if m.pairs:
         si, mi, gap0 = m.pairs
         gap = gap0 + u[si] - u[mi]
-        on = gap < 0
-        active["magnet against pocket wall"] = bool(on.any())
-        s, t_ = si[on], mi[on]
-        np.add.at(r, s, PENALTY * gap[on])
-        np.add.at(r, t_, -PENALTY * gap[on])
+        name = "magnet against pocket wall"
+        active[name] = bool((gap < 0).any())
+        near = gap < 0
+        force, stiff = _ramp(-gap[near], m.smooth[name])
+        s, t_ = si[near], mi[near]
+        np.add.at(r, s, -PENALTY * force)
+        np.add.at(r, t_, PENALTY * force)
+        kk = PENALTY * stiff
         rows += [s, s, t_, t_]
         cols += [s, t_, s, t_]
-        vals += [np.full(len(s), PENALTY), np.full(len(s), -PENALTY), np.full(len(s), -PENALTY),
-                 np.full(len(s), PENALTY)]
+        vals += [kk, -kk, -kk, kk]
     k = coo_matrix((np.concatenate(vals) if vals else np.zeros(0),
                     (np.concatenate(rows).astype(int) if rows else np.zeros(0, int),
                      np.concatenate(cols).astype(int) if cols else np.zeros(0, int))),
@@ -659,9 +709,84 @@ class _Solver:
         k = k + _pad(kuu, k.shape)
         return r, k, g, active
 
+    def _bordered(self, k, g):
+        """The displacement-control matrix: the free u, q and p columns of the equations' rows."""
+        from scipy.sparse import csc_matrix, hstack
+
+        return hstack([k[self.rows][:, self.cols], csc_matrix(_col(-g, self.rows, self.m.n_u))]).tocsc()
+
+    def _dr_dz(self, k, z: float, force_nd) -> np.ndarray:
+        """d(residual rows)/dz: the tracked dof's column and the magnet force's change with z."""
+        e = 1e-6
+        dfdz = (force_nd(z + e) - force_nd(z - e)) / (2 * e)
+        col = k[self.rows][:, [self.m.tracked]].toarray().ravel()
+        return col - dfdz * _col(self.m.m_vec, self.rows, self.m.n_u).ravel()
+
+    def pack(self, s: _State) -> np.ndarray:
+        """The state as the arc-length unknowns (free u, used q, p, z)."""
+        return np.concatenate([s.u[self.free_u], s.q[self.m.q_used], [s.p, s.z]])
+
+    def unpack(self, y: np.ndarray, like: _State) -> _State:
+        m, nf = self.m, len(self.free_u)
+        u, q = like.u.copy(), like.q.copy()
+        u[self.free_u] = y[:nf]
+        q[m.q_used] = y[nf:-2]
+        u[m.tracked] = y[-1] - m.dims.z0
+        return _State(float(y[-1]), u, q, float(y[-2]), {})
+
+    def tangent(self, s: _State, force_nd) -> np.ndarray | None:
+        """The path's unit tangent d(pack)/ds at a converged state, oriented dz/ds >= 0.
+
+        From the displacement-control system: K_b d(u, q, p)/dz = -dr/dz. Its
+        z-component 1 / |d(u, q, p, z)/dz| goes to 0 at a limit point in z.
+        """
+        from scipy.sparse.linalg import splu
+
+        with np.errstate(all="ignore"):
+            _, k, g, _ = self._residual(s, force_nd(s.z))
+            try:
+                d = splu(self._bordered(k, g)).solve(-self._dr_dz(k, s.z, force_nd))
+            except RuntimeError:
+                return None
+        if not np.all(np.isfinite(d)):
+            return None
+        t = np.concatenate([d, [1.0]])
+        return t / np.linalg.norm(t)
+
+    def arc_newton(self, s: _State, tan: np.ndarray, ds: float, force_nd) -> _State | None:
+        """Pseudo-arc-length step: the equilibrium at tan . (y - y(s)) = ds; None if Newton fails."""
+        from scipy.sparse import csr_matrix, hstack, vstack
+        from scipy.sparse.linalg import splu
+
+        m, nf = self.m, len(self.free_u)
+        y0 = self.pack(s)
+        y = y0 + ds * tan
+        with np.errstate(all="ignore"):
+            for _ in range(_NEWTON_MAX):
+                cur = self.unpack(y, s)
+                r, k, g, _ = self._residual(cur, force_nd(cur.z))
+                if not np.all(np.isfinite(r)):
+                    return None
+                mat = vstack([hstack([self._bordered(k, g), csr_matrix(self._dr_dz(k, cur.z, force_nd)[:, None])]),
+                              csr_matrix(tan[None, :])]).tocsc()
+                try:
+                    dy = splu(mat).solve(-np.concatenate([r[self.rows], [tan @ (y - y0) - ds]]))
+                except RuntimeError:
+                    return None
+                if not np.all(np.isfinite(dy)):
+                    return None
+                y = y + dy
+                if np.max(np.abs(dy[:nf])) > 1.0:
+                    return None
+                if (np.max(np.abs(dy[:nf]), initial=0.0) < _TOL_U and abs(dy[-1]) < _TOL_U
+                        and abs(dy[-2]) < 1e-9 * max(abs(y[-2]), 1e-6)):
+                    cur = self.unpack(y, s)
+                    cur.active = _contact(m, cur.u)[2]
+                    return cur
+        return None
+
     def newton(self, s: _State, fm: float) -> _State | None:
         """Solve at s.z from the guess s (u[tracked] is set here); None if it fails."""
-        from scipy.sparse import hstack, csc_matrix
         from scipy.sparse.linalg import splu
 
         m = self.m
@@ -675,8 +800,7 @@ class _Solver:
                 r, k, g, active = self._residual(cur, fm)
                 if not np.all(np.isfinite(r)):
                     return None
-                kr = k[self.rows][:, self.cols]
-                mat = hstack([kr, csc_matrix(_col(-g, self.rows, m.n_u))]).tocsc()
+                mat = self._bordered(k, g)
                 try:
                     sol = splu(mat).solve(-r[self.rows])
                 except RuntimeError:
@@ -715,8 +839,83 @@ def _col(g_u: np.ndarray, rows: np.ndarray, n_u: int) -> np.ndarray:
     return out.reshape(-1, 1)
 
 
+class PathEnd(enum.Enum):
+    """How a branch of the continuation (from z0 outward or inward) ended."""
+
+    COMPLETE = "complete"            #: reached its last requested height
+    FOLD = "fold"                    #: a limit point in z: the arc-length path turns back there
+    NEWTON_FAILURE = "newton failure"  #: no convergence, and no evidence of a fold
+
+
+@dataclass(frozen=True)
+class BranchEnd:
+    """The end of one branch: its label, the last converged height (m) and the evidence."""
+
+    branch: str        #: "outward" (toward z_out) or "inward" (toward z_in)
+    kind: PathEnd
+    z: float           #: the last converged height on the branch (m)
+    evidence: str
+
+
+def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: float):
+    """Pseudo-arc-length continuation past a displacement-control stall at hist[-1].
+
+    Returns (kind, state, text): (None, s, text) when the path goes on past the
+    stall in z (a Newton failure of displacement control, not of the path: the
+    caller resumes from s); (FOLD, s_max, text) when the path turns back in z
+    (the tangent's z-component changes sign: a limit point in z, where the
+    displacement-control matrix is singular) and then recedes by _FOLD_DEPTH;
+    (NEWTON_FAILURE, s_max, text) when the arc-length steps fail too. A turn
+    that recedes less and comes forward again (a wiggle in z at a contact's
+    onset) is passed.
+    """
+    s = hist[-1]
+    tan = sol.tangent(s, force_nd)
+    if tan is None:
+        return PathEnd.NEWTON_FAILURE, s, "the tangent system is singular at the last converged state"
+    tan = tan * direction            # oriented along the branch (dz/ds > 0 outward, < 0 inward)
+    z_stall, best = s.z, s
+    turn = None
+    # first arc step: the distance between the last two converged states, at least 1e-3 t
+    ds = max(float(np.linalg.norm(sol.pack(s) - sol.pack(hist[-2]))) if len(hist) > 1 else 0.0, 1e-3)
+    for k in range(_ARC_STEPS):
+        for _h in range(_ARC_HALVINGS):
+            new = sol.arc_newton(s, tan, ds, force_nd)
+            if new is not None:
+                break
+            ds /= 2
+        else:
+            return (PathEnd.NEWTON_FAILURE, best,
+                    f"arc-length continuation fails too (down to steps of {ds:.1e} t; dz/ds = "
+                    f"{direction * tan[-1]:+.2g} at its last state)")
+        t_new = sol.tangent(new, force_nd)
+        if t_new is None:
+            return PathEnd.NEWTON_FAILURE, best, "the tangent system is singular past the stall"
+        if t_new @ tan < 0:
+            t_new = -t_new           # keep the orientation along the path
+        if turn is None and direction * t_new[-1] < 0:
+            turn = (direction * tan[-1], direction * t_new[-1], k + 1)
+        if direction * (new.z - best.z) > 0:
+            best = new
+        if turn is not None and direction * (best.z - new.z) > _FOLD_DEPTH:
+            return (PathEnd.FOLD, best,
+                    f"the arc-length path turns back in z (dz/ds {turn[0]:+.2g} -> {turn[1]:+.2g} at arc "
+                    f"step {turn[2]}) and recedes by {direction * (best.z - new.z):.3g} t by step {k + 1}; "
+                    f"p = {best.p:.4g} mu at the turning point")
+        if direction * (new.z - z_stall) > _RESUME_MARGIN or direction * (new.z - z_limit) >= 0:
+            return None, new, f"displacement control stalled at z = {z_stall:.5g} t; arc-length passed it"
+        s, tan = new, t_new
+        ds = min(2.0 * ds, _MAX_STEP)
+    return (PathEnd.NEWTON_FAILURE, best,
+            f"arc-length continuation neither passes the stall nor turns back in {_ARC_STEPS} steps"
+            + ("" if turn is None else f" (its tangent turned at step {turn[2]} but z receded < {_FOLD_DEPTH} t)"))
+
+
 def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: bool):
-    """Converged states at the targets (units of t), by continuation from z0; force_nd(z) -> f/2."""
+    """Converged states at the targets (units of t), by continuation from z0; force_nd(z) -> f/2.
+
+    Returns (states, first contact heights, {branch: (PathEnd, z_last (t), evidence)}).
+    """
     sol = _Solver(m, lumen_p, follower)
     z0 = m.dims.z0
     s0 = _State(z0, np.zeros(m.n_u), np.zeros(m.n_q), 0.0, {})
@@ -736,15 +935,21 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
         raise _NoRestEquilibrium("FE section: no equilibrium at the printed height z0")
     out: dict[float, _State] = {}
     first: dict[str, float] = {}
-    for branch in (np.sort(targets[targets > z0]), np.sort(targets[targets < z0])[::-1]):
+    ends: dict[str, tuple] = {}
+    for name, branch in (("outward", np.sort(targets[targets > z0])),
+                         ("inward", np.sort(targets[targets < z0])[::-1])):
+        if branch.size == 0:
+            continue
+        direction = 1.0 if name == "outward" else -1.0
         hist = [start]
         # start small and double after each success: the first steps set the branch (a ring's
         # flattening, not its axisymmetric compression) that the predictor then follows
         cap = _FIRST_STEP
-        folded = False
+        end = None
+        passed = []
         for zt in branch:
-            if folded:
-                break   # the path folded before this height: it stays unreached
+            if end is not None:
+                break   # the path ended before this height: it stays unreached
             while abs(hist[-1].z - zt) > 1e-12:
                 step = float(np.clip(zt - hist[-1].z, -cap, cap))
                 cap = min(2.0 * cap, _MAX_STEP)
@@ -758,20 +963,34 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
                         break
                     step /= 2
                 else:
-                    folded = True   # no equilibrium beyond hist[-1] on this branch (a fold)
-                    break
-                for name, on in new.active.items():
-                    if on and name not in first:
-                        first[name] = new.z
+                    kind, new, text = (_probe_end(sol, hist, force_nd, direction, float(branch[-1]))
+                                       if len(passed) < _MAX_PROBES else
+                                       (PathEnd.NEWTON_FAILURE, hist[-1], "too many stalls on this branch"))
+                    if kind is not None:
+                        if passed:
+                            text += ("; earlier stalls of displacement control at z = "
+                                     + ", ".join(f"{x:.5g}" for x in passed) + " t were passed by arc-length")
+                        end = (kind, new.z, text)
+                        break
+                    passed.append(hist[-1].z)
+                    cap = abs(step)
+                for nm, on in new.active.items():
+                    if on and nm not in first:
+                        first[nm] = new.z
                 hist = (hist + [new])[-2:]
-            if not folded:
+            if end is None:
                 out[float(zt)] = hist[-1]
+        if end is None:
+            end = (PathEnd.COMPLETE, hist[-1].z, "" if not passed else
+                   "displacement control stalled at z = " + ", ".join(f"{x:.5g}" for x in passed)
+                   + " t; arc-length continuation passed each stall (Newton failures, not folds)")
+        ends[name] = end
     for zt in targets[targets == z0]:
         out[float(zt)] = start
     for name, on in start.active.items():
         if on and name not in first:
             first[name] = z0
-    return out, first
+    return out, first, ends
 
 
 class _NoRestEquilibrium(InternalError):
@@ -830,10 +1049,10 @@ def _as_mesh(mesh: FEMesh | int) -> FEMesh:
 
 
 def _solve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pressure: float,
-           fem: FEMesh, follower: bool):
-    """Model, states at each z (units of t, mu) and the first-contact heights."""
+           fem: FEMesh, follower: bool, smoothing: float = CONTACT_SMOOTHING):
+    """Model, states at each z (units of t, mu), the first-contact heights and the branch ends."""
     t, mu = geom.thickness, geom.shear_modulus
-    m = _build_model(geom, fem)
+    m = _build_model(geom, fem, smoothing)
     zn = z / t
     if f is None:
         force = lambda _z: 0.0  # noqa: E731
@@ -842,8 +1061,8 @@ def _solve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pre
         zs, fs = zn[order], f[order] / (2.0 * mu * t)      # the half model carries f / 2
         force = lambda zz: float(np.interp(zz, zs, fs))   # noqa: E731
     targets = np.unique(zn)
-    states, first = _trace(m, targets, force, lumen_pressure / mu, follower)
-    return m, states, first
+    states, first, ends = _trace(m, targets, force, lumen_pressure / mu, follower)
+    return m, states, first, tuple(BranchEnd(k, kind, zl * t, ev) for k, (kind, zl, ev) in ends.items())
 
 
 def _gaps(m: _Model, s: _State) -> dict[str, float]:
@@ -902,23 +1121,65 @@ def _pressures(states: dict, z: np.ndarray, geom: SectionGeometry) -> tuple[np.n
     return np.where(reached, p, 0.0), reached
 
 
-def fe_section_reach(geom: SectionGeometry, z: np.ndarray, magnet_force_per_length: np.ndarray | None = None,
-                     lumen_pressure: float = 0.0, mesh: FEMesh | int = DEFAULT_MESH
-                     ) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    """(p in Pa, reached, notes) at z: the curve where the continuation may fold before a height.
+@dataclass(frozen=True)
+class FETrace:
+    """The FE path at the requested heights: p (Pa, 0 where unreached), reached, notes, branch ends."""
 
-    reached is False at the heights beyond a fold (counted from z0 outward or
-    inward), where the wall has no equilibrium continuing this path; p is 0 there.
+    p: np.ndarray
+    reached: np.ndarray
+    notes: tuple[str, ...]
+    ends: tuple[BranchEnd, ...]
+
+    def end(self, branch: str) -> BranchEnd | None:
+        return next((e for e in self.ends if e.branch == branch), None)
+
+
+def fe_section_trace(geom: SectionGeometry, z: np.ndarray, magnet_force_per_length: np.ndarray | None = None,
+                     lumen_pressure: float = 0.0, mesh: FEMesh | int = DEFAULT_MESH, *,
+                     smoothing: float = CONTACT_SMOOTHING) -> FETrace:
+    """The FE path at heights z (m), where the continuation may end before a height.
+
+    reached is False at the heights beyond a branch's end (counted from z0
+    outward or inward); p is 0 there. Each branch's end is labelled (PathEnd):
+    FOLD only with evidence (the arc-length path turns back in z), NEWTON_FAILURE
+    when neither displacement nor arc-length control converges past it.
+    smoothing: the contacts' switch-on width, fraction of each clearance.
     """
+    if not (math.isfinite(smoothing) and 0 < smoothing <= 0.2):
+        raise BadInput("smoothing", smoothing, "must be within (0, 0.2]")
     z, f = _check(geom, z, magnet_force_per_length, lumen_pressure)
     fem = _as_mesh(mesh)
     try:
-        m, states, first = _solve(geom, z, f, lumen_pressure, fem, True)
+        m, states, first, ends = _solve(geom, z, f, lumen_pressure, fem, True, smoothing)
     except _NoRestEquilibrium:
-        return (np.zeros_like(z), np.zeros(z.shape, bool),
-                ("no equilibrium with the magnet held at its printed height z0 under its magnet force",))
+        return FETrace(np.zeros_like(z), np.zeros(z.shape, bool),
+                       ("no equilibrium with the magnet held at its printed height z0 under its magnet force",),
+                       ())
     p, reached = _pressures(states, z, geom)
-    return p, reached, _notes(geom, first, m, fem, True, states)
+    return FETrace(p, reached, _notes(geom, first, m, fem, True, states) + _end_notes(ends, geom), ends)
+
+
+def fe_section_reach(geom: SectionGeometry, z: np.ndarray, magnet_force_per_length: np.ndarray | None = None,
+                     lumen_pressure: float = 0.0, mesh: FEMesh | int = DEFAULT_MESH
+                     ) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """(p in Pa, reached, notes) at z: `fe_section_trace` as a tuple (the ends' labels are in the notes)."""
+    tr = fe_section_trace(geom, z, magnet_force_per_length, lumen_pressure, mesh)
+    return tr.p, tr.reached, tr.notes
+
+
+def _end_notes(ends: tuple, geom: SectionGeometry) -> tuple[str, ...]:
+    """One note per branch that did not simply complete, or that stalled on the way."""
+    out = []
+    for e in ends:
+        where = f"{e.branch} path (toward {'z_out' if e.branch == 'outward' else 'z_in'})"
+        if e.kind is PathEnd.FOLD:
+            out.append(f"{where} ends at a FOLD at z = {e.z * 1e3:.4f} mm: {e.evidence}")
+        elif e.kind is PathEnd.NEWTON_FAILURE:
+            out.append(f"{where}: NEWTON FAILURE at z = {e.z * 1e3:.4f} mm, NOT shown to be a fold "
+                       f"(the heights beyond are unreached): {e.evidence}")
+        elif e.evidence:
+            out.append(f"{where}: {e.evidence}")
+    return tuple(out)
 
 
 def fe_section_curve(geom: SectionGeometry, z: np.ndarray, magnet_force_per_length: np.ndarray | None = None,
@@ -936,7 +1197,7 @@ def fe_section_curve(geom: SectionGeometry, z: np.ndarray, magnet_force_per_leng
     """
     z, f = _check(geom, z, magnet_force_per_length, lumen_pressure)
     fem = _as_mesh(mesh)
-    m, states, first = _solve(geom, z, f, lumen_pressure, fem, follower)
+    m, states, first, ends = _solve(geom, z, f, lumen_pressure, fem, follower)
     p, reached = _pressures(states, z, geom)
     if not np.all(reached):
         raise InternalError(f"FE section: no equilibrium reached at z = {z[~reached][0] * 1e3:.4g} mm: the "
@@ -945,7 +1206,7 @@ def fe_section_curve(geom: SectionGeometry, z: np.ndarray, magnet_force_per_leng
     notes = list(_notes(geom, first, m, fem, follower, states))
     if error_estimate and fem.through_thickness >= 2:
         coarse = FEMesh(max(1, fem.through_thickness // 2), fem.aspect)
-        _, st_c, _ = _solve(geom, z, f, lumen_pressure, coarse, follower)
+        _, st_c, _, _ = _solve(geom, z, f, lumen_pressure, coarse, follower)
         pc, reached_c = _pressures(st_c, z, geom)
         if not np.all(reached_c):
             raise InternalError("FE section: the coarse mesh of the error estimate folds where the "
@@ -984,7 +1245,7 @@ def fe_deformed_shape(geom: SectionGeometry, z: float, f: float = 0.0, lumen_pre
     """The deformed quarter cross-section at tracked height z (m) under magnet force f (N/m)."""
     zz, ff = _check(geom, np.array([float(z)]), np.array([float(f)]), lumen_pressure)
     fem = _as_mesh(mesh)
-    m, states, _ = _solve(geom, zz, ff, lumen_pressure, fem, True)
+    m, states, _, _ = _solve(geom, zz, ff, lumen_pressure, fem, True)
     s = states[float(zz[0] / geom.thickness)]
     xy = (m.mesh.p + s.u[m.nodal_dofs]) * geom.thickness
     sil = _loops(m, m.sil_elems, xy)
@@ -1000,6 +1261,6 @@ def fe_convergence_study(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | N
     for n in levels:
         fem = FEMesh(n)
         t0 = time.perf_counter()
-        m, states, _ = _solve(geom, z, f, 0.0, fem, True)
+        m, states, _, _ = _solve(geom, z, f, 0.0, fem, True)
         out.append((n, int(m.n_u + len(m.q_used)), time.perf_counter() - t0, _pressures(states, z, geom)[0]))
     return out

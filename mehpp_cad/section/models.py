@@ -110,7 +110,8 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
     reached is False beyond the first height (counted from z0 outward or
     inward) at which the model could not continue the equilibrium path (a
     fold: e.g. the tube collapsing around a magnet held by its wall magnet);
-    p is 0 there.
+    p is 0 there. The FE labels its path ends: one that is a Newton failure
+    and not a shown fold raises BadInput (the model cannot screen it).
     """
     z = np.atleast_2d(np.asarray(z, float))
     f = (np.zeros_like(z) if magnet_force_per_length is None
@@ -128,7 +129,7 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
         from .frame import frame_section_reach
 
         return frame_section_reach(list(geoms), z, f, lumen_pressure=lumen_pressure)
-    from .fe import fe_section_reach
+    from .fe import PathEnd, fe_section_trace
 
     out = np.empty_like(z)
     reached = np.empty(z.shape, bool)
@@ -136,9 +137,16 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
         key = _key(g, z[i], f[i], lumen_pressure)
         hit = _FE_CACHE.get(key)
         if hit is None:
-            p_i, ok_i, _ = fe_section_reach(g, z[i], f[i], lumen_pressure=lumen_pressure)
-            hit = _FE_CACHE.put(key, (np.asarray(p_i, float), np.asarray(ok_i, bool)))
-        out[i], reached[i] = hit
+            tr = fe_section_trace(g, z[i], f[i], lumen_pressure=lumen_pressure)
+            failed = [e for e in tr.ends if e.kind is PathEnd.NEWTON_FAILURE]
+            hit = _FE_CACHE.put(key, (np.asarray(tr.p, float), np.asarray(tr.reached, bool), failed))
+        out[i], reached[i], failed = hit
+        if failed:
+            # an unreached height past a Newton failure is not a fold: the loop would read it as one
+            e = failed[0]
+            raise BadInput("section.model", model.value,
+                           f"the FE's {e.branch} path stops at z = {e.z * 1e3:.4g} mm by a Newton failure, not a "
+                           f"shown fold ({e.evidence}): it cannot screen this section")
     return out, reached
 
 

@@ -1,0 +1,198 @@
+"""How the FE's continuation ends: a fold only with evidence, a Newton failure said as such.
+
+Small meshes (2 elements through t, 1 for the labelling test): seconds each.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mehpp_cad.section import CrossSection, MagnetInclusion, SectionGeometry, Support, section_geometry
+from mehpp_cad.section import fe
+from mehpp_cad.section.fe import FEMesh, PathEnd, fe_section_trace
+
+DESIGNS = Path(__file__).resolve().parents[1] / "designs"
+E, NU = 1.69e6, 0.49
+T = 1.2e-3
+
+
+def _too_strong_inward():
+    """too_strong's right section, the heights from z0 down to z_in, with its magnet force."""
+    from mehpp_cad.design import load_design
+    from mehpp_cad.screen import magnet_curves
+    from mehpp_cad.verdict import net_force_per_length
+
+    d = load_design(DESIGNS / "too_strong.toml")
+    c = magnet_curves(d)
+    g = section_geometry(d, with_magnet=True)
+    f = net_force_per_length(d, c.closing, c.opening)
+    sel = c.z <= g.z0 + 1e-12
+    return g, c.z[sel], f[sel]
+
+
+def test_too_strong_inward_path_reaches_lumen_closure():
+    """too_strong's inward path: the old FE (an on/off penalty) stopped at z = 2.2 mm with the side
+    wall 0.2 mm from the housing and p(z) smooth (6 kPa/mm): a Newton failure at the contact's onset,
+    read as a fold. With the contact stiffness switched on over a small width it reaches z_in, and
+    the pressures converge as that width goes to 0 (measured at 2 elements through t: max change
+    over the path 0.6 % of max |p| between 1 % and 0.1 % of the clearance)."""
+    g, z, f = _too_strong_inward()
+    tr = fe_section_trace(g, z, f, mesh=FEMesh(2))
+    assert np.all(tr.reached)
+    assert tr.end("inward").kind is PathEnd.COMPLETE
+    fine = fe_section_trace(g, z, f, mesh=FEMesh(2), smoothing=0.1 * fe.CONTACT_SMOOTHING)
+    assert np.all(fine.reached)
+    scale = np.max(np.abs(fine.p))
+    assert np.max(np.abs(tr.p - fine.p)) / scale < 0.03
+
+
+class _ArcSolver:
+    """A stand-in for fe._Solver on a path with a known fold: p = u, z = 1 - (u - 1)^2 (units of t, mu).
+
+    Displacement control (z given) has u = 1 - sqrt(1 - z) and no solution past the limit point
+    z = 1, where dz/du = 0; stall_window: heights its Newton is made to fail to step into or across
+    though the path goes on (a Newton failure of displacement control, which arc-length must pass).
+    """
+
+    stall_window = (2.0, 2.0)
+
+    def __init__(self, m, lumen_p, follower):
+        self.m = m
+        self.last = 0.0
+
+    def newton(self, s, fm):
+        lo, hi = self.stall_window
+        if min(self.last, s.z) < hi and max(self.last, s.z) > lo:
+            return None
+        self.last = s.z
+        u = float(s.u[0])
+        for _ in range(30):
+            f, df = 1 - (u - 1) ** 2 - s.z, -2 * (u - 1)
+            if df == 0:
+                return None
+            du = -f / df
+            u += du
+            if abs(du) > 1.0:
+                return None
+            if abs(du) < 1e-12:
+                return fe._State(s.z, np.array([u]), np.zeros(0), u, {})
+        return None
+
+    def pack(self, s):
+        return np.array([s.u[0], s.p, s.z])
+
+    def _unpack(self, y):
+        return fe._State(float(y[2]), np.array([y[0]]), np.zeros(0), float(y[1]), {})
+
+    def tangent(self, s, force_nd):
+        u = float(s.u[0])
+        t = np.cross([-1.0, 1.0, 0.0], [2 * (u - 1), 0.0, 1.0])    # null vector of the path's Jacobian
+        t = t / np.linalg.norm(t)
+        return t if t[2] >= 0 else -t
+
+    def arc_newton(self, s, tan, ds, force_nd):
+        y0 = self.pack(s)
+        y = y0 + ds * tan
+        for _ in range(30):
+            u, p, z = y
+            r = np.array([p - u, z - 1 + (u - 1) ** 2, tan @ (y - y0) - ds])
+            jac = np.array([[-1.0, 1.0, 0.0], [2 * (u - 1), 0.0, 1.0], tan])
+            dy = np.linalg.solve(jac, -r)
+            y = y + dy
+            if np.max(np.abs(dy)) < 1e-12:
+                self.last = float(y[2])
+                return self._unpack(y)
+        return None
+
+
+def _fake_model():
+    from types import SimpleNamespace
+
+    return SimpleNamespace(dims=SimpleNamespace(z0=0.0), n_u=1, n_q=0)
+
+
+def test_true_fold_is_labelled_a_fold(monkeypatch):
+    """A path with a limit point in z at z = 1 (stand-in solver, exact): the outward branch ends
+    there as a FOLD (the arc-length path turns back), at the fold's height to the first step."""
+    monkeypatch.setattr(fe, "_Solver", _ArcSolver)
+    targets = np.array([-0.2, 0.0, 0.25, 0.5, 0.75, 0.9, 0.98, 1.1, 1.3])
+    states, _, ends = fe._trace(_fake_model(), targets, lambda z: 0.0, 0.0, True)
+    kind, z_end, evidence = ends["outward"]
+    assert kind is PathEnd.FOLD, evidence
+    assert "turns back in z" in evidence
+    assert z_end == pytest.approx(1.0, abs=1e-3)
+    assert sorted(states) == [-0.2, 0.0, 0.25, 0.5, 0.75, 0.9, 0.98]
+    assert ends["inward"][0] is PathEnd.COMPLETE
+
+
+def test_stall_of_displacement_control_is_passed(monkeypatch):
+    """Where displacement control fails but the path goes on (forced in a window of heights), the
+    arc-length probe carries it past and the branch completes, the stall stated."""
+    monkeypatch.setattr(fe, "_Solver", _ArcSolver)
+    monkeypatch.setattr(_ArcSolver, "stall_window", (0.3, 0.4))
+    targets = np.array([0.0, 0.1, 0.2, 0.3, 0.5, 0.75, 0.9])
+    states, _, ends = fe._trace(_fake_model(), targets, lambda z: 0.0, 0.0, True)
+    kind, z_end, evidence = ends["outward"]
+    assert kind is PathEnd.COMPLETE and "stalled" in evidence
+    assert sorted(states) == list(targets)
+    assert states[0.75].p == pytest.approx(1 - np.sqrt(0.25), abs=1e-9)     # u = p = 1 - sqrt(1 - z)
+
+
+def test_too_strong_outward_fold_is_labelled_a_fold():
+    """too_strong's outward path (the magnet pulled toward its outer magnet) ends at a fold before
+    the stop, found by the arc-length probe at 2 and 4 elements through t (4.38 and 4.41 mm,
+    z_out = 4.5 mm) and unchanged by the contact smoothing (regression pin of the fold's height)."""
+    from mehpp_cad.design import load_design
+    from mehpp_cad.screen import magnet_curves
+    from mehpp_cad.verdict import net_force_per_length
+
+    d = load_design(DESIGNS / "too_strong.toml")
+    c = magnet_curves(d)
+    g = section_geometry(d, with_magnet=True)
+    f = net_force_per_length(d, c.closing, c.opening)
+    sel = c.z >= g.z0 - 1e-12
+    tr = fe_section_trace(g, c.z[sel], f[sel], mesh=FEMesh(2))
+    end = tr.end("outward")
+    assert end.kind is PathEnd.FOLD, end
+    assert end.z == pytest.approx(4.3815e-3, abs=0.02e-3)
+    assert any("FOLD" in n for n in tr.notes)
+
+
+def _strip() -> SectionGeometry:
+    h = 3.05e-3
+    zm = h + T / 2
+    return SectionGeometry(
+        cross_section=CrossSection.RECTANGULAR, support=Support.CLAMPED, lumen_width=16e-3, half_opening=h,
+        thickness=T, z0=zm, z_in=zm - h, z_out=zm + 1.5e-3, stop_height=h + T + 1.5e-3 + T / 2,
+        side_clearance=1e-3, youngs_modulus=E, poisson_ratio=NU, magnet=None)
+
+
+def test_persistent_newton_failure_is_not_called_a_fold(monkeypatch):
+    """Where neither displacement nor arc-length control converges (forced here below a height),
+    the branch ends as NEWTON_FAILURE, stated in the notes, never as a fold."""
+    g = _strip()
+    z_fail = (g.z0 - 0.3 * T) / T
+    newton, arc = fe._Solver.newton, fe._Solver.arc_newton
+    monkeypatch.setattr(fe._Solver, "newton", lambda self, s, fm: None if s.z < z_fail else newton(self, s, fm))
+    monkeypatch.setattr(fe._Solver, "arc_newton",
+                        lambda self, s, tan, ds, fn: (lambda r: None if r is None or r.z < z_fail else r)(
+                            arc(self, s, tan, ds, fn)))
+    z = g.z0 - T * np.array([0.1, 0.2, 0.5, 0.8])
+    tr = fe_section_trace(g, z, mesh=FEMesh(1, 2.0))
+    assert list(tr.reached) == [True, True, False, False]
+    end = tr.end("inward")
+    assert end.kind is PathEnd.NEWTON_FAILURE
+    assert z_fail * T <= end.z < g.z0 - 0.2 * T
+    assert any("NEWTON FAILURE" in n and "NOT shown to be a fold" in n for n in tr.notes)
+    assert not any("FOLD" in n for n in tr.notes)
+
+
+def test_smoothing_is_checked():
+    from mehpp_cad.errors import BadInput
+
+    with pytest.raises(BadInput):
+        fe_section_trace(_strip(), np.array([_strip().z0]), smoothing=0.0)
