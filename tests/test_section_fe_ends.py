@@ -34,12 +34,10 @@ def _too_strong_inward():
     return g, c.z[sel], f[sel]
 
 
-def test_too_strong_inward_path_reaches_lumen_closure():
-    """too_strong's inward path: the old FE (an on/off penalty) stopped at z = 2.2 mm with the side
-    wall 0.2 mm from the housing and p(z) smooth (6 kPa/mm): a Newton failure at the contact's onset,
-    read as a fold. With the contact stiffness switched on over a small width it reaches z_in, and
-    the pressures converge as that width goes to 0 (measured at 2 elements through t: max change
-    over the path 0.6 % of max |p| between 1 % and 0.1 % of the clearance)."""
+def test_too_strong_inward_path_converges_with_the_smoothing():
+    """too_strong's inward path at 2 elements through t reaches z_in past the housing and pocket-wall
+    contacts' onsets, and the pressures converge as the contacts' switch-on width goes to 0 (measured:
+    max change over the path 0.03 % of max |p| (12 Pa) between 1 % and 0.1 % of the clearance)."""
     g, z, f = _too_strong_inward()
     tr = fe_section_trace(g, z, f, mesh=FEMesh(2))
     assert np.all(tr.reached)
@@ -47,7 +45,7 @@ def test_too_strong_inward_path_reaches_lumen_closure():
     fine = fe_section_trace(g, z, f, mesh=FEMesh(2), smoothing=0.1 * fe.CONTACT_SMOOTHING)
     assert np.all(fine.reached)
     scale = np.max(np.abs(fine.p))
-    assert np.max(np.abs(tr.p - fine.p)) / scale < 0.03
+    assert np.max(np.abs(tr.p - fine.p)) / scale < 0.003
 
 
 class _ArcSolver:

@@ -39,9 +39,11 @@ u = 0 on y = b/2. Large deformation, plane strain (F_33 = 1).
 - Contacts, frictionless, by node penalties (stiffness 1e3 mu per unit
   length, so penetration ~ 1e-4 of the element size), each switched on over
   a width of CONTACT_SMOOTHING of its clearance (the force grows as pen^2 /
-  2w, then linearly): an on/off penalty's jump in stiffness stalled Newton at
-  a contact's onset (too_strong's inward path ended 1.1 mm short of the lumen
-  closure at the housing contact's onset, read as a fold). The wall's lumen face
+  2w, then linearly), so Newton meets a continuous contact stiffness at a
+  contact's onset instead of an on/off jump. The ends found on too_strong's
+  inward path are folds of the discrete model but move with the mesh (none
+  at 2 elements through t, z = 2.13 mm at 4, 1.78 mm at 6: the pocket-wall and
+  housing contacts' onsets), so such an end is mesh-sensitive. The wall's lumen face
   against the mirror plane z = 0 (the lumen closing), the outer face against
   the stop z = stop_height, the side wall against the housing's side face,
   and the pocket walls against the magnet's sides (each pocket-wall node
@@ -93,7 +95,8 @@ _MAX_HALVINGS = 10
 _ARC_STEPS = 20                    #: pseudo-arc-length steps tried past a displacement-control stall
 _ARC_HALVINGS = 8
 _RESUME_MARGIN = 1e-3              #: z past the stall (units of t) at which displacement control resumes
-_FOLD_DEPTH = 0.005                #: z must recede this far (units of t) past a turn to be a fold
+_FOLD_DEPTH = 0.005                #: z must recede this far (units of t) past a turn to be a fold,
+_FOLD_STEPS = 3                    #: ... or at each of at least this many arc steps after it
 _MAX_PROBES = 20                   #: stalls passed by arc-length per branch before giving up
 _NEWTON_MAX = 30
 _TOL_U = 1e-10                     #: Newton correction, units of t
@@ -864,7 +867,8 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
     stall in z (a Newton failure of displacement control, not of the path: the
     caller resumes from s); (FOLD, s_max, text) when the path turns back in z
     (the tangent's z-component changes sign: a limit point in z, where the
-    displacement-control matrix is singular) and then recedes by _FOLD_DEPTH;
+    displacement-control matrix is singular) and then recedes by _FOLD_DEPTH,
+    or at every one of the remaining steps (at least _FOLD_STEPS);
     (NEWTON_FAILURE, s_max, text) when the arc-length steps fail too. A turn
     that recedes less and comes forward again (a wiggle in z at a contact's
     onset) is passed.
@@ -895,6 +899,9 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
             t_new = -t_new           # keep the orientation along the path
         if turn is None and direction * t_new[-1] < 0:
             turn = (direction * tan[-1], direction * t_new[-1], k + 1)
+            after = [best.z]
+        if turn is not None:
+            after.append(new.z)
         if direction * (new.z - best.z) > 0:
             best = new
         if turn is not None and direction * (best.z - new.z) > _FOLD_DEPTH:
@@ -906,6 +913,12 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
             return None, new, f"displacement control stalled at z = {z_stall:.5g} t; arc-length passed it"
         s, tan = new, t_new
         ds = min(2.0 * ds, _MAX_STEP)
+    if turn is not None and len(after) > _FOLD_STEPS and np.all(direction * np.diff(after) < 0):
+        # a slow turn: z has receded at every step since the tangent turned
+        return (PathEnd.FOLD, best,
+                f"the arc-length path turns back in z (dz/ds {turn[0]:+.2g} -> {turn[1]:+.2g} at arc step "
+                f"{turn[2]}) and z recedes at each of the {len(after) - 1} steps after, by "
+                f"{direction * (best.z - after[-1]):.3g} t; p = {best.p:.4g} mu at the turning point")
     return (PathEnd.NEWTON_FAILURE, best,
             f"arc-length continuation neither passes the stall nor turns back in {_ARC_STEPS} steps"
             + ("" if turn is None else f" (its tangent turned at step {turn[2]} but z receded < {_FOLD_DEPTH} t)"))
