@@ -197,7 +197,7 @@ def test_thin_ring_buckles_at_ring_pressure():
     r = h + T / 2
     p_cr = 3 * plate_d() / r ** 3
     z = g.z0 - r * np.array([0.1, 0.2])
-    _, states, _ = fe._solve(g, z, None, 0.0, FEMesh(2, 2.0), True)
+    _, states, _, _ = fe._solve(g, z, None, 0.0, FEMesh(2, 2.0), True)
     p = np.array([states[k].p for k in sorted(states)])[::-1] * g.shear_modulus / p_cr
     # measured: 1.0052 and 1.0277 (4 elements through t: 1.0050, 1.0275)
     assert p[0] == pytest.approx(1.0, abs=0.05)
