@@ -35,9 +35,11 @@ def fake_fe(monkeypatch):
 
     def run(g, z, f, lumen_pressure=0.0, mesh=fe.DEFAULT_MESH):
         calls.append(mesh)
-        return 1e3 * (g.z0 - z) + f, np.ones(z.shape, bool), ("a note",)
+        ends = (fe.BranchEnd("inward", fe.PathEnd.COMPLETE, float(z.min()), ""),)
+        return fe.FETrace(p=1e3 * (g.z0 - z) + f, reached=np.ones(z.shape, bool), notes=("a note",),
+                          ends=ends)
 
-    monkeypatch.setattr(fe, "fe_section_reach", run)
+    monkeypatch.setattr(fe, "fe_section_trace", run)
     return calls
 
 
@@ -93,7 +95,7 @@ def test_save_reports_failure_instead_of_raising(tmp_path, monkeypatch):
     blocker = tmp_path / "file"
     blocker.write_text("x")
     monkeypatch.setenv("MEHPP_CACHE_DIR", str(blocker))     # a file where the folder should be
-    curve = fe_store.StoredCurve(p=np.zeros(2), reached=np.ones(2, bool), notes=(), seconds=1.0)
+    curve = fe_store.StoredCurve(p=np.zeros(2), reached=np.ones(2, bool), notes=(), failure="", seconds=1.0)
     assert fe_store.save_curve("k", curve) is False
 
 
@@ -104,3 +106,20 @@ def test_fe_seconds_count_the_stored_compute_time(store, geom, fake_fe):
     models._FE_CACHE.clear()
     models.fe_curve(geom, z)
     assert models.fe_cache_info()["fe_seconds"] - before == pytest.approx(c.seconds, abs=0)
+
+
+def test_a_newton_failure_is_refused_also_when_read_back_from_the_store(store, geom, monkeypatch):
+    from mehpp_cad.errors import BadInput
+
+    def failing(g, z, f, lumen_pressure=0.0, mesh=fe.DEFAULT_MESH):
+        ok = z >= g.z0
+        ends = (fe.BranchEnd("inward", fe.PathEnd.NEWTON_FAILURE, float(g.z0), "no convergence"),)
+        return fe.FETrace(p=np.where(ok, 1.0, 0.0), reached=ok, notes=(), ends=ends)
+
+    monkeypatch.setattr(fe, "fe_section_trace", failing)
+    z = np.linspace(geom.z_in, geom.z_out, 5)
+    for _ in range(2):                              # computed, then from the store
+        with pytest.raises(BadInput, match="Newton failure, not a shown fold"):
+            models.section_reach(models.SectionModel.FE, [geom], z[None])
+        models._FE_CACHE.clear()
+    assert len(list(store.glob("*.npz"))) == 1

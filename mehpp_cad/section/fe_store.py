@@ -29,11 +29,13 @@ __all__ = ["StoredCurve", "store_dir", "curve_key", "load_curve", "save_curve"]
 
 @dataclass(frozen=True)
 class StoredCurve:
-    """p (Pa) and reached at the requested heights, the FE's notes and its compute time (s)."""
+    """p (Pa) and reached at the requested heights, the FE's notes, a Newton failure's
+    description ("" if every branch ended complete or at a shown fold) and its compute time (s)."""
 
     p: np.ndarray
     reached: np.ndarray
     notes: tuple[str, ...]
+    failure: str
     seconds: float
 
 
@@ -72,18 +74,21 @@ def load_curve(key: str) -> StoredCurve | None:
         with np.load(path, allow_pickle=False) as data:
             p, reached, seconds = data["p"], data["reached"], float(data["seconds"])
             notes = tuple(str(n) for n in data["notes"])
+            failure = str(data["failure"])
     except (OSError, ValueError, KeyError, EOFError):
         return None
     if p.shape != reached.shape or not np.all(np.isfinite(p)) or not np.isfinite(seconds):
         return None
-    return StoredCurve(p=p.astype(float), reached=reached.astype(bool), notes=notes, seconds=seconds)
+    return StoredCurve(p=p.astype(float), reached=reached.astype(bool), notes=notes, failure=failure,
+                       seconds=seconds)
 
 
 def save_curve(key: str, curve: StoredCurve) -> bool:
     """Store a curve atomically; False (and nothing written) where the store is not writable."""
     buf = io.BytesIO()
     np.savez(buf, p=np.asarray(curve.p, float), reached=np.asarray(curve.reached, bool),
-             notes=np.array(curve.notes, dtype=str), seconds=np.float64(curve.seconds))
+             notes=np.array(curve.notes, dtype=str), failure=np.array(curve.failure),
+             seconds=np.float64(curve.seconds))
     try:
         atomic_write_bytes(store_dir() / f"{key}.npz", buf.getvalue())
     except OSError:

@@ -177,7 +177,8 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
     reached is False beyond the first height (counted from z0 outward or
     inward) at which the model could not continue the equilibrium path (a
     fold: e.g. the tube collapsing around a magnet held by its wall magnet);
-    p is 0 there.
+    p is 0 there. The FE labels its path ends: one that is a Newton failure
+    and not a shown fold raises BadInput (the model cannot screen it).
     """
     z = np.atleast_2d(np.asarray(z, float))
     f = (np.zeros_like(z) if magnet_force_per_length is None
@@ -199,6 +200,9 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
     reached = np.empty(z.shape, bool)
     for i, g in enumerate(geoms):
         curve = fe_curve(g, z[i], f[i], lumen_pressure)
+        if curve.failure:
+            # an unreached height past a Newton failure is not a fold: the loop would read it as one
+            raise BadInput("section.model", model.value, f"{curve.failure}: it cannot screen this section")
         out[i], reached[i] = curve.p, curve.reached
     return out, reached
 
@@ -208,12 +212,13 @@ def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
     """The FE's `StoredCurve` at one section's heights z (m) under forces f (N/m; None: 0).
 
     mesh: an `fe.FEMesh` (None: the default). From memory, else from the disk store
-    (`fe_store`), else computed and kept in both.
+    (`fe_store`), else computed and kept in both. `failure` names a branch that ended by a
+    Newton failure (not a shown fold), "" if none.
     """
     import time
 
     from . import fe_store
-    from .fe import DEFAULT_MESH, fe_section_reach
+    from .fe import DEFAULT_MESH, PathEnd, fe_section_trace
 
     z = np.asarray(z, float)
     f = np.zeros_like(z) if f is None else np.asarray(f, float)
@@ -227,9 +232,14 @@ def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
     stored = fe_store.load_curve(name)
     if stored is None or stored.p.shape != z.shape:
         t0 = time.perf_counter()
-        p, ok, notes = fe_section_reach(geom, z, f, lumen_pressure=lumen_pressure, mesh=mesh)
-        stored = fe_store.StoredCurve(p=np.asarray(p, float), reached=np.asarray(ok, bool),
-                                      notes=tuple(notes), seconds=time.perf_counter() - t0)
+        tr = fe_section_trace(geom, z, f, lumen_pressure=lumen_pressure, mesh=mesh)
+        failed = [e for e in tr.ends if e.kind is PathEnd.NEWTON_FAILURE]
+        failure = "" if not failed else (
+            f"the FE's {failed[0].branch} path stops at z = {failed[0].z * 1e3:.4g} mm by a Newton "
+            f"failure, not a shown fold ({failed[0].evidence})")
+        stored = fe_store.StoredCurve(p=np.asarray(tr.p, float), reached=np.asarray(tr.reached, bool),
+                                      notes=tuple(tr.notes), failure=failure,
+                                      seconds=time.perf_counter() - t0)
         fe_store.save_curve(name, stored)
     _FE_SECONDS[0] += stored.seconds
     return _FE_CACHE.put(key, stored)
