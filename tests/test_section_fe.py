@@ -221,3 +221,13 @@ def test_magnet_force_balanced_by_pressure_at_small_load():
     c = fe_section_curve(g, np.array([z0]), np.array([f]), mesh=FEMesh(2, 1.0), error_estimate=False)
     # measured: p b / (2 f) = 0.9916 (0.9913 at 2 elements through t; 1.038 for a b/25 magnet)
     assert c.p[0] * B / (2 * f) == pytest.approx(1.0, rel=0.05)
+
+
+def test_no_state_at_all_is_nothing_reached_not_a_crash():
+    # a path with no converged state (not even the first height) used to raise ValueError in argmin
+    from mehpp_cad.section import fe
+
+    g = strip(support=Support.FREE_TUBE)
+    z = np.linspace(g.z_in, g.z0, 4)
+    p, reached = fe._pressures({}, z, g)
+    assert not reached.any() and np.all(p == 0.0)

@@ -1127,6 +1127,8 @@ def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower:
 def _pressures(states: dict, z: np.ndarray, geom: SectionGeometry) -> tuple[np.ndarray, np.ndarray]:
     """(p in Pa, reached) at z; p = 0 where the continuation did not reach that height."""
     zn = z / geom.thickness
+    if not states:   # no equilibrium even at the first height: nothing reached
+        return np.zeros_like(z, dtype=float), np.zeros(z.shape, bool)
     keys = np.array(sorted(states))
     near = keys[np.argmin(np.abs(keys[None, :] - zn[:, None]), axis=1)]
     reached = np.abs(near - zn) <= 1e-9 * np.maximum(1.0, np.abs(zn))
