@@ -247,17 +247,22 @@ def _fe_mesh_error(design, curve, quick: bool) -> dict[str, Any]:
     f = net_force_per_length(design, curve.closing, curve.opening)
     z = curve.z
     fine_mesh = FEMesh(DEFAULT_MESH.through_thickness * 2, DEFAULT_MESH.aspect)
-    base_curve, fine_curve = fe_curve(g, z, f), fe_curve(g, z, f, mesh=fine_mesh)
+    base_curve = fe_curve(g, z, f)
     base, ok_b, t_base = base_curve.p, base_curve.reached, base_curve.seconds
+    # the refined mesh at the heights the default reached: it need not find (and probe by
+    # arc-length) the default's fold, which costs it ten minutes; a fold's own mesh dependence
+    # is the README's (path ends)
+    fine_curve = fe_curve(g, z[ok_b], f[ok_b], mesh=fine_mesh)
     fine, ok_f, t_fine = fine_curve.p, fine_curve.reached, fine_curve.seconds
     left = section_geometry(design, with_magnet=False)
     p_l = fe_curve(left, z[:1]).p[0]
-    both = ok_b & ok_f
-    err = float(np.max(np.abs(base[both] - fine[both])) / p_l)
+    err = float(np.max(np.abs(base[ok_b][ok_f] - fine[ok_f])) / p_l)
     return {"mesh_error": err,
             "text": f"FE mesh error on the baseline (default {DEFAULT_MESH.through_thickness} vs "
-                    f"{fine_mesh.through_thickness} elements through the wall, over the heights both "
-                    f"reach): {err:.2g} P_L; {t_base:.1f} s vs {t_fine:.1f} s per right-section curve"}
+                    f"{fine_mesh.through_thickness} elements through the wall, at the heights the "
+                    f"default reached, {int(ok_f.sum())} of {int(ok_b.sum())} also reached by the "
+                    f"refined mesh): {err:.2g} P_L; {t_base:.1f} s vs {t_fine:.1f} s per "
+                    "right-section curve"}
 
 
 def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]], n_designs: int,
