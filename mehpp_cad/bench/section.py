@@ -21,8 +21,9 @@ meaningless):
 
 Time: median per design of the section curves (both sections and the bare
 wall, one batched call for the batchable models), medians of repeats.
-`DEFAULT_MODEL` (section/models.py) should be the cheapest model whose
-relative switching error stays within 5 % over the set; the notes say whether it does.
+`RUN_MODEL` (section/models.py, the model of `mehpp run`) should be the cheapest model
+whose relative switching error stays within 5 % over the set, and `DEFAULT_MODEL`
+(screens, sweeps) too once a fast model is; the notes say whether they are.
 """
 
 from __future__ import annotations
@@ -179,7 +180,7 @@ def run(quick: bool) -> SuiteResult:
             per_design.append({"model": model, "design": d.name, "hash": d.content_hash,
                                "curve_error": float(e), "switch_error": float(s),
                                "switch_rel_error": float(r), "peristaltic": v.sequence.peristaltic})
-    from ..section.models import DEFAULT_MODEL
+    from ..section.models import DEFAULT_MODEL, RUN_MODEL
 
     fe_note = _fe_mesh_error(designs[0], curves[0], quick)
     rows.append({"model": "fe", "designs": len(designs), "time_per_design_s": fe_time,
@@ -198,8 +199,10 @@ def run(quick: bool) -> SuiteResult:
         "near 0 kPa is judged against P_L)",
         f"cheapest model within {100 * SWITCH_TOLERANCE:.0f} % on the switching pressures (relative, "
         "max over the set): "
-        f"{cheapest}; DEFAULT_MODEL is {DEFAULT_MODEL.value}"
-        + ("" if cheapest == DEFAULT_MODEL.value else " -- they differ: update DEFAULT_MODEL"),
+        f"{cheapest}; `mehpp run` uses {RUN_MODEL.value}"
+        + ("" if cheapest == RUN_MODEL.value else " -- they differ: update RUN_MODEL")
+        + f"; screens, sweeps and simulations use {DEFAULT_MODEL.value}"
+        + ("" if cheapest == DEFAULT_MODEL.value else " (not within 5 %: its error bar is printed)"),
         fe_note["text"],
     ]
     write_error_bars(rows, per_design, len(designs), quick)
