@@ -1,7 +1,8 @@
 """Benchmark suite "section": each section model's time and error against the finite elements.
 
 Set: the shipped designs plus random valid rectangular designs (seeded;
-20 in the full run, 3 with --quick). For each design the magnet curves come
+the first 20 that the FE and the frame can both screen in the full run, 3
+with --quick; those they cannot are listed). For each design the magnet curves come
 from the force engine (closed forms, exact to ~1e-10), so the only model
 difference is the wall. Reference: the FE at its default mesh; its own
 mesh error is measured on the baseline by a refinement study (the FE row's
@@ -135,14 +136,20 @@ def run(quick: bool) -> SuiteResult:
     from ..screen import magnet_curves
 
     names = ("baseline",) if quick else ("baseline", "paper", "too_strong")
-    designs = [load_design(DESIGNS / f"{n}.toml") for n in names] + random_designs(3 if quick else 20)
-    curves = [magnet_curves(d) for d in designs]
-    # the FE one design at a time: a design none of the models can screen (its path folds at
-    # the rest height) is reported and left out of the comparison
+    n_random = 3 if quick else 20
+    shipped = [load_design(DESIGNS / f"{n}.toml") for n in names]
+    # seeded order: the first n_random random designs both the FE and the frame can screen (a
+    # design one of them cannot -- its path folds at the rest height, or the FE's ends by a
+    # Newton failure -- is reported and left out); at most 3 n_random are drawn
     from ..errors import BadInput
 
     kept, skipped, fe, fe_times = [], [], [], []
-    for d, c in zip(designs, curves):
+    n_kept_random = 0
+    for i, d in enumerate(shipped + random_designs(3 * n_random)):
+        is_random = i >= len(shipped)
+        if is_random and n_kept_random >= n_random:
+            break
+        c = magnet_curves(d)
         try:
             v, t = _evaluate([d], [c], "fe", 1)
             _evaluate([d], [c], "frame", 1)
@@ -150,6 +157,7 @@ def run(quick: bool) -> SuiteResult:
             skipped.append(f"{d.name}: {exc}")
             continue
         kept.append((d, c))
+        n_kept_random += is_random
         fe.append(v[0])
         fe_times.append(t)
     designs, curves = [d for d, _ in kept], [c for _, c in kept]
