@@ -202,7 +202,7 @@ def run(quick: bool) -> SuiteResult:
     notes = [
         f"errors in units of the FE's left-section closing pressure P_L; set: {', '.join(names)} "
         f"and random valid designs (seed 2026), {len(designs)} in all",
-        *[f"left out (no model can screen it): {s}" for s in skipped],
+        *[f"left out (the FE or the frame cannot screen it): {s}" for s in skipped],
         "relative error of a switching pressure: |p - p_FE| / max(|p_FE|, P_L) (an opening pressure "
         "near 0 kPa is judged against P_L)",
         f"cheapest model within {100 * SWITCH_TOLERANCE:.0f} % on the switching pressures (relative, "
