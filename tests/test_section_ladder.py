@@ -149,3 +149,9 @@ def test_error_bar_is_the_designs_own_only_for_the_exact_design_the_bench_measur
     assert "not measured" in describe_error_bar(None, "frame")
     x = screen(edited).to_dict()["section"]
     assert x["error_bar"] == other.to_dict() and x["rel_error_estimate"] == other.max
+
+
+def test_the_cli_section_choices_are_the_models():
+    from mehpp_cad.cli._common import SECTION_CHOICES
+
+    assert SECTION_CHOICES == ("auto", *(m.value for m in SectionModel))

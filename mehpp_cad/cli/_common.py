@@ -8,7 +8,11 @@ import math
 import sys
 from typing import Any
 
-__all__ = ["print_json", "positive_float", "jsonable"]
+__all__ = ["print_json", "positive_float", "jsonable", "SECTION_CHOICES"]
+
+#: the names --section accepts: auto and each section.models.SectionModel (a test holds them equal;
+#: spelled out so that building the parsers imports nothing)
+SECTION_CHOICES = ("auto", "linear", "frame", "fe")
 
 
 def jsonable(value: Any) -> Any:

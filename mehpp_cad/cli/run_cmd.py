@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import positive_float
+from ._common import SECTION_CHOICES, positive_float
 
 DEFAULT_DESIGN = "designs/baseline.toml"
 
@@ -29,7 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--tolerance-mm", type=positive_float, default=0.01,
                    help="absolute STL chord tolerance, mm (default 0.01)")
     p.add_argument("--no-build", action="store_true", help="screen and report only, no CAD")
-    p.add_argument("--section", choices=["auto", "linear", "frame", "fe"], default=None,
+    p.add_argument("--section", choices=SECTION_CHOICES, default=None,
                    help="section model of the verdict (default: the design's section.model; its "
                    "auto here means fe, the finite-element reference: about a minute per design "
                    "the first time, then read from its store; the fast frame model's numbers are "

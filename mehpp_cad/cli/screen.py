@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._common import SECTION_CHOICES
+
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser(
@@ -27,7 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--method", default="auto",
                    help="force method: auto | analytic | surface:N | mesh:N (default auto)")
     p.add_argument("--rtol", type=float, default=1e-3, help="force tolerance for auto (default 1e-3)")
-    p.add_argument("--section", default=None, choices=("auto", "linear", "frame", "fe"),
+    p.add_argument("--section", default=None, choices=SECTION_CHOICES,
                    help="section model for the verdict (default: the design's section.model, auto)")
     return p
 

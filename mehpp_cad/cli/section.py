@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-CHOICES = ("auto", "linear", "frame", "fe")
+from ._common import SECTION_CHOICES
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -18,7 +18,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "switching pressures and the verdict that follow. Never builds geometry.",
     )
     p.add_argument("design", help="path to a design .toml file")
-    p.add_argument("--section", default=None, choices=CHOICES,
+    p.add_argument("--section", default=None, choices=SECTION_CHOICES,
                    help="section model (default: the design's section.model, normally auto)")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: per section z_mm and p_kpa, the model's name")

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import positive_float
+from ._common import SECTION_CHOICES, positive_float
 
 
 def _float(text: str) -> float:
@@ -74,7 +74,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--rise-time-ms", type=positive_float, default=20.0)
     p.add_argument("--cells-left", type=int, default=4)
     p.add_argument("--cells-right", type=int, default=6)
-    p.add_argument("--section", default=None, choices=("auto", "linear", "frame", "fe"),
+    p.add_argument("--section", default=None, choices=SECTION_CHOICES,
                    help="section model for the wall law (default: the design's section.model, auto)")
     p.add_argument("--frequency-sweep", metavar="F1,F2,...", type=_floats, default=None,
                    help="mean flow at these frequencies (Hz): the optimum, where the magnet section stops reopening")
