@@ -169,14 +169,13 @@ def run(quick: bool) -> SuiteResult:
     for model in ("linear", "frame"):
         vs, t = _evaluate(designs, curves, model, 3 if quick else 5)
         curve_err = np.array([_curve_error(v, r) for v, r in zip(vs, fe)]) / ref_scale
-        sw = np.abs(np.stack([_switching(v) for v in vs]) - ref_switch) / ref_scale[:, None]
+        sw_all = np.stack([_switching(v) for v in vs])
+        sw = np.abs(sw_all - ref_switch) / ref_scale[:, None]
         sw = np.where(np.isnan(sw), np.where(np.isnan(ref_switch), 0.0, np.inf), sw)
         sw_max = sw.max(axis=1)
         # each switching pressure relative to the FE's own, near-zero ones (an opening pressure
         # about 0 kPa) relative to P_L instead: what "within 5 %" is judged on
-        floor = np.maximum(np.abs(np.nan_to_num(ref_switch)), ref_scale[:, None])
-        rel = sw * ref_scale[:, None] / floor
-        rel_max = rel.max(axis=1)
+        rel_max = _relative_switch_error(sw_all, ref_switch, ref_scale).max(axis=1)
         same = sum(v.sequence.peristaltic == r.sequence.peristaltic for v, r in zip(vs, fe))
         rows.append({"model": model, "designs": len(designs), "time_per_design_s": t,
                      "max_curve_error": float(curve_err.max()), "max_switch_error": float(sw_max.max()),
@@ -190,13 +189,12 @@ def run(quick: bool) -> SuiteResult:
                                "switch_rel_error": float(r), "peristaltic": v.sequence.peristaltic})
     from ..section.models import DEFAULT_MODEL, RUN_MODEL
 
-    fe_note = _fe_mesh_error(designs[0], curves[0], quick)
-    rows.append({"model": "fe", "designs": len(designs), "time_per_design_s": fe_time,
-                 "max_curve_error": fe_note["mesh_error"], "max_switch_error": float("nan"),
-                 "median_switch_error": float("nan"), "max_switch_rel_error": fe_note["mesh_error"],
-                 "median_switch_rel_error": float("nan"),
-                 "verdicts_equal": "reference",
-                 "notes": fe_note["text"]})
+    # the FE's own mesh error on the shipped designs (the baseline alone with --quick): a refined
+    # verdict costs minutes per design
+    n_study = 1 if quick else len(names)
+    study = _fe_mesh_study(designs[:n_study], curves[:n_study], fe[:n_study])
+    rows.append({**study["row"], "time_per_design_s": fe_time})
+    per_design += study["per_design"]
     ok = [r for r in rows if r["model"] != "fe" and r["max_switch_rel_error"] <= SWITCH_TOLERANCE]
     cheapest = min(ok, key=lambda r: r["time_per_design_s"])["model"] if ok else "fe"
     notes = [
@@ -211,7 +209,11 @@ def run(quick: bool) -> SuiteResult:
         + ("" if cheapest == RUN_MODEL.value else " -- they differ: update RUN_MODEL")
         + f"; screens, sweeps and simulations use {DEFAULT_MODEL.value}"
         + ("" if cheapest == DEFAULT_MODEL.value else " (not within 5 %: its error bar is printed)"),
-        fe_note["text"],
+        study["text"],
+        f"the FE's mesh error on the switching pressures, max over the studied designs: "
+        f"{100 * study['row']['max_switch_rel_error']:.2g} % ("
+        + ("within" if study["row"]["max_switch_rel_error"] <= SWITCH_TOLERANCE else "NOT within")
+        + f" {100 * SWITCH_TOLERANCE:.0f} % of the refined FE)",
     ]
     write_error_bars(rows, per_design, len(designs), quick)
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
@@ -228,52 +230,76 @@ def _readme(rows, per_design, names, n, quick: bool, notes) -> str:
              "| median | relative error: max | median | same verdict as FE |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        if r["model"] == "fe":
-            lines.append(f"| fe (reference) | {r['time_per_design_s']:.3g} s | mesh error "
-                         f"{r['max_curve_error']:.2g} | — | — | — | — | — |")
-        else:
-            lines.append(f"| {r['model']} | {r['time_per_design_s']:.3g} s | {r['max_curve_error']:.3g} "
-                         f"| {r['max_switch_error']:.3g} | {r['median_switch_error']:.3g} "
-                         f"| {100 * r['max_switch_rel_error']:.3g} % "
-                         f"| {100 * r['median_switch_rel_error']:.3g} % | {r['verdicts_equal']} |")
-    lines += ["", "Shipped designs, error of the switching pressures (units of P_L; relative):", "",
-              "| design | " + " | ".join(r["model"] for r in rows if r["model"] != "fe") + " |",
-              "|---|" + "---|" * sum(r["model"] != "fe" for r in rows)]
+        label = (f"fe (reference; its mesh error on {r['designs']} shipped design"
+                 f"{'s' if r['designs'] > 1 else ''})" if r["model"] == "fe" else r["model"])
+        lines.append(f"| {label} | {r['time_per_design_s']:.3g} s | {r['max_curve_error']:.3g} "
+                     f"| {r['max_switch_error']:.3g} | {r['median_switch_error']:.3g} "
+                     f"| {100 * r['max_switch_rel_error']:.3g} % "
+                     f"| {100 * r['median_switch_rel_error']:.3g} % | {r['verdicts_equal']} |")
+    models = [r["model"] for r in rows]
+    lines += ["", "Shipped designs, error of the switching pressures (units of P_L; relative; fe: "
+              "default mesh against the refined one):", "",
+              "| design | " + " | ".join(models) + " |", "|---|" + "---|" * len(models)]
     for name in names:
-        cells = [f"{p['switch_error']:.3g}; {100 * p['switch_rel_error']:.3g} %"
-                 for p in per_design if p["design"] == name]
+        cells = []
+        for m in models:
+            hit = [p for p in per_design if p["design"] == name and p["model"] == m]
+            cells.append(f"{hit[0]['switch_error']:.3g}; {100 * hit[0]['switch_rel_error']:.3g} %"
+                         if hit else "—")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     lines += [""] + [f"- {x}" for x in notes]
     return "\n".join(lines) + "\n"
 
 
-def _fe_mesh_error(design, curve, quick: bool) -> dict[str, Any]:
-    """The FE's own error on the baseline: default mesh against one refinement (reached heights)."""
-    from ..section.fe import DEFAULT_MESH, FEMesh
-    from ..section.geometry import section_geometry
-    from ..section.models import fe_curve
-    from ..verdict import net_force_per_length
+#: the refinement of the FE's mesh study: elements through the wall, over the default's
+MESH_STUDY_REFINEMENT = 1.5
 
-    g = section_geometry(design, with_magnet=True)
-    f = net_force_per_length(design, curve.closing, curve.opening)
-    z = curve.z
-    fine_mesh = FEMesh(DEFAULT_MESH.through_thickness * 2, DEFAULT_MESH.aspect)
-    base_curve = fe_curve(g, z, f)
-    base, ok_b, t_base = base_curve.p, base_curve.reached, base_curve.seconds
-    # the refined mesh at the heights the default reached: it need not find (and probe by
-    # arc-length) the default's fold, which costs it ten minutes; a fold's own mesh dependence
-    # is the README's (path ends)
-    fine_curve = fe_curve(g, z[ok_b], f[ok_b], mesh=fine_mesh)
-    fine, ok_f, t_fine = fine_curve.p, fine_curve.reached, fine_curve.seconds
-    left = section_geometry(design, with_magnet=False)
-    p_l = fe_curve(left, z[:1]).p[0]
-    err = float(np.max(np.abs(base[ok_b][ok_f] - fine[ok_f])) / p_l)
-    return {"mesh_error": err,
-            "text": f"FE mesh error on the baseline (default {DEFAULT_MESH.through_thickness} vs "
-                    f"{fine_mesh.through_thickness} elements through the wall, at the heights the "
-                    f"default reached, {int(ok_f.sum())} of {int(ok_b.sum())} also reached by the "
-                    f"refined mesh): {err:.2g} P_L; {t_base:.1f} s vs {t_fine:.1f} s per "
-                    "right-section curve"}
+
+def _relative_switch_error(sw: np.ndarray, ref: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """(D, 3) |sw - ref| / max(|ref|, P_L): 0 where neither switches, inf where only one does."""
+    err = np.abs(sw - ref) / np.maximum(np.abs(np.nan_to_num(ref)), scale[:, None])
+    return np.where(np.isnan(err), np.where(np.isnan(ref) & np.isnan(sw), 0.0, np.inf), err)
+
+
+def _fe_mesh_study(designs, curves, fe_verdicts) -> dict[str, Any]:
+    """The FE's own error: each given design's whole verdict at the default mesh against a refined one.
+
+    The refined mesh has MESH_STUDY_REFINEMENT times the elements through the wall (and along
+    it); the verdict is the same code path (`models.fe_mesh`), folds probed as at the default,
+    so the switching pressures' change includes a fold that moves with the mesh.
+    """
+    from ..section.fe import DEFAULT_MESH, FEMesh
+    from ..section.models import fe_cache_info, fe_mesh
+
+    fine = FEMesh(round(DEFAULT_MESH.through_thickness * MESH_STUDY_REFINEMENT), DEFAULT_MESH.aspect)
+    before = fe_cache_info()["fe_seconds"]
+    with fe_mesh(fine):
+        fine_v, _ = _evaluate(designs, curves, "fe", 1)
+    seconds = (fe_cache_info()["fe_seconds"] - before) / len(designs)
+    scale = np.array([v.p_left[0] for v in fine_v])
+    ref = np.stack([_switching(v) for v in fine_v])
+    rel = _relative_switch_error(np.stack([_switching(v) for v in fe_verdicts]), ref, scale).max(axis=1)
+    curve = np.array([_curve_error(v, r) for v, r in zip(fe_verdicts, fine_v)]) / scale
+    same = sum(v.sequence.peristaltic == r.sequence.peristaltic for v, r in zip(fe_verdicts, fine_v))
+    per = [{"model": "fe", "design": d.name, "hash": d.content_hash, "curve_error": float(c),
+            "switch_error": float(np.nanmax(np.abs(_switching(v) - _switching(r))) / r.p_left[0]),
+            "switch_rel_error": float(e), "peristaltic": v.sequence.peristaltic,
+            "right_range_mm": [1e3 * x for x in v.right_range],
+            "refined_right_range_mm": [1e3 * x for x in r.right_range]}
+           for d, v, r, c, e in zip(designs, fe_verdicts, fine_v, curve, rel)]
+    text = (f"FE mesh study ({DEFAULT_MESH.through_thickness} vs {fine.through_thickness} elements "
+            f"through the wall, the whole verdict, folds included; {seconds:.0f} s per design refined): "
+            + "; ".join(f"{p['design']} {100 * p['switch_rel_error']:.2g} % (right section's path "
+                        f"{p['right_range_mm'][0]:.3f}-{p['right_range_mm'][1]:.3f} vs "
+                        f"{p['refined_right_range_mm'][0]:.3f}-{p['refined_right_range_mm'][1]:.3f} mm)"
+                        for p in per))
+    return {"row": {"model": "fe", "designs": len(designs), "max_curve_error": float(curve.max()),
+                    "max_switch_error": max(p["switch_error"] for p in per),
+                    "median_switch_error": float(np.median([p["switch_error"] for p in per])),
+                    "max_switch_rel_error": float(rel.max()),
+                    "median_switch_rel_error": float(np.median(rel)),
+                    "verdicts_equal": f"{same}/{len(designs)} vs refined", "notes": text},
+            "per_design": per, "text": text}
 
 
 def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]], n_designs: int,
@@ -281,8 +307,8 @@ def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]
     """Write each model's measured error bar where the screen reads it (section/bench_errors.json).
 
     linear / frame: the max and median error of the switching pressures over the bench set and
-    each design's own (by content hash, so an edited design does not claim it); fe: its mesh
-    error; all in units of the FE's left-section closing pressure.
+    each design's own (by content hash, so an edited design does not claim it); fe: the same
+    for its own mesh error (default against the refined mesh) over the designs the mesh study ran.
     """
     import json
     from datetime import date
@@ -292,11 +318,9 @@ def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]
 
     errors: dict[str, Any] = {}
     for r in rows:
-        if r["model"] == "fe":
-            errors["fe"] = {"max": r["max_curve_error"], "median": r["max_curve_error"]}
-            continue
         errors[r["model"]] = {
             "max": r["max_switch_rel_error"], "median": r["median_switch_rel_error"],
+            "designs": r["designs"],
             "by_design": {p["hash"]: {"name": p["design"], "switch_rel_error": p["switch_rel_error"],
                                       "switch_error": p["switch_error"]}
                           for p in per_design if p["model"] == r["model"]}}
@@ -307,7 +331,7 @@ def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]
         "unit": "relative error of the switching pressures against the FE, |p - p_FE| / max(|p_FE|, "
                 "P_L) with P_L the FE's left-section closing pressure, max over the right section's "
                 "closing and opening and the left section's closing pressure (switch_error: "
-                "|p - p_FE| / P_L; fe: its mesh error in units of P_L)",
+                "|p - p_FE| / P_L; fe: the default mesh against the refined one, on the mesh study's designs)",
         "errors": errors}, indent=2) + "\n")
     models._error_table.cache_clear()
     return path

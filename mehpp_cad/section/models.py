@@ -15,6 +15,8 @@ costs about 40 s per design, and its measured error bar is reported.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import enum
 import functools
 from dataclasses import dataclass
@@ -27,7 +29,7 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "fe_cache_info", "fe_curve", "deformed_outlines", "model_error", "ErrorBar", "describe_error_bar"]
+           "fe_cache_info", "fe_curve", "fe_mesh", "deformed_outlines", "model_error", "ErrorBar", "describe_error_bar"]
 
 
 class SectionModel(enum.Enum):
@@ -46,6 +48,22 @@ RUN_MODEL = SectionModel.FE
 
 _FE_CACHE = BoundedCache(256)
 _FE_SECONDS = [0.0]   #: FE compute seconds behind the curves served (fe_cache_info)
+#: the FE mesh `fe_curve` uses when none is given (None: fe.DEFAULT_MESH); set by `fe_mesh`
+_FE_MESH: contextvars.ContextVar = contextvars.ContextVar("fe_mesh", default=None)
+
+
+@contextlib.contextmanager
+def fe_mesh(mesh):
+    """Within the block, every FE section curve (verdicts, screens) uses `mesh` (an `fe.FEMesh`).
+
+    What the bench's mesh study runs the whole verdict under, so the refined FE's switching
+    pressures come from the same code path as the default's.
+    """
+    token = _FE_MESH.set(mesh)
+    try:
+        yield
+    finally:
+        _FE_MESH.reset(token)
 
 #: each model's error bar: the relative error of the switching pressures against the FE (near-zero
 #: pressures relative to the magnet-free section's closing pressure), as `mehpp bench --suite
@@ -100,7 +118,7 @@ def model_error(model: SectionModel, content_hash: str | None = None) -> ErrorBa
         entry = data["errors"][model.value]  # type: ignore[index]
         own = entry.get("by_design", {}).get(content_hash) if content_hash is not None else None
         return ErrorBar(max=float(entry["max"]), median=float(entry["median"]),
-                        designs=int(data["designs"]),  # type: ignore[index]
+                        designs=int(entry.get("designs", data["designs"])),  # type: ignore[index]
                         this_design=None if own is None else float(own["switch_rel_error"]))
     except (KeyError, TypeError, ValueError, AttributeError):
         return None
@@ -109,13 +127,16 @@ def model_error(model: SectionModel, content_hash: str | None = None) -> ErrorBa
 def describe_error_bar(bar: dict | None, model: str) -> str:
     """One line for a model's error bar (`ErrorBar.to_dict()` or None).
 
-    The FE's entry is its own mesh error (default against a refined mesh, on the baseline).
+    The FE's entry is its own mesh error (default against a refined mesh, on the shipped designs).
     """
     if bar is None:
         return "not measured (run `mehpp bench --suite section`)"
     if model == SectionModel.FE.value:
-        return (f"it is the reference; its mesh error {100 * bar['max']:.3g} % of the left section's "
-                "closing pressure (default vs refined mesh, baseline)")
+        own = ("" if bar["this_design"] is None
+               else f"this design {100 * bar['this_design']:.2g} %, ")
+        return (f"it is the reference; its mesh error (default against a refined mesh, switching "
+                f"pressures): {own}max {100 * bar['max']:.2g} % over the {bar['designs']} designs "
+                "of the bench's mesh study")
     spread = (f"over the bench's {bar['designs']} designs median {100 * bar['median']:.3g} %, "
               f"max {100 * bar['max']:.3g} %")
     own = ("not measured for this design" if bar['this_design'] is None
@@ -211,7 +232,7 @@ def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
              lumen_pressure: float = 0.0, mesh=None):
     """The FE's `StoredCurve` at one section's heights z (m) under forces f (N/m; None: 0).
 
-    mesh: an `fe.FEMesh` (None: the default). From memory, else from the disk store
+    mesh: an `fe.FEMesh` (None: the one `fe_mesh` set, else the default). From memory, else from the disk store
     (`fe_store`), else computed and kept in both. `failure` names a branch that ended by a
     Newton failure (not a shown fold), "" if none.
     """
@@ -222,7 +243,7 @@ def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
 
     z = np.asarray(z, float)
     f = np.zeros_like(z) if f is None else np.asarray(f, float)
-    mesh = DEFAULT_MESH if mesh is None else mesh
+    mesh = mesh if mesh is not None else (_FE_MESH.get() or DEFAULT_MESH)
     key = (*_key(geom, z, f, lumen_pressure), mesh)
     hit = _FE_CACHE.get(key)
     if hit is not None:
