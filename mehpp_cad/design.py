@@ -196,8 +196,12 @@ class Design:
 
     @cached_property
     def content_hash(self) -> str:
-        """sha256 of the normalized design (name excluded), hex."""
-        body = {k: v for k, v in self.source.items() if k not in ("name", "description")}
+        """sha256 of the normalized design (name, description and tolerances excluded), hex.
+
+        The physics' identity: tolerances change no screen, so they leave the hash (and the
+        bench's per-design error bars keyed by it) alone.
+        """
+        body = {k: v for k, v in self.source.items() if k not in ("name", "description", "tolerances")}
         text = json.dumps(body, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 

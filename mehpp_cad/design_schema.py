@@ -161,6 +161,27 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
                 "Measured inward mid-span deflection(s) of the left section's upper wall at "
                 "calibration_pressure_kpa (one per pressure)."),
     ),
+    "tolerances": (
+        KeySpec("magnet_polarization_t", "float", None,
+                "Tolerance of each magnet family's polarization (T, half width of a uniform "
+                "spread, inner and outer drawn independently); default: half the grade's Br "
+                "range (N52: 0.025), or 1.7 % of an explicit polarization_t.",
+                positive=False, maximum=0.5),
+        KeySpec("magnet_size_mm", "float", 0.05,
+                "Tolerance of every magnet dimension (half width; vendors' standard +-0.05 mm "
+                "for small sintered NdFeB).", positive=False, maximum=1.0),
+        KeySpec("membrane_thickness_mm", "float", 0.05,
+                "Tolerance of the printed membrane's wall thickness (half width).",
+                positive=False, maximum=1.0),
+        KeySpec("print_position_mm", "float", 0.05,
+                "Tolerance of printed positions: the inner magnets' height z0 (their pocket), "
+                "the stop gap and the housing skin (each drawn independently, half width).",
+                positive=False, maximum=1.0),
+        KeySpec("modulus_fraction", "float", None,
+                "Relative tolerance of the membrane's Young's modulus (half width); default: "
+                "Shore hardness +-3 points through Gent's relation (Silicone 40A: +-11 %), "
+                "or 3 % when calibration points fit the modulus.", positive=False, maximum=0.9),
+    ),
 }
 
 

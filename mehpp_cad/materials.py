@@ -13,6 +13,7 @@ __all__ = [
     "MATERIALS",
     "PRINTERS",
     "GRADE_REMANENCE_T",
+    "GRADE_REMANENCE_HALF_RANGE_T",
     "shore_a_to_youngs_modulus",
 ]
 
@@ -33,7 +34,10 @@ def shore_a_to_youngs_modulus(shore_a: float) -> float:
 
 @dataclass(frozen=True)
 class Material:
-    """A printable resin: name, Young's modulus (Pa), Poisson ratio, minimum wall (m)."""
+    """A printable resin: name, Young's modulus (Pa), Poisson ratio, minimum wall (m).
+
+    shore_a: the datasheet hardness the modulus came from (None: a measured modulus).
+    """
 
     key: str
     name: str
@@ -41,6 +45,7 @@ class Material:
     poisson_ratio: float
     min_wall: float
     source: str
+    shore_a: float | None = None
 
 
 MATERIALS: dict[str, Material] = {
@@ -50,6 +55,7 @@ MATERIALS: dict[str, Material] = {
         # The datasheet gives Shore 40A (tensile strength 5.1 MPa, elongation at
         # break 230 %) but no small-strain modulus: convert hardness with Gent (1958).
         youngs_modulus=shore_a_to_youngs_modulus(40.0),
+        shore_a=40.0,
         # Silicone elastomers are nearly incompressible; 0.49 is the usual value.
         poisson_ratio=0.49,
         # Formlabs' Silicone 40A design guidelines: walls of at least 0.6 mm.
@@ -111,4 +117,17 @@ GRADE_REMANENCE_T: dict[str, float] = {
     "N48": 1.40,
     "N50": 1.425,
     "N52": 1.455,
+}
+
+#: Half the width of each grade's Br range in the same tables (T): a magnet of the
+#: grade is sold anywhere in GRADE_REMANENCE_T +- this (N52: 1.43-1.48 T).
+GRADE_REMANENCE_HALF_RANGE_T: dict[str, float] = {
+    "N35": 0.025,
+    "N38": 0.015,
+    "N40": 0.015,
+    "N42": 0.02,
+    "N45": 0.03,
+    "N48": 0.02,
+    "N50": 0.025,
+    "N52": 0.025,
 }

@@ -40,7 +40,7 @@ from .section.geometry import SectionGeometry, Support, section_geometry
 from .section.models import SectionModel, resolve_model, section_reach
 
 __all__ = ["SectionVerdict", "section_verdicts", "section_verdicts_or_errors", "section_verdict",
-           "net_force_per_length"]
+           "net_force_per_length", "calibrated_modulus"]
 
 
 @dataclass(frozen=True)
@@ -99,15 +99,25 @@ def net_force_per_length(design: Design, closing: np.ndarray, opening: np.ndarra
     return (np.asarray(opening, float) - np.asarray(closing, float)) / design.inner.pitch
 
 
+def calibrated_modulus(design: Design, model: str | SectionModel | None = None) -> float:
+    """E (Pa) fitted to the design's calibration points through its section model."""
+    from .section.calibration import fit_modulus
+
+    st = design.stiffness
+    if st.calibration_pressure is None or st.calibration_deflection is None:
+        raise BadInput("stiffness.calibration_pressure_kpa", None, "the design has no calibration points")
+    left = section_geometry(design, with_magnet=False)
+    return fit_modulus(_model_for(design, model), left, st.calibration_pressure,
+                       st.calibration_deflection).youngs_modulus
+
+
 def _geometries(design: Design, model: SectionModel) -> tuple[SectionGeometry, SectionGeometry]:
     """(right, left) sections; with calibration points, at the modulus fitted through the model."""
     st = design.stiffness
     right, left = section_geometry(design, with_magnet=True), section_geometry(design, with_magnet=False)
     if st.calibration_pressure is None or st.calibration_deflection is None:
         return right, left
-    from .section.calibration import fit_modulus
-
-    e_fit = fit_modulus(model, left, st.calibration_pressure, st.calibration_deflection).youngs_modulus
+    e_fit = calibrated_modulus(design, model)
     return (section_geometry(design, True, youngs_modulus=e_fit),
             section_geometry(design, False, youngs_modulus=e_fit))
 

@@ -39,6 +39,7 @@ COMMANDS = {
     "screen": "screen",
     "section": "section",
     "simulate": "simulate",
+    "yield": "yield_cmd",
     "build": "build",
     "sweep": "sweep",
     "report": "report",

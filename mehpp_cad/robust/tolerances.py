@@ -1,0 +1,161 @@
+"""The tolerance model: which design inputs vary from print to print, by how much (SI inside).
+
+Every toleranced input is drawn from a uniform distribution on nominal +- half
+width (a vendor's "+-" tolerance is a bound, not a standard deviation; uniform
+is the least-informed distribution inside it). The half widths are the
+design's `[tolerances]` table (mm and T at the file boundary, design_schema),
+with these defaults and sources:
+
+- magnet polarization: half the grade's Br range in the IEC 60404-8-1 grade
+  tables as vendors print them (`materials.GRADE_REMANENCE_HALF_RANGE_T`;
+  N52 sold as 1.43-1.48 T), or 1.7 % of an explicit polarization_t (N52's
+  relative half range); the inner family and the outer family each draw one
+  value (magnets of one order come from one batch: within a family they are
+  taken equal);
+- magnet dimensions: +-0.05 mm, each dimension of each family (sintered NdFeB
+  vendors' standard tolerance for small magnets);
+- membrane thickness, the inner magnets' printed height z0, the stop gap and
+  the housing skin: +-0.05 mm each (a few tens of micrometres, the order of
+  Formlabs' stated SLA dimensional accuracy; the user's measured value belongs
+  in the table);
+- membrane modulus: the material's Shore hardness +-3 points through Gent's
+  relation (Silicone 40A: E from -10.8 % to +11.9 %, taken as +-11.4 %); 3 % when
+  calibration points fit E (their measurement error, an assumption to
+  replace with the calibration's own residual).
+
+A sample is a point u in [0, 1)^d; `perturbed_source` turns it into a design
+file dict, so every sample is validated and screened exactly like a user's
+design (a sample the schema refuses counts as a failed build).
+"""
+
+from __future__ import annotations
+
+import copy
+import enum
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..design import Design
+from ..materials import GRADE_REMANENCE_HALF_RANGE_T, shore_a_to_youngs_modulus
+
+__all__ = ["Factor", "Tolerance", "tolerance_model", "perturbed_source", "SHORE_SPREAD",
+           "CALIBRATED_MODULUS_FRACTION", "EXPLICIT_POLARIZATION_FRACTION"]
+
+SHORE_SPREAD = 3.0                  #: Shore A points either side of the material's nominal
+CALIBRATED_MODULUS_FRACTION = 0.03  #: modulus spread once calibration points fit it
+EXPLICIT_POLARIZATION_FRACTION = 0.025 / 1.455  #: N52's relative half range
+
+
+class Factor(enum.Enum):
+    """Groups of toleranced inputs (a sensitivity is reported per group)."""
+
+    POLARIZATION = "magnet polarization"
+    MAGNET_SIZE = "magnet dimensions"
+    MEMBRANE_THICKNESS = "membrane thickness"
+    PRINT_POSITION = "printed positions (z0, stop gap, skin)"
+    MODULUS = "membrane modulus"
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """One toleranced input: where it sits in the design file and its half width.
+
+    path: keys into the file dict, the last an int for a list entry; nominal
+    and half_width in the file's units (mm, T, MPa); relative: the half width
+    is a fraction of nominal.
+    """
+
+    name: str
+    factor: Factor
+    path: tuple[Any, ...]
+    nominal: float
+    half_width: float
+
+    def value(self, u: float) -> float:
+        """The input at a uniform sample u in [0, 1)."""
+        return self.nominal + self.half_width * (2.0 * u - 1.0)
+
+
+def _modulus_fraction(design: Design) -> float:
+    st = design.stiffness
+    if st.calibration_pressure is not None:
+        return CALIBRATED_MODULUS_FRACTION
+    shore = design.channel.material.shore_a
+    if shore is None:
+        return 0.0
+    lo = shore_a_to_youngs_modulus(shore - SHORE_SPREAD)
+    hi = shore_a_to_youngs_modulus(shore + SHORE_SPREAD)
+    return 0.5 * (hi - lo) / shore_a_to_youngs_modulus(shore)
+
+
+def tolerance_model(design: Design) -> list[Tolerance]:
+    """The design's toleranced inputs, in a fixed order (the sample's axes)."""
+    tol = design.source["tolerances"]
+    out: list[Tolerance] = []
+    for role, spec in (("inner", design.inner), ("outer", design.outer)):
+        half = tol["magnet_polarization_t"]
+        if half is None:
+            half = (GRADE_REMANENCE_HALF_RANGE_T[spec.grade] if spec.grade is not None
+                    else EXPLICIT_POLARIZATION_FRACTION * spec.polarization)
+        out.append(Tolerance(f"{role} polarization (T)", Factor.POLARIZATION,
+                             ("magnets", role, "polarization_t"), spec.polarization, half))
+    for role in ("inner", "outer"):
+        size = design.source["magnets"][role]["size_mm"]
+        for k, v in enumerate(size):
+            out.append(Tolerance(f"{role} magnet size[{k}] (mm)", Factor.MAGNET_SIZE,
+                                 ("magnets", role, "size_mm", k), float(v), tol["magnet_size_mm"]))
+    out.append(Tolerance("membrane thickness (mm)", Factor.MEMBRANE_THICKNESS,
+                         ("channel", "membrane_thickness_mm"),
+                         float(design.source["channel"]["membrane_thickness_mm"]),
+                         tol["membrane_thickness_mm"]))
+    for path, label in ((("channel", "z0_mm"), "z0 (mm)"), (("housing", "stop_gap_mm"), "stop gap (mm)"),
+                        (("housing", "skin_thickness_mm"), "housing skin (mm)")):
+        out.append(Tolerance(label, Factor.PRINT_POSITION, path,
+                             float(design.source[path[0]][path[1]]), tol["print_position_mm"]))
+    frac = tol["modulus_fraction"]
+    frac = _modulus_fraction(design) if frac is None else frac
+    e_mpa = _nominal_modulus_mpa(design)
+    out.append(Tolerance("membrane modulus (MPa)", Factor.MODULUS, ("stiffness", "youngs_modulus_mpa"),
+                         e_mpa, frac * e_mpa))
+    return out
+
+
+def _nominal_modulus_mpa(design: Design) -> float:
+    """The modulus the screen uses (MPa): the override, the calibration's fit, else the material's."""
+    st = design.stiffness
+    if st.youngs_modulus is not None:
+        return st.youngs_modulus / 1e6
+    if st.calibration_pressure is not None:
+        from ..verdict import calibrated_modulus
+
+        return calibrated_modulus(design) / 1e6
+    return design.channel.material.youngs_modulus / 1e6
+
+
+def perturbed_source(design: Design, model: list[Tolerance], u: np.ndarray) -> dict[str, Any]:
+    """The design file dict of one sample u (d,) in [0, 1)^d.
+
+    The modulus is written as an explicit youngs_modulus_mpa (calibration points,
+    which would refit it, are dropped: their fit is the nominal); a grade is
+    replaced by the drawn polarization_t; an input with zero tolerance is left
+    as the file has it.
+    """
+    src = copy.deepcopy(design.source)
+    src["tolerances"] = {}
+    st = src["stiffness"]
+    for t, x in zip(model, u):
+        if t.half_width == 0:        # untouched: a zero tolerance reproduces the nominal exactly
+            continue
+        if t.factor is Factor.MODULUS:
+            if st["k_e_kpa_per_mm"] is not None:   # the linear model's override replaces the modulus
+                continue
+            st["calibration_pressure_kpa"] = st["calibration_deflection_mm"] = None
+        node = src
+        for key in t.path[:-1]:
+            node = node[key]
+        node[t.path[-1]] = t.value(float(x))
+        if t.factor is Factor.POLARIZATION:
+            node["grade"] = None
+    return src

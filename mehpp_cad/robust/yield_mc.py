@@ -1,0 +1,212 @@
+"""Monte Carlo yield: the fraction of printed pumps that pump, and the controller window that works.
+
+Samples: R independent scramblings of a Sobol sequence (scipy.stats.qmc,
+seeded), n points each, over the tolerance model's inputs (`tolerances`).
+Each sample is a design file dict, validated and screened by the one screen
+pipeline (`screen.screen_batch_or_errors`, its default section model, the
+controller's safety factor 1 so the levels are the switching pressures
+themselves). A sample works when it pumps in the nominal design's direction;
+one the schema or a section model refuses is a failure (its reason counted).
+
+Yield: the mean of the R replicate yields, with a Student-t 95 % interval
+from their spread (randomised QMC: the replicates are independent, each an
+unbiased estimate); when every replicate agrees exactly (yield 0 or 1) the
+interval is the Wilson score interval of all R n samples taken as
+independent, which QMC only tightens.
+
+Controller window for a fraction q: levels (p_high, p_low) such that at
+least q of all samples work at them, a sample working at (p_high, p_low)
+when p_high reaches its closing level and p_low its opening level; among the
+windows that achieve q, the one with the smallest swing p_high - p_low.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..design import Design, design_from_dict
+from ..errors import BadInput
+from .tolerances import Tolerance, perturbed_source, tolerance_model
+
+__all__ = ["YieldResult", "tolerance_yield", "evaluate_samples", "controller_window", "SampleOutcome",
+           "sobol_points", "yield_estimate"]
+
+CONFIDENCE = 0.95
+
+
+@dataclass(frozen=True)
+class SampleOutcome:
+    """Per sample (arrays of length N): works, the switching levels (Pa; nan where none) and why not."""
+
+    works: np.ndarray
+    p_high: np.ndarray          #: the chamber pressure that closes both sections
+    p_low: np.ndarray           #: the one that reopens both
+    right_close: np.ndarray
+    right_open: np.ndarray
+    left_close: np.ndarray
+    left_open: np.ndarray
+    failures: Counter = field(default_factory=Counter)
+
+
+@dataclass(frozen=True)
+class YieldResult:
+    """A yield estimate (see the module docstring); pressures in Pa."""
+
+    design: str
+    samples: int
+    replicates: int
+    seed: int
+    section_model: str
+    yield_fraction: float
+    interval: tuple[float, float]
+    fraction_target: float
+    window: tuple[float, float] | None     #: (p_high, p_low) for fraction_target; None if unreachable
+    nominal_window: tuple[float, float] | None
+    quantiles: dict[str, dict[str, float]]
+    failures: dict[str, int]
+    tolerances: list[Tolerance]
+    outcome: SampleOutcome
+
+    def to_dict(self) -> dict:
+        kpa = (lambda w: None if w is None else {"p_high_kpa": w[0] / 1e3, "p_low_kpa": w[1] / 1e3})
+        return {"design": self.design, "samples": self.samples, "replicates": self.replicates,
+                "seed": self.seed, "section_model": self.section_model,
+                "yield": self.yield_fraction, "yield_interval": list(self.interval),
+                "confidence": CONFIDENCE, "fraction_target": self.fraction_target,
+                "controller_window": kpa(self.window), "nominal_window": kpa(self.nominal_window),
+                "switching_quantiles_kpa": self.quantiles, "failures": self.failures,
+                "tolerances": [{"name": t.name, "factor": t.factor.value, "nominal": t.nominal,
+                                "half_width": t.half_width} for t in self.tolerances]}
+
+
+def sobol_points(d: int, n: int, replicates: int, seed: int) -> np.ndarray:
+    """(replicates, n, d) points in [0, 1): independent Owen-scrambled Sobol sequences."""
+    from scipy.stats import qmc
+
+    if d < 1:
+        raise BadInput("tolerances", d, "need at least one toleranced input")
+    rngs = np.random.SeedSequence(seed).spawn(replicates)
+    return np.stack([qmc.Sobol(d, scramble=True, seed=np.random.default_rng(r)).random(n)
+                     for r in rngs])
+
+
+def evaluate_samples(design: Design, model: list[Tolerance], u: np.ndarray,
+                     section_model: str | None = None) -> SampleOutcome:
+    """Screen every sample u (N, d); see the module docstring."""
+    from ..screen import screen_batch_or_errors
+
+    n = len(u)
+    nan = np.full(n, np.nan)
+    out = {k: nan.copy() for k in ("p_high", "p_low", "right_close", "right_open", "left_close", "left_open")}
+    works = np.zeros(n, bool)
+    failures: Counter = Counter()
+    designs, where = [], []
+    for i, x in enumerate(u):
+        try:
+            designs.append(design_from_dict(perturbed_source(design, model, x)))
+            where.append(i)
+        except BadInput as exc:
+            failures[f"not buildable: {exc.key}"] += 1
+    nominal = _direction(design, section_model)
+    if designs:
+        rows = screen_batch_or_errors(designs, safety_factor=1.0, section_model=section_model)
+        for i, r in zip(where, rows):
+            if isinstance(r, Exception):
+                failures[f"cannot be screened: {getattr(r, 'key', type(r).__name__)}"] += 1
+                continue
+            seq, sec = r.section.sequence, r.section
+            for key, v in (("p_high", seq.p_high), ("p_low", seq.p_low),
+                           ("right_close", sec.kpa(sec.right.p_close)),
+                           ("right_open", sec.kpa(sec.right.p_open)),
+                           ("left_close", sec.kpa(sec.left.p_close)),
+                           ("left_open", sec.kpa(sec.left.p_open))):
+                if v is not None:
+                    out[key][i] = v if key in ("p_high", "p_low") else 1e3 * v
+            works[i] = seq.peristaltic and seq.direction == nominal
+            if not works[i]:
+                failures["does not pump" if not seq.peristaltic else f"pumps {seq.direction}"] += 1
+    return SampleOutcome(works=works, failures=failures, **out)
+
+
+def _direction(design: Design, section_model: str | None) -> str:
+    from ..screen import screen
+
+    seq = screen(design, safety_factor=1.0, section_model=section_model).section.sequence
+    return seq.direction if seq.peristaltic else "left_to_right"
+
+
+def controller_window(o: SampleOutcome, fraction: float) -> tuple[float, float] | None:
+    """(p_high, p_low), Pa, with the smallest swing at which >= fraction of the samples work."""
+    if not 0 < fraction <= 1:
+        raise BadInput("--fraction", fraction, "must be in (0, 1]")
+    n = len(o.works)
+    need = math.ceil(fraction * n - 1e-9)
+    ok = o.works & np.isfinite(o.p_high) & np.isfinite(o.p_low)
+    if ok.sum() < need:
+        return None
+    hi, lo = o.p_high[ok], o.p_low[ok]
+    order = np.argsort(hi, kind="stable")
+    lows: list[float] = []          # sorted opening levels of the samples whose closing level <= p_high
+    best = None
+    for k in order:
+        bisect.insort(lows, lo[k])
+        if len(lows) >= need:
+            p_low = lows[len(lows) - need]          # the need-th largest: that many reopen at p_low
+            swing = hi[k] - p_low
+            if best is None or swing < best[0]:
+                best = (swing, float(hi[k]), float(p_low))
+    return None if best is None else (best[1], best[2])
+
+
+def yield_estimate(works: np.ndarray) -> tuple[float, tuple[float, float]]:
+    """(yield, 95 % interval) from works (R, n), one row per independent replicate.
+
+    See the module docstring: Student-t over the R replicate means, or Wilson's
+    score interval of all R n outcomes where the replicates agree exactly.
+    """
+    from scipy import stats
+
+    per_replicate = np.asarray(works, float).mean(axis=1)
+    total = works.size
+    r = len(per_replicate)
+    mean = float(per_replicate.mean())
+    spread = float(per_replicate.std(ddof=1)) if r > 1 else 0.0
+    if spread > 0:
+        h = stats.t.ppf(0.5 + CONFIDENCE / 2, r - 1) * spread / math.sqrt(r)
+        return mean, (max(0.0, mean - h), min(1.0, mean + h))
+    z = stats.norm.ppf(0.5 + CONFIDENCE / 2)
+    centre = (mean + z * z / (2 * total)) / (1 + z * z / total)
+    half = z * math.sqrt(mean * (1 - mean) / total + z * z / (4 * total * total)) / (1 + z * z / total)
+    return mean, (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def tolerance_yield(design: Design, samples: int = 1024, replicates: int = 8, seed: int = 2026,
+                    fraction: float = 0.95, section_model: str | None = None) -> YieldResult:
+    """The design's yield under its tolerance model (see the module docstring)."""
+    if samples < replicates * 2 or replicates < 1:
+        raise BadInput("--samples", samples, f"must be at least 2 per replicate ({2 * replicates})")
+    model = tolerance_model(design)
+    per = samples // replicates
+    u = sobol_points(len(model), per, replicates, seed).reshape(-1, len(model))
+    o = evaluate_samples(design, model, u, section_model)
+    estimate, interval = yield_estimate(o.works.reshape(replicates, per))
+    nominal = evaluate_samples(design, model, np.full((1, len(model)), 0.5), section_model)
+    q = {}
+    for key in ("right_close", "right_open", "left_close", "p_high", "p_low"):
+        v = getattr(o, key)[o.works]
+        q[key] = ({f"q{int(100 * p):02d}": float(np.quantile(v, p)) / 1e3 for p in (0.05, 0.5, 0.95)}
+                  if len(v) else {})
+    from ..section.models import resolve_model
+
+    return YieldResult(design=design.name, samples=len(u), replicates=replicates, seed=seed,
+                       section_model=resolve_model(section_model or design.section.model).value,
+                       yield_fraction=estimate, interval=interval,
+                       fraction_target=fraction, window=controller_window(o, fraction),
+                       nominal_window=(None if not nominal.works[0] else
+                                       (float(nominal.p_high[0]), float(nominal.p_low[0]))),
+                       quantiles=q, failures=dict(o.failures), tolerances=model, outcome=o)
