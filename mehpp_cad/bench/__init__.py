@@ -28,6 +28,7 @@ SUITES = {
     "sweep": "sweep",
     "section": "section",
     "simulate": "simulate",
+    "yield": "yield_suite",
 }
 
 

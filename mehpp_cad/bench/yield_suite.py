@@ -1,0 +1,84 @@
+"""Benchmark suite "yield": the tolerance yield of the baseline, its cost and its convergence.
+
+Rows: for each sample count, the yield with its 95 % interval, the
+controller window for 95 % of built pumps, and the time per sample (median
+of repeats; the screens dominate: magnet forces, the frame, the loops). The
+error of an estimate is its distance from the largest run's (the reference,
+reported with its own interval). Notes: the Sobol indices of the switching
+separation per tolerance group, the README's sensitivity table.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from statistics import median
+
+from . import SuiteResult
+
+NAME = "yield"
+README_BLOCK = True
+COLUMNS = ["samples", "repeats", "time_per_sample_s", "yield", "interval_low", "interval_high",
+           "error_vs_reference", "p_high_kpa", "p_low_kpa"]
+_DESIGN = Path(__file__).resolve().parents[2] / "designs" / "baseline.toml"
+
+
+def run(quick: bool) -> SuiteResult:
+    from ..design import load_design
+    from ..robust.sensitivity import tolerance_sensitivity
+    from ..robust.yield_mc import tolerance_yield
+    from ..screen import screen
+
+    design = load_design(_DESIGN)
+    screen(design)                                   # compile and load once, outside the timing
+    counts = (32, 128) if quick else (64, 256, 1024)
+    repeats = 1 if quick else 3
+    results = {}
+    for n in counts:
+        times, res = [], None
+        for k in range(repeats):
+            t0 = time.perf_counter()
+            res = tolerance_yield(design, samples=n, replicates=8, seed=2026 + k)
+            times.append((time.perf_counter() - t0) / n)
+        results[n] = (res, median(times))
+    ref = results[counts[-1]][0]
+    rows = []
+    for n, (r, t) in results.items():
+        rows.append({"samples": n, "repeats": repeats, "time_per_sample_s": t, "yield": r.yield_fraction,
+                     "interval_low": r.interval[0], "interval_high": r.interval[1],
+                     "error_vs_reference": abs(r.yield_fraction - ref.yield_fraction),
+                     "p_high_kpa": None if r.window is None else r.window[0] / 1e3,
+                     "p_low_kpa": None if r.window is None else r.window[1] / 1e3})
+    n_sobol = 8 if quick else 32
+    t0 = time.perf_counter()
+    s = tolerance_sensitivity(design, n=n_sobol)
+    t_sobol = time.perf_counter() - t0
+    notes = [f"section model {ref.section_model}; tolerances: the design's defaults "
+             "(README: tolerance model)",
+             f"10,000 samples would take about {10_000 * rows[-1]['time_per_sample_s']:.0f} s on one "
+             "core at this rate (issue 12's target: 10 s on 2 cores)",
+             f"Sobol indices: {s.runs} screens in {t_sobol:.0f} s"
+             + (f", {s.filled} not screenable set to the worst separation" if s.filled else "")]
+    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
+                       extra={"sensitivity": s.to_dict()}, readme=_readme(design.name, rows, s, notes))
+
+
+def _readme(name, rows, s, notes) -> str:
+    lines = [f"`mehpp bench --suite yield` on the {name}: yield of the built pumps (pumping in the "
+             "nominal direction) against the sample count, 95 % intervals from 8 scrambled Sobol "
+             "replicates.", "",
+             "| samples | time per sample | yield | 95 % interval | controller for 95 % of pumps |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        window = ("none" if r["p_high_kpa"] is None
+                  else f"{r['p_high_kpa']:.3g} / {r['p_low_kpa']:.3g} kPa")
+        lines.append(f"| {r['samples']} | {r['time_per_sample_s'] * 1e3:.3g} ms | {100 * r['yield']:.1f} % "
+                     f"| {100 * r['interval_low']:.1f}-{100 * r['interval_high']:.1f} % | {window} |")
+    lines += ["", "Sensitivity of the switching separation (the smaller of the closing and the "
+              "opening margins between the sections) to each tolerance group, Sobol indices:", "",
+              "| tolerance | first order S1 | total ST |", "|---|---|---|"]
+    for n, a, ca, b, cb in sorted(zip(s.names, s.first, s.first_conf, s.total, s.total_conf),
+                                  key=lambda x: -x[3]):
+        lines.append(f"| {n} | {a:.2f} ± {ca:.2f} | {b:.2f} ± {cb:.2f} |")
+    lines += [""] + [f"- {x}" for x in notes]
+    return "\n".join(lines) + "\n"
