@@ -1,4 +1,4 @@
-"""Reading the user's TOML files (designs, sweep specs) with one clear error."""
+"""The user's TOML files (designs, sweep specs): reading with one clear error, and writing."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["read_toml", "parse_toml"]
+__all__ = ["read_toml", "parse_toml", "dump_toml"]
 
 
 def parse_toml(text: str) -> dict[str, Any]:
@@ -36,3 +36,43 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
         raise BadInput(what, str(path), f"not valid TOML ({exc})") from None
     except OSError as exc:
         raise BadInput(what, str(path), f"cannot be read ({exc.strerror or exc})") from None
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, int):
+        return str(v)
+    raise TypeError(f"no TOML form for {type(v).__name__}")
+
+
+def _toml_key(k: str) -> str:
+    """A bare key where TOML allows one, else a quoted one ("magnets.*.size_mm[2]" stays one key)."""
+    import re
+
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else _toml_value(k)
+
+
+def dump_toml(data: dict[str, Any]) -> str:
+    """TOML text of nested dicts of strings, numbers, booleans and lists; None values are left out
+    (a design's optional keys: absent means the default)."""
+    lines: list[str] = []
+
+    def emit(table: dict[str, Any], prefix: str) -> None:
+        scalars = {k: v for k, v in table.items() if not isinstance(v, dict) and v is not None}
+        subs = {k: v for k, v in table.items() if isinstance(v, dict)}
+        if prefix and scalars:
+            lines.append(f"\n[{prefix}]")
+        for k, v in scalars.items():
+            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+        for k, v in subs.items():
+            emit(v, f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k))
+
+    emit(data, "")
+    return "\n".join(lines).lstrip("\n") + "\n"

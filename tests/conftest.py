@@ -65,32 +65,11 @@ def set_dotted(raw: dict, dotted: str, value) -> dict:
     return out
 
 
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    return repr(v)
-
-
 def dump_toml(raw: dict) -> str:
-    """Minimal TOML writer for nested dicts of scalars and lists (tests only)."""
-    lines: list[str] = []
+    """The package's TOML writer (tests write design files with it)."""
+    from mehpp_cad.toml_files import dump_toml as dump
 
-    def emit(table: dict, prefix: str) -> None:
-        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
-        subs = {k: v for k, v in table.items() if isinstance(v, dict)}
-        if prefix and scalars:
-            lines.append(f"[{prefix}]")
-        for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v)}")
-        for k, v in subs.items():
-            emit(v, f"{prefix}.{k}" if prefix else k)
-
-    emit(raw, "")
-    return "\n".join(lines) + "\n"
+    return dump(raw)
 
 
 @pytest.fixture

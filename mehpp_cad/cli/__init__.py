@@ -40,6 +40,7 @@ COMMANDS = {
     "section": "section",
     "simulate": "simulate",
     "yield": "yield_cmd",
+    "optimize": "optimize",
     "build": "build",
     "sweep": "sweep",
     "report": "report",

@@ -1,0 +1,476 @@
+"""`mehpp optimize SPEC`: differential evolution over free design keys, resumable, constraints kept.
+
+The spec (TOML, beside a base design like a sweep spec):
+
+    name = "wider-window"
+    base = "../baseline.toml"
+    objective = "separation"       # separation | swing | net_volume
+    [free]                         # design keys free to move, with [low, high] bounds
+    "channel.membrane_thickness_mm" = [1.0, 1.6]
+    "magnets.*.size_mm[2]" = [0.4, 1.0]
+    [constraints]                  # all optional; "pumps" and "buildable" always hold
+    max_chamber_kpa = 40           # |controller levels| at most this
+    min_yield = 0.9                # tolerance yield (mehpp yield) at least this ...
+    yield_samples = 32             # ... from this many samples
+    [run]
+    population = 6                 # candidates per free key (scipy's popsize)
+    generations = 30
+    seed = 1
+    tol = 0.01                     # scipy's relative convergence tolerance
+
+Objectives, each a number the optimiser makes as large as it can (one
+implementation each, from the screen's verdict):
+
+- separation (kPa): the smaller of the two margins between the sections'
+  switching pressures in the design's own pumping order
+  (`sensitivity.switching_separation`): how far the pump is from losing
+  its sequence;
+- swing (kPa, negated): the controller's swing p_high - p_low at the
+  screen's safety factor, the lowest pressures a controller must make;
+- net_volume (uL): the net volume per cycle at the outlet in the
+  quasi-static flow tier (`flow`, closed form: no frequency dependence).
+
+A candidate that breaks a constraint (does not pump, cannot be built or
+screened, exceeds max_chamber_kpa, yields less than min_yield) scores
+PENALTY plus its violation, so every feasible one beats it and no reported
+design breaks one. Search: scipy's differential_evolution (vectorised: a
+generation is one batch through the one screen pipeline), seeded, no
+polishing. Every evaluation is kept in an SQLite file in the output folder
+(key: the spec's hash and the candidate's exact values) and committed per
+generation, so a run killed at any point resumes with the same seed and
+re-proposes the same candidates, read back instead of recomputed.
+"""
+
+from __future__ import annotations
+
+import copy
+import enum
+import hashlib
+import json
+import math
+import sqlite3
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..design import Design, design_from_dict
+from ..errors import BadInput
+from ..toml_files import read_toml
+
+__all__ = ["Objective", "OptimizeSpec", "OptimizeResult", "load_optimize_spec", "optimize_spec_from_dict",
+           "optimize", "write_results", "Evaluation", "PENALTY"]
+
+PENALTY = 1.0e6
+
+
+class Objective(enum.Enum):
+    SEPARATION = "separation"
+    SWING = "swing"
+    NET_VOLUME = "net_volume"
+
+    @property
+    def unit(self) -> str:
+        return "uL" if self is Objective.NET_VOLUME else "kPa"
+
+
+@dataclass(frozen=True)
+class FreeKey:
+    key: str
+    targets: tuple[tuple[str, str, int | None], ...]
+    low: float
+    high: float
+
+
+@dataclass(frozen=True)
+class OptimizeSpec:
+    """A validated optimisation spec (see the module docstring)."""
+
+    raw: dict[str, Any]
+    name: str
+    path: str
+    base_raw: dict[str, Any]
+    objective: Objective
+    free: tuple[FreeKey, ...]
+    max_chamber: float | None       #: Pa
+    min_yield: float | None
+    yield_samples: int
+    population: int
+    generations: int
+    seed: int
+    tol: float
+
+    @property
+    def spec_hash(self) -> str:
+        body = {"base": self.base_raw, "objective": self.objective.value,
+                "free": [[f.key, f.low, f.high] for f in self.free],
+                "constraints": [self.max_chamber, self.min_yield, self.yield_samples]}
+        return hashlib.sha256(json.dumps(body, sort_keys=True, default=str).encode()).hexdigest()
+
+    def design_raw(self, x: np.ndarray, name: str) -> dict[str, Any]:
+        """The file-shaped design dict at free values x (file units)."""
+        raw = copy.deepcopy(self.base_raw)
+        for f, v in zip(self.free, x):
+            for table, key, idx in f.targets:
+                node = raw
+                for part in table.split("."):
+                    node = node.setdefault(part, {})
+                if idx is None:
+                    node[key] = float(v)
+                else:
+                    node[key][idx] = float(v)
+        raw["name"] = name
+        return raw
+
+
+def _table(raw: Any, where: str) -> dict[str, Any]:
+    if not isinstance(raw, dict):
+        raise BadInput(where, raw, "must be a table")
+    return raw
+
+
+def _number(v: Any, where: str, lo: float | None = None, hi: float | None = None) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        raise BadInput(where, v, "must be a finite number")
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise BadInput(where, v, f"must lie in [{lo}, {hi}]")
+    return float(v)
+
+
+def _integer(v: Any, where: str, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+        raise BadInput(where, v, f"must be an integer in [{lo}, {hi}]")
+    return v
+
+
+_KNOWN = {"": {"name", "description", "base", "objective", "free", "constraints", "run"},
+          "constraints": {"max_chamber_kpa", "min_yield", "yield_samples"},
+          "run": {"population", "generations", "seed", "tol"}}
+
+
+def _reject_unknown(raw: dict[str, Any], table: str) -> None:
+    import difflib
+
+    for k in raw:
+        if k not in _KNOWN[table]:
+            close = difflib.get_close_matches(k, sorted(_KNOWN[table]), n=1, cutoff=0.6)
+            where = f"{table}.{k}" if table else k
+            raise BadInput(where, raw[k], "unknown key" + (f"; did you mean '{close[0]}'?" if close else ""))
+
+
+def optimize_spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml") -> OptimizeSpec:
+    """Validate a parsed optimisation spec; BadInput names the key, the value and the rule."""
+    from ..paths import check_name
+    from ..sweep.spec import _check_base_index, _check_one, _resolve_key
+
+    path = Path(path)
+    _table(raw, "spec")
+    _reject_unknown(raw, "")
+    name = check_name("name", raw.get("name", path.stem))
+    base = raw.get("base")
+    if not isinstance(base, str) or not base:
+        raise BadInput("base", base, "is required: the base design file, relative to the spec")
+    base_raw = read_toml((path.parent / base).resolve(), "base")
+    try:
+        design_from_dict({**base_raw, "name": "base"})
+    except BadInput as exc:
+        raise BadInput(f"base: {exc.key}", exc.value, exc.rule) from None
+    try:
+        objective = Objective(raw.get("objective", "separation"))
+    except ValueError:
+        raise BadInput("objective", raw.get("objective"),
+                       "must be one of " + ", ".join(o.value for o in Objective)) from None
+    free_raw = _table(raw.get("free"), "free") if "free" in raw else {}
+    if not free_raw:
+        raise BadInput("free", free_raw, "name at least one design key with [low, high] bounds")
+    free = []
+    for key, bounds in free_raw.items():
+        where = f"free.{key}"
+        vk = _resolve_key(key, "free")
+        if not vk.numeric:
+            raise BadInput(where, bounds, "only numeric keys can move freely")
+        _check_base_index(vk, base_raw, where)
+        if not (isinstance(bounds, list) and len(bounds) == 2):
+            raise BadInput(where, bounds, "must be [low, high]")
+        lo, hi = (_check_one(vk, b, where) for b in bounds)
+        if not lo < hi:
+            raise BadInput(where, bounds, "needs low < high")
+        free.append(FreeKey(key, vk.targets, float(lo), float(hi)))
+    cons = _table(raw.get("constraints", {}), "constraints")
+    _reject_unknown(cons, "constraints")
+    max_ch = cons.get("max_chamber_kpa")
+    max_ch = None if max_ch is None else 1e3 * _number(max_ch, "constraints.max_chamber_kpa", 1e-3, 1e4)
+    min_yield = cons.get("min_yield")
+    min_yield = None if min_yield is None else _number(min_yield, "constraints.min_yield", 0.0, 1.0)
+    ys = _integer(cons.get("yield_samples", 32), "constraints.yield_samples", 8, 100_000)
+    run = _table(raw.get("run", {}), "run")
+    _reject_unknown(run, "run")
+    return OptimizeSpec(
+        raw=raw, name=name, path=str(path), base_raw=base_raw, objective=objective, free=tuple(free),
+        max_chamber=max_ch, min_yield=min_yield, yield_samples=ys,
+        population=_integer(run.get("population", 6), "run.population", 2, 1000),
+        generations=_integer(run.get("generations", 30), "run.generations", 1, 100_000),
+        seed=_integer(run.get("seed", 1), "run.seed", 0, 2**32 - 1),
+        tol=_number(run.get("tol", 0.01), "run.tol", 0.0, 1.0))
+
+
+def load_optimize_spec(path: str | Path) -> OptimizeSpec:
+    return optimize_spec_from_dict(read_toml(path, "spec"), path)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One candidate: free values x, its score (minimised), objective value (None if infeasible)."""
+
+    x: tuple[float, ...]
+    score: float
+    value: float | None
+    feasible: bool
+    reason: str
+    p_high: float | None = None     #: controller levels at the screen's safety factor (Pa)
+    p_low: float | None = None
+
+
+class _Store:
+    """Evaluations on disk (SQLite), keyed by the spec's hash and the candidate's exact values."""
+
+    def __init__(self, path: Path, spec_hash: str):
+        self.path, self.spec_hash = path, spec_hash
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.db = sqlite3.connect(str(path), timeout=60)   # a reader (a report) may hold it briefly
+        self.db.execute("CREATE TABLE IF NOT EXISTS evaluations (key TEXT PRIMARY KEY, spec TEXT, "
+                        "body TEXT)")
+        self.db.commit()
+
+    def key(self, x: np.ndarray) -> str:
+        return hashlib.sha256((self.spec_hash + repr([float(v) for v in x])).encode()).hexdigest()
+
+    def get(self, x: np.ndarray) -> Evaluation | None:
+        row = self.db.execute("SELECT body FROM evaluations WHERE key = ?", (self.key(x),)).fetchone()
+        if row is None:
+            return None
+        d = json.loads(row[0])
+        return Evaluation(x=tuple(d["x"]), score=d["score"], value=d["value"], feasible=d["feasible"],
+                          reason=d["reason"], p_high=d["p_high"], p_low=d["p_low"])
+
+    def put_many(self, items: list[Evaluation]) -> None:
+        rows = [(self.key(np.array(e.x)), self.spec_hash, json.dumps(e.__dict__)) for e in items]
+        self.db.executemany("INSERT OR REPLACE INTO evaluations VALUES (?, ?, ?)", rows)
+        self.db.commit()
+
+    def all(self) -> list[Evaluation]:
+        out = []
+        for (body,) in self.db.execute("SELECT body FROM evaluations WHERE spec = ?", (self.spec_hash,)):
+            d = json.loads(body)
+            out.append(Evaluation(**{**d, "x": tuple(d["x"])}))
+        return out
+
+    def close(self) -> None:
+        self.db.close()
+
+
+def _objective_value(spec: OptimizeSpec, design: Design, row) -> float:
+    from .sensitivity import switching_separation
+    from .yield_mc import SampleOutcome
+
+    sec = row.section
+    seq = sec.sequence
+    if spec.objective is Objective.SWING:
+        return -(seq.p_high - seq.p_low) / 1e3
+    if spec.objective is Objective.SEPARATION:
+        one = (lambda v: np.array([np.nan if v is None else 1e3 * v]))
+        o = SampleOutcome(works=np.ones(1, bool), p_high=np.zeros(1), p_low=np.zeros(1),
+                          right_close=one(sec.kpa(sec.right.p_close)), right_open=one(sec.kpa(sec.right.p_open)),
+                          left_close=one(sec.kpa(sec.left.p_close)), left_open=one(sec.kpa(sec.left.p_open)))
+        return float(switching_separation(o, seq.direction)[0]) / 1e3
+    from ..flow.api import Tier, simulate
+
+    return simulate(design, tier=Tier.QUASI_STATIC, verdict=sec).net_out * 1e9
+
+
+def _evaluate(spec: OptimizeSpec, xs: np.ndarray, base_direction: str,
+              raws: list[dict[str, Any]] | None = None) -> list[Evaluation]:
+    """Score a batch of candidates (S, n_free) through the one screen pipeline.
+
+    raws: the candidates' design dicts, if not the spec's base at xs (the base design itself).
+    """
+    from ..cad import check_buildable
+    from ..screen import screen_batch_or_errors
+
+    out: list[Evaluation | None] = [None] * len(xs)
+    designs, where = [], []
+    for i, x in enumerate(xs):
+        try:
+            raw = spec.design_raw(x, f"{spec.name}-candidate") if raws is None else raws[i]
+            d = design_from_dict(raw)
+            check_buildable(d)
+            designs.append(d)
+            where.append(i)
+        except BadInput as exc:
+            out[i] = Evaluation(tuple(map(float, x)), PENALTY * 3, None, False, f"not buildable: {exc.key}")
+    rows = screen_batch_or_errors(designs) if designs else []
+    for i, d, r in zip(where, designs, rows):
+        x = tuple(map(float, xs[i]))
+        if isinstance(r, Exception):
+            out[i] = Evaluation(x, PENALTY * 2, None, False, f"cannot be screened: {getattr(r, 'key', '')}")
+            continue
+        seq = r.section.sequence
+        if not seq.peristaltic or seq.direction != base_direction:
+            out[i] = Evaluation(x, PENALTY * 1.5, None, False, "does not pump" if not seq.peristaltic
+                                else f"pumps {seq.direction}")
+            continue
+        excess = 0.0 if spec.max_chamber is None else max(abs(seq.p_high), abs(seq.p_low)) - spec.max_chamber
+        if excess > 0:
+            out[i] = Evaluation(x, PENALTY + excess, None, False, "exceeds max_chamber_kpa",
+                                seq.p_high, seq.p_low)
+            continue
+        if spec.min_yield is not None:
+            from .yield_mc import tolerance_yield
+
+            y = tolerance_yield(d, samples=spec.yield_samples, replicates=4, seed=spec.seed).yield_fraction
+            if y < spec.min_yield:
+                out[i] = Evaluation(x, PENALTY + (spec.min_yield - y), None, False,
+                                    f"yield {y:.2f} below min_yield", seq.p_high, seq.p_low)
+                continue
+        v = _objective_value(spec, d, r)
+        out[i] = Evaluation(x, -v, v, True, "", seq.p_high, seq.p_low)
+    return out  # type: ignore[return-value]
+
+
+@dataclass
+class OptimizeResult:
+    """What a run found: the best feasible evaluations, the per-generation history, the counts."""
+
+    spec: OptimizeSpec
+    best: list[Evaluation]
+    base: Evaluation
+    history: list[dict[str, float]]
+    computed: int
+    cached: int
+    message: str
+    files: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        keys = [f.key for f in self.spec.free]
+        ev = (lambda e: {"values": {k: None if math.isnan(v) else v for k, v in zip(keys, e.x)},
+                         "objective": e.value, "feasible": e.feasible,
+                         "reason": e.reason,
+                         "p_high_kpa": None if e.p_high is None else e.p_high / 1e3,
+                         "p_low_kpa": None if e.p_low is None else e.p_low / 1e3})
+        return {"name": self.spec.name, "objective": self.spec.objective.value,
+                "unit": self.spec.objective.unit, "base": ev(self.base),
+                "best": [ev(e) for e in self.best], "history": self.history,
+                "evaluations_computed": self.computed, "evaluations_read_back": self.cached,
+                "message": self.message, "files": self.files}
+
+
+def _base_values(spec: OptimizeSpec) -> np.ndarray:
+    """The base design's free values (nan where the file leaves a key to its default)."""
+    d = design_from_dict({**spec.base_raw, "name": "base"}).source
+    vals = []
+    for f in spec.free:
+        table, key, idx = f.targets[0]
+        node = d
+        for part in table.split("."):
+            node = node[part]
+        v = node[key] if idx is None else node[key][idx]
+        vals.append(np.nan if v is None else float(v))
+    return np.array(vals)
+
+
+def optimize(spec: OptimizeSpec, out_dir: str | Path, top: int = 3, progress: bool = False) -> OptimizeResult:
+    """Run (or resume) the search; see the module docstring. Writes nothing but the store."""
+    from scipy.optimize import differential_evolution
+
+    from ..screen import screen
+
+    base_design = design_from_dict({**spec.base_raw, "name": "base"})
+    base_seq = screen(base_design).section.sequence
+    direction = base_seq.direction if base_seq.peristaltic else "left_to_right"
+    store = _Store(Path(out_dir) / "evaluations.sqlite", spec.spec_hash)
+    counts = {"computed": 0, "cached": 0}
+    history: list[dict[str, float]] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=spec.generations, desc=f"optimize {spec.name}", unit="gen", leave=False)
+
+    def batch(xs: np.ndarray) -> list[Evaluation]:
+        got: list[Evaluation | None] = [store.get(x) for x in xs]
+        todo = [i for i, g in enumerate(got) if g is None]
+        counts["cached"] += len(xs) - len(todo)
+        if todo:
+            fresh = _evaluate(spec, xs[todo], direction)
+            store.put_many(fresh)
+            counts["computed"] += len(todo)
+            for i, e in zip(todo, fresh):
+                got[i] = e
+        return got  # type: ignore[return-value]
+
+    def func(x: np.ndarray) -> np.ndarray:         # vectorised: x is (n_free, S)
+        return np.array([e.score for e in batch(x.T)])
+
+    def callback(intermediate_result) -> None:
+        fun = float(intermediate_result.fun)
+        history.append({"generation": len(history) + 1, "best_objective": -fun if fun < PENALTY else None})
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        base_eval = _evaluate(spec, _base_values(spec)[None, :], direction,
+                              raws=[{**spec.base_raw, "name": f"{spec.name}-base"}])[0]
+        res = differential_evolution(
+            func, [(f.low, f.high) for f in spec.free], popsize=spec.population, maxiter=spec.generations,
+            seed=spec.seed, tol=spec.tol, polish=False, vectorized=True, updating="deferred",
+            callback=callback, init="sobol" if _is_pow2(spec.population * len(spec.free)) else "latinhypercube")
+        feasible = sorted((e for e in store.all() if e.feasible), key=lambda e: e.score)
+    finally:
+        store.close()
+        if bar is not None:
+            bar.close()
+    return OptimizeResult(spec=spec, best=feasible[:top], base=base_eval, history=history,
+                          computed=counts["computed"], cached=counts["cached"], message=str(res.message))
+
+
+def _is_pow2(n: int) -> bool:
+    return n > 0 and n & (n - 1) == 0
+
+
+def write_results(result: OptimizeResult, out_dir: str | Path) -> list[str]:
+    """The best designs as design files, report.json and the convergence plot, each atomically."""
+    from ..atomic import atomic_write_bytes, atomic_write_text
+    from ..toml_files import dump_toml
+
+    out = Path(out_dir)
+    files = []
+    for k, e in enumerate(result.best, start=1):
+        raw = result.spec.design_raw(np.array(e.x), f"{result.spec.name}-best{k}")
+        raw["description"] = (f"{result.spec.objective.value} {e.value:.4g} {result.spec.objective.unit} "
+                              f"(mehpp optimize {Path(result.spec.path).name}, rank {k})")
+        text = dump_toml(design_from_dict(raw).source)
+        files.append(str(atomic_write_text(out / f"best{k}.toml", text)))
+    result.files = files + [str(out / "report.json"), str(out / "convergence.png")]
+    atomic_write_text(out / "report.json", json.dumps(result.to_dict(), indent=2, allow_nan=False,
+                                                      default=lambda v: None) + "\n")
+    import io
+
+    from ..model_plots import _pyplot
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.8))
+    g = [h["generation"] for h in result.history]
+    ax.plot(g, [np.nan if h["best_objective"] is None else h["best_objective"] for h in result.history],
+            "o-", ms=3, label="best so far")
+    if result.base.value is not None:
+        ax.axhline(result.base.value, color="k", ls="--", lw=1, label="base design")
+    ax.set_xlabel("generation")
+    ax.set_ylabel(f"{result.spec.objective.value} ({result.spec.objective.unit})")
+    ax.legend()
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    atomic_write_bytes(out / "convergence.png", buf.getvalue())
+    return result.files

@@ -1,0 +1,142 @@
+"""mehpp optimize: finds a known optimum, never reports a design that breaks a constraint, resumes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import DESIGNS, ROOT, dump_toml
+from mehpp_cad.cli import main
+from mehpp_cad.errors import BadInput
+from mehpp_cad.robust.optimize import _evaluate, optimize, optimize_spec_from_dict, write_results
+
+# free keys that leave the magnet geometry alone (its forces are computed once), so a
+# generation is one fast batch of frame screens
+FREE = {"stiffness.youngs_modulus_mpa": [0.8, 3.0], "channel.lumen_width_mm": [12.0, 20.0]}
+
+
+def _spec(tmp_path, **over):
+    raw = {"name": "t", "base": str(DESIGNS / "baseline.toml"), "objective": "separation",
+           "free": dict(FREE), "run": {"population": 8, "generations": 8, "seed": 3, "tol": 0.0}}
+    raw.update(over)
+    path = tmp_path / "spec.toml"
+    path.write_text(dump_toml(raw))
+    return path, optimize_spec_from_dict(raw, path)
+
+
+def test_finds_the_optimum_a_brute_force_sweep_of_the_same_space_finds(tmp_path):
+    _, spec = _spec(tmp_path)
+    e = np.linspace(0.8, 3.0, 9)
+    w = np.linspace(12.0, 20.0, 9)
+    grid = np.array([[a, b] for a in e for b in w])
+    evals = _evaluate(spec, grid, "left_to_right")
+    best_grid = max(v.value for v in evals if v.feasible)
+    res = optimize(spec, tmp_path / "out")
+    # DE searches the continuum: at least the grid's best less 1 % (measured: above it)
+    assert res.best[0].value >= best_grid * 0.99
+    assert res.best[0].value > res.base.value          # better than the hand-chosen baseline
+    assert all(b.feasible for b in res.best)
+    files = write_results(res, tmp_path / "out")
+    from mehpp_cad.design import load_design
+
+    best = load_design(tmp_path / "out" / "best1.toml")
+    assert best.source["stiffness"]["youngs_modulus_mpa"] == pytest.approx(res.best[0].x[0], rel=1e-12)
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["best"][0]["objective"] == res.best[0].value and len(report["history"]) >= 1
+    assert all(os.path.exists(f) for f in files)
+
+
+def test_no_reported_design_breaks_a_constraint(tmp_path):
+    # the unconstrained optimum needs a controller of 11.3 kPa, the grid least 9.8 kPa (measured):
+    # 10.5 kPa binds
+    _, spec = _spec(tmp_path, constraints={"max_chamber_kpa": 10.5})
+    res = optimize(spec, tmp_path / "out", top=5)
+    assert res.best, "some candidates meet 10.5 kPa"
+    for e in res.best:
+        assert e.feasible and max(abs(e.p_high), abs(e.p_low)) <= 10.5e3
+    assert any(not e.feasible and e.reason == "exceeds max_chamber_kpa"
+               for e in _stored(tmp_path / "out", spec))
+    free_dir = tmp_path / "free"
+    free_dir.mkdir()
+    _, free = _spec(free_dir)
+    top = optimize(free, free_dir / "out").best[0]
+    assert max(abs(top.p_high), abs(top.p_low)) > 10.5e3 and top.value >= res.best[0].value
+
+
+def _count(db) -> int:
+    """Rows stored so far, read without holding a lock the writer would wait on."""
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=1)
+        try:
+            return con.execute("SELECT COUNT(*) FROM evaluations").fetchall()[0][0]
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return 0
+
+
+def _stored(out, spec):
+    from mehpp_cad.robust.optimize import _Store
+
+    store = _Store(out / "evaluations.sqlite", spec.spec_hash)
+    try:
+        return store.all()
+    finally:
+        store.close()
+
+
+def test_a_killed_run_resumes_without_redoing_finished_evaluations(tmp_path):
+    path, spec = _spec(tmp_path, run={"population": 6, "generations": 5, "seed": 5, "tol": 0.0})
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "mehpp_cad", "optimize", str(path), "--out", str(out), "--no-progress",
+           "--json"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    db = out / "evaluations.sqlite"
+    done = 0
+    deadline = time.monotonic() + 600
+    while time.monotonic() < deadline and proc.poll() is None:   # a guard against a hang, not a timing test
+        if db.exists():
+            done = _count(db)
+            if done >= 24:
+                break
+        time.sleep(0.05)
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGKILL)
+    _, err = proc.communicate()
+    assert done >= 24, f"the run should have stored some evaluations before the kill: {err.decode()[-500:]}"
+    kept = _count(db)
+    again = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+    resumed = json.loads(again.stdout)
+    assert resumed["evaluations_read_back"] >= kept - 1       # all stored ones read back (base incl.)
+    fresh = optimize(spec, tmp_path / "fresh")
+    assert resumed["evaluations_computed"] + resumed["evaluations_read_back"] == fresh.computed + fresh.cached
+    assert resumed["best"][0]["objective"] == fresh.best[0].value     # the same seeded search
+
+
+@pytest.mark.parametrize("over, key", [
+    ({"objective": "speed"}, "objective"),
+    ({"free": {"channel.lumen_width_mm": [20.0, 12.0]}}, "free.channel.lumen_width_mm"),
+    ({"free": {"magnets.inner.grade": ["N42", "N52"]}}, "free.magnets.inner.grade"),
+    ({"free": {"channel.lumen_wdth_mm": [12.0, 20.0]}}, "free.channel.lumen_wdth_mm"),
+    ({"constraints": {"max_chamber": 3}}, "constraints.max_chamber"),
+    ({"run": {"population": 0}}, "run.population"),
+])
+def test_bad_specs_are_refused_naming_the_key(tmp_path, capsys, over, key):
+    path = tmp_path / "spec.toml"
+    raw = {"name": "t", "base": str(DESIGNS / "baseline.toml"), "free": dict(FREE), **over}
+    path.write_text(dump_toml(raw))
+    with pytest.raises(BadInput):
+        optimize_spec_from_dict(raw, path)
+    assert main(["optimize", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert key in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
