@@ -19,6 +19,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("spec", help="path to an optimisation spec .toml file")
     p.add_argument("--out", default=None, help="output folder (default exports/optimize/<name>)")
     p.add_argument("--top", type=int, default=3, help="how many best designs to write (default 3)")
+    p.add_argument("--build", action="store_true",
+                   help="also build the best design's printable parts into OUT/best1/ (as mehpp build)")
     p.add_argument("--json", action="store_true", help="print report.json's content")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     return p
@@ -42,6 +44,18 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput("spec", spec.path, "no candidate met the constraints (see report: widen the bounds "
                        "or relax [constraints])")
     write_results(res, out)
+    if args.build:
+        from ..atomic import atomic_dir
+        from ..design import load_design
+        from ._export import write_export
+        from .build import checked_build
+
+        best = load_design(out / "best1.toml")
+        built, code = checked_build(best, "optimize")
+        if built is None:
+            return code
+        with atomic_dir(out / "best1") as stage:
+            res.files += [str(out / "best1" / Path(f).name) for f in write_export(stage, build_result=built)]
     data = res.to_dict()
     if args.json:
         print_json(data)

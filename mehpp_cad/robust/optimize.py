@@ -350,6 +350,7 @@ class OptimizeResult:
     cached: int
     message: str
     files: list[str] = field(default_factory=list)
+    flow: list[dict[str, Any]] = field(default_factory=list)   #: quasi-static flow of each best design
 
     def to_dict(self) -> dict[str, Any]:
         keys = [f.key for f in self.spec.free]
@@ -360,7 +361,9 @@ class OptimizeResult:
                          "p_low_kpa": None if e.p_low is None else e.p_low / 1e3})
         return {"name": self.spec.name, "objective": self.spec.objective.value,
                 "unit": self.spec.objective.unit, "base": ev(self.base),
-                "best": [ev(e) for e in self.best], "history": self.history,
+                "best": [{**ev(e), **({"quasi_static_flow": self.flow[k]} if k < len(self.flow) else {})}
+                         for k, e in enumerate(self.best)],
+                "history": self.history,
                 "evaluations_computed": self.computed, "evaluations_read_back": self.cached,
                 "message": self.message, "files": self.files}
 
@@ -441,16 +444,21 @@ def _is_pow2(n: int) -> bool:
 def write_results(result: OptimizeResult, out_dir: str | Path) -> list[str]:
     """The best designs as design files, report.json and the convergence plot, each atomically."""
     from ..atomic import atomic_write_bytes, atomic_write_text
+    from ..flow.api import Tier, simulate
     from ..toml_files import dump_toml
 
     out = Path(out_dir)
     files = []
+    result.flow = []
     for k, e in enumerate(result.best, start=1):
         raw = result.spec.design_raw(np.array(e.x), f"{result.spec.name}-best{k}")
         raw["description"] = (f"{result.spec.objective.value} {e.value:.4g} {result.spec.objective.unit} "
                               f"(mehpp optimize {Path(result.spec.path).name}, rank {k})")
-        text = dump_toml(design_from_dict(raw).source)
-        files.append(str(atomic_write_text(out / f"best{k}.toml", text)))
+        design = design_from_dict(raw)
+        flow = simulate(design, tier=Tier.QUASI_STATIC)
+        result.flow.append({"net_volume_ul": flow.net_out * 1e9, "backflow_fraction":
+                            flow.to_dict().get("backflow_fraction")})
+        files.append(str(atomic_write_text(out / f"best{k}.toml", dump_toml(design.source))))
     result.files = files + [str(out / "report.json"), str(out / "convergence.png")]
     atomic_write_text(out / "report.json", json.dumps(result.to_dict(), indent=2, allow_nan=False,
                                                       default=lambda v: None) + "\n")
