@@ -140,3 +140,15 @@ def test_bad_specs_are_refused_naming_the_key(tmp_path, capsys, over, key):
     err = capsys.readouterr().err
     assert key in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
+
+
+def test_cli_writes_the_best_designs_their_flow_and_with_build_their_parts(tmp_path, capsys):
+    path, _ = _spec(tmp_path, run={"population": 3, "generations": 1, "seed": 1})
+    out = tmp_path / "out"
+    assert main(["optimize", str(path), "--out", str(out), "--top", "2", "--build", "--no-progress",
+                 "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert [f.split("/")[-1] for f in rep["files"][:2]] == ["best1.toml", "best2.toml"]
+    assert rep["best"][0]["quasi_static_flow"]["net_volume_ul"] > 0
+    assert (out / "best1" / "manifest.json").exists() and (out / "best1" / "membrane.stl").exists()
+    assert all(os.path.exists(f) for f in rep["files"])
