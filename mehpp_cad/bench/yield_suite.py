@@ -18,9 +18,10 @@ from . import SuiteResult
 
 NAME = "yield"
 README_BLOCK = True
-COLUMNS = ["samples", "repeats", "time_per_sample_s", "yield", "interval_low", "interval_high",
-           "error_vs_reference", "p_high_kpa", "p_low_kpa"]
-_DESIGN = Path(__file__).resolve().parents[2] / "designs" / "baseline.toml"
+COLUMNS = ["design", "modulus", "samples", "repeats", "time_per_sample_s", "yield", "interval_low",
+           "interval_high", "error_vs_reference", "p_high_kpa", "p_low_kpa"]
+_DESIGNS = Path(__file__).resolve().parents[2] / "designs"
+_DESIGN = _DESIGNS / "baseline.toml"
 
 
 def run(quick: bool) -> SuiteResult:
@@ -44,9 +45,27 @@ def run(quick: bool) -> SuiteResult:
     ref = results[counts[-1]][0]
     rows = []
     for n, (r, t) in results.items():
-        rows.append({"samples": n, "repeats": repeats, "time_per_sample_s": t, "yield": r.yield_fraction,
+        rows.append({"design": design.name, "modulus": "Shore +-3 (default)", "samples": n, "repeats": repeats, "time_per_sample_s": t, "yield": r.yield_fraction,
                      "interval_low": r.interval[0], "interval_high": r.interval[1],
                      "error_vs_reference": abs(r.yield_fraction - ref.yield_fraction),
+                     "p_high_kpa": None if r.window is None else r.window[0] / 1e3,
+                     "p_low_kpa": None if r.window is None else r.window[1] / 1e3})
+    # what a calibration does: the paper's design (near the edge) with the modulus spread of an
+    # uncalibrated print (Shore +-3 through Gent) and of a calibrated one
+    from ..robust.tolerances import CALIBRATED_MODULUS_FRACTION
+    from ..design import design_from_dict
+    from ..toml_files import read_toml
+
+    n_cal = counts[-2] if len(counts) > 1 else counts[0]
+    for label, frac in (("Shore +-3 (default)", None), ("calibrated", CALIBRATED_MODULUS_FRACTION)):
+        raw = read_toml(_DESIGNS / "paper.toml", "design")
+        raw["tolerances"] = {} if frac is None else {"modulus_fraction": frac}
+        t0 = time.perf_counter()
+        r = tolerance_yield(design_from_dict(raw), samples=n_cal, replicates=8, seed=2026)
+        rows.append({"design": "paper", "modulus": label, "samples": n_cal, "repeats": 1,
+                     "time_per_sample_s": (time.perf_counter() - t0) / n_cal, "yield": r.yield_fraction,
+                     "interval_low": r.interval[0], "interval_high": r.interval[1],
+                     "error_vs_reference": None,
                      "p_high_kpa": None if r.window is None else r.window[0] / 1e3,
                      "p_low_kpa": None if r.window is None else r.window[1] / 1e3})
     n_sobol = 8 if quick else 32
@@ -55,7 +74,7 @@ def run(quick: bool) -> SuiteResult:
     t_sobol = time.perf_counter() - t0
     notes = [f"section model {ref.section_model}; tolerances: the design's defaults "
              "(README: tolerance model)",
-             f"10,000 samples would take about {10_000 * rows[-1]['time_per_sample_s']:.0f} s on one "
+             f"10,000 samples would take about {10_000 * rows[len(counts) - 1]['time_per_sample_s']:.0f} s on one "
              "core at this rate (issue 12's target: 10 s on 2 cores)",
              f"Sobol indices: {s.runs} screens in {t_sobol:.0f} s"
              + (f", {s.filled} not screenable set to the worst separation" if s.filled else "")]
@@ -64,17 +83,20 @@ def run(quick: bool) -> SuiteResult:
 
 
 def _readme(name, rows, s, notes) -> str:
-    lines = [f"`mehpp bench --suite yield` on the {name}: yield of the built pumps (pumping in the "
-             "nominal direction) against the sample count, 95 % intervals from 8 scrambled Sobol "
-             "replicates.", "",
-             "| samples | time per sample | yield | 95 % interval | controller for 95 % of pumps |",
-             "|---|---|---|---|---|"]
+    lines = [f"`mehpp bench --suite yield`: yield of the built pumps (pumping in the nominal "
+             "direction) against the sample count for the baseline, and for the paper's design with "
+             "the modulus spread of an uncalibrated and of a calibrated membrane; 95 % intervals from "
+             "8 scrambled Sobol replicates.", "",
+             "| design | modulus spread | samples | time per sample | yield | 95 % interval "
+             "| controller for 95 % of pumps |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         window = ("none" if r["p_high_kpa"] is None
                   else f"{r['p_high_kpa']:.3g} / {r['p_low_kpa']:.3g} kPa")
-        lines.append(f"| {r['samples']} | {r['time_per_sample_s'] * 1e3:.3g} ms | {100 * r['yield']:.1f} % "
+        lines.append(f"| {r['design']} | {r['modulus']} | {r['samples']} "
+                     f"| {r['time_per_sample_s'] * 1e3:.3g} ms | {100 * r['yield']:.1f} % "
                      f"| {100 * r['interval_low']:.1f}-{100 * r['interval_high']:.1f} % | {window} |")
-    lines += ["", "Sensitivity of the switching separation (the smaller of the closing and the "
+    lines += ["", f"Sensitivity of the {name}'s switching separation (the smaller of the closing and the "
               "opening margins between the sections) to each tolerance group, Sobol indices:", "",
               "| tolerance | first order S1 | total ST |", "|---|---|---|"]
     for n, a, ca, b, cb in sorted(zip(s.names, s.first, s.first_conf, s.total, s.total_conf),
