@@ -45,7 +45,7 @@ from . import model
 from .errors import BadInput
 from .hysteresis import Classification, ZeroPressureState
 
-__all__ = ["LoopArrays", "LoopSummary", "power_law_loops", "sampled_loops"]
+__all__ = ["LoopArrays", "LoopSummary", "power_law_loops", "sampled_loops", "not_a_knot_coefficients"]
 
 _CLASSES = tuple(Classification)
 _ZERO = tuple(ZeroPressureState)
@@ -117,28 +117,17 @@ class _PowerLawRows:
 
 
 class _SplineRows:
-    """Not-a-knot cubic splines through (z_i, p_i) per row, as `hysteresis.SampledCurve`.
+    """Not-a-knot cubic splines through (z_i, p_i) per row, as `hysteresis.SampledCurve`
+    (`not_a_knot_coefficients`: a row's spline does not depend on its batch).
 
     c: (D, P-1, 4) coefficients of (z - z_k)^3, ^2, ^1, ^0 on interval k (scipy's
     PPoly layout, transposed); cum: (D, P) the antiderivative at the knots.
     """
 
     def __init__(self, z: np.ndarray, p: np.ndarray):
-        from scipy.interpolate import CubicSpline
-
         self.x = z
-        D, P = z.shape
-        span = z[:, -1] - z[:, 0]
-        t = (z - z[:, :1]) / span[:, None]
-        if np.all(np.abs(t - t[0]) <= 1e-13):
-            # rows are affine images of one grid (every screen grid is a linspace): one
-            # spline call for all rows; the not-a-knot spline is invariant under affine
-            # maps of z, so rescaling the coefficients gives each row's own spline
-            ct = CubicSpline(t[0], p.T, axis=0).c                       # (4, P-1, D)
-            powers = np.array([3.0, 2.0, 1.0, 0.0])
-            c = np.transpose(ct, (2, 1, 0)) / span[:, None, None] ** powers
-        else:
-            c = np.stack([CubicSpline(z[i], p[i]).c.T for i in range(D)])
+        D = z.shape[0]
+        c = not_a_knot_coefficients(z, p)
         self.c = c
         h = np.diff(z, axis=1)
         seg = ((c[..., 0] * h / 4 + c[..., 1] / 3) * h + c[..., 2] / 2) * h * h + c[..., 3] * h
@@ -181,6 +170,53 @@ class _SplineRows:
         ok = np.isfinite(roots) & (roots >= 0) & (roots < hh) & ~((k[None, :] == 0) & (roots <= 0))
         z = np.where(ok, self.x[:, k] + np.where(ok, roots, 0.0), np.inf)
         return z, ok
+
+
+def not_a_knot_coefficients(z: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Coefficients (D, P-1, 4) of (z - z_k)^3, ^2, ^1, ^0 of each row's not-a-knot cubic
+    spline through (z[i], p[i]) (P >= 4): scipy's `CubicSpline` formulation (the slopes
+    at the knots from its tridiagonal system, then the Hermite form), solved by the
+    Thomas algorithm over the knots with the design axis as the array axis.
+
+    Every operation is elementwise along the design axis, so a row's coefficients do
+    not depend on the other rows of the batch (scipy's banded LAPACK solve of many
+    right-hand sides rounds with the batch's composition). No pivoting: the interior
+    rows are diagonally dominant, and the not-a-knot end rows' elimination leaves the
+    pivot dx0 + dx1 (measured against scipy on random grids: 1e-14 relative).
+    """
+    dx = np.diff(z, axis=1)                         # (D, P-1)
+    slope = np.diff(p, axis=1) / dx
+    n = z.shape[1]
+    lower = np.empty_like(z)                        # A[i, i-1]
+    diag = np.empty_like(z)
+    upper = np.empty_like(z)                        # A[i, i+1]
+    rhs = np.empty_like(z)
+    diag[:, 1:-1] = 2 * (dx[:, :-1] + dx[:, 1:])
+    upper[:, 1:-1] = dx[:, :-1]
+    lower[:, 1:-1] = dx[:, 1:]
+    rhs[:, 1:-1] = 3 * (dx[:, 1:] * slope[:, :-1] + dx[:, :-1] * slope[:, 1:])
+    d0 = z[:, 2] - z[:, 0]
+    diag[:, 0], upper[:, 0] = dx[:, 1], d0
+    rhs[:, 0] = ((dx[:, 0] + 2 * d0) * dx[:, 1] * slope[:, 0] + dx[:, 0] ** 2 * slope[:, 1]) / d0
+    d1 = z[:, -1] - z[:, -3]
+    diag[:, -1], lower[:, -1] = dx[:, -2], d1
+    rhs[:, -1] = (dx[:, -1] ** 2 * slope[:, -2] + (2 * d1 + dx[:, -1]) * dx[:, -2] * slope[:, -1]) / d1
+    # forward elimination, then back substitution (columns are knots, rows designs)
+    cp = np.empty_like(z)
+    dp = np.empty_like(z)
+    cp[:, 0] = upper[:, 0] / diag[:, 0]
+    dp[:, 0] = rhs[:, 0] / diag[:, 0]
+    for i in range(1, n):
+        m = diag[:, i] - lower[:, i] * cp[:, i - 1]
+        if i < n - 1:
+            cp[:, i] = upper[:, i] / m
+        dp[:, i] = (rhs[:, i] - lower[:, i] * dp[:, i - 1]) / m
+    s = np.empty_like(z)
+    s[:, -1] = dp[:, -1]
+    for i in range(n - 2, -1, -1):
+        s[:, i] = dp[:, i] - cp[:, i] * s[:, i + 1]
+    t = (s[:, :-1] + s[:, 1:] - 2 * slope) / dx
+    return np.stack([t / dx, (slope - s[:, :-1]) / dx - t, s[:, :-1], p[:, :-1]], axis=-1)
 
 
 # --------------------------------------------------------------------------- pieces

@@ -189,14 +189,23 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
 
 
 def _grouped_loops(zs: np.ndarray, ps: np.ndarray, ranges: list[tuple[int, int]]) -> list[LoopSummary]:
-    """sampled_loops on each row's reached range.
+    """sampled_loops on each row's reached range: one call per range length.
 
-    Row by row: the batched spline solve rounds differently with the batch's
-    composition (last-bit differences), and a sweep's rows must not depend on
-    the chunk they were screened in (local, Dask and resumed tables identical).
+    A sweep's rows must not depend on the chunk they were screened in (local,
+    Dask and resumed tables identical): `sampled_loops` works elementwise along
+    the design axis (its spline too), so batching rows of one length is exact.
     """
-    return [sampled_loops(zs[i:i + 1, lo:hi + 1], ps[i:i + 1, lo:hi + 1]).row(0)
-            for i, (lo, hi) in enumerate(ranges)]
+    out: list[LoopSummary | None] = [None] * len(ranges)
+    lengths: dict[int, list[int]] = {}
+    for i, (lo, hi) in enumerate(ranges):
+        lengths.setdefault(hi - lo + 1, []).append(i)
+    for n, rows in lengths.items():
+        r = np.array(rows)
+        cols = np.array([ranges[i][0] for i in rows])[:, None] + np.arange(n)[None, :]
+        loops = sampled_loops(zs[r[:, None], cols], ps[r[:, None], cols])
+        for j, i in enumerate(rows):
+            out[i] = loops.row(j)
+    return out  # type: ignore[return-value]
 
 
 def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
