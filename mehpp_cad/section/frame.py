@@ -76,10 +76,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import BadInput, InternalError
+from ..lru import BoundedCache
 from ..membrane import bending_stiffness
 from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 
-__all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR",
+__all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR", "clear_row_cache",
            "frame_section_curves", "frame_section_curve", "frame_deformed_midline",
            "frame_contact_force", "frame_section_reach"]
 
@@ -188,6 +189,86 @@ def _build_mesh(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw"
     mid-lines' last t/2 inside it (one element on each side of the corner node)
     are made CORNER_RIGIDITY times stiffer: a rigid joint of the block's size,
     not of zero size at the mid-lines' intersection.
+
+    Array operations over the design axis (the designs share the topology, so
+    the shapes), with the same arithmetic as `_build_mesh_rowwise`, design by
+    design: equal to it bit for bit (tested).
+    """
+    support, has_mag, gap = _topology(geoms[0])
+    n_gap, n_up, n_corner, n_side = _split(elements, support, gap)
+    free = support is Support.FREE_TUBE
+    dn = len(geoms)
+    b = np.array([g.lumen_width for g in geoms])
+    t = np.array([g.thickness for g in geoms])
+    h = np.array([g.half_opening for g in geoms])
+    nu = np.array([g.poisson_ratio for g in geoms])
+    z0 = np.array([g.z0 for g in geoms])
+    side = np.array([g.side_clearance for g in geoms])
+    if has_mag:
+        mags = [g.magnet for g in geoms]
+        m_hw = np.array([m.half_width for m in mags])  # type: ignore[union-attr]
+        m_th = np.array([m.thickness for m in mags])  # type: ignore[union-attr]
+        m_pd = np.array([m.pocket_depth for m in mags])  # type: ignore[union-attr]
+        m_cl = np.array([m.clearance for m in mags])  # type: ignore[union-attr]
+        hw = m_hw / b
+    else:
+        hw = np.zeros(dn)
+    zc = (h + t / 2) / b
+    hinge = FLOOR_HINGE * (t - m_pd) / b if gap else np.zeros(dn)
+    ys = [(hw - hinge)[:, None]]
+    n_el = n_gap + n_up + (n_corner + n_side if free else 0)
+    thick = np.empty((dn, n_el))
+    stiff = np.ones((dn, n_el))
+    ecc = np.zeros((dn, n_el))
+    if gap:
+        ecc[:, 0] = -m_pd / (2 * b)
+        ys.append((hw + m_cl / b)[:, None])
+        thick[:, 0] = (t - m_pd) / b
+    ys.append(np.linspace(ys[-1][:, 0], 0.5, n_up + 1, axis=1)[:, 1:])
+    thick[:, n_gap:n_gap + n_up] = (t / b)[:, None]
+    yy = np.concatenate(ys, axis=1)
+    pts = np.stack([yy, np.broadcast_to(zc[:, None], yy.shape)], axis=2)
+    if free:
+        y_c = 0.5 + t / (2 * b)
+        zs = np.concatenate([(h / b)[:, None], np.linspace(h / b, 0.0, n_side + 1, axis=1)[:, 1:]], axis=1)
+        corner_pt = np.stack([y_c, zc], axis=1)[:, None, :]
+        side_pts = np.stack([np.broadcast_to(y_c[:, None], zs.shape), zs], axis=2)
+        pts = np.concatenate([pts, corner_pt, side_pts], axis=1)
+        thick[:, n_gap + n_up:] = (t / b)[:, None]
+        stiff[:, n_gap + n_up:n_gap + n_up + n_corner] = CORNER_RIGIDITY
+    seg = np.diff(pts, axis=1)
+    trib = np.zeros(pts.shape[:2])
+    if free:   # the side wall's nodes, from the corner down, share its length
+        k0 = n_gap + n_up + 1
+        side_len = np.hypot(seg[:, k0:, 0], seg[:, k0:, 1])
+        trib[:, k0:-1] += 0.5 * side_len
+        trib[:, k0 + 1:] += 0.5 * side_len
+    d_flex = np.array([bending_stiffness(1.0, 1.0, v) for v in nu])[:, None]  # D / (E t^3)
+    nu2 = nu[:, None]
+    if has_mag:
+        mag_top = (h + t - m_pd + m_th) / b
+        eta_floor = (t / 2 - m_pd) / b
+        width = np.where(m_cl == 0, 1.0, CONTACT_SMOOTHING * m_cl / b)
+    else:
+        mag_top, eta_floor, width = np.zeros(dn), np.zeros(dn), np.ones(dn)
+    return _Mesh(
+        x=pts, alpha=np.arctan2(seg[..., 1], seg[..., 0]), l0=np.hypot(seg[..., 0], seg[..., 1]),
+        ea=stiff * thick / (1 - nu2**2), ga=stiff * SHEAR_COEFFICIENT * thick / (2 * (1 + nu2)),
+        ei=stiff * d_flex * thick**3, ecc=ecc, tau=t / (2 * b), hw=hw, hw_rigid=hw - hinge,
+        mag_top=mag_top, eta_floor=eta_floor, width=width,
+        y_house=0.5 + (t + side) / b, trib=trib,
+        w_house=HOUSING_SMOOTHING * np.maximum(side, 0.1 * t) / b, z0=z0 / b, zc=zc,
+        corner=(n_gap + n_up + 1) if free else None, clamped=not free,
+        neo_hookean=law is AxialLaw.NEO_HOOKEAN, contact=gap)
+
+
+def _build_mesh_rowwise(geoms: Sequence[SectionGeometry], elements: int, law: "AxialLaw") -> _Mesh:
+    """`_build_mesh` design by design (the reference its arrays are tested against).
+
+    Free tube: the corner is the solid t x t block where the walls meet, so the
+    mid-lines' last t/2 inside it (one element on each side of the corner node)
+    are made CORNER_RIGIDITY times stiffer: a rigid joint of the block's size,
+    not of zero size at the mid-lines' intersection.
     """
     support, _, gap = _topology(geoms[0])
     n_gap, n_up, n_corner, n_side = _split(elements, support, gap)
@@ -271,11 +352,11 @@ def _sub_mesh(mesh: _Mesh, sel: np.ndarray) -> _Mesh:
 
 
 def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
-           pscale: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+           pscale: np.ndarray, keep_u: bool = True) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Follow each design from the undeformed state at z0 (f = 0) through the tracked
     offsets path (D, K) (monotone away from 0, dimensionless), f ramped in with z.
 
-    Returns p (D, K), u (D, K, N, 3) and the contact force (D, K); where a row's
+    Returns p (D, K), u (D, K, N, 3) (None unless keep_u) and the contact force (D, K); where a row's
     continuation fails (the branch folds), its p from there on is NaN. Each row is
     traced on its own (`frame_kernel.trace`: sub-steps of at most MAX_STEP, Newton on
     the bordered block-tridiagonal system, the step halved up to _RETRIES times where
@@ -285,12 +366,75 @@ def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
 
     dn, kk = path.shape
     nn = mesh.x.shape[1]
-    ps, us, lams = np.full((dn, kk), np.nan), np.zeros((dn, kk, nn, 3)), np.zeros((dn, kk))
+    ps, lams = np.full((dn, kk), np.nan), np.zeros((dn, kk))
+    us = np.zeros((dn, kk, nn, 3)) if keep_u else np.zeros((dn, 0, nn, 3))   # the kernel skips u
     counts = np.zeros((dn, 4))
     fk.trace(*_kernel_args(mesh), np.ascontiguousarray(path, dtype=np.float64),
              np.ascontiguousarray(fpath, dtype=np.float64), np.ascontiguousarray(pl, dtype=np.float64),
              np.ascontiguousarray(pscale, dtype=np.float64), ps, us, lams, counts)
-    return ps, us, lams
+    return ps, (us if keep_u else None), lams
+
+
+#: traced rows (p and contact force, dimensionless) by their exact dimensionless inputs
+_ROWS = BoundedCache(8192)
+_MESH_ROW_FIELDS = ("x", "alpha", "l0", "ea", "ga", "ei", "ecc", "tau", "hw", "hw_rigid", "mag_top",
+                    "eta_floor", "width", "y_house", "trib", "w_house")
+
+
+def _row_keys(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
+              pscale: np.ndarray, lengths: np.ndarray) -> list[bytes]:
+    """Each row's exact dimensionless inputs as bytes (with the kernel's constants and flags)."""
+    dn = path.shape[0]
+    cols = [np.asarray(getattr(mesh, f), float).reshape(dn, -1) for f in _MESH_ROW_FIELDS]
+    cols += [pl[:, None], pscale[:, None]]
+    table = np.ascontiguousarray(np.concatenate(cols, axis=1))
+    prm = _kernel_args(_sub_mesh(mesh, np.arange(1)))[12]
+    head = np.array([-1 if mesh.corner is None else mesh.corner, mesh.neo_hookean, mesh.contact,
+                     mesh.clamped, *prm], dtype=float).tobytes()
+    return [head + row.tobytes() + path[i, :n].tobytes() + fpath[i, :n].tobytes()
+            for i, (row, n) in enumerate(zip(table, lengths.tolist()))]
+
+
+def _trace_cached(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
+                  pscale: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`_trace`'s p and contact force, each distinct row traced once per process.
+
+    The problem is dimensionless (lengths / b, stresses / E), so designs that
+    differ only in E (or a right section's magnet strength where its force is
+    zero, or a left section's magnets) give identical rows: `_trace` follows
+    each row on its own, so a row's result depends on its inputs alone and
+    reusing it is exact (bit for bit). Rows are keyed by those inputs' bytes; lengths
+    (D,): each row's requested heights (the rest of path is padding, which the kernel
+    does not move along, so it is not part of the key; p there is NaN).
+    """
+    keys = _row_keys(mesh, path, fpath, pl, pscale, lengths)
+    dn, kk = path.shape
+    ps, lams = np.full((dn, kk), np.nan), np.zeros((dn, kk))
+    todo: dict[bytes, list[int]] = {}
+    for i, k in enumerate(keys):
+        hit = _ROWS.get(k)
+        if hit is None:
+            todo.setdefault(k, []).append(i)
+        else:
+            n = len(hit[0])
+            ps[i, :n], lams[i, :n] = hit
+    if todo:
+        first = np.array([rows[0] for rows in todo.values()])
+        p_new, _, lam_new = _trace(_sub_mesh(mesh, first), path[first], fpath[first], pl[first],
+                                   pscale[first], keep_u=False)
+        for j, (k, rows) in enumerate(todo.items()):
+            n = int(lengths[rows[0]])
+            pj, lj = p_new[j, :n].copy(), lam_new[j, :n].copy()
+            pj.setflags(write=False)
+            lj.setflags(write=False)
+            _ROWS.put(k, (pj, lj))
+            ps[rows, :n], lams[rows, :n] = pj, lj
+    return ps, lams
+
+
+def clear_row_cache() -> None:
+    """Forget the traced rows (`_trace_cached`)."""
+    _ROWS.clear()
 
 
 def _pressure_scale(geoms: Sequence[SectionGeometry]) -> np.ndarray:
@@ -299,10 +443,11 @@ def _pressure_scale(geoms: Sequence[SectionGeometry]) -> np.ndarray:
 
 
 def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None,
-           lumen_pressure: float, elements: int, law: AxialLaw
-           ) -> tuple[np.ndarray, list[np.ndarray], np.ndarray, list[tuple[_Mesh, int]]]:
-    """p (D, P) in Pa, per design u (P, N, 3), contact force (D, P) in N/m, and per
-    design its batch mesh and row (for pictures)."""
+           lumen_pressure: float, elements: int, law: AxialLaw, keep_u: bool = False
+           ) -> tuple[np.ndarray, list[np.ndarray | None], np.ndarray, list[tuple[_Mesh, int]]]:
+    """p (D, P) in Pa, per design u (P, N, 3) (None unless keep_u), contact force (D, P)
+    in N/m, and per design its batch mesh and row (for pictures). Without u the rows
+    come from `_trace_cached` (each distinct dimensionless row traced once)."""
     geoms = list(geoms)
     if not geoms:
         raise BadInput("geoms", geoms, "needs at least one design")
@@ -355,14 +500,18 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
                     path[row], fpath[row] = zz[d, pad], ff[d, pad]
                     slot[row, :len(seq)] = seq
         both = _sub_mesh(mesh, np.r_[np.arange(m), np.arange(m)])
-        pss, uss, lss = _trace(both, path, fpath, np.r_[pl, pl],
-                               np.r_[_pressure_scale(gs), _pressure_scale(gs)])
+        args = (both, path, fpath, np.r_[pl, pl], np.r_[_pressure_scale(gs), _pressure_scale(gs)])
+        if keep_u:
+            pss, uss, lss = _trace(*args)
+        else:
+            pss, lss = _trace_cached(*args, np.sum(slot >= 0, axis=1))
         for d, gi in enumerate(members):
-            uu = np.empty((pn,) + uss.shape[2:])
+            uu = np.empty((pn,) + uss.shape[2:]) if keep_u else None
             for row in (d, m + d):
                 sel = slot[row] >= 0
                 p_out[gi, slot[row, sel]] = pss[row, sel] * e[d]
-                uu[slot[row, sel]] = uss[row, sel]
+                if keep_u:
+                    uu[slot[row, sel]] = uss[row, sel]
                 lam_out[gi, slot[row, sel]] = lss[row, sel] * e[d] * b[d]
             u_out[gi] = uu
             where[gi] = (mesh, d)
@@ -460,7 +609,7 @@ def frame_deformed_midline(geom: SectionGeometry, z: float, f: float | None = No
     straight to y = half_width.
     """
     ff = None if f is None else np.array([[float(f)]])
-    _, us, _, where = _solve([geom], np.array([[float(z)]]), ff, lumen_pressure, elements, law)
+    _, us, _, where = _solve([geom], np.array([[float(z)]]), ff, lumen_pressure, elements, law, keep_u=True)
     mesh, d = where[0]
     u = us[0][0]
     r = (mesh.x[d] + u[:, :2]) * geom.lumen_width

@@ -507,8 +507,8 @@ def trace(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, cl
           path, fpath, pl, pscale, ps, us, lams, counts):
     """Follow each design d from the undeformed state at z0 (f = 0) through its tracked
     offsets path[d] (monotone away from 0), f ramped in with z; fills ps (D, K) (NaN from
-    where a row's continuation fails), us (D, K, N, 3), the contact force lams (D, K) and
-    counts (D, 4): each row's Newton iterations, Newton solves, step halvings and the
+    where a row's continuation fails), us (D, K, N, 3) (or (D, 0, N, 3): u not kept), the
+    contact force lams (D, K) and counts (D, 4): each row's Newton iterations, Newton solves, step halvings and the
     iterations spent in solves that failed (diagnostics for profiling).
 
     The mesh (frame._Mesh, dimensionless): x (D, N, 2) node positions; alpha, l0, ea,
@@ -547,7 +547,8 @@ def trace(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, cl
                 break
             z_cur, f_cur = z_to, f_to
             ps[d, j] = p
-            us[d, j] = u
+            if us.shape[1] == kk:            # u kept (pictures); else only p and the contact
+                us[d, j] = u
             if contact:
                 # the contact force alone (its residual and tangent terms land in scratch)
                 lams[d, j] = _contact(x[d], sc[d], prm, u, ws[0], ws[3], ws[4], ws[7], ws[8])
