@@ -20,7 +20,7 @@ from ..errors import BadInput
 from .spec import SweepSpec
 
 __all__ = ["run_chunk", "chunks_to_run", "iter_chunks", "run_local", "run_dask", "connect_dask",
-           "default_workers"]
+           "default_workers", "preload"]
 
 _LOCK = threading.Lock()  # threads of one process (Dask processes=False) share the caches
 _WORKER_SPEC: SweepSpec | None = None
@@ -127,6 +127,18 @@ def _worker_chunk(indices: list[int], hifi: bool) -> list[dict[str, Any]]:
     return run_chunk(_WORKER_SPEC, indices, hifi)
 
 
+def preload(spec: SweepSpec, hifi: bool = False) -> None:
+    """Import the screen's modules and load the compiled frame kernel in this process by
+    screening the spec's first point (its row is not kept), so that forked workers inherit
+    them instead of each paying for them (about 1-2 s of CPU per worker: imports, numba's
+    cache load; measured on throughput.toml). A point that fails is fine: the loading is done.
+    """
+    try:
+        run_chunk(spec, [0], hifi)
+    except Exception:  # noqa: BLE001 - only a warm-up; the sweep reports real errors
+        pass
+
+
 def run_local(spec: SweepSpec, chunks: Iterable[list[int]], workers: int, hifi: bool,
               on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
     """Run chunks on `workers` local processes (1: in this process)."""
@@ -138,6 +150,8 @@ def run_local(spec: SweepSpec, chunks: Iterable[list[int]], workers: int, hifi: 
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    if ctx is not None:
+        preload(spec, hifi)   # before forking: the workers share what it loaded
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
                                initargs=(spec,))
     pending: set = set()
