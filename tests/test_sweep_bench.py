@@ -11,11 +11,13 @@ def test_sweep_suite_quick_rows_and_notes():
     res = suite.run(quick=True)
     assert res.columns == suite.COLUMNS
     cases = [r["case"] for r in res.rows]
-    assert cases[0].startswith("grid") and cases[1].startswith("grid")
+    assert cases[0].startswith("throughput.toml")
+    assert cases[1].startswith("grid") and cases[2].startswith("grid")
     assert any(c.startswith("sobol") for c in cases) and any(c.startswith("screen()") for c in cases)
     for r in res.rows:
         assert set(r) == set(res.columns)
         assert r["designs_per_s"] > 0 and r["wall_s"] > 0
-    assert res.rows[1]["designs"] > res.rows[0]["designs"]
-    assert res.rows[0]["peak_rss_mb"] > 0
-    assert res.notes and "designs/s" in res.notes[0]
+    assert res.rows[2]["designs"] > res.rows[1]["designs"]
+    assert res.rows[1]["peak_rss_mb"] > 0
+    assert res.notes and any("designs/s" in n for n in res.notes)
+    assert res.readme is not None and "throughput.toml" in res.readme

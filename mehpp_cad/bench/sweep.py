@@ -4,6 +4,8 @@ Cases (each a fresh `python -m mehpp_cad sweep ... --no-report` run in a child
 process on the local pool, timed around the command itself: pool start-up,
 screening, SQLite commits and the CSV export; interpreter start-up excluded):
 
+- throughput.toml: the 240 baseline-like points of designs/sweeps/throughput.toml
+  (the default frame model screens them), median of 3 runs: start-up dominated;
 - grid N: the large.toml grid (z0 x stop gap x modulus x lumen width) cut to N
   designs; 100 force geometries serve all N designs (the curve cache);
 - sobol N: z0 and stop gap quasi-random, so every design has its own force
@@ -27,9 +29,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import SuiteResult
+from . import SuiteResult, readme_summary
 
 NAME = "sweep"
+README_BLOCK = True  # `--readme` writes the rows between <!-- bench:sweep:start/end -->
 COLUMNS = ["case", "designs", "workers", "force_geometries", "wall_s", "designs_per_s",
            "peak_rss_mb"]
 
@@ -109,15 +112,36 @@ chunk = 250
 """
 
 
-def _run_case(spec_text: str, workers: int) -> dict:
+def _run_case(spec_text: str | Path, workers: int) -> dict:
+    """One `mehpp sweep` child process on a spec's text (or an existing spec file)."""
     with tempfile.TemporaryDirectory(prefix="mehpp-bench-sweep-") as tmp:
-        spec = Path(tmp) / "spec.toml"
-        spec.write_text(spec_text)
+        if isinstance(spec_text, Path):
+            spec = spec_text
+        else:
+            spec = Path(tmp) / "spec.toml"
+            spec.write_text(spec_text)
         env = {**os.environ, "PYTHONPATH": str(_ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
         out = subprocess.run([sys.executable, "-c", _CHILD, "sweep", str(spec), "--out",
                               str(Path(tmp) / "out"), "--workers", str(workers), "--no-report",
                               "--quiet"], capture_output=True, text=True, env=env, check=True)
         return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _force_geometries(spec_path: Path) -> int:
+    """Distinct magnet force geometries (the screen's curve-cache keys) among a spec's valid points."""
+    from ..design import design_from_dict
+    from ..errors import BadInput
+    from ..screen import _geometry_key
+    from ..sweep.spec import load_spec
+
+    spec = load_spec(spec_path)
+    keys = set()
+    for i in range(spec.n_points):
+        try:
+            keys.add(_geometry_key(design_from_dict(spec.point_raw(i)), "auto", 1e-3))
+        except BadInput:
+            continue
+    return len(keys)
 
 
 def _screen_reference(n: int) -> float:
@@ -145,7 +169,14 @@ def run(quick: bool) -> SuiteResult:
     from ..sweep.runner import default_workers
 
     workers = min(2, default_workers())
+    load_before = os.getloadavg()[0]
     rows = []
+    tp = _ROOT / "designs" / "sweeps" / "throughput.toml"
+    runs = sorted((_run_case(tp, workers) for _ in range(1 if quick else 3)), key=lambda r: r["wall_s"])
+    r = runs[len(runs) // 2]
+    rows.append({"case": "throughput.toml (240 points, median)", "designs": 240, "workers": workers,
+                 "force_geometries": _force_geometries(tp), "wall_s": round(r["wall_s"], 3),
+                 "designs_per_s": round(240 / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
     # quick (the test of the suite's plumbing): 4^3 geometries; full: 10^3, x moduli
     n_side = 4 if quick else 10
     grid_sizes = (1, 2) if quick else (5, 20)
@@ -165,15 +196,20 @@ def run(quick: bool) -> SuiteResult:
     rows.append({"case": "screen() one by one (reference)", "designs": n_ref, "workers": 1,
                  "force_geometries": n_ref, "wall_s": round(per * n_ref, 3),
                  "designs_per_s": round(1.0 / per, 1), "peak_rss_mb": None})
-    big = rows[len(grid_sizes) - 1]
+    big = rows[len(grid_sizes)]
     notes = [
+        f"1-minute load average {load_before:.1f} at the start, {os.getloadavg()[0]:.1f} at the end "
+        f"on {os.cpu_count()} cores (a shared machine: other jobs' load slows every row).",
+        f"throughput.toml: {rows[0]['designs_per_s']:.0f} points/s end to end (240 points: process "
+        "start-up, imports and loading the compiled frame kernel are most of the wall time).",
         f"{big['designs']} grid designs at {big['designs_per_s']:.0f} designs/s on {workers} workers "
-        f"(target >= 1000/s for 20,000 with the closed-form force path); peak RSS "
-        f"{rows[0]['peak_rss_mb']} MB at {rows[0]['designs']} designs vs {big['peak_rss_mb']} MB at "
+        f"(target >= 1000/s for 20,000 with the default frame section model); peak RSS "
+        f"{rows[1]['peak_rss_mb']} MB at {rows[1]['designs']} designs vs {big['peak_rss_mb']} MB at "
         f"{big['designs']}.",
-        f"Every geometry distinct: {rows[len(grid_sizes)]['designs_per_s']:.0f} designs/s; the "
+        f"Every geometry distinct: {rows[len(grid_sizes) + 1]['designs_per_s']:.0f} designs/s; the "
         "closed-form pair forces of all new geometries of a chunk (9 pairs x 41 heights for the "
         "3-magnet baseline array) go in a few vectorised calls, shared geometries are a cache "
         "hit; fits, a_crit, loops and sequence are vectorised across the chunk (screen.screen_batch).",
     ]
-    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes)
+    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
+                       readme=readme_summary(NAME, quick, COLUMNS, rows, notes))
