@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-__all__ = ["print_json", "positive_float", "jsonable", "SECTION_CHOICES"]
+__all__ = ["print_json", "positive_float", "number_type", "jsonable", "SECTION_CHOICES"]
 
 #: the names --section accepts: auto and each section.models.SectionModel (a test holds them equal;
 #: spelled out so that building the parsers imports nothing)
@@ -38,12 +38,32 @@ def print_json(obj: Any) -> None:
     sys.stdout.write("\n")
 
 
-def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
-    return value
+def number_type(low: float | None = None, high: float | None = None, *, low_open: bool = False,
+                integer: bool = False):
+    """An argparse type: a finite number (an integer if `integer`) within [low, high]
+    ((low, high] if low_open); the refusal names the value and the rule."""
+    def parse(text: str):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{text!r} is not {'an integer' if integer else 'a number'}") from None
+        rule = []
+        if low is not None:
+            rule.append(f"{'>' if low_open else '>='} {low:g}")
+        if high is not None:
+            rule.append(f"<= {high:g}")
+        bad = (not math.isfinite(value)
+               or (low is not None and (value <= low if low_open else value < low))
+               or (high is not None and value > high))
+        if bad:
+            what = "an integer" if integer else "a finite number"
+            raise argparse.ArgumentTypeError(f"{text!r} must be {what}" + (f" {' and '.join(rule)}"
+                                                                            if rule else ""))
+        return value
+
+    return parse
+
+
+#: argparse type: a finite number > 0
+positive_float = number_type(0.0, low_open=True)

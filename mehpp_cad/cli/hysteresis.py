@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import BadInput
-from ._common import print_json
+from ._common import number_type, print_json
 
 #: library parameter name -> the command-line option a user typed
 _OPTION = {"a_mi": "--a-mi", "a_mo": "--a-mo", "z1": "--z1", "z_in": "--z-in", "z_out": "--z-out",
@@ -41,24 +41,8 @@ Exit code 2 with one line naming the option on bad input; nothing is written.
 """
 
 
-def _nonneg_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
-    return value
-
-
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} must be finite")
-    return value
+_nonneg_float = number_type(0.0)
+_finite_float = number_type()
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:

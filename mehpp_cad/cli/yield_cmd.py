@@ -4,27 +4,11 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import SECTION_CHOICES
+from ._common import SECTION_CHOICES, number_type
 
 
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 1 or v > 1_000_000:
-        raise argparse.ArgumentTypeError(f"{text!r} must be between 1 and 1000000")
-    return v
-
-
-def _fraction(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0 < v <= 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be in (0, 1]")
-    return v
+_count = number_type(1, 1_000_000, integer=True)
+_fraction = number_type(0.0, 1.0, low_open=True)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
