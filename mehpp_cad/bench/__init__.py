@@ -29,6 +29,7 @@ SUITES = {
     "section": "section",
     "simulate": "simulate",
     "yield": "yield_suite",
+    "optimize": "optimize_suite",
 }
 
 
