@@ -1,15 +1,14 @@
-"""Many cycles of a `PumpModel`: implicit BDF between the drive's switches, to the periodic state.
+"""Many cycles of a `PumpModel`: the compiled SDIRK stepper between the drive's switches, to the periodic state.
 
-Each drive period is integrated as its four smooth segments (`Drive.corners`),
-each by scipy's variable-order BDF (error control on every state, Newton with
-a dense forward-difference Jacobian corrected to keep the volume invariant;
-see `_conserving_jacobian`), so no step straddles a switch. A banded analytic
-Jacobian is not written yet. After every cycle the cycle's net outlet volume and
-the state at the cycle's start are compared with those of the previous cycle
-and of the one before: the run stops at the periodic state when consecutive
-cycles agree to `periodic_tol` (relative to the largest cell stroke), and a
-period-2 state (cycles n and n - 2 agree, n and n - 1 do not) is reported as
-such.
+Each drive period is integrated as its four smooth segments (`Drive.corners`)
+by `kernel` (two-stage L-stable SDIRK with error control on every volume and
+line flow, Newton with the analytic Jacobian, the pressures as DAE
+unknowns), so no step straddles a switch and sum V - Q_in + Q_out is kept to
+rounding. After every cycle the cycle's net outlet volume and the state at
+the cycle's start are compared with those of the previous cycle and of the
+one before: the run stops at the periodic state when consecutive cycles agree
+to `periodic_tol` (relative to the largest cell stroke), and a period-2 state
+(cycles n and n - 2 agree, n and n - 1 do not) is reported as such.
 """
 
 from __future__ import annotations
@@ -18,9 +17,9 @@ import enum
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from ..errors import InternalError
+from . import kernel as K
 from .network import N_EXTRA, PumpModel
 
 __all__ = ["Periodicity", "CycleRecord", "Run", "integrate_cycles", "rest_state"]
@@ -50,19 +49,24 @@ class CycleRecord:
 class Run:
     """The result of `integrate_cycles`.
 
-    cycles: every cycle's record; t, y: the solver's steps over the last cycle
-    (t from that cycle's start); y0, y_end: the state at the start and end of
-    the run; periodicity; steps: solver steps over the run.
+    cycles: every cycle's record; t, y, p: the accepted steps over the last cycle
+    (t from that cycle's start; y the state rows of `network`, p the cells' fluid
+    pressures, Pa); y0, y_end: the state at the start and end of the run;
+    periodicity; steps, rejected: accepted and rejected steps over the run;
+    newton_iterations: over the run.
     """
 
     model: PumpModel
     cycles: list[CycleRecord]
     t: np.ndarray
     y: np.ndarray
+    p: np.ndarray
     y0: np.ndarray
     y_end: np.ndarray
     periodicity: Periodicity
     steps: int
+    rejected: int = 0
+    newton_iterations: int = 0
 
 
 def rest_state(model: PumpModel) -> np.ndarray:
@@ -84,6 +88,65 @@ def _stroke_scale(model: PumpModel) -> float:
     return float(np.max(model.area_rate() * travel * model.dx))
 
 
+def kernel_arrays(model: PumpModel):
+    """The model packed for `kernel`: (cell, laws, kmat) tuples of arrays (cached on the model)."""
+    if "kernel" in model._cache:
+        return model._cache["kernel"]
+    n = model.n_cells
+    law_of = np.asarray(model.cell_law, np.int64)
+    ap = model.area_rate().astype(float)
+    dx = np.asarray(model.dx, float)
+    z0 = np.array([model.laws[k].z0 for k in law_of], float)
+    bh2 = np.array([2.0 * model.laws[k].b * model.laws[k].h for k in law_of], float)
+    rw = np.zeros(n)       # no wall damping yet (see kernel's docstring)
+    mid = 0.5 * (dx[:-1] + dx[1:]) if n > 1 else np.zeros(0)
+    m = max(len(law.z) for law in model.laws)
+    nl = len(model.laws)
+    lx = np.zeros((nl, m))
+    lc = np.zeros((nl, 4, m - 1))
+    ln = np.zeros(nl, np.int64)
+    for k, law in enumerate(model.laws):
+        pp = law._pchip
+        ln[k] = pp.x.size
+        lx[k, :pp.x.size] = pp.x
+        lx[k, pp.x.size:] = pp.x[-1]
+        lc[k, :, :pp.x.size - 1] = pp.c
+    lzin = np.array([law.z_in for law in model.laws], float)
+    lzout = np.array([law.z_out for law in model.laws], float)
+    lkc = np.array([law.k_contact for law in model.laws], float)
+    lb = np.array([law.b for law in model.laws], float)
+    kmat = (model.coupling_matrix().toarray() if (model.d_x or model.t_x) else np.zeros((n, n)))
+    out = ((dx, ap, z0, bh2, law_of, rw, mid), (lx, lc, ln, lzin, lzout, lkc, lb),
+           np.ascontiguousarray(kmat, float))
+    model._cache["kernel"] = out
+    return out
+
+
+def _params(model: PumpModel, rtol: float, scale_v: float, max_step_fraction: float) -> np.ndarray:
+    d = model.drive
+    prm = np.zeros(K.N_PRM)
+    prm[K.P_LOW], prm[K.P_HIGH], prm[K.PERIOD], prm[K.RISE] = d.p_low, d.p_high, d.period, d.rise_time
+    prm[K.R_IN], prm[K.I_IN] = model.inlet.resistance, model.inlet.inertance
+    prm[K.R_OUT], prm[K.I_OUT] = model.outlet.resistance, model.outlet.inertance
+    prm[K.PRES_IN], prm[K.PRES_OUT] = model.p_in, model.p_out
+    prm[K.UPW] = model.upwind_width
+    # the line's half-cell switch is blended over the flow at which the line drops upwind_width
+    prm[K.QW] = model.upwind_width / max(model.inlet.resistance, model.outlet.resistance)
+    prm[K.MU], prm[K.LEAK] = model.fluid.viscosity, model.leak
+    prm[K.RTOL] = rtol
+    prm[K.ATOL_V] = rtol * scale_v
+    prm[K.ATOL_Q] = rtol * scale_v / d.period
+    prm[K.ATOL_P] = rtol * max(abs(d.p_high), abs(d.p_low), 1.0)
+    prm[K.HMAX] = max_step_fraction * d.period
+    prm[K.NEWTON_TOL] = 0.1
+    return prm
+
+
+def consistent_pressures(model: PumpModel, y: np.ndarray, t: float = 0.0) -> np.ndarray:
+    """The cells' fluid pressures (Pa) of state y at rest flow (the wall rows with dV/dt = 0)."""
+    return np.asarray(model.fluid_pressure(float(t), model.heights(y[:model.n_cells])), float)
+
+
 def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3,
                      rtol: float = 1e-6, periodic_tol: float = 1e-6, y0: np.ndarray | None = None,
                      fixed: bool = False, max_step_fraction: float = 0.05) -> Run:
@@ -93,33 +156,34 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
     start = y.copy()
     scale_v = _stroke_scale(model)
     period = model.drive.period
-    atol = np.empty(n + N_EXTRA)
-    atol[:n] = rtol * scale_v
-    atol[n:n + 2] = rtol * scale_v / period
-    atol[n + 2:n + 6] = rtol * scale_v
-    atol[n + 6:] = rtol * scale_v * max(abs(model.drive.p_high), abs(model.drive.p_low), 1.0)
-    jac = _conserving_jacobian(model, np.maximum(atol / rtol, 1e-300))
-    corners = model.drive.corners()
+    cell, laws, kmat = kernel_arrays(model)
+    prm = _params(model, rtol, scale_v, max_step_fraction)
+    corners = np.asarray(model.drive.corners(), float)
+    p = consistent_pressures(model, y)
+    stats = np.zeros(5, np.int64)
+    cap = 4096
+    rec_t, rec_y, rec_p = np.empty(cap), np.empty((n + N_EXTRA, cap)), np.empty((n, cap))
+    h = 1e-3 * model.drive.rise_time
     records: list[CycleRecord] = []
     starts: list[np.ndarray] = []
-    steps = 0
     status = Periodicity.FIXED if fixed else Periodicity.NOT_REACHED
-    t_last: list[np.ndarray] = []
-    y_last: list[np.ndarray] = []
     for c in range(max_cycles):
         starts.append(y[:n + 2].copy())
-        y_cycle0 = y.copy()
-        t_last, y_last = [], []
-        for a, b in zip(corners[:-1], corners[1:]):
-            sol = solve_ivp(model.rhs, (c * period + a, c * period + b), y, method="BDF",
-                            rtol=rtol, atol=atol, jac=jac,
-                            max_step=max_step_fraction * period)
-            if sol.status != 0 or not np.all(np.isfinite(sol.y)):
-                raise InternalError(f"flow integration failed in cycle {c}: {sol.message}")
-            steps += sol.t.size - 1
-            t_last.append(sol.t - c * period)
-            y_last.append(sol.y)
-            y = sol.y[:, -1].copy()
+        y_cycle0, p_cycle0, h_cycle0 = y.copy(), p.copy(), h
+        while True:
+            rec_t[0], rec_y[:, 0], rec_p[:, 0] = c * period, y, p
+            h, rec_n = K.integrate_cycle(cell, laws, kmat, prm, corners, c * period, y, p, h, stats,
+                                         rec_t, rec_y, rec_p, 1)
+            if stats[K.ST_STATUS] != 0:
+                raise InternalError(f"flow integration failed in cycle {c}: step size underflow")
+            if rec_n < cap:
+                break
+            # the record buffers overflowed: redo the cycle with room for every step
+            cap *= 4
+            rec_t, rec_y, rec_p = np.empty(cap), np.empty((n + N_EXTRA, cap)), np.empty((n, cap))
+            y[:], p[:], h = y_cycle0, p_cycle0, h_cycle0
+        if not np.all(np.isfinite(y)):
+            raise InternalError(f"flow integration gave a non-finite state in cycle {c}")
         d = y - y_cycle0
         records.append(CycleRecord(c, d[n + 2], d[n + 3], d[n + 4], d[n + 5], d[n + 6], d[n + 7]))
         if fixed or c + 1 < min_cycles:
@@ -133,34 +197,11 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
                            periodic_tol)):
             status = Periodicity.PERIOD_2
             break
-    return Run(model=model, cycles=records, t=np.concatenate(t_last), y=np.concatenate(y_last, axis=1),
-               y0=start, y_end=y, periodicity=status, steps=steps)
-
-
-def _conserving_jacobian(model: PumpModel, scale: np.ndarray):
-    """Forward-difference Jacobian whose Q_in row is rebuilt as sum(V rows) + Q_out row.
-
-    BDF's Newton keeps the linear invariant c.y (sum V - Q_in + Q_out) only if
-    c.J = 0; a difference quotient of a stiff system breaks that by ~1e-8 |J|,
-    which with h |J| ~ 1e4 leaves a volume drift of 1e-6 of the stroke. Rebuilding
-    one row makes c.J vanish to rounding.
-    """
-    n = model.n_cells
-    eps = np.sqrt(np.finfo(float).eps)
-
-    def jac(t: float, y: np.ndarray) -> np.ndarray:
-        f0 = model.rhs(t, y)
-        cols = n + 2           # only V and q feed the right-hand side
-        j = np.zeros((y.size, y.size))
-        for k in range(cols):
-            h = eps * max(abs(y[k]), scale[k])
-            yk = y.copy()
-            yk[k] += h
-            j[:, k] = (model.rhs(t, yk) - f0) / h
-        j[n + 2, :] = j[:n, :].sum(axis=0) + j[n + 3, :]
-        return j
-
-    return jac
+    c_last = len(records) - 1
+    return Run(model=model, cycles=records, t=rec_t[:rec_n] - c_last * period, y=rec_y[:, :rec_n].copy(),
+               p=rec_p[:, :rec_n].copy(), y0=start, y_end=y, periodicity=status,
+               steps=int(stats[K.ST_STEPS]), rejected=int(stats[K.ST_REJECTS]),
+               newton_iterations=int(stats[K.ST_NEWTON_ITERS]))
 
 
 def _agree(r1: CycleRecord, r2: CycleRecord, s1: np.ndarray, s2: np.ndarray, scale_v: float,

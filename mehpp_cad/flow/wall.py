@@ -27,6 +27,7 @@ pumps nothing.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,7 +46,8 @@ class SectionLaw:
     """One section's tabulated wall law and lumen (SI: m, Pa).
 
     z, p: samples of P(z) over [z_in, z_out] (increasing z); b: lumen width;
-    h: half opening as printed; z0: tracked height as printed.
+    h: half opening as printed; z0: tracked height as printed;
+    contact_stiffness: k_c (Pa/m) of both contacts (None: CONTACT_FACTOR x max |dP/dz|).
     """
 
     z: np.ndarray
@@ -55,6 +57,7 @@ class SectionLaw:
     z_out: float
     b: float
     h: float
+    contact_stiffness: float | None = None
 
     def __post_init__(self) -> None:
         z, p = np.asarray(self.z, float), np.asarray(self.p, float)
@@ -65,7 +68,10 @@ class SectionLaw:
         object.__setattr__(self, "_pchip", PchipInterpolator(z, p, extrapolate=True))
         object.__setattr__(self, "_dpchip", self._pchip.derivative())
         slope = np.max(np.abs(np.diff(p) / np.diff(z)))
-        object.__setattr__(self, "k_contact", CONTACT_FACTOR * max(slope, 1.0))
+        k = self.contact_stiffness
+        if k is not None and not (math.isfinite(k) and k > 0):
+            raise BadInput("contact_stiffness", k, "must be a finite stiffness > 0 Pa/m")
+        object.__setattr__(self, "k_contact", CONTACT_FACTOR * max(slope, 1.0) if k is None else float(k))
 
     def pressure(self, z: np.ndarray) -> np.ndarray:
         """P(z) (Pa) with the penalty contacts outside [z_in, z_out]."""

@@ -1,0 +1,376 @@
+"""The dynamic tiers' compiled stepper: residual, analytic Jacobian and an L-stable SDIRK (numba).
+
+Unknowns per stage u = [V_0..V_{n-1}, p_0..p_{n-1}, q_in, q_out] (SI): the
+cells' lumen volumes, their fluid pressures and the two line flows. The
+equations are those of `network` (its docstring derives them) written as an
+index-1 DAE, so that a wall with viscous damping fits in:
+
+    dV_i/dt = F_i - F_{i+1}                     (continuity; F the face flows)
+    0 = p_c - p_i - P(z_i) - C_i - r_i dV_i/dt  (the wall: r_i = c_w / (A' dx_i))
+    I dq/dt = (line pressure drop) - R q
+
+With r_i = 0 the second line is `network.fluid_pressure` (the massless,
+undamped wall); the pressure is then still an unknown (it costs n more rows
+of a small dense solve, nothing else).
+
+Integrator: the two-stage, stiffly accurate, L-stable SDIRK of Alexander
+(SIAM J. Numer. Anal. 14:1006, 1977), gamma = 1 - 1/sqrt(2), second order,
+with the first-order embedded solution b^ = (1, 0); its error estimate
+gamma h (K2 - K1) is filtered through the stage matrix (Shampine's device for
+stiff problems: Hairer & Wanner, Solving ODEs II, section IV.8), measured on
+the volumes and the line flows. Newton on each stage with the analytic
+Jacobian (banded in structure: a cell couples to two neighbours each side
+through the bending term; solved densely here, the systems have at most a few
+tens of unknowns at the tiers' resolutions). Steps end exactly on each
+segment's end (the drive's switches). Volume: the new volumes and the line
+totals Q_in, Q_out are formed from the same stage face flows with the same
+weights, so sum V - Q_in + Q_out changes only by rounding, whatever Newton's
+residual.
+
+error_model="numpy": a singular matrix or a wild iterate gives inf/NaN, caught
+by the step test (the step is retried smaller), never a raised exception.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_JIT = dict(cache=True, nogil=True, error_model="numpy")
+
+GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
+SHAPE_MEAN = 8.0 / 15.0
+#: sum over odd n >= 5 of 1/n^5 (as `duct._TAIL`)
+_TAIL = 1.0045237627325392 - 1.0 - 1.0 / 243.0
+
+# scalar parameters, array `prm`
+(P_LOW, P_HIGH, PERIOD, RISE, R_IN, I_IN, R_OUT, I_OUT, PRES_IN, PRES_OUT, UPW, QW, MU, LEAK,
+ RTOL, ATOL_V, ATOL_Q, ATOL_P, HMAX, NEWTON_TOL) = range(20)
+N_PRM = 20
+# counters returned in `stats`
+ST_STEPS, ST_REJECTS, ST_NEWTON_FAIL, ST_NEWTON_ITERS, ST_STATUS = range(5)
+
+
+@njit(**_JIT)
+def drive_pressure(prm, t):
+    """The trapezoid drive p_c(t) (Pa), as `Drive.pressure`."""
+    T, r, lo, hi = prm[PERIOD], prm[RISE], prm[P_LOW], prm[P_HIGH]
+    tau = t % T
+    if tau < 0.5 * T:
+        return lo + (hi - lo) * min(tau / r, 1.0)
+    return hi - (hi - lo) * min((tau - 0.5 * T) / r, 1.0)
+
+
+@njit(**_JIT)
+def wall_law(lx, lc, ln, lzin, lzout, lkc, k, z):
+    """(P, dP/dz) of law k at z: the PCHIP table inside [z_in, z_out], penalty contacts outside."""
+    m = ln[k]
+    zc = min(max(z, lzin[k]), lzout[k])
+    lo, hi = 0, m - 1
+    while hi - lo > 1:              # the knot interval holding zc
+        mid = (lo + hi) // 2
+        if lx[k, mid] <= zc:
+            lo = mid
+        else:
+            hi = mid
+    d = zc - lx[k, lo]
+    c0, c1, c2, c3 = lc[k, 0, lo], lc[k, 1, lo], lc[k, 2, lo], lc[k, 3, lo]
+    p = ((c0 * d + c1) * d + c2) * d + c3
+    if z < lzin[k]:
+        return p + lkc[k] * (lzin[k] - z), -lkc[k]
+    if z > lzout[k]:
+        return p - lkc[k] * (z - lzout[k]), -lkc[k]
+    return p, (3.0 * c0 * d + 2.0 * c1) * d + c2
+
+
+@njit(**_JIT)
+def _bracket(a):
+    """(S, dS/da) of the duct formula's aspect-ratio bracket (as `duct.duct_shape_factor`)."""
+    a = min(max(a, 1e-12), 1.0)
+    t1 = math.tanh(math.pi / (2.0 * a))
+    t3 = math.tanh(3.0 * math.pi / (2.0 * a))
+    s = t1 + t3 / 243.0 + _TAIL
+    ds = (-(math.pi / (2.0 * a * a)) * (1.0 - t1 * t1)
+          - (3.0 * math.pi / (2.0 * a * a)) * (1.0 - t3 * t3) / 243.0)
+    c = 192.0 / math.pi**5
+    return 1.0 - c * a * s, -c * (s + a * ds)
+
+
+@njit(**_JIT)
+def conductance(b, zin, mu, leak, z):
+    """(G, dG/dz) of a cell (m^4/(Pa s)): the duct of gap H = 2 phi (z - z_in) plus the leak."""
+    h = 2.0 * SHAPE_MEAN * (z - zin)
+    if h <= 0.0:
+        return leak, 0.0
+    if h <= b:
+        s, ds = _bracket(h / b)
+        g = b * h**3 / (12.0 * mu) * s
+        dg = b / (12.0 * mu) * (3.0 * h * h * s + h**3 * ds / b)
+    else:
+        s, ds = _bracket(b / h)
+        g = h * b**3 / (12.0 * mu) * s
+        dg = b**3 / (12.0 * mu) * (s - ds * b / h)
+    return g + leak, dg * 2.0 * SHAPE_MEAN
+
+
+@njit(**_JIT)
+def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq):
+    """Residual res and Jacobian jac of one stage u = base + hg K(u) (with the wall rows).
+
+    cell = (dx, ap, z0, bh2, law_of, rw, mid); laws = (lx, lc, ln, lzin, lzout, lkc, lb);
+    kmat: the coupling matrix K (Pa/m per m of deflection). kv (n,), kq (2,): the stage
+    derivatives dV/dt and dq/dt at u, written here.
+    """
+    dx, ap, z0, bh2, law_of, rw, mid = cell
+    lx, lc, ln, lzin, lzout, lkc, lb = laws
+    n = dx.size
+    nu = 2 * n + 2
+    iqi, iqo = 2 * n, 2 * n + 1
+    mu, leak, upw, qw = prm[MU], prm[LEAK], prm[UPW], prm[QW]
+    pc = drive_pressure(prm, t)
+    z = np.empty(n)
+    dzdv = np.empty(n)
+    g = np.empty(n)
+    dg = np.empty(n)
+    pw = np.empty(n)
+    dpw = np.empty(n)
+    for i in range(n):
+        dzdv[i] = 1.0 / (ap[i] * dx[i])
+        z[i] = z0[i] - (bh2[i] - u[i] / dx[i]) / ap[i]
+        k = law_of[i]
+        pw[i], dpw[i] = wall_law(lx, lc, ln, lzin, lzout, lkc, k, z[i])
+        g[i], dg[i] = conductance(lb[k], lzin[k], mu, leak, z[i])
+    jac[:, :] = 0.0
+    # dkv: rows of d(dV_i/dt)/du, kept in jac's V rows first (scaled below)
+    for i in range(n):
+        kv[i] = 0.0
+    qin, qout = u[iqi], u[iqo]
+    kv[0] += qin
+    jac[0, iqi] += 1.0
+    kv[n - 1] -= qout
+    jac[n - 1, iqo] -= 1.0
+    for j in range(n - 1):
+        dp = u[n + j] - u[n + j + 1]
+        th = math.tanh(dp / upw)
+        w = 0.5 * (1.0 + th)
+        gf = w * g[j] + (1.0 - w) * g[j + 1]
+        f = dp * gf / mid[j]
+        dfdp = (gf + dp * 0.5 * (1.0 - th * th) / upw * (g[j] - g[j + 1])) / mid[j]
+        dfv0 = dp * w * dg[j] * dzdv[j] / mid[j]
+        dfv1 = dp * (1.0 - w) * dg[j + 1] * dzdv[j + 1] / mid[j]
+        kv[j] -= f
+        kv[j + 1] += f
+        # the face flow leaves cell j and enters cell j + 1
+        jac[j, n + j] -= dfdp
+        jac[j, n + j + 1] += dfdp
+        jac[j, j] -= dfv0
+        jac[j, j + 1] -= dfv1
+        jac[j + 1, n + j] += dfdp
+        jac[j + 1, n + j + 1] -= dfdp
+        jac[j + 1, j] += dfv0
+        jac[j + 1, j + 1] += dfv1
+    # wall rows: 0 = pc - p_i - P(z_i) - C_i - rw_i dV_i/dt
+    for i in range(n):
+        c = 0.0
+        for k2 in range(n):
+            c += kmat[i, k2] * (z[k2] - z0[k2])
+        res[n + i] = pc - u[n + i] - pw[i] - c - rw[i] * kv[i]
+        for col in range(nu):
+            jac[n + i, col] = -rw[i] * jac[i, col]
+        jac[n + i, n + i] -= 1.0
+        jac[n + i, i] -= dpw[i] * dzdv[i]
+        for k2 in range(n):
+            jac[n + i, k2] -= kmat[i, k2] * dzdv[k2]
+    # lines; a flow leaving an end cell crosses its half length (smoothed over qw)
+    th = math.tanh(qin / qw)
+    s = 0.5 * (1.0 - th)
+    half = 0.5 * dx[0] / g[0]
+    r_in = prm[R_IN] + s * half
+    kq[0] = (prm[PRES_IN] - u[n] - r_in * qin) / prm[I_IN]
+    dkq_dq = -(r_in + qin * (-0.5 * (1.0 - th * th) / qw) * half) / prm[I_IN]
+    dkq_dv = -qin * s * (-0.5 * dx[0] * dg[0] / (g[0] * g[0])) * dzdv[0] / prm[I_IN]
+    dkq_dp = -1.0 / prm[I_IN]
+    res[iqi] = qin - base[iqi] - hg * kq[0]
+    jac[iqi, iqi] = 1.0 - hg * dkq_dq
+    jac[iqi, 0] = -hg * dkq_dv
+    jac[iqi, n] = -hg * dkq_dp
+    th = math.tanh(qout / qw)
+    s = 0.5 * (1.0 + th)
+    half = 0.5 * dx[n - 1] / g[n - 1]
+    r_out = prm[R_OUT] + s * half
+    kq[1] = (u[2 * n - 1] - prm[PRES_OUT] - r_out * qout) / prm[I_OUT]
+    dkq_dq = -(r_out + qout * (0.5 * (1.0 - th * th) / qw) * half) / prm[I_OUT]
+    dkq_dv = -qout * s * (-0.5 * dx[n - 1] * dg[n - 1] / (g[n - 1] * g[n - 1])) * dzdv[n - 1] / prm[I_OUT]
+    res[iqo] = qout - base[iqo] - hg * kq[1]
+    jac[iqo, iqo] = 1.0 - hg * dkq_dq
+    jac[iqo, n - 1] = -hg * dkq_dv
+    jac[iqo, 2 * n - 1] = -hg / prm[I_OUT]
+    # volume rows: V - base - hg dV/dt
+    for i in range(n):
+        res[i] = u[i] - base[i] - hg * kv[i]
+        for col in range(nu):
+            jac[i, col] = -hg * jac[i, col]
+        jac[i, i] += 1.0
+
+
+@njit(**_JIT)
+def _scaled_max(v, wt):
+    out = 0.0
+    for i in range(v.size):
+        out = max(out, abs(v[i]) * wt[i])
+    return out if math.isfinite(out) else np.inf
+
+
+@njit(**_JIT)
+def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats):
+    """Solve one stage in place from the guess u; True when the scaled update is below NEWTON_TOL.
+
+    A backtracking line search on the scaled residual keeps Newton from overshooting where the
+    upwind blend turns sharply (a damped wall makes the pressures enter the flows nonlinearly);
+    on return res, jac, kv, kq are those of the final u.
+    """
+    nu = u.size
+    ut = np.empty(nu)
+    stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq)
+    rn = _scaled_max(res, wt)
+    for it in range(12):
+        du = np.linalg.solve(jac, -res)
+        step = _scaled_max(du, wt)
+        if not math.isfinite(step):
+            return False
+        lam = 1.0
+        for ls in range(12):
+            for i in range(nu):
+                ut[i] = u[i] + lam * du[i]
+            stage_system(cell, laws, kmat, prm, t, hg, ut, base, res, jac, kv, kq)
+            rt = _scaled_max(res, wt)
+            stats[ST_NEWTON_ITERS] += 1
+            if rt <= (1.0 - 1e-4 * lam) * rn or lam * step <= prm[NEWTON_TOL]:
+                break
+            lam *= 0.5
+        u[:] = ut
+        rn = rt
+        if lam * step <= prm[NEWTON_TOL]:
+            return True
+    return False
+
+
+@njit(**_JIT)
+def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, rec_p, rec_n):
+    """Advance y (n + 8: V, q_in, q_out, Q_in, Q_out, Qf_in, Qf_out, W_pn, W_hy) and the
+    pressures p (n,) from t0 to exactly t1 by SDIRK steps. h: the first step to try. Accepted
+    steps are appended to the records from index rec_n (while there is room). Returns
+    (the next step to try, the new record count); stats[ST_STATUS] = 1 on failure."""
+    n = p.size
+    nu = 2 * n + 2
+    gam = GAMMA
+    u1 = np.empty(nu)
+    u2 = np.empty(nu)
+    base = np.zeros(nu)
+    res = np.empty(nu)
+    jac = np.empty((nu, nu))
+    k1v = np.empty(n)
+    k1q = np.empty(2)
+    k2v = np.empty(n)
+    k2q = np.empty(2)
+    wt = np.empty(nu)        # 1 / tolerance per unknown (Newton and the error norm)
+    for i in range(n):
+        wt[i] = 1.0 / prm[ATOL_V]
+        wt[n + i] = 1.0 / prm[ATOL_P]
+    wt[2 * n] = 1.0 / prm[ATOL_Q]
+    wt[2 * n + 1] = 1.0 / prm[ATOL_Q]
+    t = t0
+    span = t1 - t0
+    while t1 - t > 1e-13 * span:
+        h = min(h, prm[HMAX])
+        last = False
+        if t + h >= t1 - 1e-9 * h:
+            h = t1 - t
+            last = True
+        # stage 1 from y
+        for i in range(n):
+            u1[i] = y[i]
+            u1[n + i] = p[i]
+            base[i] = y[i]
+        u1[2 * n], u1[2 * n + 1] = y[n], y[n + 1]
+        base[2 * n], base[2 * n + 1] = y[n], y[n + 1]
+        ok = _newton(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wt, stats)
+        if ok:
+            for i in range(n):
+                base[i] = y[i] + h * (1.0 - gam) * k1v[i]
+                u2[i] = y[i] + h * k1v[i]
+                u2[n + i] = u1[n + i]
+            base[2 * n] = y[n] + h * (1.0 - gam) * k1q[0]
+            base[2 * n + 1] = y[n + 1] + h * (1.0 - gam) * k1q[1]
+            u2[2 * n] = y[n] + h * k1q[0]
+            u2[2 * n + 1] = y[n + 1] + h * k1q[1]
+            ok = _newton(cell, laws, kmat, prm, t + h, gam * h, u2, base, res, jac, k2v, k2q, wt, stats)
+        if not ok:
+            stats[ST_NEWTON_FAIL] += 1
+            h *= 0.25
+            if h < 1e-14 * prm[PERIOD]:
+                stats[ST_STATUS] = 1
+                return h, rec_n
+            continue
+        # embedded estimate gamma h (K2 - K1), filtered by the stage matrix (last Newton's)
+        e = np.zeros(nu)
+        for i in range(n):
+            e[i] = gam * h * (k2v[i] - k1v[i])
+        e[2 * n] = gam * h * (k2q[0] - k1q[0])
+        e[2 * n + 1] = gam * h * (k2q[1] - k1q[1])
+        ef = np.linalg.solve(jac, e)
+        err = 0.0
+        for i in range(n):
+            err = max(err, abs(ef[i]) / prm[ATOL_V])
+        for i in range(2):
+            err = max(err, abs(ef[2 * n + i]) / (prm[ATOL_Q] + prm[RTOL] * abs(u2[2 * n + i])))
+        if not math.isfinite(err):
+            err = 1e10
+        fac = 0.9 / math.sqrt(max(err, 1e-10))
+        if err > 1.0:
+            stats[ST_REJECTS] += 1
+            h *= max(0.2, fac)
+            if h < 1e-14 * prm[PERIOD]:
+                stats[ST_STATUS] = 1
+                return h, rec_n
+            continue
+        # accept: volumes and line totals from the same stage flows and weights
+        b1, b2 = h * (1.0 - gam), h * gam
+        dvsum1, dvsum2 = 0.0, 0.0
+        for i in range(n):
+            y[i] += b1 * k1v[i] + b2 * k2v[i]
+            dvsum1 += k1v[i]
+            dvsum2 += k2v[i]
+            p[i] = u2[n + i]
+        q1i, q1o, q2i, q2o = u1[2 * n], u1[2 * n + 1], u2[2 * n], u2[2 * n + 1]
+        y[n] += b1 * k1q[0] + b2 * k2q[0]
+        y[n + 1] += b1 * k1q[1] + b2 * k2q[1]
+        y[n + 2] += b1 * q1i + b2 * q2i
+        y[n + 3] += b1 * q1o + b2 * q2o
+        y[n + 4] += b1 * max(q1i, 0.0) + b2 * max(q2i, 0.0)
+        y[n + 5] += b1 * max(q1o, 0.0) + b2 * max(q2o, 0.0)
+        y[n + 6] += -(b1 * drive_pressure(prm, t + gam * h) * dvsum1 + b2 * drive_pressure(prm, t + h) * dvsum2)
+        y[n + 7] += (b1 * (prm[PRES_OUT] * q1o - prm[PRES_IN] * q1i)
+                     + b2 * (prm[PRES_OUT] * q2o - prm[PRES_IN] * q2i))
+        t = t1 if last else t + h
+        stats[ST_STEPS] += 1
+        if rec_n < rec_t.size:
+            rec_t[rec_n] = t
+            rec_y[:, rec_n] = y
+            rec_p[:, rec_n] = p
+            rec_n += 1
+        h *= min(4.0, fac)
+    return h, rec_n
+
+
+@njit(**_JIT)
+def integrate_cycle(cell, laws, kmat, prm, corners, t0, y, p, h, stats, rec_t, rec_y, rec_p, rec_n):
+    """One drive period from t0 (a period start): each segment between corners on its own."""
+    for s in range(corners.size - 1):
+        h, rec_n = integrate_span(cell, laws, kmat, prm, t0 + corners[s], t0 + corners[s + 1], y, p, h,
+                                  stats, rec_t, rec_y, rec_p, rec_n)
+        if stats[ST_STATUS] != 0:
+            break
+    return h, rec_n
