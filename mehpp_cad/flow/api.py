@@ -66,13 +66,15 @@ def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycl
                           periodicity="periodic", cycles=1, steps=0,
                           run_time=time.perf_counter() - t0)
     fixed = fixed_cycles is not None
+    # consecutive cycles agree to the error control's level, not better (measured: the net
+    # volume per cycle wanders by ~6e-4 of the stroke at rtol 1e-3)
     run = integrate_cycles(model, max_cycles=fixed_cycles if fixed else max_cycles, rtol=rtol,
-                           fixed=fixed)
+                           fixed=fixed, periodic_tol=10.0 * rtol)
     n = model.n_cells
     last = run.cycles[-1]
     vols = _section_volumes(model, run.y[:n])
     z = model.heights(run.y[:n])
-    p = np.array([model.fluid_pressure(float(t) + 0.0, z[:, j]) for j, t in enumerate(run.t)])
+    p = run.p
     closing, reopening = {}, {}
     for k, name in enumerate(model.section_names or [f"s{k}" for k in range(len(model.laws))]):
         law = model.laws[k]

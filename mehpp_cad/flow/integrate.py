@@ -139,6 +139,7 @@ def _params(model: PumpModel, rtol: float, scale_v: float, max_step_fraction: fl
     prm[K.ATOL_P] = rtol * max(abs(d.p_high), abs(d.p_low), 1.0)
     prm[K.HMAX] = max_step_fraction * d.period
     prm[K.NEWTON_TOL] = 0.1
+    prm[K.RE_IN], prm[K.RE_OUT] = model.inlet.reynolds_per_flow, model.outlet.reynolds_per_flow
     return prm
 
 

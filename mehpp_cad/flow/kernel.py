@@ -7,7 +7,14 @@ index-1 DAE, so that a wall with viscous damping fits in:
 
     dV_i/dt = F_i - F_{i+1}                     (continuity; F the face flows)
     0 = p_c - p_i - P(z_i) - C_i - r_i dV_i/dt  (the wall: r_i = c_w / (A' dx_i))
-    I dq/dt = (line pressure drop) - R q
+    I dq/dt = (line pressure drop) - R phi(Re) q
+
+phi(Re) >= 1 is the line's friction over its laminar (Hagen-Poiseuille) value:
+a smooth maximum of the laminar and the Blasius friction factors
+(`friction_factor_ratio`), because the dynamic tiers' line flows reach
+Re ~ 1e4 (tens of mL/s in 4 mm tubing at a snap), where the laminar R
+underestimates the drop several-fold. Re = (4 rho / (pi d mu)) |q|, the
+factor per flow given by `Line.reynolds_per_flow` (0: laminar only).
 
 With r_i = 0 the second line is `network.fluid_pressure` (the massless,
 undamped wall); the pressure is then still an unknown (it costs n more rows
@@ -47,8 +54,25 @@ _TAIL = 1.0045237627325392 - 1.0 - 1.0 / 243.0
 
 # scalar parameters, array `prm`
 (P_LOW, P_HIGH, PERIOD, RISE, R_IN, I_IN, R_OUT, I_OUT, PRES_IN, PRES_OUT, UPW, QW, MU, LEAK,
- RTOL, ATOL_V, ATOL_Q, ATOL_P, HMAX, NEWTON_TOL) = range(20)
-N_PRM = 20
+ RTOL, ATOL_V, ATOL_Q, ATOL_P, HMAX, NEWTON_TOL, RE_IN, RE_OUT) = range(22)
+N_PRM = 22
+#: Blasius over laminar friction factor per Re^(3/4): 0.316 / 64
+_BLASIUS = 0.316 / 64.0
+
+
+@njit(**_JIT)
+def friction_factor_ratio(re):
+    """(phi, phi + Re dphi/dRe): the line's friction over its laminar value at Reynolds number re.
+
+    phi = (1 + (f_Blasius / f_laminar)^4)^(1/4), a smooth maximum of the laminar
+    64/Re and Blasius' 0.316 Re^(-1/4) (smooth tubes, Re 4e3-1e5; Blasius 1913).
+    """
+    a4 = _BLASIUS**4
+    s = 1.0 + a4 * re**3
+    phi = s**0.25
+    return phi, phi + re * 0.75 * a4 * re * re * s**-0.75
+
+
 # counters returned in `stats`
 ST_STEPS, ST_REJECTS, ST_NEWTON_FAIL, ST_NEWTON_ITERS, ST_STATUS = range(5)
 
@@ -116,12 +140,12 @@ def conductance(b, zin, mu, leak, z):
 
 
 @njit(**_JIT)
-def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq):
+def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
     """Residual res and Jacobian jac of one stage u = base + hg K(u) (with the wall rows).
 
     cell = (dx, ap, z0, bh2, law_of, rw, mid); laws = (lx, lc, ln, lzin, lzout, lkc, lb);
     kmat: the coupling matrix K (Pa/m per m of deflection). kv (n,), kq (2,): the stage
-    derivatives dV/dt and dq/dt at u, written here.
+    derivatives dV/dt and dq/dt at u, written here; wk (6, n): scratch.
     """
     dx, ap, z0, bh2, law_of, rw, mid = cell
     lx, lc, ln, lzin, lzout, lkc, lb = laws
@@ -130,12 +154,7 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq):
     iqi, iqo = 2 * n, 2 * n + 1
     mu, leak, upw, qw = prm[MU], prm[LEAK], prm[UPW], prm[QW]
     pc = drive_pressure(prm, t)
-    z = np.empty(n)
-    dzdv = np.empty(n)
-    g = np.empty(n)
-    dg = np.empty(n)
-    pw = np.empty(n)
-    dpw = np.empty(n)
+    z, dzdv, g, dg, pw, dpw = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5]
     for i in range(n):
         dzdv[i] = 1.0 / (ap[i] * dx[i])
         z[i] = z0[i] - (bh2[i] - u[i] / dx[i]) / ap[i]
@@ -187,9 +206,10 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq):
     th = math.tanh(qin / qw)
     s = 0.5 * (1.0 - th)
     half = 0.5 * dx[0] / g[0]
-    r_in = prm[R_IN] + s * half
+    phi, dphi = friction_factor_ratio(prm[RE_IN] * abs(qin))
+    r_in = prm[R_IN] * phi + s * half
     kq[0] = (prm[PRES_IN] - u[n] - r_in * qin) / prm[I_IN]
-    dkq_dq = -(r_in + qin * (-0.5 * (1.0 - th * th) / qw) * half) / prm[I_IN]
+    dkq_dq = -(prm[R_IN] * dphi + s * half + qin * (-0.5 * (1.0 - th * th) / qw) * half) / prm[I_IN]
     dkq_dv = -qin * s * (-0.5 * dx[0] * dg[0] / (g[0] * g[0])) * dzdv[0] / prm[I_IN]
     dkq_dp = -1.0 / prm[I_IN]
     res[iqi] = qin - base[iqi] - hg * kq[0]
@@ -199,9 +219,10 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq):
     th = math.tanh(qout / qw)
     s = 0.5 * (1.0 + th)
     half = 0.5 * dx[n - 1] / g[n - 1]
-    r_out = prm[R_OUT] + s * half
+    phi, dphi = friction_factor_ratio(prm[RE_OUT] * abs(qout))
+    r_out = prm[R_OUT] * phi + s * half
     kq[1] = (u[2 * n - 1] - prm[PRES_OUT] - r_out * qout) / prm[I_OUT]
-    dkq_dq = -(r_out + qout * (0.5 * (1.0 - th * th) / qw) * half) / prm[I_OUT]
+    dkq_dq = -(prm[R_OUT] * dphi + s * half + qout * (0.5 * (1.0 - th * th) / qw) * half) / prm[I_OUT]
     dkq_dv = -qout * s * (-0.5 * dx[n - 1] * dg[n - 1] / (g[n - 1] * g[n - 1])) * dzdv[n - 1] / prm[I_OUT]
     res[iqo] = qout - base[iqo] - hg * kq[1]
     jac[iqo, iqo] = 1.0 - hg * dkq_dq
@@ -216,6 +237,41 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq):
 
 
 @njit(**_JIT)
+def solve_dense(a, b, lu):
+    """Solve a x = b in place of b by Gaussian elimination with partial pivoting on the copy lu.
+
+    Written out because the systems are small (2n + 2 unknowns): LAPACK's call overhead
+    would dominate. False for a singular (or non-finite) pivot.
+    """
+    m = b.size
+    lu[:, :] = a
+    for k in range(m):
+        piv, big = k, abs(lu[k, k])
+        for i in range(k + 1, m):
+            if abs(lu[i, k]) > big:
+                piv, big = i, abs(lu[i, k])
+        if not (big > 0.0) or not math.isfinite(big):
+            return False
+        if piv != k:
+            for j in range(k, m):
+                lu[k, j], lu[piv, j] = lu[piv, j], lu[k, j]
+            b[k], b[piv] = b[piv], b[k]
+        inv = 1.0 / lu[k, k]
+        for i in range(k + 1, m):
+            f = lu[i, k] * inv
+            if f != 0.0:
+                for j in range(k + 1, m):
+                    lu[i, j] -= f * lu[k, j]
+                b[i] -= f * b[k]
+    for k in range(m - 1, -1, -1):
+        acc = b[k]
+        for j in range(k + 1, m):
+            acc -= lu[k, j] * b[j]
+        b[k] = acc / lu[k, k]
+    return True
+
+
+@njit(**_JIT)
 def _scaled_max(v, wt):
     out = 0.0
     for i in range(v.size):
@@ -224,7 +280,7 @@ def _scaled_max(v, wt):
 
 
 @njit(**_JIT)
-def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats):
+def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, du, ut):
     """Solve one stage in place from the guess u; True when the scaled update is below NEWTON_TOL.
 
     A backtracking line search on the scaled residual keeps Newton from overshooting where the
@@ -232,11 +288,13 @@ def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats):
     on return res, jac, kv, kq are those of the final u.
     """
     nu = u.size
-    ut = np.empty(nu)
-    stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq)
+    stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk)
     rn = _scaled_max(res, wt)
     for it in range(12):
-        du = np.linalg.solve(jac, -res)
+        for i in range(nu):
+            du[i] = -res[i]
+        if not solve_dense(jac, du, lu):
+            return False
         step = _scaled_max(du, wt)
         if not math.isfinite(step):
             return False
@@ -244,7 +302,7 @@ def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats):
         for ls in range(12):
             for i in range(nu):
                 ut[i] = u[i] + lam * du[i]
-            stage_system(cell, laws, kmat, prm, t, hg, ut, base, res, jac, kv, kq)
+            stage_system(cell, laws, kmat, prm, t, hg, ut, base, res, jac, kv, kq, wk)
             rt = _scaled_max(res, wt)
             stats[ST_NEWTON_ITERS] += 1
             if rt <= (1.0 - 1e-4 * lam) * rn or lam * step <= prm[NEWTON_TOL]:
@@ -276,6 +334,11 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
     k2v = np.empty(n)
     k2q = np.empty(2)
     wt = np.empty(nu)        # 1 / tolerance per unknown (Newton and the error norm)
+    wk = np.empty((6, n))
+    lu = np.empty((nu, nu))
+    du = np.empty(nu)
+    ut = np.empty(nu)
+    e = np.empty(nu)
     for i in range(n):
         wt[i] = 1.0 / prm[ATOL_V]
         wt[n + i] = 1.0 / prm[ATOL_P]
@@ -296,7 +359,7 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
             base[i] = y[i]
         u1[2 * n], u1[2 * n + 1] = y[n], y[n + 1]
         base[2 * n], base[2 * n + 1] = y[n], y[n + 1]
-        ok = _newton(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wt, stats)
+        ok = _newton(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wt, stats, wk, lu, du, ut)
         if ok:
             for i in range(n):
                 base[i] = y[i] + h * (1.0 - gam) * k1v[i]
@@ -306,7 +369,7 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
             base[2 * n + 1] = y[n + 1] + h * (1.0 - gam) * k1q[1]
             u2[2 * n] = y[n] + h * k1q[0]
             u2[2 * n + 1] = y[n + 1] + h * k1q[1]
-            ok = _newton(cell, laws, kmat, prm, t + h, gam * h, u2, base, res, jac, k2v, k2q, wt, stats)
+            ok = _newton(cell, laws, kmat, prm, t + h, gam * h, u2, base, res, jac, k2v, k2q, wt, stats, wk, lu, du, ut)
         if not ok:
             stats[ST_NEWTON_FAIL] += 1
             h *= 0.25
@@ -315,12 +378,13 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
                 return h, rec_n
             continue
         # embedded estimate gamma h (K2 - K1), filtered by the stage matrix (last Newton's)
-        e = np.zeros(nu)
+        e[:] = 0.0
         for i in range(n):
             e[i] = gam * h * (k2v[i] - k1v[i])
         e[2 * n] = gam * h * (k2q[0] - k1q[0])
         e[2 * n + 1] = gam * h * (k2q[1] - k1q[1])
-        ef = np.linalg.solve(jac, e)
+        solve_dense(jac, e, lu)
+        ef = e
         err = 0.0
         for i in range(n):
             err = max(err, abs(ef[i]) / prm[ATOL_V])

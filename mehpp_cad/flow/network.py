@@ -77,10 +77,16 @@ def coupling_coefficients(youngs_modulus: float, thickness: float, poisson_ratio
 
 @dataclass(frozen=True)
 class Line:
-    """A tubing line: resistance R (Pa s/m^3) and inertance I (Pa s^2/m^3), both > 0."""
+    """A tubing line: laminar resistance R (Pa s/m^3) and inertance I (Pa s^2/m^3), both > 0.
+
+    reynolds_per_flow: Re / |q| = 4 rho / (pi d mu) (s/m^3); the dynamic tiers raise the
+    resistance above R by the turbulent friction factor where Re is large (`kernel`);
+    0 keeps the line laminar at any flow.
+    """
 
     resistance: float
     inertance: float
+    reynolds_per_flow: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from .fluids import Fluid, fluid as fluid_preset
 from .network import Line, PumpModel, coupling_coefficients
 from .wall import SectionLaw
 
-__all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws"]
+__all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness"]
 
 
 @dataclass(frozen=True)
@@ -67,8 +67,20 @@ class FlowSettings:
     coupling: bool = True
 
 
+def contact_stiffness(youngs_modulus: float, thickness: float) -> float:
+    """k_c = E / t (Pa/m): the membrane pressed through its thickness at a contact.
+
+    A wall driven past a contact (the opposite wall at z_in, the housing stop at
+    z_out) by d compresses the silicone layer of thickness t by d: a strain d / t,
+    a contact pressure E d / t (uniaxial, the layer free to bulge sideways; a
+    laterally confined layer would be stiffer). The magnet and the resin stop
+    are rigid next to it. Replaces the numerical 1000 x max |dP/dz| of `wall`.
+    """
+    return youngs_modulus / thickness
+
+
 def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, SectionLaw]:
-    """(left, right) tabulated wall laws from the verdict's curves."""
+    """(left, right) tabulated wall laws from the verdict's curves, contacts k_c = E / t."""
     g = section_geometry(design, with_magnet=False)
     if g.cross_section is not CrossSection.RECTANGULAR:
         raise BadInput("channel.cross_section", g.cross_section.value,
@@ -80,7 +92,8 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
         # reached height acts as that contact: the wall is held there (a bound, as in the screen)
         sel = (z >= reach[0]) & (z <= reach[1])
         return SectionLaw(z[sel], np.asarray(p)[sel], z0=g.z0, z_in=float(z[sel][0]), z_out=float(z[sel][-1]),
-                          b=g.lumen_width, h=g.half_opening)
+                          b=g.lumen_width, h=g.half_opening,
+                          contact_stiffness=contact_stiffness(g.youngs_modulus, g.thickness))
 
     return law(verdict.p_left, verdict.left_range), law(verdict.p_right, verdict.right_range)
 
@@ -110,10 +123,11 @@ def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings =
                          np.full(s.cells_right, ch.right_length / s.cells_right)])
     t = s.tubing
     mu, rho = s.fluid.viscosity, s.fluid.density
+    re_q = 4.0 * rho / (math.pi * t.inner_diameter * mu)     # Re per unit flow
     inlet = Line(line_resistance(t.inner_diameter, t.inlet_length, mu),
-                 line_inertance(t.inner_diameter, t.inlet_length, rho))
+                 line_inertance(t.inner_diameter, t.inlet_length, rho), re_q)
     outlet = Line(line_resistance(t.inner_diameter, t.outlet_length, mu),
-                  line_inertance(t.inner_diameter, t.outlet_length, rho))
+                  line_inertance(t.inner_diameter, t.outlet_length, rho), re_q)
     corner = s.corner if s.corner is not None else 0.25 * ch.membrane_thickness
     d_x, t_x = 0.0, 0.0
     if s.coupling and len(dx) > 2:

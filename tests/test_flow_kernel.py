@@ -1,0 +1,80 @@
+"""The compiled dynamic stepper (`flow.kernel`): its Jacobian, its line friction, its volume budget."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mehpp_cad.flow import kernel as K
+from mehpp_cad.flow.drive import Drive
+from mehpp_cad.flow.integrate import (_params, _stroke_scale, consistent_pressures, integrate_cycles,
+                                      kernel_arrays, rest_state)
+
+from test_flow_volume import chain
+
+
+@pytest.mark.parametrize("cells, coupled", [((1, 1), False), ((3, 4), True)])
+def test_analytic_jacobian_against_central_differences(cells, coupled):
+    m = chain(*cells, coupled)
+    m = replace(m, inlet=replace(m.inlet, reynolds_per_flow=3e8), outlet=replace(m.outlet, reynolds_per_flow=3e8),
+                _cache={})
+    cell, laws, kmat = kernel_arrays(m)
+    n = m.n_cells
+    prm = _params(m, 1e-4, _stroke_scale(m), 0.05)
+    y = rest_state(m)
+    p = consistent_pressures(m, y)
+    rng = np.random.default_rng(1)
+    # a state off equilibrium, some cells partly closed, flows in both lines (turbulent range)
+    u = np.concatenate([y[:n] * (1 + 0.1 * rng.standard_normal(n)), p + 300 * rng.standard_normal(n),
+                        [3e-5, -2e-5]])
+    base = 0.99 * u
+    nu = 2 * n + 2
+    res, jac, kv, kq, wk = np.empty(nu), np.empty((nu, nu)), np.empty(n), np.empty(2), np.empty((6, n))
+    K.stage_system(cell, laws, kmat, prm, 0.3, 1e-3, u, base, res, jac, kv, kq, wk)
+    j_an = jac.copy()
+    j_fd = np.empty_like(j_an)
+    for k in range(nu):
+        du = 1e-6 * (abs(u[k]) if k < n else 1.0 if k < 2 * n else 1e-6)
+        up, um = u.copy(), u.copy()
+        up[k] += du
+        um[k] -= du
+        K.stage_system(cell, laws, kmat, prm, 0.3, 1e-3, up, base, res, jac, kv, kq, wk)
+        r_p = res.copy()
+        K.stage_system(cell, laws, kmat, prm, 0.3, 1e-3, um, base, res, jac, kv, kq, wk)
+        j_fd[:, k] = (r_p - res) / (2 * du)
+    scale = np.abs(j_fd).max(axis=1, keepdims=True)
+    # measured: 1e-8 of each row's largest entry (central differences' truncation)
+    assert np.max(np.abs(j_an - j_fd) / scale) < 1e-5
+
+
+def test_friction_factor_ratio_limits():
+    """Laminar far below transition, Blasius' 0.316 Re^-1/4 over 64/Re far above it."""
+    phi, _ = K.friction_factor_ratio(100.0)
+    assert phi == pytest.approx(1.0, abs=1e-3)     # the smooth maximum's excess, measured 1.5e-4
+
+    for re in (1e4, 5e4):
+        phi, dphi = K.friction_factor_ratio(re)
+        assert phi == pytest.approx(0.316 * re**-0.25 / (64.0 / re), rel=2e-3)   # measured 4e-4 at 1e4
+        # d(phi Re)/dRe against a central difference (measured 3e-10)
+        h = 1e-4 * re
+        num = ((re + h) * K.friction_factor_ratio(re + h)[0] - (re - h) * K.friction_factor_ratio(re - h)[0]) / (2 * h)
+        assert dphi == pytest.approx(num, rel=3e-9)
+
+
+def test_volume_budget_over_1000_cycles():
+    """Inlet minus outlet volume equals the lumen's change to rounding over 1,000 cycles, no drift."""
+    m = replace(chain(1, 1, False), drive=Drive(3e3, 1e3, 1.0, 0.1), _cache={})
+    run = integrate_cycles(m, max_cycles=1000, rtol=1e-2, fixed=True)
+    n = m.n_cells
+    dv = run.y_end[:n].sum() - run.y0[:n].sum()
+    q_in, q_out = run.y_end[n + 2] - run.y0[n + 2], run.y_end[n + 3] - run.y0[n + 3]
+    stroke = _stroke_scale(m)
+    # measured 4e-14 of a stroke after 1,000 cycles (each line total has moved ~9 strokes)
+    assert abs(q_in - q_out - dv) < 1e-12 * stroke
+    assert np.all(np.isfinite(run.y_end))
+    nets = np.array([c.net_out for c in run.cycles])
+    # no divergence: the last 500 cycles stay on one periodic state (spread measured 6e-13 of a stroke)
+    assert np.ptp(nets[500:]) < 1e-9 * stroke
+    assert run.cycles[-1].fwd_out > 0.1 * stroke
