@@ -108,8 +108,8 @@ def test_no_magnets_pumps_nothing_by_symmetry():
     qs = quasi_static_cycle(m)
     assert abs(qs.net_out) <= 1e-9 * qs.strokes.max()
     # the dynamic lumped tier, from rest: the mirror makes q_out(t) = -q_in(t) at every instant,
-    # so the outlet's net is minus the inlet's in every cycle (to the solver's tolerance:
-    # measured 1.4e-7 of the forward volume at rtol 1e-5, 1e-4 at rtol 1e-4)
+    # so the outlet's net is minus the inlet's in every cycle (measured: exactly, 0.0, at rtol
+    # 1e-4 and 1e-5: the stepper's arithmetic is mirror-symmetric; the bound is rounding's)
     run = integrate_cycles(m, max_cycles=1, rtol=1e-5, fixed=True)
     stroke = qs.strokes.max()
     for c in run.cycles:

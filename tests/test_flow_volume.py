@@ -39,7 +39,7 @@ def test_inlet_minus_outlet_is_the_lumen_change(cells, coupled):
     dv = run.y_end[:n].sum() - run.y0[:n].sum()
     q_in, q_out = run.y_end[n + 2] - run.y0[n + 2], run.y_end[n + 3] - run.y0[n + 3]
     stroke = float(np.max(m.area_rate() * (Z_OUT - Z_IN) * m.dx))
-    # BDF keeps the linear invariant sum V - Q_in + Q_out: measured drift ~1e-16 of the stroke
+    # the stepper keeps the linear invariant sum V - Q_in + Q_out to rounding (measured ~1e-16 of the stroke)
     assert q_in - q_out - dv == pytest.approx(0.0, abs=1e-10 * stroke)
     assert run.cycles[-1].fwd_out > 1e-3 * stroke
     # the cycle records add up to the run's totals

@@ -4,14 +4,12 @@ Design: the baseline under the linear section model, water, 1 Hz, default
 tubing. Rows:
 - quasi-static tier at several path resolutions (samples per pressure
   leg), error against the finest (3201 samples);
-- the lumped dynamic tier (one cell per section) at several solver
-  tolerances over a fixed number of cycles from rest, error against the
-  tightest tolerance's last-cycle net volume (a tolerance study, not
-  the periodic state: reaching it takes tens of cycles);
-- the N-cell tier (cells in left + right) over one cycle at rtol 1e-3, to
-  show the cell count's cost (not converged: see the notes).
-Times are medians of repeats for the quasi-static tier and single runs for
-the dynamic tiers.
+- the lumped dynamic tier (one cell per section) to its periodic state at
+  several solver tolerances, error against the tightest tolerance's
+  periodic net volume; time = median of repeats (after a warm-up, so the
+  compiled kernel's load is not counted);
+- the N-cell tier (cells in left + right) to its periodic state at rtol
+  1e-4 at increasing cell counts, the spread against the finest count.
 """
 
 from __future__ import annotations
@@ -44,28 +42,35 @@ def run(quick: bool) -> SuiteResult:
         net = quasi_static_cycle(lumped, samples).net_out
         rows.append({"tier": "quasi-static", "setting": f"{samples} samples", "time_s": t, "cycles": 1,
                      "net_ul": net * 1e9, "rel_error": abs(net / ref - 1), "notes": "ref: 3201 samples"})
-    cycles = 1 if quick else 3
     runs = {}
-    for rtol in ((1e-3, 1e-4) if quick else (1e-3, 1e-4, 1e-5)):
-        t0 = time.perf_counter()
-        r = integrate_cycles(lumped, max_cycles=cycles, rtol=rtol, fixed=True)
-        runs[rtol] = (time.perf_counter() - t0, r)
+    for rtol in ((1e-3, 1e-4) if quick else (1e-3, 1e-4, 1e-5, 1e-6)):
+        fn = lambda r=rtol: integrate_cycles(lumped, max_cycles=60, rtol=r, periodic_tol=10 * r)
+        t = median_time(fn, 1 if quick else 3, warmup=1)
+        runs[rtol] = (t, fn())
     tight = min(runs)
+    ref_l = runs[tight][1].cycles[-1].net_out
     for rtol, (t, r) in sorted(runs.items(), reverse=True):
         net = r.cycles[-1].net_out
-        rows.append({"tier": "lumped", "setting": f"rtol {rtol:g}", "time_s": t, "cycles": cycles,
-                     "net_ul": net * 1e9,
-                     "rel_error": abs(net / runs[tight][1].cycles[-1].net_out - 1) if rtol != tight else 0.0,
-                     "notes": f"{r.steps} steps; ref rtol {tight:g}, cycle {cycles} from rest"})
-    for cl, cr in (((2, 3),) if quick else ((2, 3), (4, 6))):
+        rows.append({"tier": "lumped", "setting": f"rtol {rtol:g}", "time_s": t, "cycles": len(r.cycles),
+                     "net_ul": net * 1e9, "rel_error": abs(net / ref_l - 1) if rtol != tight else 0.0,
+                     "notes": f"{r.periodicity.value}; {r.steps / len(r.cycles):.0f} steps/cycle; "
+                              f"{len(r.cycles) / t:.1f} cycles/s; ref rtol {tight:g}"})
+    cell_runs = []
+    for cl, cr in (((1, 2), (2, 3)) if quick else ((1, 2), (2, 3), (4, 6), (8, 12))):
         model = pump_model(design, verdict, FlowSettings(cells_left=cl, cells_right=cr))
+        integrate_cycles(model, max_cycles=1, rtol=1e-4, fixed=True)        # warm-up
         t0 = time.perf_counter()
-        r = integrate_cycles(model, max_cycles=1, rtol=1e-3, fixed=True)
-        rows.append({"tier": "cells", "setting": f"{cl}+{cr} cells, rtol 1e-3", "time_s": time.perf_counter() - t0,
-                     "cycles": 1, "net_ul": r.cycles[-1].net_out * 1e9, "rel_error": None,
-                     "notes": f"{r.steps} steps; first cycle from rest, no reference"})
-    notes = ["The dynamic tiers are far slower than the issue's targets (2 s to the periodic state, "
-             "1000 cycles/s): scipy's BDF with a dense difference Jacobian and a Python right-hand side; "
-             "an analytic banded Jacobian and a compiled residual are the known next steps.",
+        r = integrate_cycles(model, max_cycles=40, rtol=1e-4, periodic_tol=1e-3)
+        cell_runs.append(((cl, cr), time.perf_counter() - t0, r))
+    ref_c = cell_runs[-1][2].cycles[-1].net_out
+    for (cl, cr), t, r in cell_runs:
+        net = r.cycles[-1].net_out
+        rows.append({"tier": "cells", "setting": f"{cl}+{cr} cells, rtol 1e-4", "time_s": t,
+                     "cycles": len(r.cycles), "net_ul": net * 1e9, "rel_error": abs(net / ref_c - 1),
+                     "notes": f"{r.periodicity.value}; {r.steps / len(r.cycles):.0f} steps/cycle; "
+                              f"ref {cell_runs[-1][0][0]}+{cell_runs[-1][0][1]} cells (single runs)"})
+    notes = ["The dynamic tiers are far from the issue's targets (1000 cycles/s lumped, 2 s to the "
+             "periodic state): the steps go to resolving the line columns ringing against the contacts "
+             "(tens to hundreds of Hz, lightly damped) and the snaps; see the README's simulate section.",
              "The quasi-static tier is the one for sweeps; it has no frequency dependence."]
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes)

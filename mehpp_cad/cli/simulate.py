@@ -24,7 +24,7 @@ With --frequency-sweep F1,F2,... the object is {design, tier, section_model,
 frequency_sweep: {points: [the above per point], optimum_frequency_hz,
 no_reopening_frequency_hz}}; with --pump-curve P1,P2,... (kPa) it has
 pump_curve: {points, stall_pressure_kpa}. Both are slow on the dynamic tiers
-(minutes per point for the baseline on this machine).
+(seconds per point for the baseline's lumped tier, tens of seconds on the cells tier).
 """
 
 from __future__ import annotations
