@@ -72,6 +72,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--p-high-kpa", type=_float, default=None)
     p.add_argument("--p-low-kpa", type=_float, default=None)
     p.add_argument("--rise-time-ms", type=positive_float, default=20.0)
+    p.add_argument("--wall-loss-factor", type=_float, default=0.0,
+                   help="loss factor of a viscoelastic (Kelvin-Voigt) wall in the dynamic tiers (default 0: none)")
     p.add_argument("--cells-left", type=int, default=4)
     p.add_argument("--cells-right", type=int, default=6)
     p.add_argument("--section", default=None, choices=SECTION_CHOICES,
@@ -107,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
         tubing=Tubing(args.tube_id_mm * 1e-3, args.tube_length_mm * 1e-3, args.tube_length_mm * 1e-3),
         p_high=None if args.p_high_kpa is None else args.p_high_kpa * 1e3,
         p_low=None if args.p_low_kpa is None else args.p_low_kpa * 1e3,
-        cells_left=args.cells_left, cells_right=args.cells_right)
+        cells_left=args.cells_left, cells_right=args.cells_right, wall_loss_factor=args.wall_loss_factor)
     tier = Tier(args.tier)
     if tier is Tier.QUASI_STATIC and args.back_pressure_kpa != 0.0:
         raise BadInput("--back-pressure-kpa", args.back_pressure_kpa,

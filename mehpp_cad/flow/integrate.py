@@ -98,7 +98,7 @@ def kernel_arrays(model: PumpModel):
     dx = np.asarray(model.dx, float)
     z0 = np.array([model.laws[k].z0 for k in law_of], float)
     bh2 = np.array([2.0 * model.laws[k].b * model.laws[k].h for k in law_of], float)
-    rw = np.zeros(n)       # no wall damping yet (see kernel's docstring)
+    rw = np.full(n, float(model.wall_damping)) / (ap * dx)
     mid = 0.5 * (dx[:-1] + dx[1:]) if n > 1 else np.zeros(0)
     m = max(len(law.z) for law in model.laws)
     nl = len(model.laws)

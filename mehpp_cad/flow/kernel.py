@@ -6,7 +6,7 @@ equations are those of `network` (its docstring derives them) written as an
 index-1 DAE, so that a wall with viscous damping fits in:
 
     dV_i/dt = F_i - F_{i+1}                     (continuity; F the face flows)
-    0 = p_c - p_i - P(z_i) - C_i - r_i dV_i/dt  (the wall: r_i = c_w / (A' dx_i))
+    0 = p_c - p_i - P(z_i) - C_i + r_i dV_i/dt  (the wall: r_i = c_w / (A' dx_i))
     I dq/dt = (line pressure drop) - R phi(Re) q
 
 phi(Re) >= 1 is the line's friction over its laminar (Hagen-Poiseuille) value:
@@ -190,14 +190,15 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
         jac[j + 1, n + j + 1] -= dfdp
         jac[j + 1, j] += dfv0
         jac[j + 1, j + 1] += dfv1
-    # wall rows: 0 = pc - p_i - P(z_i) - C_i - rw_i dV_i/dt
+    # wall rows: 0 = pc - p_i - P(z_i) - C_i + rw_i dV_i/dt (a damper resists the wall's speed:
+    # an inflow, dz/dt > 0, needs a higher fluid pressure)
     for i in range(n):
         c = 0.0
         for k2 in range(n):
             c += kmat[i, k2] * (z[k2] - z0[k2])
-        res[n + i] = pc - u[n + i] - pw[i] - c - rw[i] * kv[i]
+        res[n + i] = pc - u[n + i] - pw[i] - c + rw[i] * kv[i]
         for col in range(nu):
-            jac[n + i, col] = -rw[i] * jac[i, col]
+            jac[n + i, col] = rw[i] * jac[i, col]
         jac[n + i, n + i] -= 1.0
         jac[n + i, i] -= dpw[i] * dzdv[i]
         for k2 in range(n):

@@ -99,7 +99,9 @@ class PumpModel:
     pressures (Pa, gauge; p_out - p_in is the back-pressure); upwind_width:
     the pressure difference (Pa) over which the face conductance blends from
     one cell's to the other's (a smooth upwind, so Newton sees a smooth
-    Jacobian).
+    Jacobian); wall_damping: c_w (Pa s/m), the wall's viscous resistance to
+    moving, p_c - p = P(z) + C - c_w dz/dt (0: the elastic wall; only the
+    dynamic tiers' stepper, `kernel`, has it).
     """
 
     laws: tuple[SectionLaw, ...]
@@ -116,6 +118,7 @@ class PumpModel:
     p_out: float = 0.0
     section_names: tuple[str, ...] = ()
     upwind_width: float = 10.0
+    wall_damping: float = 0.0
     _cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property

@@ -52,6 +52,11 @@ class FlowSettings:
     thickness, an estimate of the rounded-corner channel a flattened
     rectangular tube keeps; no section model resolves it yet).
     coupling: the axial bending coupling between cells (N-cell tier).
+    wall_loss_factor: eta of a Kelvin-Voigt wall in the dynamic tiers, c_w =
+    eta k_w / (2 pi f) with k_w = |dP/dz| of the magnet-free wall at its printed
+    height (so the wall dissipates the fraction eta of a drive-frequency cycle's
+    elastic energy, as a loss factor means). 0 (default): no wall damping, for
+    want of loss data on Silicone 40A; the net volume depends on it (README).
     """
 
     frequency: float = 1.0
@@ -65,6 +70,7 @@ class FlowSettings:
     cells_right: int = 1
     corner: float | None = None
     coupling: bool = True
+    wall_loss_factor: float = 0.0
 
 
 def contact_stiffness(youngs_modulus: float, thickness: float) -> float:
@@ -109,6 +115,8 @@ def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings =
         v = getattr(s, key)
         if not (isinstance(v, int) and 1 <= v <= 400):
             raise BadInput(key, v, "must be an integer from 1 to 400")
+    if not (math.isfinite(s.wall_loss_factor) and 0.0 <= s.wall_loss_factor <= 10.0):
+        raise BadInput("wall_loss_factor", s.wall_loss_factor, "must be a number from 0 to 10")
     if not math.isfinite(s.back_pressure):
         raise BadInput("back_pressure", s.back_pressure, "must be finite")
     left, right = section_laws(design, verdict) if laws is None else laws
@@ -134,7 +142,10 @@ def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings =
         geo = section_geometry(design, with_magnet=False)
         d_x, t_x = coupling_coefficients(geo.youngs_modulus, geo.thickness, geo.poisson_ratio,
                                          geo.lumen_width)
+    k_wall = abs(float(left.slope(np.array(left.z0))))
+    damping = s.wall_loss_factor * k_wall / (2.0 * math.pi * s.frequency)
     return PumpModel(laws=(left, right), cell_law=cells, dx=dx, fluid=s.fluid, inlet=inlet,
                      outlet=outlet, drive=Drive(p_high, p_low, s.frequency, s.rise_time),
                      leak=corner_leak_conductance(corner, mu), d_x=d_x, t_x=t_x,
-                     p_in=0.0, p_out=s.back_pressure, section_names=("left", "right"))
+                     p_in=0.0, p_out=s.back_pressure, section_names=("left", "right"),
+                     wall_damping=damping)
