@@ -37,6 +37,16 @@ def test_simulate_bad_input_exits_2(argv, capsys):
     assert "error" in capsys.readouterr().err
 
 
+def test_simulate_lumped_with_a_plot(tmp_path, capsys):
+    png = tmp_path / "flow.png"
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--json", "--plot", str(png)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["periodicity"] == "periodic"
+    # the volume budget over the periodic cycle: inlet and outlet nets agree (the lumen returns)
+    assert data["inlet"]["net_ul"] == pytest.approx(data["outlet"]["net_ul"], rel=1e-3)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_curve_summaries():
     from mehpp_cad.flow.curves import optimum, stall_pressure
 

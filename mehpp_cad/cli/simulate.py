@@ -97,8 +97,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plot and not args.plot.lower().endswith(".png"):
         raise BadInput("--plot", args.plot, "must name a .png file")
-    if args.plot:
-        raise BadInput("--plot", args.plot, "figures are not implemented yet")
+    if args.plot and args.tier == "quasi-static":
+        raise BadInput("--plot", args.plot, "needs a dynamic tier (--tier lumped or cells)")
+    if args.plot and (args.frequency_sweep is not None or args.pump_curve is not None):
+        raise BadInput("--plot", args.plot, "plots one operating point (not with a sweep or curve)")
     if args.cycles < 2:
         raise BadInput("--cycles", args.cycles, "must be at least 2")
     design = load_design(args.design)
@@ -124,6 +126,11 @@ def run(args: argparse.Namespace) -> int:
     result = simulate(design, settings, tier, verdict=verdict, max_cycles=args.cycles)
     data = result.to_dict()
     data["section_model"] = verdict.model.value
+    if args.plot:
+        from ..flow.plots import write_flow_figure
+
+        write_flow_figure(args.plot, result.run, f"{design.name}: {tier.value} tier, "
+                          f"{args.frequency_hz:g} Hz, last of {result.cycles} cycles ({result.periodicity})")
     if args.json:
         print_json(data)
         return 0

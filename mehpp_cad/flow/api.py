@@ -87,7 +87,7 @@ def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycl
                       pneumatic_work=last.pneumatic_work, hydraulic_work=last.hydraulic_work,
                       closing_time=closing, reopening_time=reopening,
                       periodicity=run.periodicity.value, cycles=len(run.cycles), steps=run.steps,
-                      run_time=time.perf_counter() - t0)
+                      run_time=time.perf_counter() - t0, run=run)
 
 
 def simulate(design: Design, settings: FlowSettings = FlowSettings(), tier: Tier = Tier.QUASI_STATIC,

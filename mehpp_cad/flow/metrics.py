@@ -13,7 +13,7 @@ is back above 50 % (None when it does not happen within the cycle).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -50,6 +50,7 @@ class FlowResult:
     cycles: int
     steps: int
     run_time: float
+    run: object = field(default=None, compare=False, repr=False)   #: the dynamic tiers' `integrate.Run`
 
     @property
     def mean_flow(self) -> float:
