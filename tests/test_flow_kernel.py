@@ -78,3 +78,33 @@ def test_volume_budget_over_1000_cycles():
     # no divergence: the last 500 cycles stay on one periodic state (spread measured 6e-13 of a stroke)
     assert np.ptp(nets[500:]) < 1e-9 * stroke
     assert run.cycles[-1].fwd_out > 0.1 * stroke
+
+
+def test_slow_drive_split_is_the_quasi_static_network_split():
+    """In slow drive the dynamic tier's outlet share of each step's volume change is the resistive
+    network's (`quasistatic.outlet_volumes`, a separate linear solve), for walls that do not snap.
+
+    The dynamic tier blends the upwind face rule over `upwind_width` (Pa); slow-drive fluid pressures
+    are ~1 Pa here, so the blend must be narrower than that for the two to agree (with the default
+    10 Pa the faces take the mean of the two cells' conductances instead).
+    """
+    from mehpp_cad.flow.fluids import fluid
+    from mehpp_cad.flow.network import Line, PumpModel
+    from mehpp_cad.flow.quasistatic import outlet_volumes
+    from mehpp_cad.flow.wall import SectionLaw
+
+    z0, z_in, z_out, b, h = 4e-3, 1e-3, 5e-3, 16e-3, 3e-3
+    z = np.linspace(z_in, z_out, 41)
+    left = SectionLaw(z, 1.9e6 * (z0 - z), z0, z_in, z_out, b, h)
+    right = SectionLaw(z, 1.2e6 * (z0 - z), z0, z_in, z_out, b, h)
+    m = PumpModel(laws=(left, right), cell_law=np.array([0, 1]), dx=np.array([0.02, 0.03]), fluid=fluid("water"),
+                  inlet=Line(4e6, 1e2), outlet=Line(6e6, 1e2), drive=Drive(3e3, 1e3, 0.125, 3.2), leak=1e-16,
+                  section_names=("left", "right"), upwind_width=0.01)
+    run = integrate_cycles(m, max_cycles=2, rtol=1e-6, fixed=True)
+    t, y = run.t, run.y
+    for frac in (0.1, 0.2, 0.3, 0.6, 0.7, 0.8):          # ramps up and down, away from the corners
+        j = int(np.argmin(np.abs(t - frac / 0.125)))
+        dv = y[:2, j + 1] - y[:2, j]
+        share = outlet_volumes(m, m.heights(y[:2, j:j + 1]).T, dv[None, :])[0]
+        # measured |deviation| <= 1.8e-3 (2e-6 to 1.8e-3 over these instants; 8.6e-4 at 0.5 Hz)
+        assert (y[5, j + 1] - y[5, j]) / share == pytest.approx(1.0, abs=1e-2)
