@@ -176,7 +176,9 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
             h, rec_n = K.integrate_cycle(cell, laws, kmat, prm, corners, c * period, y, p, h, stats,
                                          rec_t, rec_y, rec_p, 1)
             if stats[K.ST_STATUS] != 0:
-                raise InternalError(f"flow integration failed in cycle {c}: step size underflow")
+                raise InternalError(f"flow integration failed in cycle {c}: step size underflow at "
+                                    f"t = {rec_t[max(rec_n - 1, 0)]:.6g} s ({stats[K.ST_NEWTON_FAIL]} Newton "
+                                    f"failures, {stats[K.ST_REJECTS]} rejected steps)")
             if rec_n < cap:
                 break
             # the record buffers overflowed: redo the cycle with room for every step
