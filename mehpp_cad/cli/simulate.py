@@ -24,7 +24,7 @@ With --frequency-sweep F1,F2,... the object is {design, tier, section_model,
 frequency_sweep: {points: [the above per point], optimum_frequency_hz,
 no_reopening_frequency_hz}}; with --pump-curve P1,P2,... (kPa) it has
 pump_curve: {points, stall_pressure_kpa}. Both are slow on the dynamic tiers
-(minutes per point for the baseline on this machine).
+(seconds per point for the baseline's lumped tier, tens of seconds on the cells tier).
 """
 
 from __future__ import annotations
@@ -72,6 +72,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--p-high-kpa", type=_float, default=None)
     p.add_argument("--p-low-kpa", type=_float, default=None)
     p.add_argument("--rise-time-ms", type=positive_float, default=20.0)
+    p.add_argument("--wall-loss-factor", type=_float, default=0.0,
+                   help="loss factor of a viscoelastic (Kelvin-Voigt) wall in the dynamic tiers (default 0: none)")
     p.add_argument("--cells-left", type=int, default=4)
     p.add_argument("--cells-right", type=int, default=6)
     p.add_argument("--section", default=None, choices=SECTION_CHOICES,
@@ -95,8 +97,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.plot and not args.plot.lower().endswith(".png"):
         raise BadInput("--plot", args.plot, "must name a .png file")
-    if args.plot:
-        raise BadInput("--plot", args.plot, "figures are not implemented yet")
+    if args.plot and args.tier == "quasi-static":
+        raise BadInput("--plot", args.plot, "needs a dynamic tier (--tier lumped or cells)")
+    if args.plot and (args.frequency_sweep is not None or args.pump_curve is not None):
+        raise BadInput("--plot", args.plot, "plots one operating point (not with a sweep or curve)")
     if args.cycles < 2:
         raise BadInput("--cycles", args.cycles, "must be at least 2")
     design = load_design(args.design)
@@ -107,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         tubing=Tubing(args.tube_id_mm * 1e-3, args.tube_length_mm * 1e-3, args.tube_length_mm * 1e-3),
         p_high=None if args.p_high_kpa is None else args.p_high_kpa * 1e3,
         p_low=None if args.p_low_kpa is None else args.p_low_kpa * 1e3,
-        cells_left=args.cells_left, cells_right=args.cells_right)
+        cells_left=args.cells_left, cells_right=args.cells_right, wall_loss_factor=args.wall_loss_factor)
     tier = Tier(args.tier)
     if tier is Tier.QUASI_STATIC and args.back_pressure_kpa != 0.0:
         raise BadInput("--back-pressure-kpa", args.back_pressure_kpa,
@@ -122,6 +126,11 @@ def run(args: argparse.Namespace) -> int:
     result = simulate(design, settings, tier, verdict=verdict, max_cycles=args.cycles)
     data = result.to_dict()
     data["section_model"] = verdict.model.value
+    if args.plot:
+        from ..flow.plots import write_flow_figure
+
+        write_flow_figure(args.plot, result.run, f"{design.name}: {tier.value} tier, "
+                          f"{args.frequency_hz:g} Hz, last of {result.cycles} cycles ({result.periodicity})")
     if args.json:
         print_json(data)
         return 0

@@ -24,7 +24,7 @@ from .fluids import Fluid, fluid as fluid_preset
 from .network import Line, PumpModel, coupling_coefficients
 from .wall import SectionLaw
 
-__all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws"]
+__all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness"]
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,11 @@ class FlowSettings:
     thickness, an estimate of the rounded-corner channel a flattened
     rectangular tube keeps; no section model resolves it yet).
     coupling: the axial bending coupling between cells (N-cell tier).
+    wall_loss_factor: eta of a Kelvin-Voigt wall in the dynamic tiers, c_w =
+    eta k_w / (2 pi f) with k_w = |dP/dz| of the magnet-free wall at its printed
+    height (so the wall dissipates the fraction eta of a drive-frequency cycle's
+    elastic energy, as a loss factor means). 0 (default): no wall damping, for
+    want of loss data on Silicone 40A; the net volume depends on it (README).
     """
 
     frequency: float = 1.0
@@ -65,10 +70,23 @@ class FlowSettings:
     cells_right: int = 1
     corner: float | None = None
     coupling: bool = True
+    wall_loss_factor: float = 0.0
+
+
+def contact_stiffness(youngs_modulus: float, thickness: float) -> float:
+    """k_c = E / t (Pa/m): the membrane pressed through its thickness at a contact.
+
+    A wall driven past a contact (the opposite wall at z_in, the housing stop at
+    z_out) by d compresses the silicone layer of thickness t by d: a strain d / t,
+    a contact pressure E d / t (uniaxial, the layer free to bulge sideways; a
+    laterally confined layer would be stiffer). The magnet and the resin stop
+    are rigid next to it. Replaces the numerical 1000 x max |dP/dz| of `wall`.
+    """
+    return youngs_modulus / thickness
 
 
 def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, SectionLaw]:
-    """(left, right) tabulated wall laws from the verdict's curves."""
+    """(left, right) tabulated wall laws from the verdict's curves, contacts k_c = E / t."""
     g = section_geometry(design, with_magnet=False)
     if g.cross_section is not CrossSection.RECTANGULAR:
         raise BadInput("channel.cross_section", g.cross_section.value,
@@ -80,7 +98,8 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
         # reached height acts as that contact: the wall is held there (a bound, as in the screen)
         sel = (z >= reach[0]) & (z <= reach[1])
         return SectionLaw(z[sel], np.asarray(p)[sel], z0=g.z0, z_in=float(z[sel][0]), z_out=float(z[sel][-1]),
-                          b=g.lumen_width, h=g.half_opening)
+                          b=g.lumen_width, h=g.half_opening,
+                          contact_stiffness=contact_stiffness(g.youngs_modulus, g.thickness))
 
     return law(verdict.p_left, verdict.left_range), law(verdict.p_right, verdict.right_range)
 
@@ -96,6 +115,8 @@ def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings =
         v = getattr(s, key)
         if not (isinstance(v, int) and 1 <= v <= 400):
             raise BadInput(key, v, "must be an integer from 1 to 400")
+    if not (math.isfinite(s.wall_loss_factor) and 0.0 <= s.wall_loss_factor <= 10.0):
+        raise BadInput("wall_loss_factor", s.wall_loss_factor, "must be a number from 0 to 10")
     if not math.isfinite(s.back_pressure):
         raise BadInput("back_pressure", s.back_pressure, "must be finite")
     left, right = section_laws(design, verdict) if laws is None else laws
@@ -110,17 +131,21 @@ def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings =
                          np.full(s.cells_right, ch.right_length / s.cells_right)])
     t = s.tubing
     mu, rho = s.fluid.viscosity, s.fluid.density
+    re_q = 4.0 * rho / (math.pi * t.inner_diameter * mu)     # Re per unit flow
     inlet = Line(line_resistance(t.inner_diameter, t.inlet_length, mu),
-                 line_inertance(t.inner_diameter, t.inlet_length, rho))
+                 line_inertance(t.inner_diameter, t.inlet_length, rho), re_q)
     outlet = Line(line_resistance(t.inner_diameter, t.outlet_length, mu),
-                  line_inertance(t.inner_diameter, t.outlet_length, rho))
+                  line_inertance(t.inner_diameter, t.outlet_length, rho), re_q)
     corner = s.corner if s.corner is not None else 0.25 * ch.membrane_thickness
     d_x, t_x = 0.0, 0.0
     if s.coupling and len(dx) > 2:
         geo = section_geometry(design, with_magnet=False)
         d_x, t_x = coupling_coefficients(geo.youngs_modulus, geo.thickness, geo.poisson_ratio,
                                          geo.lumen_width)
+    k_wall = abs(float(left.slope(np.array(left.z0))))
+    damping = s.wall_loss_factor * k_wall / (2.0 * math.pi * s.frequency)
     return PumpModel(laws=(left, right), cell_law=cells, dx=dx, fluid=s.fluid, inlet=inlet,
                      outlet=outlet, drive=Drive(p_high, p_low, s.frequency, s.rise_time),
                      leak=corner_leak_conductance(corner, mu), d_x=d_x, t_x=t_x,
-                     p_in=0.0, p_out=s.back_pressure, section_names=("left", "right"))
+                     p_in=0.0, p_out=s.back_pressure, section_names=("left", "right"),
+                     wall_damping=damping)
