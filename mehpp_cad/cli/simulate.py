@@ -31,19 +31,10 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import SECTION_CHOICES, positive_float
+from ._common import SECTION_CHOICES, number_type, positive_float
 
 
-def _float(text: str) -> float:
-    import math
-
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} must be finite")
-    return v
+_float = number_type()
 
 
 def _floats(text: str) -> list[float]:
