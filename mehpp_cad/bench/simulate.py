@@ -1,7 +1,7 @@
 """Benchmark suite "simulate": each flow tier's time against its error in net volume per cycle.
 
-Design: the baseline under the linear section model, water, 1 Hz, default
-tubing. Rows:
+Design: the baseline under its default section model (the frame, as
+`mehpp simulate` uses it), water, 1 Hz, default tubing. Rows:
 - quasi-static tier at several path resolutions (samples per pressure
   leg), error against the finest (3201 samples);
 - the lumped dynamic tier (one cell per section) to its periodic state at
@@ -17,9 +17,10 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from . import SuiteResult, median_time
+from . import SuiteResult, median_time, readme_summary
 
 NAME = "simulate"
+README_BLOCK = True
 COLUMNS = ["tier", "setting", "time_s", "cycles", "net_ul", "rel_error", "notes"]
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,7 +34,7 @@ def run(quick: bool) -> SuiteResult:
     from ..flow.setup import FlowSettings, pump_model
 
     design = load_design(ROOT / "designs" / "baseline.toml")
-    verdict = design_verdict(design, "linear")
+    verdict = design_verdict(design)
     lumped = pump_model(design, verdict, FlowSettings())
     rows = []
     ref = quasi_static_cycle(lumped, 3201).net_out
@@ -73,4 +74,5 @@ def run(quick: bool) -> SuiteResult:
              "periodic state): the steps go to resolving the line columns ringing against the contacts "
              "(tens to hundreds of Hz, lightly damped) and the snaps; see the README's simulate section.",
              "The quasi-static tier is the one for sweeps; it has no frequency dependence."]
-    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes)
+    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
+                       readme=readme_summary(NAME, quick, COLUMNS, rows, notes))
