@@ -181,3 +181,16 @@ def test_cli_yield_json_and_bad_input(tmp_path, capsys):
     assert main(["yield", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "tolerances.magnet_size_mm" in err and err.count("\n") == 1
+
+
+def test_the_interval_covers_a_brute_force_estimate_on_a_small_pump_case():
+    # the paper's design sits near the edge (measured: QMC 96.9 %, interval 92.0-100 %; plain MC
+    # 92.7 %, 14 of 192 samples fail):
+    # 64 quasi-random samples' interval against 192 independent plain Monte Carlo samples
+    d = load_design(DESIGNS / "paper.toml")
+    r = tolerance_yield(d, samples=64, replicates=8, seed=11)
+    model = tolerance_model(d)
+    u = np.random.default_rng(12).random((192, len(model)))
+    brute = evaluate_samples(d, model, u).works.mean()
+    assert 0.0 < brute < 1.0                 # an intermediate yield, so the check is not trivial
+    assert r.interval[0] <= brute <= r.interval[1]
