@@ -157,7 +157,9 @@ class _SplineRows:
         """Zeros of dp/dz strictly inside (z_0, z_{P-1}): (D, 2 (P-1)) heights and a validity mask."""
         a, b, cc = 3 * self.c[..., 0], 2 * self.c[..., 1], self.c[..., 2]
         h = np.diff(self.x, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        # over: huge pressures (k_e near 0, a fuzzed design) overflow disc: inf roots are dropped, a
+        # spurious root at a knot only adds a cut that _pieces merges (same direction either side)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             disc = b * b - 4 * a * cc
             sq = np.sqrt(np.maximum(disc, 0.0))
             q = -0.5 * (b + np.where(b >= 0, sq, -sq))   # no cancellation
