@@ -78,9 +78,14 @@ def run(args: argparse.Namespace) -> int:
                for r in results}
     atomic_write_text(out / "bench.json", json.dumps(payload, indent=2))
     if readme_text is not None:
-        for r in results:
-            if r.readme is not None:
-                readme_text = replace_readme_block(readme_text, r.name, r.readme)
+        # read again: the suites take minutes, and the file may have been edited meanwhile
+        try:
+            readme_text = Path(args.readme).read_text()
+            for r in results:
+                if r.readme is not None:
+                    readme_text = replace_readme_block(readme_text, r.name, r.readme)
+        except (OSError, KeyError) as exc:
+            raise BadInput("--readme", args.readme, f"changed while the bench ran: {exc}") from None
         atomic_write_text(Path(args.readme), readme_text)
     atomic_write_text(out / "bench.md", "".join(_markdown(r) for r in results))
     if args.json:
