@@ -68,7 +68,7 @@ def run(quick: bool) -> SuiteResult:
                      "error_vs_reference": None,
                      "p_high_kpa": None if r.window is None else r.window[0] / 1e3,
                      "p_low_kpa": None if r.window is None else r.window[1] / 1e3})
-    n_sobol = 8 if quick else 32
+    n_sobol = 8 if quick else 128
     t0 = time.perf_counter()
     s = tolerance_sensitivity(design, n=n_sobol)
     t_sobol = time.perf_counter() - t0
