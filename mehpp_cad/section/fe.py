@@ -103,6 +103,10 @@ _TOL_U = 1e-10                     #: Newton correction, units of t
 CONTACT_SMOOTHING = 0.01           #: penalty switch-on width, fraction of each contact's clearance
 _MIN_SMOOTH_CLEARANCE = 0.1        #: ... of at least this clearance (units of t), as frame.py does
 OVALITY = 0.01                     #: circular tube without magnet: seed ovality, units of t
+_SIDEWAYS = "lumen closing sideways (mirror plane y = 0)"
+_ARC_FIRST = 0.002                 #: circular lumen: first arc-length step (W-norm, units of t)
+_ARC_MAX = 0.1                     #: ... its largest step
+_ARC_PATH_STEPS = 400              #: ... steps per branch before the path is called a fold
 
 
 @dataclass(frozen=True)
@@ -293,7 +297,9 @@ def _circular_mesh(d: _Dims, fem: FEMesh):
                + xi3 * (1 - eta3) * right[:, :1] + xi3 * eta3 * right[:, -1:]))
     grid[0] = left[0]
     blocks.append((grid, False))
-    return _ovalise(*_merge_blocks(blocks))
+    # no ovality seed: the land and pocket already break the ring's symmetry (and the seed would
+    # move the pocket wall off the magnet side's printed line, which the pocket contact pairs on)
+    return _merge_blocks(blocks)
 
 
 def _ovalise(mesh, sil, mag):
@@ -492,6 +498,9 @@ def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_
     if d.circular:
         # every node: the boundary nodes are the extreme ones, so this is exact and simple
         contacts["lumen closing (mirror plane z = 0)"] = (all_z[loc[1, all_z] > tol], 1, -1.0, 0.0)
+        # a ring that flattens the other way (its crown up, its flanks in) closes sideways: its
+        # side walls meet on the mirror plane y = 0, which no node may cross
+        contacts[_SIDEWAYS] = (all_y[loc[0, all_y] > tol], 0, -1.0, 0.0)
         contacts["outer stop"] = (all_z, 1, 1.0, stop)
         contacts["housing side face"] = (all_y, 0, 1.0, h + 1.0 + geom.side_clearance / geom.thickness)
     else:
@@ -756,14 +765,19 @@ class _Solver:
         t = np.concatenate([d, [1.0]])
         return t / np.linalg.norm(t)
 
-    def arc_newton(self, s: _State, tan: np.ndarray, ds: float, force_nd) -> _State | None:
-        """Pseudo-arc-length step: the equilibrium at tan . (y - y(s)) = ds; None if Newton fails."""
+    def arc_newton(self, s: _State, tan: np.ndarray, ds: float, force_nd,
+                   weight: np.ndarray | None = None) -> _State | None:
+        """Pseudo-arc-length step: the equilibrium at tan . W (y - y(s)) = ds; None if Newton fails.
+
+        weight: the diagonal W of the arc-length metric (None: all ones).
+        """
         from scipy.sparse import csr_matrix, hstack, vstack
         from scipy.sparse.linalg import splu
 
         m, nf = self.m, len(self.free_u)
         y0 = self.pack(s)
         y = y0 + ds * tan
+        wt = tan if weight is None else tan * weight
         with np.errstate(all="ignore"):
             for _ in range(_NEWTON_MAX):
                 cur = self.unpack(y, s)
@@ -771,9 +785,9 @@ class _Solver:
                 if not np.all(np.isfinite(r)):
                     return None
                 mat = vstack([hstack([self._bordered(k, g), csr_matrix(self._dr_dz(k, cur.z, force_nd)[:, None])]),
-                              csr_matrix(tan[None, :])]).tocsc()
+                              csr_matrix(wt[None, :])]).tocsc()
                 try:
-                    dy = splu(mat).solve(-np.concatenate([r[self.rows], [tan @ (y - y0) - ds]]))
+                    dy = splu(mat).solve(-np.concatenate([r[self.rows], [wt @ (y - y0) - ds]]))
                 except RuntimeError:
                     return None
                 if not np.all(np.isfinite(dy)):
@@ -787,6 +801,29 @@ class _Solver:
                     cur.active = _contact(m, cur.u)[2]
                     return cur
         return None
+
+    def path_tangent(self, s: _State, prev: np.ndarray, force_nd, weight: np.ndarray) -> np.ndarray | None:
+        """The path's unit tangent (W-norm) at a converged state, continuing the direction prev.
+
+        From the arc-length system bordered by the row W prev (regular at a limit point in z
+        or in p, where `tangent`'s displacement-control matrix is singular).
+        """
+        from scipy.sparse import csr_matrix, hstack, vstack
+        from scipy.sparse.linalg import splu
+
+        with np.errstate(all="ignore"):
+            _, k, g, _ = self._residual(s, force_nd(s.z))
+            mat = vstack([hstack([self._bordered(k, g), csr_matrix(self._dr_dz(k, s.z, force_nd)[:, None])]),
+                          csr_matrix((prev * weight)[None, :])]).tocsc()
+            rhs = np.zeros(mat.shape[0])
+            rhs[-1] = 1.0
+            try:
+                t = splu(mat).solve(rhs)
+            except RuntimeError:
+                return None
+        if not np.all(np.isfinite(t)):
+            return None
+        return t / math.sqrt(float(t @ (weight * t)))
 
     def newton(self, s: _State, fm: float) -> _State | None:
         """Solve at s.z from the guess s (u[tracked] is set here); None if it fails."""
@@ -924,6 +961,133 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
             + ("" if turn is None else f" (its tangent turned at step {turn[2]} but z receded < {_FOLD_DEPTH} t)"))
 
 
+def _arc_weight(sol: _Solver) -> np.ndarray:
+    """The arc-length metric: RMS of the free displacements and of q, plus p and z (units t, mu)."""
+    nf, nq = len(sol.free_u), len(sol.m.q_used)
+    return np.concatenate([np.full(nf, 1.0 / nf), np.full(nq, 1.0 / max(nq, 1)), [1.0, 1.0]])
+
+
+def _arc_path(sol: _Solver, start: _State, force_nd, direction: float, z_end: float, z_back: float):
+    """The whole equilibrium path from start by pseudo-arc-length continuation, toward z_end.
+
+    Returns (path states in order, end kind, text). The step (W-norm, `_arc_weight`)
+    starts at _ARC_FIRST, doubles after each success up to _ARC_MAX and is halved
+    when Newton fails. Ends: COMPLETE once z passes z_end; FOLD when the path turns
+    back in z and runs back past z_back (the other end of the range) or has not
+    regained its farthest height within _ARC_PATH_STEPS steps; NEWTON_FAILURE
+    when a step fails at every halving.
+    """
+    w = _arc_weight(sol)
+    tan = sol.tangent(start, force_nd)
+    if tan is None:
+        return [start], PathEnd.NEWTON_FAILURE, "the tangent system is singular at the rest state"
+    tan = direction * tan / math.sqrt(float(tan @ (w * tan)))
+    path, s, ds = [start], start, _ARC_FIRST
+    for _ in range(_ARC_PATH_STEPS):
+        for _h in range(_MAX_HALVINGS):
+            new = sol.arc_newton(s, tan, ds, force_nd, w)
+            if new is not None:
+                break
+            ds /= 2
+        else:
+            return path, PathEnd.NEWTON_FAILURE, (f"arc-length continuation fails at z = {s.z:.5g} t "
+                                                  f"(steps down to {ds:.1e})")
+        t_new = sol.path_tangent(new, tan, force_nd, w)
+        if t_new is None:
+            return path, PathEnd.NEWTON_FAILURE, f"the tangent system is singular at z = {new.z:.5g} t"
+        path.append(new)
+        if direction * (new.z - z_end) >= -1e-9:
+            return path, PathEnd.COMPLETE, ""
+        if direction * (new.z - z_back) <= 0:
+            return path, PathEnd.FOLD, "it runs back to the other end of the range"
+        s, tan = new, t_new
+        ds = min(2.0 * ds, _ARC_MAX)
+    return path, PathEnd.FOLD, f"it has not regained its farthest height in {_ARC_PATH_STEPS} steps"
+
+
+def _first_arrivals(path: list, direction: float):
+    """(index of the first state at each new farthest height, snap-backs) of a path from z0.
+
+    A snap-back is (i_turn, i_back, i_far): the path turns back in z after state
+    i_turn, reaches its farthest retreat at i_far and passes z[i_turn] again
+    between states i_back - 1 and i_back (i_back None: it never does).
+    """
+    zs = direction * np.array([st.z for st in path])
+    snaps, i = [], 1
+    while i < len(zs):
+        if zs[i] < zs[i - 1]:
+            turn = i - 1
+            j = i
+            while j < len(zs) and zs[j] <= zs[turn]:
+                j += 1
+            far = turn + int(np.argmin(zs[turn:j]))
+            snaps.append((turn, j if j < len(zs) else None, far))
+            i = j + 1
+        else:
+            i += 1
+    return snaps
+
+
+def _arc_trace(sol: _Solver, start: _State, branch: np.ndarray, force_nd, direction: float,
+               z_back: float):
+    """Converged states at the branch's targets on the path a quasi-static pressure sweep follows.
+
+    The path is traced whole by `_arc_path`; each target height takes the path's
+    FIRST ARRIVAL there (counted from z0), refined by displacement control from
+    the interpolated state (interpolated if that Newton fails). Where the path
+    snaps back in z (turns back, then regains its farthest height), p at the
+    heights jumps there from the turn's pressure to the pressure at which the
+    path regains that height, and the excursion itself is left out of p(z); each
+    snap-back is described in the returned text. Returns (states by target,
+    end kind, last reached z, text, path).
+    """
+    path, kind, why = _arc_path(sol, start, force_nd, direction, float(branch[-1]), z_back)
+    zs = direction * np.array([st.z for st in path])
+    far = np.maximum.accumulate(zs)
+    out: dict[float, _State] = {}
+    for zt in branch:
+        k = int(np.searchsorted(far, direction * zt - 1e-12))
+        if k >= len(path):
+            break
+        a, b = path[max(k - 1, 0)], path[k]
+        frac = 0.0 if k == 0 or b.z == a.z else float(np.clip((zt - a.z) / (b.z - a.z), 0.0, 1.0))
+        guess = _State(float(zt), a.u + frac * (b.u - a.u), a.q + frac * (b.q - a.q),
+                       a.p + frac * (b.p - a.p), {})
+        st = sol.newton(guess, force_nd(float(zt)))
+        if st is None or abs(st.p - guess.p) > abs(b.p - a.p) + 1e-6:
+            # the interpolated state stands (the secant between two converged path states)
+            guess.active = dict(b.active)
+            st = guess
+        out[float(zt)] = st
+    texts = []
+    for turn, back, i_far in _first_arrivals(path, direction):
+        a, f = path[turn], path[i_far]
+        if back is None:
+            continue
+        c = path[back]
+        p_max = max(st.p for st in path[turn:back + 1])
+        texts.append(f"the path snaps back in z at z = {a.z:.5g} t (p = {a.p:.4g} mu): it turns back to "
+                     f"z = {f.z:.5g} t (p = {f.p:.4g} mu) and regains z = {a.z:.5g} t at p = {c.p:.4g} mu "
+                     f"(p up to {p_max:.4g} mu on the way); p at the heights takes the first arrival, so it "
+                     f"steps from {a.p:.4g} to {c.p:.4g} mu at z = {a.z:.5g} t and the excursion is not in p(z)")
+    if kind is PathEnd.FOLD:
+        i_top = int(np.argmax(zs))
+        top, last = path[i_top], path[-1]
+        side = next((st for st in path if st.active.get(_SIDEWAYS)), None)
+        texts.append(f"the path turns back in z at z = {top.z:.5g} t (p = {top.p:.4g} mu) and {why}: "
+                     f"at its last state z = {last.z:.5g} t, p = {last.p:.4g} mu, p at most "
+                     f"{max(st.p for st in path):.4g} mu on the way (the heights beyond {top.z:.5g} t are "
+                     f"not reached on the path from rest)" + ("" if side is None else
+                                         f"; the lumen closes SIDEWAYS (its side walls meet on y = 0) at "
+                                         f"p = {side.p:.4g} mu with the tracked point at z = {side.z:.5g} t"))
+        z_last = top.z
+    else:
+        if kind is PathEnd.NEWTON_FAILURE:
+            texts.append(why)
+        z_last = path[-1].z
+    return out, kind, z_last, "; ".join(texts), path
+
+
 def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: bool):
     """Converged states at the targets (units of t), by continuation from z0; force_nd(z) -> f/2.
 
@@ -954,6 +1118,19 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
         if branch.size == 0:
             continue
         direction = 1.0 if name == "outward" else -1.0
+        if m.dims.circular:
+            # the other end of the requested range, at least past z0: a path running back there
+            # has turned away from this branch's heights
+            z_back = float(max(targets[-1], z0 + _FOLD_DEPTH) if direction < 0
+                           else min(targets[0], z0 - _FOLD_DEPTH))
+            got, kind, z_last, text, path = _arc_trace(sol, start, branch, force_nd, direction, z_back)
+            out.update(got)
+            for st in path:
+                for nm, on in st.active.items():
+                    if on and nm not in first:
+                        first[nm] = st.z
+            ends[name] = (kind, z_last, text)
+            continue
         hist = [start]
         # start small and double after each success: the first steps set the branch (a ring's
         # flattening, not its axisymmetric compression) that the predictor then follows
@@ -1023,14 +1200,7 @@ def _predict(hist: list, zn: float) -> _State:
 # --------------------------------------------------------------------------- public API
 
 
-def _check(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pressure: float,
-           allow_circular: bool = False):
-    if geom.cross_section is CrossSection.CIRCULAR and not allow_circular:
-        # the plain ring (left section) is verified against ring buckling (tests); the land
-        # section snaps back under displacement control of the magnet; see the module docstring
-        raise BadInput("channel.cross_section", geom.cross_section.value,
-                       "the FE section model is verified for the rectangular lumen only "
-                       "(the circular ring model is unfinished)")
+def _check(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pressure: float):
     if geom.cross_section is CrossSection.CIRCULAR:
         if geom.support is Support.CLAMPED:
             raise BadInput("section.support", geom.support.value,
@@ -1102,6 +1272,8 @@ def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower:
         notes.append("magnet: stiff inclusion (mu x 1e4) bonded to the pocket floor; the 3-D magnet is "
                      "smeared along the channel (force per length = force per magnet / pitch)")
     ends = {"lumen closing (mirror plane z = 0)": geom.z_in, "outer stop": geom.z_out}
+    if not states:
+        return tuple(notes + ["no equilibrium reached at any requested height"])
     lo, hi = states[min(states)], states[max(states)]
     for name in list(m.contacts) + (["magnet against pocket wall"] if m.pairs else []):
         if name in first:
