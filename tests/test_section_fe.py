@@ -177,33 +177,13 @@ def test_deformed_shape_and_bad_input():
     loop = s.silicone[0]
     assert np.allclose(loop[0], loop[-1]) and np.all(np.isfinite(loop))
     circ = dataclasses.replace(g, cross_section=CrossSection.CIRCULAR)
-    with pytest.raises(BadInput):
+    with pytest.raises(BadInput):   # the baseline's 6 mm magnet's land is wider than a 6.1 mm lumen
         fe_section_curve(circ, np.array([g.z0]))
     with pytest.raises(BadInput):
         fe_section_curve(g, np.array([g.z_out + 1e-3]))
 
 
-def test_thin_ring_buckles_at_ring_pressure():
-    """The (unfinished, not yet public) circular model: a thin ring (t/R = 0.095) under follower
-    pressure flattens at the ring buckling pressure 3 D / R^3 (Timoshenko & Gere, Theory of
-    Elastic Stability, sec. 7.4) and stiffens after it (Flaherty, Keller & Rubinow 1972)."""
-    from mehpp_cad.section import fe
-
-    h = 10 * T
-    g = SectionGeometry(
-        cross_section=CrossSection.CIRCULAR, support=Support.FREE_TUBE, lumen_width=2 * h,
-        half_opening=h, thickness=T, z0=h + T / 2, z_in=T / 2, z_out=h + T / 2 + 1e-3,
-        stop_height=h + T + 2e-3, side_clearance=5e-3, youngs_modulus=E, poisson_ratio=NU, magnet=None)
-    r = h + T / 2
-    p_cr = 3 * plate_d() / r ** 3
-    z = g.z0 - r * np.array([0.1, 0.2])
-    _, states, _, _ = fe._solve(g, z, None, 0.0, FEMesh(2, 2.0), True)
-    p = np.array([states[k].p for k in sorted(states)])[::-1] * g.shear_modulus / p_cr
-    # measured: 1.0052 and 1.0277 (4 elements through t: 1.0050, 1.0275)
-    assert p[0] == pytest.approx(1.0, abs=0.05)
-    assert p[1] > p[0]
-    with pytest.raises(BadInput):
-        fe_section_curve(g, z)
+# the circular lumen's tests: test_section_fe_circular.py
 
 
 def test_magnet_force_balanced_by_pressure_at_small_load():

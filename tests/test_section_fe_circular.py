@@ -79,7 +79,7 @@ def test_thin_ring_buckles_at_ring_pressure():
     tr = fe_section_trace(g, z, mesh=FEMesh(2, 2.0))
     assert tr.reached.all()
     p = tr.p[::-1] / p_cr
-    # measured: 1.0052 and 1.0277 at 0.1 R and 0.2 R of crown travel
+    # measured: 1.0052 and 1.0277 at 0.1 R and 0.2 R of crown travel (as displacement control gave)
     assert p[0] == pytest.approx(1.0, abs=0.05)
     assert p[1] > p[0]
 
@@ -123,6 +123,7 @@ def test_land_section_snaps_back_and_its_curve_converges():
     scale = np.max(np.abs(curves[-1]))
     d1 = np.max(np.abs(curves[1] - curves[0])) / scale
     d2 = np.max(np.abs(curves[2] - curves[1])) / scale
-    # measured: change 1 -> 2 elements MEASURED_1, 2 -> 4 MEASURED_2 of the curve's largest |p|
+    # measured: change 1 -> 2 elements 1.57 %, 2 -> 4 elements 0.62 % of the curve's largest |p|
+    # (and 3 -> 4: 0.53 %); the turn at z0 - 0.0166 t (1 element) ... 0.0162 t (4)
     assert d2 < d1
-    assert d2 < 0.05
+    assert d2 < 0.03

@@ -973,7 +973,7 @@ def _arc_path(sol: _Solver, start: _State, force_nd, direction: float, z_end: fl
     Returns (path states in order, end kind, text). The step (W-norm, `_arc_weight`)
     starts at _ARC_FIRST, doubles after each success up to _ARC_MAX and is halved
     when Newton fails. Ends: COMPLETE once z passes z_end; FOLD when the path turns
-    back in z and runs back past z_back (the other end of the range) or has not
+    back in z and runs back past z_back (just past z0) or has not
     regained its farthest height within _ARC_PATH_STEPS steps; NEWTON_FAILURE
     when a step fails at every halving.
     """
@@ -999,7 +999,7 @@ def _arc_path(sol: _Solver, start: _State, force_nd, direction: float, z_end: fl
         if direction * (new.z - z_end) >= -1e-9:
             return path, PathEnd.COMPLETE, ""
         if direction * (new.z - z_back) <= 0:
-            return path, PathEnd.FOLD, "it runs back to the other end of the range"
+            return path, PathEnd.FOLD, "it runs back past the rest height z0"
         s, tan = new, t_new
         ds = min(2.0 * ds, _ARC_MAX)
     return path, PathEnd.FOLD, f"it has not regained its farthest height in {_ARC_PATH_STEPS} steps"
@@ -1119,10 +1119,9 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
             continue
         direction = 1.0 if name == "outward" else -1.0
         if m.dims.circular:
-            # the other end of the requested range, at least past z0: a path running back there
-            # has turned away from this branch's heights
-            z_back = float(max(targets[-1], z0 + _FOLD_DEPTH) if direction < 0
-                           else min(targets[0], z0 - _FOLD_DEPTH))
+            # a path running back past z0 has turned away from this branch's heights (its states
+            # there, at the other sign of p, are not the other branch's): stop it there
+            z_back = z0 - direction * _FOLD_DEPTH
             got, kind, z_last, text, path = _arc_trace(sol, start, branch, force_nd, direction, z_back)
             out.update(got)
             for st in path:
@@ -1206,8 +1205,9 @@ def _check(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pre
             raise BadInput("section.support", geom.support.value,
                            "the clamped strip is defined for the rectangular lumen only")
         m, land = geom.magnet, geom.land_half_width
-        if m is not None and land is not None and not (
-                m.half_width + m.clearance < land < geom.half_opening):
+        if m is not None and land is None:   # the default of `_dims`
+            land = m.half_width + m.clearance + 0.5 * geom.thickness
+        if m is not None and not (m.half_width + m.clearance < land < geom.half_opening):
             raise BadInput("magnets.inner.size_mm", 2 * m.half_width * 1e3,
                            "the FE model of a circular tube needs the magnet land "
                            f"({2 * land * 1e3:.3g} mm wide) narrower than the lumen "
