@@ -144,8 +144,9 @@ def _fold_notes(name: str, z: np.ndarray, p: np.ndarray, lo: int, hi: int) -> li
 
 
 def _model_for(design: Design, model: str | SectionModel | None) -> SectionModel:
-    """The design's section model; `auto` on a circular lumen is the linear ring (frame and FE
-    cover the rectangular lumen only)."""
+    """The design's section model; `auto` on a circular lumen is the linear ring here, in
+    screens and sweeps (the fast frame model covers the rectangular lumen only); `mehpp run`
+    passes its own resolution of `auto` (RUN_MODEL, the FE, which covers both lumens)."""
     name = model if model is not None else design.section.model
     if name == "auto" and design.channel.cross_section != "rectangular":
         return SectionModel.LINEAR
@@ -177,9 +178,14 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
         for j, i in enumerate(idx):
             ks = p[j, 0] / (geos[j].z0 - geos[j].z_in)
             if not ok[j, 0]:
+                why = ""
+                if m is SectionModel.FE:
+                    from .section.models import fe_path_notes
+
+                    why = "".join(f"; the FE: {t}" for t in fe_path_notes(geos[j], heights[j]))
                 errors[i] = BadInput("section.model", m.value, f"design {designs[i].name}: the wall's "
                                      "equilibrium path folds before the lumen closes even without magnet "
-                                     "forces; this model cannot screen it")
+                                     f"forces; this model cannot screen it{why}")
             elif not (math.isfinite(ks) and ks > 0):
                 errors[i] = InternalError(f"section model {m.value} gave a non-positive wall stiffness "
                                           f"{ks} Pa/m for design {designs[i].name}")
@@ -230,6 +236,7 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
     right_geo, left_geo = [g[0] for g in geos], [g[1] for g in geos]
     f = np.stack([net_force_per_length(d, c, o) for d, c, o in zip(designs, closing, opening)])
     p_right, p_left = np.empty_like(z), np.empty_like(z)
+    path_notes: dict[int, list[str]] = {}
     reach_right, reach_left = np.ones(z.shape, bool), np.ones(z.shape, bool)
     for m, idx, k in _model_groups(models, overrides, right_geo):
         zi = z[idx]
@@ -240,6 +247,14 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
         n = len(idx)
         p_right[idx], p_left[idx] = p[:n], p[n:]
         reach_right[idx], reach_left[idx] = ok[:n], ok[n:]
+        if m is SectionModel.FE:
+            from .section.models import fe_path_notes
+
+            # the FE's own account of its path (a snap-back or turn-back in z, a fold), so that
+            # what the heights' p leaves out is said, not dropped (its curves come from the cache)
+            for j, i in enumerate(idx):
+                path_notes[i] = ([f"right section (FE): {t}" for t in fe_path_notes(right_geo[i], zi[j], f[i])]
+                                 + [f"left section (FE): {t}" for t in fe_path_notes(left_geo[i], zi[j])])
     z0 = np.array([g.z0 for g in right_geo])
     errors: dict[int, Exception] = {}
     k_s = _secants(models, right_geo, overrides, designs, errors)
@@ -251,7 +266,8 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
             ranges[i] = (_reached_range(z[i], reach_right[i], z0[i], "right", models[i]),
                          _reached_range(z[i], reach_left[i], z0[i], "left", models[i]))
         except BadInput as exc:
-            errors[i] = exc
+            extra = path_notes.get(i)
+            errors[i] = exc if not extra else BadInput(exc.key, exc.value, f"{exc.rule}; {'; '.join(extra)}")
     good = np.array(sorted(ranges), dtype=int)
     out: list[SectionVerdict | Exception] = [errors.get(i) for i in range(D)]  # type: ignore[misc]
     if good.size == 0:
@@ -265,7 +281,8 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
                           scale, scale, safety_factor)
     for j, i in enumerate(good):
         (rl, rh), (ll, lh) = ranges[i]
-        notes = (_fold_notes("right", z[i], p_right[i], rl, rh) + _fold_notes("left", z[i], p_left[i], ll, lh))
+        notes = (_fold_notes("right", z[i], p_right[i], rl, rh) + _fold_notes("left", z[i], p_left[i], ll, lh)
+                 + path_notes.get(i, []))
         out[i] = SectionVerdict(model=models[i], support=right_geo[i].support, z=z[i], p_right=p_right[i],
                                 p_left=p_left[i], k_secant=float(k_s[i]), pressure_scale=float(scale[j]),
                                 right=right[j], left=left[j], sequence=seq.verdict(j),

@@ -49,21 +49,25 @@ def _fast_model_line(design, result) -> str | None:
     """The default fast model's switching pressures beside the FE's (None unless run used the FE)."""
     from ..errors import BadInput
     from ..screen import screen
-    from ..section.models import DEFAULT_MODEL, SectionModel
+    from ..section.models import SectionModel
 
     if result.section.model is not SectionModel.FE:
         return None
+    from ..verdict import _model_for
+
+    # the screens' own resolution of auto for this design (the linear ring for a circular lumen)
+    fast_name = _model_for(design, "auto").value
     try:
-        fast = screen(design, section_model=DEFAULT_MODEL.value).to_dict()
+        fast = screen(design, section_model=fast_name).to_dict()
     except BadInput as exc:
-        return f"the fast {DEFAULT_MODEL.value} model (sweeps, screens) cannot screen this design: {exc}"
+        return f"the fast {fast_name} model (sweeps, screens) cannot screen this design: {exc}"
     fe = result.to_dict()
 
     def fmt(x):
         return "/".join("never" if v is None else f"{v:.4g}" for v in
                         (x["right"]["p_close_kpa"], x["right"]["p_open_kpa"], x["left"]["p_close_kpa"]))
 
-    return (f"the fast {DEFAULT_MODEL.value} model (sweeps, screens) gives right close/open, left close "
+    return (f"the fast {fast_name} model (sweeps, screens) gives right close/open, left close "
             f"{fmt(fast)} kPa where the FE gives {fmt(fe)} kPa")
 
 

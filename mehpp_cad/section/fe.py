@@ -56,18 +56,50 @@ Everything runs in units of the wall thickness t and of mu, so p(z)/E is
 exactly invariant under length scaling (to rounding) and p is exactly
 proportional to E.
 
-The circular lumen (a ring quarter of inner radius h and wall t, the CAD's
-flat land and pocket over the magnet, meshed by mapped blocks in
-`_circular_mesh`) is UNFINISHED and refused with BadInput by the public
-functions. A perfect ring under uniform pressure follows the axisymmetric
-compression path past its buckling pressure, so a 1 % of t ovality is seeded
-and the continuation starts with small steps; the plain ring (left section)
-then buckles at the thin-ring pressure 3 D / R^3 (to 0.5 %, tested) and
-stiffens after it. The land section's path turns back in z a few
-micrometres from z0 (a snap-back of the magnet's height: the crown with its
-land and magnet stays up while the flanks flatten), which displacement
-control of the magnet cannot follow: it needs arc-length control or another
-controlled quantity (e.g. the lumen area).
+The circular lumen: a ring quarter of inner radius h and wall t; in the right
+section with the CAD's flat-topped land over the crown, its pocket and
+magnet (mapped blocks, `_circular_mesh`). Its contacts: the lumen face on the
+mirror plane z = 0 (the lumen closing at the crown) and on y = 0 (closing
+SIDEWAYS, when the ring flattens crown-up), the stop, the housing's side
+face, the magnet against the pocket walls. Its path is traced whole by
+pseudo-arc-length continuation (`_arc_path`: unknowns u, q, p and z; metric
+the RMS displacement plus p and z, in units of t and mu), because displacement
+control of the crown does not find a ring's buckling (Newton stays on the
+axisymmetric compression path far past it) and cannot pass the land
+section's turn in z. The plain ring (left section) is seeded with a 1 % of t
+ovality (`_ovalise`); it compresses as Lame's thick ring at small load, buckles
+at the thin-ring pressure 3 D / R^3 and flattens after it (tests). The land
+section is not seeded (the land and pocket break the ring's symmetry). With
+the example tube of the tests (h = 3.05 mm, t = 1.2 mm, a 3 mm magnet in a
+5 mm land) its magnet goes in a few hundredths of t, then the crown with its
+land and magnet RISES while the flanks fall in (the ring ovalises crown-up):
+the path from rest turns back in z (the test's numbers).
+
+From the path to p at the requested heights (what the hysteresis tracer
+needs): each height takes the path's FIRST ARRIVAL there, counted from z0
+outward or inward, refined by displacement control at that height: the branch
+a quasi-static pressure sweep follows from rest while p rises along it (a
+pressure maximum on a stretch where z is monotone stays in p(z): the tracer
+makes that jump itself). Where the path snaps back in z (turns back, then
+regains its farthest height), p at the heights steps there from the turn's
+pressure to the pressure at which the path regains that height; the
+excursion is left out of p(z) and described in the branch's evidence (its
+farthest retreat and the largest p on the way: a pressure sweep jumps at
+that p if it exceeds the regained one), which the notes and the verdict
+carry. Where the path turns back and runs back past z0 (or does not regain
+its farthest height within _ARC_PATH_STEPS steps), the branch ends as a FOLD
+at its farthest height: the heights beyond are unreached, with a note on
+where the path went (and the pressure at which the lumen closes sideways,
+if it does before z0). The verdict then refuses a section whose path ends
+within a few samples of z0, as for a rectangular fold.
+
+What the mirror planes exclude: the quarter model only admits deformations
+even about y = 0 and z = 0 (ovalisation cos n theta, n even). It excludes the
+oval at 45 degrees (sin 2 theta), which a uniform ring meets at the same
+buckling pressure 3 D / R^3 as the symmetric oval, so for the plain ring the
+model gives the buckling pressure but not which of the two ovals a real tube
+takes; odd modes (n = 3, critical only at 8 D / R^3) and a sideways sway of
+the whole section. No model without the mirror planes has checked this.
 """
 
 from __future__ import annotations
@@ -991,7 +1023,7 @@ def _arc_path(sol: _Solver, start: _State, force_nd, direction: float, z_end: fl
             ds /= 2
         else:
             return path, PathEnd.NEWTON_FAILURE, (f"arc-length continuation fails at z = {s.z:.5g} t "
-                                                  f"(steps down to {ds:.1e})")
+                                                  f"(steps down to {ds:.1e} t)")
         t_new = sol.path_tangent(new, tan, force_nd, w)
         if t_new is None:
             return path, PathEnd.NEWTON_FAILURE, f"the tangent system is singular at z = {new.z:.5g} t"
@@ -1028,8 +1060,16 @@ def _first_arrivals(path: list, direction: float):
     return snaps
 
 
+def _formats(units: tuple[float, float] | None):
+    """Formatters of a height and a pressure: mm and kPa from units (t in m, mu in Pa), else in t, mu."""
+    if units is None:
+        return (lambda z: f"{z:.5g} t"), (lambda p: f"{p:.4g} mu")
+    t, mu = units
+    return (lambda z: f"{z * t * 1e3:.4f} mm"), (lambda p: f"{p * mu / 1e3:.4g} kPa")
+
+
 def _arc_trace(sol: _Solver, start: _State, branch: np.ndarray, force_nd, direction: float,
-               z_back: float):
+               z_back: float, units: tuple[float, float] | None = None):
     """Converged states at the branch's targets on the path a quasi-static pressure sweep follows.
 
     The path is traced whole by `_arc_path`; each target height takes the path's
@@ -1059,6 +1099,7 @@ def _arc_trace(sol: _Solver, start: _State, branch: np.ndarray, force_nd, direct
             guess.active = dict(b.active)
             st = guess
         out[float(zt)] = st
+    zf, pf = _formats(units)
     texts = []
     for turn, back, i_far in _first_arrivals(path, direction):
         a, f = path[turn], path[i_far]
@@ -1066,20 +1107,20 @@ def _arc_trace(sol: _Solver, start: _State, branch: np.ndarray, force_nd, direct
             continue
         c = path[back]
         p_max = max(st.p for st in path[turn:back + 1])
-        texts.append(f"the path snaps back in z at z = {a.z:.5g} t (p = {a.p:.4g} mu): it turns back to "
-                     f"z = {f.z:.5g} t (p = {f.p:.4g} mu) and regains z = {a.z:.5g} t at p = {c.p:.4g} mu "
-                     f"(p up to {p_max:.4g} mu on the way); p at the heights takes the first arrival, so it "
-                     f"steps from {a.p:.4g} to {c.p:.4g} mu at z = {a.z:.5g} t and the excursion is not in p(z)")
+        texts.append(f"the path snaps back in z at z = {zf(a.z)} (p = {pf(a.p)}): it turns back to "
+                     f"z = {zf(f.z)} (p = {pf(f.p)}) and regains z = {zf(a.z)} at p = {pf(c.p)} "
+                     f"(p up to {pf(p_max)} on the way); p at the heights takes the first arrival, so it "
+                     f"steps from {pf(a.p)} to {pf(c.p)} at z = {zf(a.z)} and the excursion is not in p(z)")
     if kind is PathEnd.FOLD:
         i_top = int(np.argmax(zs))
         top, last = path[i_top], path[-1]
         side = next((st for st in path if st.active.get(_SIDEWAYS)), None)
-        texts.append(f"the path turns back in z at z = {top.z:.5g} t (p = {top.p:.4g} mu) and {why}: "
-                     f"at its last state z = {last.z:.5g} t, p = {last.p:.4g} mu, p at most "
-                     f"{max(st.p for st in path):.4g} mu on the way (the heights beyond {top.z:.5g} t are "
-                     f"not reached on the path from rest)" + ("" if side is None else
-                                         f"; the lumen closes SIDEWAYS (its side walls meet on y = 0) at "
-                                         f"p = {side.p:.4g} mu with the tracked point at z = {side.z:.5g} t"))
+        texts.append(f"under a rising pressure the path turns back in z at z = {zf(top.z)} "
+                     f"(p = {pf(top.p)}) and {why} (last state z = {zf(last.z)}, p = {pf(last.p)}; p at most "
+                     f"{pf(max(st.p for st in path))} on the way): the heights beyond {zf(top.z)} are not "
+                     f"reached on the path from rest" + ("" if side is None else
+                                                         f"; the lumen closes SIDEWAYS (its side walls meet "
+                                                         f"on y = 0) at p = {pf(side.p)}, z = {zf(side.z)}"))
         z_last = top.z
     else:
         if kind is PathEnd.NEWTON_FAILURE:
@@ -1088,7 +1129,8 @@ def _arc_trace(sol: _Solver, start: _State, branch: np.ndarray, force_nd, direct
     return out, kind, z_last, "; ".join(texts), path
 
 
-def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: bool):
+def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: bool,
+           units: tuple[float, float] | None = None):
     """Converged states at the targets (units of t), by continuation from z0; force_nd(z) -> f/2.
 
     Returns (states, first contact heights, {branch: (PathEnd, z_last (t), evidence)}).
@@ -1122,7 +1164,8 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
             # a path running back past z0 has turned away from this branch's heights (its states
             # there, at the other sign of p, are not the other branch's): stop it there
             z_back = z0 - direction * _FOLD_DEPTH
-            got, kind, z_last, text, path = _arc_trace(sol, start, branch, force_nd, direction, z_back)
+            got, kind, z_last, text, path = _arc_trace(sol, start, branch, force_nd, direction, z_back,
+                                                       units)
             out.update(got)
             for st in path:
                 for nm, on in st.active.items():
@@ -1244,7 +1287,7 @@ def _solve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pre
         zs, fs = zn[order], f[order] / (2.0 * mu * t)      # the half model carries f / 2
         force = lambda zz: float(np.interp(zz, zs, fs))   # noqa: E731
     targets = np.unique(zn)
-    states, first, ends = _trace(m, targets, force, lumen_pressure / mu, follower)
+    states, first, ends = _trace(m, targets, force, lumen_pressure / mu, follower, (t, mu))
     return m, states, first, tuple(BranchEnd(k, kind, zl * t, ev) for k, (kind, zl, ev) in ends.items())
 
 

@@ -27,7 +27,7 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "fe_cache_info", "fe_curve", "deformed_outlines", "model_error", "ErrorBar", "describe_error_bar"]
+           "fe_cache_info", "fe_curve", "fe_path_notes", "deformed_outlines", "model_error", "ErrorBar", "describe_error_bar"]
 
 
 class SectionModel(enum.Enum):
@@ -243,6 +243,15 @@ def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
         fe_store.save_curve(name, stored)
     _FE_SECONDS[0] += stored.seconds
     return _FE_CACHE.put(key, stored)
+
+
+def fe_path_notes(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
+                  lumen_pressure: float = 0.0) -> tuple[str, ...]:
+    """The FE curve's notes on its path (`fe_curve`, so from its cache): how each branch ended
+    and, for the circular lumen, where the magnet's height snaps back or the path turns back in z
+    (the notes that start with "inward path" / "outward path")."""
+    curve = fe_curve(geom, z, f, lumen_pressure)
+    return tuple(n for n in curve.notes if n.startswith(("inward path", "outward path")))
 
 
 def deformed_outlines(model: SectionModel, geom: SectionGeometry, heights: Sequence[float],
