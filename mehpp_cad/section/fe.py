@@ -138,6 +138,7 @@ OVALITY = 0.01                     #: circular tube without magnet: seed ovality
 _SIDEWAYS = "lumen closing sideways (mirror plane y = 0)"
 _ARC_FIRST = 0.002                 #: circular lumen: first arc-length step (W-norm, units of t)
 _ARC_MAX = 0.1                     #: ... its largest step
+_ARC_MAX_CONTACT = 0.02            #: ... its largest step while a contact is active
 _ARC_PATH_STEPS = 400              #: ... steps per branch before the path is called a fold
 
 
@@ -1033,7 +1034,8 @@ def _arc_path(sol: _Solver, start: _State, force_nd, direction: float, z_end: fl
         if direction * (new.z - z_back) <= 0:
             return path, PathEnd.FOLD, "it runs back past the rest height z0"
         s, tan = new, t_new
-        ds = min(2.0 * ds, _ARC_MAX)
+        # in contact the path is stiff and its contact sets many: smaller steps keep it on one path
+        ds = min(2.0 * ds, _ARC_MAX_CONTACT if any(new.active.values()) else _ARC_MAX)
     return path, PathEnd.FOLD, f"it has not regained its farthest height in {_ARC_PATH_STEPS} steps"
 
 
@@ -1094,8 +1096,11 @@ def _arc_trace(sol: _Solver, start: _State, branch: np.ndarray, force_nd, direct
         guess = _State(float(zt), a.u + frac * (b.u - a.u), a.q + frac * (b.q - a.q),
                        a.p + frac * (b.p - a.p), {})
         st = sol.newton(guess, force_nd(float(zt)))
-        if st is None or abs(st.p - guess.p) > abs(b.p - a.p) + 1e-6:
-            # the interpolated state stands (the secant between two converged path states)
+        w = _arc_weight(sol)
+        span = math.sqrt(float(np.sum(w * (sol.pack(b) - sol.pack(a)) ** 2)))
+        if st is None or math.sqrt(float(np.sum(w * (sol.pack(st) - sol.pack(guess)) ** 2))) > span + 1e-9:
+            # Newton failed or left the bracket (another equilibrium at this height): the
+            # interpolated state stands (the secant between two converged path states)
             guess.active = dict(b.active)
             st = guess
         out[float(zt)] = st
