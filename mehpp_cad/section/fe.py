@@ -73,7 +73,12 @@ section is not seeded (the land and pocket break the ring's symmetry). With
 the example tube of the tests (h = 3.05 mm, t = 1.2 mm, a 3 mm magnet in a
 5 mm land) its magnet goes in a few hundredths of t, then the crown with its
 land and magnet RISES while the flanks fall in (the ring ovalises crown-up):
-the path from rest turns back in z (the test's numbers).
+the path from rest turns back in z (the test's numbers). With a narrower
+land (a 2 mm magnet) the magnet travels inward, but once the walls touch the
+mirror plane z = 0 the path is not step- or mesh-converged: whether it
+reaches z_in or turns back before it depends on the step (_ARC_MAX_CONTACT)
+and the mesh, as at a bifurcation in contact. The magnet-free ring's closing
+stage is step-converged (0.02 and 0.007 agree to 1e-4 of p).
 
 From the path to p at the requested heights (what the hysteresis tracer
 needs): each height takes the path's FIRST ARRIVAL there, counted from z0
