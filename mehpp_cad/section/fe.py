@@ -78,7 +78,8 @@ land (a 2 mm magnet) the magnet travels inward, but once the walls touch the
 mirror plane z = 0 the path is not step- or mesh-converged: whether it
 reaches z_in or turns back before it depends on the step (_ARC_MAX_CONTACT)
 and the mesh, as at a bifurcation in contact. The magnet-free ring's closing
-stage is step-converged (0.02 and 0.007 agree to 1e-4 of p).
+stage is step-converged (steps of 0.02 and 0.007 agree to 1e-4 of p on
+the example tube, measured when this was written; no test holds it).
 
 From the path to p at the requested heights (what the hysteresis tracer
 needs): each height takes the path's FIRST ARRIVAL there, counted from z0
