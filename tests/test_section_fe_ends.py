@@ -110,7 +110,7 @@ class _ArcSolver:
 def _fake_model():
     from types import SimpleNamespace
 
-    return SimpleNamespace(dims=SimpleNamespace(z0=0.0), n_u=1, n_q=0)
+    return SimpleNamespace(dims=SimpleNamespace(z0=0.0, circular=False), n_u=1, n_q=0)
 
 
 def test_true_fold_is_labelled_a_fold(monkeypatch):
