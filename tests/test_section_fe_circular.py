@@ -127,3 +127,23 @@ def test_land_section_snaps_back_and_its_curve_converges():
     # (and 3 -> 4: 0.53 %); the turn at z0 - 0.0166 t (1 element) ... 0.0162 t (4)
     assert d2 < d1
     assert d2 < 0.03
+
+
+def test_circular_design_fe_verdict_says_why_it_cannot_screen(monkeypatch):
+    """Wiring: a circular design screened with the FE (at a 1-element mesh here) whose land section
+    turns back in z is refused with the FE's own note on its path, not a bare 'folds'."""
+    from conftest import circular_raw
+
+    from mehpp_cad.design import design_from_dict
+    from mehpp_cad.errors import BadInput
+    from mehpp_cad.screen import magnet_curves
+    from mehpp_cad.section.models import resolve_model
+    from mehpp_cad.verdict import _model_for, section_verdicts_or_errors
+
+    monkeypatch.setattr(fe, "DEFAULT_MESH", FEMesh(1, 2.0))
+    d = design_from_dict(circular_raw())
+    assert _model_for(d, "auto") is resolve_model("linear")      # screens and sweeps: the linear ring
+    c = magnet_curves(d)
+    out = section_verdicts_or_errors([d], c.z, c.closing, c.opening, model="fe")[0]
+    assert isinstance(out, BadInput), out
+    assert "cannot screen" in str(out) and "turns back in z" in str(out)
