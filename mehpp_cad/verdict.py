@@ -36,7 +36,7 @@ from .design import Design
 from .errors import BadInput, InternalError, raise_first_error
 from .hysteresis import Loop, SampledCurve, SequenceVerdict, hysteresis_loop, sequence_arrays
 from .loops import LoopSummary, sampled_loops
-from .section.geometry import SectionGeometry, Support, section_geometry
+from .section.geometry import CrossSection, SectionGeometry, Support, section_geometry
 from .section.models import SectionModel, resolve_model, section_reach
 
 __all__ = ["SectionVerdict", "section_verdicts", "section_verdicts_or_errors", "section_verdict",
@@ -179,7 +179,7 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
             ks = p[j, 0] / (geos[j].z0 - geos[j].z_in)
             if not ok[j, 0]:
                 why = ""
-                if m is SectionModel.FE:
+                if m is SectionModel.FE and geos[j].cross_section is CrossSection.CIRCULAR:
                     from .section.models import fe_path_notes
 
                     why = "".join(f"; the FE: {t}" for t in fe_path_notes(geos[j], heights[j]))
@@ -250,9 +250,12 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
         if m is SectionModel.FE:
             from .section.models import fe_path_notes
 
-            # the FE's own account of its path (a snap-back or turn-back in z, a fold), so that
-            # what the heights' p leaves out is said, not dropped (its curves come from the cache)
+            # the circular lumen's FE account of its path (a snap-back or turn-back in z), so that
+            # what the heights' p leaves out is said, not dropped (its curves come from the cache);
+            # a rectangular fold is described by _fold_notes
             for j, i in enumerate(idx):
+                if right_geo[i].cross_section is not CrossSection.CIRCULAR:
+                    continue
                 path_notes[i] = ([f"right section (FE): {t}" for t in fe_path_notes(right_geo[i], zi[j], f[i])]
                                  + [f"left section (FE): {t}" for t in fe_path_notes(left_geo[i], zi[j])])
     z0 = np.array([g.z0 for g in right_geo])
