@@ -27,7 +27,8 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "fe_cache_info", "fe_curve", "fe_path_notes", "deformed_outlines", "model_error", "ErrorBar", "describe_error_bar"]
+           "fe_cache_info", "fe_curve", "fe_path_notes", "deformed_outlines", "model_error", "ErrorBar",
+           "describe_error_bar"]
 
 
 class SectionModel(enum.Enum):
