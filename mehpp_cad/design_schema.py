@@ -137,8 +137,8 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
                 "the classical plate strip clamped at the lumen's edges.",
                 choices=("free_tube", "clamped")),
         KeySpec("model", "str", "auto",
-                "Section model that gives the wall law p(z): auto (fe in `mehpp run`; in "
-                "screens, sweeps and simulations frame, or linear for a circular lumen), "
+                "Section model that gives the wall law p(z): auto (fe in `mehpp run`, frame in "
+                "screens, sweeps and simulations; linear for a circular lumen), "
                 "linear (small-deflection plate), frame (large-deflection 1-D wall), "
                 "fe (plane-strain finite elements).",
                 choices=("auto", "linear", "frame", "fe")),

@@ -144,9 +144,9 @@ def _fold_notes(name: str, z: np.ndarray, p: np.ndarray, lo: int, hi: int) -> li
 
 
 def _model_for(design: Design, model: str | SectionModel | None) -> SectionModel:
-    """The design's section model; `auto` on a circular lumen is the linear ring here, in
-    screens and sweeps (the fast frame model covers the rectangular lumen only); `mehpp run`
-    passes its own resolution of `auto` (RUN_MODEL, the FE, which covers both lumens)."""
+    """The design's section model; `auto` on a circular lumen is the linear ring (the fast frame
+    model covers the rectangular lumen only; the FE covers both but is selected explicitly for a
+    circular one, also in `mehpp run`: see `cli.run_cmd.verdict_model`)."""
     name = model if model is not None else design.section.model
     if name == "auto" and design.channel.cross_section != "rectangular":
         return SectionModel.LINEAR

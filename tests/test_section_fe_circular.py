@@ -147,3 +147,15 @@ def test_circular_design_fe_verdict_says_why_it_cannot_screen(monkeypatch):
     out = section_verdicts_or_errors([d], c.z, c.closing, c.opening, model="fe")[0]
     assert isinstance(out, BadInput), out
     assert "cannot screen" in str(out) and "turns back in z" in str(out)
+
+
+def test_run_auto_is_the_fe_for_rectangular_and_the_linear_ring_for_circular():
+    from conftest import DESIGNS, circular_raw
+
+    from mehpp_cad.cli.run_cmd import verdict_model
+    from mehpp_cad.design import design_from_dict, load_design
+
+    assert verdict_model(load_design(DESIGNS / "baseline.toml"), None) == "fe"
+    circ = design_from_dict(circular_raw())
+    assert verdict_model(circ, None) == "linear"
+    assert verdict_model(circ, "fe") == "fe"

@@ -33,16 +33,22 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="section model of the verdict (default: the design's section.model; its "
                    "auto here means fe, the finite-element reference: about a minute per design "
                    "the first time, then read from its store; the fast frame model's numbers are "
-                   "printed beside it)")
+                   "printed beside it; on a circular lumen auto is the linear ring)")
     return p
 
 
 def verdict_model(design, requested: str | None) -> str:
-    """The section model `run` screens with: --section, else the design's, with auto -> RUN_MODEL."""
+    """The section model `run` screens with: --section, else the design's, with auto -> RUN_MODEL
+    for a rectangular lumen. On a circular lumen auto stays the screens' linear ring: the FE
+    traces it (`--section fe`) but its path in contact is not converged and takes minutes
+    (README: the circular lumen)."""
     from ..section.models import RUN_MODEL
+    from ..verdict import _model_for
 
     name = requested if requested is not None else design.section.model
-    return RUN_MODEL.value if name == "auto" else name
+    if name != "auto":
+        return name
+    return RUN_MODEL.value if design.channel.cross_section == "rectangular" else _model_for(design, name).value
 
 
 def _fast_model_line(design, result) -> str | None:
