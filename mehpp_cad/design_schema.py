@@ -138,7 +138,7 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
                 choices=("free_tube", "clamped")),
         KeySpec("model", "str", "auto",
                 "Section model that gives the wall law p(z): auto (fe in `mehpp run`, frame in "
-                "screens, sweeps and simulations), "
+                "screens, sweeps and simulations; linear for a circular lumen), "
                 "linear (small-deflection plate), frame (large-deflection 1-D wall), "
                 "fe (plane-strain finite elements).",
                 choices=("auto", "linear", "frame", "fe")),

@@ -33,37 +33,47 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="section model of the verdict (default: the design's section.model; its "
                    "auto here means fe, the finite-element reference: about a minute per design "
                    "the first time, then read from its store; the fast frame model's numbers are "
-                   "printed beside it)")
+                   "printed beside it; on a circular lumen auto is the linear ring)")
     return p
 
 
 def verdict_model(design, requested: str | None) -> str:
-    """The section model `run` screens with: --section, else the design's, with auto -> RUN_MODEL."""
+    """The section model `run` screens with: --section, else the design's, with auto -> RUN_MODEL
+    for a rectangular lumen. On a circular lumen auto stays the screens' linear ring: the FE
+    traces it (`--section fe`) but its path in contact is not converged and takes minutes
+    (README: the circular lumen)."""
     from ..section.models import RUN_MODEL
+    from ..verdict import _model_for
 
     name = requested if requested is not None else design.section.model
-    return RUN_MODEL.value if name == "auto" else name
+    if name != "auto":
+        return name
+    return RUN_MODEL.value if design.channel.cross_section == "rectangular" else _model_for(design, name).value
 
 
 def _fast_model_line(design, result) -> str | None:
     """The default fast model's switching pressures beside the FE's (None unless run used the FE)."""
     from ..errors import BadInput
     from ..screen import screen
-    from ..section.models import DEFAULT_MODEL, SectionModel
+    from ..section.models import SectionModel
 
     if result.section.model is not SectionModel.FE:
         return None
+    from ..verdict import _model_for
+
+    # the screens' own resolution of auto for this design (the linear ring for a circular lumen)
+    fast_name = _model_for(design, "auto").value
     try:
-        fast = screen(design, section_model=DEFAULT_MODEL.value).to_dict()
+        fast = screen(design, section_model=fast_name).to_dict()
     except BadInput as exc:
-        return f"the fast {DEFAULT_MODEL.value} model (sweeps, screens) cannot screen this design: {exc}"
+        return f"the fast {fast_name} model (sweeps, screens) cannot screen this design: {exc}"
     fe = result.to_dict()
 
     def fmt(x):
         return "/".join("never" if v is None else f"{v:.4g}" for v in
                         (x["right"]["p_close_kpa"], x["right"]["p_open_kpa"], x["left"]["p_close_kpa"]))
 
-    return (f"the fast {DEFAULT_MODEL.value} model (sweeps, screens) gives right close/open, left close "
+    return (f"the fast {fast_name} model (sweeps, screens) gives right close/open, left close "
             f"{fmt(fast)} kPa where the FE gives {fmt(fe)} kPa")
 
 

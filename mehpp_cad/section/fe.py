@@ -56,18 +56,56 @@ Everything runs in units of the wall thickness t and of mu, so p(z)/E is
 exactly invariant under length scaling (to rounding) and p is exactly
 proportional to E.
 
-The circular lumen (a ring quarter of inner radius h and wall t, the CAD's
-flat land and pocket over the magnet, meshed by mapped blocks in
-`_circular_mesh`) is UNFINISHED and refused with BadInput by the public
-functions. A perfect ring under uniform pressure follows the axisymmetric
-compression path past its buckling pressure, so a 1 % of t ovality is seeded
-and the continuation starts with small steps; the plain ring (left section)
-then buckles at the thin-ring pressure 3 D / R^3 (to 0.5 %, tested) and
-stiffens after it. The land section's path turns back in z a few
-micrometres from z0 (a snap-back of the magnet's height: the crown with its
-land and magnet stays up while the flanks flatten), which displacement
-control of the magnet cannot follow: it needs arc-length control or another
-controlled quantity (e.g. the lumen area).
+The circular lumen: a ring quarter of inner radius h and wall t; in the right
+section with the CAD's flat-topped land over the crown, its pocket and
+magnet (mapped blocks, `_circular_mesh`). Its contacts: the lumen face on the
+mirror plane z = 0 (the lumen closing at the crown) and on y = 0 (closing
+SIDEWAYS, when the ring flattens crown-up), the stop, the housing's side
+face, the magnet against the pocket walls. Its path is traced whole by
+pseudo-arc-length continuation (`_arc_path`: unknowns u, q, p and z; metric
+the RMS displacement plus p and z, in units of t and mu), because displacement
+control of the crown does not find a ring's buckling (Newton stays on the
+axisymmetric compression path far past it) and cannot pass the land
+section's turn in z. The plain ring (left section) is seeded with a 1 % of t
+ovality (`_ovalise`); it compresses as Lame's thick ring at small load, buckles
+at the thin-ring pressure 3 D / R^3 and flattens after it (tests). The land
+section is not seeded (the land and pocket break the ring's symmetry). With
+the example tube of the tests (h = 3.05 mm, t = 1.2 mm, a 3 mm magnet in a
+5 mm land) its magnet goes in a few hundredths of t, then the crown with its
+land and magnet RISES while the flanks fall in (the ring ovalises crown-up):
+the path from rest turns back in z (the test's numbers). With a narrower
+land (a 2 mm magnet) the magnet travels inward, but once the walls touch the
+mirror plane z = 0 the path is not step- or mesh-converged: whether it
+reaches z_in or turns back before it depends on the step (_ARC_MAX_CONTACT)
+and the mesh, as at a bifurcation in contact. The magnet-free ring's closing
+stage is step-converged (steps of 0.02 and 0.007 agree to 1e-4 of p on
+the example tube, measured when this was written; no test holds it).
+
+From the path to p at the requested heights (what the hysteresis tracer
+needs): each height takes the path's FIRST ARRIVAL there, counted from z0
+outward or inward, refined by displacement control at that height: the branch
+a quasi-static pressure sweep follows from rest while p rises along it (a
+pressure maximum on a stretch where z is monotone stays in p(z): the tracer
+makes that jump itself). Where the path snaps back in z (turns back, then
+regains its farthest height), p at the heights steps there from the turn's
+pressure to the pressure at which the path regains that height; the
+excursion is left out of p(z) and described in the branch's evidence (its
+farthest retreat and the largest p on the way: a pressure sweep jumps at
+that p if it exceeds the regained one), which the notes and the verdict
+carry. Where the path turns back and runs back past z0 (or does not regain
+its farthest height within _ARC_PATH_STEPS steps), the branch ends as a FOLD
+at its farthest height: the heights beyond are unreached, with a note on
+where the path went (and the pressure at which the lumen closes sideways,
+if it does before z0). The verdict then refuses a section whose path ends
+within a few samples of z0, as for a rectangular fold.
+
+What the mirror planes exclude: the quarter model only admits deformations
+even about y = 0 and z = 0 (ovalisation cos n theta, n even). It excludes the
+oval at 45 degrees (sin 2 theta), which a uniform ring meets at the same
+buckling pressure 3 D / R^3 as the symmetric oval, so for the plain ring the
+model gives the buckling pressure but not which of the two ovals a real tube
+takes; odd modes (n = 3, critical only at 8 D / R^3) and a sideways sway of
+the whole section. No model without the mirror planes has checked this.
 """
 
 from __future__ import annotations
@@ -103,6 +141,11 @@ _TOL_U = 1e-10                     #: Newton correction, units of t
 CONTACT_SMOOTHING = 0.01           #: penalty switch-on width, fraction of each contact's clearance
 _MIN_SMOOTH_CLEARANCE = 0.1        #: ... of at least this clearance (units of t), as frame.py does
 OVALITY = 0.01                     #: circular tube without magnet: seed ovality, units of t
+_SIDEWAYS = "lumen closing sideways (mirror plane y = 0)"
+_ARC_FIRST = 0.002                 #: circular lumen: first arc-length step (W-norm, units of t)
+_ARC_MAX = 0.1                     #: ... its largest step
+_ARC_MAX_CONTACT = 0.02            #: ... its largest step while a contact is active
+_ARC_PATH_STEPS = 400              #: ... steps per branch before the path is called a fold
 
 
 @dataclass(frozen=True)
@@ -293,7 +336,9 @@ def _circular_mesh(d: _Dims, fem: FEMesh):
                + xi3 * (1 - eta3) * right[:, :1] + xi3 * eta3 * right[:, -1:]))
     grid[0] = left[0]
     blocks.append((grid, False))
-    return _ovalise(*_merge_blocks(blocks))
+    # no ovality seed: the land and pocket already break the ring's symmetry (and the seed would
+    # move the pocket wall off the magnet side's printed line, which the pocket contact pairs on)
+    return _merge_blocks(blocks)
 
 
 def _ovalise(mesh, sil, mag):
@@ -492,6 +537,9 @@ def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_
     if d.circular:
         # every node: the boundary nodes are the extreme ones, so this is exact and simple
         contacts["lumen closing (mirror plane z = 0)"] = (all_z[loc[1, all_z] > tol], 1, -1.0, 0.0)
+        # a ring that flattens the other way (its crown up, its flanks in) closes sideways: its
+        # side walls meet on the mirror plane y = 0, which no node may cross
+        contacts[_SIDEWAYS] = (all_y[loc[0, all_y] > tol], 0, -1.0, 0.0)
         contacts["outer stop"] = (all_z, 1, 1.0, stop)
         contacts["housing side face"] = (all_y, 0, 1.0, h + 1.0 + geom.side_clearance / geom.thickness)
     else:
@@ -756,14 +804,19 @@ class _Solver:
         t = np.concatenate([d, [1.0]])
         return t / np.linalg.norm(t)
 
-    def arc_newton(self, s: _State, tan: np.ndarray, ds: float, force_nd) -> _State | None:
-        """Pseudo-arc-length step: the equilibrium at tan . (y - y(s)) = ds; None if Newton fails."""
+    def arc_newton(self, s: _State, tan: np.ndarray, ds: float, force_nd,
+                   weight: np.ndarray | None = None) -> _State | None:
+        """Pseudo-arc-length step: the equilibrium at tan . W (y - y(s)) = ds; None if Newton fails.
+
+        weight: the diagonal W of the arc-length metric (None: all ones).
+        """
         from scipy.sparse import csr_matrix, hstack, vstack
         from scipy.sparse.linalg import splu
 
         m, nf = self.m, len(self.free_u)
         y0 = self.pack(s)
         y = y0 + ds * tan
+        wt = tan if weight is None else tan * weight
         with np.errstate(all="ignore"):
             for _ in range(_NEWTON_MAX):
                 cur = self.unpack(y, s)
@@ -771,9 +824,9 @@ class _Solver:
                 if not np.all(np.isfinite(r)):
                     return None
                 mat = vstack([hstack([self._bordered(k, g), csr_matrix(self._dr_dz(k, cur.z, force_nd)[:, None])]),
-                              csr_matrix(tan[None, :])]).tocsc()
+                              csr_matrix(wt[None, :])]).tocsc()
                 try:
-                    dy = splu(mat).solve(-np.concatenate([r[self.rows], [tan @ (y - y0) - ds]]))
+                    dy = splu(mat).solve(-np.concatenate([r[self.rows], [wt @ (y - y0) - ds]]))
                 except RuntimeError:
                     return None
                 if not np.all(np.isfinite(dy)):
@@ -787,6 +840,29 @@ class _Solver:
                     cur.active = _contact(m, cur.u)[2]
                     return cur
         return None
+
+    def path_tangent(self, s: _State, prev: np.ndarray, force_nd, weight: np.ndarray) -> np.ndarray | None:
+        """The path's unit tangent (W-norm) at a converged state, continuing the direction prev.
+
+        From the arc-length system bordered by the row W prev (regular at a limit point in z
+        or in p, where `tangent`'s displacement-control matrix is singular).
+        """
+        from scipy.sparse import csr_matrix, hstack, vstack
+        from scipy.sparse.linalg import splu
+
+        with np.errstate(all="ignore"):
+            _, k, g, _ = self._residual(s, force_nd(s.z))
+            mat = vstack([hstack([self._bordered(k, g), csr_matrix(self._dr_dz(k, s.z, force_nd)[:, None])]),
+                          csr_matrix((prev * weight)[None, :])]).tocsc()
+            rhs = np.zeros(mat.shape[0])
+            rhs[-1] = 1.0
+            try:
+                t = splu(mat).solve(rhs)
+            except RuntimeError:
+                return None
+        if not np.all(np.isfinite(t)):
+            return None
+        return t / math.sqrt(float(t @ (weight * t)))
 
     def newton(self, s: _State, fm: float) -> _State | None:
         """Solve at s.z from the guess s (u[tracked] is set here); None if it fails."""
@@ -924,7 +1000,148 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
             + ("" if turn is None else f" (its tangent turned at step {turn[2]} but z receded < {_FOLD_DEPTH} t)"))
 
 
-def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: bool):
+def _arc_weight(sol: _Solver) -> np.ndarray:
+    """The arc-length metric: RMS of the free displacements and of q, plus p and z (units t, mu)."""
+    nf, nq = len(sol.free_u), len(sol.m.q_used)
+    return np.concatenate([np.full(nf, 1.0 / nf), np.full(nq, 1.0 / max(nq, 1)), [1.0, 1.0]])
+
+
+def _arc_path(sol: _Solver, start: _State, force_nd, direction: float, z_end: float, z_back: float):
+    """The whole equilibrium path from start by pseudo-arc-length continuation, toward z_end.
+
+    Returns (path states in order, end kind, text). The step (W-norm, `_arc_weight`)
+    starts at _ARC_FIRST, doubles after each success up to _ARC_MAX and is halved
+    when Newton fails. Ends: COMPLETE once z passes z_end; FOLD when the path turns
+    back in z and runs back past z_back (just past z0) or has not
+    regained its farthest height within _ARC_PATH_STEPS steps; NEWTON_FAILURE
+    when a step fails at every halving.
+    """
+    w = _arc_weight(sol)
+    tan = sol.tangent(start, force_nd)
+    if tan is None:
+        return [start], PathEnd.NEWTON_FAILURE, "the tangent system is singular at the rest state"
+    tan = direction * tan / math.sqrt(float(tan @ (w * tan)))
+    path, s, ds = [start], start, _ARC_FIRST
+    for _ in range(_ARC_PATH_STEPS):
+        for _h in range(_MAX_HALVINGS):
+            new = sol.arc_newton(s, tan, ds, force_nd, w)
+            if new is not None:
+                break
+            ds /= 2
+        else:
+            return path, PathEnd.NEWTON_FAILURE, (f"arc-length continuation fails at z = {s.z:.5g} t "
+                                                  f"(steps down to {ds:.1e} t)")
+        t_new = sol.path_tangent(new, tan, force_nd, w)
+        if t_new is None:
+            return path, PathEnd.NEWTON_FAILURE, f"the tangent system is singular at z = {new.z:.5g} t"
+        path.append(new)
+        if direction * (new.z - z_end) >= -1e-9:
+            return path, PathEnd.COMPLETE, ""
+        if direction * (new.z - z_back) <= 0:
+            return path, PathEnd.FOLD, "it runs back past the rest height z0"
+        s, tan = new, t_new
+        # in contact the path is stiff and its contact sets many: smaller steps keep it on one path
+        ds = min(2.0 * ds, _ARC_MAX_CONTACT if any(new.active.values()) else _ARC_MAX)
+    return path, PathEnd.FOLD, f"it has not regained its farthest height in {_ARC_PATH_STEPS} steps"
+
+
+def _first_arrivals(path: list, direction: float):
+    """(index of the first state at each new farthest height, snap-backs) of a path from z0.
+
+    A snap-back is (i_turn, i_back, i_far): the path turns back in z after state
+    i_turn, reaches its farthest retreat at i_far and passes z[i_turn] again
+    between states i_back - 1 and i_back (i_back None: it never does).
+    """
+    zs = direction * np.array([st.z for st in path])
+    snaps, i = [], 1
+    while i < len(zs):
+        if zs[i] < zs[i - 1]:
+            turn = i - 1
+            j = i
+            while j < len(zs) and zs[j] <= zs[turn]:
+                j += 1
+            far = turn + int(np.argmin(zs[turn:j]))
+            snaps.append((turn, j if j < len(zs) else None, far))
+            i = j + 1
+        else:
+            i += 1
+    return snaps
+
+
+def _formats(units: tuple[float, float] | None):
+    """Formatters of a height and a pressure: mm and kPa from units (t in m, mu in Pa), else in t, mu."""
+    if units is None:
+        return (lambda z: f"{z:.5g} t"), (lambda p: f"{p:.4g} mu")
+    t, mu = units
+    return (lambda z: f"{z * t * 1e3:.4f} mm"), (lambda p: f"{p * mu / 1e3:.4g} kPa")
+
+
+def _arc_trace(sol: _Solver, start: _State, branch: np.ndarray, force_nd, direction: float,
+               z_back: float, units: tuple[float, float] | None = None):
+    """Converged states at the branch's targets on the path a quasi-static pressure sweep follows.
+
+    The path is traced whole by `_arc_path`; each target height takes the path's
+    FIRST ARRIVAL there (counted from z0), refined by displacement control from
+    the interpolated state (interpolated if that Newton fails). Where the path
+    snaps back in z (turns back, then regains its farthest height), p at the
+    heights jumps there from the turn's pressure to the pressure at which the
+    path regains that height, and the excursion itself is left out of p(z); each
+    snap-back is described in the returned text. Returns (states by target,
+    end kind, last reached z, text, path).
+    """
+    path, kind, why = _arc_path(sol, start, force_nd, direction, float(branch[-1]), z_back)
+    zs = direction * np.array([st.z for st in path])
+    far = np.maximum.accumulate(zs)
+    out: dict[float, _State] = {}
+    for zt in branch:
+        k = int(np.searchsorted(far, direction * zt - 1e-12))
+        if k >= len(path):
+            break
+        a, b = path[max(k - 1, 0)], path[k]
+        frac = 0.0 if k == 0 or b.z == a.z else float(np.clip((zt - a.z) / (b.z - a.z), 0.0, 1.0))
+        guess = _State(float(zt), a.u + frac * (b.u - a.u), a.q + frac * (b.q - a.q),
+                       a.p + frac * (b.p - a.p), {})
+        st = sol.newton(guess, force_nd(float(zt)))
+        w = _arc_weight(sol)
+        span = math.sqrt(float(np.sum(w * (sol.pack(b) - sol.pack(a)) ** 2)))
+        if st is None or math.sqrt(float(np.sum(w * (sol.pack(st) - sol.pack(guess)) ** 2))) > span + 1e-9:
+            # Newton failed or left the bracket (another equilibrium at this height): the
+            # interpolated state stands (the secant between two converged path states)
+            guess.active = dict(b.active)
+            st = guess
+        out[float(zt)] = st
+    zf, pf = _formats(units)
+    texts = []
+    for turn, back, i_far in _first_arrivals(path, direction):
+        a, f = path[turn], path[i_far]
+        if back is None:
+            continue
+        c = path[back]
+        p_max = max(st.p for st in path[turn:back + 1])
+        texts.append(f"the path snaps back in z at z = {zf(a.z)} (p = {pf(a.p)}): it turns back to "
+                     f"z = {zf(f.z)} (p = {pf(f.p)}) and regains z = {zf(a.z)} at p = {pf(c.p)} "
+                     f"(p up to {pf(p_max)} on the way); p at the heights takes the first arrival, so it "
+                     f"steps from {pf(a.p)} to {pf(c.p)} at z = {zf(a.z)} and the excursion is not in p(z)")
+    if kind is PathEnd.FOLD:
+        i_top = int(np.argmax(zs))
+        top, last = path[i_top], path[-1]
+        side = next((st for st in path if st.active.get(_SIDEWAYS)), None)
+        texts.append(f"under a rising pressure the path turns back in z at z = {zf(top.z)} "
+                     f"(p = {pf(top.p)}) and {why} (last state z = {zf(last.z)}, p = {pf(last.p)}; p at most "
+                     f"{pf(max(st.p for st in path))} on the way): the heights beyond {zf(top.z)} are not "
+                     f"reached on the path from rest" + ("" if side is None else
+                                                         f"; the lumen closes SIDEWAYS (its side walls meet "
+                                                         f"on y = 0) at p = {pf(side.p)}, z = {zf(side.z)}"))
+        z_last = top.z
+    else:
+        if kind is PathEnd.NEWTON_FAILURE:
+            texts.append(why)
+        z_last = path[-1].z
+    return out, kind, z_last, "; ".join(texts), path
+
+
+def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: bool,
+           units: tuple[float, float] | None = None):
     """Converged states at the targets (units of t), by continuation from z0; force_nd(z) -> f/2.
 
     Returns (states, first contact heights, {branch: (PathEnd, z_last (t), evidence)}).
@@ -954,6 +1171,19 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
         if branch.size == 0:
             continue
         direction = 1.0 if name == "outward" else -1.0
+        if m.dims.circular:
+            # a path running back past z0 has turned away from this branch's heights (its states
+            # there, at the other sign of p, are not the other branch's): stop it there
+            z_back = z0 - direction * _FOLD_DEPTH
+            got, kind, z_last, text, path = _arc_trace(sol, start, branch, force_nd, direction, z_back,
+                                                       units)
+            out.update(got)
+            for st in path:
+                for nm, on in st.active.items():
+                    if on and nm not in first:
+                        first[nm] = st.z
+            ends[name] = (kind, z_last, text)
+            continue
         hist = [start]
         # start small and double after each success: the first steps set the branch (a ring's
         # flattening, not its axisymmetric compression) that the predictor then follows
@@ -1023,21 +1253,15 @@ def _predict(hist: list, zn: float) -> _State:
 # --------------------------------------------------------------------------- public API
 
 
-def _check(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pressure: float,
-           allow_circular: bool = False):
-    if geom.cross_section is CrossSection.CIRCULAR and not allow_circular:
-        # the plain ring (left section) is verified against ring buckling (tests); the land
-        # section snaps back under displacement control of the magnet; see the module docstring
-        raise BadInput("channel.cross_section", geom.cross_section.value,
-                       "the FE section model is verified for the rectangular lumen only "
-                       "(the circular ring model is unfinished)")
+def _check(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pressure: float):
     if geom.cross_section is CrossSection.CIRCULAR:
         if geom.support is Support.CLAMPED:
             raise BadInput("section.support", geom.support.value,
                            "the clamped strip is defined for the rectangular lumen only")
         m, land = geom.magnet, geom.land_half_width
-        if m is not None and land is not None and not (
-                m.half_width + m.clearance < land < geom.half_opening):
+        if m is not None and land is None:   # the default of `_dims`
+            land = m.half_width + m.clearance + 0.5 * geom.thickness
+        if m is not None and not (m.half_width + m.clearance < land < geom.half_opening):
             raise BadInput("magnets.inner.size_mm", 2 * m.half_width * 1e3,
                            "the FE model of a circular tube needs the magnet land "
                            f"({2 * land * 1e3:.3g} mm wide) narrower than the lumen "
@@ -1074,7 +1298,7 @@ def _solve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pre
         zs, fs = zn[order], f[order] / (2.0 * mu * t)      # the half model carries f / 2
         force = lambda zz: float(np.interp(zz, zs, fs))   # noqa: E731
     targets = np.unique(zn)
-    states, first, ends = _trace(m, targets, force, lumen_pressure / mu, follower)
+    states, first, ends = _trace(m, targets, force, lumen_pressure / mu, follower, (t, mu))
     return m, states, first, tuple(BranchEnd(k, kind, zl * t, ev) for k, (kind, zl, ev) in ends.items())
 
 
@@ -1102,6 +1326,8 @@ def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower:
         notes.append("magnet: stiff inclusion (mu x 1e4) bonded to the pocket floor; the 3-D magnet is "
                      "smeared along the channel (force per length = force per magnet / pitch)")
     ends = {"lumen closing (mirror plane z = 0)": geom.z_in, "outer stop": geom.z_out}
+    if not states:
+        return tuple(notes + ["no equilibrium reached at any requested height"])
     lo, hi = states[min(states)], states[max(states)]
     for name in list(m.contacts) + (["magnet against pocket wall"] if m.pairs else []):
         if name in first:
