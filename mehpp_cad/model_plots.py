@@ -113,7 +113,7 @@ def plot_loop(ax: Any, loop: Loop) -> Any:
 def write_model_figure(path: str | Path, loop: Loop, a_mi: float, a_mo: float, z1: float,
                        dpi: int = 120) -> Path:
     """Both panels side by side, written as a PNG atomically. Returns the path."""
-    import io
+    from .report.html import figure_png
 
     plt = _pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.6))
@@ -121,8 +121,7 @@ def write_model_figure(path: str | Path, loop: Loop, a_mi: float, a_mo: float, z
         plot_profiles(ax1, a_mi, a_mo, z1, loop.z_in, loop.z_out)
         plot_loop(ax2, loop)
         fig.tight_layout()
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
-    finally:
+    except BaseException:
         plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+        raise
+    return atomic_write_bytes(path, figure_png(fig, dpi=dpi))

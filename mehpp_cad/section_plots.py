@@ -5,7 +5,6 @@ Matplotlib (Agg) is imported inside the functions; the PNG is written atomically
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
@@ -71,9 +70,6 @@ def draw_section(design, verdict, linear, curves):
 
 def write_section_plot(design, verdict, linear, curves, path: str | Path) -> Path:
     """Draw and write the PNG atomically; returns the path."""
-    plt = _pyplot()
-    fig = draw_section(design, verdict, linear, curves)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return atomic_write_bytes(Path(path), buf.getvalue())
+    from .report.html import figure_png
+
+    return atomic_write_bytes(Path(path), figure_png(draw_section(design, verdict, linear, curves), dpi=110))

@@ -194,3 +194,12 @@ def test_the_interval_covers_a_brute_force_estimate_on_a_small_pump_case():
     brute = evaluate_samples(d, model, u).works.mean()
     assert 0.0 < brute < 1.0                 # an intermediate yield, so the check is not trivial
     assert r.interval[0] <= brute <= r.interval[1]
+
+
+def test_verdict_separation_is_the_smaller_margin_of_the_screens_own_pressures():
+    from mehpp_cad.robust.sensitivity import verdict_separation
+
+    sec = screen(load_design(DESIGNS / "baseline.toml")).section     # pumps left to right
+    rc, ro = sec.kpa(sec.right.p_close), sec.kpa(sec.right.p_open)
+    lc, lo = sec.kpa(sec.left.p_close), sec.kpa(sec.left.p_open)
+    assert verdict_separation(sec) == pytest.approx(1e3 * min(rc - lc, lo - ro), rel=1e-12)

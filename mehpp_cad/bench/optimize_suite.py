@@ -30,21 +30,14 @@ _SPECS = Path(__file__).resolve().parents[2] / "designs" / "optimize"
 
 def _fe_separation(design) -> float | None:
     from ..errors import BadInput
-    from ..robust.sensitivity import switching_separation
-    from ..robust.yield_mc import SampleOutcome
+    from ..robust.sensitivity import verdict_separation
     from ..screen import screen
 
     try:
-        sec = screen(design, section_model="fe").section
+        sep = verdict_separation(screen(design, section_model="fe").section)
     except BadInput:
         return None
-    one = (lambda v: np.array([np.nan if v is None else 1e3 * v]))
-    o = SampleOutcome(works=np.ones(1, bool), p_high=np.zeros(1), p_low=np.zeros(1),
-                      right_close=one(sec.kpa(sec.right.p_close)), right_open=one(sec.kpa(sec.right.p_open)),
-                      left_close=one(sec.kpa(sec.left.p_close)), left_open=one(sec.kpa(sec.left.p_open)))
-    if not sec.sequence.peristaltic:
-        return None
-    return float(switching_separation(o, sec.sequence.direction)[0]) / 1e3
+    return None if sep is None else sep / 1e3
 
 
 def run(quick: bool) -> SuiteResult:

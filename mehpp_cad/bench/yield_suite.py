@@ -83,7 +83,7 @@ def run(quick: bool) -> SuiteResult:
 
 
 def _readme(name, rows, s, notes) -> str:
-    lines = [f"`mehpp bench --suite yield`: yield of the built pumps (pumping in the nominal "
+    lines = ["`mehpp bench --suite yield`: yield of the built pumps (pumping in the nominal "
              "direction) against the sample count for the baseline, and for the paper's design with "
              "the modulus spread of an uncalibrated and of a calibrated membrane; 95 % intervals from "
              "8 scrambled Sobol replicates.", "",

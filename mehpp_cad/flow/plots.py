@@ -22,7 +22,7 @@ __all__ = ["write_flow_figure"]
 
 def write_flow_figure(path: str | Path, run: Run, title: str = "", dpi: int = 120) -> Path:
     """Write the three panels of run's last cycle to path (PNG, atomically). Returns the path."""
-    import io
+    from ..report.html import figure_png
 
     import matplotlib
 
@@ -59,8 +59,7 @@ def write_flow_figure(path: str | Path, run: Run, title: str = "", dpi: int = 12
         ax.set_xlabel("time in the cycle (s)")
         ax.legend(loc="upper left")
         fig.tight_layout()
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=dpi)
-    finally:
+    except BaseException:
         plt.close(fig)
-    return atomic_write_bytes(path, buf.getvalue())
+        raise
+    return atomic_write_bytes(path, figure_png(fig, dpi=dpi))

@@ -271,19 +271,14 @@ class _Store:
 
 
 def _objective_value(spec: OptimizeSpec, design: Design, row) -> float:
-    from .sensitivity import switching_separation
-    from .yield_mc import SampleOutcome
+    from .sensitivity import verdict_separation
 
     sec = row.section
     seq = sec.sequence
     if spec.objective is Objective.SWING:
         return -(seq.p_high - seq.p_low) / 1e3
     if spec.objective is Objective.SEPARATION:
-        one = (lambda v: np.array([np.nan if v is None else 1e3 * v]))
-        o = SampleOutcome(works=np.ones(1, bool), p_high=np.zeros(1), p_low=np.zeros(1),
-                          right_close=one(sec.kpa(sec.right.p_close)), right_open=one(sec.kpa(sec.right.p_open)),
-                          left_close=one(sec.kpa(sec.left.p_close)), left_open=one(sec.kpa(sec.left.p_open)))
-        return float(switching_separation(o, seq.direction)[0]) / 1e3
+        return verdict_separation(sec) / 1e3          # the candidate pumps (checked before)
     from ..flow.api import Tier, simulate
 
     return simulate(design, tier=Tier.QUASI_STATIC, verdict=sec).net_out * 1e9
@@ -462,9 +457,8 @@ def write_results(result: OptimizeResult, out_dir: str | Path) -> list[str]:
     result.files = files + [str(out / "report.json"), str(out / "convergence.png")]
     atomic_write_text(out / "report.json", json.dumps(result.to_dict(), indent=2, allow_nan=False,
                                                       default=lambda v: None) + "\n")
-    import io
-
     from ..model_plots import _pyplot
+    from ..report.html import figure_png
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.8))
@@ -477,8 +471,5 @@ def write_results(result: OptimizeResult, out_dir: str | Path) -> list[str]:
     ax.set_ylabel(f"{result.spec.objective.value} ({result.spec.objective.unit})")
     ax.legend()
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    atomic_write_bytes(out / "convergence.png", buf.getvalue())
+    atomic_write_bytes(out / "convergence.png", figure_png(fig, dpi=110))
     return result.files

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 
 from ..atomic import atomic_write_bytes
 from ..model_plots import _pyplot
+from ..report.html import figure_png
 
 __all__ = ["write_yield_plot"]
 
@@ -47,7 +47,4 @@ def write_yield_plot(result, indices, path: str | Path) -> Path:
         ax.legend(fontsize=8)
         ax.set_title(f"sensitivities ({indices.runs} runs)", fontsize=10)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    plt.close(fig)
-    return atomic_write_bytes(Path(path), buf.getvalue())
+    return atomic_write_bytes(Path(path), figure_png(fig, dpi=110))

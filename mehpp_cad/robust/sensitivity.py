@@ -23,7 +23,8 @@ from ..errors import BadInput
 from .tolerances import Tolerance, tolerance_model
 from .yield_mc import SampleOutcome, evaluate_samples
 
-__all__ = ["SobolIndices", "sobol_indices", "switching_separation", "tolerance_sensitivity"]
+__all__ = ["SobolIndices", "sobol_indices", "switching_separation", "verdict_separation",
+           "tolerance_sensitivity"]
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,23 @@ def switching_separation(o: SampleOutcome, direction: str) -> np.ndarray:
     closing = sign * (o.right_close - o.left_close)
     opening = sign * (o.left_open - o.right_open)
     return np.minimum(closing, opening)
+
+
+def verdict_separation(section) -> float | None:
+    """The switching separation (Pa) of one `verdict.SectionVerdict` in its own pumping order;
+    None if it does not pump."""
+    from .yield_mc import SampleOutcome
+
+    seq = section.sequence
+    if not seq.peristaltic:
+        return None
+    one = (lambda v: np.array([np.nan if v is None else 1e3 * v]))
+    o = SampleOutcome(works=np.ones(1, bool), p_high=np.zeros(1), p_low=np.zeros(1),
+                      right_close=one(section.kpa(section.right.p_close)),
+                      right_open=one(section.kpa(section.right.p_open)),
+                      left_close=one(section.kpa(section.left.p_close)),
+                      left_open=one(section.kpa(section.left.p_open)))
+    return float(switching_separation(o, seq.direction)[0])
 
 
 def tolerance_sensitivity(design: Design, n: int = 32, seed: int = 2026,
