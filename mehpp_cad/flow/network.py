@@ -58,7 +58,7 @@ from scipy import sparse
 
 from ..membrane import bending_stiffness
 from .drive import Drive
-from .duct import corner_leak_conductance, rect_duct_conductance
+from .duct import rect_duct_conductance
 from .fluids import Fluid
 from .wall import SectionLaw
 
