@@ -278,3 +278,29 @@ def test_a_failing_design_is_isolated_by_halving_not_one_by_one():
         "section.model = 'frame': cannot screen it" if d in (13, 40) else d for d in range(64)]
     assert len(calls) <= 2 * 2 * 6 + 1          # 2 bad designs, log2(64) = 6 levels
     assert _screen_isolating(fake_rows, [], False) == []
+
+
+@pytest.mark.parametrize("after", ["BEGIN IMMEDIATE", "COMMIT"])
+def test_an_interrupt_at_a_transaction_edge_stays_an_interrupt(tmp_path, after):
+    """SIGTERM/Ctrl-C landing just after BEGIN or just after COMMIT: the interrupt, not an SQLite error
+    (a ROLLBACK with no transaction active), reaches the CLI (exit 130); met once in CI."""
+    from mehpp_cad.sweep.store import Store
+
+    store = Store(tmp_path).open("h", "s", 4, ["x"])
+    real = store.con
+
+    class Interrupting:
+        in_transaction = property(lambda self: real.in_transaction)
+
+        def execute(self, sql, *args):
+            out = real.execute(sql, *args)
+            if sql == after:
+                raise KeyboardInterrupt
+            return out
+
+    store.con = Interrupting()
+    with pytest.raises(KeyboardInterrupt):
+        store.write_chunk([{"idx": 0, "hash": "a", "error": None, "x": 1.0}])
+    store.con = real
+    assert store.count() == (1 if after == "COMMIT" else 0) and not real.in_transaction
+    store.close()

@@ -126,8 +126,8 @@ class Store:
         if not rows:
             return 0
         con = self.con
-        con.execute("BEGIN IMMEDIATE")
         try:
+            con.execute("BEGIN IMMEDIATE")
             for row in rows:
                 for k in row:
                     if k not in self._columns:
@@ -140,7 +140,11 @@ class Store:
                             [_cell(row[k]) for k in names])
             con.execute("COMMIT")
         except BaseException:
-            con.execute("ROLLBACK")
+            # an interrupt (Ctrl-C, SIGTERM) may land after COMMIT has ended the transaction, or
+            # before BEGIN opened it: a ROLLBACK then raises "no transaction is active", which
+            # would replace the interrupt (exit 130) by an internal error (exit 1)
+            if con.in_transaction:
+                con.execute("ROLLBACK")
             raise
         return len(rows)
 
