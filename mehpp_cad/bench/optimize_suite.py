@@ -49,8 +49,7 @@ def run(quick: bool) -> SuiteResult:
     spec = load_optimize_spec(path)
     grid_n = 3 if quick else 4
     base = design_from_dict({**spec.base_raw, "name": "base"})
-    screen(base)                                       # load the kernels outside the timing
-    direction = screen(base).section.sequence.direction
+    direction = screen(base).section.sequence.direction   # also loads the kernels before the timing
     axes = [np.linspace(f.low, f.high, grid_n) for f in spec.free]
     points = np.array(list(itertools.product(*axes)))
     t0 = time.perf_counter()

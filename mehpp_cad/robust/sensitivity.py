@@ -111,5 +111,6 @@ def tolerance_sensitivity(design: Design, n: int = 32, seed: int = 2026,
     model: list[Tolerance] = tolerance_model(design)
     direction = _direction(design, section_model)
     return sobol_indices(
-        lambda u: switching_separation(evaluate_samples(design, model, u, section_model), direction),
+        lambda u: switching_separation(evaluate_samples(design, model, u, section_model, direction),
+                                       direction),
         [t.factor.value for t in model], n, seed)

@@ -96,8 +96,11 @@ def sobol_points(d: int, n: int, replicates: int, seed: int) -> np.ndarray:
 
 
 def evaluate_samples(design: Design, model: list[Tolerance], u: np.ndarray,
-                     section_model: str | None = None) -> SampleOutcome:
-    """Screen every sample u (N, d); see the module docstring."""
+                     section_model: str | None = None, direction: str | None = None) -> SampleOutcome:
+    """Screen every sample u (N, d); see the module docstring.
+
+    direction: the nominal design's pumping direction (None: screened here).
+    """
     from ..screen import screen_batch_or_errors
 
     n = len(u)
@@ -112,7 +115,7 @@ def evaluate_samples(design: Design, model: list[Tolerance], u: np.ndarray,
             where.append(i)
         except BadInput as exc:
             failures[f"not buildable: {exc.key}"] += 1
-    nominal = _direction(design, section_model)
+    nominal = direction if direction is not None else _direction(design, section_model)
     if designs:
         rows = screen_batch_or_errors(designs, safety_factor=1.0, section_model=section_model)
         for i, r in zip(where, rows):
@@ -193,9 +196,10 @@ def tolerance_yield(design: Design, samples: int = 1024, replicates: int = 8, se
     model = tolerance_model(design)
     per = samples // replicates
     u = sobol_points(len(model), per, replicates, seed).reshape(-1, len(model))
-    o = evaluate_samples(design, model, u, section_model)
+    direction = _direction(design, section_model)
+    o = evaluate_samples(design, model, u, section_model, direction)
     estimate, interval = yield_estimate(o.works.reshape(replicates, per))
-    nominal = evaluate_samples(design, model, np.full((1, len(model)), 0.5), section_model)
+    nominal = evaluate_samples(design, model, np.full((1, len(model)), 0.5), section_model, direction)
     q = {}
     for key in ("right_close", "right_open", "left_close", "p_high", "p_low"):
         v = getattr(o, key)[o.works]
