@@ -57,10 +57,19 @@ class _ArcSolver:
     """
 
     stall_window = (2.0, 2.0)
+    max_du = 1.0        #: a Newton correction larger than this is a failure (another branch)
 
     def __init__(self, m, lumen_p, follower):
         self.m = m
         self.last = 0.0
+
+    @staticmethod
+    def z_of(u):
+        return 1 - (u - 1) ** 2
+
+    @staticmethod
+    def dz_du(u):
+        return -2 * (u - 1)
 
     def newton(self, s, fm):
         lo, hi = self.stall_window
@@ -69,12 +78,12 @@ class _ArcSolver:
         self.last = s.z
         u = float(s.u[0])
         for _ in range(30):
-            f, df = 1 - (u - 1) ** 2 - s.z, -2 * (u - 1)
+            f, df = self.z_of(u) - s.z, self.dz_du(u)
             if df == 0:
                 return None
             du = -f / df
             u += du
-            if abs(du) > 1.0:
+            if abs(du) > self.max_du:
                 return None
             if abs(du) < 1e-12:
                 return fe._State(s.z, np.array([u]), np.zeros(0), u, {})
@@ -88,7 +97,7 @@ class _ArcSolver:
 
     def tangent(self, s, force_nd):
         u = float(s.u[0])
-        t = np.cross([-1.0, 1.0, 0.0], [2 * (u - 1), 0.0, 1.0])    # null vector of the path's Jacobian
+        t = np.cross([-1.0, 1.0, 0.0], [-self.dz_du(u), 0.0, 1.0])    # null vector of the path's Jacobian
         t = t / np.linalg.norm(t)
         return t if t[2] >= 0 else -t
 
@@ -97,14 +106,30 @@ class _ArcSolver:
         y = y0 + ds * tan
         for _ in range(30):
             u, p, z = y
-            r = np.array([p - u, z - 1 + (u - 1) ** 2, tan @ (y - y0) - ds])
-            jac = np.array([[-1.0, 1.0, 0.0], [2 * (u - 1), 0.0, 1.0], tan])
+            r = np.array([p - u, z - self.z_of(u), tan @ (y - y0) - ds])
+            jac = np.array([[-1.0, 1.0, 0.0], [-self.dz_du(u), 0.0, 1.0], tan])
             dy = np.linalg.solve(jac, -r)
             y = y + dy
             if np.max(np.abs(dy)) < 1e-12:
                 self.last = float(y[2])
                 return self._unpack(y)
         return None
+
+
+class _SnapBackSolver(_ArcSolver):
+    """A path that is an S in z: p = u, z = u^3 - 1.5 u^2 + 0.6 u. z rises to 0.0729 at u = 0.276,
+    falls back to 0.0275 at u = 0.724 and rises again, passing 0.0729 at u = 0.946 (a snap-back:
+    under a rising p the wall jumps from the first limit point to that height)."""
+
+    max_du = 0.1
+
+    @staticmethod
+    def z_of(u):
+        return u ** 3 - 1.5 * u ** 2 + 0.6 * u
+
+    @staticmethod
+    def dz_du(u):
+        return 3 * u ** 2 - 3 * u + 0.6
 
 
 def _fake_model():
@@ -125,6 +150,26 @@ def test_true_fold_is_labelled_a_fold(monkeypatch):
     assert z_end == pytest.approx(1.0, abs=1e-3)
     assert sorted(states) == [-0.2, 0.0, 0.25, 0.5, 0.75, 0.9, 0.98]
     assert ends["inward"][0] is PathEnd.COMPLETE
+
+
+def test_snap_back_is_passed_and_the_heights_take_their_first_arrival(monkeypatch):
+    """An S-shaped path in z (stand-in solver, exact): the branch is not a fold; it completes, the
+    snap-back stated, the heights before the turn on the first rise of the S and those beyond it
+    on the last (p = u, the root of z(u) = z on that rise). Ending at the turn, as the FE did
+    before, made too_strong's opening pressure move 16 % with the mesh."""
+    monkeypatch.setattr(fe, "_Solver", _SnapBackSolver)
+    targets = np.array([0.0, 0.02, 0.05, 0.07, 0.1, 0.2])
+    states, _, ends = fe._trace(_fake_model(), targets, lambda z: 0.0, 0.0, True)
+    kind, z_end, evidence = ends["outward"]
+    assert kind is PathEnd.COMPLETE, evidence
+    assert "snaps back" in evidence
+    assert sorted(states) == list(targets)
+    u_turn, u_back = (3 - np.sqrt(1.8)) / 6, (3 + np.sqrt(1.8)) / 6     # dz/du = 0
+    for zt in targets[1:]:
+        roots = np.roots([1.0, -1.5, 0.6, -zt])
+        real = np.sort(roots[np.abs(roots.imag) < 1e-9].real)
+        first = real[0] if zt < _SnapBackSolver.z_of(u_turn) else real[real > u_back][0]
+        assert states[zt].p == pytest.approx(first, abs=1e-9), zt
 
 
 def test_stall_of_displacement_control_is_passed(monkeypatch):

@@ -133,9 +133,10 @@ _MAX_HALVINGS = 10
 _ARC_STEPS = 40                    #: pseudo-arc-length steps tried past a displacement-control stall
 _ARC_HALVINGS = 8
 _RESUME_MARGIN = 1e-3              #: z past the stall (units of t) at which displacement control resumes
-_FOLD_DEPTH = 0.005                #: z must recede this far (units of t) past a turn to be a fold,
-_FOLD_STEPS = 3                    #: ... or at each of at least this many arc steps after it
+_FOLD_DEPTH = 0.005                #: a turn in z receding less (units of t) is a wiggle at a contact's onset
 _MAX_PROBES = 20                   #: stalls passed by arc-length per branch before giving up
+_SNAP_STEPS = 120                  #: arc steps after a turn in which the path may regain its
+                                   #: farthest height (a snap-back, passed) before it is a fold
 _NEWTON_MAX = 30
 _TOL_U = 1e-10                     #: Newton correction, units of t
 CONTACT_SMOOTHING = 0.01           #: penalty switch-on width, fraction of each contact's clearance
@@ -936,18 +937,25 @@ class BranchEnd:
     evidence: str
 
 
-def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: float):
+def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: float, z0: float):
     """Pseudo-arc-length continuation past a displacement-control stall at hist[-1].
 
     Returns (kind, state, text): (None, s, text) when the path goes on past the
-    stall in z (a Newton failure of displacement control, not of the path: the
-    caller resumes from s); (FOLD, s_max, text) when the path turns back in z
-    (the tangent's z-component changes sign: a limit point in z, where the
-    displacement-control matrix is singular) and then recedes by _FOLD_DEPTH,
-    or at every one of the remaining steps (at least _FOLD_STEPS);
-    (NEWTON_FAILURE, s_max, text) when the arc-length steps fail too. A turn
-    that recedes less and comes forward again (a wiggle in z at a contact's
-    onset) is passed.
+    stall in z -- directly (a Newton failure of displacement control, not of the
+    path) or after a SNAP-BACK (it turns back in z, then regains the stall's
+    height within _SNAP_STEPS steps: an S in z, whose heights take their first
+    arrival, so p steps there) -- and the caller resumes from s; (FOLD, s_max,
+    text) when the path turns back in z (the tangent's z-component changes
+    sign: a limit point in z, where the displacement-control matrix is
+    singular) and does not regain that height: it runs back past z0, or has not
+    regained it within _SNAP_STEPS steps;
+    (NEWTON_FAILURE, s_max, text) when the arc-length steps fail too.
+
+    Why the snap-back is followed: too_strong's inward path at 4 elements
+    through t turns back at 2.132 mm by 0.16 mm and comes forward again at
+    0.7 kPa less (the side wall swinging out), at 6 elements at 1.865 mm, at 2
+    elements not at all; ending the curve at the turn made the opening pressure
+    depend on the mesh by 16 %.
     """
     s = hist[-1]
     tan = sol.tangent(s, force_nd)
@@ -958,7 +966,9 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
     turn = None
     # first arc step: the distance between the last two converged states, at least 1e-3 t
     ds = max(float(np.linalg.norm(sol.pack(s) - sol.pack(hist[-2]))) if len(hist) > 1 else 0.0, 1e-3)
-    for k in range(_ARC_STEPS):
+    k = 0
+    while k < (_ARC_STEPS if turn is None else turn[2] + _SNAP_STEPS):
+        k += 1
         for _h in range(_ARC_HALVINGS):
             new = sol.arc_newton(s, tan, ds, force_nd)
             if new is not None:
@@ -974,30 +984,34 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
         if t_new @ tan < 0:
             t_new = -t_new           # keep the orientation along the path
         if turn is None and direction * t_new[-1] < 0:
-            turn = (direction * tan[-1], direction * t_new[-1], k + 1)
-            after = [best.z]
+            turn = (direction * tan[-1], direction * t_new[-1], k, best.p)
+            far = best
         if turn is not None:
-            after.append(new.z)
+            if direction * (new.z - far.z) < 0:
+                far = new
         if direction * (new.z - best.z) > 0:
             best = new
-        if turn is not None and direction * (best.z - new.z) > _FOLD_DEPTH:
+        if direction * (new.z - z_stall) > _RESUME_MARGIN or direction * (new.z - z_limit) >= 0:
+            if turn is None or direction * (z_stall - far.z) <= _FOLD_DEPTH:
+                return None, new, f"displacement control stalled at z = {z_stall:.5g} t; arc-length passed it"
+            return None, new, (f"the path snaps back in z at z = {z_stall:.5g} t (p = {turn[3]:.4g} mu): "
+                               f"it turns back to z = {far.z:.5g} t (p = {far.p:.4g} mu) and passes "
+                               f"z = {z_stall:.5g} t again at p = {new.p:.4g} mu; the heights beyond take "
+                               f"their first arrival, so p steps there")
+        if turn is not None and direction * (new.z - z0) < 0:
             return (PathEnd.FOLD, best,
                     f"the arc-length path turns back in z (dz/ds {turn[0]:+.2g} -> {turn[1]:+.2g} at arc "
-                    f"step {turn[2]}) and recedes by {direction * (best.z - new.z):.3g} t by step {k + 1}; "
-                    f"p = {best.p:.4g} mu at the turning point")
-        if direction * (new.z - z_stall) > _RESUME_MARGIN or direction * (new.z - z_limit) >= 0:
-            return None, new, f"displacement control stalled at z = {z_stall:.5g} t; arc-length passed it"
+                    f"step {turn[2]}) and runs back past the rest height by step {k}; p = {best.p:.4g} mu "
+                    f"at the turning point")
         s, tan = new, t_new
         ds = min(2.0 * ds, _MAX_STEP)
-    if turn is not None and len(after) > _FOLD_STEPS and np.all(direction * np.diff(after) < 0):
-        # a slow turn: z has receded at every step since the tangent turned
-        return (PathEnd.FOLD, best,
-                f"the arc-length path turns back in z (dz/ds {turn[0]:+.2g} -> {turn[1]:+.2g} at arc step "
-                f"{turn[2]}) and z recedes at each of the {len(after) - 1} steps after, by "
-                f"{direction * (best.z - after[-1]):.3g} t; p = {best.p:.4g} mu at the turning point")
-    return (PathEnd.NEWTON_FAILURE, best,
-            f"arc-length continuation neither passes the stall nor turns back in {_ARC_STEPS} steps"
-            + ("" if turn is None else f" (its tangent turned at step {turn[2]} but z receded < {_FOLD_DEPTH} t)"))
+    if turn is None:
+        return (PathEnd.NEWTON_FAILURE, best,
+                f"arc-length continuation neither passes the stall nor turns back in {_ARC_STEPS} steps")
+    return (PathEnd.FOLD, best,
+            f"the arc-length path turns back in z (dz/ds {turn[0]:+.2g} -> {turn[1]:+.2g} at arc step "
+            f"{turn[2]}) and does not regain that height in {_SNAP_STEPS} steps (receding by "
+            f"{direction * (best.z - far.z):.3g} t at most); p = {best.p:.4g} mu at the turning point")
 
 
 def _arc_weight(sol: _Solver) -> np.ndarray:
@@ -1190,6 +1204,7 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
         cap = _FIRST_STEP
         end = None
         passed = []
+        snaps = []     # the snap-backs' descriptions (_probe_end)
         for zt in branch:
             if end is not None:
                 break   # the path ended before this height: it stays unreached
@@ -1206,17 +1221,20 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
                         break
                     step /= 2
                 else:
-                    kind, new, text = (_probe_end(sol, hist, force_nd, direction, float(branch[-1]))
+                    kind, new, text = (_probe_end(sol, hist, force_nd, direction, float(branch[-1]), z0)
                                        if len(passed) < _MAX_PROBES else
                                        (PathEnd.NEWTON_FAILURE, hist[-1], "too many stalls on this branch"))
                     if kind is not None:
                         if passed:
                             text += ("; earlier stalls of displacement control at z = "
                                      + ", ".join(f"{x:.5g}" for x in passed) + " t were passed by arc-length")
-                        end = (kind, new.z, text)
+                        end = (kind, new.z, text + "".join(f"; {t}" for t in snaps))
                         break
                     passed.append(hist[-1].z)
                     cap = abs(step)
+                    if "snaps back" in text:
+                        snaps.append(text)
+                        hist = []     # no secant predictor across the two sides of the S
                 for nm, on in new.active.items():
                     if on and nm not in first:
                         first[nm] = new.z
@@ -1224,9 +1242,10 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
             if end is None:
                 out[float(zt)] = hist[-1]
         if end is None:
-            end = (PathEnd.COMPLETE, hist[-1].z, "" if not passed else
+            end = (PathEnd.COMPLETE, hist[-1].z, "; ".join(snaps + ([] if not passed else [
                    "displacement control stalled at z = " + ", ".join(f"{x:.5g}" for x in passed)
-                   + " t; arc-length continuation passed each stall (Newton failures, not folds)")
+                   + " t; arc-length continuation passed each stall (Newton failures or snap-backs, "
+                   "not folds)"])))
         ends[name] = end
     for zt in targets[targets == z0]:
         out[float(zt)] = start
