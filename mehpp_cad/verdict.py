@@ -12,7 +12,9 @@ closing and opening pressures, and `sequence_arrays` the peristaltic
 verdict and the controller's two levels. Where a model's equilibrium path
 folds before a contact (the tube collapsing around a magnet that its wall
 magnet holds), the loop runs on the reached heights and the note says that
-the switching pressure at that end is a bound.
+the switching pressure at that end is a bound; where the model locates the
+fold (the FE: its arc-length turning point), the loop ends at that point, so a
+fold's pressure does not depend on where the height grid falls.
 
 Pressure scale. Loops are traced on p / (k_s z0), z / z0 with k_s the secant
 stiffness of the right section's wall without magnet forces (the magnet
@@ -37,7 +39,7 @@ from .errors import BadInput, InternalError, raise_first_error
 from .hysteresis import Loop, SampledCurve, SequenceVerdict, hysteresis_loop, sequence_arrays
 from .loops import LoopSummary, sampled_loops
 from .section.geometry import CrossSection, SectionGeometry, Support, section_geometry
-from .section.models import SectionModel, resolve_model, section_reach
+from .section.models import SectionModel, resolve_model, section_folds, section_reach
 
 __all__ = ["SectionVerdict", "section_verdicts", "section_verdicts_or_errors", "section_verdict",
            "net_force_per_length", "calibrated_modulus"]
@@ -52,7 +54,9 @@ class SectionVerdict:
     pressure_scale = k_secant z0 (heights in z0); sequence: the two-section
     verdict with the controller levels (Pa); right_range, left_range: the
     heights (m) the model's path reached (all of [z_in, z_out] unless it
-    folds); notes: what a user must know about those ends.
+    folds); notes: what a user must know about those ends; right_folds,
+    left_folds: the located fold points (z m, p Pa) that end a path between
+    two heights (the FE's), part of its loop (`path`).
     """
 
     model: SectionModel
@@ -68,15 +72,24 @@ class SectionVerdict:
     right_range: tuple[float, float]
     left_range: tuple[float, float]
     notes: tuple[str, ...]
+    right_folds: tuple[tuple[float, float], ...] = ()
+    left_folds: tuple[tuple[float, float], ...] = ()
+
+    def path(self, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """The reached path of the 'right' or 'left' section: heights (m) and pressures (Pa),
+        the reached grid heights with the located fold points that end it."""
+        if side == "right":
+            return _reached_path(self.z, self.p_right, self.right_range, self.right_folds)
+        return _reached_path(self.z, self.p_left, self.left_range, self.left_folds)
 
     def kpa(self, p_star: float | None) -> float | None:
         """A loop pressure (units of pressure_scale) in kPa."""
         return None if p_star is None else p_star * self.pressure_scale / 1e3
 
-    def _traced(self, p: np.ndarray, rng: tuple[float, float]) -> Loop:
-        sel = (self.z >= rng[0]) & (self.z <= rng[1])
-        zs = self.z[sel] / self._z0
-        return hysteresis_loop(SampledCurve(zs, p[sel] / self.pressure_scale), float(zs[0]), float(zs[-1]))
+    def _traced(self, side: str) -> Loop:
+        z, p = self.path(side)
+        zs = z / self._z0
+        return hysteresis_loop(SampledCurve(zs, p / self.pressure_scale), float(zs[0]), float(zs[-1]))
 
     @property
     def _z0(self) -> float:
@@ -86,12 +99,12 @@ class SectionVerdict:
     @cached_property
     def right_loop(self) -> Loop:
         """The right section's traced cycle (units z0, pressure_scale), for plots and tables."""
-        return self._traced(self.p_right, self.right_range)
+        return self._traced("right")
 
     @cached_property
     def left_loop(self) -> Loop:
         """The left section's traced cycle."""
-        return self._traced(self.p_left, self.left_range)
+        return self._traced("left")
 
 
 def net_force_per_length(design: Design, closing: np.ndarray, opening: np.ndarray) -> np.ndarray:
@@ -122,6 +135,35 @@ def _geometries(design: Design, model: SectionModel) -> tuple[SectionGeometry, S
             section_geometry(design, False, youngs_modulus=e_fit))
 
 
+#: a located fold closer than this fraction of the height step to the last reached height is that
+#: height (a spline through two points a hair apart would make a spike, not a better loop)
+FOLD_MIN_GAP = 0.05
+
+
+def _reached_path(z: np.ndarray, p: np.ndarray, rng: tuple[float, float],
+                  folds: tuple[tuple[float, float], ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(z, p) of the grid heights within rng with the fold points added, in increasing z."""
+    sel = (z >= rng[0]) & (z <= rng[1])
+    zs = np.concatenate([z[sel], [f[0] for f in folds]])
+    ps = np.concatenate([p[sel], [f[1] for f in folds]])
+    order = np.argsort(zs)
+    return zs[order], ps[order]
+
+
+def _used_folds(z: np.ndarray, lo: int, hi: int, folds: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """The located fold points (`section_folds`' rows: outward, inward) that lie between the last
+    reached height and the next one, at least FOLD_MIN_GAP of that step past the reached one."""
+    out = []
+    (zo, po), (zi, pi) = folds
+    if hi < len(z) - 1 and math.isfinite(zo) and math.isfinite(po) \
+            and z[hi] + FOLD_MIN_GAP * (z[hi + 1] - z[hi]) < zo < z[hi + 1]:
+        out.append((float(zo), float(po)))
+    if lo > 0 and math.isfinite(zi) and math.isfinite(pi) \
+            and z[lo - 1] < zi < z[lo] - FOLD_MIN_GAP * (z[lo] - z[lo - 1]):
+        out.append((float(zi), float(pi)))
+    return tuple(out)
+
+
 def _reached_range(z: np.ndarray, reached: np.ndarray, z0: float, name: str,
                    model: SectionModel) -> tuple[int, int]:
     """Indices (lo, hi) of the contiguous reached samples around the rest height z0."""
@@ -141,15 +183,23 @@ def _reached_range(z: np.ndarray, reached: np.ndarray, z0: float, name: str,
     return lo, hi
 
 
-def _fold_notes(name: str, z: np.ndarray, p: np.ndarray, lo: int, hi: int) -> list[str]:
+def _fold_notes(name: str, z: np.ndarray, p: np.ndarray, lo: int, hi: int,
+                folds: tuple[tuple[float, float], ...] = ()) -> list[str]:
     out = []
     for end, k, nxt, what, bound in ((hi < len(z) - 1, hi, hi + 1, "outer stop", "at least"),
                                      (lo > 0, lo, lo - 1, "lumen closure", "at most")):
-        if end:
-            out.append(f"{name} section: the wall's equilibrium path folds between z = {z[k] * 1e3:.3g} and "
-                       f"{z[nxt] * 1e3:.3g} mm, before the {what} (the tube collapses around the magnet "
-                       f"there); the loop ends at z = {z[k] * 1e3:.3g} mm, p = {p[k] / 1e3:.3g} kPa, so a "
-                       f"switching pressure there is a bound ({bound} that value)")
+        if not end:
+            continue
+        text = (f"{name} section: the wall's equilibrium path folds between z = {z[k] * 1e3:.3g} and "
+                f"{z[nxt] * 1e3:.3g} mm, before the {what} (the tube collapses around the magnet there); ")
+        at = [f for f in folds if min(z[k], z[nxt]) < f[0] < max(z[k], z[nxt])]
+        if at:
+            text += (f"the loop ends at the fold's turning point, z = {at[0][0] * 1e3:.4g} mm, "
+                     f"p = {at[0][1] / 1e3:.3g} kPa")
+        else:
+            text += (f"the loop ends at z = {z[k] * 1e3:.3g} mm, p = {p[k] / 1e3:.3g} kPa, so a "
+                     f"switching pressure there is a bound ({bound} that value)")
+        out.append(text)
     return out
 
 
@@ -204,21 +254,19 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
     return k_s
 
 
-def _grouped_loops(zs: np.ndarray, ps: np.ndarray, ranges: list[tuple[int, int]]) -> list[LoopSummary]:
-    """sampled_loops on each row's reached range: one call per range length.
+def _grouped_loops(paths: list[tuple[np.ndarray, np.ndarray]]) -> list[LoopSummary]:
+    """sampled_loops on each row's reached path (z, p): one call per path length.
 
     A sweep's rows must not depend on the chunk they were screened in (local,
     Dask and resumed tables identical): `sampled_loops` works elementwise along
     the design axis (its spline too), so batching rows of one length is exact.
     """
-    out: list[LoopSummary | None] = [None] * len(ranges)
+    out: list[LoopSummary | None] = [None] * len(paths)
     lengths: dict[int, list[int]] = {}
-    for i, (lo, hi) in enumerate(ranges):
-        lengths.setdefault(hi - lo + 1, []).append(i)
-    for n, rows in lengths.items():
-        r = np.array(rows)
-        cols = np.array([ranges[i][0] for i in rows])[:, None] + np.arange(n)[None, :]
-        loops = sampled_loops(zs[r[:, None], cols], ps[r[:, None], cols])
+    for i, (zr, _) in enumerate(paths):
+        lengths.setdefault(len(zr), []).append(i)
+    for rows in lengths.values():
+        loops = sampled_loops(np.stack([paths[i][0] for i in rows]), np.stack([paths[i][1] for i in rows]))
         for j, i in enumerate(rows):
             out[i] = loops.row(j)
     return out  # type: ignore[return-value]
@@ -257,6 +305,7 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
     p_right, p_left = np.empty_like(z), np.empty_like(z)
     path_notes: dict[int, list[str]] = {}
     reach_right, reach_left = np.ones(z.shape, bool), np.ones(z.shape, bool)
+    folds_right, folds_left = np.full((D, 2, 2), np.nan), np.full((D, 2, 2), np.nan)
     for m, idx, k in _model_groups(models, overrides, right_geo):
         zi = z[idx]
         # one batched call: the right sections with their magnet forces and the left sections
@@ -268,6 +317,10 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
         reach_right[idx], reach_left[idx] = ok[:n], ok[n:]
         if m is SectionModel.FE:
             from .section.models import fe_path_notes
+
+            located = section_folds(m, [right_geo[i] for i in idx] + [left_geo[i] for i in idx],
+                                    np.concatenate([zi, zi]), np.concatenate([f[idx], np.zeros_like(zi)]))
+            folds_right[idx], folds_left[idx] = located[:n], located[n:]
 
             # the circular lumen's FE account of its path (a snap-back or turn-back in z), so that
             # what the heights' p leaves out is said, not dropped (its curves come from the cache);
@@ -295,21 +348,28 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
     if good.size == 0:
         return out
     scale = k_s[good] * z0[good]
-    zs = z[good] / z0[good, None]
-    right = _grouped_loops(zs, p_right[good] / scale[:, None], [ranges[i][0] for i in good])
-    left = _grouped_loops(zs, p_left[good] / scale[:, None], [ranges[i][1] for i in good])
+    used = {i: (_used_folds(z[i], *ranges[i][0], folds_right[i]), _used_folds(z[i], *ranges[i][1], folds_left[i]))
+            for i in good}
+    paths = {i: tuple(_reached_path(z[i], p_side[i], (z[i, lo], z[i, hi]), used[i][k])
+                      for k, (p_side, (lo, hi)) in enumerate(((p_right, ranges[i][0]), (p_left, ranges[i][1]))))
+             for i in good}
+    right = _grouped_loops([(paths[i][0][0] / z0[i], paths[i][0][1] / scale[j]) for j, i in enumerate(good)])
+    left = _grouped_loops([(paths[i][1][0] / z0[i], paths[i][1][1] / scale[j]) for j, i in enumerate(good)])
     seq = sequence_arrays(np.array([r.p_close for r in right]), np.array([r.p_open for r in right]),
                           np.array([lf.p_close for lf in left]), np.array([lf.p_open for lf in left]),
                           scale, scale, safety_factor)
     for j, i in enumerate(good):
         (rl, rh), (ll, lh) = ranges[i]
-        notes = (_fold_notes("right", z[i], p_right[i], rl, rh) + _fold_notes("left", z[i], p_left[i], ll, lh)
-                 + path_notes.get(i, []))
+        fr, fl = used[i]
+        notes = (_fold_notes("right", z[i], p_right[i], rl, rh, fr)
+                 + _fold_notes("left", z[i], p_left[i], ll, lh, fl) + path_notes.get(i, []))
+        (zr, _), (zl, _) = paths[i]
         out[i] = SectionVerdict(model=models[i], support=right_geo[i].support, z=z[i], p_right=p_right[i],
                                 p_left=p_left[i], k_secant=float(k_s[i]), pressure_scale=float(scale[j]),
                                 right=right[j], left=left[j], sequence=seq.verdict(j),
-                                right_range=(float(z[i, rl]), float(z[i, rh])),
-                                left_range=(float(z[i, ll]), float(z[i, lh])), notes=tuple(notes))
+                                right_range=(float(zr[0]), float(zr[-1])),
+                                left_range=(float(zl[0]), float(zl[-1])), notes=tuple(notes),
+                                right_folds=fr, left_folds=fl)
     return out
 
 

@@ -146,3 +146,13 @@ def test_the_benchs_relative_switching_error_judges_near_zero_pressures_against_
     # 1/10; 0.2 against P_L = 2 (not against 0.1); 0; neither switches: 0; only one does: inf
     np.testing.assert_allclose(rel[0], [0.1, 0.1, 0.0], rtol=1e-14)
     assert rel[1, 0] == 0.0 and rel[1, 1] == np.inf and rel[1, 2] == pytest.approx(0.1, rel=1e-14)
+
+
+def test_a_curve_keeps_its_fold_points_through_the_store(store):
+    """The located fold points (z, p) of each branch come back from the disk exactly (NaN: none)."""
+    folds = np.array([[4.3815e-3, 49740.8], [np.nan, np.nan]])
+    curve = fe_store.StoredCurve(p=np.arange(3.0), reached=np.ones(3, bool), notes=("n",), failure="",
+                                 seconds=2.0, folds=folds)
+    assert fe_store.save_curve("fold", curve)
+    back = fe_store.load_curve("fold")
+    np.testing.assert_array_equal(back.folds, folds)

@@ -144,7 +144,7 @@ def test_true_fold_is_labelled_a_fold(monkeypatch):
     monkeypatch.setattr(fe, "_Solver", _ArcSolver)
     targets = np.array([-0.2, 0.0, 0.25, 0.5, 0.75, 0.9, 0.98, 1.1, 1.3])
     states, _, ends = fe._trace(_fake_model(), targets, lambda z: 0.0, 0.0, True)
-    kind, z_end, evidence = ends["outward"]
+    kind, z_end, p_end, evidence = ends["outward"]
     assert kind is PathEnd.FOLD, evidence
     assert "turns back in z" in evidence
     assert z_end == pytest.approx(1.0, abs=1e-3)
@@ -160,7 +160,7 @@ def test_snap_back_is_passed_and_the_heights_take_their_first_arrival(monkeypatc
     monkeypatch.setattr(fe, "_Solver", _SnapBackSolver)
     targets = np.array([0.0, 0.02, 0.05, 0.07, 0.1, 0.2])
     states, _, ends = fe._trace(_fake_model(), targets, lambda z: 0.0, 0.0, True)
-    kind, z_end, evidence = ends["outward"]
+    kind, z_end, p_end, evidence = ends["outward"]
     assert kind is PathEnd.COMPLETE, evidence
     assert "snaps back" in evidence
     assert sorted(states) == list(targets)
@@ -179,7 +179,7 @@ def test_stall_of_displacement_control_is_passed(monkeypatch):
     monkeypatch.setattr(_ArcSolver, "stall_window", (0.3, 0.4))
     targets = np.array([0.0, 0.1, 0.2, 0.3, 0.5, 0.75, 0.9])
     states, _, ends = fe._trace(_fake_model(), targets, lambda z: 0.0, 0.0, True)
-    kind, z_end, evidence = ends["outward"]
+    kind, z_end, p_end, evidence = ends["outward"]
     assert kind is PathEnd.COMPLETE and "stalled" in evidence
     assert sorted(states) == list(targets)
     assert states[0.75].p == pytest.approx(1 - np.sqrt(0.25), abs=1e-9)     # u = p = 1 - sqrt(1 - z)
@@ -239,3 +239,33 @@ def test_smoothing_is_checked():
 
     with pytest.raises(BadInput):
         fe_section_trace(_strip(), np.array([_strip().z0]), smoothing=0.0)
+
+
+def test_a_located_fold_ends_the_loop_whatever_the_height_grid():
+    """too_strong at 2 elements through t: its right section's outward path folds at 4.3815 mm,
+    between two grid heights. The verdict's loop ends at the fold's turning point (the FE's
+    arc-length state), so its closing pressure is the same on the full grid and on a grid
+    without the heights 4.33 and 4.16 mm (measured: 49.74 vs 49.66 kPa, 0.15 %, from the magnet
+    force's interpolation between the grids); ending at the last grid height reached, as before,
+    gives 42.48 vs 36.86 kPa on the two grids (13 %)."""
+    from mehpp_cad.design import load_design
+    from mehpp_cad.screen import magnet_curves
+    from mehpp_cad.section.models import fe_mesh
+    from mehpp_cad.verdict import section_verdict
+
+    d = load_design(DESIGNS / "too_strong.toml")
+    c = magnet_curves(d)
+    closes, traced = [], []
+    with fe_mesh(FEMesh(2)):
+        for sel in (slice(None), np.r_[0, 1:40:2, 40]):
+            v = section_verdict(d, c.z[sel], c.closing[sel], c.opening[sel], "fe")
+            (z_fold, p_fold), = v.right_folds
+            assert z_fold == pytest.approx(4.3815e-3, abs=0.02e-3)
+            assert v.right_range[1] == z_fold
+            z_path, p_path = v.path("right")
+            assert z_path[-1] == z_fold and p_path[-1] == p_fold
+            assert any("turning point" in n for n in v.notes)
+            closes.append(v.kpa(v.right.p_close))
+            traced.append(v.kpa(v.right_loop.p_close))
+    assert closes[0] == pytest.approx(closes[1], rel=0.01)
+    assert traced == pytest.approx(closes, rel=1e-9)      # the tracer runs on the same path

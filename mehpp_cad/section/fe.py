@@ -933,8 +933,9 @@ class BranchEnd:
 
     branch: str        #: "outward" (toward z_out) or "inward" (toward z_in)
     kind: PathEnd
-    z: float           #: the last converged height on the branch (m)
+    z: float           #: the last converged height on the branch (m): at a FOLD, the turning point
     evidence: str
+    p: float = math.nan  #: the chamber pressure there (Pa)
 
 
 def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: float, z0: float):
@@ -1101,7 +1102,7 @@ def _arc_trace(sol: _Solver, start: _State, branch: np.ndarray, force_nd, direct
     heights jumps there from the turn's pressure to the pressure at which the
     path regains that height, and the excursion itself is left out of p(z); each
     snap-back is described in the returned text. Returns (states by target,
-    end kind, last reached z, text, path).
+    end kind, (last reached z, p there), text, path).
     """
     path, kind, why = _arc_path(sol, start, force_nd, direction, float(branch[-1]), z_back)
     zs = direction * np.array([st.z for st in path])
@@ -1146,19 +1147,19 @@ def _arc_trace(sol: _Solver, start: _State, branch: np.ndarray, force_nd, direct
                      f"reached on the path from rest" + ("" if side is None else
                                                          f"; the lumen closes SIDEWAYS (its side walls meet "
                                                          f"on y = 0) at p = {pf(side.p)}, z = {zf(side.z)}"))
-        z_last = top.z
+        z_last, p_last = top.z, top.p
     else:
         if kind is PathEnd.NEWTON_FAILURE:
             texts.append(why)
-        z_last = path[-1].z
-    return out, kind, z_last, "; ".join(texts), path
+        z_last, p_last = path[-1].z, path[-1].p
+    return out, kind, (z_last, p_last), "; ".join(texts), path
 
 
 def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: bool,
            units: tuple[float, float] | None = None):
     """Converged states at the targets (units of t), by continuation from z0; force_nd(z) -> f/2.
 
-    Returns (states, first contact heights, {branch: (PathEnd, z_last (t), evidence)}).
+    Returns (states, first contact heights, {branch: (PathEnd, z_last (t), p there (mu), evidence)}).
     """
     sol = _Solver(m, lumen_p, follower)
     z0 = m.dims.z0
@@ -1189,14 +1190,14 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
             # a path running back past z0 has turned away from this branch's heights (its states
             # there, at the other sign of p, are not the other branch's): stop it there
             z_back = z0 - direction * _FOLD_DEPTH
-            got, kind, z_last, text, path = _arc_trace(sol, start, branch, force_nd, direction, z_back,
+            got, kind, last, text, path = _arc_trace(sol, start, branch, force_nd, direction, z_back,
                                                        units)
             out.update(got)
             for st in path:
                 for nm, on in st.active.items():
                     if on and nm not in first:
                         first[nm] = st.z
-            ends[name] = (kind, z_last, text)
+            ends[name] = (kind, *last, text)
             continue
         hist = [start]
         # start small and double after each success: the first steps set the branch (a ring's
@@ -1228,7 +1229,7 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
                         if passed:
                             text += ("; earlier stalls of displacement control at z = "
                                      + ", ".join(f"{x:.5g}" for x in passed) + " t were passed by arc-length")
-                        end = (kind, new.z, text + "".join(f"; {t}" for t in snaps))
+                        end = (kind, new.z, new.p, text + "".join(f"; {t}" for t in snaps))
                         break
                     passed.append(hist[-1].z)
                     cap = abs(step)
@@ -1242,7 +1243,7 @@ def _trace(m: _Model, targets: np.ndarray, force_nd, lumen_p: float, follower: b
             if end is None:
                 out[float(zt)] = hist[-1]
         if end is None:
-            end = (PathEnd.COMPLETE, hist[-1].z, "; ".join(snaps + ([] if not passed else [
+            end = (PathEnd.COMPLETE, hist[-1].z, hist[-1].p, "; ".join(snaps + ([] if not passed else [
                    "displacement control stalled at z = " + ", ".join(f"{x:.5g}" for x in passed)
                    + " t; arc-length continuation passed each stall (Newton failures or snap-backs, "
                    "not folds)"])))
@@ -1318,7 +1319,8 @@ def _solve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None, lumen_pre
         force = lambda zz: float(np.interp(zz, zs, fs))   # noqa: E731
     targets = np.unique(zn)
     states, first, ends = _trace(m, targets, force, lumen_pressure / mu, follower, (t, mu))
-    return m, states, first, tuple(BranchEnd(k, kind, zl * t, ev) for k, (kind, zl, ev) in ends.items())
+    return m, states, first, tuple(BranchEnd(k, kind, zl * t, ev, pl * mu)
+                                   for k, (kind, zl, pl, ev) in ends.items())
 
 
 def _gaps(m: _Model, s: _State) -> dict[str, float]:

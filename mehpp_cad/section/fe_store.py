@@ -17,7 +17,7 @@ import functools
 import hashlib
 import io
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -30,13 +30,16 @@ __all__ = ["StoredCurve", "store_dir", "curve_key", "load_curve", "save_curve"]
 @dataclass(frozen=True)
 class StoredCurve:
     """p (Pa) and reached at the requested heights, the FE's notes, a Newton failure's
-    description ("" if every branch ended complete or at a shown fold) and its compute time (s)."""
+    description ("" if every branch ended complete or at a shown fold), its compute time (s), and
+    folds (2, 2): the turning point (z m, p Pa) where the outward (row 0) or inward (row 1)
+    branch ends at a FOLD, NaN where it does not."""
 
     p: np.ndarray
     reached: np.ndarray
     notes: tuple[str, ...]
     failure: str
     seconds: float
+    folds: np.ndarray = field(default_factory=lambda: np.full((2, 2), np.nan))
 
 
 def store_dir() -> Path:
@@ -75,12 +78,14 @@ def load_curve(key: str) -> StoredCurve | None:
             p, reached, seconds = data["p"], data["reached"], float(data["seconds"])
             notes = tuple(str(n) for n in data["notes"])
             failure = str(data["failure"])
+            folds = np.asarray(data["folds"], float)
     except (OSError, ValueError, KeyError, EOFError):
         return None
-    if p.shape != reached.shape or not np.all(np.isfinite(p)) or not np.isfinite(seconds):
+    if p.shape != reached.shape or not np.all(np.isfinite(p)) or not np.isfinite(seconds) \
+            or folds.shape != (2, 2):
         return None
     return StoredCurve(p=p.astype(float), reached=reached.astype(bool), notes=notes, failure=failure,
-                       seconds=seconds)
+                       seconds=seconds, folds=folds)
 
 
 def save_curve(key: str, curve: StoredCurve) -> bool:
@@ -88,7 +93,7 @@ def save_curve(key: str, curve: StoredCurve) -> bool:
     buf = io.BytesIO()
     np.savez(buf, p=np.asarray(curve.p, float), reached=np.asarray(curve.reached, bool),
              notes=np.array(curve.notes, dtype=str), failure=np.array(curve.failure),
-             seconds=np.float64(curve.seconds))
+             seconds=np.float64(curve.seconds), folds=np.asarray(curve.folds, float))
     try:
         atomic_write_bytes(store_dir() / f"{key}.npz", buf.getvalue())
     except OSError:

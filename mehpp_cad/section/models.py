@@ -19,6 +19,7 @@ import contextlib
 import contextvars
 import enum
 import functools
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -29,8 +30,8 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes", "deformed_outlines", "model_error",
-           "ErrorBar", "describe_error_bar"]
+           "section_folds", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes", "deformed_outlines",
+           "model_error", "ErrorBar", "describe_error_bar"]
 
 
 class SectionModel(enum.Enum):
@@ -229,6 +230,30 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
     return out, reached
 
 
+def section_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.ndarray,
+                  magnet_force_per_length: np.ndarray | None = None,
+                  lumen_pressure: float = 0.0) -> np.ndarray:
+    """(D, 2, 2): where each section's outward (row 0) and inward (row 1) path ends at a fold,
+    its turning point (z m, p Pa); NaN where it does not or the model does not locate it.
+
+    Only the FE locates its folds (its arc-length probe stops at the turning point); the
+    linear model has none and the frame's path simply stops between two heights. The
+    verdict ends a folding loop there instead of at the last height reached, so a fold's
+    pressure does not depend on where the height grid happens to fall (too_strong's outward
+    fold lies 0.1 um past a grid height at 4 elements through t: at that height p = 52.9 kPa,
+    at the one before 41.9 kPa).
+    """
+    z = np.atleast_2d(np.asarray(z, float))
+    out = np.full((len(geoms), 2, 2), np.nan)
+    if model is not SectionModel.FE:
+        return out
+    f = (np.zeros_like(z) if magnet_force_per_length is None
+         else np.atleast_2d(np.asarray(magnet_force_per_length, float)))
+    for i, g in enumerate(geoms):
+        out[i] = fe_curve(g, z[i], f[i], lumen_pressure).folds
+    return out
+
+
 def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
              lumen_pressure: float = 0.0, mesh=None):
     """The FE's `StoredCurve` at one section's heights z (m) under forces f (N/m; None: 0).
@@ -259,9 +284,14 @@ def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
         failure = "" if not failed else (
             f"the FE's {failed[0].branch} path stops at z = {failed[0].z * 1e3:.4g} mm by a Newton "
             f"failure, not a shown fold ({failed[0].evidence})")
+        folds = np.full((2, 2), np.nan)
+        for row, branch in enumerate(("outward", "inward")):
+            e = tr.end(branch)
+            if e is not None and e.kind is PathEnd.FOLD and math.isfinite(e.p):
+                folds[row] = (e.z, e.p)
         stored = fe_store.StoredCurve(p=np.asarray(tr.p, float), reached=np.asarray(tr.reached, bool),
                                       notes=tuple(tr.notes), failure=failure,
-                                      seconds=time.perf_counter() - t0)
+                                      seconds=time.perf_counter() - t0, folds=folds)
         fe_store.save_curve(name, stored)
     _FE_SECONDS[0] += stored.seconds
     return _FE_CACHE.put(key, stored)
