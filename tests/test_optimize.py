@@ -152,3 +152,64 @@ def test_cli_writes_the_best_designs_their_flow_and_with_build_their_parts(tmp_p
     assert rep["best"][0]["quasi_static_flow"]["net_volume_ul"] > 0
     assert (out / "best1" / "manifest.json").exists() and (out / "best1" / "membrane.stl").exists()
     assert all(os.path.exists(f) for f in rep["files"])
+
+
+def _pareto_spec(tmp_path, generations):
+    return _spec(tmp_path, objective=["separation", "swing"],
+                 run={"population": 8, "generations": generations, "seed": 3})[1]
+
+
+def test_nondominated_is_the_definition_of_the_front():
+    """pareto.nondominated against the definition, brute force, on points with ties and duplicates."""
+    from mehpp_cad.robust.pareto import nondominated
+
+    rng = np.random.default_rng(4)
+    v = rng.integers(0, 6, size=(300, 3)).astype(float)
+    brute = [i for i in range(len(v))
+             if not any(np.all(v[j] >= v[i]) and np.any(v[j] > v[i]) for j in range(len(v)))]
+    assert list(nondominated(v)) == brute
+
+
+def test_pareto_front_covers_the_front_of_a_brute_force_sweep_and_resumes(tmp_path):
+    """Two objectives (separation up, controller swing down) over two free keys: the NSGA-II front
+    covers the front of a 13 x 13 grid of the same space to within 5 % of its span in each
+    objective (additive epsilon indicator; measured 0.85 % at 25 generations of 16, 6.8 % at 10);
+    every front point is feasible; a second run of the same spec re-proposes the same candidates
+    and computes none."""
+    from mehpp_cad.robust.pareto import nondominated
+
+    spec = _pareto_spec(tmp_path, 25)
+    grid = np.array([[a, b] for a in np.linspace(0.8, 3.0, 13) for b in np.linspace(12.0, 20.0, 13)])
+    gv = np.array([e.values for e in _evaluate(spec, grid, "left_to_right") if e.feasible])
+    grid_front = gv[nondominated(gv)]
+    res = optimize(spec, tmp_path / "out")
+    front = np.array([e.values for e in res.pareto])
+    assert all(e.feasible for e in res.pareto) and len(res.best) == 3
+    span = grid_front.max(axis=0) - grid_front.min(axis=0)
+    eps = max(min(np.max((b - f) / span) for f in front) for b in grid_front)
+    assert eps < 0.05
+    # the best designs written are spread along the front: its two ends are among them
+    assert res.best[0].values[0] == front[:, 0].max() and res.best[-1].values[1] == front[:, 1].max()
+    again = optimize(spec, tmp_path / "out")
+    assert again.computed == 0 and again.cached == res.computed + res.cached
+    assert [e.x for e in again.pareto] == [e.x for e in res.pareto]
+    files = write_results(res, tmp_path / "out")
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert len(report["pareto_front"]) == len(res.pareto)
+    assert report["objective"] == ["separation", "swing"]
+    assert set(report["best"][0]["objectives"]) == {"separation", "swing"}
+    assert (tmp_path / "out" / "pareto.png").stat().st_size > 0 and all(os.path.exists(f) for f in files)
+
+
+@pytest.mark.parametrize("objective", [["separation", "separation"], ["separation"] * 4, [], ["speed", "swing"]])
+def test_a_bad_objective_list_is_refused(tmp_path, objective):
+    with pytest.raises(BadInput, match="objective"):
+        _spec(tmp_path, objective=objective)
+
+
+def test_the_shipped_specs_are_valid():
+    from mehpp_cad.robust.optimize import load_optimize_spec
+
+    specs = {p.stem: load_optimize_spec(p) for p in (DESIGNS / "optimize").glob("*.toml")}
+    assert {"separation", "five_keys", "pareto"} <= set(specs)
+    assert specs["pareto"].pareto and not specs["separation"].pareto

@@ -8,12 +8,15 @@ import argparse
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "optimize",
-        help="differential evolution over free design keys: the best designs for an objective",
+        help="differential evolution (or NSGA-II for a Pareto front) over free design keys: the best "
+        "designs for an objective",
         description="Search the free keys of an optimisation spec (a TOML file beside a base design: "
-        "[free] keys with bounds, objective separation | swing | net_volume, optional "
-        "[constraints] max_chamber_kpa, min_yield) by differential evolution through the screen, "
+        "[free] keys with bounds, objective separation | swing | net_volume or a list of 2-3 of them "
+        "for a Pareto front, optional [constraints] max_chamber_kpa, min_yield) by differential "
+        "evolution (several objectives: NSGA-II) through the screen, "
         "keep every evaluation in OUT/evaluations.sqlite (a killed run resumes where it stopped), "
-        "and write the best designs as design files, report.json and convergence.png into OUT. "
+        "and write the best designs as design files, report.json, convergence.png (and pareto.png) "
+        "into OUT. "
         "See mehpp_cad/robust/optimize.py for the spec's keys.",
     )
     p.add_argument("spec", help="path to an optimisation spec .toml file")
@@ -60,14 +63,19 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(data)
         return 0
-    unit = spec.objective.unit
+    def scores(e) -> str:
+        return ", ".join(f"{o.value} {v:.4g} {o.unit}" for o, v in zip(spec.objectives, e.values))
+
     base = res.base
-    print(f"optimize {spec.name}: {spec.objective.value} ({unit}), {len(spec.free)} free keys, "
-          f"{res.computed} evaluations computed, {res.cached} read back; {res.message}")
-    print(f"  base design: {'infeasible (' + base.reason + ')' if base.value is None else f'{base.value:.4g} {unit}'}")
+    print(f"optimize {spec.name}: {', '.join(o.value for o in spec.objectives)}, {len(spec.free)} free "
+          f"keys, {res.computed} evaluations computed, {res.cached} read back; {res.message}")
+    print(f"  base design: {'infeasible (' + base.reason + ')' if base.values is None else scores(base)}")
+    if spec.pareto:
+        print(f"  Pareto front: {len(res.pareto)} designs that no other evaluated design beats in every "
+              f"objective; {len(res.best)} spread along it:")
     for k, e in enumerate(res.best, start=1):
         vals = ", ".join(f"{f.key} = {v:.4g}" for f, v in zip(spec.free, e.x))
-        print(f"  best {k}: {e.value:.4g} {unit} at {vals}; controller {e.p_high / 1e3:.3g} / "
+        print(f"  best {k}: {scores(e)} at {vals}; controller {e.p_high / 1e3:.3g} / "
               f"{e.p_low / 1e3:.3g} kPa")
     print(f"  wrote {len(res.files)} files to {out}")
     return 0

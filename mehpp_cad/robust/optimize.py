@@ -4,7 +4,8 @@ The spec (TOML, beside a base design like a sweep spec):
 
     name = "wider-window"
     base = "../baseline.toml"
-    objective = "separation"       # separation | swing | net_volume
+    objective = "separation"       # separation | swing | net_volume, or a list of 2-3 of them
+                                   # (a Pareto front: see below)
     [free]                         # design keys free to move, with [low, high] bounds
     "channel.membrane_thickness_mm" = [1.0, 1.6]
     "magnets.*.size_mm[2]" = [0.4, 1.0]
@@ -39,6 +40,14 @@ polishing. Every evaluation is kept in an SQLite file in the output folder
 (key: the spec's hash and the candidate's exact values) and committed per
 generation, so a run killed at any point resumes with the same seed and
 re-proposes the same candidates, read back instead of recomputed.
+
+Several objectives (`objective = ["separation", "swing"]`): no single best
+design but a Pareto front -- the feasible designs that no other evaluated
+design beats in every objective at once. Search: pymoo's NSGA-II
+(`robust.pareto`), seeded, a generation one batch through the same
+`_evaluate` and store, constraints as one inequality (a candidate's penalty
+score above); the front is taken over every feasible evaluation in the
+store, and the best designs written are spread along it.
 """
 
 from __future__ import annotations
@@ -66,6 +75,8 @@ PENALTY = 1.0e6
 
 
 class Objective(enum.Enum):
+    """What the optimiser makes as large as it can (see the module docstring)."""
+
     SEPARATION = "separation"
     SWING = "swing"
     NET_VOLUME = "net_volume"
@@ -91,7 +102,7 @@ class OptimizeSpec:
     name: str
     path: str
     base_raw: dict[str, Any]
-    objective: Objective
+    objectives: tuple[Objective, ...]     #: one (the best design) or 2-3 (a Pareto front)
     free: tuple[FreeKey, ...]
     max_chamber: float | None       #: Pa
     min_yield: float | None
@@ -102,8 +113,18 @@ class OptimizeSpec:
     tol: float
 
     @property
+    def objective(self) -> Objective:
+        """The first (or only) objective."""
+        return self.objectives[0]
+
+    @property
+    def pareto(self) -> bool:
+        return len(self.objectives) > 1
+
+    @property
     def spec_hash(self) -> str:
-        body = {"base": self.base_raw, "objective": self.objective.value,
+        names = [o.value for o in self.objectives]
+        body = {"base": self.base_raw, "objective": names[0] if len(names) == 1 else names,
                 "free": [[f.key, f.low, f.high] for f in self.free],
                 "constraints": [self.max_chamber, self.min_yield, self.yield_samples]}
         return hashlib.sha256(json.dumps(body, sort_keys=True, default=str).encode()).hexdigest()
@@ -159,6 +180,18 @@ def _reject_unknown(raw: dict[str, Any], table: str) -> None:
             raise BadInput(where, raw[k], "unknown key" + (f"; did you mean '{close[0]}'?" if close else ""))
 
 
+def _objectives(v: Any) -> tuple[Objective, ...]:
+    rule = ("must be one of " + ", ".join(o.value for o in Objective)
+            + ", or a list of 2 or 3 different ones (a Pareto front)")
+    names = v if isinstance(v, list) else [v]
+    if not names or len(names) > 3 or len(set(map(str, names))) != len(names):
+        raise BadInput("objective", v, rule)
+    try:
+        return tuple(Objective(n) for n in names)
+    except ValueError:
+        raise BadInput("objective", v, rule) from None
+
+
 def optimize_spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml") -> OptimizeSpec:
     """Validate a parsed optimisation spec; BadInput names the key, the value and the rule."""
     from ..paths import check_name
@@ -176,11 +209,7 @@ def optimize_spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml")
         design_from_dict({**base_raw, "name": "base"})
     except BadInput as exc:
         raise BadInput(f"base: {exc.key}", exc.value, exc.rule) from None
-    try:
-        objective = Objective(raw.get("objective", "separation"))
-    except ValueError:
-        raise BadInput("objective", raw.get("objective"),
-                       "must be one of " + ", ".join(o.value for o in Objective)) from None
+    objectives = _objectives(raw.get("objective", "separation"))
     free_raw = _table(raw.get("free"), "free") if "free" in raw else {}
     if not free_raw:
         raise BadInput("free", free_raw, "name at least one design key with [low, high] bounds")
@@ -207,7 +236,7 @@ def optimize_spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml")
     run = _table(raw.get("run", {}), "run")
     _reject_unknown(run, "run")
     return OptimizeSpec(
-        raw=raw, name=name, path=str(path), base_raw=base_raw, objective=objective, free=tuple(free),
+        raw=raw, name=name, path=str(path), base_raw=base_raw, objectives=objectives, free=tuple(free),
         max_chamber=max_ch, min_yield=min_yield, yield_samples=ys,
         population=_integer(run.get("population", 6), "run.population", 2, 1000),
         generations=_integer(run.get("generations", 30), "run.generations", 1, 100_000),
@@ -230,6 +259,7 @@ class Evaluation:
     reason: str
     p_high: float | None = None     #: controller levels at the screen's safety factor (Pa)
     p_low: float | None = None
+    values: tuple[float, ...] | None = None   #: every objective's value (feasible only)
 
 
 class _Store:
@@ -251,8 +281,7 @@ class _Store:
         if row is None:
             return None
         d = json.loads(row[0])
-        return Evaluation(x=tuple(d["x"]), score=d["score"], value=d["value"], feasible=d["feasible"],
-                          reason=d["reason"], p_high=d["p_high"], p_low=d["p_low"])
+        return _from_json(d)
 
     def put_many(self, items: list[Evaluation]) -> None:
         rows = [(self.key(np.array(e.x)), self.spec_hash, json.dumps(e.__dict__)) for e in items]
@@ -262,22 +291,28 @@ class _Store:
     def all(self) -> list[Evaluation]:
         out = []
         for (body,) in self.db.execute("SELECT body FROM evaluations WHERE spec = ?", (self.spec_hash,)):
-            d = json.loads(body)
-            out.append(Evaluation(**{**d, "x": tuple(d["x"])}))
+            out.append(_from_json(json.loads(body)))
         return out
 
     def close(self) -> None:
         self.db.close()
 
 
-def _objective_value(spec: OptimizeSpec, design: Design, row) -> float:
+def _from_json(d: dict[str, Any]) -> Evaluation:
+    values = d.get("values")
+    return Evaluation(x=tuple(d["x"]), score=d["score"], value=d["value"], feasible=d["feasible"],
+                      reason=d["reason"], p_high=d["p_high"], p_low=d["p_low"],
+                      values=None if values is None else tuple(values))
+
+
+def _objective_value(objective: Objective, design: Design, row) -> float:
     from .sensitivity import verdict_separation
 
     sec = row.section
     seq = sec.sequence
-    if spec.objective is Objective.SWING:
+    if objective is Objective.SWING:
         return -(seq.p_high - seq.p_low) / 1e3
-    if spec.objective is Objective.SEPARATION:
+    if objective is Objective.SEPARATION:
         return verdict_separation(sec) / 1e3          # the candidate pumps (checked before)
     from ..flow.api import Tier, simulate
 
@@ -328,8 +363,8 @@ def _evaluate(spec: OptimizeSpec, xs: np.ndarray, base_direction: str,
                 out[i] = Evaluation(x, PENALTY + (spec.min_yield - y), None, False,
                                     f"yield {y:.2f} below min_yield", seq.p_high, seq.p_low)
                 continue
-        v = _objective_value(spec, d, r)
-        out[i] = Evaluation(x, -v, v, True, "", seq.p_high, seq.p_low)
+        vals = tuple(_objective_value(o, d, r) for o in spec.objectives)
+        out[i] = Evaluation(x, -vals[0], vals[0], True, "", seq.p_high, seq.p_low, vals)
     return out  # type: ignore[return-value]
 
 
@@ -346,21 +381,29 @@ class OptimizeResult:
     message: str
     files: list[str] = field(default_factory=list)
     flow: list[dict[str, Any]] = field(default_factory=list)   #: quasi-static flow of each best design
+    pareto: list[Evaluation] = field(default_factory=list)     #: several objectives: the front
+    feasible: list[Evaluation] = field(default_factory=list)   #: every feasible evaluation
 
     def to_dict(self) -> dict[str, Any]:
         keys = [f.key for f in self.spec.free]
+        names = [o.value for o in self.spec.objectives]
         ev = (lambda e: {"values": {k: None if math.isnan(v) else v for k, v in zip(keys, e.x)},
                          "objective": e.value, "feasible": e.feasible,
+                         "objectives": None if e.values is None else dict(zip(names, e.values)),
                          "reason": e.reason,
                          "p_high_kpa": None if e.p_high is None else e.p_high / 1e3,
                          "p_low_kpa": None if e.p_low is None else e.p_low / 1e3})
-        return {"name": self.spec.name, "objective": self.spec.objective.value,
-                "unit": self.spec.objective.unit, "base": ev(self.base),
-                "best": [{**ev(e), **({"quasi_static_flow": self.flow[k]} if k < len(self.flow) else {})}
-                         for k, e in enumerate(self.best)],
-                "history": self.history,
-                "evaluations_computed": self.computed, "evaluations_read_back": self.cached,
-                "message": self.message, "files": self.files}
+        out = {"name": self.spec.name, "objective": names[0] if len(names) == 1 else names,
+               "unit": self.spec.objective.unit, "units": {o.value: o.unit for o in self.spec.objectives},
+               "base": ev(self.base),
+               "best": [{**ev(e), **({"quasi_static_flow": self.flow[k]} if k < len(self.flow) else {})}
+                        for k, e in enumerate(self.best)],
+               "history": self.history,
+               "evaluations_computed": self.computed, "evaluations_read_back": self.cached,
+               "message": self.message, "files": self.files}
+        if self.spec.pareto:
+            out["pareto_front"] = [ev(e) for e in self.pareto]
+        return out
 
 
 def _base_values(spec: OptimizeSpec) -> np.ndarray:
@@ -378,7 +421,11 @@ def _base_values(spec: OptimizeSpec) -> np.ndarray:
 
 
 def optimize(spec: OptimizeSpec, out_dir: str | Path, top: int = 3, progress: bool = False) -> OptimizeResult:
-    """Run (or resume) the search; see the module docstring. Writes nothing but the store."""
+    """Run (or resume) the search; see the module docstring. Writes nothing but the store.
+
+    One objective: the top best feasible designs. Several: the Pareto front of every feasible
+    evaluation, and top designs spread along it as the best.
+    """
     from scipy.optimize import differential_evolution
 
     from ..screen import screen
@@ -416,20 +463,43 @@ def optimize(spec: OptimizeSpec, out_dir: str | Path, top: int = 3, progress: bo
         if bar is not None:
             bar.update(1)
 
+    def generation(entry: dict[str, Any]) -> None:
+        history.append(entry)
+        if bar is not None:
+            bar.update(1)
+
+    bounds = [(f.low, f.high) for f in spec.free]
     try:
         base_eval = _evaluate(spec, _base_values(spec)[None, :], direction,
                               raws=[{**spec.base_raw, "name": f"{spec.name}-base"}])[0]
-        res = differential_evolution(
-            func, [(f.low, f.high) for f in spec.free], popsize=spec.population, maxiter=spec.generations,
-            seed=spec.seed, tol=spec.tol, polish=False, vectorized=True, updating="deferred",
-            callback=callback, init="sobol" if _is_pow2(spec.population * len(spec.free)) else "latinhypercube")
+        if spec.pareto:
+            from .pareto import nsga2_search
+
+            message = nsga2_search(len(spec.objectives), bounds, spec.population * len(spec.free),
+                                   spec.generations, spec.seed, batch, PENALTY, generation)
+        else:
+            message = str(differential_evolution(
+                func, bounds, popsize=spec.population, maxiter=spec.generations,
+                seed=spec.seed, tol=spec.tol, polish=False, vectorized=True, updating="deferred",
+                callback=callback,
+                init="sobol" if _is_pow2(spec.population * len(spec.free)) else "latinhypercube").message)
         feasible = sorted((e for e in store.all() if e.feasible), key=lambda e: e.score)
     finally:
         store.close()
         if bar is not None:
             bar.close()
-    return OptimizeResult(spec=spec, best=feasible[:top], base=base_eval, history=history,
-                          computed=counts["computed"], cached=counts["cached"], message=str(res.message))
+    front: list[Evaluation] = []
+    best = feasible[:top]
+    if spec.pareto and feasible:
+        from .pareto import nondominated, spread
+
+        values = np.array([e.values for e in feasible])
+        idx = nondominated(values)
+        front = sorted((feasible[i] for i in idx), key=lambda e: -e.values[0])
+        best = [front[i] for i in spread(np.array([e.values for e in front]), top)]
+    return OptimizeResult(spec=spec, best=best, base=base_eval, history=history,
+                          computed=counts["computed"], cached=counts["cached"], message=message,
+                          pareto=front, feasible=feasible)
 
 
 def _is_pow2(n: int) -> bool:
@@ -437,39 +507,34 @@ def _is_pow2(n: int) -> bool:
 
 
 def write_results(result: OptimizeResult, out_dir: str | Path) -> list[str]:
-    """The best designs as design files, report.json and the convergence plot, each atomically."""
+    """The best designs as design files, report.json, the convergence plot and, with several
+    objectives, the Pareto front's plot (pareto.png), each atomically."""
     from ..atomic import atomic_write_bytes, atomic_write_text
     from ..flow.api import Tier, simulate
+    from ..report.html import figure_png
     from ..toml_files import dump_toml
+    from .plots import convergence_figure, pareto_figure
 
     out = Path(out_dir)
+    spec = result.spec
     files = []
     result.flow = []
     for k, e in enumerate(result.best, start=1):
-        raw = result.spec.design_raw(np.array(e.x), f"{result.spec.name}-best{k}")
-        raw["description"] = (f"{result.spec.objective.value} {e.value:.4g} {result.spec.objective.unit} "
-                              f"(mehpp optimize {Path(result.spec.path).name}, rank {k})")
+        raw = spec.design_raw(np.array(e.x), f"{spec.name}-best{k}")
+        what = ", ".join(f"{o.value} {v:.4g} {o.unit}" for o, v in zip(spec.objectives, e.values or (e.value,)))
+        raw["description"] = (f"{what} (mehpp optimize {Path(spec.path).name}, "
+                              + (f"Pareto front point {k} of {len(result.best)} spread along it)"
+                                 if spec.pareto else f"rank {k})"))
         design = design_from_dict(raw)
         flow = simulate(design, tier=Tier.QUASI_STATIC)
         result.flow.append({"net_volume_ul": flow.net_out * 1e9, "backflow_fraction":
                             flow.to_dict().get("backflow_fraction")})
         files.append(str(atomic_write_text(out / f"best{k}.toml", dump_toml(design.source))))
-    result.files = files + [str(out / "report.json"), str(out / "convergence.png")]
+    pictures = ["convergence.png"] + (["pareto.png"] if spec.pareto else [])
+    result.files = files + [str(out / "report.json")] + [str(out / name) for name in pictures]
     atomic_write_text(out / "report.json", json.dumps(result.to_dict(), indent=2, allow_nan=False,
                                                       default=lambda v: None) + "\n")
-    from ..model_plots import _pyplot
-    from ..report.html import figure_png
-
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6, 3.8))
-    g = [h["generation"] for h in result.history]
-    ax.plot(g, [np.nan if h["best_objective"] is None else h["best_objective"] for h in result.history],
-            "o-", ms=3, label="best so far")
-    if result.base.value is not None:
-        ax.axhline(result.base.value, color="k", ls="--", lw=1, label="base design")
-    ax.set_xlabel("generation")
-    ax.set_ylabel(f"{result.spec.objective.value} ({result.spec.objective.unit})")
-    ax.legend()
-    fig.tight_layout()
-    atomic_write_bytes(out / "convergence.png", figure_png(fig, dpi=110))
+    atomic_write_bytes(out / "convergence.png", figure_png(convergence_figure(result), dpi=110))
+    if spec.pareto:
+        atomic_write_bytes(out / "pareto.png", figure_png(pareto_figure(result), dpi=110))
     return result.files

@@ -1,4 +1,5 @@
-"""Pictures of a yield run: the switching pressures' spread and the Sobol indices."""
+"""Pictures of a yield run (the switching pressures' spread, the Sobol indices) and of an
+optimisation (its convergence, its Pareto front)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from ..atomic import atomic_write_bytes
 from ..model_plots import _pyplot
 from ..report.html import figure_png
 
-__all__ = ["write_yield_plot"]
+__all__ = ["write_yield_plot", "convergence_figure", "pareto_figure"]
 
 
 def write_yield_plot(result, indices, path: str | Path) -> Path:
@@ -48,3 +49,57 @@ def write_yield_plot(result, indices, path: str | Path) -> Path:
         ax.set_title(f"sensitivities ({indices.runs} runs)", fontsize=10)
     fig.tight_layout()
     return atomic_write_bytes(Path(path), figure_png(fig, dpi=110))
+
+
+def convergence_figure(result):
+    """Best objective value per generation (one objective), or each objective's best on the
+    current front per generation (several), with the base design's value as a dashed line."""
+    plt = _pyplot()
+    spec = result.spec
+    n = len(spec.objectives)
+    fig, axs = plt.subplots(1, n, figsize=(5.2 * n, 3.8), squeeze=False)
+    g = [h["generation"] for h in result.history]
+    for j, (o, ax) in enumerate(zip(spec.objectives, axs[0])):
+        if spec.pareto:
+            y = [np.nan if h["best"][j] is None else h["best"][j] for h in result.history]
+            label = "best on the front"
+        else:
+            y = [np.nan if h["best_objective"] is None else h["best_objective"] for h in result.history]
+            label = "best so far"
+        ax.plot(g, y, "o-", ms=3, label=label)
+        base = None if result.base.values is None else result.base.values[j]
+        if base is not None:
+            ax.axhline(base, color="k", ls="--", lw=1, label="base design")
+        ax.set_xlabel("generation")
+        ax.set_ylabel(f"{o.value} ({o.unit})")
+        ax.legend()
+    fig.tight_layout()
+    return fig
+
+
+def pareto_figure(result):
+    """The first two objectives of every feasible evaluation (grey), the Pareto front (red), the
+    best designs written (numbered) and the base design (black star)."""
+    plt = _pyplot()
+    spec = result.spec
+    (ox, oy) = spec.objectives[:2]
+    fig, ax = plt.subplots(figsize=(6.2, 4.6))
+    allv = np.array([e.values[:2] for e in result.feasible])
+    front = np.array([e.values[:2] for e in result.pareto])
+    if len(allv):
+        ax.plot(allv[:, 0], allv[:, 1], ".", color="0.7", ms=4, label=f"feasible evaluations ({len(allv)})")
+    if len(front):
+        order = np.argsort(front[:, 0])
+        ax.plot(front[order, 0], front[order, 1], "o-", color="C3", ms=4, lw=1,
+                label=f"Pareto front ({len(front)})")
+    for k, e in enumerate(result.best, start=1):
+        ax.annotate(str(k), e.values[:2], textcoords="offset points", xytext=(4, 4), fontsize=8)
+    if result.base.values is not None:
+        ax.plot(*result.base.values[:2], "k*", ms=10, label="base design")
+    ax.set_xlabel(f"{ox.value} ({ox.unit})")
+    ax.set_ylabel(f"{oy.value} ({oy.unit})")
+    if len(spec.objectives) > 2:
+        ax.set_title(f"first two of {len(spec.objectives)} objectives", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
