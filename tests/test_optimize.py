@@ -213,3 +213,14 @@ def test_the_shipped_specs_are_valid():
     specs = {p.stem: load_optimize_spec(p) for p in (DESIGNS / "optimize").glob("*.toml")}
     assert {"separation", "five_keys", "pareto"} <= set(specs)
     assert specs["pareto"].pareto and not specs["separation"].pareto
+
+
+def test_workers_do_not_change_the_search(tmp_path):
+    """A generation split over 2 local processes (the sweeps' pool) gives the same evaluations,
+    in the same order, as one process: each candidate's screen does not depend on its chunk."""
+    _, spec = _spec(tmp_path, run={"population": 4, "generations": 3, "seed": 3, "tol": 0.0})
+    one = optimize(spec, tmp_path / "one", workers=1)
+    two = optimize(spec, tmp_path / "two", workers=2)
+    assert two.computed == one.computed
+    assert [(e.x, e.score, e.values) for e in two.feasible] == [(e.x, e.score, e.values) for e in one.feasible]
+    assert two.history == one.history

@@ -203,3 +203,15 @@ def test_verdict_separation_is_the_smaller_margin_of_the_screens_own_pressures()
     rc, ro = sec.kpa(sec.right.p_close), sec.kpa(sec.right.p_open)
     lc, lo = sec.kpa(sec.left.p_close), sec.kpa(sec.left.p_open)
     assert verdict_separation(sec) == pytest.approx(1e3 * min(rc - lc, lo - ro), rel=1e-12)
+
+
+def test_yield_on_two_workers_equals_one():
+    """The samples screened in chunks on 2 local processes give the same outcome sample by sample."""
+    from mehpp_cad.robust.yield_mc import tolerance_yield
+
+    d = load_design(DESIGNS / "baseline.toml")
+    one = tolerance_yield(d, samples=32, replicates=4, seed=11, workers=1)
+    two = tolerance_yield(d, samples=32, replicates=4, seed=11, workers=2)
+    np.testing.assert_array_equal(two.outcome.works, one.outcome.works)
+    np.testing.assert_array_equal(two.outcome.p_high, one.outcome.p_high)
+    assert two.yield_fraction == one.yield_fraction and two.failures == one.failures

@@ -67,3 +67,21 @@ def number_type(low: float | None = None, high: float | None = None, *, low_open
 
 #: argparse type: a finite number > 0
 positive_float = number_type(0.0, low_open=True)
+
+
+def add_workers_option(p) -> None:
+    """The `--workers N` option of the batch commands (sweep, yield, optimize)."""
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: the available cores)")
+
+
+def workers_from(args) -> int:
+    """--workers, or the available cores; BadInput below 1."""
+    from ..errors import BadInput
+    from ..sweep.runner import default_workers
+
+    if args.workers is None:
+        return default_workers()
+    if args.workers < 1:
+        raise BadInput("--workers", args.workers, "must be at least 1")
+    return args.workers

@@ -26,6 +26,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="also build the best design's printable parts into OUT/best1/ (as mehpp build)")
     p.add_argument("--json", action="store_true", help="print report.json's content")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    from ._common import add_workers_option
+
+    add_workers_option(p)
     return p
 
 
@@ -34,15 +37,16 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import BadInput
     from ..robust.optimize import load_optimize_spec, optimize, write_results
-    from ._common import print_json
+    from ._common import print_json, workers_from
 
+    workers = workers_from(args)
     if not 1 <= args.top <= 100:
         raise BadInput("--top", args.top, "must be between 1 and 100")
     spec = load_optimize_spec(args.spec)
     out = Path(args.out) if args.out else Path("exports") / "optimize" / spec.name
     if out.exists() and not out.is_dir():
         raise BadInput("--out", str(out), "names a file, not a folder")
-    res = optimize(spec, out, top=args.top, progress=not args.no_progress)
+    res = optimize(spec, out, top=args.top, progress=not args.no_progress, workers=workers)
     if not res.best:
         raise BadInput("spec", spec.path, "no candidate met the constraints (see report: widen the bounds "
                        "or relax [constraints])")

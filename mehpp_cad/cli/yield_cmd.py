@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import SECTION_CHOICES, number_type
+from ._common import SECTION_CHOICES, add_workers_option, number_type, workers_from
 
 
 _count = number_type(1, 1_000_000, integer=True)
@@ -36,6 +36,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="write the switching pressures' histograms "
                    "and the window (and the sensitivities' bars)")
+    add_workers_option(p)
     return p
 
 
@@ -53,12 +54,13 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput("--plot", args.plot, "must name a .png file")
     if args.samples < 2 * args.replicates:
         raise BadInput("--samples", args.samples, f"must be at least 2 x --replicates ({2 * args.replicates})")
+    workers = workers_from(args)
     design = load_design(args.design)
     model = None if args.section in (None, "auto") else args.section
     if model is None and design.section.model != "auto":
         model = design.section.model
     res = tolerance_yield(design, samples=args.samples, replicates=args.replicates, seed=args.seed,
-                          fraction=args.fraction, section_model=model)
+                          fraction=args.fraction, section_model=model, workers=workers)
     indices = None
     if args.sensitivity is not None:
         from ..robust.sensitivity import tolerance_sensitivity

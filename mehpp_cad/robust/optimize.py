@@ -420,15 +420,21 @@ def _base_values(spec: OptimizeSpec) -> np.ndarray:
     return np.array(vals)
 
 
-def optimize(spec: OptimizeSpec, out_dir: str | Path, top: int = 3, progress: bool = False) -> OptimizeResult:
+def optimize(spec: OptimizeSpec, out_dir: str | Path, top: int = 3, progress: bool = False,
+             workers: int = 1) -> OptimizeResult:
     """Run (or resume) the search; see the module docstring. Writes nothing but the store.
 
     One objective: the top best feasible designs. Several: the Pareto front of every feasible
-    evaluation, and top designs spread along it as the best.
+    evaluation, and top designs spread along it as the best. workers: local processes (the
+    sweeps' `ChunkPool`) a generation's new candidates are split over; each candidate's score
+    does not depend on its chunk, so neither does the search.
     """
+    import functools
+
     from scipy.optimize import differential_evolution
 
     from ..screen import screen
+    from ..sweep.runner import ChunkPool
 
     base_design = design_from_dict({**spec.base_raw, "name": "base"})
     base_seq = screen(base_design).section.sequence
@@ -442,12 +448,16 @@ def optimize(spec: OptimizeSpec, out_dir: str | Path, top: int = 3, progress: bo
 
         bar = tqdm(total=spec.generations, desc=f"optimize {spec.name}", unit="gen", leave=False)
 
+    evaluate = functools.partial(_evaluate, spec, base_direction=direction)
+
     def batch(xs: np.ndarray) -> list[Evaluation]:
         got: list[Evaluation | None] = [store.get(x) for x in xs]
         todo = [i for i, g in enumerate(got) if g is None]
         counts["cached"] += len(xs) - len(todo)
         if todo:
-            fresh = _evaluate(spec, xs[todo], direction)
+            new = xs[todo]
+            # pool: the running ChunkPool of the search below
+            fresh = [e for part in pool.map(evaluate, [new[i] for i in pool.split(len(new))]) for e in part]
             store.put_many(fresh)
             counts["computed"] += len(todo)
             for i, e in zip(todo, fresh):
@@ -470,19 +480,21 @@ def optimize(spec: OptimizeSpec, out_dir: str | Path, top: int = 3, progress: bo
 
     bounds = [(f.low, f.high) for f in spec.free]
     try:
-        base_eval = _evaluate(spec, _base_values(spec)[None, :], direction,
-                              raws=[{**spec.base_raw, "name": f"{spec.name}-base"}])[0]
-        if spec.pareto:
-            from .pareto import nsga2_search
+        # forked after the base design's screen above loaded the pipeline: the workers share it
+        with ChunkPool(workers) as pool:
+            base_eval = _evaluate(spec, _base_values(spec)[None, :], direction,
+                                  raws=[{**spec.base_raw, "name": f"{spec.name}-base"}])[0]
+            if spec.pareto:
+                from .pareto import nsga2_search
 
-            message = nsga2_search(len(spec.objectives), bounds, spec.population * len(spec.free),
-                                   spec.generations, spec.seed, batch, PENALTY, generation)
-        else:
-            message = str(differential_evolution(
-                func, bounds, popsize=spec.population, maxiter=spec.generations,
-                seed=spec.seed, tol=spec.tol, polish=False, vectorized=True, updating="deferred",
-                callback=callback,
-                init="sobol" if _is_pow2(spec.population * len(spec.free)) else "latinhypercube").message)
+                message = nsga2_search(len(spec.objectives), bounds, spec.population * len(spec.free),
+                                       spec.generations, spec.seed, batch, PENALTY, generation)
+            else:
+                message = str(differential_evolution(
+                    func, bounds, popsize=spec.population, maxiter=spec.generations,
+                    seed=spec.seed, tol=spec.tol, polish=False, vectorized=True, updating="deferred",
+                    callback=callback,
+                    init="sobol" if _is_pow2(spec.population * len(spec.free)) else "latinhypercube").message)
         feasible = sorted((e for e in store.all() if e.feasible), key=lambda e: e.score)
     finally:
         store.close()

@@ -188,16 +188,39 @@ def yield_estimate(works: np.ndarray) -> tuple[float, tuple[float, float]]:
     return mean, (max(0.0, centre - half), min(1.0, centre + half))
 
 
+def _concat(parts: list[SampleOutcome]) -> SampleOutcome:
+    """One outcome of consecutive chunks' outcomes."""
+    failures: Counter = Counter()
+    for o in parts:
+        failures.update(o.failures)
+    arrays = {k: np.concatenate([getattr(o, k) for o in parts])
+              for k in ("works", "p_high", "p_low", "right_close", "right_open", "left_close", "left_open")}
+    return SampleOutcome(failures=failures, **arrays)
+
+
+def _evaluate_chunk(args: tuple) -> SampleOutcome:
+    return evaluate_samples(*args)
+
+
 def tolerance_yield(design: Design, samples: int = 1024, replicates: int = 8, seed: int = 2026,
-                    fraction: float = 0.95, section_model: str | None = None) -> YieldResult:
-    """The design's yield under its tolerance model (see the module docstring)."""
+                    fraction: float = 0.95, section_model: str | None = None,
+                    workers: int = 1) -> YieldResult:
+    """The design's yield under its tolerance model (see the module docstring).
+
+    workers: local processes (the sweeps' `ChunkPool`); the samples are screened in contiguous
+    chunks, each row independent of its chunk, so the result does not depend on it.
+    """
+    from ..sweep.runner import ChunkPool
+
     if samples < replicates * 2 or replicates < 1:
         raise BadInput("--samples", samples, f"must be at least 2 per replicate ({2 * replicates})")
     model = tolerance_model(design)
     per = samples // replicates
     u = sobol_points(len(model), per, replicates, seed).reshape(-1, len(model))
-    direction = _direction(design, section_model)
-    o = evaluate_samples(design, model, u, section_model, direction)
+    direction = _direction(design, section_model)     # also loads the screen before any fork
+    with ChunkPool(workers) as pool:
+        o = _concat(pool.map(_evaluate_chunk, [(design, model, u[i], section_model, direction)
+                                               for i in pool.split(len(u))]))
     estimate, interval = yield_estimate(o.works.reshape(replicates, per))
     nominal = evaluate_samples(design, model, np.full((1, len(model)), 0.5), section_model, direction)
     q = {}

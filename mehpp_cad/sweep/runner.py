@@ -16,11 +16,13 @@ import signal
 import threading
 from typing import Any, Callable, Iterable, Iterator, Sequence
 
+import numpy as np
+
 from ..errors import BadInput
 from .spec import SweepSpec
 
 __all__ = ["run_chunk", "chunks_to_run", "iter_chunks", "run_local", "run_dask", "connect_dask",
-           "default_workers", "preload"]
+           "ChunkPool", "default_workers", "preload"]
 
 _LOCK = threading.Lock()  # threads of one process (Dask processes=False) share the caches
 _WORKER_SPEC: SweepSpec | None = None
@@ -115,11 +117,61 @@ def _die_with_parent() -> None:
         pass
 
 
-def _init_worker(spec: SweepSpec) -> None:
-    global _WORKER_SPEC
+def _init_pool_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     _die_with_parent()
+
+
+def _init_worker(spec: SweepSpec) -> None:
+    global _WORKER_SPEC
+    _init_pool_worker()
     _WORKER_SPEC = spec
+
+
+class ChunkPool:
+    """The sweeps' local workers for other batch jobs (yield samples, an optimiser's generation):
+    map a picklable function over chunks, results in order.
+
+    Forked (where the platform can) when entered, so the workers share what the caller has
+    already loaded (the screen's modules, the compiled frame kernel: warm up first); Ctrl-C is
+    left to the parent, a worker dies with it, and leaving the block by an exception kills
+    the workers (a chunk in flight is dropped). workers <= 1: everything in this process.
+    """
+
+    def __init__(self, workers: int):
+        self.workers = max(1, int(workers))
+        self._pool = None
+
+    def __enter__(self) -> "ChunkPool":
+        if self.workers > 1:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
+                                             initializer=_init_pool_worker)
+        return self
+
+    def map(self, fn: Callable[[Any], Any], chunks: Sequence[Any]) -> list[Any]:
+        if self._pool is None or len(chunks) <= 1:
+            return [fn(c) for c in chunks]
+        return list(self._pool.map(fn, chunks))
+
+    def split(self, n: int) -> list[np.ndarray]:
+        """Index arrays of n items in at most `workers` contiguous chunks (none empty)."""
+        return [i for i in np.array_split(np.arange(n), min(self.workers, max(n, 1))) if len(i)]
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if self._pool is None:
+            return
+        if exc_type is None:
+            self._pool.shutdown(wait=True)
+            return
+        procs = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            proc.kill()
+            proc.join()
 
 
 def _worker_chunk(indices: list[int], hifi: bool) -> list[dict[str, Any]]:
