@@ -137,6 +137,9 @@ _FOLD_DEPTH = 0.005                #: a turn in z receding less (units of t) is 
 _MAX_PROBES = 20                   #: stalls passed by arc-length per branch before giving up
 _SNAP_STEPS = 120                  #: arc steps after a turn in which the path may regain its
                                    #: farthest height (a snap-back, passed) before it is a fold
+_SNAP_DEPTH = 0.5                  #: ... and at most this far (units of t) it may recede first: the
+                                   #: S-turns met recede 0.009 t and 0.1 t (too_strong), a fold
+                                   #: runs back for good (tracing it back to z0 cost minutes)
 _NEWTON_MAX = 30
 _TOL_U = 1e-10                     #: Newton correction, units of t
 CONTACT_SMOOTHING = 0.01           #: penalty switch-on width, fraction of each contact's clearance
@@ -948,8 +951,8 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
     arrival, so p steps there) -- and the caller resumes from s; (FOLD, s_max,
     text) when the path turns back in z (the tangent's z-component changes
     sign: a limit point in z, where the displacement-control matrix is
-    singular) and does not regain that height: it runs back past z0, or has not
-    regained it within _SNAP_STEPS steps;
+    singular) and does not regain that height: it recedes by more than _SNAP_DEPTH,
+    runs back past z0, or has not regained it within _SNAP_STEPS steps;
     (NEWTON_FAILURE, s_max, text) when the arc-length steps fail too.
 
     Why the snap-back is followed: too_strong's inward path at 4 elements
@@ -999,11 +1002,14 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
                                f"it turns back to z = {far.z:.5g} t (p = {far.p:.4g} mu) and passes "
                                f"z = {z_stall:.5g} t again at p = {new.p:.4g} mu; the heights beyond take "
                                f"their first arrival, so p steps there")
-        if turn is not None and direction * (new.z - z0) < 0:
+        if turn is not None and (direction * (new.z - z0) < 0
+                                 or direction * (z_stall - far.z) > _SNAP_DEPTH):
             return (PathEnd.FOLD, best,
                     f"the arc-length path turns back in z (dz/ds {turn[0]:+.2g} -> {turn[1]:+.2g} at arc "
-                    f"step {turn[2]}) and runs back past the rest height by step {k}; p = {best.p:.4g} mu "
-                    f"at the turning point")
+                    f"step {turn[2]}) and recedes by {direction * (best.z - far.z):.3g} t "
+                    + ("past the rest height" if direction * (new.z - z0) < 0 else
+                       f"(more than {_SNAP_DEPTH} t)")
+                    + f" by step {k}; p = {best.p:.4g} mu at the turning point")
         s, tan = new, t_new
         ds = min(2.0 * ds, _MAX_STEP)
     if turn is None:
