@@ -62,6 +62,7 @@ class _ArcSolver:
     def __init__(self, m, lumen_p, follower):
         self.m = m
         self.last = 0.0
+        self.free_u = np.zeros(1, int)    # pack = (u, p, z): fe._arc_weight gives (1, 1, 1)
 
     @staticmethod
     def z_of(u):
@@ -101,13 +102,19 @@ class _ArcSolver:
         t = t / np.linalg.norm(t)
         return t if t[2] >= 0 else -t
 
-    def arc_newton(self, s, tan, ds, force_nd):
+    def path_tangent(self, s, prev, force_nd, weight):
+        t = self.tangent(s, force_nd)
+        t = t if t @ (weight * prev) > 0 else -t
+        return t / np.sqrt(t @ (weight * t))
+
+    def arc_newton(self, s, tan, ds, force_nd, weight=None):
         y0 = self.pack(s)
         y = y0 + ds * tan
+        wt = tan if weight is None else tan * weight
         for _ in range(30):
             u, p, z = y
-            r = np.array([p - u, z - self.z_of(u), tan @ (y - y0) - ds])
-            jac = np.array([[-1.0, 1.0, 0.0], [-self.dz_du(u), 0.0, 1.0], tan])
+            r = np.array([p - u, z - self.z_of(u), wt @ (y - y0) - ds])
+            jac = np.array([[-1.0, 1.0, 0.0], [-self.dz_du(u), 0.0, 1.0], wt])
             dy = np.linalg.solve(jac, -r)
             y = y + dy
             if np.max(np.abs(dy)) < 1e-12:
@@ -135,7 +142,8 @@ class _SnapBackSolver(_ArcSolver):
 def _fake_model():
     from types import SimpleNamespace
 
-    return SimpleNamespace(dims=SimpleNamespace(z0=0.0, circular=False), n_u=1, n_q=0)
+    return SimpleNamespace(dims=SimpleNamespace(z0=0.0, circular=False), n_u=1, n_q=0,
+                           q_used=np.zeros(0, int))
 
 
 def test_true_fold_is_labelled_a_fold(monkeypatch):
@@ -222,8 +230,8 @@ def test_persistent_newton_failure_is_not_called_a_fold(monkeypatch):
     newton, arc = fe._Solver.newton, fe._Solver.arc_newton
     monkeypatch.setattr(fe._Solver, "newton", lambda self, s, fm: None if s.z < z_fail else newton(self, s, fm))
     monkeypatch.setattr(fe._Solver, "arc_newton",
-                        lambda self, s, tan, ds, fn: (lambda r: None if r is None or r.z < z_fail else r)(
-                            arc(self, s, tan, ds, fn)))
+                        lambda self, s, tan, ds, fn, w=None: (lambda r: None if r is None or r.z < z_fail else r)(
+                            arc(self, s, tan, ds, fn, w)))
     z = g.z0 - T * np.array([0.1, 0.2, 0.5, 0.8])
     tr = fe_section_trace(g, z, mesh=FEMesh(1, 2.0))
     assert list(tr.reached) == [True, True, False, False]

@@ -971,10 +971,13 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
     # first arc step: the distance between the last two converged states, at least 1e-3 t
     ds = max(float(np.linalg.norm(sol.pack(s) - sol.pack(hist[-2]))) if len(hist) > 1 else 0.0, 1e-3)
     k = 0
+    w = None         # past the turn: the arc-length metric of `_arc_path` (RMS of the dofs), whose
+    #                  steps make headway in z (the plain norm's steps of 0.25 over ~2,000 dofs move
+    #                  the wall ~0.006 t: following a fold back 0.5 t took ~120 of them)
     while k < (_ARC_STEPS if turn is None else turn[2] + _SNAP_STEPS):
         k += 1
         for _h in range(_ARC_HALVINGS):
-            new = sol.arc_newton(s, tan, ds, force_nd)
+            new = sol.arc_newton(s, tan, ds, force_nd, w)
             if new is not None:
                 break
             ds /= 2
@@ -982,14 +985,20 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
             return (PathEnd.NEWTON_FAILURE, best,
                     f"arc-length continuation fails too (down to steps of {ds:.1e} t; dz/ds = "
                     f"{direction * tan[-1]:+.2g} at its last state)")
-        t_new = sol.tangent(new, force_nd)
+        if w is None:
+            t_new = sol.tangent(new, force_nd)
+            if t_new is not None and t_new @ tan < 0:
+                t_new = -t_new           # keep the orientation along the path
+        else:
+            t_new = sol.path_tangent(new, tan, force_nd, w)
         if t_new is None:
             return PathEnd.NEWTON_FAILURE, best, "the tangent system is singular past the stall"
-        if t_new @ tan < 0:
-            t_new = -t_new           # keep the orientation along the path
         if turn is None and direction * t_new[-1] < 0:
             turn = (direction * tan[-1], direction * t_new[-1], k, best.p)
             far = best
+            w = _arc_weight(sol)
+            t_new = t_new / math.sqrt(float(t_new @ (w * t_new)))
+            ds = _ARC_FIRST / 2      # doubled below
         if turn is not None:
             if direction * (new.z - far.z) < 0:
                 far = new
@@ -1011,7 +1020,8 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
                        f"(more than {_SNAP_DEPTH} t)")
                     + f" by step {k}; p = {best.p:.4g} mu at the turning point")
         s, tan = new, t_new
-        ds = min(2.0 * ds, _MAX_STEP)
+        ds = min(2.0 * ds, _MAX_STEP if w is None else
+                 _ARC_MAX_CONTACT if any(new.active.values()) else _ARC_MAX)
     if turn is None:
         return (PathEnd.NEWTON_FAILURE, best,
                 f"arc-length continuation neither passes the stall nor turns back in {_ARC_STEPS} steps")
