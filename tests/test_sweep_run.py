@@ -298,6 +298,9 @@ def test_an_interrupt_at_a_transaction_edge_stays_an_interrupt(tmp_path, after):
                 raise KeyboardInterrupt
             return out
 
+        def executemany(self, sql, rows):   # the rows of a chunk go in one call
+            return real.executemany(sql, rows)
+
     store.con = Interrupting()
     with pytest.raises(KeyboardInterrupt):
         store.write_chunk([{"idx": 0, "hash": "a", "error": None, "x": 1.0}])

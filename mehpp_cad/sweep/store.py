@@ -120,24 +120,32 @@ class Store:
             "SELECT idx FROM results WHERE idx >= ? AND idx < ?", (start, stop))}
 
     def write_chunk(self, rows: Iterable[dict[str, Any]]) -> int:
-        """Insert rows (dicts with idx, hash, error, keys and outputs) in one transaction."""
+        """Insert rows (dicts with idx, hash, error, keys and outputs) in one transaction.
+
+        Rows with the same columns in the same order (every screened row of a
+        chunk, every error row) go in one `executemany`: the main process
+        writes while the workers screen, so its cost per row bounds a sweep's
+        throughput (one execute per row was ~1 ms a row at 90 columns).
+        """
         assert self.con is not None
         rows = list(rows)
         if not rows:
             return 0
         con = self.con
+        groups: dict[tuple[str, ...], list[list[Any]]] = {}
+        for row in rows:
+            groups.setdefault(tuple(row), []).append(
+                [_cell(v) if isinstance(v, (bool, list, tuple, dict)) else v for v in row.values()])
         try:
             con.execute("BEGIN IMMEDIATE")
-            for row in rows:
-                for k in row:
+            for names in groups:
+                for k in names:
                     if k not in self._columns:
                         con.execute(f"ALTER TABLE results ADD COLUMN {_q(k)}")
                         self._columns.append(k)
-            for row in rows:
-                names = list(row)
-                con.execute(f"INSERT OR IGNORE INTO results ({', '.join(map(_q, names))}) "
-                            f"VALUES ({', '.join('?' * len(names))})",
-                            [_cell(row[k]) for k in names])
+            for names, values in groups.items():
+                con.executemany(f"INSERT OR IGNORE INTO results ({', '.join(map(_q, names))}) "
+                                f"VALUES ({', '.join('?' * len(names))})", values)
             con.execute("COMMIT")
         except BaseException:
             # an interrupt (Ctrl-C, SIGTERM) may land after COMMIT has ended the transaction, or
@@ -172,8 +180,9 @@ class Store:
         names = [d[0] for d in cur.description]
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(names)
-        for r in cur:
-            w.writerow(["" if v is None else (repr(v) if isinstance(v, float) else v) for v in r])
+        # the csv module writes None as "" and a float as str(v), which is repr(v) (round-trip
+        # exact) -- in C, without a Python expression per cell
+        w.writerows(cur)
 
     def csv_text(self) -> str:
         buf = io.StringIO()
