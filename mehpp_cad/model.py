@@ -43,7 +43,6 @@ __all__ = [
     "p_star_kernel",
     "dp_star_dz_kernel",
     "p_star_antiderivative",
-    "solve_increasing",
 ]
 
 #: relative tolerance on a / a_crit inside which the two extrema are reported
@@ -114,17 +113,17 @@ def _z_in_domain(z: np.ndarray, z1: np.ndarray) -> None:
 
 def p_star_kernel(z, a_mi, a_mo, z1):
     """p*(z) without validation, for callers that keep 0 < z < z1 and a >= 0 by construction."""
-    return 1.0 - z + a_mo / (z1 - z) ** 3 - a_mi / (8.0 * z**3)
+    return 1.0 - z + a_mo / (z1 - z) ** 3.0 - a_mi / (8.0 * z**3.0)
 
 
 def dp_star_dz_kernel(z, a_mi, a_mo, z1):
     """dp*/dz without validation (see `p_star_kernel`)."""
-    return -1.0 + 3.0 * a_mo / (z1 - z) ** 4 + 3.0 * a_mi / (8.0 * z**4)
+    return -1.0 + 3.0 * a_mo / (z1 - z) ** 4.0 + 3.0 * a_mi / (8.0 * z**4.0)
 
 
 def p_star_antiderivative(z, a_mi, a_mo, z1):
     """An antiderivative of p*: z - z^2/2 + a_mo/(2 (z1 - z)^2) + a_mi/(16 z^2) (no validation)."""
-    return z - 0.5 * z * z + a_mo / (2.0 * (z1 - z) ** 2) + a_mi / (16.0 * z * z)
+    return z - 0.5 * z * z + a_mo / (2.0 * (z1 - z) ** 2.0) + a_mi / (16.0 * z * z)
 
 
 def p_star(z: ArrayLike, a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Any:
@@ -269,48 +268,6 @@ class Extrema:
         return sorted(out, key=lambda e: e["z"])
 
 
-def solve_increasing(f, df, lo: np.ndarray, hi: np.ndarray, iters: int = 200) -> np.ndarray:
-    """Roots of f increasing on [lo, hi] (f(lo) <= 0 <= f(hi)), row-wise: safeguarded Newton.
-
-    f(x, rows) and df(x, rows) evaluate f and f' for the rows `rows` (an index
-    array into lo/hi) at x (one value per listed row): only rows still
-    iterating are evaluated.
-
-    Why not plain Newton: near a double root f' -> 0 and a Newton step can
-    leave the bracket. Here every evaluation shrinks the bracket by the sign of
-    f, and a Newton step that would land outside it (or is not finite) is
-    replaced by the bracket's midpoint, so the iteration never leaves the
-    bracket and is at worst bisection; away from a double root it converges
-    quadratically (a handful of steps instead of ~60 halvings). A row stops
-    when its step or bracket is below 8 ulp of its root (or of the initial
-    bracket's width where the root is near 0, e.g. a log variable near z = 1:
-    below that f is rounding noise), or f is exactly 0. A stopped row is not
-    touched again, so its root never depends on the other rows of the batch.
-    """
-    lo, hi = np.array(lo, dtype=float).ravel(), np.array(hi, dtype=float).ravel()
-    x = 0.5 * (lo + hi)
-    floor = np.abs(hi - lo)
-    active = np.arange(x.size)
-    for _ in range(iters):
-        if active.size == 0:
-            break
-        xa, la, ha = x[active], lo[active], hi[active]
-        fx = f(xa, active)
-        exact = fx == 0
-        above = fx > 0
-        ha = np.where(above, xa, ha)
-        la = np.where(above | exact, la, xa)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            xn = xa - fx / df(xa, active)
-        tol = 8 * _EPS * np.maximum(np.abs(xa), floor[active])
-        converged = exact | (np.abs(xn - xa) <= tol)
-        outside = ~np.isfinite(xn) | (xn < la) | (xn > ha)
-        x[active] = np.where(converged, xa, np.where(outside, 0.5 * (la + ha), xn))
-        lo[active], hi[active] = la, ha
-        active = active[~(converged | (ha - la <= tol))]
-    return x
-
-
 def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
     """Locate the zeros of dp*/dz on (0, z1) to ~1e-15 relative; see `Extrema`.
 
@@ -348,41 +305,18 @@ def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
     # z >= (3/8)^(1/4) c. Bisect in u = log z over [log z_lo, log z*]; h(e^u) decreasing.
     z_lo = np.where(two, np.minimum((0.375**0.25) * c, safe_zs), 0.5 * z1)
     z_lo = np.where(z_lo > 0, z_lo, np.finfo(float).tiny)
-    cf, df_, z1f = c.ravel(), d.ravel(), z1.ravel()
-
-    def h_rows(z, w, r):   # a_mi g(z) - 1 = dp*/dz on the listed rows (flat indices)
-        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            return 0.375 * (cf[r] / z) ** 4 + 3.0 * (df_[r] / w) ** 4 - 1.0
-
-    def left(u, r):
-        z = np.exp(u)
-        return -h_rows(z, z1f[r] - z, r)
-
-    def d_left(u, r):   # d/du of -h(e^u, z1 - e^u)
-        z = np.exp(u)
-        w = z1f[r] - z
-        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            return 1.5 * (cf[r] / z) ** 4 - 12.0 * (df_[r] / w) ** 4 * (z / w)
-
-    u = solve_increasing(left, d_left, np.log(z_lo), np.log(safe_zs)).reshape(shape)
-    z_left = np.exp(u)
     # right root (the min): in w = z1 - z, h decreases in w on (0, z1 - z*) and
     # h <= 0 needs w >= 3^(1/4) d. Bisect in v = log w.
     w_hi = z1 - safe_zs
     w_lo = np.where(two, np.minimum((3.0**0.25) * d, w_hi), 0.5 * z1)
     w_lo = np.where(w_lo > 0, w_lo, np.finfo(float).tiny)
-    def right(v, r):
-        w = np.exp(v)
-        return -h_rows(z1f[r] - w, w, r)
+    # both by safeguarded Newton, row by row in the compiled kernel (lazy: numba loads there)
+    from .loops_kernel import extrema_roots
 
-    def d_right(v, r):   # d/dv of -h(z1 - e^v, e^v)
-        w = np.exp(v)
-        z = z1f[r] - w
-        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            return 12.0 * (df_[r] / w) ** 4 - 1.5 * (cf[r] / z) ** 4 * (w / z)
-
-    v = solve_increasing(right, d_right, np.log(w_lo), np.log(w_hi)).reshape(shape)
-    w_right = np.exp(v)
+    u, v = extrema_roots(c.ravel(), d.ravel(), z1.ravel(), np.log(z_lo).ravel(), np.log(safe_zs).ravel(),
+                         np.log(w_lo).ravel(), np.log(w_hi).ravel())
+    z_left = np.exp(u.reshape(shape))
+    w_right = np.exp(v.reshape(shape))
     z_right = z1 - w_right
 
     # single-magnet-family cases in closed form
