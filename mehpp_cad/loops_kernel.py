@@ -4,7 +4,7 @@ The algorithm is documented in `loops.py` (monotone pieces between the zeros
 of dp/dz, the two legs of the major loop, landing points by safeguarded
 Newton); this module is its only implementation. `loops.power_law_loops` and
 `loops.sampled_loops` validate, call `cycle_rows` and classify; `model.extrema`
-finds its two roots with `extrema_roots`. Row by row, so a row's result never
+is `extrema_rows`. Row by row, so a row's result never
 depends on the rows it is batched with (a sweep's chunk or a single screen).
 
 Why compiled: one screen is a batch of one, and the array version of the
@@ -33,6 +33,8 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy")
 #: curve kinds, and the two root problems of `extrema_roots`
 POWER, SPLINE, EXT_LEFT, EXT_RIGHT = 0, 1, 2, 3
 _EPS = float(np.finfo(float).eps)
+_BIG = float(np.finfo(float).max)
+_TINY = float(np.finfo(float).tiny)
 
 _p_star = njit(**_JIT)(model.p_star_kernel)
 _dp_star = njit(**_JIT)(model.dp_star_dz_kernel)
@@ -134,18 +136,77 @@ def solve_increasing(kind, prm, x, c, cum, target, lo, hi, iters=200):
 
 
 @njit(**_JIT)
-def extrema_roots(c4, d4, z1, u_lo, u_hi, v_lo, v_hi):
-    """Row-wise roots of dp*/dz for `model.extrema`: u = log z of the max in [u_lo, u_hi],
-    v = log(z1 - z) of the min in [v_lo, v_hi] (c4, d4: a_mi^(1/4), a_mo^(1/4))."""
-    n = c4.size
-    u, v = np.empty(n), np.empty(n)
+def _p_scaled(a_mi, a_mo, c4, d4, z, w):
+    # a_mo/w^3 = d (d/w)^3 and a_mi/(8 z^3) = c (c/z)^3 / 8 -- bounded (see `extrema_rows`)
+    t_out = d4 * (d4 / w) ** 3.0 if a_mo > 0 else 0.0
+    t_in = c4 * (c4 / z) ** 3.0 / 8.0 if a_mi > 0 else 0.0
+    return min(max(1.0 - z + t_out - t_in, -_BIG), _BIG)
+
+
+@njit(**_JIT)
+def extrema_rows(a_mi, a_mo, z1, double_root_rtol):
+    """`model.extrema` row by row (flat arrays a >= 0, z1 > 0, validated by the caller):
+    (D, 7) = z_max, p_max, has_max, z_min, p_min, has_min, inflection (flags 0/1).
+
+    Scaled forms keep every intermediate O(1): with c = a_mi^(1/4), d = a_mo^(1/4),
+    3 a_mi/(8 z^4) = (3/8)(c/z)^4 and 3 a_mo/(z1 - z)^4 = 3 (d/(z1 - z))^4. The brackets
+    below guarantee c/z <= (8/3)^(1/4) and d/(z1 - z) <= 3^(-1/4), so nothing overflows
+    even for denormal a. Both roots by safeguarded Newton (`solve_increasing`): the max
+    in u = log z over [log z_lo, log z*] (h <= 0 needs z >= (3/8)^(1/4) c), the min in
+    v = log w, w = z1 - z, over [log w_lo, log(z1 - z*)] (h <= 0 needs w >= 3^(1/4) d).
+    """
+    D = a_mi.size
+    out = np.empty((D, 7))
     prm = np.empty(3)
     dummy1, dummy2 = np.empty(1), np.empty((1, 4))
-    for i in range(n):
-        prm[0], prm[1], prm[2] = c4[i], d4[i], z1[i]
-        u[i] = solve_increasing(EXT_LEFT, prm, dummy1, dummy2, dummy1, 0.0, u_lo[i], u_hi[i])
-        v[i] = solve_increasing(EXT_RIGHT, prm, dummy1, dummy2, dummy1, 0.0, v_lo[i], v_hi[i])
-    return u, v
+    for i in range(D):
+        ai, ao, zz = a_mi[i], a_mo[i], z1[i]
+        both = ai > 0 and ao > 0
+        only_in = ai > 0 and ao == 0
+        only_out = ai == 0 and ao > 0
+        r = 0.0
+        if both:
+            r = ao / ai
+            r = min(r, 1e300) if math.isfinite(r) else 1e300
+        s = (8.0 * r) ** 0.2
+        zs = zz / (1.0 + s) if both else 0.5 * zz      # minimiser of g; also the placeholder
+        q = 0.0
+        if both:
+            q = ai / (8.0 * zz ** 4.0 / (3.0 * (1.0 + s) ** 5.0))   # a / a_crit
+        two = both and q < 1.0 - double_root_rtol
+        infl = both and abs(q - 1.0) <= double_root_rtol
+        c4, d4 = ai ** 0.25, ao ** 0.25
+        z_max, z_min, w_min = zs, zs, zz - zs
+        has_max, has_min = False, False
+        if two:
+            prm[0], prm[1], prm[2] = c4, d4, zz
+            z_lo = min((0.375 ** 0.25) * c4, zs)
+            z_lo = z_lo if z_lo > 0 else _TINY
+            w_hi = zz - zs
+            w_lo = min((3.0 ** 0.25) * d4, w_hi)
+            w_lo = w_lo if w_lo > 0 else _TINY
+            z_max = math.exp(solve_increasing(EXT_LEFT, prm, dummy1, dummy2, dummy1, 0.0,
+                                              math.log(z_lo), math.log(zs)))
+            w_min = math.exp(solve_increasing(EXT_RIGHT, prm, dummy1, dummy2, dummy1, 0.0,
+                                              math.log(w_lo), math.log(w_hi)))
+            z_min = zz - w_min
+            has_max = has_min = True
+        else:
+            # single-magnet-family cases in closed form: 3 a_mi/(8 z^4) = 1, 3 a_mo/(z1 - z)^4 = 1
+            z_in_only = (0.375 ** 0.25) * c4
+            w_out_only = (3.0 ** 0.25) * d4
+            if only_in and z_in_only < zz:
+                z_max, has_max = z_in_only, True
+            if only_out and w_out_only < zz:
+                z_min, w_min, has_min = zz - w_out_only, w_out_only, True
+        out[i, 0] = z_max
+        out[i, 1] = _p_scaled(ai, ao, c4, d4, z_max, zz - z_max)
+        out[i, 2] = has_max
+        out[i, 3] = z_min
+        out[i, 4] = _p_scaled(ai, ao, c4, d4, z_min, w_min)
+        out[i, 5] = has_min
+        out[i, 6] = infl
+    return out
 
 
 # --------------------------------------------------------------------------- the spline

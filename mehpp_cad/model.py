@@ -50,8 +50,6 @@ __all__ = [
 DOUBLE_ROOT_RTOL = 1e-12
 
 _BIG = float(np.finfo(float).max)
-_EPS = float(np.finfo(float).eps)
-_TINY = float(np.finfo(float).tiny)
 
 
 # --------------------------------------------------------------------------- validation
@@ -277,71 +275,15 @@ def extrema(a_mi: ArrayLike, a_mo: ArrayLike, z1: ArrayLike) -> Extrema:
     if that is > 0. Both zero: none (dp*/dz = -1).
     """
     a_mi, a_mo, z1 = np.broadcast_arrays(_nonneg("a_mi", a_mi), _nonneg("a_mo", a_mo), _positive("z1", z1))
-    a_mi, a_mo, z1 = (np.array(x, dtype=float) for x in (a_mi, a_mo, z1))
     shape = a_mi.shape
-    both = (a_mi > 0) & (a_mo > 0)
-    only_in = (a_mi > 0) & (a_mo == 0)
-    only_out = (a_mi == 0) & (a_mo > 0)
+    # row by row in the compiled kernel (imported here: numba loads on first use)
+    from .loops_kernel import extrema_rows
 
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
-        r = np.where(both, a_mo / np.where(a_mi > 0, a_mi, 1.0), 0.0)
-        r = np.where(np.isfinite(r), np.minimum(r, 1e300), 1e300)
-    s = (8.0 * r) ** 0.2
-    zs = np.where(both, z1 / (1.0 + s), 0.5 * z1)   # minimiser of g; also the placeholder
-    ac = 8.0 * z1**4 / (3.0 * (1.0 + s) ** 5)
-    q = np.where(both, a_mi / np.where(both, ac, 1.0), 0.0)   # a / a_crit
-    two = both & (q < 1.0 - DOUBLE_ROOT_RTOL)
-    infl = both & (np.abs(q - 1.0) <= DOUBLE_ROOT_RTOL)
+    out = extrema_rows(*(np.ascontiguousarray(x, dtype=float).ravel() for x in (a_mi, a_mo, z1)),
+                       DOUBLE_ROOT_RTOL)
 
-    # Scaled forms keep every intermediate O(1): with c = a_mi^(1/4), d = a_mo^(1/4),
-    # 3 a_mi/(8 z^4) = (3/8)(c/z)^4 and 3 a_mo/(z1 - z)^4 = 3 (d/(z1 - z))^4. The brackets
-    # below guarantee c/z <= (8/3)^(1/4) and d/(z1 - z) <= 3^(-1/4), so nothing overflows
-    # even for denormal a.
-    c = a_mi**0.25
-    d = a_mo**0.25
-    safe_zs = np.where(two, zs, 0.5 * z1)
+    def col(j, kind=float):
+        return out[:, j].astype(kind).reshape(shape)
 
-    # left root (the max): h decreases on (0, z*); h <= 0 needs 3 a_mi/(8 z^4) <= 1, so
-    # z >= (3/8)^(1/4) c. Bisect in u = log z over [log z_lo, log z*]; h(e^u) decreasing.
-    z_lo = np.where(two, np.minimum((0.375**0.25) * c, safe_zs), 0.5 * z1)
-    z_lo = np.where(z_lo > 0, z_lo, np.finfo(float).tiny)
-    # right root (the min): in w = z1 - z, h decreases in w on (0, z1 - z*) and
-    # h <= 0 needs w >= 3^(1/4) d. Bisect in v = log w.
-    w_hi = z1 - safe_zs
-    w_lo = np.where(two, np.minimum((3.0**0.25) * d, w_hi), 0.5 * z1)
-    w_lo = np.where(w_lo > 0, w_lo, np.finfo(float).tiny)
-    # both by safeguarded Newton, row by row in the compiled kernel (lazy: numba loads there)
-    from .loops_kernel import extrema_roots
-
-    u, v = extrema_roots(c.ravel(), d.ravel(), z1.ravel(), np.log(z_lo).ravel(), np.log(safe_zs).ravel(),
-                         np.log(w_lo).ravel(), np.log(w_hi).ravel())
-    z_left = np.exp(u.reshape(shape))
-    w_right = np.exp(v.reshape(shape))
-    z_right = z1 - w_right
-
-    # single-magnet-family cases in closed form
-    z_in_only = (0.375**0.25) * c             # root of 3 a_mi/(8 z^4) = 1
-    w_out_only = (3.0**0.25) * d              # root of 3 a_mo/(z1 - z)^4 = 1
-    has_in_only = only_in & (z_in_only < z1)
-    has_out_only = only_out & (w_out_only < z1)
-
-    z_max = np.where(two, z_left, np.where(has_in_only, z_in_only, zs))
-    has_max = two | has_in_only
-    z_min = np.where(two, z_right, np.where(has_out_only, z1 - w_out_only, zs))
-    w_min = np.where(two, w_right, np.where(has_out_only, w_out_only, z1 - zs))
-    has_min = two | has_out_only
-
-    def p_at(z: np.ndarray, w: np.ndarray) -> np.ndarray:
-        # a_mo/w^3 = d (d/w)^3 and a_mi/(8 z^3) = c (c/z)^3 / 8 -- bounded as above
-        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            t_out = np.where(a_mo > 0, d * (d / w) ** 3, 0.0)
-            t_in = np.where(a_mi > 0, c * (c / z) ** 3 / 8.0, 0.0)
-        return np.clip(1.0 - z + t_out - t_in, -_BIG, _BIG)
-
-    p_max = p_at(z_max, z1 - z_max)
-    p_min = p_at(z_min, w_min)
-    return Extrema(
-        z_max=z_max.reshape(shape), p_max=p_max.reshape(shape), has_max=has_max.reshape(shape),
-        z_min=z_min.reshape(shape), p_min=p_min.reshape(shape), has_min=has_min.reshape(shape),
-        inflection=infl.reshape(shape),
-    )
+    return Extrema(z_max=col(0), p_max=col(1), has_max=col(2, bool), z_min=col(3), p_min=col(4),
+                   has_min=col(5, bool), inflection=col(6, bool))

@@ -486,13 +486,15 @@ def _results(designs: Sequence[Design], curves: Sequence[MagnetCurves], verdicts
     # steps 2-3: pressures and their fits
     p_mi, p_mo = closing / area[:, None], opening / area[:, None]
     d_mi, d_mo = 2 * z, z1[:, None] - z
-    cube_mi, free_mi = fit_power_law_rows(d_mi, p_mi, 3.0), fit_free_exponent_rows(d_mi, p_mi)
-    cube_mo, free_mo = fit_power_law_rows(d_mo, p_mo, 3.0), fit_free_exponent_rows(d_mo, p_mo)
+    # both curves in one call per fit, rows 0..D-1 closing, D..2D-1 opening (row-wise fits:
+    # a row's numbers do not depend on the other rows)
+    d_both, p_both = np.concatenate([d_mi, d_mo]), np.concatenate([p_mi, p_mo])
+    cube, free = fit_power_law_rows(d_both, p_both, 3.0), fit_free_exponent_rows(d_both, p_both)
     # step 4's secant k_e for the paper's a
     stiff = [secant_stiffness(d, v.k_secant, v.model.value) for d, v in zip(designs, verdicts)]
     # step 5: a_mi, a_mo, a_crit
     k_e = np.array([s.k_e for s in stiff])
-    a_mi, a_mo = cube_mi.k / (k_e * z0**4), cube_mo.k / (k_e * z0**4)
+    a_mi, a_mo = cube.k[:D] / (k_e * z0**4), cube.k[D:] / (k_e * z0**4)
     a_crit = np.asarray(model.a_crit(a_mo / a_mi, z1_nd), dtype=float)
     # step 6: the right section's loop (fitted law) and the magnet-free left one, in one call
     zeros = np.zeros(D)
@@ -513,10 +515,10 @@ def _results(designs: Sequence[Design], curves: Sequence[MagnetCurves], verdicts
     out = []
     for i, d in enumerate(designs):
         c = curves[i]
-        mi = ForceFit(z=z[i], distance=d_mi[i], force=closing[i], pressure=p_mi[i], cube=cube_mi.row(i),
-                      free=free_mi.row(i), method=c.method, rel_error_estimate=c.rel_error_estimate)
-        mo = ForceFit(z=z[i], distance=d_mo[i], force=opening[i], pressure=p_mo[i], cube=cube_mo.row(i),
-                      free=free_mo.row(i), method=c.method, rel_error_estimate=c.rel_error_estimate)
+        mi = ForceFit(z=z[i], distance=d_mi[i], force=closing[i], pressure=p_mi[i], cube=cube.row(i),
+                      free=free.row(i), method=c.method, rel_error_estimate=c.rel_error_estimate)
+        mo = ForceFit(z=z[i], distance=d_mo[i], force=opening[i], pressure=p_mo[i], cube=cube.row(D + i),
+                      free=free.row(D + i), method=c.method, rel_error_estimate=c.rel_error_estimate)
         right, left, sequence = both.row(i), both.row(D + i), seq.verdict(i)
         hifi_result = None
         if hifi:
