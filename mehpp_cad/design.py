@@ -29,7 +29,7 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -261,19 +261,28 @@ def _lookup_table(raw: dict[str, Any], table: str) -> dict[str, Any]:
     return node
 
 
-def _reject_unknown(raw: dict[str, Any], prefix: str = "") -> None:
+@lru_cache(maxsize=None)
+def _table_keys(prefix: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(keys, child tables) the schema allows directly under a table (SCHEMA is a constant:
+    derived once, not per design -- a sweep builds thousands of designs)."""
     tables = {t for t in SCHEMA if t}
-    parents = {t.split(".")[0] for t in tables}
-    known_here = [spec.name for spec in SCHEMA.get(prefix, ())] if prefix in SCHEMA else []
-    children = sorted({t[len(prefix) + 1:].split(".")[0] if prefix else t.split(".")[0]
-                       for t in tables if (t.startswith(prefix + ".") if prefix else True)})
+    known_here = tuple(spec.name for spec in SCHEMA.get(prefix, ())) if prefix in SCHEMA else ()
+    children = tuple(sorted({t[len(prefix) + 1:].split(".")[0] if prefix else t.split(".")[0]
+                             for t in tables if (t.startswith(prefix + ".") if prefix else True)}))
+    return known_here, children
+
+
+def _reject_unknown(raw: dict[str, Any], prefix: str = "") -> None:
+    known_here, children = _table_keys(prefix)
     for key, value in raw.items():
-        dotted = f"{prefix}.{key}" if prefix else key
         if key in known_here:
             continue
+        dotted = f"{prefix}.{key}" if prefix else key
         if key in children and isinstance(value, dict):
             _reject_unknown(value, dotted)
             continue
+        tables = {t for t in SCHEMA if t}
+        parents = {t.split(".")[0] for t in tables}
         candidates = [f"{prefix}.{k}" if prefix else k for k in known_here + children]
         if not prefix:
             candidates += [f"{t}.{s.name}" for t in tables for s in SCHEMA[t]]

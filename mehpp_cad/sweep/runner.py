@@ -11,6 +11,7 @@ ordered by index when read.
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import threading
@@ -152,6 +153,11 @@ def run_local(spec: SweepSpec, chunks: Iterable[list[int]], workers: int, hifi: 
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     if ctx is not None:
         preload(spec, hifi)   # before forking: the workers share what it loaded
+        # what the parent holds now (modules, the loaded kernels, the spec) lives as long as the
+        # sweep: moved out of the collector's generations, the workers' (and the parent's)
+        # collections no longer traverse it, and its pages stay shared after the fork (with the
+        # collector off altogether a linear chunk ran ~15 % faster in-process)
+        gc.freeze()
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_worker,
                                initargs=(spec,))
     pending: set = set()
@@ -172,6 +178,9 @@ def run_local(spec: SweepSpec, chunks: Iterable[list[int]], workers: int, hifi: 
             p.kill()
             p.join()
         raise
+    finally:
+        if ctx is not None:
+            gc.unfreeze()
     pool.shutdown(wait=True)
 
 

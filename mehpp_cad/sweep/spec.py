@@ -169,7 +169,7 @@ class SweepSpec:
 
     def point_raw(self, index: int) -> dict[str, Any]:
         """The file-shaped design dict of point `index` (mm units), named '<spec>-<index>'."""
-        raw = copy.deepcopy(self.base_raw)
+        raw = _tree_copy(self.base_raw)
         by_key = {vk.key: vk for vk, _ in self.grid}
         by_key.update({vk.key: vk for vk in self.sample_keys})
         for key, value in self.values(index).items():
@@ -183,6 +183,19 @@ class SweepSpec:
                     node[name][idx] = value
         raw["name"] = f"{self.name}-{index}"
         return raw
+
+
+def _tree_copy(value: Any) -> Any:
+    """A deep copy of parsed TOML (dicts, lists, immutable scalars), ~5x cheaper than
+    copy.deepcopy, which a sweep paid once per point; anything else goes to deepcopy."""
+    t = type(value)
+    if t is dict:
+        return {k: _tree_copy(v) for k, v in value.items()}
+    if t is list:
+        return [_tree_copy(v) for v in value]
+    if t in (str, float, int, bool) or value is None:
+        return value
+    return copy.deepcopy(value)
 
 
 # --------------------------------------------------------------------------- loading

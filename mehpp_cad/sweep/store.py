@@ -38,6 +38,10 @@ def _q(name: str) -> str:
     return '"' + name.replace('"', '""') + '"'
 
 
+#: cell types SQLite takes as they are (an exact type test per cell: cheaper than isinstance)
+_PLAIN = frozenset({float, int, str, type(None)})
+
+
 def _cell(v: Any) -> Any:
     if isinstance(v, bool):
         return int(v)
@@ -135,7 +139,7 @@ class Store:
         groups: dict[tuple[str, ...], list[list[Any]]] = {}
         for row in rows:
             groups.setdefault(tuple(row), []).append(
-                [_cell(v) if isinstance(v, (bool, list, tuple, dict)) else v for v in row.values()])
+                [v if type(v) in _PLAIN else _cell(v) for v in row.values()])
         try:
             con.execute("BEGIN IMMEDIATE")
             for names in groups:
