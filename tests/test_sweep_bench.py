@@ -14,6 +14,8 @@ def test_sweep_suite_quick_rows_and_notes():
     assert cases[0].startswith("throughput.toml")
     assert cases[1].startswith("grid") and cases[2].startswith("grid")
     assert any(c.startswith("sobol") for c in cases) and any(c.startswith("screen()") for c in cases)
+    linear = next(r for r in res.rows if r["case"] == "grid, section.model linear")   # issue 9's line
+    assert linear["designs"] == res.rows[2]["designs"]
     for r in res.rows:
         assert set(r) == set(res.columns)
         assert r["designs_per_s"] > 0 and r["wall_s"] > 0

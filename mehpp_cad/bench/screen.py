@@ -12,6 +12,7 @@ Rows:
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 import time
@@ -37,11 +38,17 @@ def _process_time(args: list[str], repeats: int) -> float:
     return median(times)
 
 
+def _with_model(design, model: str):
+    """The design with another section.model (the screen's section verdict)."""
+    return dataclasses.replace(design, section=dataclasses.replace(design.section, model=model))
+
+
 def run(quick: bool) -> SuiteResult:
     from ..design import load_design
     from ..screen import clear_caches, screen
 
     repeats = 3 if quick else 10
+    warm_repeats = 5 if quick else 50   # a few ms each: more repeats steady the median on a shared machine
     rows = []
     names = ("baseline",) if quick else ("baseline", "paper", "too_strong")
     for name in names:
@@ -53,8 +60,15 @@ def run(quick: bool) -> SuiteResult:
 
         rows.append({"what": "screen() in-process, cold cache", "design": name, "setting": "auto",
                      "median_s": median_time(cold, repeats), "a_mi": cold().a_mi})
-        rows.append({"what": "screen() in-process, warm cache", "design": name, "setting": "auto",
-                     "median_s": median_time(lambda design=design: screen(design), repeats)})
+        # warm: the design's own section model (the default) and the paper's pipeline (linear)
+        default = screen(design).section.model.value
+        rows.append({"what": "screen() in-process, warm cache", "design": name,
+                     "setting": f"auto, section {default} (default)",
+                     "median_s": median_time(lambda design=design: screen(design), warm_repeats)})
+        linear = _with_model(design, "linear")
+        rows.append({"what": "screen() in-process, warm cache", "design": name,
+                     "setting": "auto, section linear",
+                     "median_s": median_time(lambda design=linear: screen(design), warm_repeats)})
         rows.append({"what": "screen(hifi=True) in-process, cold", "design": name, "setting": "auto",
                      "median_s": median_time(lambda design=design: (clear_caches(),
                                                                     screen(design, hifi=True)), repeats)})
@@ -81,9 +95,16 @@ def run(quick: bool) -> SuiteResult:
         rows.append({"what": label, "design": "baseline", "setting": "",
                      "median_s": _process_time(args, proc_repeats)})
     cold_row = rows[0]["median_s"]
+    warm = {r["setting"]: r["median_s"] for r in rows
+            if r["what"] == "screen() in-process, warm cache" and r["design"] == "baseline"}
+    warm_linear = warm["auto, section linear"]
+    warm_default = next(v for k, v in warm.items() if k.endswith("(default)"))
     proc = next(r["median_s"] for r in rows if r["what"] == "process: mehpp screen")
     notes = [
         f"in-process screen of the baseline, cold cache: {1e3 * cold_row:.1f} ms (target < 50 ms)",
+        f"warm (the force curves cached): {1e3 * warm_linear:.1f} ms with section.model linear, the "
+        f"paper's pipeline (issue 9's line: < 5 ms); {1e3 * warm_default:.1f} ms with the default "
+        f"section model (median of {warm_repeats})",
         f"whole `mehpp screen designs/baseline.toml` process: {proc:.2f} s (target < 2 s); "
         "it never imports cadquery",
         f"medians of {repeats} in-process and {proc_repeats} process repeats",

@@ -85,8 +85,10 @@ top = max([hwm_kb("self")] + list(peak.values()))
 print(json.dumps({"rc": rc, "wall_s": dt, "peak_rss_mb": top / 1024}))
 """
 
-def _grid_spec(n_modulus: int, n_side: int = 10) -> str:
-    """n_side^3 geometries (z0, stop gap, lumen width) times n_modulus moduli."""
+def _grid_spec(n_modulus: int, n_side: int = 10, section_model: str | None = None) -> str:
+    """n_side^3 geometries (z0, stop gap, lumen width) times n_modulus moduli; section_model:
+    one value of section.model for every point (None: the base design's, the default)."""
+    model = "" if section_model is None else f'"section.model" = ["{section_model}"]\n'
     return f"""name = "bench_grid"
 base = "{_BASE}"
 [vary]
@@ -94,7 +96,7 @@ base = "{_BASE}"
 "housing.stop_gap_mm" = {{linspace = [0.6, 3.0, {n_side}]}}
 "stiffness.youngs_modulus_mpa" = {{logspace = [0.3, 6.0, {n_modulus}]}}
 "channel.lumen_width_mm" = {{linspace = [8.0, 24.0, {n_side}]}}
-[run]
+{model}[run]
 chunk = 500
 """
 
@@ -188,9 +190,18 @@ def run(quick: bool) -> SuiteResult:
                      "designs_per_s": round(n / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
     n_sob = 64 if quick else 20000
     r = _run_case(_sobol_spec(n_sob), workers)
-    rows.append({"case": "sobol (every geometry distinct)", "designs": n_sob, "workers": workers,
-                 "force_geometries": n_sob, "wall_s": round(r["wall_s"], 3),
-                 "designs_per_s": round(n_sob / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
+    sobol = {"case": "sobol (every geometry distinct)", "designs": n_sob, "workers": workers,
+             "force_geometries": n_sob, "wall_s": round(r["wall_s"], 3),
+             "designs_per_s": round(n_sob / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)}
+    rows.append(sobol)
+    # the paper's pipeline (section.model = "linear"), the issue-9 speed line: 20,000 grid designs
+    n_mod = grid_sizes[-1]
+    r = _run_case(_grid_spec(n_mod, n_side, "linear"), workers)
+    n = n_side ** 3 * n_mod
+    linear = {"case": "grid, section.model linear", "designs": n, "workers": workers,
+              "force_geometries": n_side ** 2, "wall_s": round(r["wall_s"], 3),
+              "designs_per_s": round(n / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)}
+    rows.append(linear)
     n_ref = 8 if quick else 60
     per = _screen_reference(n_ref)
     rows.append({"case": "screen() one by one (reference)", "designs": n_ref, "workers": 1,
@@ -206,7 +217,9 @@ def run(quick: bool) -> SuiteResult:
         f"(target >= 1000/s for 20,000 with the default frame section model); peak RSS "
         f"{rows[1]['peak_rss_mb']} MB at {rows[1]['designs']} designs vs {big['peak_rss_mb']} MB at "
         f"{big['designs']}.",
-        f"Every geometry distinct: {rows[len(grid_sizes) + 1]['designs_per_s']:.0f} designs/s; the "
+        f"Linear section model (the paper's pipeline): {linear['designs']} grid designs at "
+        f"{linear['designs_per_s']:.0f} designs/s on {workers} workers (issue 9's line: >= 3,800/s).",
+        f"Every geometry distinct: {sobol['designs_per_s']:.0f} designs/s; the "
         "closed-form pair forces of all new geometries of a chunk (9 pairs x 41 heights for the "
         "3-magnet baseline array) go in a few vectorised calls, shared geometries are a cache "
         "hit; fits, a_crit, loops and sequence are vectorised across the chunk (screen.screen_batch).",
