@@ -29,7 +29,7 @@ def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         if isinstance(v, dict):
             out.update(flatten(v, key + "."))
         elif isinstance(v, (list, tuple)):
-            out[key] = json.dumps(list(v))
+            out[key] = json.dumps(list(v)) if v else "[]"   # most notes and warnings lists are empty
         else:
             out[key] = v
     return out

@@ -84,7 +84,7 @@ def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> li
             row: dict[str, Any] = {"idx": int(i), "hash": None, **vals, "error": None,
                                    "tool_version": version, "code_hash": code}
             try:
-                d = design_from_dict(spec.point_raw(i))
+                d = design_from_dict(spec.point_raw(i, vals))
             except BadInput as exc:
                 row["error"] = str(exc)
             else:

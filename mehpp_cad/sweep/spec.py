@@ -167,12 +167,13 @@ class SweepSpec:
             out[vk.key] = float(self.samples[s, j])
         return out
 
-    def point_raw(self, index: int) -> dict[str, Any]:
-        """The file-shaped design dict of point `index` (mm units), named '<spec>-<index>'."""
+    def point_raw(self, index: int, values: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The file-shaped design dict of point `index` (mm units), named '<spec>-<index>';
+        values: `values(index)` if the caller has it already."""
         raw = _tree_copy(self.base_raw)
         by_key = {vk.key: vk for vk, _ in self.grid}
         by_key.update({vk.key: vk for vk in self.sample_keys})
-        for key, value in self.values(index).items():
+        for key, value in (self.values(index) if values is None else values).items():
             for table, name, idx in by_key[key].targets:
                 node = raw
                 for part in table.split("."):
