@@ -30,7 +30,7 @@ from . import model
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
-#: curve kinds, and the two root problems of `extrema_roots`
+#: curve kinds, and the two root problems of `extrema_rows`
 POWER, SPLINE, EXT_LEFT, EXT_RIGHT = 0, 1, 2, 3
 _EPS = float(np.finfo(float).eps)
 _BIG = float(np.finfo(float).max)
