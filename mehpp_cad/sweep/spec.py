@@ -167,12 +167,13 @@ class SweepSpec:
             out[vk.key] = float(self.samples[s, j])
         return out
 
-    def point_raw(self, index: int) -> dict[str, Any]:
-        """The file-shaped design dict of point `index` (mm units), named '<spec>-<index>'."""
-        raw = copy.deepcopy(self.base_raw)
+    def point_raw(self, index: int, values: dict[str, Any] | None = None) -> dict[str, Any]:
+        """The file-shaped design dict of point `index` (mm units), named '<spec>-<index>';
+        values: `values(index)` if the caller has it already."""
+        raw = _tree_copy(self.base_raw)
         by_key = {vk.key: vk for vk, _ in self.grid}
         by_key.update({vk.key: vk for vk in self.sample_keys})
-        for key, value in self.values(index).items():
+        for key, value in (self.values(index) if values is None else values).items():
             for table, name, idx in by_key[key].targets:
                 node = raw
                 for part in table.split("."):
@@ -183,6 +184,19 @@ class SweepSpec:
                     node[name][idx] = value
         raw["name"] = f"{self.name}-{index}"
         return raw
+
+
+def _tree_copy(value: Any) -> Any:
+    """A deep copy of parsed TOML (dicts, lists, immutable scalars), ~5x cheaper than
+    copy.deepcopy, which a sweep paid once per point; anything else goes to deepcopy."""
+    t = type(value)
+    if t is dict:
+        return {k: _tree_copy(v) for k, v in value.items()}
+    if t is list:
+        return [_tree_copy(v) for v in value]
+    if t in (str, float, int, bool) or value is None:
+        return value
+    return copy.deepcopy(value)
 
 
 # --------------------------------------------------------------------------- loading
