@@ -50,6 +50,12 @@ def atomic_open(path: str | Path, mode: str = "wb", **kwargs) -> Iterator[IO]:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        if exc.filename is None:
+            # a write or fsync that fails (a full disk) names no file: the user needs the path
+            raise OSError(exc.errno, exc.strerror, str(path)) from exc
+        raise
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
@@ -96,7 +102,7 @@ def atomic_dir(target: str | Path) -> Iterator[Path]:
         _fsync_dir(staging)
         with _sigint_held():
             _swap(staging, target)
-    except BaseException:
+    except BaseException as exc:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
         for d in reversed(created):
@@ -104,7 +110,18 @@ def atomic_dir(target: str | Path) -> Iterator[Path]:
                 d.rmdir()
             except OSError:
                 break
+        if staging is not None and isinstance(exc, OSError):
+            _name_the_target(exc, staging, target)
         raise
+
+
+def _name_the_target(exc: OSError, staging: Path, target: Path) -> None:
+    """A failure inside the staging folder names the file of the target the user asked for
+    (`exports/x/report.md: No space left on device`), not the hidden staging folder."""
+    for attr in ("filename", "filename2"):
+        name = getattr(exc, attr)
+        if isinstance(name, str) and (name == str(staging) or name.startswith(f"{staging}{os.sep}")):
+            setattr(exc, attr, str(target) + name[len(str(staging)):])
 
 
 def _make_parents(parent: Path) -> list[Path]:
