@@ -124,16 +124,45 @@ def test_out_naming_a_file_is_exit_2_before_the_work(tmp_path, monkeypatch, caps
     assert f.read_text() == "x"
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes anywhere")
-def test_a_folder_that_is_not_writable_is_exit_2_before_the_work(tmp_path, monkeypatch, capsys):
-    _no_work(monkeypatch)
+def _without_root_rights() -> list[str]:
+    """A command prefix that runs a process without root's right to write anywhere.
+
+    The suite runs as root in CI; util-linux's setpriv drops the capabilities
+    that override file permissions (CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH), so
+    the process is held to the folder's mode bits like any user.
+    """
+    if os.geteuid() != 0:
+        return []
+    import shutil
+
+    setpriv = shutil.which("setpriv")
+    if setpriv is None:
+        pytest.fail("running as root needs util-linux's setpriv to test a non-writable folder")
+    return [setpriv, "--bounding-set=-dac_override,-dac_read_search"]
+
+
+@pytest.mark.parametrize("existing", [False, True])
+def test_a_folder_that_is_not_writable_is_exit_2_before_the_work(existing, tmp_path):
+    """The real thing, in a process without root's rights: the mode bits say no."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
     ro = tmp_path / "ro"
     ro.mkdir()
+    if existing:   # an earlier export is there, but its folder is swapped in ro/
+        (ro / "x").mkdir()
     ro.chmod(0o500)
     try:
-        assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(ro / "x"),
-                     "--no-build"]) == 2
-        assert "is not writable" in capsys.readouterr().err
+        res = subprocess.run([*_without_root_rights(), sys.executable, "-m", "mehpp_cad", "run",
+                              str(DESIGNS / "paper.toml"), "--out", str(ro / "x"), "--no-build"],
+                             capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        assert res.returncode == 2, res
+        assert res.stderr == (f"mehpp run: error: --out = '{ro / 'x'}': {ro} is not writable "
+                              "(Permission denied)\n")
+        assert res.stdout == ""   # refused before "screening ..."
+        assert [p.name for p in ro.iterdir()] == (["x"] if existing else [])
     finally:
         ro.chmod(0o700)
 
