@@ -207,3 +207,25 @@ def test_sigterm_during_the_work_is_an_interrupt():
             "from mehpp_cad.cli import entry\nentry()\n")
     res = _python(code)
     assert res.returncode == 130 and res.stderr.strip() == "mehpp screen: interrupted", res
+
+
+def test_ctrl_c_in_a_finaliser_is_an_interrupt_without_a_traceback(monkeypatch, capsys):
+    """Seen by hand: Ctrl-C just after 'wrote 19 files' landed in WeakValueDictionary's
+    remove callback; Python printed 'Exception ignored in ... Traceback ... KeyboardInterrupt'
+    above 'mehpp run: interrupted'."""
+    import mehpp_cad.design as design_mod
+
+    class Finalised:
+        def __del__(self):
+            signal.raise_signal(signal.SIGINT)   # the handler raises inside __del__
+
+    real = design_mod.load_design
+
+    def load(path):
+        Finalised()   # collected at once: its __del__ runs, the interrupt is "ignored"
+        return real(path)
+
+    monkeypatch.setattr(design_mod, "load_design", load)
+    assert main(["check", str(DESIGNS / "baseline.toml")]) == 130
+    captured = capsys.readouterr()
+    assert captured.err == "mehpp check: interrupted\n"

@@ -98,15 +98,28 @@ class _Interrupts:
         self.seen = True
         raise KeyboardInterrupt
 
+    def _unraisable(self, info) -> None:
+        # the KeyboardInterrupt may land in a weakref callback or a __del__ (seen: a Ctrl-C
+        # just after the export, in WeakValueDictionary's remove), where Python can only
+        # print it as "Exception ignored ... Traceback"; the command reports it as the
+        # interrupt instead, so it is kept off stderr
+        if issubclass(info.exc_type, KeyboardInterrupt):
+            self.seen = True
+            return
+        self._previous_hook(info)
+
     def __enter__(self) -> "_Interrupts":
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self.previous[sig] = signal.signal(sig, self._handler)
+        self._previous_hook = sys.unraisablehook
+        sys.unraisablehook = self._unraisable
         return self
 
     def __exit__(self, *exc) -> None:
         for sig, old in self.previous.items():
             signal.signal(sig, old)  # type: ignore[arg-type]
+        sys.unraisablehook = self._previous_hook
 
 
 def main(argv: list[str] | None = None) -> int:
