@@ -229,3 +229,46 @@ def test_ctrl_c_in_a_finaliser_is_an_interrupt_without_a_traceback(monkeypatch, 
     assert main(["check", str(DESIGNS / "baseline.toml")]) == 130
     captured = capsys.readouterr()
     assert captured.err == "mehpp check: interrupted\n"
+
+
+def test_ctrl_c_inside_a_held_block_is_raised_at_its_end(monkeypatch, capsys):
+    import mehpp_cad.cli.check as check_cmd
+    from mehpp_cad.cli import interrupts_held
+
+    reached = []
+
+    def run(args):
+        with interrupts_held():
+            signal.raise_signal(signal.SIGINT)
+            reached.append("after the signal")   # the block is not cut short
+        reached.append("after the block")        # pragma: no cover - not reached
+        return 0
+
+    monkeypatch.setattr(check_cmd, "run", run)
+    assert main(["check", str(DESIGNS / "baseline.toml")]) == 130
+    assert reached == ["after the signal"]
+    assert capsys.readouterr().err == "mehpp check: interrupted\n"
+    with interrupts_held():   # outside a command it holds nothing back
+        pass
+
+
+def test_ctrl_c_during_the_cad_import_waits_for_it_and_exits_130():
+    """Found by hand: Ctrl-C at 8 s into `mehpp run`, inside VTK's import (cadquery imports
+    it), was a segfault (exit 139, no message). An import hook sends the SIGINT as the import
+    of vtkmodules begins; the import must complete, then the command exits 130."""
+    code = ("import os, signal, sys\n"
+            "class Hook:\n"
+            "    def find_spec(self, name, path=None, target=None):\n"
+            "        if name == 'vtkmodules':\n"
+            "            sys.meta_path.remove(self)\n"
+            "            os.kill(os.getpid(), signal.SIGINT)\n"
+            "        return None\n"
+            "sys.meta_path.insert(0, Hook())\n"
+            "from mehpp_cad.cli import main\n"
+            f"rc = main(['build', {str(DESIGNS / 'paper.toml')!r}, '--out', 'unused-out',"
+            " '--parts', 'membrane', '--formats', 'stl'])\n"
+            "print('RESULT', rc, 'cadquery' in sys.modules, 'vtkmodules.vtkCommonCore' in sys.modules)\n")
+    res = _python(code)
+    assert res.stdout.splitlines()[-1] == "RESULT 130 True True", res
+    assert res.stderr == "mehpp build: interrupted\n", res
+    assert not (ROOT / "unused-out").exists()

@@ -13,17 +13,19 @@ wherever it lands: in a library's import, in the work, after the last file).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import importlib
 import os
 import signal
 import sys
 import threading
+from typing import Iterator
 
 from .. import __version__
 from ..errors import BadInput
 
-__all__ = ["main", "entry", "COMMANDS"]
+__all__ = ["main", "entry", "COMMANDS", "interrupts_held"]
 
 #: errors of the user's file system (not of the tool): exit 2 with the path and reason
 _USER_ERRNOS = {errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.ENOTDIR,
@@ -92,10 +94,15 @@ class _Interrupts:
 
     def __init__(self) -> None:
         self.seen = False
+        self.held = 0          # depth of interrupts_held() blocks
+        self.pending = False   # an interrupt arrived inside one: raised at its end
         self.previous: dict[int, object] = {}
 
     def _handler(self, signum, frame) -> None:
         self.seen = True
+        if self.held:
+            self.pending = True
+            return
         raise KeyboardInterrupt
 
     def _unraisable(self, info) -> None:
@@ -109,6 +116,8 @@ class _Interrupts:
         self._previous_hook(info)
 
     def __enter__(self) -> "_Interrupts":
+        global _ACTIVE
+        self._outer, _ACTIVE = _ACTIVE, self
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self.previous[sig] = signal.signal(sig, self._handler)
@@ -117,9 +126,40 @@ class _Interrupts:
         return self
 
     def __exit__(self, *exc) -> None:
+        global _ACTIVE
+        _ACTIVE = self._outer
         for sig, old in self.previous.items():
             signal.signal(sig, old)  # type: ignore[arg-type]
         sys.unraisablehook = self._previous_hook
+
+
+#: the running command's interrupt handler (None outside main())
+_ACTIVE: _Interrupts | None = None
+
+
+@contextlib.contextmanager
+def interrupts_held() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM back during a block an exception would corrupt; the
+    interrupt is raised (KeyboardInterrupt) when the block ends.
+
+    For native imports that crash when interrupted: VTK's (cadquery imports it)
+    segfaults (exit 139, no message) when Ctrl-C lands in it, found by hand at
+    8 s into `mehpp run`. Python calls the handler in the main thread whichever
+    thread received the signal, so the handler itself holds it back (blocking
+    the signal with a mask would not: another thread may take it).
+    """
+    active = _ACTIVE
+    if active is None:
+        yield
+        return
+    active.held += 1
+    try:
+        yield
+    finally:
+        active.held -= 1
+        if not active.held and active.pending:
+            active.pending = False
+            raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:

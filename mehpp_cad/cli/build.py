@@ -55,7 +55,10 @@ def checked_build(design, command: str, **options):
     user can change, key `printer`), 1 for any other failed check.
     """
     from ..cad.build import CheckFailed, build
+    from . import interrupts_held
 
+    with interrupts_held():   # Ctrl-C inside VTK's import (cadquery's) is a segfault
+        import cadquery  # noqa: F401
     try:
         return build(design, **options), 0
     except CheckFailed as exc:
