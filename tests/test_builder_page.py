@@ -71,7 +71,8 @@ def test_the_controller_levels_come_from_the_trusted_verdict(export):
     assert levels.p_low_kpa == pytest.approx(-3.37, abs=0.05)
 
 
-def test_the_3d_view_renders_in_headless_chromium(export, tmp_path):
+def test_the_page_in_headless_chromium_shows_the_section_parts_print_guidance_and_3d_view(
+        export, tmp_path):
     from PIL import Image
 
     from test_report import DevTools, find_chromium
@@ -88,6 +89,19 @@ def test_the_3d_view_renders_in_headless_chromium(export, tmp_path):
                 session=sid)
         dt.call("Page.navigate", {"url": (export / "report.html").resolve().as_uri()}, session=sid)
         dt.wait_event("Page.loadEventFired", timeout=60)
+        # the done-when of issue 13: the page as shown has the cross-section (decoded, laid
+        # out at a readable size), the parts list and the print guidance as tables
+        shown = json.loads(dt.call("Runtime.evaluate", {
+            "expression": "(() => { const img = document.querySelector('img[data-name=\"cross_section.png\"]');"
+                          " const r = img ? img.getBoundingClientRect() : null;"
+                          " const table = h => { let e = Array.from(document.querySelectorAll('h2'))"
+                          ".find(x => x.textContent === h); while (e && e.tagName !== 'TABLE')"
+                          " e = e.nextElementSibling; return e ? e.rows.length : 0; };"
+                          " return JSON.stringify({section: img ? [img.complete, img.naturalWidth,"
+                          " r.width, r.height] : null, bom: table('Bill of materials'),"
+                          " print: table('Print guidance (PreForm)'),"
+                          " text: document.body.innerText}); })()",
+            "returnByValue": True}, session=sid)["result"]["value"])
         rect = json.loads(dt.call("Runtime.evaluate", {
             "expression": "(() => { const f = document.querySelector('iframe[title=assembly]');"
                           " f.scrollIntoView(); const r = f.getBoundingClientRect();"
@@ -98,6 +112,12 @@ def test_the_3d_view_renders_in_headless_chromium(export, tmp_path):
                                        session=sid)["data"])
     finally:
         dt.close()
+    complete, natural, shown_w, shown_h = shown["section"]
+    assert complete and natural > 500 and shown_w > 500 and shown_h > 300, shown["section"]
+    assert shown["bom"] >= 1 + 10 and shown["print"] == 1 + 4, shown   # header + rows
+    for words in ("inner magnets (membrane)", "resin 4.13 mL", "keep supports off",
+                  "8/8 checks passed"):
+        assert words in shown["text"], words
     x, y, w, h = (int(round(v)) for v in rect)
     assert w > 300 and h > 300
     img = Image.open(io.BytesIO(png)).convert("RGB").crop((x + 4, y + 4, x + w - 4, y + h - 4))

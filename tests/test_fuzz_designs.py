@@ -122,6 +122,9 @@ def _holds(raw, commands):
             if argv[0] == "run":
                 text = (tmp / "out" / "screen.json").read_text()
                 json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
+                # the report a person reads (report.html embeds three.js, whose code says NaN)
+                report = (tmp / "out" / "report.md").read_text(encoding="utf-8")
+                assert not _NAN.search(report.replace(raw.get("name", "") or "\0", "")), report
                 for p in (tmp / "out").iterdir():
                     p.unlink()
                 (tmp / "out").rmdir()
