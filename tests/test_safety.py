@@ -252,7 +252,7 @@ def test_ctrl_c_inside_a_held_block_is_raised_at_its_end(monkeypatch, capsys):
         pass
 
 
-def test_ctrl_c_during_the_cad_import_waits_for_it_and_exits_130():
+def test_ctrl_c_during_the_cad_import_waits_for_it_and_exits_130(tmp_path):
     """Found by hand: Ctrl-C at 8 s into `mehpp run`, inside VTK's import (cadquery imports
     it), was a segfault (exit 139, no message). An import hook sends the SIGINT as the import
     of vtkmodules begins; the import must complete, then the command exits 130."""
@@ -265,10 +265,10 @@ def test_ctrl_c_during_the_cad_import_waits_for_it_and_exits_130():
             "        return None\n"
             "sys.meta_path.insert(0, Hook())\n"
             "from mehpp_cad.cli import main\n"
-            f"rc = main(['build', {str(DESIGNS / 'paper.toml')!r}, '--out', 'unused-out',"
+            f"rc = main(['build', {str(DESIGNS / 'paper.toml')!r}, '--out', {str(tmp_path / 'o')!r},"
             " '--parts', 'membrane', '--formats', 'stl'])\n"
             "print('RESULT', rc, 'cadquery' in sys.modules, 'vtkmodules.vtkCommonCore' in sys.modules)\n")
     res = _python(code)
     assert res.stdout.splitlines()[-1] == "RESULT 130 True True", res
     assert res.stderr == "mehpp build: interrupted\n", res
-    assert not (ROOT / "unused-out").exists()
+    assert list(tmp_path.iterdir()) == []
