@@ -272,3 +272,22 @@ def test_ctrl_c_during_the_cad_import_waits_for_it_and_exits_130(tmp_path):
     assert res.stdout.splitlines()[-1] == "RESULT 130 True True", res
     assert res.stderr == "mehpp build: interrupted\n", res
     assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_during_python_s_teardown_does_not_kill_the_process_by_the_signal():
+    """Issue 13: 'a Ctrl-C just after "wrote 18 files" exits -2 with no message'. Python resets
+    the handlers to the default before tearing the modules down; an object whose finaliser
+    runs in that teardown sends the SIGINT. At HEAD the process died by the signal
+    (returncode -2); the command's work is done and its exit code stands."""
+    code = ("import os, signal, sys, time\n"
+            "class LastToGo:\n"
+            "    def __del__(self):\n"
+            "        os.kill(os.getpid(), signal.SIGINT)\n"
+            "        time.sleep(2)\n"
+            "import mehpp_cad\n"
+            "mehpp_cad._last_to_go = LastToGo()   # collected in the modules' teardown\n"
+            f"sys.argv = ['mehpp', 'check', {str(DESIGNS / 'baseline.toml')!r}]\n"
+            "from mehpp_cad.cli import entry\nentry()\n")
+    res = _python(code)
+    assert res.returncode == 0, res
+    assert "design baseline: valid" in res.stdout and res.stderr == "", res

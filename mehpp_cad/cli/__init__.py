@@ -13,6 +13,7 @@ wherever it lands: in a library's import, in the work, after the last file).
 from __future__ import annotations
 
 import argparse
+import atexit
 import contextlib
 import errno
 import importlib
@@ -231,14 +232,37 @@ def entry() -> None:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, _late_interrupt)
     code = main()
-    try:
-        sys.stdout.flush()
-        sys.stderr.flush()
-    except BrokenPipeError:  # pragma: no cover
-        pass
     if code == 130:
         # an interrupt may have left a library's objects half-built (OCC); their
         # destructors at interpreter shutdown are not worth a crash (once seen:
         # a segfault, exit 139, after Ctrl-C in the CAD build)
+        _flush()
         os._exit(130)
-    sys.exit(code)
+    _exit_answering_interrupts(code)
+
+
+def _flush() -> None:
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (BrokenPipeError, ValueError):  # pragma: no cover
+        pass
+
+
+def _exit_answering_interrupts(code: int) -> None:
+    """Python's shutdown, up to the point where Ctrl-C would go unanswered, then exit.
+
+    Python resets the signal handlers to the default before it tears the
+    modules down, so a Ctrl-C landing there killed the process by the signal,
+    with no message (issue 13: "exits -2 with no message" just after "wrote 18
+    files"). The shutdown's real work is done here with the handler still in
+    place -- non-daemon threads joined, atexit callbacks (Dask's client,
+    multiprocessing) run, stdout flushed -- and the teardown, which only frees
+    memory (every file is written, fsynced and closed by then), is skipped.
+    """
+    shutdown = getattr(threading, "_shutdown", None)
+    if shutdown is not None:
+        shutdown()
+    atexit._run_exitfuncs()
+    _flush()
+    os._exit(code)
