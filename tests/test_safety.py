@@ -291,3 +291,24 @@ def test_ctrl_c_during_python_s_teardown_does_not_kill_the_process_by_the_signal
     res = _python(code)
     assert res.returncode == 0, res
     assert "design baseline: valid" in res.stdout and res.stderr == "", res
+
+
+def test_an_interrupted_sweep_says_where_its_points_are_and_interrupted_once(tmp_path,
+                                                                             monkeypatch, capsys):
+    """Seen by hand on a 1e7-point sweep with --yes: stderr said 'interrupted' twice."""
+    import mehpp_cad.sweep.runner as runner
+
+    base = tmp_path / "base.toml"
+    base.write_text(dump_toml(SMALL_DESIGN))
+    spec = tmp_path / "s.toml"
+    spec.write_text('base = "base.toml"\n[vary]\n"channel.z0_mm" = [4.0, 4.2]\n')
+
+    def interrupted(*a, **k):
+        signal.raise_signal(signal.SIGINT)
+
+    monkeypatch.setattr(runner, "run_chunk", interrupted)
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 130
+    err = capsys.readouterr().err
+    assert err == (f"mehpp sweep: 0 of 2 points are in {out / 'results.sqlite'}; continue with "
+                   "--resume\nmehpp sweep: interrupted\n"), err

@@ -145,8 +145,9 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
         if bar is not None:
             bar.close()
         store.export_csv()
-        sys.stderr.write(f"mehpp sweep: interrupted; {store.count()} of {spec.n_points} points are "
-                         f"in {store.path}; continue with --resume\n")
+        # the last line, "mehpp sweep: interrupted", is main()'s, as for every command
+        sys.stderr.write(f"mehpp sweep: {store.count()} of {spec.n_points} points are in "
+                         f"{store.path}; continue with --resume\n")
         store.close()
         raise
     finally:
