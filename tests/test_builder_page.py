@@ -130,3 +130,34 @@ def test_the_page_in_headless_chromium_shows_the_section_parts_print_guidance_an
     drawn = float(np.mean(np.abs(px - background).sum(axis=1) > 60))
     # the baseline's parts fill about a third of the view; the no-WebGL note is a line of text
     assert drawn > 0.05, (drawn, background)
+
+
+def test_the_3d_view_renders_in_a_plain_headless_screenshot(export, tmp_path):
+    """`chromium --headless --screenshot`, as a person checks a page, of the report's 3-D view
+    embedded exactly as report.html embeds it. At HEAD of issue 13's audit the sandboxed
+    iframe (an out-of-process frame) came out as a blank white box there (0.5 % of the
+    pixels drawn: its border) while the same viewer alone drew 28 %."""
+    import subprocess
+
+    import numpy as np
+    from PIL import Image
+
+    from test_report import find_chromium
+
+    html = (export / "report.html").read_text(encoding="utf-8")
+    frame = re.search(r'<iframe title="assembly"[^>]*></iframe>', html, re.S)
+    assert frame
+    page = tmp_path / "viewer.html"
+    page.write_text("<!DOCTYPE html><html><head><style>body{margin:0}iframe{width:1000px;"
+                    "height:560px;border:0}</style></head><body>" + frame.group(0)
+                    + "</body></html>", encoding="utf-8")
+    shot = tmp_path / "viewer.png"
+    subprocess.run([find_chromium(), "--headless", "--no-sandbox", "--disable-gpu",
+                    "--enable-unsafe-swiftshader", "--hide-scrollbars", "--window-size=1000,560",
+                    "--virtual-time-budget=8000", f"--user-data-dir={tmp_path / 'profile'}",
+                    f"--screenshot={shot}", page.as_uri()],
+                   capture_output=True, timeout=120, check=False)
+    px = np.asarray(Image.open(shot).convert("RGB"), dtype=int).reshape(-1, 3)
+    colours, counts = np.unique(px, axis=0, return_counts=True)
+    drawn = float(np.mean(np.abs(px - colours[np.argmax(counts)]).sum(axis=1) > 60))
+    assert drawn > 0.05, drawn   # the parts fill about a quarter of the view

@@ -125,7 +125,10 @@ def write_design_report(out_dir: str | Path, screen_result: Any,
         if stls:
             rep.heading("3-D view of the assembly (drag to rotate, scroll to zoom)")
             page = assembly_viewer_html(stls)
-            rep.raw_html(f'<iframe title="assembly" sandbox="allow-scripts" '
+            # not sandboxed: a sandboxed srcdoc has an opaque origin, so Chromium puts it in a
+            # process of its own, whose WebGL canvas `chromium --headless --screenshot` left
+            # blank (the page is ours: three.js and the model, no outside content)
+            rep.raw_html(f'<iframe title="assembly" '
                          f'srcdoc="{html.escape(page, quote=True)}"></iframe>',
                          "The interactive 3-D view is in report.html.")
         rep.heading("Build manifest")
