@@ -207,3 +207,108 @@ def test_sigterm_during_the_work_is_an_interrupt():
             "from mehpp_cad.cli import entry\nentry()\n")
     res = _python(code)
     assert res.returncode == 130 and res.stderr.strip() == "mehpp screen: interrupted", res
+
+
+def test_ctrl_c_in_a_finaliser_is_an_interrupt_without_a_traceback(monkeypatch, capsys):
+    """Seen by hand: Ctrl-C just after 'wrote 19 files' landed in WeakValueDictionary's
+    remove callback; Python printed 'Exception ignored in ... Traceback ... KeyboardInterrupt'
+    above 'mehpp run: interrupted'."""
+    import mehpp_cad.design as design_mod
+
+    class Finalised:
+        def __del__(self):
+            signal.raise_signal(signal.SIGINT)   # the handler raises inside __del__
+
+    real = design_mod.load_design
+
+    def load(path):
+        Finalised()   # collected at once: its __del__ runs, the interrupt is "ignored"
+        return real(path)
+
+    monkeypatch.setattr(design_mod, "load_design", load)
+    assert main(["check", str(DESIGNS / "baseline.toml")]) == 130
+    captured = capsys.readouterr()
+    assert captured.err == "mehpp check: interrupted\n"
+
+
+def test_ctrl_c_inside_a_held_block_is_raised_at_its_end(monkeypatch, capsys):
+    import mehpp_cad.cli.check as check_cmd
+    from mehpp_cad.cli import interrupts_held
+
+    reached = []
+
+    def run(args):
+        with interrupts_held():
+            signal.raise_signal(signal.SIGINT)
+            reached.append("after the signal")   # the block is not cut short
+        reached.append("after the block")        # pragma: no cover - not reached
+        return 0
+
+    monkeypatch.setattr(check_cmd, "run", run)
+    assert main(["check", str(DESIGNS / "baseline.toml")]) == 130
+    assert reached == ["after the signal"]
+    assert capsys.readouterr().err == "mehpp check: interrupted\n"
+    with interrupts_held():   # outside a command it holds nothing back
+        pass
+
+
+def test_ctrl_c_during_the_cad_import_waits_for_it_and_exits_130(tmp_path):
+    """Found by hand: Ctrl-C at 8 s into `mehpp run`, inside VTK's import (cadquery imports
+    it), was a segfault (exit 139, no message). An import hook sends the SIGINT as the import
+    of vtkmodules begins; the import must complete, then the command exits 130."""
+    code = ("import os, signal, sys\n"
+            "class Hook:\n"
+            "    def find_spec(self, name, path=None, target=None):\n"
+            "        if name == 'vtkmodules':\n"
+            "            sys.meta_path.remove(self)\n"
+            "            os.kill(os.getpid(), signal.SIGINT)\n"
+            "        return None\n"
+            "sys.meta_path.insert(0, Hook())\n"
+            "from mehpp_cad.cli import main\n"
+            f"rc = main(['build', {str(DESIGNS / 'paper.toml')!r}, '--out', {str(tmp_path / 'o')!r},"
+            " '--parts', 'membrane', '--formats', 'stl'])\n"
+            "print('RESULT', rc, 'cadquery' in sys.modules, 'vtkmodules.vtkCommonCore' in sys.modules)\n")
+    res = _python(code)
+    assert res.stdout.splitlines()[-1] == "RESULT 130 True True", res
+    assert res.stderr == "mehpp build: interrupted\n", res
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_during_python_s_teardown_does_not_kill_the_process_by_the_signal():
+    """Issue 13: 'a Ctrl-C just after "wrote 18 files" exits -2 with no message'. Python resets
+    the handlers to the default before tearing the modules down; an object whose finaliser
+    runs in that teardown sends the SIGINT. At HEAD the process died by the signal
+    (returncode -2); the command's work is done and its exit code stands."""
+    code = ("import os, signal, sys, time\n"
+            "class LastToGo:\n"
+            "    def __del__(self):\n"
+            "        os.kill(os.getpid(), signal.SIGINT)\n"
+            "        time.sleep(2)\n"
+            "import mehpp_cad\n"
+            "mehpp_cad._last_to_go = LastToGo()   # collected in the modules' teardown\n"
+            f"sys.argv = ['mehpp', 'check', {str(DESIGNS / 'baseline.toml')!r}]\n"
+            "from mehpp_cad.cli import entry\nentry()\n")
+    res = _python(code)
+    assert res.returncode == 0, res
+    assert "design baseline: valid" in res.stdout and res.stderr == "", res
+
+
+def test_an_interrupted_sweep_says_where_its_points_are_and_interrupted_once(tmp_path,
+                                                                             monkeypatch, capsys):
+    """Seen by hand on a 1e7-point sweep with --yes: stderr said 'interrupted' twice."""
+    import mehpp_cad.sweep.runner as runner
+
+    base = tmp_path / "base.toml"
+    base.write_text(dump_toml(SMALL_DESIGN))
+    spec = tmp_path / "s.toml"
+    spec.write_text('base = "base.toml"\n[vary]\n"channel.z0_mm" = [4.0, 4.2]\n')
+
+    def interrupted(*a, **k):
+        signal.raise_signal(signal.SIGINT)
+
+    monkeypatch.setattr(runner, "run_chunk", interrupted)
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 130
+    err = capsys.readouterr().err
+    assert err == (f"mehpp sweep: 0 of 2 points are in {out / 'results.sqlite'}; continue with "
+                   "--resume\nmehpp sweep: interrupted\n"), err

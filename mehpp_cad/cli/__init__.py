@@ -13,17 +13,20 @@ wherever it lands: in a library's import, in the work, after the last file).
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
 import errno
 import importlib
 import os
 import signal
 import sys
 import threading
+from typing import Iterator
 
 from .. import __version__
 from ..errors import BadInput
 
-__all__ = ["main", "entry", "COMMANDS"]
+__all__ = ["main", "entry", "COMMANDS", "interrupts_held"]
 
 #: errors of the user's file system (not of the tool): exit 2 with the path and reason
 _USER_ERRNOS = {errno.EACCES, errno.EPERM, errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.ENOTDIR,
@@ -92,21 +95,72 @@ class _Interrupts:
 
     def __init__(self) -> None:
         self.seen = False
+        self.held = 0          # depth of interrupts_held() blocks
+        self.pending = False   # an interrupt arrived inside one: raised at its end
         self.previous: dict[int, object] = {}
 
     def _handler(self, signum, frame) -> None:
         self.seen = True
+        if self.held:
+            self.pending = True
+            return
         raise KeyboardInterrupt
 
+    def _unraisable(self, info) -> None:
+        # the KeyboardInterrupt may land in a weakref callback or a __del__ (seen: a Ctrl-C
+        # just after the export, in WeakValueDictionary's remove), where Python can only
+        # print it as "Exception ignored ... Traceback"; the command reports it as the
+        # interrupt instead, so it is kept off stderr
+        if issubclass(info.exc_type, KeyboardInterrupt):
+            self.seen = True
+            return
+        self._previous_hook(info)
+
     def __enter__(self) -> "_Interrupts":
+        global _ACTIVE
+        self._outer, _ACTIVE = _ACTIVE, self
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self.previous[sig] = signal.signal(sig, self._handler)
+        self._previous_hook = sys.unraisablehook
+        sys.unraisablehook = self._unraisable
         return self
 
     def __exit__(self, *exc) -> None:
+        global _ACTIVE
+        _ACTIVE = self._outer
         for sig, old in self.previous.items():
             signal.signal(sig, old)  # type: ignore[arg-type]
+        sys.unraisablehook = self._previous_hook
+
+
+#: the running command's interrupt handler (None outside main())
+_ACTIVE: _Interrupts | None = None
+
+
+@contextlib.contextmanager
+def interrupts_held() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM back during a block an exception would corrupt; the
+    interrupt is raised (KeyboardInterrupt) when the block ends.
+
+    For native imports that crash when interrupted: VTK's (cadquery imports it)
+    segfaults (exit 139, no message) when Ctrl-C lands in it, found by hand at
+    8 s into `mehpp run`. Python calls the handler in the main thread whichever
+    thread received the signal, so the handler itself holds it back (blocking
+    the signal with a mask would not: another thread may take it).
+    """
+    active = _ACTIVE
+    if active is None:
+        yield
+        return
+    active.held += 1
+    try:
+        yield
+    finally:
+        active.held -= 1
+        if not active.held and active.pending:
+            active.pending = False
+            raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -178,14 +232,37 @@ def entry() -> None:
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, _late_interrupt)
     code = main()
-    try:
-        sys.stdout.flush()
-        sys.stderr.flush()
-    except BrokenPipeError:  # pragma: no cover
-        pass
     if code == 130:
         # an interrupt may have left a library's objects half-built (OCC); their
         # destructors at interpreter shutdown are not worth a crash (once seen:
         # a segfault, exit 139, after Ctrl-C in the CAD build)
+        _flush()
         os._exit(130)
-    sys.exit(code)
+    _exit_answering_interrupts(code)
+
+
+def _flush() -> None:
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (BrokenPipeError, ValueError):  # pragma: no cover
+        pass
+
+
+def _exit_answering_interrupts(code: int) -> None:
+    """Python's shutdown, up to the point where Ctrl-C would go unanswered, then exit.
+
+    Python resets the signal handlers to the default before it tears the
+    modules down, so a Ctrl-C landing there killed the process by the signal,
+    with no message (issue 13: "exits -2 with no message" just after "wrote 18
+    files"). The shutdown's real work is done here with the handler still in
+    place -- non-daemon threads joined, atexit callbacks (Dask's client,
+    multiprocessing) run, stdout flushed -- and the teardown, which only frees
+    memory (every file is written, fsynced and closed by then), is skipped.
+    """
+    shutdown = getattr(threading, "_shutdown", None)
+    if shutdown is not None:
+        shutdown()
+    atexit._run_exitfuncs()
+    _flush()
+    os._exit(code)
