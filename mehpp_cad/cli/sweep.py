@@ -10,6 +10,7 @@ import threading
 from pathlib import Path
 
 from ..sweep.spec import LARGE_SWEEP
+from ._common import add_workers_option, workers_from
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -25,8 +26,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     )
     p.add_argument("spec", help="path to a sweep spec .toml file")
     p.add_argument("--out", metavar="DIR", help="output folder (default exports/sweeps/<spec name>/)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: the available cores)")
+    add_workers_option(p)
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on a Dask distributed scheduler, e.g. tcp://127.0.0.1:8786 "
                    "(pip install 'mehpp-cad[dask]')")
@@ -57,14 +57,12 @@ def best_rows(store, k: int) -> list[dict]:
 
 def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
-    from ..sweep.runner import connect_dask, default_workers
+    from ..sweep.runner import connect_dask
     from ..sweep.spec import load_spec
     from ..sweep.store import Store
 
     spec = load_spec(args.spec)
-    workers = default_workers() if args.workers is None else args.workers
-    if workers < 1:
-        raise BadInput("--workers", args.workers, "must be at least 1")
+    workers = workers_from(args)
     if args.build and not args.best:
         raise BadInput("--build", True, "needs --best K (which designs to build)")
     if args.best is not None and args.best < 1:
