@@ -39,7 +39,7 @@ from .errors import BadInput, InternalError, raise_first_error
 from .hysteresis import Loop, SampledCurve, SequenceVerdict, hysteresis_loop, sequence_arrays
 from .loops import LoopSummary, sampled_loops
 from .section.geometry import CrossSection, SectionGeometry, Support, section_geometry
-from .section.models import SectionModel, resolve_model, section_folds, section_reach
+from .section.models import SectionModel, resolve_model, section_reach, section_reach_folds
 
 __all__ = ["SectionVerdict", "section_verdicts", "section_verdicts_or_errors", "section_verdict",
            "net_force_per_length", "calibrated_modulus"]
@@ -151,7 +151,7 @@ def _reached_path(z: np.ndarray, p: np.ndarray, rng: tuple[float, float],
 
 
 def _used_folds(z: np.ndarray, lo: int, hi: int, folds: np.ndarray) -> tuple[tuple[float, float], ...]:
-    """The located fold points (`section_folds`' rows: outward, inward) that lie between the last
+    """The located fold points (`section_reach_folds`' rows: outward, inward) that lie between the last
     reached height and the next one, at least FOLD_MIN_GAP of that step past the reached one."""
     out = []
     (zo, po), (zi, pi) = folds
@@ -309,18 +309,15 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
     for m, idx, k in _model_groups(models, overrides, right_geo):
         zi = z[idx]
         # one batched call: the right sections with their magnet forces and the left sections
-        p, ok = section_reach(m, [right_geo[i] for i in idx] + [left_geo[i] for i in idx],
-                              np.concatenate([zi, zi]), np.concatenate([f[idx], np.zeros_like(zi)]),
-                              k_e=None if k is None else np.concatenate([k, k]))
+        p, ok, located = section_reach_folds(
+            m, [right_geo[i] for i in idx] + [left_geo[i] for i in idx], np.concatenate([zi, zi]),
+            np.concatenate([f[idx], np.zeros_like(zi)]), k_e=None if k is None else np.concatenate([k, k]))
         n = len(idx)
         p_right[idx], p_left[idx] = p[:n], p[n:]
         reach_right[idx], reach_left[idx] = ok[:n], ok[n:]
+        folds_right[idx], folds_left[idx] = located[:n], located[n:]
         if m is SectionModel.FE:
             from .section.models import fe_path_notes
-
-            located = section_folds(m, [right_geo[i] for i in idx] + [left_geo[i] for i in idx],
-                                    np.concatenate([zi, zi]), np.concatenate([f[idx], np.zeros_like(zi)]))
-            folds_right[idx], folds_left[idx] = located[:n], located[n:]
 
             # the circular lumen's FE account of its path (a snap-back or turn-back in z), so that
             # what the heights' p leaves out is said, not dropped (its curves come from the cache);

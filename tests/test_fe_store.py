@@ -156,3 +156,14 @@ def test_a_curve_keeps_its_fold_points_through_the_store(store):
     assert fe_store.save_curve("fold", curve)
     back = fe_store.load_curve("fold")
     np.testing.assert_array_equal(back.folds, folds)
+
+
+def test_reach_with_folds_reads_each_curve_once(store, geom, fake_fe):
+    """section_reach_folds gives the pressures and the folds from one lookup per section, so the FE
+    seconds a benchmark reads from fe_cache_info count each curve once."""
+    z = np.linspace(geom.z_in, geom.z_out, 4)[None, :]
+    before = models.fe_cache_info()
+    p, ok, folds = models.section_reach_folds(models.SectionModel.FE, [geom], z)
+    after = models.fe_cache_info()
+    assert len(fake_fe) == 1 and after["hits"] + after["misses"] - before["hits"] - before["misses"] == 1
+    assert np.all(ok) and np.all(np.isnan(folds))

@@ -30,7 +30,7 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "section_folds", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes", "deformed_outlines",
+           "section_reach_folds", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes", "deformed_outlines",
            "model_error", "ErrorBar", "describe_error_bar"]
 
 
@@ -203,38 +203,17 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
     p is 0 there. The FE labels its path ends: one that is a Newton failure
     and not a shown fold raises BadInput (the model cannot screen it).
     """
-    z = np.atleast_2d(np.asarray(z, float))
-    f = (np.zeros_like(z) if magnet_force_per_length is None
-         else np.atleast_2d(np.asarray(magnet_force_per_length, float)))
-    if z.shape != f.shape or z.shape[0] != len(geoms):
-        raise BadInput("z", f"shape {z.shape}", f"z and f must be (D, P) with D = {len(geoms)}")
-    if model is SectionModel.LINEAR:
-        from .linear import linear_section_curves
-
-        return linear_section_curves(geoms, z, f, k_e=k_e), np.ones(z.shape, bool)
-    if k_e is not None:
-        raise BadInput("stiffness.k_e_kpa_per_mm", "given", f"applies to the linear section model only, "
-                       f"not '{model.value}' (choose section.model = \"linear\")")
-    if model is SectionModel.FRAME:
-        from .frame import frame_section_reach
-
-        return frame_section_reach(list(geoms), z, f, lumen_pressure=lumen_pressure)
-    out = np.empty_like(z)
-    reached = np.empty(z.shape, bool)
-    for i, g in enumerate(geoms):
-        curve = fe_curve(g, z[i], f[i], lumen_pressure)
-        if curve.failure:
-            # an unreached height past a Newton failure is not a fold: the loop would read it as one
-            raise BadInput("section.model", model.value, f"{curve.failure}: it cannot screen this section")
-        out[i], reached[i] = curve.p, curve.reached
-    return out, reached
+    p, reached, _ = section_reach_folds(model, geoms, z, magnet_force_per_length, lumen_pressure, k_e)
+    return p, reached
 
 
-def section_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.ndarray,
-                  magnet_force_per_length: np.ndarray | None = None,
-                  lumen_pressure: float = 0.0) -> np.ndarray:
-    """(D, 2, 2): where each section's outward (row 0) and inward (row 1) path ends at a fold,
-    its turning point (z m, p Pa); NaN where it does not or the model does not locate it.
+def section_reach_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.ndarray,
+                        magnet_force_per_length: np.ndarray | None = None,
+                        lumen_pressure: float = 0.0, k_e: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`section_reach` and folds (D, 2, 2): where each section's outward (row 0) and inward
+    (row 1) path ends at a fold, its turning point (z m, p Pa); NaN where it does not or the
+    model does not locate it.
 
     Only the FE locates its folds (its arc-length probe stops at the turning point); the
     linear model has none and the frame's path simply stops between two heights. The
@@ -244,14 +223,31 @@ def section_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
     at the one before 41.9 kPa).
     """
     z = np.atleast_2d(np.asarray(z, float))
-    out = np.full((len(geoms), 2, 2), np.nan)
-    if model is not SectionModel.FE:
-        return out
     f = (np.zeros_like(z) if magnet_force_per_length is None
          else np.atleast_2d(np.asarray(magnet_force_per_length, float)))
+    if z.shape != f.shape or z.shape[0] != len(geoms):
+        raise BadInput("z", f"shape {z.shape}", f"z and f must be (D, P) with D = {len(geoms)}")
+    folds = np.full((len(geoms), 2, 2), np.nan)
+    if model is SectionModel.LINEAR:
+        from .linear import linear_section_curves
+
+        return linear_section_curves(geoms, z, f, k_e=k_e), np.ones(z.shape, bool), folds
+    if k_e is not None:
+        raise BadInput("stiffness.k_e_kpa_per_mm", "given", f"applies to the linear section model only, "
+                       f"not '{model.value}' (choose section.model = \"linear\")")
+    if model is SectionModel.FRAME:
+        from .frame import frame_section_reach
+
+        return (*frame_section_reach(list(geoms), z, f, lumen_pressure=lumen_pressure), folds)
+    out = np.empty_like(z)
+    reached = np.empty(z.shape, bool)
     for i, g in enumerate(geoms):
-        out[i] = fe_curve(g, z[i], f[i], lumen_pressure).folds
-    return out
+        curve = fe_curve(g, z[i], f[i], lumen_pressure)
+        if curve.failure:
+            # an unreached height past a Newton failure is not a fold: the loop would read it as one
+            raise BadInput("section.model", model.value, f"{curve.failure}: it cannot screen this section")
+        out[i], reached[i], folds[i] = curve.p, curve.reached, curve.folds
+    return out, reached, folds
 
 
 def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
