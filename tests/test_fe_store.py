@@ -69,6 +69,15 @@ def test_every_input_changes_the_key(geom):
     assert len({base, *variants}) == len(variants) + 1
 
 
+def test_last_bit_changes_of_the_forces_keep_the_key(geom):
+    # a force computed another way (a compiled kernel, another summation order) differs by ~1e-16
+    # relative: the FE sees the same input, so the stored curve is still its answer
+    z, f = np.linspace(geom.z_in, geom.z_out, 5), np.array([-1.3, -0.2, 0.05, 0.7, 2.9])
+    base = fe_store.curve_key(geom, z, f, 0.0, fe.DEFAULT_MESH)
+    assert fe_store.curve_key(geom, z * (1 + 1e-15), f * (1 + 4e-16), 0.0, fe.DEFAULT_MESH) == base
+    assert fe_store.curve_key(geom, z, f * (1 + 1e-9), 0.0, fe.DEFAULT_MESH) != base
+
+
 def test_a_damaged_file_is_recomputed_and_replaced(store, geom, fake_fe):
     z = np.linspace(geom.z_in, geom.z_out, 4)
     models.fe_curve(geom, z)

@@ -40,17 +40,25 @@ u = 0 on y = b/2. Large deformation, plane strain (F_33 = 1).
   length, so penetration ~ 1e-4 of the element size), each switched on over
   a width of CONTACT_SMOOTHING of its clearance (the force grows as pen^2 /
   2w, then linearly), so Newton meets a continuous contact stiffness at a
-  contact's onset instead of an on/off jump. The ends found on too_strong's
-  inward path are folds of the discrete model but move with the mesh (none
-  at 2 elements through t, z = 2.13 mm at 4, 1.78 mm at 6: the pocket-wall and
-  housing contacts' onsets), so such an end is mesh-sensitive. The wall's lumen face
+  contact's onset instead of an on/off jump. The wall's lumen face
   against the mirror plane z = 0 (the lumen closing), the outer face against
   the stop z = stop_height, the side wall against the housing's side face,
   and the pocket walls against the magnet's sides (each pocket-wall node
   paired with the magnet-side node at the same printed height; the magnet
   cannot rotate on the mirror plane y = 0, so its side stays vertical and
-  the gap is linear in u). Self-contact of the tube's walls is not modelled.
-  Where each contact first closes is reported in the notes.
+  the gap is linear in u). The pocket contact's penalty is per unit length
+  of the face (PENALTY_PER_LENGTH), each node weighted by its share of the
+  face (`_face_weights`), so the pocket wall's top corner node carries its
+  own share of the magnet's push, not a mid-side node's. Self-contact of the
+  tube's walls is not modelled. Where each contact first closes is reported
+  in the notes.
+- Mesh: structured Q2 quads, FEMesh.through_thickness across t, refined
+  FEMesh.pocket_refinement times within POCKET_ZONE of the pocket wall's top
+  corner: there the rotating wall squeezes a lip of silicone up past the
+  magnet's top edge, and on too_strong's inward path a 4-element mesh without
+  that refinement lets the corner element fold over (at z = 2.13 mm): the
+  path then takes another branch, 2 kPa lower down to z_in, where 6
+  elements do not.
 
 Everything runs in units of the wall thickness t and of mu, so p(z)/E is
 exactly invariant under length scaling (to rounding) and p is exactly
@@ -127,6 +135,7 @@ __all__ = ["FEMesh", "DeformedShape", "fe_section_curve", "fe_deformed_shape",
 MAGNET_STIFFNESS_RATIO = 1.0e4     #: mu_magnet / mu_silicone (a stiff inclusion)
 MAGNET_POISSON = 0.3
 PENALTY = 1.0e3                    #: contact penalty per node, units of mu (per unit length)
+PENALTY_PER_LENGTH = 1.0e4         #: the pocket contact's penalty per unit face length, mu / t
 _MAX_STEP = 0.25                   #: largest continuation step, units of t
 _FIRST_STEP = 0.01                 #: first continuation step from z0, units of t
 _MAX_HALVINGS = 10
@@ -150,6 +159,7 @@ _ARC_FIRST = 0.002                 #: circular lumen: first arc-length step (W-n
 _ARC_MAX = 0.1                     #: ... its largest step
 _ARC_MAX_CONTACT = 0.02            #: ... its largest step while a contact is active
 _ARC_PATH_STEPS = 400              #: ... steps per branch before the path is called a fold
+POCKET_ZONE = 0.5                  #: refined zone beside and below the pocket wall's top, units of t
 
 
 @dataclass(frozen=True)
@@ -158,12 +168,19 @@ class FEMesh:
 
     through_thickness: int = 4     #: Q2 elements across t (the pocket splits it further)
     aspect: float = 1.0            #: element length along the wall / (t / through_thickness)
+    #: elements this many times smaller within POCKET_ZONE of the pocket wall's top corner, where
+    #: the magnet's edge squeezes a lip of silicone up past its top (too_strong: with 4 elements
+    #: through t and no refinement the corner element folds over at z = 2.13 mm and the inward
+    #: path takes another branch, 2 kPa lower at z_in; with 6 it does not)
+    pocket_refinement: int = 2
 
     def __post_init__(self) -> None:
         if not (isinstance(self.through_thickness, (int, np.integer)) and self.through_thickness >= 1):
             raise BadInput("mesh.through_thickness", self.through_thickness, "must be an integer >= 1")
         if not (math.isfinite(self.aspect) and 0.25 <= self.aspect <= 8):
             raise BadInput("mesh.aspect", self.aspect, "must be within [0.25, 8]")
+        if not (isinstance(self.pocket_refinement, (int, np.integer)) and 1 <= self.pocket_refinement <= 4):
+            raise BadInput("mesh.pocket_refinement", self.pocket_refinement, "must be an integer in 1..4")
 
 
 DEFAULT_MESH = FEMesh()
@@ -380,17 +397,28 @@ def _build_mesh(d: _Dims, fem: FEMesh):
     if d.a is not None:
         yb += [d.a, d.a + d.c]
         zb += [d.floor, d.mag_top, d.z0]
+    fine_y = fine_z = (math.inf, math.inf)
+    if d.a is not None and fem.pocket_refinement > 1:
+        # the pocket wall's top corner: a zone of POCKET_ZONE beside it (y) and below the top (z)
+        fine_y = (d.a + d.c, min(d.a + d.c + POCKET_ZONE, hb))
+        fine_z = (max(d.mag_top - POCKET_ZONE, d.floor), d.mag_top)
+        yb += list(fine_y)
+        zb += list(fine_z)
     yb = _unique_breaks(yb, 0.0, y_max)
     zb = _unique_breaks(zb, z_min, max(top, d.mag_top))
-    # thickness-wise intervals get the fine size, along-wall intervals the longer one
+
+    def size(a: float, b: float, thick: bool, fine: tuple[float, float]) -> float:
+        # thickness-wise intervals get the fine size, along-wall intervals the longer one
+        base = s_t if thick else s_l
+        inside = fine[0] - 1e-9 <= a and b <= fine[1] + 1e-9
+        return min(base, s_t) / fem.pocket_refinement if inside else base
+
     ys = [0.0]
     for a, b in zip(yb[:-1], yb[1:]):
-        size = s_t if a >= hb - 1e-9 else s_l
-        ys.extend(_subdivide([a, b], size)[1:])
+        ys.extend(_subdivide([a, b], size(a, b, a >= hb - 1e-9, fine_y))[1:])
     zs = [z_min]
     for a, b in zip(zb[:-1], zb[1:]):
-        size = s_t if a >= h - 1e-9 else s_l
-        zs.extend(_subdivide([a, b], size)[1:])
+        zs.extend(_subdivide([a, b], size(a, b, a >= h - 1e-9, fine_z))[1:])
     mesh = MeshQuad.init_tensor(np.array(ys), np.array(zs))
     cy, cz = mesh.p[:, mesh.t].mean(axis=1)
     in_wall = (cz < top) & ~((cy < hb) & (cz < h))
@@ -441,7 +469,7 @@ class _Model:
     a_lum: object
     m_vec: np.ndarray        # unit dead vertical load on the magnet
     contacts: dict = field(default_factory=dict)   # name -> (dofs, sign, bound)
-    pairs: tuple = ()        # (silicone dof, magnet dof, gap) arrays
+    pairs: tuple = ()        # (silicone dofs, magnet dofs, gap, face-length weights)
     smooth: dict = field(default_factory=dict)     # contact name -> switch-on width (units of t)
     sil_elems: np.ndarray | None = None
     mag_elems: np.ndarray | None = None
@@ -478,6 +506,20 @@ def _pressure_load(mesh, eu, facets, n_u):
     cols = np.broadcast_to(dofs[None, :, :], (nl, nl, dofs.shape[1]))
     a = coo_matrix((a_loc.ravel(), (rows.ravel(), cols.ravel())), shape=(n_u, n_u)).tocsr()
     return b0, a
+
+
+def _face_weights(mesh, eu, facets, n_u: int, dofs: np.ndarray) -> np.ndarray:
+    """Each dof's share of its face's length, int phi_i dS (units of t): the face's consistent
+    (lumped) quadrature weights, so a penalty per unit length acts on a node in proportion to the
+    face it carries (on a Q2 edge of length L a corner node L/6, a mid-side node 2 L/3)."""
+    from skfem import FacetBasis
+
+    fb = FacetBasis(mesh, eu, facets=facets, intorder=4)
+    vals = np.stack([fb.basis[i][0] for i in range(len(fb.basis))])   # (nloc, 2, nf, nq)
+    share = np.einsum("aieq,eq->ae", vals, fb.dx)                    # each dof's component summed
+    out = np.zeros(n_u)
+    np.add.at(out, fb.element_dofs, share)
+    return out[dofs]
 
 
 def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_SMOOTHING) -> _Model:
@@ -568,7 +610,9 @@ def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_
                 k = np.argmin(np.abs(loc[1, side_m] - loc[1, w]))
                 si.append(w)
                 mi.append(side_m[k])
-        pairs = (np.array(si, dtype=int), np.array(mi, dtype=int), d.c)
+        si = np.array(si, dtype=int)
+        face = bf[(np.abs(fy - (d.a + d.c)) < tol) & (fz > d.floor) & (fz < d.mag_top)]
+        pairs = (si, np.array(mi, dtype=int), d.c, _face_weights(mesh, eu, face, n_u, si))
     # each contact's smoothing width from its printed clearance (the smallest over its nodes)
     smooth = {}
     for name, (dofs, axis, sign, bound) in contacts.items():
@@ -700,16 +744,16 @@ def _contact(m: _Model, u: np.ndarray):
         r[dofs[near]] += PENALTY * force * sign
         rows.append(dofs[near]), cols.append(dofs[near]), vals.append(PENALTY * stiff)
     if m.pairs:
-        si, mi, gap0 = m.pairs
+        si, mi, gap0, weight = m.pairs
         gap = gap0 + u[si] - u[mi]
         name = "magnet against pocket wall"
         active[name] = bool((gap < 0).any())
         near = gap < 0
         force, stiff = _ramp(-gap[near], m.smooth[name])
-        s, t_ = si[near], mi[near]
-        np.add.at(r, s, -PENALTY * force)
-        np.add.at(r, t_, PENALTY * force)
-        kk = PENALTY * stiff
+        s, t_, k_n = si[near], mi[near], PENALTY_PER_LENGTH * weight[near]
+        np.add.at(r, s, -k_n * force)
+        np.add.at(r, t_, k_n * force)
+        kk = k_n * stiff
         rows += [s, s, t_, t_]
         cols += [s, t_, s, t_]
         vals += [kk, -kk, -kk, kk]
@@ -1345,7 +1389,7 @@ def _gaps(m: _Model, s: _State) -> dict[str, float]:
     for name, (dofs, axis, sign, bound) in m.contacts.items():
         out[name] = float(np.min(bound - sign * (m.doflocs[axis, dofs] + s.u[dofs])))
     if m.pairs:
-        si, mi, gap0 = m.pairs
+        si, mi, gap0, _ = m.pairs
         out["magnet against pocket wall"] = float(np.min(gap0 + s.u[si] - s.u[mi]))
     return out
 

@@ -60,12 +60,23 @@ def _code_fingerprint() -> bytes:
     return h.digest()
 
 
+#: significant digits of the heights and forces in a curve's name: a force computed another way
+#: (a compiled kernel, another summation order) differs in the last bits, not in what the FE sees
+KEY_DIGITS = 12
+
+
+def _rounded(a: np.ndarray) -> np.ndarray:
+    """a rounded to KEY_DIGITS significant digits (exactly representable in the key)."""
+    a = np.ascontiguousarray(a, float)
+    return np.array([float(f"{x:.{KEY_DIGITS - 1}e}") for x in a.ravel()]).reshape(a.shape)
+
+
 def curve_key(geom, z: np.ndarray, f: np.ndarray, lumen_pressure: float, mesh) -> str:
-    """The hex name of a curve: every input and the FE's code."""
+    """The hex name of a curve: every input (heights and forces to KEY_DIGITS) and the FE's code."""
     h = hashlib.sha256(_code_fingerprint())
     h.update(repr(geom).encode())
-    h.update(np.ascontiguousarray(z, float).tobytes())
-    h.update(np.ascontiguousarray(f, float).tobytes())
+    h.update(_rounded(z).tobytes())
+    h.update(_rounded(f).tobytes())
     h.update(repr((float(lumen_pressure), mesh)).encode())
     return h.hexdigest()
 
