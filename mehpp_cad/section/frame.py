@@ -82,7 +82,8 @@ from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 
 __all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR", "clear_row_cache",
            "frame_section_curves", "frame_section_curve", "frame_deformed_midline",
-           "frame_contact_force", "frame_section_reach"]
+           "frame_contact_force", "frame_section_reach", "frame_section_folds", "FrameReach",
+           "FOLD_Z_TOL"]
 
 DEFAULT_ELEMENTS = 24          #: elements on the quarter mid-line (the gap element included)
 SHEAR_COEFFICIENT = 5.0 / 6.0  #: k in k G t (rectangular section)
@@ -106,6 +107,20 @@ _DIVERGED = 1.0                #: a Newton update above this (units of b) has le
 _NEWTON_TOL = 1e-10            #: on the update (or the next one, predicted), units of b (and of the pressure scale)
 _RETRIES = 4                   #: sub-step halvings before giving up
 _BRANCH_JUMP = 2.0             #: Newton's correction / the predictor's step above which a step is refused
+# fold location (`frame_section_folds`): a path that stops between two heights is re-traced
+# with FOLD_REFINE - 1 heights spread evenly over the gap between its last reached height and
+# the first one it missed, round after round (each round narrows the gap FOLD_REFINE times),
+# until that gap is below FOLD_Z_TOL wall thicknesses
+FOLD_Z_TOL = 1e-5              #: the located fold's bracket in z, in wall thicknesses
+FOLD_REFINE = 32               #: the gap's subdivisions per round
+FOLD_MAX_ROUNDS = 8            #: 32^8: any gap shrinks below the tolerance long before
+#: a fold's signature at the end of the refined path: the parabola z(p) through its last three
+#: points has its vertex (dz/dp = 0) ahead within FOLD_NEAR brackets, and the slope dp/dz over the
+#: last step is at least FOLD_STEEPENING times the one over the grid step before the gap (near a
+#: fold dp/dz ~ (z_fold - z)^-1/2, so it grows ~ (grid step / bracket)^1/2: a few hundred; at a
+#: smooth point where Newton merely fails it stays put)
+FOLD_NEAR = 100.0
+FOLD_STEEPENING = 4.0
 
 
 
@@ -433,8 +448,131 @@ def _trace_cached(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarr
 
 
 def clear_row_cache() -> None:
-    """Forget the traced rows (`_trace_cached`)."""
+    """Forget the traced rows (`_trace_cached`) and their located ends (`_locate_ends`)."""
     _ROWS.clear()
+    _ENDS.clear()
+
+
+#: located path ends (offset, p / E, kind) by the rows' exact inputs (`_row_keys`)
+_ENDS = BoundedCache(8192)
+
+
+def _vertex(zs: np.ndarray, qs: np.ndarray) -> tuple[float, float, float]:
+    """The parabola z(q) through three points: its vertex (z*, q*) and its curvature d2z/dq2."""
+    scale = float(np.max(np.abs(qs - qs[-1])))
+    if not scale > 0:
+        return math.nan, math.nan, math.nan
+    x = (qs - qs[-1]) / scale
+    c2, c1, c0 = np.linalg.solve(np.stack([x**2, x, np.ones(3)], axis=1), zs)
+    if c2 == 0:
+        return math.nan, math.nan, 0.0
+    xv = -c1 / (2 * c2)
+    return float(c0 + c1 * xv + c2 * xv**2), float(qs[-1] + scale * xv), float(2 * c2 / scale**2)
+
+
+def _classify_end(zs: np.ndarray, qs: np.ndarray, slope_grid: float, bracket: float
+                  ) -> tuple[float, float, "PathEnd"]:
+    """(z*, q*, kind) of a refined path's end: zs its reached offsets (moving away from 0), qs = p / pscale,
+    slope_grid |dq/dz| over the last requested step reached. FOLD where the end has a fold's signature
+    (see FOLD_NEAR, FOLD_STEEPENING), else NEWTON_FAILURE with NaN."""
+    from .fe import PathEnd
+
+    if len(zs) < 3 or not math.isfinite(slope_grid):
+        return math.nan, math.nan, PathEnd.NEWTON_FAILURE
+    s = 1.0 if zs[-1] > 0 else -1.0                 # the direction the branch moves in z
+    zv, qv, curv = _vertex(zs[-3:], qs[-3:])
+    ahead = s * (zv - zs[-1])
+    slope_end = abs((qs[-1] - qs[-2]) / (zs[-1] - zs[-2]))
+    fold = (math.isfinite(zv) and s * curv < 0 and -1e-3 * bracket <= ahead <= FOLD_NEAR * bracket
+            and (qv - qs[-1]) * (qs[-1] - qs[-2]) >= 0 and slope_end >= FOLD_STEEPENING * slope_grid)
+    if not fold:
+        return math.nan, math.nan, PathEnd.NEWTON_FAILURE
+    return max(s * zv, s * zs[-1]) * s, qv, PathEnd.FOLD
+
+
+def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray, pscale: np.ndarray,
+                 ps: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+    """Where each row's path stops before its last requested height: (offset, p / E, kind) per row.
+
+    ps (R, K): `_trace`'s p / E (NaN from a row's first unreached height); lengths (R,): each row's
+    requested heights. A row that stops is re-traced from z0 (batched; the kernel follows each row
+    on its own, through the same requested heights first, so the path up to its last reached height
+    is the same bit for bit) with FOLD_REFINE - 1 heights spread evenly over its gap, the magnet
+    force linear in z there as the kernel ramps it between heights; each round keeps the heights
+    reached and narrows the gap to one subdivision, until it is below FOLD_Z_TOL wall thicknesses.
+    The end is then classified (`_classify_end`): a FOLD's point is the vertex of z(p) through the
+    last three points, which is within the bracket of the last reached one. Rows that reach every
+    height: COMPLETE, NaN; rows that reach none: NEWTON_FAILURE, NaN (the verdict refuses them).
+    """
+    from .fe import PathEnd
+
+    nr = path.shape[0]
+    zf, qf = np.full(nr, np.nan), np.full(nr, np.nan)
+    kinds = [PathEnd.COMPLETE] * nr
+    n_ok = np.array([int(np.sum(np.isfinite(ps[r, :lengths[r]]))) for r in range(nr)])
+    todo = [r for r in range(nr) if n_ok[r] < lengths[r]]
+    for r in todo:
+        kinds[r] = PathEnd.NEWTON_FAILURE
+    todo = [r for r in todo if n_ok[r] >= 2]
+    if not todo:
+        return zf, qf, kinds
+    keys = _row_keys(_sub_mesh(mesh, np.array(todo)), path[todo], fpath[todo], pl[todo], pscale[todo],
+                     lengths[todo])
+    live = []
+    for r, key in zip(todo, keys):
+        hit = _ENDS.get(key)
+        if hit is None:
+            live.append((r, key))
+        else:
+            zf[r], qf[r], kinds[r] = hit
+    if not live:
+        return zf, qf, kinds
+    rows = np.array([r for r, _ in live])
+    tol = FOLD_Z_TOL * 2 * mesh.tau[rows]                 # t / b: offsets are in units of b
+    n0 = n_ok[rows]
+    # the first round re-traces the last requested step reached as well as the gap: arriving at the
+    # last height by one whole step, the secant predictor is too poor near a fold for any step
+    # past it to converge (measured: on 10 of the 41 folds of 60 random designs none did)
+    zs = [list(path[r, :n - 1]) for r, n in zip(rows, n0)]
+    fs = [list(fpath[r, :n - 1]) for r, n in zip(rows, n0)]
+    qs = [list(ps[r, :n - 1] / pscale[r]) for r, n in zip(rows, n0)]
+    slope_grid = np.abs(np.diff(ps[rows[:, None], np.c_[n0 - 2, n0 - 1]], axis=1)[:, 0] / pscale[rows]
+                        / np.diff(path[rows[:, None], np.c_[n0 - 2, n0 - 1]], axis=1)[:, 0])
+    sgn = np.sign(path[rows, n0 - 1])
+    lo, hi = path[rows, n0 - 2].copy(), path[rows, n0].copy()
+    sub = _sub_mesh(mesh, rows)
+    for _ in range(FOLD_MAX_ROUNDS):
+        act = np.flatnonzero(np.abs(hi - lo) > tol)
+        if act.size == 0:
+            break
+        w = np.arange(1, FOLD_REFINE) / FOLD_REFINE
+        new_z = lo[act, None] + (hi - lo)[act, None] * w[None, :]
+        # the force as the kernel ramps it: linear in z between the requested heights
+        new_f = np.stack([np.interp(sgn[i] * new_z[j], sgn[i] * path[rows[i], :lengths[rows[i]]],
+                                    fpath[rows[i], :lengths[rows[i]]]) for j, i in enumerate(act)])
+        width = max(len(zs[i]) for i in act) + FOLD_REFINE - 1
+        pz, pf = np.empty((act.size, width)), np.empty((act.size, width))
+        for j, i in enumerate(act):
+            row_z, row_f = np.r_[zs[i], new_z[j]], np.r_[fs[i], new_f[j]]
+            pad = width - len(row_z)
+            pz[j] = np.r_[row_z, np.full(pad, row_z[-1])]
+            pf[j] = np.r_[row_f, np.full(pad, row_f[-1])]
+        got = _trace(_sub_mesh(sub, act), pz, pf, pl[rows[act]], pscale[rows[act]], keep_u=False)[0]
+        for j, i in enumerate(act):
+            k0 = len(zs[i])
+            reach = np.isfinite(got[j, k0:k0 + FOLD_REFINE - 1])
+            nk = int(np.argmin(reach)) if not reach.all() else reach.size
+            zs[i] += list(new_z[j, :nk])
+            fs[i] += list(new_f[j, :nk])
+            qs[i] += list(got[j, k0:k0 + nk] / pscale[rows[i]])
+            lo[i] = zs[i][-1] if nk else lo[i]
+            hi[i] = new_z[j, nk] if nk < FOLD_REFINE - 1 else hi[i]
+    for i, (r, key) in enumerate(live):
+        z_end, q_end, kind = _classify_end(np.array(zs[i]), np.array(qs[i]), float(slope_grid[i]),
+                                           abs(hi[i] - lo[i]))
+        zf[r], qf[r], kinds[r] = z_end, q_end * pscale[r], kind
+        _ENDS.put(key, (zf[r], qf[r], kind))
+    return zf, qf, kinds
 
 
 def _pressure_scale(geoms: Sequence[SectionGeometry]) -> np.ndarray:
@@ -443,11 +581,14 @@ def _pressure_scale(geoms: Sequence[SectionGeometry]) -> np.ndarray:
 
 
 def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None,
-           lumen_pressure: float, elements: int, law: AxialLaw, keep_u: bool = False
-           ) -> tuple[np.ndarray, list[np.ndarray | None], np.ndarray, list[tuple[_Mesh, int]]]:
+           lumen_pressure: float, elements: int, law: AxialLaw, keep_u: bool = False,
+           locate: bool = False) -> tuple[np.ndarray, list[np.ndarray | None], np.ndarray,
+                                          list[tuple[_Mesh, int]], tuple | None]:
     """p (D, P) in Pa, per design u (P, N, 3) (None unless keep_u), contact force (D, P)
-    in N/m, and per design its batch mesh and row (for pictures). Without u the rows
-    come from `_trace_cached` (each distinct dimensionless row traced once)."""
+    in N/m, per design its batch mesh and row (for pictures), and with locate the path
+    ends: (folds (D, 2, 2) as `frame_section_folds`, kinds [(outward, inward) PathEnd] per
+    design), else None. Without u the rows come from `_trace_cached` (each distinct
+    dimensionless row traced once)."""
     geoms = list(geoms)
     if not geoms:
         raise BadInput("geoms", geoms, "needs at least one design")
@@ -471,6 +612,8 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
     u_out: list = [None] * dn
     lam_out = np.zeros((dn, pn))
     where: list = [None] * dn
+    folds = np.full((dn, 2, 2), np.nan)
+    kinds: list = [None] * dn
     groups: dict = {}
     for i, g in enumerate(geoms):
         groups.setdefault(_topology(g), []).append(i)
@@ -501,10 +644,17 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
                     slot[row, :len(seq)] = seq
         both = _sub_mesh(mesh, np.r_[np.arange(m), np.arange(m)])
         args = (both, path, fpath, np.r_[pl, pl], np.r_[_pressure_scale(gs), _pressure_scale(gs)])
+        lengths = np.sum(slot >= 0, axis=1)
         if keep_u:
             pss, uss, lss = _trace(*args)
         else:
-            pss, lss = _trace_cached(*args, np.sum(slot >= 0, axis=1))
+            pss, lss = _trace_cached(*args, lengths)
+        if locate:
+            z_end, q_end, k_end = _locate_ends(*args, pss, lengths)
+            for d, gi in enumerate(members):
+                for col, row in ((0, m + d), (1, d)):      # outward, inward
+                    folds[gi, col] = ((mesh.z0[d] + z_end[row]) * b[d], q_end[row] * e[d])
+                kinds[gi] = (k_end[m + d], k_end[d])
         for d, gi in enumerate(members):
             uu = np.empty((pn,) + uss.shape[2:]) if keep_u else None
             for row in (d, m + d):
@@ -515,7 +665,7 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
                 lam_out[gi, slot[row, sel]] = lss[row, sel] * e[d] * b[d]
             u_out[gi] = uu
             where[gi] = (mesh, d)
-    return p_out, u_out, lam_out, where
+    return p_out, u_out, lam_out, where, ((folds, kinds) if locate else None)
 
 
 # ----------------------------------------------------------------- public API
@@ -558,6 +708,47 @@ def frame_section_reach(geoms: Sequence[SectionGeometry], z: np.ndarray,
     return np.where(reached, p, 0.0), reached
 
 
+@dataclass(frozen=True)
+class FrameReach:
+    """`frame_section_reach` with the located path ends (SI).
+
+    p, reached (D, P) as `frame_section_reach`; folds (D, 2, 2): where design d's outward
+    (row 0) or inward (row 1) path ends at a fold between two requested heights, its turning
+    point (z m, p Pa), else NaN; ends: per design (outward, inward) `fe.PathEnd`, COMPLETE
+    (every height reached), FOLD, or NEWTON_FAILURE (the path stops without a fold's signature,
+    or before its first height).
+    """
+
+    p: np.ndarray
+    reached: np.ndarray
+    folds: np.ndarray
+    ends: tuple
+
+
+def frame_section_folds(geoms: Sequence[SectionGeometry], z: np.ndarray,
+                        magnet_force_per_length: np.ndarray | None = None,
+                        lumen_pressure: float = 0.0, elements: int = DEFAULT_ELEMENTS,
+                        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> FrameReach:
+    """`frame_section_reach` and the turning point of each path that folds between two heights.
+
+    Displacement control cannot pass a limit point in z (dp/dz is infinite there), so a path
+    that folds stops at the last requested height before it. Each such path is re-traced with
+    heights inserted in the gap, round after round (`_locate_ends`), until its last reached
+    height is within FOLD_Z_TOL = 1e-5 wall thicknesses of the first it misses; the fold is the
+    vertex of the parabola z(p) through the last three points (near a fold z_fold - z is
+    quadratic in p - p_fold). Measured on the baseline's right section (tests/test_section_frame_folds.py):
+    the fold's p moves by 3e-5 relative from the second round on; the magnet force between two
+    heights is linear in z there, as the kernel ramps it. A path that stops without a fold's
+    signature (the vertex not ahead within the bracket, dp/dz not steepening: `_classify_end`) is a
+    NEWTON_FAILURE with NaN. A frame fold may be a snap-back that the FE's arc length passes (the
+    frame cannot see past it).
+    """
+    p, _, _, _, ends = _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law, locate=True)
+    folds, kinds = ends
+    reached = np.isfinite(p)
+    return FrameReach(p=np.where(reached, p, 0.0), reached=reached, folds=folds, ends=tuple(kinds))
+
+
 def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
                         lumen_pressure: float = 0.0,
                         elements: int = DEFAULT_ELEMENTS,
@@ -565,7 +756,7 @@ def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | No
     """p(z) of one section by the frame model (the batch of one), as a SectionCurve."""
     z = np.asarray(z, dtype=float).ravel()
     ff = None if f is None else np.asarray(f, dtype=float).ravel()[None, :]
-    p, _, lam, _ = _solve([geom], z[None, :], ff, lumen_pressure, elements, law)
+    p, _, lam, _, _ = _solve([geom], z[None, :], ff, lumen_pressure, elements, law)
     if not np.all(np.isfinite(p)):
         k = int(np.flatnonzero(~np.isfinite(p[0]))[0])
         raise InternalError(f"frame model: no equilibrium reached at z = {z[k] * 1e3:.4g} mm: the branch "
@@ -609,7 +800,7 @@ def frame_deformed_midline(geom: SectionGeometry, z: float, f: float | None = No
     straight to y = half_width.
     """
     ff = None if f is None else np.array([[float(f)]])
-    _, us, _, where = _solve([geom], np.array([[float(z)]]), ff, lumen_pressure, elements, law, keep_u=True)
+    _, us, _, where, _ = _solve([geom], np.array([[float(z)]]), ff, lumen_pressure, elements, law, keep_u=True)
     mesh, d = where[0]
     u = us[0][0]
     r = (mesh.x[d] + u[:, :2]) * geom.lumen_width

@@ -215,8 +215,9 @@ def section_reach_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z
     (row 1) path ends at a fold, its turning point (z m, p Pa); NaN where it does not or the
     model does not locate it.
 
-    Only the FE locates its folds (its arc-length probe stops at the turning point); the
-    linear model has none and the frame's path simply stops between two heights. The
+    The FE locates its folds by its arc-length probe (the turning point), the frame by
+    re-tracing the gap between its last reached height and the first it missed
+    (`frame.frame_section_folds`, to 1e-5 wall thicknesses in z); the linear model has none. The
     verdict ends a folding loop there instead of at the last height reached, so a fold's
     pressure does not depend on where the height grid happens to fall (too_strong's outward
     fold lies 0.1 um past a grid height at 4 elements through t: at that height p = 52.9 kPa,
@@ -236,9 +237,12 @@ def section_reach_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z
         raise BadInput("stiffness.k_e_kpa_per_mm", "given", f"applies to the linear section model only, "
                        f"not '{model.value}' (choose section.model = \"linear\")")
     if model is SectionModel.FRAME:
-        from .frame import frame_section_reach
+        from .frame import frame_section_folds
 
-        return (*frame_section_reach(list(geoms), z, f, lumen_pressure=lumen_pressure), folds)
+        # a frame path that stops without a fold's signature (a Newton failure) keeps NaN: its
+        # loop ends at the last height reached, which the verdict's note calls a bound
+        fr = frame_section_folds(list(geoms), z, f, lumen_pressure=lumen_pressure)
+        return fr.p, fr.reached, fr.folds
     out = np.empty_like(z)
     reached = np.empty(z.shape, bool)
     for i, g in enumerate(geoms):
