@@ -1,0 +1,134 @@
+"""The frame model's located folds (section/frame.py: frame_section_folds, _locate_ends).
+
+References: a brute-force dense trace of the same frame (heights 1e-5 t apart, the magnet force
+linear between the screen's heights as the kernel ramps it) with the square-root law of a limit
+point, z_fold - z = a (p - p_fold)^2, fitted by least squares to its last 30 points; the same
+fold located with deeper bisection; and the screen's verdict on thinner height grids.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from mehpp_cad import screen as sc
+from mehpp_cad.design import load_design
+from mehpp_cad.section import frame
+from mehpp_cad.section.fe import PathEnd
+from mehpp_cad.section.geometry import section_geometry
+from mehpp_cad.verdict import net_force_per_length, section_verdict
+
+from conftest import DESIGNS
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    d = load_design(DESIGNS / "baseline.toml")
+    c = sc.magnet_curves_batch([d], "auto", 1e-3)[0]
+    f = net_force_per_length(d, c.closing, c.opening)
+    return d, c, f, section_geometry(d, True), section_geometry(d, False)
+
+
+def test_baseline_right_section_fold_against_a_dense_trace(baseline):
+    _, c, f, r, _ = baseline
+    t = r.thickness
+    res = frame.frame_section_folds([r], c.z[None], f[None])
+    assert res.ends[0] == (PathEnd.FOLD, PathEnd.COMPLETE)
+    z_fold, p_fold = res.folds[0, 0]
+    assert np.all(np.isnan(res.folds[0, 1]))
+    k = int(res.reached[0].sum())                       # the last reached grid height is k - 1
+    assert c.z[k - 1] < z_fold < c.z[k]
+    # the dense trace from the grid height before the last one, 1e-5 t apart
+    zz = np.r_[c.z[:k - 1], np.arange(c.z[k - 2] + 1e-5 * t, c.z[k], 1e-5 * t)]
+    p, ok = frame.frame_section_reach([r], zz[None], np.interp(zz, c.z, f)[None])
+    j = int(ok[0].sum())
+    z_d, p_d = zz[:j], p[0, :j]
+    # its last point lies before the fold, within 2.1e-6 t and 0.12 % of p (measured)
+    assert 0 <= z_fold - z_d[-1] < 1e-5 * t
+    assert 0 < p_fold - p_d[-1] < 5e-3 * p_fold
+    # the square-root law through its last 30 points: vertex within 9.2e-7 t and 1.7e-4 of p (measured)
+    cc = np.polyfit(p_d[-30:] - p_d[-1], z_d[-30:], 2)
+    p_v = -cc[1] / (2 * cc[0])
+    z_v = np.polyval(cc, p_v)
+    assert z_fold == pytest.approx(z_v, abs=5e-6 * t)
+    assert p_fold == pytest.approx(p_v + p_d[-1], rel=1e-3)
+
+
+def test_deeper_bisection_moves_the_fold_by_little(baseline, monkeypatch):
+    """At the default bracket 1e-5 t the fold's p is within 1.9e-5 (relative) and z within 4e-8 t of
+    the one located to 1e-7 t (measured); to 1e-2 t it is 1.7 % high (z 1e-3 t): near a fold
+    p - p_fold ~ (z_fold - z)^(1/2), and the vertex of z(p) extrapolates the last three points."""
+    _, c, f, r, _ = baseline
+    got = {}
+    for tol in (1e-2, frame.FOLD_Z_TOL, 1e-7):
+        monkeypatch.setattr(frame, "FOLD_Z_TOL", tol)
+        frame.clear_row_cache()
+        got[tol] = frame.frame_section_folds([r], c.z[None], f[None]).folds[0, 0]
+    frame.clear_row_cache()
+    (z_def, p_def), (z_deep, p_deep), (z_coarse, p_coarse) = got[frame.FOLD_Z_TOL], got[1e-7], got[1e-2]
+    assert abs(p_def - p_deep) < 2e-4 * p_deep and abs(z_def - z_deep) < 1e-6 * r.thickness
+    assert abs(p_coarse - p_deep) > 10 * abs(p_def - p_deep)
+
+
+def test_the_closing_pressure_does_not_depend_on_the_height_grid(baseline):
+    """The frame's right closing pressure on the screen's 41 heights and on 22 of them (every other
+    one): 20.686 vs 20.707 kPa, 0.10 % (measured; the fold moves by 2 um with the magnet force's
+    linear interpolation between heights, which the FE shares). Ending at the last height reached,
+    as before, gave 15.41 kPa, a lower bound, and moved with the grid. Removing the two heights
+    around the fold interpolates the force over 0.34 mm near the stop: 20.858 kPa (0.83 %)."""
+    d, c, f, r, _ = baseline
+    closes = []
+    for sel in (slice(None), np.r_[0, 1:40:2, 40]):
+        v = section_verdict(d, c.z[sel], c.closing[sel], c.opening[sel], "frame")
+        (z_fold, p_fold), = v.right_folds
+        assert v.right_range[1] == z_fold and v.path("right")[1][-1] == p_fold
+        assert any("turning point" in n for n in v.notes) and not any("at least" in n for n in v.notes)
+        closes.append(v.kpa(v.right.p_close))
+    assert closes[0] == pytest.approx(closes[1], rel=5e-3)
+    # the old lower bound: the last grid height reached
+    p, ok = frame.frame_section_reach([r], c.z[None], f[None])
+    assert p[0, ok[0]][-1] < 0.8 * 1e3 * closes[0]
+
+
+def test_a_section_without_a_fold_gets_nan(baseline):
+    d, c, f, r, left = baseline
+    res = frame.frame_section_folds([left, r], np.stack([c.z, c.z]), np.stack([0 * f, 0 * f]))
+    assert res.reached.all() and np.all(np.isnan(res.folds))
+    assert res.ends == ((PathEnd.COMPLETE, PathEnd.COMPLETE),) * 2
+    v = section_verdict(d, c.z, c.closing, c.opening, "frame")
+    assert v.left_folds == ()
+
+
+def test_end_classifier_on_a_square_root_law_and_on_a_smooth_path():
+    """_classify_end on synthetic ends: points on z = z_f - a (q - q_f)^2 approaching the vertex
+    (the parabola is exact there, so the vertex is recovered to round-off), and points on a smooth
+    line (a Newton failure at a regular point: no vertex ahead, no steepening)."""
+    z_f, q_f, a = 0.3, 1.7, 0.05
+    dz = 1e-6 * 0.5 ** np.arange(6)[::-1]          # gaps to the fold, shrinking
+    q = q_f - np.sqrt(dz / a)                      # the approach side q < q_f
+    z = z_f - dz
+    order = np.argsort(z)
+    zs, qs = np.r_[0.2, 0.25, z[order]], np.r_[0.5, 0.9, q[order]]
+    grid_slope = abs((qs[1] - qs[0]) / (zs[1] - zs[0]))
+    zv, qv, kind = frame._classify_end(zs, qs, grid_slope, bracket=dz[0])
+    assert kind is PathEnd.FOLD and zv == pytest.approx(z_f, abs=1e-12) and qv == pytest.approx(q_f, abs=1e-9)
+    line = np.linspace(0.2, 0.25, 8)
+    zv, qv, kind = frame._classify_end(line, 1.0 + 2.0 * line + 0.1 * line**2, 2.0, bracket=1e-7)
+    assert kind is PathEnd.NEWTON_FAILURE and math.isnan(zv) and math.isnan(qv)
+    # inward (offsets < 0, moving down): the mirror image is a fold too
+    zv, qv, kind = frame._classify_end(-zs, qs, grid_slope, bracket=dz[0])
+    assert kind is PathEnd.FOLD and zv == pytest.approx(-z_f, abs=1e-12)
+
+
+def test_a_row_that_reaches_no_height_is_a_newton_failure():
+    from mehpp_cad.bench.section import random_designs
+    from mehpp_cad.screen import magnet_curves
+
+    d = {x.name: x for x in random_designs(15)}["random14"]   # its magnet is not held near rest
+    c = magnet_curves(d)
+    f = net_force_per_length(d, c.closing, c.opening)
+    res = frame.frame_section_folds([section_geometry(d, True)], c.z[None], f[None])
+    assert res.ends[0] == (PathEnd.NEWTON_FAILURE, PathEnd.NEWTON_FAILURE)
+    assert np.all(np.isnan(res.folds))
