@@ -13,8 +13,9 @@ verdict and the controller's two levels. Where a model's equilibrium path
 folds before a contact (the tube collapsing around a magnet that its wall
 magnet holds), the loop runs on the reached heights and the note says that
 the switching pressure at that end is a bound; where the model locates the
-fold (the FE: its arc-length turning point), the loop ends at that point, so a
-fold's pressure does not depend on where the height grid falls.
+fold (the FE: its arc-length turning point; the frame: its re-traced gap,
+`frame.frame_section_folds`), the loop ends at that point, so a fold's
+pressure does not depend on where the height grid falls.
 
 Pressure scale. Loops are traced on p / (k_s z0), z / z0 with k_s the secant
 stiffness of the right section's wall without magnet forces (the magnet
@@ -56,7 +57,7 @@ class SectionVerdict:
     heights (m) the model's path reached (all of [z_in, z_out] unless it
     folds); notes: what a user must know about those ends; right_folds,
     left_folds: the located fold points (z m, p Pa) that end a path between
-    two heights (the FE's), part of its loop (`path`).
+    two heights (the FE's or the frame's), part of its loop (`path`).
     """
 
     model: SectionModel

@@ -54,6 +54,9 @@ Model of the quarter cross-section (`geometry` gives the frame):
 
 Also the side wall against the housing's side face (penalty 100 E, free tube).
 
+Folds: a path that stops between two heights (a limit point in z) is re-traced to its turning
+point (`frame_section_folds`), which the verdict's loop ends at.
+
 Not modelled: the lumen closing contact (curves end at z_in), the stop,
 through-thickness strain and thinning, 3-D end restraint. Validity: the
 wall beside the magnet should be a few thicknesses wide (a beam); below
@@ -115,10 +118,12 @@ FOLD_Z_TOL = 1e-5              #: the located fold's bracket in z, in wall thick
 FOLD_REFINE = 32               #: the gap's subdivisions per round
 FOLD_MAX_ROUNDS = 8            #: 32^8: any gap shrinks below the tolerance long before
 #: a fold's signature at the end of the refined path: the parabola z(p) through its last three
-#: points has its vertex (dz/dp = 0) ahead within FOLD_NEAR brackets, and the slope dp/dz over the
-#: last step is at least FOLD_STEEPENING times the one over the grid step before the gap (near a
-#: fold dp/dz ~ (z_fold - z)^-1/2, so it grows ~ (grid step / bracket)^1/2: a few hundred; at a
-#: smooth point where Newton merely fails it stays put)
+#: points has its vertex (dz/dp = 0) ahead within FOLD_NEAR brackets (the kernel's Newton stalls a
+#: few brackets short of the fold: up to 4 on 60 random designs; a smooth end puts the vertex
+#: 1e4-1e6 brackets away or behind), and the slope dp/dz over the last step is at least
+#: FOLD_STEEPENING times the one over the grid step before the gap (near a fold dp/dz ~
+#: (z_fold - z)^-1/2, so it grows ~ (grid step / bracket)^1/2: 8-150 measured; at a smooth point
+#: where Newton merely fails it stays put: 1.0-1.1)
 FOLD_NEAR = 100.0
 FOLD_STEEPENING = 4.0
 
@@ -532,7 +537,7 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
     n0 = n_ok[rows]
     # the first round re-traces the last requested step reached as well as the gap: arriving at the
     # last height by one whole step, the secant predictor is too poor near a fold for any step
-    # past it to converge (measured: on 10 of the 41 folds of 60 random designs none did)
+    # past it to converge (measured: on 4 of the 24 folds of 60 random designs none did)
     zs = [list(path[r, :n - 1]) for r, n in zip(rows, n0)]
     fs = [list(fpath[r, :n - 1]) for r, n in zip(rows, n0)]
     qs = [list(ps[r, :n - 1] / pscale[r]) for r, n in zip(rows, n0)]
@@ -736,9 +741,11 @@ def frame_section_folds(geoms: Sequence[SectionGeometry], z: np.ndarray,
     heights inserted in the gap, round after round (`_locate_ends`), until its last reached
     height is within FOLD_Z_TOL = 1e-5 wall thicknesses of the first it misses; the fold is the
     vertex of the parabola z(p) through the last three points (near a fold z_fold - z is
-    quadratic in p - p_fold). Measured on the baseline's right section (tests/test_section_frame_folds.py):
-    the fold's p moves by 3e-5 relative from the second round on; the magnet force between two
-    heights is linear in z there, as the kernel ramps it. A path that stops without a fold's
+    quadratic in p - p_fold, so the last point reached, 1e-5 t short in z, is ~0.1 % low in p).
+    Measured on the baseline's right section (tests/test_section_frame_folds.py): p within 2e-5 and
+    z within 4e-8 t of the fold located to 1e-7 t, and within 1.7e-4 of p of a square-root-law
+    fit to a dense trace 1e-5 t apart. The magnet force between two requested heights is linear in
+    z, as the kernel ramps it (and as the FE interpolates it). A path that stops without a fold's
     signature (the vertex not ahead within the bracket, dp/dz not steepening: `_classify_end`) is a
     NEWTON_FAILURE with NaN. A frame fold may be a snap-back that the FE's arc length passes (the
     frame cannot see past it).
