@@ -4,7 +4,10 @@ a physical reference): `tests/test_screen_pins.py` holds later code to them with
 tolerance it states, so a speed change that moves an answer is caught.
 
 Run from the repository root: `python scripts/pin_screen_pressures.py [N]` (default 120).
-The pins in the repository were written at commit d90d630 (main before the speed2 work).
+The pins in the repository were written at commit d90d630 (main before the speed2 work) and
+re-written on branch frame7 when the frame began to locate its folds (the loop ends at the
+fold's turning point, not the last height reached): 42 of the 106 screened designs' right
+closing pressures moved, each at a located fold; no other key moved by more than 1e-6 of P_L.
 """
 
 from __future__ import annotations
@@ -40,7 +43,8 @@ def pins(n: int, seed: int = 2026) -> list[dict]:
 
 if __name__ == "__main__":
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 120
-    data = {"seed": 2026, "n": n, "note": "regression pin: the frame screen's own output at d90d630",
+    data = {"seed": 2026, "n": n, "note": "regression pin: the frame screen's own output at d90d630, "
+            "re-written on frame7 (the frame's located folds)",
             "designs": pins(n)}
     (ROOT / "tests" / "data" / "screen_pins.json").write_text(json.dumps(data, indent=1) + "\n")
     print(sum(1 for d in data["designs"] if d["error"] is None), "screened of", n)

@@ -1,5 +1,6 @@
 """The default (frame) screen against its REGRESSION PINS (tests/data/screen_pins.json:
-the code's own output at d90d630, written by scripts/pin_screen_pressures.py), on 120
+the code's own output at d90d630, re-written when the frame began to locate its folds (see
+scripts/pin_screen_pressures.py, which writes them), on 120
 seeded random designs: speed work (batching, vectorised loops, the frame's driver) must
 not move the switching pressures beyond the stated tolerance, nor which designs screen.
 """
