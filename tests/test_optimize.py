@@ -55,20 +55,22 @@ def test_finds_the_optimum_a_brute_force_sweep_of_the_same_space_finds(tmp_path)
 
 
 def test_no_reported_design_breaks_a_constraint(tmp_path):
-    # the unconstrained optimum needs a controller of 11.3 kPa, the grid least 9.8 kPa (measured):
-    # 10.5 kPa binds
-    _, spec = _spec(tmp_path, constraints={"max_chamber_kpa": 10.5})
+    # the unconstrained optimum needs a controller of 13.35 kPa, the grid least 12.24 kPa (measured,
+    # with the frame's located folds; 11.3 and 9.8 kPa when its folds were the last heights
+    # reached): 13.2 kPa binds (the low controllers lie along E = 0.8 MPa; the seeded run finds
+    # 3 candidates within it, 13.06 kPa the best)
+    _, spec = _spec(tmp_path, constraints={"max_chamber_kpa": 13.2})
     res = optimize(spec, tmp_path / "out", top=5)
-    assert res.best, "some candidates meet 10.5 kPa"
+    assert res.best, "some candidates meet 13.2 kPa"
     for e in res.best:
-        assert e.feasible and max(abs(e.p_high), abs(e.p_low)) <= 10.5e3
+        assert e.feasible and max(abs(e.p_high), abs(e.p_low)) <= 13.2e3
     assert any(not e.feasible and e.reason == "exceeds max_chamber_kpa"
                for e in _stored(tmp_path / "out", spec))
     free_dir = tmp_path / "free"
     free_dir.mkdir()
     _, free = _spec(free_dir)
     top = optimize(free, free_dir / "out").best[0]
-    assert max(abs(top.p_high), abs(top.p_low)) > 10.5e3 and top.value >= res.best[0].value
+    assert max(abs(top.p_high), abs(top.p_low)) > 13.2e3 and top.value >= res.best[0].value
 
 
 def _count(db) -> int:
