@@ -95,7 +95,8 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
 
     def law(p: np.ndarray, reach: tuple[float, float]) -> SectionLaw:
         # where the section model's path folds before a contact (verdict.notes), the last
-        # reached height acts as that contact: the wall is held there (a bound, as in the screen)
+        # reached grid height acts as that contact: the wall is held there (the located fold
+        # point that ends the verdict's loop, `verdict.path`, lies past it and is not used here)
         sel = (z >= reach[0]) & (z <= reach[1])
         return SectionLaw(z[sel], np.asarray(p)[sel], z0=g.z0, z_in=float(z[sel][0]), z_out=float(z[sel][-1]),
                           b=g.lumen_width, h=g.half_opening,
