@@ -132,3 +132,17 @@ def test_a_row_that_reaches_no_height_is_a_newton_failure():
     res = frame.frame_section_folds([section_geometry(d, True)], c.z[None], f[None])
     assert res.ends[0] == (PathEnd.NEWTON_FAILURE, PathEnd.NEWTON_FAILURE)
     assert np.all(np.isnan(res.folds))
+
+
+def test_repeated_heights_at_the_end_still_locate_the_fold(baseline):
+    """A height grid with the last reached height and the first missed one repeated: the same fold
+    (measured: 1.3e-5 of p, 4e-8 t: the re-trace's targets differ), and no warning (pytest turns one
+    into an error)."""
+    _, c, f, r, _ = baseline
+    ref = frame.frame_section_folds([r], c.z[None], f[None]).folds[0, 0]
+    k = int(frame.frame_section_reach([r], c.z[None], f[None])[1][0].sum())
+    zz = np.sort(np.r_[c.z, c.z[k - 1], c.z[k]])
+    got = frame.frame_section_folds([r], zz[None], np.interp(zz, c.z, f)[None])
+    assert got.ends[0][0] is PathEnd.FOLD
+    assert got.folds[0, 0, 1] == pytest.approx(ref[1], rel=1e-4)
+    assert got.folds[0, 0, 0] == pytest.approx(ref[0], abs=1e-6 * r.thickness)

@@ -468,7 +468,10 @@ def _vertex(zs: np.ndarray, qs: np.ndarray) -> tuple[float, float, float]:
     if not scale > 0:
         return math.nan, math.nan, math.nan
     x = (qs - qs[-1]) / scale
-    c2, c1, c0 = np.linalg.solve(np.stack([x**2, x, np.ones(3)], axis=1), zs)
+    try:
+        c2, c1, c0 = np.linalg.solve(np.stack([x**2, x, np.ones(3)], axis=1), zs)
+    except np.linalg.LinAlgError:        # two points at one pressure: no parabola z(q)
+        return math.nan, math.nan, math.nan
     if c2 == 0:
         return math.nan, math.nan, 0.0
     xv = -c1 / (2 * c2)
@@ -485,6 +488,8 @@ def _classify_end(zs: np.ndarray, qs: np.ndarray, slope_grid: float, bracket: fl
     if len(zs) < 3 or not math.isfinite(slope_grid):
         return math.nan, math.nan, PathEnd.NEWTON_FAILURE
     s = 1.0 if zs[-1] > 0 else -1.0                 # the direction the branch moves in z
+    if not (np.all(np.diff(s * zs[-3:]) > 0) and math.isfinite(slope_grid)):
+        return math.nan, math.nan, PathEnd.NEWTON_FAILURE     # repeated heights: no slope
     zv, qv, curv = _vertex(zs[-3:], qs[-3:])
     ahead = s * (zv - zs[-1])
     slope_end = abs((qs[-1] - qs[-2]) / (zs[-1] - zs[-2]))
@@ -541,8 +546,12 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
     zs = [list(path[r, :n - 1]) for r, n in zip(rows, n0)]
     fs = [list(fpath[r, :n - 1]) for r, n in zip(rows, n0)]
     qs = [list(ps[r, :n - 1] / pscale[r]) for r, n in zip(rows, n0)]
-    slope_grid = np.abs(np.diff(ps[rows[:, None], np.c_[n0 - 2, n0 - 1]], axis=1)[:, 0] / pscale[rows]
-                        / np.diff(path[rows[:, None], np.c_[n0 - 2, n0 - 1]], axis=1)[:, 0])
+    slope_grid = np.full(rows.size, np.nan)       # |dq/dz| over the last requested step reached
+    for i, (r, n) in enumerate(zip(rows, n0)):
+        prev = np.flatnonzero(path[r, :n - 1] != path[r, n - 1])   # a repeated height is no step
+        if prev.size:
+            k = prev[-1]
+            slope_grid[i] = abs((ps[r, n - 1] - ps[r, k]) / pscale[r] / (path[r, n - 1] - path[r, k]))
     sgn = np.sign(path[rows, n0 - 1])
     lo, hi = path[rows, n0 - 2].copy(), path[rows, n0].copy()
     sub = _sub_mesh(mesh, rows)
