@@ -148,14 +148,18 @@ def _fake_model():
 
 def test_true_fold_is_labelled_a_fold(monkeypatch):
     """A path with a limit point in z at z = 1 (stand-in solver, exact): the outward branch ends
-    there as a FOLD (the arc-length path turns back), at the fold's height to the first step."""
+    there as a FOLD (the arc-length path turns back), at the turning point (z, p) = (1, 1): the
+    vertex of z(p) through the states around the farthest one (the farthest alone is off by up
+    to an arc step)."""
     monkeypatch.setattr(fe, "_Solver", _ArcSolver)
     targets = np.array([-0.2, 0.0, 0.25, 0.5, 0.75, 0.9, 0.98, 1.1, 1.3])
     states, _, ends = fe._trace(_fake_model(), targets, lambda z: 0.0, 0.0, True)
     kind, z_end, p_end, evidence = ends["outward"]
     assert kind is PathEnd.FOLD, evidence
     assert "turns back in z" in evidence
-    assert z_end == pytest.approx(1.0, abs=1e-3)
+    # the stand-in's path is exactly a parabola z(p), so its vertex is exact (to rounding)
+    assert z_end == pytest.approx(1.0, abs=1e-9)
+    assert p_end == pytest.approx(1.0, abs=1e-6)
     assert sorted(states) == [-0.2, 0.0, 0.25, 0.5, 0.75, 0.9, 0.98]
     assert ends["inward"][0] is PathEnd.COMPLETE
 

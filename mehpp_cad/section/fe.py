@@ -1011,6 +1011,7 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
         return PathEnd.NEWTON_FAILURE, s, "the tangent system is singular at the last converged state"
     tan = tan * direction            # oriented along the branch (dz/ds > 0 outward, < 0 inward)
     z_stall, best = s.z, s
+    seq = ([hist[-2]] if len(hist) > 1 else []) + [s]     # the path's states in order, for the turn
     turn = None
     # first arc step: the distance between the last two converged states, at least 1e-3 t
     ds = max(float(np.linalg.norm(sol.pack(s) - sol.pack(hist[-2]))) if len(hist) > 1 else 0.0, 1e-3)
@@ -1037,6 +1038,7 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
             t_new = sol.path_tangent(new, tan, force_nd, w)
         if t_new is None:
             return PathEnd.NEWTON_FAILURE, best, "the tangent system is singular past the stall"
+        seq.append(new)
         if turn is None and direction * t_new[-1] < 0:
             turn = (direction * tan[-1], direction * t_new[-1], k, best.p)
             far = best
@@ -1057,6 +1059,7 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
                                f"their first arrival, so p steps there")
         if turn is not None and (direction * (new.z - z0) < 0
                                  or direction * (z_stall - far.z) > _SNAP_DEPTH):
+            best = _turning_point(seq, best, direction)
             return (PathEnd.FOLD, best,
                     f"the arc-length path turns back in z (dz/ds {turn[0]:+.2g} -> {turn[1]:+.2g} at arc "
                     f"step {turn[2]}) and recedes by {direction * (best.z - far.z):.3g} t "
@@ -1069,10 +1072,39 @@ def _probe_end(sol: _Solver, hist: list, force_nd, direction: float, z_limit: fl
     if turn is None:
         return (PathEnd.NEWTON_FAILURE, best,
                 f"arc-length continuation neither passes the stall nor turns back in {_ARC_STEPS} steps")
+    best = _turning_point(seq, best, direction)
     return (PathEnd.FOLD, best,
             f"the arc-length path turns back in z (dz/ds {turn[0]:+.2g} -> {turn[1]:+.2g} at arc step "
             f"{turn[2]}) and does not regain that height in {_SNAP_STEPS} steps (receding by "
             f"{direction * (best.z - far.z):.3g} t at most); p = {best.p:.4g} mu at the turning point")
+
+
+def _turning_point(seq: list, best: "_State", direction: float) -> "_State":
+    """The fold's turning point from the path's states around its farthest one, `best`.
+
+    Near a limit point z is quadratic in p (z(s) has its extremum there, p(s) is
+    linear), so the vertex of the parabola z(p) through best and its two
+    neighbours on the path is the turning point to third order in the step;
+    the farthest state alone is off by up to one arc step in p (too_strong's
+    outward fold: 3.6 % of p between two runs whose steps fell differently).
+    Falls back to best where the three points do not bracket a vertex.
+    """
+    k = next(i for i, st in enumerate(seq) if st is best)
+    if k == 0 or k + 1 >= len(seq):
+        return best
+    (p0, z0), (p1, z1), (p2, z2) = ((st.p, st.z) for st in seq[k - 1:k + 2])
+    if p0 == p1 or p1 == p2 or p0 == p2:
+        return best
+    # Newton form z = z0 + d1 (p - p0) + a (p - p0) (p - p1)
+    d1 = (z1 - z0) / (p1 - p0)
+    a = ((z2 - z1) / (p2 - p1) - d1) / (p2 - p0)
+    if not (direction * a < 0 and math.isfinite(a)):
+        return best
+    p_top = 0.5 * (p0 + p1) - d1 / (2.0 * a)
+    if not (min(p0, p2) <= p_top <= max(p0, p2)):
+        return best
+    z_top = z0 + d1 * (p_top - p0) + a * (p_top - p0) * (p_top - p1)
+    return _State(float(z_top), best.u, best.q, float(p_top), best.active)
 
 
 def _arc_weight(sol: _Solver) -> np.ndarray:
