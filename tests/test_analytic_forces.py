@@ -30,6 +30,8 @@ from mehpp_cad.magnets import analytic_cuboid
 from mehpp_cad.magnets.analytic_cylinder import cylinder_axial_force_with_error
 from mehpp_cad.magnets.dipole import cuboid_moments
 
+from akoun_reference import akoun_sum_80, exact_longdouble
+
 N52 = 1.455  # T
 MM = 1e-3
 
@@ -73,15 +75,6 @@ def getft_force(dim_s, dim_t, j_s, j_t, offset, n):
     tgt = magpy.magnet.Cuboid(dimension=dim_t, polarization=(0, 0, j_t), position=offset)
     force, _ = magpy.getFT(src, tgt, meshing=(n, n, n))
     return np.asarray(force)
-
-
-def exact_longdouble(dim_s, dim_t, j_s, j_t, off):
-    """The same 64-term sum in 80-bit arithmetic: 2000x less rounding far away."""
-    ld = np.longdouble
-    scale = max(np.max(dim_s), np.max(dim_t))
-    hs, ht = np.asarray(dim_s, ld) / (2 * scale), np.asarray(dim_t, ld) / (2 * scale)
-    raw = analytic_cuboid._closed_form(hs, ht, np.asarray(off, ld) / ld(scale), dtype=ld)
-    return raw.astype(float) * (j_s * j_t / (4 * np.pi * mu_0) * scale * scale)
 
 
 # ----------------------------------------------------------------- sanity number
@@ -358,9 +351,8 @@ def test_cuboid_rounding_estimate_is_an_overestimate():
     dirs /= np.linalg.norm(dirs, axis=1)[:, None]
     for d in (5.0, 20.0, 40.0):
         off = dirs * d
-        f64 = analytic_cuboid._closed_form(hs, ht, off)
-        ld = np.longdouble
-        f80 = analytic_cuboid._closed_form(hs.astype(ld), ht.astype(ld), off.astype(ld), dtype=ld).astype(float)
+        f64 = analytic_cuboid._closed_form(hs[None], ht[None], off[None])[0]
+        f80 = akoun_sum_80(hs, ht, off)
         actual = np.linalg.norm(f64 - f80, axis=1) / np.linalg.norm(f80, axis=1)
         _, est = cuboid_force_with_error(2 * hs, 2 * ht, 1.0, 1.0, off, method="exact")
         # documented margin: estimate >= 5 x actual

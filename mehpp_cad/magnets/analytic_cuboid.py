@@ -38,6 +38,11 @@ Numerics, and why:
   the force with the smaller one's volume (a 0.1 mm cube on a 50 mm cube:
   about 1e-5 relative, measured against 80-bit arithmetic). The returned
   error estimate covers this.
+- The sum is compiled (`cuboid_kernel.akoun_rows`, the formula's one
+  implementation): rows of points, each row its own pair of cuboids
+  (`cuboid_force_rows`, a chunk's tolerance samples in one call), with exact
+  shortcuts for coincident corners and zero lateral offsets (its docstring).
+  An 80-bit evaluation of the plain 64 terms is the tests' reference.
 - Far away the 64 terms (each ~ d^2 ln d) cancel to a result ~ d^-4: the
   relative rounding error grows like eps (d/L)^6 ln(d/L). `cuboid_force_with_error`
   estimates it per point and switches to `dipole.far_field_force` (dipole +
@@ -55,76 +60,36 @@ from mehpp_cad.errors import BadInput
 from mehpp_cad.magnets.dipole import (FAR_FIELD_MAX_ERROR, cuboid_moments, far_field_error_bound,
                                       far_field_force)
 
-__all__ = ["cuboid_force", "cuboid_force_with_error", "CLOSED_FORM_ROUNDING_FACTOR"]
+__all__ = ["cuboid_force", "cuboid_force_with_error", "cuboid_force_rows", "CLOSED_FORM_ROUNDING_FACTOR"]
 
 #: rounding model of the closed form: relative error <= factor * eps * T / |F|,
 #: T = 64 rho^2 (2 + |ln rho|), rho the largest corner distance (scaled
 #: units). Calibrated against an 80-bit (np.longdouble) evaluation of the same
-#: sum: the observed error stays below 1/5 of this estimate (tested).
+#: sum (tests/akoun_reference.py): the observed error stays below 1/5 of this
+#: estimate (tested, for the plain sum and for each of the kernel's shortcuts).
 CLOSED_FORM_ROUNDING_FACTOR = 1.0
 
 _EPS = np.finfo(float).eps
-_SIGNS = np.array([1.0, -1.0, -1.0, 1.0])
-_CHUNK = 512
-#: |w| below this (in units of the largest side) counts as touching faces
-_TOUCH = 1e-13
 
 
-def _half_sides(dim: ArrayLike, name: str) -> np.ndarray:
+def _half_sides(dim: ArrayLike, name: str, rows: int | None = None) -> np.ndarray:
+    """Half sides (3,), or (rows, 3) where rows is given."""
     d = np.asarray(dim, dtype=float)
-    if d.shape != (3,) or not np.all(np.isfinite(d)) or not np.all(d > 0.0):
-        raise BadInput(name, dim, "must be 3 positive, finite side lengths in m")
+    want = (3,) if rows is None else (rows, 3)
+    if d.shape != want or not np.all(np.isfinite(d)) or not np.all(d > 0.0):
+        raise BadInput(name, dim if rows is None else f"shape {d.shape}",
+                       f"must be {'3' if rows is None else f'({rows}, 3)'} positive, finite side lengths in m")
     return 0.5 * d
 
 
-def _corner_offsets(h_src: float, h_tgt: float, dtype) -> np.ndarray:
-    # order (i, j) = (0,0), (0,1), (1,0), (1,1): (-1)^j A - (-1)^i a
-    return np.array([h_tgt - h_src, -h_tgt - h_src, h_tgt + h_src, h_src - h_tgt], dtype=dtype)
+def _closed_form(hs: np.ndarray, ht: np.ndarray, off_scaled: np.ndarray) -> np.ndarray:
+    """The 64-term sum (scaled units) without the J prefactor: hs, ht (R, 3) half sides,
+    off_scaled (R, P, 3); returns (R, P, 3). The compiled kernel `cuboid_kernel.akoun_rows`."""
+    from .cuboid_kernel import akoun_rows
 
-
-def _akoun_sum(hs: np.ndarray, ht: np.ndarray, off: np.ndarray) -> np.ndarray:
-    """The 64-term sum (scaled units), shape (n, 3), without the J prefactor.
-
-    Dtype-generic (float64 or longdouble) so tests can check the rounding model.
-    """
-    dt = off.dtype
-    du = _corner_offsets(hs[0], ht[0], dt)
-    dv = _corner_offsets(hs[1], ht[1], dt)
-    dw = _corner_offsets(hs[2], ht[2], dt)
-    sg = _SIGNS.astype(dt)
-    sign = sg[:, None, None] * sg[None, :, None] * sg[None, None, :]
-    u = off[:, 0, None, None, None] + du[None, :, None, None]
-    v = off[:, 1, None, None, None] + dv[None, None, :, None]
-    w = off[:, 2, None, None, None] + dw[None, None, None, :]
-    side = np.where(off[:, 2] < 0.0, -1.0, 1.0).astype(dt)[:, None, None, None]
-    uu, vv, ww = u * u, v * v, w * w
-    r = np.sqrt(uu + vv + ww)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        arg_u = np.where(u > 0.0, (vv + ww) / (r + u), r - u)
-        arg_v = np.where(v > 0.0, (uu + ww) / (r + v), r - v)
-    # where the argument is 0 its coefficient is 0 too: log -> 0 is the limit
-    log_u = np.log(np.where(arg_u > 0.0, arg_u, 1.0))
-    log_v = np.log(np.where(arg_v > 0.0, arg_v, 1.0))
-    # |w| <= _TOUCH is a touching face pair: a rounding residue of either sign
-    # (e.g. from gamma = c + C) must not flip the atan term's branch
-    sgn_w = np.where(w > _TOUCH, 1.0, np.where(w < -_TOUCH, -1.0, side))
-    uv = u * v
-    at = sgn_w * np.arctan2(uv, r * np.abs(w))
-    phi_x = 0.5 * (vv - ww) * log_u + uv * log_v + v * w * at + 0.5 * r * u
-    phi_y = 0.5 * (uu - ww) * log_v + uv * log_u + u * w * at + 0.5 * r * v
-    phi_z = -u * w * log_u - v * w * log_v + uv * at - r * w
-    fx = np.einsum("nijk,ijk->n", phi_x, sign)
-    fy = np.einsum("nijk,ijk->n", phi_y, sign)
-    fz = np.einsum("nijk,ijk->n", phi_z, sign)
-    return np.stack([fx, fy, fz], axis=-1)
-
-
-def _closed_form(hs, ht, off_scaled, dtype=float):
-    n = off_scaled.shape[0]
-    out = np.empty((n, 3), dtype=dtype)
-    for start in range(0, n, _CHUNK):
-        sl = slice(start, start + _CHUNK)
-        out[sl] = _akoun_sum(hs, ht, off_scaled[sl].astype(dtype))
+    out = np.empty(off_scaled.shape)
+    akoun_rows(np.ascontiguousarray(hs, dtype=float), np.ascontiguousarray(ht, dtype=float),
+               np.ascontiguousarray(off_scaled, dtype=float), out)
     return out
 
 
@@ -155,53 +120,95 @@ def cuboid_force_with_error(
     1e-5 for the closed form and 2e-7 for the far field: the bound is safe,
     not tight).
     ``method="exact"`` forces the closed form, ``"far"`` the far field.
+    One row of `cuboid_force_rows`.
     """
-    hs = _half_sides(dim_source, "dim_source")
-    ht = _half_sides(dim_target, "dim_target")
-    if method not in ("auto", "exact", "far"):
-        raise BadInput("method", method, "must be 'auto', 'exact' or 'far'")
+    hs = _half_sides(dim_source, "dim_source")[None, :]
+    ht = _half_sides(dim_target, "dim_target")[None, :]
+    off = _offsets(offset)
+    batch = off.shape[:-1]
+    js = np.broadcast_to(np.asarray(j_source, dtype=float), batch).reshape(1, -1)
+    jt = np.broadcast_to(np.asarray(j_target, dtype=float), batch).reshape(1, -1)
+    force, err = _rows(hs, ht, js, jt, off.reshape(1, -1, 3), method)
+    return force.reshape(batch + (3,)), err.reshape(batch)
+
+
+def cuboid_force_rows(
+    dim_source: ArrayLike,
+    dim_target: ArrayLike,
+    j_source: ArrayLike,
+    j_target: ArrayLike,
+    offset: ArrayLike,
+    *,
+    method: str = "auto",
+) -> tuple[np.ndarray, np.ndarray]:
+    """`cuboid_force_with_error` for R rows of points, each row its own pair of cuboids.
+
+    dim_source, dim_target: (R, 3) full side lengths (m); j_source, j_target:
+    polarizations (T), (R,) or broadcastable to (R, P); offset: (R, P, 3) m.
+    Returns (force (R, P, 3) N, rel_error (R, P)); each row is
+    `cuboid_force_with_error` of its own cuboids at its P offsets, bit for bit
+    (one compiled call for all rows: a chunk's new geometries at once).
+    """
+    off = _offsets(offset)
+    if off.ndim != 3:
+        raise BadInput("offset", f"shape {off.shape}", "must have shape (R, P, 3), in m")
+    rows, points = off.shape[:2]
+    hs = _half_sides(dim_source, "dim_source", rows)
+    ht = _half_sides(dim_target, "dim_target", rows)
+
+    def per_point(j, name):
+        j = np.asarray(j, dtype=float)
+        j = j[:, None] if j.ndim == 1 else j
+        try:
+            return np.broadcast_to(j, (rows, points))
+        except ValueError:
+            raise BadInput(name, f"shape {j.shape}", f"must broadcast to ({rows},) or ({rows}, {points})") from None
+
+    return _rows(hs, ht, per_point(j_source, "j_source"), per_point(j_target, "j_target"), off, method)
+
+
+def _offsets(offset: ArrayLike) -> np.ndarray:
     off = np.asarray(offset, dtype=float)
     if off.shape[-1:] != (3,) or not np.all(np.isfinite(off)):
         raise BadInput("offset", offset, "must be finite, with shape (..., 3) in m")
-    js = np.asarray(j_source, dtype=float)
-    jt = np.asarray(j_target, dtype=float)
-    batch = off.shape[:-1]
-    flat = off.reshape(-1, 3)
-    scale = float(max(hs.max(), ht.max())) * 2.0
-    prefactor = np.broadcast_to(js * jt / (4.0 * np.pi * mu_0), batch).reshape(-1)
+    return off
 
-    dist = np.sqrt(np.einsum("ni,ni->n", flat, flat))
-    vol_s, vol_t = 8.0 * hs.prod(), 8.0 * ht.prod()
-    rad_s, rad_t = float(np.linalg.norm(hs)), float(np.linalg.norm(ht))
+
+def _rows(hs: np.ndarray, ht: np.ndarray, js: np.ndarray, jt: np.ndarray, off: np.ndarray,
+          method: str) -> tuple[np.ndarray, np.ndarray]:
+    """The force (R, P, 3) and its error (R, P): half sides hs, ht (R, 3), J (R, P), offsets (R, P, 3)."""
+    if method not in ("auto", "exact", "far"):
+        raise BadInput("method", method, "must be 'auto', 'exact' or 'far'")
+    scale = (np.maximum(hs.max(axis=1), ht.max(axis=1)) * 2.0)[:, None]
+    prefactor = js * jt / (4.0 * np.pi * mu_0)
+
+    dist = np.sqrt(np.einsum("rpi,rpi->rp", off, off))
+    vol_s, vol_t = (8.0 * hs.prod(axis=1))[:, None], (8.0 * ht.prod(axis=1))[:, None]
+    rad_s, rad_t = np.linalg.norm(hs, axis=1)[:, None], np.linalg.norm(ht, axis=1)[:, None]
     second, s2, s4 = cuboid_moments(2.0 * hs, 2.0 * ht)
-    e_ff = far_field_error_bound(rad_s, rad_t, dist, s2=s2, s4=s4, order=4)
+    e_ff = far_field_error_bound(rad_s, rad_t, dist, s2=s2[:, None], s4=s4[:, None], order=4)
 
-    if method == "far":
-        use_far = np.ones(flat.shape[0], dtype=bool)
-    else:
-        use_far = np.zeros(flat.shape[0], dtype=bool)
-    force = np.zeros_like(flat)
-    err = np.full(flat.shape[0], np.inf)
-
+    use_far = np.full(dist.shape, method == "far")
+    force = np.zeros(off.shape)
+    err = np.full(dist.shape, np.inf)
     if method != "far":
-        f_cf = _closed_form(hs / scale, ht / scale, flat / scale)
+        f_cf = _closed_form(hs / scale, ht / scale, off / scale[:, :, None])
         rho = dist / scale + (rad_s + rad_t) / scale
         t_scale = 64.0 * rho * rho * (2.0 + np.abs(np.log(rho)))
-        norm = np.sqrt(np.einsum("ni,ni->n", f_cf, f_cf))
+        norm = np.sqrt(np.einsum("rpi,rpi->rp", f_cf, f_cf))
         with np.errstate(divide="ignore"):
             e_cf = np.where(norm > 0.0, CLOSED_FORM_ROUNDING_FACTOR * _EPS * t_scale / norm, np.inf)
-        force = f_cf * (prefactor * scale * scale)[:, None]
+        force = f_cf * (prefactor * scale * scale)[:, :, None]
         err = e_cf
         if method == "auto":
             use_far = (e_ff < e_cf) & (e_ff < FAR_FIELD_MAX_ERROR)
     if np.any(use_far):
-        m_s = js * vol_s / mu_0
-        m_t = jt * vol_t / mu_0
-        ms = np.broadcast_to(m_s, batch).reshape(-1)[use_far]
-        mt = np.broadcast_to(m_t, batch).reshape(-1)[use_far]
-        force[use_far] = far_field_force(ms, mt, flat[use_far], second)
+        ms = np.broadcast_to(js * vol_s / mu_0, dist.shape)[use_far]
+        mt = np.broadcast_to(jt * vol_t / mu_0, dist.shape)[use_far]
+        sec = np.broadcast_to(second[:, None, :], off.shape)[use_far]
+        force[use_far] = far_field_force(ms, mt, off[use_far], sec)
         err[use_far] = e_ff[use_far]
-    return force.reshape(batch + (3,)), err.reshape(batch)
+    return force, err
 
 
 def cuboid_force(

@@ -206,18 +206,19 @@ def far_field_error_bound(
     return np.where(gap > 0.0, bound, np.inf)
 
 
-def _moments(sig_s: np.ndarray, sig_t: np.ndarray, q_s: float, q_t: float) -> tuple[float, float]:
-    """<|s|^2>, <|s|^4> of s = xi_t - xi_s from per-axis second moments and <|xi|^4>."""
-    m_s, m_t = float(sig_s.sum()), float(sig_t.sum())
+def _moments(sig_s: np.ndarray, sig_t: np.ndarray, q_s, q_t):
+    """<|s|^2>, <|s|^4> of s = xi_t - xi_s from per-axis second moments (..., 3) and <|xi|^4>."""
+    m_s, m_t = np.sum(sig_s, axis=-1), np.sum(sig_t, axis=-1)
     s2 = m_s + m_t
-    s4 = q_s + q_t + 2.0 * m_s * m_t + 4.0 * float(sig_s @ sig_t)
+    s4 = q_s + q_t + 2.0 * m_s * m_t + 4.0 * np.einsum("...i,...i->...", sig_s, sig_t)
     return s2, s4
 
 
 def cuboid_moments(dim_source: ArrayLike, dim_target: ArrayLike) -> tuple[np.ndarray, float, float]:
     """Per-axis summed second moments S (m^2, shape (3,)), <|s|^2>, <|s|^4> for two cuboids.
 
-    ``dim_*`` are full side lengths (m). Uniform on [-L/2, L/2]: <x^2> = L^2/12,
+    ``dim_*`` are full side lengths (m), shape (3,), or (..., 3) for many pairs at once
+    (then S is (..., 3) and the two moments (...)). Uniform on [-L/2, L/2]: <x^2> = L^2/12,
     <x^4> = L^4/80; the axes are independent.
     """
     ls = np.asarray(dim_source, dtype=float)
@@ -225,7 +226,7 @@ def cuboid_moments(dim_source: ArrayLike, dim_target: ArrayLike) -> tuple[np.nda
     sig_s, sig_t = ls * ls / 12.0, lt * lt / 12.0
 
     def quartic(sig, l):
-        return float(np.sum(l**4 / 80.0) + (sig.sum() ** 2 - np.sum(sig * sig)))
+        return np.sum(l**4 / 80.0, axis=-1) + (np.sum(sig, axis=-1) ** 2 - np.sum(sig * sig, axis=-1))
 
     s2, s4 = _moments(sig_s, sig_t, quartic(sig_s, ls), quartic(sig_t, lt))
     return sig_s + sig_t, s2, s4

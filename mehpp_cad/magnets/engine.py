@@ -46,6 +46,7 @@ __all__ = [
     "analytic_applies",
     "offset_forces",
     "offset_forces_batch",
+    "offset_forces_rows",
     "refine_surface",
     "pair_force",
     "clear_cache",
@@ -118,23 +119,45 @@ def _check_shape(shape: str, dims: Sequence[float], key: str) -> tuple[float, ..
     return dims
 
 
-def _half_extents(shape: str, dims: tuple[float, ...]) -> tuple[float, float, float]:
+def _check_shape_rows(shape: str, dims, key: str) -> np.ndarray:
+    """`_check_shape` of every row of dims (D, k): the validated sizes as an array (D, k)."""
+    want = {"cuboid": 3, "cylinder": 2}.get(shape)
+    if want is None:
+        raise BadInput(key, shape, "shape must be 'cuboid' or 'cylinder'")
+    d = np.asarray(dims, dtype=float)
+    if d.ndim != 2 or d.shape[1] != want or not np.all(np.isfinite(d)) or not np.all(d > 0):
+        bad = d.reshape(-1).tolist() if d.ndim != 2 or d.shape[1] != want else \
+            d[np.argmax(~(np.isfinite(d) & (d > 0)).all(axis=1))].tolist()
+        raise BadInput(key, bad, f"a {shape} needs {want} positive finite sizes (m) per row")
+    return d
+
+
+def _row(dims: np.ndarray, d: int) -> tuple[float, ...]:
+    return tuple(float(v) for v in dims[d])
+
+
+def _half_extents_rows(shape: str, dims: np.ndarray) -> np.ndarray:
+    """Half extents (D, 3) along x, y, z of rows of sizes (D, k)."""
+    dims = np.asarray(dims, dtype=float)
     if shape == "cuboid":
-        return dims[0] / 2, dims[1] / 2, dims[2] / 2
-    return dims[0] / 2, dims[0] / 2, dims[1] / 2
+        return dims / 2
+    return np.stack([dims[:, 0] / 2, dims[:, 0] / 2, dims[:, 1] / 2], axis=1)
 
 
-def _check_no_overlap(shape_s, dims_s, shape_t, dims_t, offsets: np.ndarray) -> None:
-    hs, ht = _half_extents(shape_s, dims_s), _half_extents(shape_t, dims_t)
-    sep = np.abs(offsets) - (np.array(hs) + np.array(ht))
+def _check_no_overlap_rows(shape_s, dims_s, shape_t, dims_t, offsets: np.ndarray) -> None:
+    """offsets (D, P, 3) of rows with their own magnets dims_s[d], dims_t[d] (or one row of dims
+    for all)."""
+    hs = _half_extents_rows(shape_s, dims_s)[:, None, :]
+    ht = _half_extents_rows(shape_t, dims_t)[:, None, :]
+    sep = np.abs(offsets) - (hs + ht)
     # the bodies' bounding boxes overlap iff no axis separates them; a tolerance
     # of 1e-12 m admits touching faces (contact)
-    overlap = np.all(sep < -1e-12, axis=1)
+    overlap = np.all(sep < -1e-12, axis=2)
     if shape_s == shape_t == "cylinder":
-        radial = np.hypot(offsets[:, 0], offsets[:, 1]) - (hs[0] + ht[0])
+        radial = np.hypot(offsets[..., 0], offsets[..., 1]) - (hs[..., 0] + ht[..., 0])
         overlap &= radial < -1e-12
     if np.any(overlap):
-        bad = offsets[np.argmax(overlap)]
+        bad = offsets.reshape(-1, 3)[np.argmax(overlap.reshape(-1))]
         raise BadInput("offsets", [float(v) for v in bad], "the target overlaps the source "
                        "(magnets cannot interpenetrate; contact is allowed)")
 
@@ -150,18 +173,28 @@ def analytic_applies(shape_s: str, shape_t: str, offsets: np.ndarray) -> bool:
 
 def _analytic(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets):
     """Closed form: forces (P, 3) and the closed form's own relative error estimate (P,)."""
-    if shape_s == shape_t == "cuboid":
-        from .analytic_cuboid import cuboid_force_with_error
+    f, err = _analytic_rows(shape_s, np.asarray(dims_s, float)[None], shape_t, np.asarray(dims_t, float)[None],
+                            np.array([j_s], float), np.array([j_t], float), offsets[None])
+    return f[0], err[0]
 
-        f, err = cuboid_force_with_error(dims_s, dims_t, j_s, j_t, offsets)
-        return np.asarray(f, dtype=float).reshape(-1, 3), np.asarray(err, dtype=float).reshape(-1)
+
+def _analytic_rows(shape_s, dims_s, shape_t, dims_t, j_s, j_t, offsets):
+    """Closed forms of D rows, each its own magnets: dims (D, k) m, J (D,) T, offsets (D, P, 3) m.
+    Returns forces (D, P, 3) and the closed form's relative error estimate (D, P)."""
+    if shape_s == shape_t == "cuboid":
+        from .analytic_cuboid import cuboid_force_rows
+
+        return cuboid_force_rows(dims_s, dims_t, j_s, j_t, offsets)
     from .analytic_cylinder import cylinder_axial_force_with_error
 
-    fz, err = cylinder_axial_force_with_error(dims_s[0], dims_s[1], dims_t[0], dims_t[1], j_s, j_t,
-                                              offsets[:, 2])
-    out = np.zeros((len(offsets), 3))
-    out[:, 2] = np.asarray(fz, dtype=float).reshape(-1)
-    return out, np.asarray(err, dtype=float).reshape(-1)
+    out = np.zeros(offsets.shape)
+    err = np.empty(offsets.shape[:2])
+    for d in range(len(offsets)):
+        fz, e = cylinder_axial_force_with_error(dims_s[d][0], dims_s[d][1], dims_t[d][0], dims_t[d][1],
+                                                float(j_s[d]), float(j_t[d]), offsets[d, :, 2])
+        out[d, :, 2] = np.asarray(fz, dtype=float).reshape(-1)
+        err[d] = np.asarray(e, dtype=float).reshape(-1)
+    return out, err
 
 
 def _analytic_estimate(f: np.ndarray, err: np.ndarray, scale: np.ndarray | None) -> np.ndarray:
@@ -260,23 +293,51 @@ def offset_forces_batch(shape_source: str, dims_source: Sequence[float], shape_t
     (and auto's refinement) run row by row, each choosing its own order. A
     single row goes through the cache (exact keys); larger batches (a sweep's
     new geometries, cached by the screen per geometry) bypass it rather than
-    churn it.
+    churn it. `offset_forces_rows` with the same magnets in every row.
     """
-    dims_s, dims_t, offs, sc = _checked(shape_source, dims_source, shape_target, dims_target, offsets,
-                                        rtol, method, scale)
-    D, P = offs.shape[:2]
+    offs = np.asarray(offsets, dtype=float)
+    D = offs.shape[0] if offs.ndim == 3 else 1
+    tile = (lambda dims: np.broadcast_to(np.asarray(dims, float), (D, len(dims))))
+    return offset_forces_rows(shape_source, tile(_check_shape(shape_source, dims_source, "dims_source")),
+                              shape_target, tile(_check_shape(shape_target, dims_target, "dims_target")),
+                              np.full(D, float(j_source)), np.full(D, float(j_target)), offs, method, rtol,
+                              scale)
+
+
+def offset_forces_rows(shape_source: str, dims_source: np.ndarray, shape_target: str,
+                       dims_target: np.ndarray, j_source: np.ndarray, j_target: np.ndarray,
+                       offsets: np.ndarray, method: str = "auto", rtol: float = 1e-3,
+                       scale: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """`offset_forces_batch` with each row its own pair of magnets (of the two shapes).
+
+    dims_source, dims_target: (D, k) sizes (m) per row; j_source, j_target:
+    (D,) T; offsets (D, P, 3) m; scale optional (D, P) N. Returns (forces
+    (D, P, 3) read-only, method per row, estimate per row (D,)); row d equals
+    `offset_forces` of its own magnets, bit for bit. Closed forms: one
+    vectorised call for all rows (a chunk's tolerance samples, every one a new
+    geometry); a single row goes through the cache.
+    """
+    dims_s = _check_shape_rows(shape_source, dims_source, "dims_source")
+    dims_t = _check_shape_rows(shape_target, dims_target, "dims_target")
+    D = len(dims_s)
+    js, jt = np.asarray(j_source, float).reshape(-1), np.asarray(j_target, float).reshape(-1)
+    if len(dims_t) != D or js.shape != (D,) or jt.shape != (D,):
+        raise BadInput("dims_target", f"{len(dims_t)} rows", f"dims and polarizations need one row per "
+                       f"offsets row ({D})")
+    offs, sc = _checked_rows(shape_source, dims_s, shape_target, dims_t, offsets, rtol, method, scale)
+    P = offs.shape[1]
     if D == 1:
-        out = _cached_rows(shape_source, dims_s, shape_target, dims_t, j_source, j_target, offs, method,
-                           rtol, sc)
+        out = _cached_rows(shape_source, _row(dims_s, 0), shape_target, _row(dims_t, 0), js[0], jt[0], offs,
+                           method, rtol, sc)
     elif _uses_closed_form(method, shape_source, shape_target, offs):
-        f, err = _analytic(shape_source, dims_s, shape_target, dims_t, float(j_source), float(j_target),
-                           offs.reshape(-1, 3))
-        f, err = f.reshape(D, P, 3), err.reshape(D, P)
+        f, err = _analytic_rows(shape_source, dims_s, shape_target, dims_t, js, jt, offs)
         f.setflags(write=False)
         return f, ["analytic"] * D, _analytic_estimate(f, err, sc)
     else:
-        out = [_compute(shape_source, dims_s, shape_target, dims_t, float(j_source), float(j_target),
-                        offs[d], method, float(rtol), None if sc is None else sc[d]) for d in range(D)]
+        out = [_compute(shape_source, _row(dims_s, d), shape_target, _row(dims_t, d), float(js[d]),
+                        float(jt[d]), offs[d], method, float(rtol), None if sc is None else sc[d])
+               for d in range(D)]
     forces = np.stack([o[0] for o in out]) if out else np.zeros((0, P, 3))
     forces.setflags(write=False)
     return forces, [o[1] for o in out], np.array([o[2] for o in out], dtype=float)
@@ -291,15 +352,24 @@ def _checked(shape_source, dims_source, shape_target, dims_target, offsets, rtol
     """Validated (dims_s, dims_t, offsets (D, P, 3), |scale| (D, P) or None)."""
     dims_s = _check_shape(shape_source, dims_source, "dims_source")
     dims_t = _check_shape(shape_target, dims_target, "dims_target")
+    offs, sc = _checked_rows(shape_source, np.array([dims_s]), shape_target, np.array([dims_t]), offsets,
+                             rtol, method, scale)
+    return dims_s, dims_t, offs, sc
+
+
+def _checked_rows(shape_source, dims_s, shape_target, dims_t, offsets, rtol, method, scale):
+    """Validated (offsets (D, P, 3), |scale| (D, P) or None) for checked dims of one row or one per row."""
     offs = np.asarray(offsets, dtype=float)
     if offs.ndim != 3 or offs.shape[2] != 3 or not np.all(np.isfinite(offs)):
         raise BadInput("offsets", "shape " + str(offs.shape), "must be finite, shape (D, P, 3), in m")
     if not (rtol > 0 and math.isfinite(rtol)):
         raise BadInput("rtol", rtol, "must be a finite number > 0")
     parse_method(method)
-    _check_no_overlap(shape_source, dims_s, shape_target, dims_t, offs.reshape(-1, 3))
+    if len(dims_s) not in (1, offs.shape[0]):
+        raise BadInput("offsets", "shape " + str(offs.shape), f"needs one row per magnet pair ({len(dims_s)})")
+    _check_no_overlap_rows(shape_source, dims_s, shape_target, dims_t, offs)
     sc = None if scale is None else np.abs(np.broadcast_to(np.asarray(scale, float), offs.shape[:2]))
-    return dims_s, dims_t, offs, sc
+    return offs, sc
 
 
 def _cached_rows(shape_source, dims_s, shape_target, dims_t, j_source, j_target, offs, method, rtol,

@@ -61,7 +61,7 @@ import numpy as np
 
 from ..design import Design, MagnetSpec
 from ..errors import BadInput
-from .engine import ForceCurve, offset_forces, offset_forces_batch
+from .engine import ForceCurve, offset_forces, offset_forces_rows
 
 __all__ = [
     "far_bound",
@@ -192,18 +192,44 @@ def _radius(m: MagnetSpec) -> tuple[float, float]:
     return math.sqrt(r * r + h * h / 4), r * r / 2 + h * h / 12
 
 
+@dataclass(frozen=True)
+class _Rows:
+    """One magnet role (inner or outer) of D designs of one shape: sizes (D, k) m, J (D,) T,
+    volume (D,) m^3, circumscribed radius (D,) m and mean squared radius (D,) m^2."""
+
+    shape: str
+    dims: np.ndarray
+    j: np.ndarray
+    volume: np.ndarray
+    radius: np.ndarray
+    msr: np.ndarray
+
+    @staticmethod
+    def of(specs: Sequence[MagnetSpec]) -> "_Rows":
+        radius, msr = np.array([_radius(m) for m in specs], dtype=float).reshape(-1, 2).T
+        return _Rows(shape=specs[0].shape, dims=np.array([_dims(m) for m in specs], dtype=float),
+                     j=np.array([m.polarization for m in specs], dtype=float),
+                     volume=np.array([m.volume for m in specs], dtype=float), radius=radius, msr=msr)
+
+
 def far_bound(src: MagnetSpec, tgt: MagnetSpec, dist: np.ndarray) -> np.ndarray:
     """Rigorous bound of |F| (N) between two magnets at centre distance dist (m)."""
+    dist = np.asarray(dist, dtype=float)
+    return _far_bound_rows(_Rows.of([src]), _Rows.of([tgt]), dist.reshape(1, -1)).reshape(dist.shape)
+
+
+def _far_bound_rows(src: _Rows, tgt: _Rows, dist: np.ndarray) -> np.ndarray:
+    """`far_bound` of D magnet pairs at distances dist (D, P) m, row d for pair d."""
     from scipy.constants import mu_0
 
     from .dipole import far_field_error_bound
 
-    m_s = abs(src.polarization) * src.volume / mu_0
-    m_t = abs(tgt.polarization) * tgt.volume / mu_0
-    (ra, sa), (rb, sb) = _radius(src), _radius(tgt)
+    m_s = (np.abs(src.j) * src.volume / mu_0)[:, None]
+    m_t = (np.abs(tgt.j) * tgt.volume / mu_0)[:, None]
     # <|s|^2> of s = xi_target - xi_source over both volumes: the two mean
     # squared radii add (independent, centred)
-    eb = far_field_error_bound(ra, rb, dist, s2=sa + sb, order=2)
+    eb = far_field_error_bound(src.radius[:, None], tgt.radius[:, None], dist,
+                               s2=(src.msr + tgt.msr)[:, None], order=2)
     return 6 * mu_0 * m_s * m_t / (4 * math.pi) / dist**4 * (1 + eb)
 
 
@@ -225,18 +251,20 @@ def array_forces(design: Design, z=None, method: str = "auto", rtol: float = 1e-
 
 
 def _family(d: Design) -> tuple:
-    mi, mo = d.inner, d.outer
-    return (mi.shape, _dims(mi), mi.polarization, mo.shape, _dims(mo), mo.polarization, mi.count, mi.pitch)
+    """What the rows of one batched pass share: the magnets' shapes and the inner count (each
+    row has its own sizes, polarizations, pitch and heights)."""
+    return (d.inner.shape, d.outer.shape, d.inner.count)
 
 
 def array_forces_batch(designs: Sequence[Design], z, method: str = "auto", rtol: float = 1e-3,
                        drop_tol: float | None = None) -> list[ArrayForces]:
     """`array_forces` of D designs at once: z is (D, P), row d the heights (m) of design d.
 
-    Designs with the same magnets (shapes, sizes, polarizations, count,
-    pitch) form one family and share each engine call (offsets of all their
-    rows together); the far-term drop rule and the estimates are row by row,
-    so a design's forces do not depend on the designs it is computed with.
+    Designs with the same magnet shapes and count share each engine call
+    (offsets of all their rows together, each row with its own magnets: one
+    compiled closed-form call for a chunk of tolerance samples, every one a new
+    geometry); the far-term drop rule and the estimates are row by row, so a
+    design's forces do not depend on the designs it is computed with.
     """
     z = np.asarray(z, dtype=float)
     if z.ndim != 2 or z.shape[0] != len(designs) or z.shape[1] == 0 \
@@ -258,7 +286,7 @@ def array_forces_batch(designs: Sequence[Design], z, method: str = "auto", rtol:
 
 def _array_family(designs: list[Design], z: np.ndarray, method: str, rtol: float,
                   drop_tol: float) -> list[ArrayForces]:
-    """array_forces for designs of one family; auto's extra passes row by row where needed."""
+    """array_forces for designs of one family (`_family`); auto's extra passes row by row where needed."""
     n = designs[0].inner.count
     c = n // 2
     k = np.arange(n)
@@ -286,14 +314,15 @@ def _array_family(designs: list[Design], z: np.ndarray, method: str, rtol: float
 def _array_pass(designs: list[Design], z: np.ndarray, z1: np.ndarray, method: str, rtol: float,
                 drop_tol: float, c: int, w_central: np.ndarray, w_mean: np.ndarray) -> list[ArrayForces]:
     """One evaluation of array_forces for rows of one family with a per-term tolerance rtol."""
-    mi, mo = designs[0].inner, designs[0].outer
-    n, pitch = mi.count, mi.pitch
+    mi, mo = _Rows.of([d.inner for d in designs]), _Rows.of([d.outer for d in designs])
+    n = designs[0].inner.count
+    pitch = np.array([d.inner.pitch for d in designs], dtype=float)
     D, P = z.shape
     k = np.arange(n)
     w_max = np.maximum(w_central, w_mean)
     everyone = np.arange(D)
 
-    # family: (name, source spec, vertical offset target - source (D, P), part)
+    # family: (name, source magnets, vertical offset target - source (D, P), part)
     families = [("membrane", mi, 2 * z, "membrane"),
                 ("upper wall", mo, z - z1[:, None], "wall"),
                 ("lower wall", mo, z + z1[:, None], "wall")]
@@ -304,11 +333,11 @@ def _array_pass(designs: list[Design], z: np.ndarray, z1: np.ndarray, method: st
 
     def run(rows, spec, dz, ks, scale=None):
         off = np.zeros((len(rows), len(ks), P, 3))
-        off[..., 0] = np.asarray(ks, float)[None, :, None] * pitch
+        off[..., 0] = np.asarray(ks, float)[None, :, None] * pitch[rows][:, None, None]
         off[..., 2] = dz[:, None, :]
         sc = None if scale is None else np.tile(scale, (1, len(ks)))
-        f, used, est = offset_forces_batch(spec.shape, _dims(spec), mi.shape, _dims(mi), spec.polarization,
-                                           mi.polarization, off.reshape(len(rows), -1, 3), method, rtol, sc)
+        f, used, est = offset_forces_rows(spec.shape, spec.dims[rows], mi.shape, mi.dims[rows], spec.j[rows],
+                                          mi.j[rows], off.reshape(len(rows), -1, 3), method, rtol, sc)
         for r, u in zip(rows, used):
             methods[r].append(u)
         return f[..., 2].reshape(len(rows), len(ks), P), est
@@ -333,7 +362,8 @@ def _array_pass(designs: list[Design], z: np.ndarray, z1: np.ndarray, method: st
     for col, (name, kk) in enumerate(cands):
         _, spec, dz, part = spec_of[name]
         with np.errstate(divide="ignore", invalid="ignore"):
-            rel[:, col] = np.max(w_max[kk] * far_bound(spec, mi, np.hypot(kk * pitch, dz)) / ref[part], axis=1)
+            rel[:, col] = np.max(w_max[kk] * _far_bound_rows(spec, mi, np.hypot(kk * pitch[:, None], dz))
+                                 / ref[part], axis=1)
     # the drop rule per part: smallest bounds first while their sum stays <= drop_tol (a
     # stable sort, so ties go in (name, k) order)
     dropped = np.zeros((D, len(cands)), bool)
