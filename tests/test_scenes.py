@@ -264,3 +264,23 @@ def test_array_forces_finite(baseline, t, count, pitch_extra, side):
         c = getattr(arr, name)
         assert np.all(np.isfinite(c.force)) and np.isfinite(c.rel_error_estimate)
     assert arr.central_membrane.force[0] > 0  # the lumen is pulled shut
+
+
+def test_batch_of_different_magnets_equals_one_by_one(baseline):
+    """Rows with their own magnet sizes, polarizations and pitch share the engine calls (a
+    chunk of tolerance samples): each row's curves equal its own array_forces, bit for bit;
+    a cylinder design in the same batch goes its own way."""
+    z = scenes.z_grid(baseline, 9)
+    designs = [baseline,
+               _variant(baseline, dims=(6.04e-3, 5.97e-3, 0.53e-3)),
+               _variant(baseline, dims=(3e-3, 5e-3, 0.4e-3), pitch=9e-3),
+               dataclasses.replace(baseline, inner=dataclasses.replace(baseline.inner, polarization=1.2)),
+               _variant(baseline, shape="cylinder", dims=(3e-3, 1e-3))]
+    batch = scenes.array_forces_batch(designs, np.tile(z, (len(designs), 1)))
+    for d, b in zip(designs, batch):
+        engine.clear_cache()
+        one = scenes.array_forces(d, z)
+        for name in ("central_membrane", "mean_membrane", "central_wall", "mean_wall"):
+            np.testing.assert_array_equal(getattr(b, name).fz, getattr(one, name).fz)
+            assert getattr(b, name).rel_error_estimate == getattr(one, name).rel_error_estimate
+        assert b.dropped == one.dropped and b.drop_bound == one.drop_bound
