@@ -11,9 +11,10 @@ Methods (the `method` string, recorded in every result):
   estimate from N // 2.
 - "mesh:N": magpylib.getFT with N cells (mesh_ft.py), estimate from N // 8.
 - "auto": per curve, the fastest method that meets rtol: the closed form
-  where the geometry allows it (exact to rounding; measured 2e5 (cuboid) to
-  1e6 (cylinder) points/s on large batches, against ~3e3 points/s for the
-  surface rule at 1e-3, see `mehpp bench --suite forces`), else "surface:N" with N = 4, 8, ..., 128 until the
+  where the geometry allows it (exact to rounding; measured 2e5-6e5 (cuboid,
+  the compiled kernel) to 1e6 (cylinder) points/s on large batches, against
+  ~3e3 points/s for the surface rule at 1e-3, see `mehpp bench --suite
+  forces`), else "surface:N" with N = 4, 8, ..., 128 until the
   estimate is below rtol (if even N = 128 does not meet it, that result is
   returned with its estimate > rtol: callers compare rel_error_estimate).
 
