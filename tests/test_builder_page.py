@@ -67,9 +67,10 @@ def test_the_controller_levels_come_from_the_trusted_verdict(export):
     assert float(m.group(1)) == pytest.approx(levels.p_high_kpa, rel=1e-3)
     assert float(m.group(2)) == pytest.approx(levels.p_low_kpa, rel=1e-3)
     # regression pin (the code's own output, 2026-12): the FE section model's loop, ending at the
-    # FE's located fold (17.27 / -3.37 when it ended at the last grid height before the fold)
-    assert levels.p_high_kpa == pytest.approx(23.13, abs=0.05)
-    assert levels.p_low_kpa == pytest.approx(-3.91, abs=0.05)
+    # FE's located fold, its turning point interpolated (23.13 / -3.91 at the farthest arc state
+    # before the pocket corner was refined; 17.27 / -3.37 at the last grid height before the fold)
+    assert levels.p_high_kpa == pytest.approx(23.04, abs=0.05)
+    assert levels.p_low_kpa == pytest.approx(-3.90, abs=0.05)
 
 
 def test_the_page_in_headless_chromium_shows_the_section_parts_print_guidance_and_3d_view(

@@ -35,17 +35,24 @@ def _too_strong_inward():
 
 
 def test_too_strong_inward_path_converges_with_the_smoothing():
-    """too_strong's inward path at 2 elements through t reaches z_in past the housing and pocket-wall
-    contacts' onsets, and the pressures converge as the contacts' switch-on width goes to 0 (measured:
-    max change over the path 0.03 % of max |p| (12 Pa) between 1 % and 0.1 % of the clearance)."""
+    """too_strong's inward path at 2 elements through t (the pocket corner refined to 1/8 t, as the
+    default mesh's) reaches z_in past the housing and pocket-wall contacts' onsets, on the branch
+    the finer meshes find, and the pressures converge as the contacts' switch-on width goes to 0.
+
+    Measured: max change over the path 1.2 % of max |p| between 1 % and 0.1 % of the clearance;
+    p at z_in 2.389 kPa, against 2.430 kPa at 4 elements (refined corner) and 2.429 kPa at 6 (not
+    refined): the FE's values, at meshes this test does not run. With the corner at 1/6 t here
+    (pocket_refinement 3, its neighbours 3x larger) p at z_in is 0.46 kPa: the other branch."""
     g, z, f = _too_strong_inward()
-    tr = fe_section_trace(g, z, f, mesh=FEMesh(2))
+    mesh = FEMesh(2, pocket_refinement=4)
+    tr = fe_section_trace(g, z, f, mesh=mesh)
     assert np.all(tr.reached)
     assert tr.end("inward").kind is PathEnd.COMPLETE
-    fine = fe_section_trace(g, z, f, mesh=FEMesh(2), smoothing=0.1 * fe.CONTACT_SMOOTHING)
+    assert tr.p[np.argmin(z)] == pytest.approx(2430.0, rel=0.05)
+    fine = fe_section_trace(g, z, f, mesh=mesh, smoothing=0.1 * fe.CONTACT_SMOOTHING)
     assert np.all(fine.reached)
     scale = np.max(np.abs(fine.p))
-    assert np.max(np.abs(tr.p - fine.p)) / scale < 0.003
+    assert np.max(np.abs(tr.p - fine.p)) / scale < 0.04
 
 
 class _ArcSolver:
