@@ -50,7 +50,9 @@ __all__ = ["check_value",
     "Design",
     "load_design",
     "design_from_dict",
+    "design_from_normalized",
     "normalized_dict",
+    "HashTemplate",
 ]
 
 
@@ -201,8 +203,74 @@ class Design:
         The physics' identity: tolerances change no screen, so they leave the hash (and the
         bench's per-design error bars keyed by it) alone.
         """
-        body = {k: v for k, v in self.source.items() if k not in ("name", "description", "tolerances")}
-        text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(_canonical_text(self.source).encode()).hexdigest()
+
+
+#: keys of the normalized design that are not part of its content hash
+_NOT_HASHED = ("name", "description", "tolerances")
+#: the hash's JSON: sorted keys, no spaces (one encoder: the full text and a template's leaves)
+_CANONICAL = json.JSONEncoder(sort_keys=True, separators=(",", ":"))
+
+
+def _canonical_text(source: dict[str, Any]) -> str:
+    return _CANONICAL.encode({k: v for k, v in source.items() if k not in _NOT_HASHED})
+
+
+class HashTemplate:
+    """`Design.content_hash` of designs that differ from one normalized design only in some
+    leaves, without re-encoding the whole design each time (a sweep's points).
+
+    The canonical text is encoded once with a sentinel at each leaf; a point's text is the
+    pieces joined with its leaf values encoded by the same encoder, byte for byte the text
+    `content_hash` encodes (sorted keys do not depend on values). leaves: (table path,
+    key, list index or None) of each varied leaf, e.g. ("magnets.inner", "size_mm", 2).
+    """
+
+    def __init__(self, source: dict[str, Any], leaves: list[tuple[str, str, int | None]]):
+        import copy
+
+        body = copy.deepcopy({k: v for k, v in source.items() if k not in _NOT_HASHED})
+        self._pieces: list[str] | None = None
+        self._slots: list[int] = []   # the leaf in each gap between two pieces, in text order
+        marks = []
+        for n, (table, key, idx) in enumerate(leaves):
+            node: Any = body
+            for part in table.split("."):
+                node = node.get(part) if isinstance(node, dict) else None
+            if not isinstance(node, dict) or key not in node or (
+                    idx is not None and not (isinstance(node[key], list) and 0 <= idx < len(node[key]))):
+                return   # a leaf outside the hashed body (e.g. the name): no template
+            mark = f"\x00mehpp-leaf-{n}\x00"
+            marks.append(_CANONICAL.encode(mark))
+            if idx is None:
+                node[key] = mark
+            else:
+                node[key][idx] = mark
+        text = _CANONICAL.encode(body)
+        positions = []
+        for n, m in enumerate(marks):
+            start = text.find(m)
+            while start >= 0:
+                positions.append((start, n, len(m)))
+                start = text.find(m, start + len(m))
+        positions.sort()
+        pieces, at = [], 0
+        for start, n, length in positions:
+            pieces.append(text[at:start])
+            self._slots.append(n)
+            at = start + length
+        pieces.append(text[at:])
+        self._pieces = pieces
+
+    @property
+    def usable(self) -> bool:
+        return self._pieces is not None
+
+    def content_hash(self, values: list[Any]) -> str:
+        """The content hash of the design whose n-th leaf holds values[n] (normalized values)."""
+        assert self._pieces is not None
+        enc = [_CANONICAL.encode(v) for v in values]
+        text = "".join(p + enc[n] for p, n in zip(self._pieces, self._slots)) + self._pieces[-1]
         return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -353,7 +421,13 @@ def _check_number(key: str, spec: KeySpec, value: Any) -> float:
 
 def design_from_dict(raw: dict[str, Any]) -> Design:
     """Build a validated Design from a file-shaped dict (mm units)."""
-    src = normalized_dict(raw)
+    return design_from_normalized(normalized_dict(raw))
+
+
+def design_from_normalized(src: dict[str, Any]) -> Design:
+    """Build a validated Design from a `normalized_dict` (kept as the design's source: the
+    caller hands it over). The rules that involve several keys are checked here; a sweep
+    derives its points' normalized dicts from its base design's by replacing checked values."""
     if src["name"] is None:
         src["name"] = "design"
     check_name("name", src["name"])

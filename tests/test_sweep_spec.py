@@ -130,3 +130,54 @@ def test_the_cost_estimate_follows_the_section_model():
     assert 3 * 3600 < frame.seconds < 24 * 3600
     assert 10 * 60 < linear.seconds < 60 * 60
     assert frame.bytes == linear.bytes
+
+
+def _design_or_error(build):
+    try:
+        return build(), None
+    except BadInput as exc:
+        return None, str(exc)
+
+
+@pytest.mark.parametrize("body", [
+    # grid: a wildcard, an indexed element, a full list, a string choice, a number range
+    """
+    [vary]
+    "channel.membrane_thickness_mm" = [0.6, 1.2, 1.5]
+    "magnets.*.grade" = ["N42", "N52"]
+    "magnets.inner.size_mm[2]" = {logspace = [0.4, 0.8, 2]}
+    "magnets.outer.size_mm" = [[6.0, 6.0, 0.5], [5.0, 5.0, 1.0]]
+    "channel.z0_mm" = [0.9, 3.0, 4.5]
+    """,
+    # samples times a grid (log-uniform, values between the checked bounds)
+    """
+    [vary]
+    "section.model" = ["linear", "frame"]
+    [sample]
+    n = 40
+    seed = 2
+    log = ["housing.stop_gap_mm"]
+    bounds = { "housing.stop_gap_mm" = [0.3, 3.0], "channel.z0_mm" = [0.5, 6.0] }
+    """,
+])
+def test_point_design_is_the_design_of_point_raw(tmp_path, body):
+    """The sweep's cheap derivation (the base's normalized dict with the point's values put in
+    place, the hash from a template) against the full path (the point's file-shaped dict through
+    design_from_dict): equal designs, equal content hashes, the same BadInput where a point breaks
+    a rule between keys (here z0 below z_in, a membrane too thin for its pockets)."""
+    from mehpp_cad.design import design_from_dict
+
+    spec = load_spec(write_spec(tmp_path, body))
+    errors = 0
+    for i in range(spec.n_points):
+        want, want_err = _design_or_error(lambda: design_from_dict(spec.point_raw(i)))
+        got, got_err = _design_or_error(lambda: spec.point_design(i))
+        assert got_err == want_err
+        if want is None:
+            errors += 1
+            continue
+        assert got == want and got.source == want.source and got.name == f"s-{i}"
+        assert got.content_hash == want.content_hash
+        got.__dict__.pop("content_hash")            # the template's hash against the full text's
+        assert got.content_hash == want.content_hash
+    assert 0 < errors < spec.n_points               # both paths met

@@ -24,15 +24,28 @@ __all__ = ["screen_rows", "flatten", "curve_cache_info", "clear_curve_cache"]
 def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     """Nested to_dict -> {"right.p_close_kpa": ..}; lists become JSON text."""
     out: dict[str, Any] = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(flatten(v, key + "."))
-        elif isinstance(v, (list, tuple)):
-            out[key] = json.dumps(list(v)) if v else "[]"   # most notes and warnings lists are empty
-        else:
-            out[key] = v
+    _flatten_into(out, d, prefix)
     return out
+
+
+#: leaf types tested by identity first (a sweep flattens ~90 leaves per design)
+_LEAVES = frozenset({float, int, str, bool, type(None)})
+
+
+def _flatten_into(out: dict[str, Any], d: dict[str, Any], prefix: str) -> None:
+    for k, v in d.items():
+        t = type(v)
+        if t in _LEAVES:
+            out[f"{prefix}{k}"] = v
+        elif isinstance(v, dict):
+            _flatten_into(out, v, f"{prefix}{k}.")
+        elif isinstance(v, (list, tuple)):
+            out[f"{prefix}{k}"] = _dumps(list(v)) if v else "[]"   # most notes and warnings lists are empty
+        else:
+            out[f"{prefix}{k}"] = v
+
+
+_dumps = json.JSONEncoder().encode   # json.dumps' default encoder, without the call's argument checks
 
 
 def curve_cache_info() -> dict[str, int]:

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..errors import BadInput
 from .spec import SweepSpec
+from .store import RowGroups
 
 __all__ = ["run_chunk", "chunks_to_run", "iter_chunks", "run_local", "run_dask", "connect_dask",
            "ChunkPool", "default_workers", "preload"]
@@ -70,9 +71,8 @@ def _screen_isolating(screen_rows, designs: list, hifi: bool) -> list[Any]:
     return _screen_isolating(screen_rows, designs[:mid], hifi) + _screen_isolating(screen_rows, designs[mid:], hifi)
 
 
-def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> list[dict[str, Any]]:
-    """Rows of the given point indices (see store.py for the columns)."""
-    from ..design import design_from_dict
+def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> RowGroups:
+    """Rows of the given point indices as the table takes them (see store.py for the columns)."""
     from ..provenance import code_hash, tool_version
     from .batch import screen_rows
 
@@ -86,7 +86,7 @@ def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> li
             row: dict[str, Any] = {"idx": int(i), "hash": None, **vals, "error": None,
                                    "tool_version": version, "code_hash": code}
             try:
-                d = design_from_dict(spec.point_raw(i, vals))
+                d = spec.point_design(i, vals)
             except BadInput as exc:
                 row["error"] = str(exc)
             else:
@@ -102,7 +102,7 @@ def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> li
                 rows[slot]["error"] = out
             else:
                 rows[slot].update(out)
-        return rows
+        return RowGroups.from_dicts(rows)
 
 
 # --------------------------------------------------------------------------- local pool
@@ -175,7 +175,7 @@ class ChunkPool:
             proc.join()
 
 
-def _worker_chunk(indices: list[int], hifi: bool) -> list[dict[str, Any]]:
+def _worker_chunk(indices: list[int], hifi: bool) -> RowGroups:
     assert _WORKER_SPEC is not None
     return run_chunk(_WORKER_SPEC, indices, hifi)
 
@@ -193,7 +193,7 @@ def preload(spec: SweepSpec, hifi: bool = False) -> None:
 
 
 def run_local(spec: SweepSpec, chunks: Iterable[list[int]], workers: int, hifi: bool,
-              on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
+              on_rows: Callable[[RowGroups], None]) -> None:
     """Run chunks on `workers` local processes (1: in this process)."""
     if workers <= 1 or spec.n_points <= spec.chunk:
         for c in chunks:
@@ -261,7 +261,7 @@ def connect_dask(address: str):
 
 
 def run_dask(spec: SweepSpec, chunks: Iterable[list[int]], client: Any, hifi: bool,
-             on_rows: Callable[[list[dict[str, Any]]], None]) -> None:
+             on_rows: Callable[[RowGroups], None]) -> None:
     """Run chunks on a Dask distributed client (see `connect_dask`); the caller closes it."""
     from distributed import as_completed
 

@@ -44,12 +44,13 @@ import math
 import re
 import warnings
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..design import check_value
+from ..design import Design, check_value
 from ..design_schema import SCHEMA, KeySpec, all_keys
 from ..errors import BadInput
 from ..paths import check_name
@@ -184,6 +185,50 @@ class SweepSpec:
                     node[name][idx] = value
         raw["name"] = f"{self.name}-{index}"
         return raw
+
+
+    @cached_property
+    def _derivation(self) -> tuple[dict[str, Any], Any, dict[str, tuple]]:
+        """The base design's normalized dict, the content-hash template of its varied leaves
+        and the leaves of each varied key (computed once per process)."""
+        from ..design import HashTemplate, normalized_dict
+
+        base = normalized_dict({**self.base_raw, "name": "base"})
+        by_key = {vk.key: vk.targets for vk, _ in self.grid}
+        by_key.update({vk.key: vk.targets for vk in self.sample_keys})
+        leaves = [t for targets in by_key.values() for t in targets]
+        return base, HashTemplate(base, leaves), by_key
+
+    def point_design(self, index: int, values: dict[str, Any] | None = None) -> Design:
+        """The design of point `index`, equal to `design_from_dict(point_raw(index))` (tested),
+        derived without re-validating the base: its normalized dict with the point's values
+        put in place (each was checked against its key's rule when the spec was loaded, or
+        lies between checked sample bounds) and the rules between keys checked as for any
+        design (BadInput names the key). The content hash comes from a template of the
+        base's canonical text. values: `values(index)` if the caller has it already."""
+        from ..design import design_from_normalized
+
+        base, template, by_key = self._derivation
+        src = _tree_copy(base)
+        leaf_values = []
+        values = self.values(index) if values is None else values
+        for key, targets in by_key.items():   # the template's leaf order
+            value = values[key]
+            for table, name, idx in targets:
+                node = src
+                for part in table.split("."):
+                    node = node[part]
+                if idx is None:
+                    node[name] = _tree_copy(value)
+                else:
+                    node[name][idx] = value
+                leaf_values.append(value)
+        src["name"] = f"{self.name}-{index}"
+        design = design_from_normalized(src)
+        if template.usable:
+            # a cached_property's value lives in the instance __dict__ (frozen dataclasses allow it)
+            design.__dict__["content_hash"] = template.content_hash(leaf_values)
+        return design
 
 
 def _tree_copy(value: Any) -> Any:

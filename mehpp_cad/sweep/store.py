@@ -22,12 +22,13 @@ import csv
 import io
 import json
 import sqlite3
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 from ..errors import BadInput
 
-__all__ = ["Store", "DB_NAME", "CSV_NAME", "FIXED_COLUMNS"]
+__all__ = ["Store", "RowGroups", "DB_NAME", "CSV_NAME", "FIXED_COLUMNS"]
 
 DB_NAME = "results.sqlite"
 CSV_NAME = "results.csv"
@@ -48,6 +49,36 @@ def _cell(v: Any) -> Any:
     if isinstance(v, (list, tuple, dict)):
         return json.dumps(v)
     return v
+
+
+@dataclass(frozen=True)
+class RowGroups:
+    """A chunk's rows as the table takes them: groups of rows with the same columns in the
+    same order (every screened row of a chunk, every error row), each group its column names
+    once and one tuple of cells per row (booleans 0/1, lists as JSON text: `_cell`).
+
+    What a worker sends back for a chunk: the names are pickled once per group instead of
+    once per row, the cells are converted in the worker (in parallel) instead of the parent,
+    and each group goes into SQLite in one `executemany`.
+    """
+
+    groups: tuple[tuple[tuple[str, ...], tuple[tuple[Any, ...], ...]], ...]
+
+    @classmethod
+    def from_dicts(cls, rows: Iterable[dict[str, Any]]) -> "RowGroups":
+        groups: dict[tuple[str, ...], list[tuple[Any, ...]]] = {}
+        for row in rows:
+            groups.setdefault(tuple(row), []).append(
+                tuple([v if type(v) in _PLAIN else _cell(v) for v in row.values()]))
+        return cls(tuple((names, tuple(cells)) for names, cells in groups.items()))
+
+    def __len__(self) -> int:
+        return sum(len(cells) for _, cells in self.groups)
+
+    def dicts(self) -> list[dict[str, Any]]:
+        """The rows as dicts (cells as stored), ordered by idx."""
+        out = [dict(zip(names, c)) for names, cells in self.groups for c in cells]
+        return sorted(out, key=lambda r: r["idx"])
 
 
 class Store:
@@ -123,8 +154,9 @@ class Store:
         return {r[0] for r in self.con.execute(
             "SELECT idx FROM results WHERE idx >= ? AND idx < ?", (start, stop))}
 
-    def write_chunk(self, rows: Iterable[dict[str, Any]]) -> int:
-        """Insert rows (dicts with idx, hash, error, keys and outputs) in one transaction.
+    def write_chunk(self, rows: Iterable[dict[str, Any]] | RowGroups) -> int:
+        """Insert rows (dicts with idx, hash, error, keys and outputs, or `RowGroups`) in one
+        transaction.
 
         Rows with the same columns in the same order (every screened row of a
         chunk, every error row) go in one `executemany`: the main process
@@ -132,22 +164,19 @@ class Store:
         throughput (one execute per row was ~1 ms a row at 90 columns).
         """
         assert self.con is not None
-        rows = list(rows)
-        if not rows:
+        table = rows if isinstance(rows, RowGroups) else RowGroups.from_dicts(rows)
+        n = len(table)
+        if not n:
             return 0
         con = self.con
-        groups: dict[tuple[str, ...], list[list[Any]]] = {}
-        for row in rows:
-            groups.setdefault(tuple(row), []).append(
-                [v if type(v) in _PLAIN else _cell(v) for v in row.values()])
         try:
             con.execute("BEGIN IMMEDIATE")
-            for names in groups:
+            for names, _ in table.groups:
                 for k in names:
                     if k not in self._columns:
                         con.execute(f"ALTER TABLE results ADD COLUMN {_q(k)}")
                         self._columns.append(k)
-            for names, values in groups.items():
+            for names, values in table.groups:
                 con.executemany(f"INSERT OR IGNORE INTO results ({', '.join(map(_q, names))}) "
                                 f"VALUES ({', '.join('?' * len(names))})", values)
             con.execute("COMMIT")
@@ -158,7 +187,7 @@ class Store:
             if con.in_transaction:
                 con.execute("ROLLBACK")
             raise
-        return len(rows)
+        return n
 
     # -- reading
     @property
