@@ -164,23 +164,28 @@ def _used_folds(z: np.ndarray, lo: int, hi: int, folds: np.ndarray) -> tuple[tup
     return tuple(out)
 
 
-def _reached_range(z: np.ndarray, reached: np.ndarray, z0: float, name: str,
-                   model: SectionModel) -> tuple[int, int]:
-    """Indices (lo, hi) of the contiguous reached samples around the rest height z0."""
-    k0 = int(np.argmin(np.abs(z - z0)))
-    lo = k0
-    while lo > 0 and reached[lo - 1]:
-        lo -= 1
-    hi = k0
-    while hi < len(z) - 1 and reached[hi + 1]:
-        hi += 1
-    if hi - lo + 1 < 4 or not reached[k0]:
-        hint = "a stiffer wall or weaker magnets" if model is SectionModel.FE else \
-            "section.model = \"fe\", a stiffer wall or weaker magnets"
-        raise BadInput("section.model", model.value, f"the {name} section's equilibrium path ends within a "
-                       "few samples of the rest height (the wall cannot hold its magnet near rest): this "
-                       f"model cannot screen it (try {hint})")
-    return lo, hi
+def _reached_ranges(z: np.ndarray, reached: np.ndarray, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per row of (D, P) heights z: indices (lo, hi) of the contiguous reached samples around
+    the sample nearest the rest height z0 (D,), and whether that range can be screened (the
+    nearest sample reached and at least 4 samples)."""
+    D, P = z.shape
+    k0 = np.argmin(np.abs(z - z0[:, None]), axis=1)
+    j = np.arange(P)
+    gap_below = ~reached & (j < k0[:, None])
+    gap_above = ~reached & (j > k0[:, None])
+    # lo - 1: the last unreached sample below k0 (lo = 0 if none); hi + 1: the first above
+    lo = np.where(gap_below.any(axis=1), P - np.argmax(gap_below[:, ::-1], axis=1), 0)
+    hi = np.where(gap_above.any(axis=1), np.argmax(gap_above, axis=1) - 1, P - 1)
+    ok = reached[np.arange(D), k0] & (hi - lo + 1 >= 4)
+    return lo, hi, ok
+
+
+def _unreached_error(name: str, model: SectionModel) -> BadInput:
+    hint = "a stiffer wall or weaker magnets" if model is SectionModel.FE else \
+        "section.model = \"fe\", a stiffer wall or weaker magnets"
+    return BadInput("section.model", model.value, f"the {name} section's equilibrium path ends within a "
+                    "few samples of the rest height (the wall cannot hold its magnet near rest): this "
+                    f"model cannot screen it (try {hint})")
 
 
 def _fold_notes(name: str, z: np.ndarray, p: np.ndarray, lo: int, hi: int,
@@ -331,23 +336,33 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
     errors: dict[int, Exception] = {}
     k_s = _secants(models, right_geo, overrides, designs, errors)
     ranges: dict[int, tuple[tuple[int, int], tuple[int, int]]] = {}
+    (r_lo, r_hi, r_ok), (l_lo, l_hi, l_ok) = (_reached_ranges(z, reach_right, z0),
+                                              _reached_ranges(z, reach_left, z0))
     for i in range(D):
         if i in errors:
             continue
-        try:
-            ranges[i] = (_reached_range(z[i], reach_right[i], z0[i], "right", models[i]),
-                         _reached_range(z[i], reach_left[i], z0[i], "left", models[i]))
-        except BadInput as exc:
-            extra = path_notes.get(i)
-            errors[i] = exc if not extra else BadInput(exc.key, exc.value, f"{exc.rule}; {'; '.join(extra)}")
+        if r_ok[i] and l_ok[i]:
+            ranges[i] = ((int(r_lo[i]), int(r_hi[i])), (int(l_lo[i]), int(l_hi[i])))
+            continue
+        exc = _unreached_error("right" if not r_ok[i] else "left", models[i])
+        extra = path_notes.get(i)
+        errors[i] = exc if not extra else BadInput(exc.key, exc.value, f"{exc.rule}; {'; '.join(extra)}")
     good = np.array(sorted(ranges), dtype=int)
     out: list[SectionVerdict | Exception] = [errors.get(i) for i in range(D)]  # type: ignore[misc]
     if good.size == 0:
         return out
     scale = k_s[good] * z0[good]
-    used = {i: (_used_folds(z[i], *ranges[i][0], folds_right[i]), _used_folds(z[i], *ranges[i][1], folds_left[i]))
+    # rows without a located fold use none (most rows; the linear and frame models locate none)
+    fold_r = np.isfinite(folds_right).any(axis=(1, 2))
+    fold_l = np.isfinite(folds_left).any(axis=(1, 2))
+    used = {i: (_used_folds(z[i], *ranges[i][0], folds_right[i]) if fold_r[i] else (),
+                _used_folds(z[i], *ranges[i][1], folds_left[i]) if fold_l[i] else ())
             for i in good}
-    paths = {i: tuple(_reached_path(z[i], p_side[i], (z[i, lo], z[i, hi]), used[i][k])
+    # where z increases strictly, a path without fold points is the slice lo..hi as it is
+    # (what _reached_path selects and sorts)
+    increasing = np.all(np.diff(z, axis=1) > 0, axis=1)
+    paths = {i: tuple((z[i, lo:hi + 1], p_side[i, lo:hi + 1]) if increasing[i] and not used[i][k]
+                      else _reached_path(z[i], p_side[i], (z[i, lo], z[i, hi]), used[i][k])
                       for k, (p_side, (lo, hi)) in enumerate(((p_right, ranges[i][0]), (p_left, ranges[i][1]))))
              for i in good}
     right = _grouped_loops([(paths[i][0][0] / z0[i], paths[i][0][1] / scale[j]) for j, i in enumerate(good)])

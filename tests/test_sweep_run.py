@@ -307,3 +307,45 @@ def test_an_interrupt_at_a_transaction_edge_stays_an_interrupt(tmp_path, after):
     store.con = real
     assert store.count() == (1 if after == "COMMIT" else 0) and not real.in_transaction
     store.close()
+
+
+def test_the_csv_streamed_from_the_workers_is_the_tables_export_byte_for_byte(tmp_path, spec_path,
+                                                                               monkeypatch):
+    """A fresh sweep writes results.csv from the lines its workers format (store.CsvStream); it
+    must be exactly what the export from the finished table writes. The spec's chunks mix
+    invalid points (shorter rows, padded) with screened ones; 2 workers finish chunks out of order."""
+    from mehpp_cad.sweep.store import CsvStream, Store, open_readonly
+
+    # the invalid points (too thin a membrane) last, chunks of 7: a chunk of both kinds and
+    # chunks of invalid points only, whose rows lack the screen's columns
+    spec_path.write_text(SPEC.format(base=BASE).replace("[0.9, 1.2, 1.5]", "[1.2, 1.5, 0.9]")
+                         .replace("chunk = 8", "chunk = 7"))
+    kept = []
+    real_finish = CsvStream.finish
+
+    def finish(self, columns, n_points):
+        kept.append(real_finish(self, columns, n_points))
+        return kept[-1]
+
+    monkeypatch.setattr(CsvStream, "finish", finish)
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec_path), "--out", str(out), "--workers", "2", "--no-report",
+                 "--quiet"]) == 0
+    assert kept == [out / "results.csv"]             # the streamed file was kept, not re-exported
+    store = open_readonly(out)
+    assert "error" in store.columns and store.count() == 144
+    assert (out / "results.csv").read_text(encoding="utf-8") == store.csv_text()
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == []   # no temporary file
+
+    # a column order the stream did not see (here: the table's columns changed under it) drops
+    # the streamed file; the export writes the CSV
+    monkeypatch.setattr(CsvStream, "finish", lambda self, columns, n: real_finish(self, columns + ["x"], n))
+    out2 = tmp_path / "out2"
+    exported = []
+    real_export = Store.export_csv
+    monkeypatch.setattr(Store, "export_csv", lambda self: exported.append(1) or real_export(self))
+    assert main(["sweep", str(spec_path), "--out", str(out2), "--workers", "1", "--no-report",
+                 "--quiet"]) == 0
+    assert exported == [1]
+    assert (out2 / "results.csv").read_text(encoding="utf-8") == (out / "results.csv").read_text(encoding="utf-8")
+    assert sorted(p.name for p in out2.iterdir() if p.name.startswith(".")) == []

@@ -113,11 +113,15 @@ def run(args: argparse.Namespace) -> int:
 
 def _sweep(args, spec, out: Path, workers: int, client) -> int:
     from ..sweep.runner import iter_chunks, run_dask, run_local
-    from ..sweep.store import Store
+    from ..sweep.store import CsvStream, Store, remove_stale_csv_temps
 
     store = Store(out).open(spec.spec_hash, spec.name, spec.n_points, spec.keys)
     _store_meta(store, spec, args.hifi)
     n_done = store.count()
+    remove_stale_csv_temps(out)   # a killed sweep's
+    # a fresh sweep writes results.csv as its chunks come in, from lines the workers format;
+    # a resumed one exports the table at the end
+    stream = CsvStream(out) if n_done == 0 else None
     # streamed: one chunk's indices at a time, whatever the sweep's size
     chunks = iter_chunks(spec, store.done_in if n_done else None)
     bar = None
@@ -128,18 +132,22 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
         bar = tqdm(total=spec.n_points, initial=n_done, unit="design", file=sys.stderr,
                    desc=f"sweep {spec.name}", dynamic_ncols=True, smoothing=0.1)
 
-    def on_rows(rows: list[dict]) -> None:
+    def on_rows(rows) -> None:
         store.write_chunk(rows)
+        if stream is not None:
+            stream.add(rows)
         if bar is not None:
             bar.update(len(rows))
 
     previous = _sigterm_as_interrupt()
     try:
         if args.scheduler:
-            run_dask(spec, chunks, client, args.hifi, on_rows)
+            run_dask(spec, chunks, client, args.hifi, on_rows, csv_text=stream is not None)
         else:
-            run_local(spec, chunks, workers, args.hifi, on_rows)
+            run_local(spec, chunks, workers, args.hifi, on_rows, csv_text=stream is not None)
     except KeyboardInterrupt:
+        if stream is not None:
+            stream.abandon()
         if bar is not None:
             bar.close()
         store.export_csv()
@@ -148,12 +156,17 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
                          f"{store.path}; continue with --resume\n")
         store.close()
         raise
+    except BaseException:
+        if stream is not None:
+            stream.abandon()   # its temporary file
+        raise
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     if bar is not None:
         bar.close()
-    csv_path = store.export_csv()
+    csv_path = (stream.finish(store.columns, spec.n_points) if stream is not None else None) \
+        or store.export_csv()
     summary = _summary(store)
     print(f"sweep {spec.name}: {spec.n_points} points, {summary['valid']} valid designs, "
           f"{summary['passes']} pass (a_mi < a_crit), {summary['peristaltic']} peristaltic, "

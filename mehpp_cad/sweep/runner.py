@@ -71,8 +71,9 @@ def _screen_isolating(screen_rows, designs: list, hifi: bool) -> list[Any]:
     return _screen_isolating(screen_rows, designs[:mid], hifi) + _screen_isolating(screen_rows, designs[mid:], hifi)
 
 
-def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> RowGroups:
-    """Rows of the given point indices as the table takes them (see store.py for the columns)."""
+def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False, csv_text: bool = False) -> RowGroups:
+    """Rows of the given point indices as the table takes them (see store.py for the columns);
+    csv_text: with their results.csv lines too (`store.CsvStream`)."""
     from ..provenance import code_hash, tool_version
     from .batch import screen_rows
 
@@ -102,7 +103,7 @@ def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False) -> Ro
                 rows[slot]["error"] = out
             else:
                 rows[slot].update(out)
-        return RowGroups.from_dicts(rows)
+        return RowGroups.from_dicts(rows, csv_text)
 
 
 # --------------------------------------------------------------------------- local pool
@@ -175,9 +176,9 @@ class ChunkPool:
             proc.join()
 
 
-def _worker_chunk(indices: list[int], hifi: bool) -> RowGroups:
+def _worker_chunk(indices: list[int], hifi: bool, csv_text: bool) -> RowGroups:
     assert _WORKER_SPEC is not None
-    return run_chunk(_WORKER_SPEC, indices, hifi)
+    return run_chunk(_WORKER_SPEC, indices, hifi, csv_text)
 
 
 def preload(spec: SweepSpec, hifi: bool = False) -> None:
@@ -193,11 +194,12 @@ def preload(spec: SweepSpec, hifi: bool = False) -> None:
 
 
 def run_local(spec: SweepSpec, chunks: Iterable[list[int]], workers: int, hifi: bool,
-              on_rows: Callable[[RowGroups], None]) -> None:
-    """Run chunks on `workers` local processes (1: in this process)."""
+              on_rows: Callable[[RowGroups], None], csv_text: bool = False) -> None:
+    """Run chunks on `workers` local processes (1: in this process); csv_text: rows with
+    their CSV lines (`run_chunk`)."""
     if workers <= 1 or spec.n_points <= spec.chunk:
         for c in chunks:
-            on_rows(run_chunk(spec, c, hifi))
+            on_rows(run_chunk(spec, c, hifi, csv_text))
         return
     import multiprocessing as mp
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -216,13 +218,13 @@ def run_local(spec: SweepSpec, chunks: Iterable[list[int]], workers: int, hifi: 
     todo = iter(chunks)
     try:
         for c in _take(todo, 2 * workers):
-            pending.add(pool.submit(_worker_chunk, c, hifi))
+            pending.add(pool.submit(_worker_chunk, c, hifi, csv_text))
         while pending:
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for f in finished:
                 on_rows(f.result())
                 for c in _take(todo, 1):
-                    pending.add(pool.submit(_worker_chunk, c, hifi))
+                    pending.add(pool.submit(_worker_chunk, c, hifi, csv_text))
     except BaseException:
         procs = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
@@ -261,7 +263,7 @@ def connect_dask(address: str):
 
 
 def run_dask(spec: SweepSpec, chunks: Iterable[list[int]], client: Any, hifi: bool,
-             on_rows: Callable[[RowGroups], None]) -> None:
+             on_rows: Callable[[RowGroups], None], csv_text: bool = False) -> None:
     """Run chunks on a Dask distributed client (see `connect_dask`); the caller closes it."""
     from distributed import as_completed
 
@@ -271,7 +273,7 @@ def run_dask(spec: SweepSpec, chunks: Iterable[list[int]], client: Any, hifi: bo
     tag = spec.spec_hash[:12]
 
     def submit(c: list[int]):
-        return client.submit(run_chunk, spec_f, c, hifi, key=f"mehpp-sweep-{tag}-{c[0]}", pure=False)
+        return client.submit(run_chunk, spec_f, c, hifi, csv_text, key=f"mehpp-sweep-{tag}-{c[0]}", pure=False)
 
     first = [submit(c) for c in _take(todo, 4 * n_workers)]
     if not first:

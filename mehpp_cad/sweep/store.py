@@ -28,7 +28,7 @@ from typing import Any, Iterable, Iterator
 
 from ..errors import BadInput
 
-__all__ = ["Store", "RowGroups", "DB_NAME", "CSV_NAME", "FIXED_COLUMNS"]
+__all__ = ["Store", "RowGroups", "CsvStream", "remove_stale_csv_temps", "DB_NAME", "CSV_NAME", "FIXED_COLUMNS"]
 
 DB_NAME = "results.sqlite"
 CSV_NAME = "results.csv"
@@ -59,18 +59,34 @@ class RowGroups:
 
     What a worker sends back for a chunk: the names are pickled once per group instead of
     once per row, the cells are converted in the worker (in parallel) instead of the parent,
-    and each group goes into SQLite in one `executemany`.
+    and each group goes into SQLite in one `executemany`. csv / csv_names: the rows' lines of
+    results.csv (one per row, in index order, under the columns csv_names), formatted by the worker for
+    `CsvStream`; None where the chunk's groups do not share one column order.
     """
 
     groups: tuple[tuple[tuple[str, ...], tuple[tuple[Any, ...], ...]], ...]
+    csv: tuple[str, ...] | None = None
+    csv_names: tuple[str, ...] | None = None
+    span: tuple[int, int] | None = None   # (first idx, last idx + 1) of a contiguous chunk
 
     @classmethod
-    def from_dicts(cls, rows: Iterable[dict[str, Any]]) -> "RowGroups":
+    def from_dicts(cls, rows: Iterable[dict[str, Any]], csv_text: bool = False) -> "RowGroups":
+        """Group rows (dicts with idx first); csv_text: also their CSV lines (see `CsvStream`)."""
         groups: dict[tuple[str, ...], list[tuple[Any, ...]]] = {}
+        ordered = []
         for row in rows:
-            groups.setdefault(tuple(row), []).append(
-                tuple([v if type(v) in _PLAIN else _cell(v) for v in row.values()]))
-        return cls(tuple((names, tuple(cells)) for names, cells in groups.items()))
+            cells = tuple([v if type(v) in _PLAIN else _cell(v) for v in row.values()])
+            groups.setdefault(tuple(row), []).append(cells)
+            ordered.append(cells)
+        text = names = span = None
+        if csv_text and ordered:
+            widest = max(groups, key=len)
+            first = ordered[0][0]
+            contiguous = all(c[0] == first + k for k, c in enumerate(ordered))
+            if contiguous and all(widest[:len(n)] == n for n in groups):
+                names, span = widest, (first, first + len(ordered))
+                text = _csv_lines(ordered, len(widest))
+        return cls(tuple((n, tuple(c)) for n, c in groups.items()), text, names, span)
 
     def __len__(self) -> int:
         return sum(len(cells) for _, cells in self.groups)
@@ -79,6 +95,119 @@ class RowGroups:
         """The rows as dicts (cells as stored), ordered by idx."""
         out = [dict(zip(names, c)) for names, cells in self.groups for c in cells]
         return sorted(out, key=lambda r: r["idx"])
+
+
+def _csv_lines(rows: list[tuple[Any, ...]], width: int) -> tuple[str, ...]:
+    """CSV lines of rows as `Store.write_csv` writes them from the table: shorter rows padded
+    with empty cells (the columns they lack are NULL there), NaN empty (SQLite stores NaN as
+    NULL); a float is written as its repr either way."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    out = []
+    for cells in rows:
+        if len(cells) < width:
+            cells = cells + (None,) * (width - len(cells))
+        if any(v != v for v in cells):
+            cells = tuple(None if v != v else v for v in cells)
+        w.writerow(cells)
+        out.append(buf.getvalue())
+        buf.seek(0)
+        buf.truncate()
+    return tuple(out)
+
+
+class CsvStream:
+    """results.csv written while a fresh sweep runs, from the CSV lines its workers formatted
+    (`RowGroups.csv`), in index order, into a temporary file renamed into place by `finish`.
+
+    The export from the finished table (`Store.export_csv`) formats every row in the parent
+    after the workers are done, one core busy and the other idle (0.27 ms a row, about a third
+    of a 20,000-design linear sweep's wall time); this formats them in the workers, in parallel
+    with the screening. The first chunk's columns are the header; a chunk whose columns are a
+    prefix of them (only invalid points: no screen outputs) has its lines padded with empty
+    cells, as the table has NULL there. `finish` keeps the file only if it is exactly what the
+    export would write: every chunk came with its lines, the header is the table's final column
+    order; otherwise (and on `abandon`) the file is dropped and the caller exports the table.
+    """
+
+    #: chunks held while an earlier one is still running; beyond this, give up (memory stays flat)
+    MAX_HELD = 64
+
+    def __init__(self, out_dir: str | Path):
+        from contextlib import ExitStack
+
+        from ..atomic import atomic_open
+
+        self.target = Path(out_dir) / CSV_NAME
+        self._stack: Any = ExitStack()
+        self._fh = self._stack.enter_context(atomic_open(self.target, "w", encoding="utf-8", newline=""))
+        self._names: tuple[str, ...] | None = None
+        self._next = 0
+        self._held: dict[int, RowGroups] = {}
+
+    @property
+    def open(self) -> bool:
+        return self._stack is not None
+
+    def add(self, rows: RowGroups) -> None:
+        """One chunk's rows (any order of chunks)."""
+        if self._stack is None:
+            return
+        if rows.csv is None or rows.span is None or rows.csv_names is None:
+            self.abandon()
+            return
+        self._held[rows.span[0]] = rows
+        while self._next in self._held:
+            r = self._held.pop(self._next)
+            names, lines = r.csv_names, r.csv
+            if self._names is None:
+                self._names = names
+                csv.writer(self._fh, lineterminator="\n").writerow(names)
+            if names != self._names:
+                if self._names[:len(names)] != names:   # type: ignore[index]
+                    self.abandon()
+                    return
+                pad = "," * (len(self._names) - len(names))
+                lines = tuple(line[:-1] + pad + "\n" for line in lines)   # type: ignore[union-attr]
+            self._fh.write("".join(lines))   # type: ignore[arg-type]
+            self._next = r.span[1]   # type: ignore[index]
+        if len(self._held) > self.MAX_HELD:
+            self.abandon()
+
+    def finish(self, columns: list[str], n_points: int) -> Path | None:
+        """Put the file in place if it holds all n_points rows under the table's columns;
+        else drop it (None: export the table instead)."""
+        if self._stack is None:
+            return None
+        if self._held or self._next != n_points or self._names is None or list(self._names) != list(columns):
+            self.abandon()
+            return None
+        stack, self._stack = self._stack, None
+        stack.close()   # flush, fsync, rename
+        return self.target
+
+    def abandon(self) -> None:
+        """Drop the temporary file (nothing is left behind)."""
+        if self._stack is None:
+            return
+        stack, self._stack = self._stack, None
+        self._held.clear()
+        try:
+            raise _Abandoned
+        except _Abandoned:
+            import sys
+
+            stack.__exit__(*sys.exc_info())   # atomic_open removes its temporary file
+
+
+class _Abandoned(Exception):
+    pass
+
+
+def remove_stale_csv_temps(out_dir: str | Path) -> None:
+    """Temporary CSV files a killed sweep left in out_dir (atomic_open's names)."""
+    for p in Path(out_dir).glob(f".{CSV_NAME}.*.tmp"):
+        p.unlink(missing_ok=True)
 
 
 class Store:
