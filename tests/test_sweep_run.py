@@ -349,3 +349,24 @@ def test_the_csv_streamed_from_the_workers_is_the_tables_export_byte_for_byte(tm
     assert exported == [1]
     assert (out2 / "results.csv").read_text(encoding="utf-8") == (out / "results.csv").read_text(encoding="utf-8")
     assert sorted(p.name for p in out2.iterdir() if p.name.startswith(".")) == []
+
+
+def test_csv_lines_are_the_csv_modules_for_every_kind_of_cell():
+    """The workers' CSV lines (store._csv_lines, texts made once per distinct cell) against the
+    csv module's rows on tricky cells: signed zeros, NaN (NULL in the table), inf, repeats, strings
+    that need quoting, empty strings, ints, short rows padded with NULLs."""
+    import io
+    import math
+
+    from mehpp_cad.sweep.store import _csv_lines
+
+    cells = [0.0, -0.0, 0.0, 1.5, 1.5, 1e-300, -2.5e17, math.inf, -math.inf, 0.1 + 0.2, 3, -7, 0,
+             "", " lead", 'say "fe"', "a,b", "line\nbreak", "cr\rx", "[]", "plain", "plain", None]
+    rows = [tuple(cells), tuple(reversed(cells)), (1, "x"), (2, math.nan, -0.0)]
+    width = len(cells)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    for r in rows:
+        r = tuple(None if isinstance(v, float) and math.isnan(v) else v for v in r)
+        w.writerow(r + (None,) * (width - len(r)))
+    assert "".join(_csv_lines(rows, width)) == buf.getvalue()

@@ -98,22 +98,50 @@ class RowGroups:
 
 
 def _csv_lines(rows: list[tuple[Any, ...]], width: int) -> tuple[str, ...]:
-    """CSV lines of rows as `Store.write_csv` writes them from the table: shorter rows padded
-    with empty cells (the columns they lack are NULL there), NaN empty (SQLite stores NaN as
-    NULL); a float is written as its repr either way."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
+    """CSV lines of rows as `Store.write_csv` writes them from the table (tested byte for byte):
+    shorter rows padded with empty cells (the columns they lack are NULL there), NaN empty
+    (SQLite stores NaN as NULL), a float as its repr, a string quoted as the csv module quotes it.
+
+    Each distinct cell's text is made once per chunk (a chunk's rows share most of their values:
+    about 3 of 4 floats of a grid chunk repeat), so the cost per row is a few dict lookups and
+    a join rather than ~55 float reprs and the csv module's scan of every string.
+    """
+    floats: dict[float, str] = {}
+    texts: dict[str, str] = {}
     out = []
     for cells in rows:
+        parts = []
+        for v in cells:
+            t = type(v)
+            if t is float:
+                f = floats.get(v)
+                if f is None:
+                    f = "" if v != v else repr(v)
+                    if v != 0.0:   # 0.0 and -0.0 are one dict key but two texts
+                        floats[v] = f
+            elif t is str:
+                f = texts.get(v)
+                if f is None:
+                    f = texts[v] = _csv_field(v)
+            elif v is None:
+                f = ""
+            elif t is int:
+                f = str(v)
+            else:
+                f = _csv_field(v)
+            parts.append(f)
         if len(cells) < width:
-            cells = cells + (None,) * (width - len(cells))
-        if any(v != v for v in cells):
-            cells = tuple(None if v != v else v for v in cells)
-        w.writerow(cells)
-        out.append(buf.getvalue())
-        buf.seek(0)
-        buf.truncate()
+            parts.extend([""] * (width - len(cells)))
+        out.append(",".join(parts) + "\n")
     return tuple(out)
+
+
+def _csv_field(v: Any) -> str:
+    """One cell as the csv module writes it inside a row of several cells (a row of one
+    empty cell is written '""', hence the second cell)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([v, None])
+    return buf.getvalue()[:-2]
 
 
 class CsvStream:
