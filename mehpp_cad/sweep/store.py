@@ -22,12 +22,13 @@ import csv
 import io
 import json
 import sqlite3
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 from ..errors import BadInput
 
-__all__ = ["Store", "DB_NAME", "CSV_NAME", "FIXED_COLUMNS"]
+__all__ = ["Store", "RowGroups", "CsvStream", "remove_stale_csv_temps", "DB_NAME", "CSV_NAME", "FIXED_COLUMNS"]
 
 DB_NAME = "results.sqlite"
 CSV_NAME = "results.csv"
@@ -48,6 +49,193 @@ def _cell(v: Any) -> Any:
     if isinstance(v, (list, tuple, dict)):
         return json.dumps(v)
     return v
+
+
+@dataclass(frozen=True)
+class RowGroups:
+    """A chunk's rows as the table takes them: groups of rows with the same columns in the
+    same order (every screened row of a chunk, every error row), each group its column names
+    once and one tuple of cells per row (booleans 0/1, lists as JSON text: `_cell`).
+
+    What a worker sends back for a chunk: the names are pickled once per group instead of
+    once per row, the cells are converted in the worker (in parallel) instead of the parent,
+    and each group goes into SQLite in one `executemany`. csv / csv_names: the rows' lines of
+    results.csv (one per row, in index order, under the columns csv_names), formatted by the worker for
+    `CsvStream`; None where the chunk's groups do not share one column order.
+    """
+
+    groups: tuple[tuple[tuple[str, ...], tuple[tuple[Any, ...], ...]], ...]
+    csv: tuple[str, ...] | None = None
+    csv_names: tuple[str, ...] | None = None
+    span: tuple[int, int] | None = None   # (first idx, last idx + 1) of a contiguous chunk
+
+    @classmethod
+    def from_dicts(cls, rows: Iterable[dict[str, Any]], csv_text: bool = False) -> "RowGroups":
+        """Group rows (dicts with idx first); csv_text: also their CSV lines (see `CsvStream`)."""
+        groups: dict[tuple[str, ...], list[tuple[Any, ...]]] = {}
+        ordered = []
+        for row in rows:
+            cells = tuple([v if type(v) in _PLAIN else _cell(v) for v in row.values()])
+            groups.setdefault(tuple(row), []).append(cells)
+            ordered.append(cells)
+        text = names = span = None
+        if csv_text and ordered:
+            widest = max(groups, key=len)
+            first = ordered[0][0]
+            contiguous = all(c[0] == first + k for k, c in enumerate(ordered))
+            if contiguous and all(widest[:len(n)] == n for n in groups):
+                names, span = widest, (first, first + len(ordered))
+                text = _csv_lines(ordered, len(widest))
+        return cls(tuple((n, tuple(c)) for n, c in groups.items()), text, names, span)
+
+    def __len__(self) -> int:
+        return sum(len(cells) for _, cells in self.groups)
+
+    def dicts(self) -> list[dict[str, Any]]:
+        """The rows as dicts (cells as stored), ordered by idx."""
+        out = [dict(zip(names, c)) for names, cells in self.groups for c in cells]
+        return sorted(out, key=lambda r: r["idx"])
+
+
+def _csv_lines(rows: list[tuple[Any, ...]], width: int) -> tuple[str, ...]:
+    """CSV lines of rows as `Store.write_csv` writes them from the table (tested byte for byte):
+    shorter rows padded with empty cells (the columns they lack are NULL there), NaN empty
+    (SQLite stores NaN as NULL), a float as its repr, a string quoted as the csv module quotes it.
+
+    Each distinct cell's text is made once per chunk (a chunk's rows share most of their values:
+    about 3 of 4 floats of a grid chunk repeat), so the cost per row is a few dict lookups and
+    a join rather than ~55 float reprs and the csv module's scan of every string.
+    """
+    floats: dict[float, str] = {}
+    texts: dict[str, str] = {}
+    out = []
+    for cells in rows:
+        parts = []
+        for v in cells:
+            t = type(v)
+            if t is float:
+                f = floats.get(v)
+                if f is None:
+                    f = "" if v != v else repr(v)
+                    if v != 0.0:   # 0.0 and -0.0 are one dict key but two texts
+                        floats[v] = f
+            elif t is str:
+                f = texts.get(v)
+                if f is None:
+                    f = texts[v] = _csv_field(v)
+            elif v is None:
+                f = ""
+            elif t is int:
+                f = str(v)
+            else:
+                f = _csv_field(v)
+            parts.append(f)
+        if len(cells) < width:
+            parts.extend([""] * (width - len(cells)))
+        out.append(",".join(parts) + "\n")
+    return tuple(out)
+
+
+def _csv_field(v: Any) -> str:
+    """One cell as the csv module writes it inside a row of several cells (a row of one
+    empty cell is written '""', hence the second cell)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow([v, None])
+    return buf.getvalue()[:-2]
+
+
+class CsvStream:
+    """results.csv written while a fresh sweep runs, from the CSV lines its workers formatted
+    (`RowGroups.csv`), in index order, into a temporary file renamed into place by `finish`.
+
+    The export from the finished table (`Store.export_csv`) formats every row in the parent
+    after the workers are done, one core busy and the other idle (0.27 ms a row, about a third
+    of a 20,000-design linear sweep's wall time); this formats them in the workers, in parallel
+    with the screening. The first chunk's columns are the header; a chunk whose columns are a
+    prefix of them (only invalid points: no screen outputs) has its lines padded with empty
+    cells, as the table has NULL there. `finish` keeps the file only if it is exactly what the
+    export would write: every chunk came with its lines, the header is the table's final column
+    order; otherwise (and on `abandon`) the file is dropped and the caller exports the table.
+    """
+
+    #: chunks held while an earlier one is still running; beyond this, give up (memory stays flat)
+    MAX_HELD = 64
+
+    def __init__(self, out_dir: str | Path):
+        from contextlib import ExitStack
+
+        from ..atomic import atomic_open
+
+        self.target = Path(out_dir) / CSV_NAME
+        self._stack: Any = ExitStack()
+        self._fh = self._stack.enter_context(atomic_open(self.target, "w", encoding="utf-8", newline=""))
+        self._names: tuple[str, ...] | None = None
+        self._next = 0
+        self._held: dict[int, RowGroups] = {}
+
+    @property
+    def open(self) -> bool:
+        return self._stack is not None
+
+    def add(self, rows: RowGroups) -> None:
+        """One chunk's rows (any order of chunks)."""
+        if self._stack is None:
+            return
+        if rows.csv is None or rows.span is None or rows.csv_names is None:
+            self.abandon()
+            return
+        self._held[rows.span[0]] = rows
+        while self._next in self._held:
+            r = self._held.pop(self._next)
+            names, lines = r.csv_names, r.csv
+            if self._names is None:
+                self._names = names
+                csv.writer(self._fh, lineterminator="\n").writerow(names)
+            if names != self._names:
+                if self._names[:len(names)] != names:   # type: ignore[index]
+                    self.abandon()
+                    return
+                pad = "," * (len(self._names) - len(names))
+                lines = tuple(line[:-1] + pad + "\n" for line in lines)   # type: ignore[union-attr]
+            self._fh.write("".join(lines))   # type: ignore[arg-type]
+            self._next = r.span[1]   # type: ignore[index]
+        if len(self._held) > self.MAX_HELD:
+            self.abandon()
+
+    def finish(self, columns: list[str], n_points: int) -> Path | None:
+        """Put the file in place if it holds all n_points rows under the table's columns;
+        else drop it (None: export the table instead)."""
+        if self._stack is None:
+            return None
+        if self._held or self._next != n_points or self._names is None or list(self._names) != list(columns):
+            self.abandon()
+            return None
+        stack, self._stack = self._stack, None
+        stack.close()   # flush, fsync, rename
+        return self.target
+
+    def abandon(self) -> None:
+        """Drop the temporary file (nothing is left behind)."""
+        if self._stack is None:
+            return
+        stack, self._stack = self._stack, None
+        self._held.clear()
+        try:
+            raise _Abandoned
+        except _Abandoned:
+            import sys
+
+            stack.__exit__(*sys.exc_info())   # atomic_open removes its temporary file
+
+
+class _Abandoned(Exception):
+    pass
+
+
+def remove_stale_csv_temps(out_dir: str | Path) -> None:
+    """Temporary CSV files a killed sweep left in out_dir (atomic_open's names)."""
+    for p in Path(out_dir).glob(f".{CSV_NAME}.*.tmp"):
+        p.unlink(missing_ok=True)
 
 
 class Store:
@@ -123,8 +311,9 @@ class Store:
         return {r[0] for r in self.con.execute(
             "SELECT idx FROM results WHERE idx >= ? AND idx < ?", (start, stop))}
 
-    def write_chunk(self, rows: Iterable[dict[str, Any]]) -> int:
-        """Insert rows (dicts with idx, hash, error, keys and outputs) in one transaction.
+    def write_chunk(self, rows: Iterable[dict[str, Any]] | RowGroups) -> int:
+        """Insert rows (dicts with idx, hash, error, keys and outputs, or `RowGroups`) in one
+        transaction.
 
         Rows with the same columns in the same order (every screened row of a
         chunk, every error row) go in one `executemany`: the main process
@@ -132,22 +321,19 @@ class Store:
         throughput (one execute per row was ~1 ms a row at 90 columns).
         """
         assert self.con is not None
-        rows = list(rows)
-        if not rows:
+        table = rows if isinstance(rows, RowGroups) else RowGroups.from_dicts(rows)
+        n = len(table)
+        if not n:
             return 0
         con = self.con
-        groups: dict[tuple[str, ...], list[list[Any]]] = {}
-        for row in rows:
-            groups.setdefault(tuple(row), []).append(
-                [v if type(v) in _PLAIN else _cell(v) for v in row.values()])
         try:
             con.execute("BEGIN IMMEDIATE")
-            for names in groups:
+            for names, _ in table.groups:
                 for k in names:
                     if k not in self._columns:
                         con.execute(f"ALTER TABLE results ADD COLUMN {_q(k)}")
                         self._columns.append(k)
-            for names, values in groups.items():
+            for names, values in table.groups:
                 con.executemany(f"INSERT OR IGNORE INTO results ({', '.join(map(_q, names))}) "
                                 f"VALUES ({', '.join('?' * len(names))})", values)
             con.execute("COMMIT")
@@ -158,7 +344,7 @@ class Store:
             if con.in_transaction:
                 con.execute("ROLLBACK")
             raise
-        return len(rows)
+        return n
 
     # -- reading
     @property
