@@ -271,11 +271,23 @@ def _fe_mesh_study(designs, curves, fe_verdicts) -> dict[str, Any]:
     from ..section.fe import DEFAULT_MESH, FEMesh
     from ..section.models import fe_cache_info, fe_mesh
 
+    from ..errors import BadInput
+
     fine = FEMesh(round(DEFAULT_MESH.through_thickness * MESH_STUDY_REFINEMENT), DEFAULT_MESH.aspect)
     before = fe_cache_info()["fe_seconds"]
+    fine_v, refused = [], []
     with fe_mesh(fine):
-        fine_v, _ = _evaluate(designs, curves, "fe", 1)
+        for d, c in zip(designs, curves):
+            try:
+                fine_v += _evaluate([d], [c], "fe", 1)[0]
+            except BadInput as exc:
+                # the refined FE cannot screen it: said, and left out of the study's figures
+                refused.append(f"{d.name}: the refined FE cannot screen it ({exc.rule})")
+                fine_v.append(None)
     seconds = (fe_cache_info()["fe_seconds"] - before) / len(designs)
+    keep = [i for i, v in enumerate(fine_v) if v is not None]
+    designs, fe_verdicts = [designs[i] for i in keep], [fe_verdicts[i] for i in keep]
+    fine_v = [fine_v[i] for i in keep]
     scale = np.array([v.p_left[0] for v in fine_v])
     ref = np.stack([_switching(v) for v in fine_v])
     rel = _relative_switch_error(np.stack([_switching(v) for v in fe_verdicts]), ref, scale).max(axis=1)
@@ -292,7 +304,8 @@ def _fe_mesh_study(designs, curves, fe_verdicts) -> dict[str, Any]:
             + "; ".join(f"{p['design']} {100 * p['switch_rel_error']:.2g} % (right section's path "
                         f"{p['right_range_mm'][0]:.3f}-{p['right_range_mm'][1]:.3f} vs "
                         f"{p['refined_right_range_mm'][0]:.3f}-{p['refined_right_range_mm'][1]:.3f} mm)"
-                        for p in per))
+                        for p in per)
+            + "".join(f"; {r}" for r in refused))
     return {"row": {"model": "fe", "designs": len(designs), "max_curve_error": float(curve.max()),
                     "max_switch_error": max(p["switch_error"] for p in per),
                     "median_switch_error": float(np.median([p["switch_error"] for p in per])),
