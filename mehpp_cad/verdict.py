@@ -136,31 +136,41 @@ def _geometries(design: Design, model: SectionModel) -> tuple[SectionGeometry, S
             section_geometry(design, False, youngs_modulus=e_fit))
 
 
-#: a located fold closer than this fraction of the height step to the last reached height is that
-#: height (a spline through two points a hair apart would make a spike, not a better loop)
+#: a grid height closer than this fraction of its height step to a located fold beyond it gives
+#: way to the fold (a spline through two points a hair apart in z would make a spike; dropping the
+#: fold instead, as before, ended the loop at the grid height: too_strong's outward fold 1.9 um
+#: past a grid height at 2 elements through t closed at 49.70 kPa there, at 51.98 kPa at the fold)
 FOLD_MIN_GAP = 0.05
 
 
 def _reached_path(z: np.ndarray, p: np.ndarray, rng: tuple[float, float],
                   folds: tuple[tuple[float, float], ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(z, p) of the grid heights within rng with the fold points added, in increasing z."""
+    """(z, p) of the grid heights within rng with the fold points added, in increasing z; a grid
+    height within FOLD_MIN_GAP of its step from a fold beyond it is left out (the fold ends the path)."""
     sel = (z >= rng[0]) & (z <= rng[1])
-    zs = np.concatenate([z[sel], [f[0] for f in folds]])
-    ps = np.concatenate([p[sel], [f[1] for f in folds]])
+    zg, pg = z[sel], p[sel]
+    order = np.argsort(zg)
+    zg, pg = zg[order], pg[order]
+    keep = np.ones(len(zg), bool)
+    for zf, _ in folds:
+        if len(zg) >= 3 and zf > zg[-1] and zf - zg[-1] < FOLD_MIN_GAP * (zg[-1] - zg[-2]):
+            keep[-1] = False
+        if len(zg) >= 3 and zf < zg[0] and zg[0] - zf < FOLD_MIN_GAP * (zg[1] - zg[0]):
+            keep[0] = False
+    zs = np.concatenate([zg[keep], [f[0] for f in folds]])
+    ps = np.concatenate([pg[keep], [f[1] for f in folds]])
     order = np.argsort(zs)
     return zs[order], ps[order]
 
 
 def _used_folds(z: np.ndarray, lo: int, hi: int, folds: np.ndarray) -> tuple[tuple[float, float], ...]:
     """The located fold points (`section_reach_folds`' rows: outward, inward) that lie between the last
-    reached height and the next one, at least FOLD_MIN_GAP of that step past the reached one."""
+    reached height and the next one."""
     out = []
     (zo, po), (zi, pi) = folds
-    if hi < len(z) - 1 and math.isfinite(zo) and math.isfinite(po) \
-            and z[hi] + FOLD_MIN_GAP * (z[hi + 1] - z[hi]) < zo < z[hi + 1]:
+    if hi < len(z) - 1 and math.isfinite(zo) and math.isfinite(po) and z[hi] < zo < z[hi + 1]:
         out.append((float(zo), float(po)))
-    if lo > 0 and math.isfinite(zi) and math.isfinite(pi) \
-            and z[lo - 1] < zi < z[lo] - FOLD_MIN_GAP * (z[lo] - z[lo - 1]):
+    if lo > 0 and math.isfinite(zi) and math.isfinite(pi) and z[lo - 1] < zi < z[lo]:
         out.append((float(zi), float(pi)))
     return tuple(out)
 

@@ -8,6 +8,9 @@ The pins in the repository were written at commit d90d630 (main before the speed
 re-written on branch frame7 when the frame began to locate its folds (the loop ends at the
 fold's turning point, not the last height reached): 42 of the 106 screened designs' right
 closing pressures moved, each at a located fold; no other key moved by more than 1e-6 of P_L.
+Re-written again when a fold within 5 % of a height step past a grid height began to end the
+path in that height's place (before, the fold was dropped): random50 and random57's right
+closing pressures rose 2.4 % and 2.1 % (0.23 and 0.07 of P_L); nothing else moved.
 """
 
 from __future__ import annotations
@@ -44,7 +47,8 @@ def pins(n: int, seed: int = 2026) -> list[dict]:
 if __name__ == "__main__":
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 120
     data = {"seed": 2026, "n": n, "note": "regression pin: the frame screen's own output at d90d630, "
-            "re-written on frame7 (the frame's located folds)",
+            "re-written on frame7 (the frame's located folds) and when a fold next to a grid height "
+            "began to end the path in the height's place",
             "designs": pins(n)}
     (ROOT / "tests" / "data" / "screen_pins.json").write_text(json.dumps(data, indent=1) + "\n")
     print(sum(1 for d in data["designs"] if d["error"] is None), "screened of", n)

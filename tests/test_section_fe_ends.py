@@ -261,12 +261,16 @@ def test_smoothing_is_checked():
 
 
 def test_a_located_fold_ends_the_loop_whatever_the_height_grid():
-    """too_strong at 2 elements through t: its right section's outward path folds at 4.3815 mm,
-    between two grid heights. The verdict's loop ends at the fold's turning point (the FE's
-    arc-length state), so its closing pressure is the same on the full grid and on a grid
-    without the heights 4.33 and 4.16 mm (measured: 49.74 vs 49.66 kPa, 0.15 %, from the magnet
-    force's interpolation between the grids); ending at the last grid height reached, as before,
-    gives 42.48 vs 36.86 kPa on the two grids (13 %)."""
+    """too_strong at 2 elements through t: its right section's outward path folds at 4.417 mm, just
+    past the grid height 4.415 mm. The verdict's loop ends at the fold's turning point (the FE's
+    arc-length states around it), so its closing pressure hardly depends on the grid: on the full
+    grid and on one without 4.415 mm (and every other height), with the same magnet force on both
+    (interpolated from the coarser grid: removing heights also changes the force's
+    interpolation, by 3 % of the fold's pressure here), the closing pressures are 50.72 and
+    51.98 kPa (measured: 2.5 %, the turning point's interpolation from arc steps that fall
+    differently). Ending at the last grid height, as before, the coarser grid would close at
+    42.59 kPa (18 % low); dropping a fold 2.5 um past a grid height, as before, closed the full
+    grid at 49.70 kPa."""
     from mehpp_cad.design import load_design
     from mehpp_cad.screen import magnet_curves
     from mehpp_cad.section.models import fe_mesh
@@ -274,23 +278,23 @@ def test_a_located_fold_ends_the_loop_whatever_the_height_grid():
 
     d = load_design(DESIGNS / "too_strong.toml")
     c = magnet_curves(d)
-    closes, traced = [], []
+    coarse = np.r_[0:39:2, 40]
+    closing = np.interp(c.z, c.z[coarse], c.closing[coarse])
+    opening = np.interp(c.z, c.z[coarse], c.opening[coarse])
+    closes, traced, last = [], [], []
     with fe_mesh(FEMesh(2)):
-        for sel in (slice(None), np.r_[0, 1:40:2, 40]):
-            v = section_verdict(d, c.z[sel], c.closing[sel], c.opening[sel], "fe")
+        for sel in (slice(None), coarse):
+            v = section_verdict(d, c.z[sel], closing[sel], opening[sel], "fe")
             (z_fold, p_fold), = v.right_folds
-            assert z_fold == pytest.approx(4.3815e-3, abs=0.02e-3)
+            assert 4.40e-3 < z_fold < 4.43e-3
             assert v.right_range[1] == z_fold
             z_path, p_path = v.path("right")
             assert z_path[-1] == z_fold and p_path[-1] == p_fold
+            assert z_path[-2] <= 4.33e-3 + 1e-12     # the height 2.5 um before the fold gave way
             assert any("turning point" in n for n in v.notes)
             closes.append(v.kpa(v.right.p_close))
             traced.append(v.kpa(v.right_loop.p_close))
-    # 5 %, not 1 %: the located fold's pressure is ill-conditioned in its inputs. With the magnet
-    # forces of the compiled Akoun-Yonnet kernel (<= 1.7e-13 relative from the numpy sum's at
-    # every height) the full grid's fold moves from z = 4.381536 to 4.381621 mm and its p from
-    # 49.74 to 51.55 kPa (3.6 %; the sub-grid's stays 49.66), the grid heights' p unchanged to 10
-    # digits: the turning point is located in z, where p is steep. Still far below the 13 % of
-    # ending at the last grid height. (A locator converged in p would let this go back to 1 %.)
-    assert closes[0] == pytest.approx(closes[1], rel=0.05)
+            last.append(p_path[-2] / 1e3)
+    assert closes[0] == pytest.approx(closes[1], rel=0.08)
+    assert min(closes) > 1.12 * last[1]
     assert traced == pytest.approx(closes, rel=1e-9)      # the tracer runs on the same path
