@@ -243,17 +243,32 @@ def _model_groups(models: list[SectionModel], overrides: list, right_geo: list[S
 
 
 def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overrides: list,
-             designs: Sequence[Design], errors: dict[int, Exception]) -> np.ndarray:
+             designs: Sequence[Design], errors: dict[int, Exception],
+             notes: dict[int, list[str]]) -> np.ndarray:
     """k_s = p_el(z_in) / (z0 - z_in) of each right section's wall without magnet forces (Pa/m);
-    NaN, with the reason in errors, where the model cannot give it."""
+    NaN, with the reason in errors, where the model cannot give it.
+
+    Where the magnet-free path folds before the lumen closes and the model locates the fold
+    (z_f, p_f), k_s is the secant to it, p_f / (z0 - z_f), and notes[i] says so: the bare wall
+    buckles there (too_strong at 6 elements through t: z_f = 1.45 mm, z_in = 1.1 mm, p_f = 18.6 kPa
+    where 4 elements reach z_in at 19.8 kPa), which must not refuse a design whose magnet-loaded
+    sections trace whole; k_s is only the loops' pressure scale and the paper's k_e.
+    """
     k_s = np.full(len(models), np.nan)
     for m, idx, k in _model_groups(models, overrides, right_geo):
         geos = [right_geo[i] for i in idx]
         heights = np.array([[g.z_in] for g in geos])
-        p, ok = section_reach(m, geos, heights, None, k_e=k)
+        p, ok, folds = section_reach_folds(m, geos, heights, None, k_e=k)
         for j, i in enumerate(idx):
-            ks = p[j, 0] / (geos[j].z0 - geos[j].z_in)
-            if not ok[j, 0]:
+            z_end, p_end = geos[j].z_in, p[j, 0]
+            z_fold, p_fold = folds[j, 1]
+            if not ok[j, 0] and math.isfinite(z_fold) and geos[j].z_in < z_fold < geos[j].z0:
+                z_end, p_end = z_fold, p_fold
+                notes.setdefault(i, []).append(
+                    f"the right section's wall without magnet forces folds at z = {z_fold * 1e3:.4g} mm "
+                    f"(p = {p_fold / 1e3:.4g} kPa) before the lumen closes at {geos[j].z_in * 1e3:.4g} mm: "
+                    "the secant stiffness k_s (the pressure scale, the paper's k_e) is taken to the fold")
+            elif not ok[j, 0]:
                 why = ""
                 if m is SectionModel.FE and geos[j].cross_section is CrossSection.CIRCULAR:
                     from .section.models import fe_path_notes
@@ -262,7 +277,9 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
                 errors[i] = BadInput("section.model", m.value, f"design {designs[i].name}: the wall's "
                                      "equilibrium path folds before the lumen closes even without magnet "
                                      f"forces; this model cannot screen it{why}")
-            elif not (math.isfinite(ks) and ks > 0):
+                continue
+            ks = p_end / (geos[j].z0 - z_end)
+            if not (math.isfinite(ks) and ks > 0):
                 errors[i] = InternalError(f"section model {m.value} gave a non-positive wall stiffness "
                                           f"{ks} Pa/m for design {designs[i].name}")
             else:
@@ -345,7 +362,7 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
                                  + [f"left section (FE): {t}" for t in fe_path_notes(left_geo[i], zi[j])])
     z0 = np.array([g.z0 for g in right_geo])
     errors: dict[int, Exception] = {}
-    k_s = _secants(models, right_geo, overrides, designs, errors)
+    k_s = _secants(models, right_geo, overrides, designs, errors, path_notes)
     ranges: dict[int, tuple[tuple[int, int], tuple[int, int]]] = {}
     (r_lo, r_hi, r_ok), (l_lo, l_hi, l_ok) = (_reached_ranges(z, reach_right, z0),
                                               _reached_ranges(z, reach_left, z0))
