@@ -27,6 +27,7 @@ SUITES = {
     "build": "build",
     "sweep": "sweep",
     "section": "section",
+    "symmetry": "symmetry",
     "simulate": "simulate",
     "yield": "yield_suite",
     "optimize": "optimize_suite",
