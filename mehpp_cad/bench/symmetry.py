@@ -9,6 +9,10 @@ mode (scaled by its own at the state nearest z0; negative: the tube leaves
 the symmetric path there) with its height and pressure. The last row shows
 what a failing check looks like: the baseline with its magnets at a fifth of
 their force, whose right section is stable near the lumen closure.
+
+Beside it, the 3-D sway estimate (`section.sway`): the whole tube shifting
+toward one wall magnet, held only by its bonded collars, at z0, at the FE's
+right section's path end (its outward fold) and at z_out.
 """
 
 from __future__ import annotations
@@ -93,6 +97,39 @@ def run(quick: bool) -> SuiteResult:
                  ("; ".join(f"{r['design']} {r['section']} {r['mode'].split(':')[0]} at z = "
                             f"{r['at_z_mm']:.3g} mm, p = {r['at_p_kpa']:.3g} kPa" for r in leaves)
                   if leaves else "none"))
+    sway = _sway_rows(["baseline", "paper", "too_strong"] if not quick else ["baseline"])
     readme = (f"`mehpp bench --suite symmetry`:\n\n{rows_markdown(COLUMNS, rows)}\n"
-              + "".join(f"- {n}\n" for n in notes))
-    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes, readme=readme)
+              + "".join(f"- {n}\n" for n in notes)
+              + "\nThe 3-D sway estimate (`section/sway.py`; margin = k_crit / k_magnets, below 1 the whole "
+                "tube may shift toward one wall magnet until a wall meets its stop):\n\n"
+              + rows_markdown(SWAY_COLUMNS, sway))
+    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes, readme=readme,
+                       extra={"sway": sway})
+
+
+SWAY_COLUMNS = ["design", "k_bend", "k_shear", "k_crit", "at", "z_mm", "k_magnets", "margin"]
+
+
+def _sway_rows(names: list[str]) -> list[dict]:
+    """The sway estimate of each design's right section at z0, its FE closing height and z_out."""
+    from ..design import load_design
+    from ..screen import magnet_curves, screen
+    from ..section.geometry import section_geometry
+    from ..section.sway import tube_sway_margin
+
+    rows = []
+    for name in names:
+        d = load_design(_DESIGNS / f"{name}.toml")
+        c = magnet_curves(d)
+        g = section_geometry(d, with_magnet=True)
+        v = screen(d, section_model="fe").section     # the FE's stored curves
+        # the outer end of the right section's FE path (its fold: where the open wall snaps in)
+        heights = [("z0", g.z0), ("FE path's outer end", v.right_range[1]), ("z_out", g.z_out)]
+        zs = np.array([h for _, h in heights])
+        r = tube_sway_margin(g.lumen_width, g.half_opening, g.thickness, g.youngs_modulus, g.poisson_ratio,
+                             d.channel.right_length, d.inner.count,
+                             np.interp(zs, c.z, np.gradient(c.opening, c.z)))
+        for (label, zz), km, mg in zip(heights, r.k_magnets, r.margin):
+            rows.append({"design": name, "k_bend": r.k_bend, "k_shear": r.k_shear, "k_crit": r.k_crit,
+                         "at": label, "z_mm": float(zz * 1e3), "k_magnets": float(km), "margin": float(mg)})
+    return rows
