@@ -33,6 +33,7 @@ Other path points carry no number but an event name.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -697,15 +698,31 @@ class SequenceArrays:
     def verdict(self, i: int) -> SequenceVerdict:
         """Row i as a SequenceVerdict."""
         rc, ro, lc, lo, lcf, lof, per, reason, hi, low = (v[i] for v in self._lists)
-        close_order = ["left", "right"] if lcf else ["right", "left"]
-        open_order = ["left", "right"] if lof else ["right", "left"]
+        close_order, open_order, direction, text = _orders(lcf, lof, per, reason)
         closes = [SectionEvent("left", "close", lc), SectionEvent("right", "close", rc)]
         opens = [SectionEvent("left", "open", lo), SectionEvent("right", "open", ro)]
         events = (closes if lcf else closes[::-1]) + (opens if lof else opens[::-1])
-        direction = ("left_to_right" if lcf else "right_to_left") if per else "none"
-        return SequenceVerdict(events=events, closing_order=close_order, opening_order=open_order,
+        return SequenceVerdict(events=events, closing_order=list(close_order), opening_order=list(open_order),
                                peristaltic=per, direction=direction, p_high=hi, p_low=low,
-                               safety_factor=self.safety_factor, reason=_REASONS[reason].message(*close_order))
+                               safety_factor=self.safety_factor, reason=text)
+
+    def text_columns(self) -> tuple[list, list, list, list, list]:
+        """Columns (D,) of the verdicts' peristaltic, direction, closing_order, opening_order and
+        reason, as `verdict(i)` gives them (the orders as new lists), without the verdict objects."""
+        lcf, lof, per, reason = self._lists[4:8]
+        rows = [_orders(*key) for key in zip(lcf, lof, per, reason)]
+        return (list(per), [r[2] for r in rows], [list(r[0]) for r in rows], [list(r[1]) for r in rows],
+                [r[3] for r in rows])
+
+
+@functools.lru_cache(maxsize=None)
+def _orders(lcf: bool, lof: bool, per: bool, reason: int) -> tuple[tuple[str, str], tuple[str, str], str, str]:
+    """(closing order, opening order, direction, reason sentence) of one pair of sections from the
+    order flags and the reason code (a handful of distinct keys: computed once each)."""
+    close_order = ("left", "right") if lcf else ("right", "left")
+    open_order = ("left", "right") if lof else ("right", "left")
+    direction = ("left_to_right" if lcf else "right_to_left") if per else "none"
+    return close_order, open_order, direction, _REASONS[reason].message(*close_order)
 
 
 def sequence_arrays(right_close, right_open, left_close, left_open, right_scale=1.0, left_scale=1.0,

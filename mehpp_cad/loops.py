@@ -51,6 +51,7 @@ __all__ = ["LoopArrays", "LoopSummary", "power_law_loops", "sampled_loops", "not
 
 _CLASSES = tuple(Classification)
 _ZERO = tuple(ZeroPressureState)
+_CLASS_NAMES, _ZERO_NAMES = tuple(str(c) for c in _CLASSES), tuple(str(z) for z in _ZERO)
 _NO_HYST, _LATCH, _INTERIOR = (_CLASSES.index(c) for c in (
     Classification.NO_HYSTERESIS, Classification.LATCHING, Classification.INTERIOR_BRANCH))
 _OPEN, _BISTABLE, _CLOSED = (_ZERO.index(s) for s in (
@@ -92,6 +93,14 @@ class LoopArrays:
         # Python lists once: indexing them is much cheaper than numpy scalars, row by row
         return (self.p_close.tolist(), self.p_open.tolist(), self.loop_area.tolist(),
                 self.classification.tolist(), self.zero_pressure_state.tolist(), self.n_jumps.tolist())
+
+    def class_names(self) -> list[str]:
+        """The classifications as their JSON strings, row by row."""
+        return [_CLASS_NAMES[c] for c in self._lists[3]]
+
+    def zero_state_names(self) -> list[str]:
+        """The zero-pressure states as their JSON strings, row by row."""
+        return [_ZERO_NAMES[c] for c in self._lists[4]]
 
     def row(self, i: int) -> LoopSummary:
         """Row i as a LoopSummary with the enums."""

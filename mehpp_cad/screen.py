@@ -35,7 +35,7 @@ loop (plots, the CLI table) is computed on demand: `ScreenResult.right_loop`.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Sequence
 
@@ -52,7 +52,7 @@ from .lru import BoundedCache
 from .membrane import MembraneStiffness, secant_stiffness
 from .verdict import SectionVerdict, section_verdicts_or_errors
 
-__all__ = ["screen_warnings", "summary_dict", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
+__all__ = ["screen_warnings", "screen_columns", "screen_columns_or_errors", "ScreenColumns", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
            "magnet_curves", "magnet_curves_batch", "screen", "screen_batch", "screen_from_curves",
            "screen_batch_from_curves", "clear_caches", "curve_cache_info", "Z_SAMPLES", "ControllerLevels"]
 
@@ -153,6 +153,9 @@ class ScreenResult:
     hifi: HiFiComparison | None
     warnings: list[str]
     section: SectionVerdict
+    #: the screen's outputs of the batch this result came from, and its row there (`to_dict`)
+    columns: "ScreenColumns" = field(repr=False, compare=False, kw_only=True)
+    row: int = field(default=0, repr=False, compare=False, kw_only=True)
 
     @property
     def classification(self) -> Classification:
@@ -190,121 +193,195 @@ class ScreenResult:
                                 peristaltic=seq.peristaltic, direction=seq.direction)
 
     def to_dict(self) -> dict[str, Any]:
-        """Stable, documented JSON keys (README: 'mehpp screen JSON')."""
-        seq = self.sequence
-        out = summary_dict(
-            self.design, self.stiffness, self.area,
-            fits={"mi": (self.mi.cube, self.mi.free), "mo": (self.mo.cube, self.mo.free)},
-            a_mi=self.a_mi, a_mo=self.a_mo, a_crit=self.a_crit,
-            right=(self.right.p_close, self.right.p_open, self.right.loop_area),
-            left=(self.left.p_close, self.left.p_open),
-            classification=str(self.right.classification),
-            zero_pressure_state=str(self.right.zero_pressure_state),
-            pressure_scale=self.pressure_scale,
-            sequence={"peristaltic": seq.peristaltic, "direction": seq.direction,
-                      "closing_order": seq.closing_order, "opening_order": seq.opening_order,
-                      "reason": seq.reason, "p_high": seq.p_high, "p_low": seq.p_low},
-            safety_factor=seq.safety_factor,
-            force_method=self.mi.method if self.mi.method == self.mo.method
-            else f"{self.mi.method}; {self.mo.method}",
-            force_rel_error_estimate=max(self.mi.rel_error_estimate, self.mo.rel_error_estimate),
-            warnings=self.warnings, section=self.section,
-        )
-        if self.hifi is not None:
-            h = self.hifi
-            out["hifi"] = {"p_close_kpa": h.p_close_kpa, "p_open_kpa": h.p_open_kpa,
-                           "classification": str(h.classification),
-                           "peristaltic": h.left_sequence.peristaltic,
-                           "direction": h.left_sequence.direction,
-                           "differences": h.differences}
+        """Stable, documented JSON keys (README: 'mehpp screen JSON'): row `row` of the batch's
+        columns (`ScreenColumns.nested`), the numbers a sweep stores for this design."""
+        return self.columns.nested(self.row)
+
+
+@dataclass(frozen=True)
+class ScreenColumns:
+    """The screen's outputs of D designs as columns: the JSON of `ScreenResult.to_dict` with its
+    nested keys joined by dots ("right.p_close_kpa"), in its order, each a list of D values as
+    the JSON has them (lists for lists; "section.error_bar" a dict or None).
+
+    The one definition of the keys (`screen_columns`): a sweep writes these columns into its
+    table as they are (`store_rows`), a scalar screen's `to_dict` is one row of them.
+    """
+
+    names: tuple[str, ...]
+    values: tuple[list, ...]
+
+    def __len__(self) -> int:
+        return len(self.values[0]) if self.values else 0
+
+    def nested(self, i: int) -> dict[str, Any]:
+        """Row i as the nested JSON dict (fresh lists and dicts: the caller may change them)."""
+        out: dict[str, Any] = {}
+        for name, col in zip(self.names, self.values):
+            v = col[i]
+            if type(v) is list:
+                v = list(v)
+            elif type(v) is dict:
+                v = dict(v)
+            *path, leaf = name.split(".")
+            d = out
+            for k in path:
+                d = d.setdefault(k, {})
+            d[leaf] = v
+        return out
+
+    def flat(self, i: int) -> dict[str, Any]:
+        """Row i flattened as `sweep.batch.flatten` flattens `nested(i)` (lists as JSON text)."""
+        names, cells = self.store_rows([i])[0]
+        return dict(zip(names, cells))
+
+    def store_rows(self, rows: Sequence[int] | None = None) -> list[tuple[tuple[str, ...], tuple[Any, ...]]]:
+        """(column names, cells) of each row (all rows by default) as the sweep's table takes
+        them: a dict value (the error bar) spread over its own keys, lists as JSON text (empty:
+        "[]"), booleans 0/1. Rows whose dict columns are None in the same places share one
+        names tuple."""
+        idx = range(len(self)) if rows is None else rows
+        cols = [_store_column([col[i] for i in idx]) for col in self.values]
+        spread = [j for j, c in enumerate(cols) if any(type(v) is dict for v in c)]
+        if not spread:
+            return [(self.names, cells) for cells in zip(*cols)]
+        out = []
+        names_of: dict[tuple, tuple[str, ...]] = {}
+        for r, cells in enumerate(zip(*cols)):
+            key = tuple(None if cells[j] is None else tuple(cells[j]) for j in spread)
+            names = names_of.get(key)
+            if names is None:
+                names = []
+                for j, name in enumerate(self.names):
+                    v = cells[j]
+                    names.extend([f"{name}.{k}" for k in v] if type(v) is dict else [name])
+                names = names_of[key] = tuple(names)
+            flat: list[Any] = []
+            for v in cells:
+                if type(v) is dict:
+                    flat.extend(_store_cell(x) for x in v.values())
+                else:
+                    flat.append(v)
+            out.append((names, tuple(flat)))
         return out
 
 
-def summary_dict(design: Design, stiffness: MembraneStiffness, area: float, *,
-                 fits: dict[str, tuple[PowerLawFit, PowerLawFit]], a_mi: float, a_mo: float,
-                 a_crit: float, right: tuple, left: tuple, classification: str,
-                 zero_pressure_state: str, pressure_scale: float, sequence: dict[str, Any],
-                 safety_factor: float, force_method: str, force_rel_error_estimate: float,
-                 warnings: list[str], section: SectionVerdict) -> dict[str, Any]:
-    """The screen's JSON for one design, from its numbers (SI in, mm/kPa out).
+#: cell types a table takes as they are
+_PLAIN = frozenset({float, int, str, type(None)})
+_dumps = __import__("json").JSONEncoder().encode   # json.dumps' default encoder without its argument checks
 
-    The one definition of the keys (`ScreenResult.to_dict`). right =
-    (p_close, p_open, loop_area), left = (p_close, p_open) in units of k_e z0
-    (None: never); sequence carries peristaltic, direction, closing_order,
-    opening_order, reason and p_high / p_low in Pa (None where undefined);
-    fits maps "mi"/"mo" to (1/d^3 fit, free fit). The headline keys right,
-    left, classification, zero_pressure_state, sequence and controller come
-    from the section verdict; the same keys of the paper's fitted model sit
-    under "paper".
+
+def _store_cell(v: Any) -> Any:
+    t = type(v)
+    if t in _PLAIN:
+        return v
+    if t is bool:
+        return int(v)
+    if t is list or t is tuple:
+        return _dumps(list(v)) if v else "[]"
+    return v
+
+
+def _store_column(col: list) -> list:
+    """One column's cells as the table takes them (`_store_cell`); dicts are left for spreading."""
+    if all(type(v) in _PLAIN for v in col):
+        return col
+    return [v if type(v) is dict else _store_cell(v) for v in col]
+
+
+def screen_columns(b: "_Batch") -> ScreenColumns:
+    """The columns of a screened batch (the one definition of the screen's JSON keys; SI in,
+    mm/kPa out).
+
+    The headline keys right, left, classification, zero_pressure_state,
+    sequence and controller come from the section verdict; the same keys of
+    the paper's fitted 1/d^3 model (its loops in units of k_e z0) sit under
+    "paper"; fit.mi / fit.mo: the 1/d^3 and free-exponent fits.
     """
     from .section.models import model_error
 
-    g = design.geometry
-    error_bar = model_error(section.model, design.content_hash)
-
-    def kpa(p_star):
-        return None if p_star is None else p_star * pressure_scale / 1e3
-
-    def levels(p_high, p_low):
-        return {"p_high_kpa": None if p_high is None else p_high / 1e3,
-                "p_low_kpa": None if p_low is None else p_low / 1e3, "safety_factor": safety_factor}
-
-    sv, ss = section, section.sequence
-    paper = {
-        "classification": classification,
-        "zero_pressure_state": zero_pressure_state,
-        "right": {"p_close_kpa": kpa(right[0]), "p_open_kpa": kpa(right[1]), "loop_area": right[2]},
-        "left": {"p_close_kpa": kpa(left[0]), "p_open_kpa": kpa(left[1])},
-        "sequence": {k: sequence[k] for k in ("peristaltic", "direction", "closing_order",
-                                              "opening_order", "reason")},
-        "controller": levels(sequence["p_high"], sequence["p_low"]),
-    }
-    return {
-        "design": design.name,
-        "content_hash": design.content_hash,
-        "z0_mm": g.z0 * 1e3,
-        "z_in": g.z_in / g.z0,
-        "z_out": g.z_out / g.z0,
-        "z1": g.z1 / g.z0,
-        "k_e_kpa_per_mm": stiffness.k_e / 1e6,
-        "k_e_source": stiffness.source,
-        "k_e_note": stiffness.note,
-        "area_mm2": area * 1e6,
-        "k_mi_pa_m3": fits["mi"][0].k,
-        "k_mo_pa_m3": fits["mo"][0].k,
-        "a_mi": a_mi,
-        "a_mo": a_mo,
-        "ratio": a_mo / a_mi if a_mi > 0 else None,
-        "a_crit": a_crit,
-        "margin": a_crit / a_mi,
-        "passes": bool(a_mi < a_crit),
-        "classification": str(sv.right.classification),
-        "zero_pressure_state": str(sv.right.zero_pressure_state),
-        "pressure_scale_kpa": pressure_scale / 1e3,
-        "right": {"p_close_kpa": sv.kpa(sv.right.p_close), "p_open_kpa": sv.kpa(sv.right.p_open),
-                  "loop_area": sv.right.loop_area},
-        "left": {"p_close_kpa": sv.kpa(sv.left.p_close), "p_open_kpa": sv.kpa(sv.left.p_open)},
-        "sequence": {"peristaltic": ss.peristaltic, "direction": ss.direction,
-                     "closing_order": ss.closing_order, "opening_order": ss.opening_order,
-                     "reason": ss.reason},
-        "controller": levels(ss.p_high, ss.p_low),
-        "section": {"model": sv.model.value, "support": sv.support.value,
-                    "k_secant_kpa_per_mm": sv.k_secant / 1e6,
-                    "rel_error_estimate": None if error_bar is None else error_bar.estimate,
-                    "error_bar": None if error_bar is None else error_bar.to_dict(),
-                    "right_range_mm": [v * 1e3 for v in sv.right_range],
-                    "left_range_mm": [v * 1e3 for v in sv.left_range],
-                    "notes": list(sv.notes)},
-        "paper": paper,
-        "fit": {name: {"k_pa_m3": cube.k, "max_rel_error": cube.max_rel_error,
-                       "r_squared": cube.r_squared, "free_n": free.n, "free_k": free.k,
-                       "free_max_rel_error": free.max_rel_error,
-                       "d_min_mm": cube.d_min * 1e3, "d_max_mm": cube.d_max * 1e3}
-                for name, (cube, free) in fits.items()},
-        "force_method": force_method,
-        "force_rel_error_estimate": force_rel_error_estimate,
-        "warnings": warnings,
-    }
+    D = len(b.designs)
+    sv = b.verdicts
+    kpa = 1e3
+    cols: dict[str, list] = {}
+    cols["design"] = [d.name for d in b.designs]
+    cols["content_hash"] = [d.content_hash for d in b.designs]
+    cols["z0_mm"] = (b.z0 * 1e3).tolist()
+    cols["z_in"], cols["z_out"], cols["z1"] = b.zi_nd.tolist(), b.zo_nd.tolist(), b.z1_nd.tolist()
+    cols["k_e_kpa_per_mm"] = (b.k_e / 1e6).tolist()
+    cols["k_e_source"] = [s.source for s in b.stiff]
+    cols["k_e_note"] = [s.note for s in b.stiff]
+    cols["area_mm2"] = (b.area * 1e6).tolist()
+    k = b.cube.k
+    cols["k_mi_pa_m3"], cols["k_mo_pa_m3"] = k[:D].tolist(), k[D:].tolist()
+    a_mi, a_mo, a_crit = b.a_mi.tolist(), b.a_mo.tolist(), b.a_crit.tolist()
+    cols["a_mi"], cols["a_mo"] = a_mi, a_mo
+    cols["ratio"] = [mo / mi if mi > 0 else None for mi, mo in zip(a_mi, a_mo)]
+    cols["a_crit"] = a_crit
+    cols["margin"] = (b.a_crit / b.a_mi).tolist()
+    cols["passes"] = (b.a_mi < b.a_crit).tolist()
+    cols["classification"] = [str(v.right.classification) for v in sv]
+    cols["zero_pressure_state"] = [str(v.right.zero_pressure_state) for v in sv]
+    cols["pressure_scale_kpa"] = (b.scale / 1e3).tolist()
+    cols["right.p_close_kpa"] = [v.kpa(v.right.p_close) for v in sv]
+    cols["right.p_open_kpa"] = [v.kpa(v.right.p_open) for v in sv]
+    cols["right.loop_area"] = [v.right.loop_area for v in sv]
+    cols["left.p_close_kpa"] = [v.kpa(v.left.p_close) for v in sv]
+    cols["left.p_open_kpa"] = [v.kpa(v.left.p_open) for v in sv]
+    ss = [v.sequence for v in sv]
+    cols["sequence.peristaltic"] = [q.peristaltic for q in ss]
+    cols["sequence.direction"] = [q.direction for q in ss]
+    cols["sequence.closing_order"] = [q.closing_order for q in ss]
+    cols["sequence.opening_order"] = [q.opening_order for q in ss]
+    cols["sequence.reason"] = [q.reason for q in ss]
+    sf = [b.seq.safety_factor] * D
+    cols["controller.p_high_kpa"] = [None if q.p_high is None else q.p_high / kpa for q in ss]
+    cols["controller.p_low_kpa"] = [None if q.p_low is None else q.p_low / kpa for q in ss]
+    cols["controller.safety_factor"] = sf
+    bars = [model_error(v.model, d.content_hash) for v, d in zip(sv, b.designs)]
+    cols["section.model"] = [v.model.value for v in sv]
+    cols["section.support"] = [v.support.value for v in sv]
+    cols["section.k_secant_kpa_per_mm"] = [v.k_secant / 1e6 for v in sv]
+    cols["section.rel_error_estimate"] = [None if e is None else e.estimate for e in bars]
+    cols["section.error_bar"] = [None if e is None else e.to_dict() for e in bars]
+    cols["section.right_range_mm"] = [[x * 1e3 for x in v.right_range] for v in sv]
+    cols["section.left_range_mm"] = [[x * 1e3 for x in v.left_range] for v in sv]
+    cols["section.notes"] = [list(v.notes) for v in sv]
+    loops = b.both
+    cls, zero = loops.class_names(), loops.zero_state_names()
+    cols["paper.classification"], cols["paper.zero_pressure_state"] = cls[:D], zero[:D]
+    cols["paper.right.p_close_kpa"] = (loops.p_close[:D] * b.scale / 1e3).tolist()
+    cols["paper.right.p_open_kpa"] = (loops.p_open[:D] * b.scale / 1e3).tolist()
+    cols["paper.right.loop_area"] = loops.loop_area[:D].tolist()
+    cols["paper.left.p_close_kpa"] = (loops.p_close[D:] * b.scale / 1e3).tolist()
+    cols["paper.left.p_open_kpa"] = (loops.p_open[D:] * b.scale / 1e3).tolist()
+    (cols["paper.sequence.peristaltic"], cols["paper.sequence.direction"], cols["paper.sequence.closing_order"],
+     cols["paper.sequence.opening_order"], cols["paper.sequence.reason"]) = b.seq.text_columns()
+    cols["paper.controller.p_high_kpa"] = (b.seq.p_high / kpa).tolist()
+    cols["paper.controller.p_low_kpa"] = (b.seq.p_low / kpa).tolist()
+    cols["paper.controller.safety_factor"] = sf
+    for name, rows in (("mi", slice(0, D)), ("mo", slice(D, 2 * D))):
+        cube, free = b.cube, b.free
+        cols[f"fit.{name}.k_pa_m3"] = cube.k[rows].tolist()
+        cols[f"fit.{name}.max_rel_error"] = cube.max_rel_error[rows].tolist()
+        cols[f"fit.{name}.r_squared"] = cube.r_squared[rows].tolist()
+        cols[f"fit.{name}.free_n"] = free.n[rows].tolist()
+        cols[f"fit.{name}.free_k"] = free.k[rows].tolist()
+        cols[f"fit.{name}.free_max_rel_error"] = free.max_rel_error[rows].tolist()
+        cols[f"fit.{name}.d_min_mm"] = (cube.d_min[rows] * 1e3).tolist()
+        cols[f"fit.{name}.d_max_mm"] = (cube.d_max[rows] * 1e3).tolist()
+    cols["force_method"] = [c.method for c in b.curves]
+    cols["force_rel_error_estimate"] = [c.rel_error_estimate for c in b.curves]
+    cols["warnings"] = b.warnings
+    if b.hifi is not None:
+        hs = b.hifi
+        cols["hifi.p_close_kpa"] = [h.p_close_kpa for h in hs]
+        cols["hifi.p_open_kpa"] = [h.p_open_kpa for h in hs]
+        cols["hifi.classification"] = [str(h.classification) for h in hs]
+        cols["hifi.peristaltic"] = [h.left_sequence.peristaltic for h in hs]
+        cols["hifi.direction"] = [h.left_sequence.direction for h in hs]
+        cols["hifi.differences"] = [h.differences for h in hs]
+    return ScreenColumns(tuple(cols), tuple(cols.values()))
 
 
 # --------------------------------------------------------------------------- step 1: forces
@@ -452,30 +529,98 @@ def screen_batch_from_curves_or_errors(designs: Sequence[Design], curves: Sequen
                                        section_model: str | None = None) -> list[ScreenResult | Exception]:
     """`screen_batch_from_curves` with each design the section model cannot screen as its
     error in its place (a sweep's chunk keeps the others)."""
+    batch, outcome = _screen_arrays(designs, curves, hifi, safety_factor, section_model)
+    if batch is None:
+        return outcome   # type: ignore[return-value]
+    results = _results(batch)
+    return [results[o] if isinstance(o, int) else o for o in outcome]
+
+
+def screen_columns_or_errors(designs: Sequence[Design], method: str = "auto", rtol: float = 1e-3,
+                             hifi: bool = False, safety_factor: float = 1.2, section_model: str | None = None
+                             ) -> tuple[ScreenColumns | None, list[int | Exception]]:
+    """The columns of `screen_batch_or_errors` without the result objects (a sweep's chunk):
+    (columns of the screened designs or None, each design's row there or its error)."""
+    designs = list(designs)
+    if not designs:
+        return None, []
+    batch, outcome = _screen_arrays(designs, magnet_curves_batch(designs, method, rtol), hifi, safety_factor,
+                                    section_model)
+    return (None if batch is None else batch.columns), outcome
+
+
+@dataclass(frozen=True, eq=False)
+class _Batch:
+    """Steps 2-7 of the screen for designs whose section verdicts are known, as arrays (D,) or
+    (D, P) (fits and loops: rows 0..D-1 the closing curve / right section, D..2D-1 the opening
+    curve / left section). `columns` is what the screen reports; `_results` its objects."""
+
+    designs: list[Design]
+    curves: list[MagnetCurves]
+    verdicts: list[SectionVerdict]
+    z: np.ndarray
+    closing: np.ndarray
+    opening: np.ndarray
+    area: np.ndarray
+    z0: np.ndarray
+    zi_nd: np.ndarray
+    zo_nd: np.ndarray
+    z1_nd: np.ndarray
+    p_mi: np.ndarray
+    p_mo: np.ndarray
+    d_mi: np.ndarray
+    d_mo: np.ndarray
+    cube: Any
+    free: Any
+    stiff: list[MembraneStiffness]
+    k_e: np.ndarray
+    a_mi: np.ndarray
+    a_mo: np.ndarray
+    a_crit: np.ndarray
+    both: Any
+    seq: Any
+    scale: np.ndarray
+    warnings: list[list[str]]
+    hifi: list[HiFiComparison] | None
+
+    @cached_property
+    def columns(self) -> ScreenColumns:
+        return screen_columns(self)
+
+
+def _screen_arrays(designs: Sequence[Design], curves: Sequence[MagnetCurves], hifi: bool, safety_factor: float,
+                   section_model: str | None) -> tuple[_Batch | None, list[int | Exception]]:
+    """The section verdicts (step 4, the headline) and steps 2-3, 5-7 of the designs it screens:
+    (their batch or None, each design's row in it or its error)."""
     z = np.stack([np.asarray(c.z, float) for c in curves])
     closing = np.stack([np.asarray(c.closing, float) for c in curves])
     opening = np.stack([np.asarray(c.opening, float) for c in curves])
     # step 4 first: the section mechanics' verdict (the headline), and its secant k_e
     verdicts = section_verdicts_or_errors(designs, z, closing, opening, model=section_model,
                                           safety_factor=safety_factor)
-    good = [i for i, v in enumerate(verdicts) if not isinstance(v, Exception)]
-    out: list[ScreenResult | Exception] = list(verdicts)  # type: ignore[arg-type]
-    if good:
-        results = _results(designs=[designs[i] for i in good], curves=[curves[i] for i in good],
-                           verdicts=[verdicts[i] for i in good], hifi=hifi, safety_factor=safety_factor)
-        for i, r in zip(good, results):
-            out[i] = r
-    return out
+    outcome: list[int | Exception] = []
+    good = []
+    for i, v in enumerate(verdicts):
+        if isinstance(v, Exception):
+            outcome.append(v)
+        else:
+            outcome.append(len(good))
+            good.append(i)
+    if not good:
+        return None, outcome
+    if len(good) < len(designs):
+        sel = np.array(good)
+        z, closing, opening = z[sel], closing[sel], opening[sel]
+    batch = _arrays([designs[i] for i in good], [curves[i] for i in good], [verdicts[i] for i in good],  # type: ignore[misc]
+                    z, closing, opening, hifi, safety_factor)
+    return batch, outcome
 
 
-def _results(designs: Sequence[Design], curves: Sequence[MagnetCurves], verdicts: Sequence[SectionVerdict],
-             hifi: bool, safety_factor: float) -> list[ScreenResult]:
+def _arrays(designs: list[Design], curves: list[MagnetCurves], verdicts: list[SectionVerdict], z: np.ndarray,
+            closing: np.ndarray, opening: np.ndarray, hifi: bool, safety_factor: float) -> _Batch:
     """Steps 2-3 and 5-7 for designs whose section verdicts are known."""
     D = len(designs)
     geo = [d.geometry for d in designs]
-    z = np.stack([np.asarray(c.z, float) for c in curves])
-    closing = np.stack([np.asarray(c.closing, float) for c in curves])
-    opening = np.stack([np.asarray(c.opening, float) for c in curves])
     area = np.array([d.inner.pitch * g.lumen_width for d, g in zip(designs, geo)])
     z0 = np.array([g.z0 for g in geo])
     z1 = np.array([g.z1 for g in geo])
@@ -504,6 +649,8 @@ def _results(designs: Sequence[Design], curves: Sequence[MagnetCurves], verdicts
     scale = k_e * z0
     seq = sequence_arrays(both.p_close[:D], both.p_open[:D], both.p_close[D:], both.p_open[D:], scale, scale,
                           safety_factor)
+    warnings = _warnings_rows(cube, free, stiff, verdicts)
+    hifi_results = None
     # step 7: the loop on the computed curve p*(z) = 1 - z + (p_mo(z) - p_mi(z)) / (k_e z0)
     if hifi:
         zs = z / z0[:, None]
@@ -511,40 +658,73 @@ def _results(designs: Sequence[Design], curves: Sequence[MagnetCurves], verdicts
         hl = sampled_loops(zs, p_hifi)
         hseq = sequence_arrays(hl.p_close, hl.p_open, both.p_close[D:], both.p_open[D:], scale, scale,
                                safety_factor)
+        hifi_results = [_hifi_comparison(zs[i], p_hifi[i], hl.row(i), hseq.verdict(i), both.row(i), seq.verdict(i),
+                                         float(scale[i])) for i in range(D)]
+    return _Batch(designs=designs, curves=curves, verdicts=verdicts, z=z, closing=closing, opening=opening,
+                  area=area, z0=z0, zi_nd=zi_nd, zo_nd=zo_nd, z1_nd=z1_nd, p_mi=p_mi, p_mo=p_mo, d_mi=d_mi,
+                  d_mo=d_mo, cube=cube, free=free, stiff=stiff, k_e=k_e, a_mi=a_mi, a_mo=a_mo, a_crit=a_crit,
+                  both=both, seq=seq, scale=scale, warnings=warnings, hifi=hifi_results)
 
+
+def _results(b: _Batch) -> list[ScreenResult]:
+    """The result objects of a batch, row by row (their `to_dict` is the batch's columns)."""
+    D = len(b.designs)
     out = []
-    for i, d in enumerate(designs):
-        c = curves[i]
-        mi = ForceFit(z=z[i], distance=d_mi[i], force=closing[i], pressure=p_mi[i], cube=cube.row(i),
-                      free=free.row(i), method=c.method, rel_error_estimate=c.rel_error_estimate)
-        mo = ForceFit(z=z[i], distance=d_mo[i], force=opening[i], pressure=p_mo[i], cube=cube.row(D + i),
-                      free=free.row(D + i), method=c.method, rel_error_estimate=c.rel_error_estimate)
-        right, left, sequence = both.row(i), both.row(D + i), seq.verdict(i)
-        hifi_result = None
-        if hifi:
-            hifi_result = _hifi_comparison(zs[i], p_hifi[i], hl.row(i), hseq.verdict(i), right, sequence,
-                                           float(scale[i]))
+    for i, d in enumerate(b.designs):
+        c = b.curves[i]
+        mi = ForceFit(z=b.z[i], distance=b.d_mi[i], force=b.closing[i], pressure=b.p_mi[i], cube=b.cube.row(i),
+                      free=b.free.row(i), method=c.method, rel_error_estimate=c.rel_error_estimate)
+        mo = ForceFit(z=b.z[i], distance=b.d_mo[i], force=b.opening[i], pressure=b.p_mo[i], cube=b.cube.row(D + i),
+                      free=b.free.row(D + i), method=c.method, rel_error_estimate=c.rel_error_estimate)
         out.append(ScreenResult(
-            design=d, stiffness=stiff[i], area=float(area[i]), mi=mi, mo=mo, k_mi=mi.cube.k, k_mo=mo.cube.k,
-            a_mi=float(a_mi[i]), a_mo=float(a_mo[i]), a_crit=float(a_crit[i]),
-            margin=float(a_crit[i] / a_mi[i]), passes=bool(a_mi[i] < a_crit[i]), right=right, left=left,
-            sequence=sequence, pressure_scale=float(scale[i]), hifi=hifi_result,
-            warnings=screen_warnings(mi, mo, stiff[i]) + list(verdicts[i].notes), section=verdicts[i]))
+            design=d, stiffness=b.stiff[i], area=float(b.area[i]), mi=mi, mo=mo, k_mi=mi.cube.k, k_mo=mo.cube.k,
+            a_mi=float(b.a_mi[i]), a_mo=float(b.a_mo[i]), a_crit=float(b.a_crit[i]),
+            margin=float(b.a_crit[i] / b.a_mi[i]), passes=bool(b.a_mi[i] < b.a_crit[i]), right=b.both.row(i),
+            left=b.both.row(D + i), sequence=b.seq.verdict(i), pressure_scale=float(b.scale[i]),
+            hifi=None if b.hifi is None else b.hifi[i], warnings=list(b.warnings[i]), section=b.verdicts[i],
+            columns=b.columns, row=i))
     return out
+
+
+def _warnings_rows(cube, free, stiff: list[MembraneStiffness], verdicts: list[SectionVerdict]) -> list[list[str]]:
+    """`screen_warnings` of each row of the batch's fits (rows 0..D-1 mi, D..2D-1 mo) with the
+    section verdict's notes; the fits' texts are made only where a fit warns."""
+    D = len(stiff)
+    bad = ((np.abs(free.n - 3.0) > EXPONENT_WARNING) | (cube.max_rel_error > 0.1)).tolist()
+    out = []
+    for i in range(D):
+        w = []
+        for name, j in (_FIT_NAMES[0], i), (_FIT_NAMES[1], D + i):
+            if bad[j]:
+                w.append(_fit_warning(name, cube.row(j), free.row(j)))
+        w += _stiffness_warning(stiff[i])
+        w += verdicts[i].notes
+        out.append(w)
+    return out
+
+
+_FIT_NAMES = ("inner pair (k_mi)", "inner-outer pair (k_mo)")
+
+
+def _fit_warning(name: str, cube: PowerLawFit, free: PowerLawFit) -> str:
+    return (f"{name}: the real force falls as 1/d^{free.n:.2f} over "
+            f"{cube.d_min * 1e3:.2f}-{cube.d_max * 1e3:.2f} mm, not 1/d^3; the paper's law "
+            f"misses it by up to {100 * cube.max_rel_error:.0f} % -- compare with --hifi")
+
+
+def _stiffness_warning(stiff: MembraneStiffness) -> list[str]:
+    if stiff.deflection_ratio > 0.4 and stiff.source in ("plate_strip", "ring"):
+        return [f"k_e: {stiff.note}"]
+    return []
 
 
 def screen_warnings(mi: ForceFit, mo: ForceFit, stiff: MembraneStiffness) -> list[str]:
     """Plain-language warnings: force law far from 1/d^3, k_e beyond small deflection."""
     out = []
-    for name, f in (("inner pair (k_mi)", mi), ("inner-outer pair (k_mo)", mo)):
+    for name, f in zip(_FIT_NAMES, (mi, mo)):
         if abs(f.free.n - 3.0) > EXPONENT_WARNING or f.cube.max_rel_error > 0.1:
-            out.append(
-                f"{name}: the real force falls as 1/d^{f.free.n:.2f} over "
-                f"{f.cube.d_min * 1e3:.2f}-{f.cube.d_max * 1e3:.2f} mm, not 1/d^3; the paper's law "
-                f"misses it by up to {100 * f.cube.max_rel_error:.0f} % -- compare with --hifi")
-    if stiff.deflection_ratio > 0.4 and stiff.source in ("plate_strip", "ring"):
-        out.append(f"k_e: {stiff.note}")
-    return out
+            out.append(_fit_warning(name, f.cube, f.free))
+    return out + _stiffness_warning(stiff)
 
 
 def _hifi_comparison(z: np.ndarray, p: np.ndarray, loop: LoopSummary, seq: SequenceVerdict,

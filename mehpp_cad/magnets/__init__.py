@@ -2,48 +2,55 @@
 
 SI units (m, T, N); magnets are uniformly magnetised along +z, forces are on
 the target. Each name lives in its own module; import from here.
+
+The names are loaded on first use (PEP 562 `__getattr__`): importing one
+submodule (a sweep's workers use `scenes`, `engine` and the cuboid closed
+form) does not import the others' dependencies (scipy.special for the
+cylinder, magpylib's meshes).
 """
 
-from mehpp_cad.magnets.analytic_cuboid import cuboid_force, cuboid_force_with_error
-from mehpp_cad.magnets.analytic_cylinder import (
-    cylinder_axial_force,
-    cylinder_axial_force_bessel,
-    cylinder_axial_force_with_error,
-)
-from mehpp_cad.magnets.dipole import (
-    cuboid_moments,
-    cylinder_moments,
-    dipole_force,
-    far_field_error_bound,
-    far_field_force,
-)
-from mehpp_cad.magnets.engine import ForceCurve, offset_forces, pair_force
-from mehpp_cad.magnets.mesh_ft import mesh_force
-from mehpp_cad.magnets.scenes import (ArrayForces, array_forces, build_scene, inner_outer_pair,
-                                      inner_pair, z_grid)
-from mehpp_cad.magnets.surface_charge import surface_force
+from __future__ import annotations
 
-__all__ = [
-    "cuboid_force",
-    "cuboid_force_with_error",
-    "cylinder_axial_force",
-    "cylinder_axial_force_bessel",
-    "cylinder_axial_force_with_error",
-    "cuboid_moments",
-    "cylinder_moments",
-    "dipole_force",
-    "far_field_error_bound",
-    "far_field_force",
+import importlib
+from typing import Any
+
+#: public name -> the submodule that defines it
+_WHERE = {
+    "cuboid_force": "analytic_cuboid",
+    "cuboid_force_with_error": "analytic_cuboid",
+    "cylinder_axial_force": "analytic_cylinder",
+    "cylinder_axial_force_bessel": "analytic_cylinder",
+    "cylinder_axial_force_with_error": "analytic_cylinder",
+    "cuboid_moments": "dipole",
+    "cylinder_moments": "dipole",
+    "dipole_force": "dipole",
+    "far_field_error_bound": "dipole",
+    "far_field_force": "dipole",
     # the force engine: general methods, method choice, design scenes
-    "ForceCurve",
-    "pair_force",
-    "offset_forces",
-    "surface_force",
-    "mesh_force",
-    "ArrayForces",
-    "array_forces",
-    "build_scene",
-    "inner_pair",
-    "inner_outer_pair",
-    "z_grid",
-]
+    "ForceCurve": "engine",
+    "pair_force": "engine",
+    "offset_forces": "engine",
+    "surface_force": "surface_charge",
+    "mesh_force": "mesh_ft",
+    "ArrayForces": "scenes",
+    "array_forces": "scenes",
+    "build_scene": "scenes",
+    "inner_pair": "scenes",
+    "inner_outer_pair": "scenes",
+    "z_grid": "scenes",
+}
+
+__all__ = list(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    mod = _WHERE.get(name)
+    if mod is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    globals()[name] = value   # later look-ups skip __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_WHERE))

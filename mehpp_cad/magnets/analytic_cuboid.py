@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.constants import mu_0
+from mehpp_cad.magnets.constants import MU_0 as mu_0
 
 from mehpp_cad.errors import BadInput
 from mehpp_cad.magnets.dipole import (FAR_FIELD_MAX_ERROR, cuboid_moments, far_field_error_bound,

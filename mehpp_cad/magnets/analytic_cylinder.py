@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.constants import mu_0
+from mehpp_cad.magnets.constants import MU_0 as mu_0
 from scipy.special import elliprd, elliprf, elliprj, j1
 
 from mehpp_cad.errors import BadInput

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.constants import mu_0
+from mehpp_cad.magnets.constants import MU_0 as mu_0
 
 __all__ = [
     "FAR_FIELD_MAX_ERROR",

@@ -220,7 +220,7 @@ def far_bound(src: MagnetSpec, tgt: MagnetSpec, dist: np.ndarray) -> np.ndarray:
 
 def _far_bound_rows(src: _Rows, tgt: _Rows, dist: np.ndarray) -> np.ndarray:
     """`far_bound` of D magnet pairs at distances dist (D, P) m, row d for pair d."""
-    from scipy.constants import mu_0
+    from .constants import MU_0 as mu_0
 
     from .dipole import far_field_error_bound
 

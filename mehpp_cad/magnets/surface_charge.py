@@ -44,7 +44,7 @@ from functools import lru_cache
 from typing import Any, Sequence
 
 import numpy as np
-from scipy.constants import mu_0 as _scipy_mu0
+from mehpp_cad.magnets.constants import MU_0 as _MU_0
 
 __all__ = [
     "MU0",
@@ -59,7 +59,7 @@ __all__ = [
 #: vacuum permeability (T m / A): scipy's CODATA value, the one the closed
 #: forms use (magpylib's own differs in the 10th digit; the field B of a
 #: magnet given by its polarization does not depend on it)
-MU0 = float(_scipy_mu0)
+MU0 = float(_MU_0)
 
 #: rules available for the face quadrature (see rule_1d and surface_force)
 GRADINGS = ("gauss", "graded", "split")

@@ -1,8 +1,10 @@
 """Screen a chunk of a sweep: `screen.screen_batch` on the chunk, rows flattened for the store.
 
-There is no second screen here: `screen_rows(designs)` is
-`[flatten(r.to_dict()) for r in screen_batch(designs, ...)]`, so sweeps and
-`mehpp screen` give the same numbers because they run the same code. What
+There is no second screen here: a chunk's rows are the columns of
+`screen.screen_columns_or_errors` (`screen_table`), which `mehpp screen`'s
+`ScreenResult.to_dict` is one row of, so sweeps and `mehpp screen` give the
+same numbers because they run the same code; `screen_rows` gives them as
+flat dicts (`flatten(r.to_dict())` of each result). What
 makes a chunk fast lives in the stages themselves: force curves once per
 magnet geometry at unit polarization (`screen.magnet_curves_batch`, a
 per-process cache with exact keys), closed-form array forces for all new
@@ -18,7 +20,7 @@ from typing import Any, Sequence
 
 from ..design import Design
 
-__all__ = ["screen_rows", "flatten", "curve_cache_info", "clear_curve_cache"]
+__all__ = ["screen_rows", "screen_table", "flatten", "curve_cache_info", "clear_curve_cache"]
 
 
 def flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -62,15 +64,25 @@ def clear_curve_cache() -> None:
     clear_caches()
 
 
-def screen_rows(designs: Sequence[Design], rtol: float = 1e-3, hifi: bool = False,
-                safety_factor: float = 1.2) -> list[dict[str, Any] | Exception]:
-    """Flattened `ScreenResult.to_dict()` of each design, in order (force method "auto"), or
-    the error of a design the section model cannot screen.
+def screen_table(designs: Sequence[Design], rtol: float = 1e-3, hifi: bool = False,
+                 safety_factor: float = 1.2) -> list[tuple[tuple[str, ...], tuple[Any, ...]] | Exception]:
+    """Each design's (column names, cells) as the sweep's table takes them
+    (`ScreenColumns.store_rows`; force method "auto"), or the error of a design the section
+    model cannot screen.
 
     Other rejections (e.g. a force curve the fit cannot take) raise for the
     whole chunk: the sweep then isolates the failing designs (runner.py).
     """
-    from ..screen import screen_batch_or_errors
+    from ..screen import screen_columns_or_errors
 
-    return [r if isinstance(r, Exception) else flatten(r.to_dict())
-            for r in screen_batch_or_errors(designs, "auto", rtol, hifi, safety_factor)]
+    cols, outcome = screen_columns_or_errors(designs, "auto", rtol, hifi, safety_factor)
+    rows = cols.store_rows() if cols is not None else []
+    return [rows[o] if isinstance(o, int) else o for o in outcome]
+
+
+def screen_rows(designs: Sequence[Design], rtol: float = 1e-3, hifi: bool = False,
+                safety_factor: float = 1.2) -> list[dict[str, Any] | Exception]:
+    """Flattened `ScreenResult.to_dict()` of each design, in order (`screen_table`'s rows as dicts),
+    or the error of a design the section model cannot screen."""
+    return [r if isinstance(r, Exception) else dict(zip(*r))
+            for r in screen_table(designs, rtol, hifi, safety_factor)]

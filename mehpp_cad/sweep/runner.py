@@ -56,54 +56,85 @@ def _error_text(exc: BaseException) -> str:
     return f"internal error: {type(exc).__name__}: {exc}"
 
 
-def _screen_isolating(screen_rows, designs: list, hifi: bool) -> list[Any]:
-    """screen_rows on the batch; where it raises, on each half in turn, down to the
+def _screen_isolating(screen_table, designs: list, hifi: bool) -> list[Any]:
+    """screen_table on the batch; where it raises, on each half in turn, down to the
     failing designs, whose rows get the error text (k bad designs in a chunk of n
     cost about 2 k log2 n batches, not n screens one by one)."""
     if not designs:
         return []
     try:
-        return list(screen_rows(designs, hifi=hifi))
+        return list(screen_table(designs, hifi=hifi))
     except Exception as exc:  # noqa: BLE001 - recorded in the row, not fatal
         if len(designs) == 1:
             return [_error_text(exc)]
     mid = len(designs) // 2
-    return _screen_isolating(screen_rows, designs[:mid], hifi) + _screen_isolating(screen_rows, designs[mid:], hifi)
+    return _screen_isolating(screen_table, designs[:mid], hifi) + _screen_isolating(screen_table, designs[mid:], hifi)
 
 
 def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False, csv_text: bool = False) -> RowGroups:
     """Rows of the given point indices as the table takes them (see store.py for the columns);
-    csv_text: with their results.csv lines too (`store.CsvStream`)."""
+    csv_text: with their results.csv lines too (`store.CsvStream`).
+
+    A screened row's cells are the point's (idx, hash, varied values, error, tool_version,
+    code_hash) followed by the screen's columns (`batch.screen_table`); a point that is not a
+    valid design or could not be screened has the first part only, with its error."""
     from ..provenance import code_hash, tool_version
-    from .batch import screen_rows
+    from .batch import screen_table
+    from .store import _cell
 
     version, code = tool_version(), code_hash()
+    keys = tuple(spec.keys)
+    head = ("idx", "hash", *keys, "error", "tool_version", "code_hash")
 
     with _LOCK:
-        rows: list[dict[str, Any]] = []
+        rows: list[list[Any]] = []
         designs, slots = [], []
         for i in indices:
             vals = spec.values(i)
-            row: dict[str, Any] = {"idx": int(i), "hash": None, **vals, "error": None,
-                                   "tool_version": version, "code_hash": code}
+            cells = [int(i), None, *(v if type(v) in _PLAIN_CELL else _cell(v) for v in (vals[k] for k in keys)),
+                     None, version, code]
             try:
                 d = spec.point_design(i, vals)
             except BadInput as exc:
-                row["error"] = str(exc)
+                cells[len(keys) + 2] = str(exc)
             else:
-                row["hash"] = d.content_hash
+                cells[1] = d.content_hash
                 designs.append(d)
                 slots.append(len(rows))
-            rows.append(row)
-        outs = _screen_isolating(screen_rows, designs, hifi)
-        for slot, out in zip(slots, outs):
-            if isinstance(out, Exception):
-                out = _error_text(out)
-            if isinstance(out, str):
-                rows[slot]["error"] = out
-            else:
-                rows[slot].update(out)
-        return RowGroups.from_dicts(rows, csv_text)
+            rows.append(cells)
+        out: list[tuple[tuple[str, ...], tuple[Any, ...]]] = [(head, tuple(c)) for c in rows]
+        merged: dict[tuple[str, ...], tuple] = {}
+        for slot, res in zip(slots, _screen_isolating(screen_table, designs, hifi)):
+            if isinstance(res, Exception):
+                res = _error_text(res)
+            if isinstance(res, str):
+                rows[slot][len(keys) + 2] = res
+                out[slot] = (head, tuple(rows[slot]))
+                continue
+            names, cells = res
+            m = merged.get(names)
+            if m is None:
+                m = merged[names] = _merge(head, names)
+            all_names, over, keep = m
+            base = rows[slot]
+            for at, j in over:   # a varied key the screen reports too (section.model): the screen's value
+                base[at] = cells[j]
+            out[slot] = (all_names, tuple(base) + (cells if keep is None else tuple([cells[j] for j in keep])))
+        return RowGroups.from_rows(out, csv_text)
+
+
+def _merge(head: tuple[str, ...], names: tuple[str, ...]) -> tuple:
+    """(the row's column names, [(head position, names position)] of the screen's columns that
+    are head columns, the positions of the others or None if all): as a dict row of the head
+    updated by the screen's flat dict has them (a varied key keeps its place, the screen's value)."""
+    pos = {k: j for j, k in enumerate(head)}
+    over = [(pos[n], j) for j, n in enumerate(names) if n in pos]
+    keep = [j for j, n in enumerate(names) if n not in pos]
+    return head + tuple(names[j] for j in keep), over, (keep if over else None)
+
+
+#: cell types the table takes as they are
+_PLAIN_CELL = frozenset({float, int, str, type(None)})
 
 
 # --------------------------------------------------------------------------- local pool

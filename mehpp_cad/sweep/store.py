@@ -72,11 +72,18 @@ class RowGroups:
     @classmethod
     def from_dicts(cls, rows: Iterable[dict[str, Any]], csv_text: bool = False) -> "RowGroups":
         """Group rows (dicts with idx first); csv_text: also their CSV lines (see `CsvStream`)."""
+        return cls.from_rows(((tuple(row), tuple([v if type(v) in _PLAIN else _cell(v) for v in row.values()]))
+                              for row in rows), csv_text)
+
+    @classmethod
+    def from_rows(cls, rows: Iterable[tuple[tuple[str, ...], tuple[Any, ...]]], csv_text: bool = False
+                  ) -> "RowGroups":
+        """Group rows given as (column names, cells as the table takes them: `_cell`), idx first,
+        in index order; csv_text: also their CSV lines (see `CsvStream`)."""
         groups: dict[tuple[str, ...], list[tuple[Any, ...]]] = {}
         ordered = []
-        for row in rows:
-            cells = tuple([v if type(v) in _PLAIN else _cell(v) for v in row.values()])
-            groups.setdefault(tuple(row), []).append(cells)
+        for names, cells in rows:
+            groups.setdefault(names, []).append(cells)
             ordered.append(cells)
         text = names = span = None
         if csv_text and ordered:
