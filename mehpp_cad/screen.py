@@ -241,7 +241,7 @@ class ScreenColumns:
         "[]"), booleans 0/1. Rows whose dict columns are None in the same places share one
         names tuple."""
         idx = range(len(self)) if rows is None else rows
-        cols = [_store_column([col[i] for i in idx]) for col in self.values]
+        cols = [_store_column(col if rows is None else [col[i] for i in idx]) for col in self.values]
         spread = [j for j, c in enumerate(cols) if any(type(v) is dict for v in c)]
         if not spread:
             return [(self.names, cells) for cells in zip(*cols)]
@@ -283,10 +283,31 @@ def _store_cell(v: Any) -> Any:
 
 
 def _store_column(col: list) -> list:
-    """One column's cells as the table takes them (`_store_cell`); dicts are left for spreading."""
-    if all(type(v) in _PLAIN for v in col):
+    """One column's cells as the table takes them (`_store_cell`); dicts are left for spreading.
+
+    A list of strings (orders, notes, warnings) is encoded once per distinct value in the
+    column: a chunk's rows share most of them. Lists of numbers are encoded row by row (0.0 and
+    -0.0 would be one key but two texts)."""
+    kinds = set(map(type, col))
+    if kinds <= _PLAIN:
         return col
-    return [v if type(v) is dict else _store_cell(v) for v in col]
+    if kinds == {bool}:
+        return list(map(int, col))
+    memo: dict[tuple, str] = {}
+    out = []
+    for v in col:
+        t = type(v)
+        if (t is list or t is tuple) and v and all(type(x) is str for x in v):
+            key = tuple(v)
+            text = memo.get(key)
+            if text is None:
+                text = memo[key] = _dumps(list(v))
+            out.append(text)
+        elif t is dict:
+            out.append(v)
+        else:
+            out.append(_store_cell(v))
+    return out
 
 
 def screen_columns(b: "_Batch") -> ScreenColumns:

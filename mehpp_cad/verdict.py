@@ -270,24 +270,6 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
     return k_s
 
 
-def _grouped_loops(paths: list[tuple[np.ndarray, np.ndarray]]) -> list[LoopSummary]:
-    """sampled_loops on each row's reached path (z, p): one call per path length.
-
-    A sweep's rows must not depend on the chunk they were screened in (local,
-    Dask and resumed tables identical): `sampled_loops` works elementwise along
-    the design axis (its spline too), so batching rows of one length is exact.
-    """
-    out: list[LoopSummary | None] = [None] * len(paths)
-    lengths: dict[int, list[int]] = {}
-    for i, (zr, _) in enumerate(paths):
-        lengths.setdefault(len(zr), []).append(i)
-    for rows in lengths.values():
-        loops = sampled_loops(np.stack([paths[i][0] for i in rows]), np.stack([paths[i][1] for i in rows]))
-        for j, i in enumerate(rows):
-            out[i] = loops.row(j)
-    return out  # type: ignore[return-value]
-
-
 def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
                      opening: np.ndarray, model: str | SectionModel | None = None,
                      safety_factor: float = 1.2) -> list[SectionVerdict]:
@@ -369,31 +351,67 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
     used = {i: (_used_folds(z[i], *ranges[i][0], folds_right[i]) if fold_r[i] else (),
                 _used_folds(z[i], *ranges[i][1], folds_left[i]) if fold_l[i] else ())
             for i in good}
-    # where z increases strictly, a path without fold points is the slice lo..hi as it is
-    # (what _reached_path selects and sorts)
-    increasing = np.all(np.diff(z, axis=1) > 0, axis=1)
-    paths = {i: tuple((z[i, lo:hi + 1], p_side[i, lo:hi + 1]) if increasing[i] and not used[i][k]
-                      else _reached_path(z[i], p_side[i], (z[i, lo], z[i, hi]), used[i][k])
-                      for k, (p_side, (lo, hi)) in enumerate(((p_right, ranges[i][0]), (p_left, ranges[i][1]))))
-             for i in good}
-    right = _grouped_loops([(paths[i][0][0] / z0[i], paths[i][0][1] / scale[j]) for j, i in enumerate(good)])
-    left = _grouped_loops([(paths[i][1][0] / z0[i], paths[i][1][1] / scale[j]) for j, i in enumerate(good)])
-    seq = sequence_arrays(np.array([r.p_close for r in right]), np.array([r.p_open for r in right]),
-                          np.array([lf.p_close for lf in left]), np.array([lf.p_open for lf in left]),
-                          scale, scale, safety_factor)
+    inc = np.all(np.diff(z, axis=1) > 0, axis=1)
+    right, r_rng, r_pc, r_po = _side_loops(z, p_right, good, [ranges[i][0] for i in good],
+                                           [used[i][0] for i in good], inc, z0, scale)
+    left, l_rng, l_pc, l_po = _side_loops(z, p_left, good, [ranges[i][1] for i in good],
+                                          [used[i][1] for i in good], inc, z0, scale)
+    seq = sequence_arrays(r_pc, r_po, l_pc, l_po, scale, scale, safety_factor)
     for j, i in enumerate(good):
         (rl, rh), (ll, lh) = ranges[i]
         fr, fl = used[i]
         notes = (_fold_notes("right", z[i], p_right[i], rl, rh, fr)
                  + _fold_notes("left", z[i], p_left[i], ll, lh, fl) + path_notes.get(i, []))
-        (zr, _), (zl, _) = paths[i]
         out[i] = SectionVerdict(model=models[i], support=right_geo[i].support, z=z[i], p_right=p_right[i],
                                 p_left=p_left[i], k_secant=float(k_s[i]), pressure_scale=float(scale[j]),
                                 right=right[j], left=left[j], sequence=seq.verdict(j),
-                                right_range=(float(zr[0]), float(zr[-1])),
-                                left_range=(float(zl[0]), float(zl[-1])), notes=tuple(notes),
+                                right_range=r_rng[j], left_range=l_rng[j], notes=tuple(notes),
                                 right_folds=fr, left_folds=fl)
     return out
+
+
+def _side_loops(z: np.ndarray, p: np.ndarray, good: np.ndarray, ranges: list[tuple[int, int]],
+                folds: list[tuple], increasing: np.ndarray, z0: np.ndarray, scale: np.ndarray):
+    """The loops of one side (right or left) of the rows `good` of (D, P) heights z and pressures p:
+    (LoopSummary of each, its reached range (m), p_close and p_open arrays), on the path of its
+    reached heights lo..hi (`ranges`) with its located fold points (`folds`, `_reached_path`), in
+    units z0 and scale (the j-th good row's).
+
+    Where z increases strictly and no fold point is used, the path is the slice lo..hi as it is:
+    rows with the same slice go to `sampled_loops` as one block. The other rows go one call per
+    path length. `sampled_loops` works elementwise along the design axis (its spline too), so a
+    row's loop does not depend on the rows beside it (local, Dask and resumed tables identical).
+    """
+    n = len(good)
+    loops: list[LoopSummary | None] = [None] * n
+    rng: list[tuple[float, float] | None] = [None] * n
+    p_close, p_open = np.empty(n), np.empty(n)
+    sliced: dict[tuple[int, int], list[int]] = {}
+    by_length: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
+    for j, i in enumerate(good):
+        lo, hi = ranges[j]
+        if increasing[i] and not folds[j]:
+            sliced.setdefault((lo, hi), []).append(j)
+        else:
+            zr, pr = _reached_path(z[i], p[i], (z[i, lo], z[i, hi]), folds[j])
+            by_length.setdefault(len(zr), []).append((j, zr, pr))
+    for (lo, hi), js in sliced.items():
+        rows = good[js]
+        block = sampled_loops(z[rows, lo:hi + 1] / z0[rows, None], p[rows, lo:hi + 1] / scale[js, None])
+        p_close[js], p_open[js] = block.p_close, block.p_open
+        first, last = z[rows, lo].tolist(), z[rows, hi].tolist()
+        for k, j in enumerate(js):
+            loops[j] = block.row(k)
+            rng[j] = (first[k], last[k])
+    for group in by_length.values():
+        js = [g[0] for g in group]
+        block = sampled_loops(np.stack([zr / z0[good[j]] for j, zr, _ in group]),
+                              np.stack([pr / scale[j] for j, _, pr in group]))
+        p_close[js], p_open[js] = block.p_close, block.p_open
+        for k, (j, zr, _) in enumerate(group):
+            loops[j] = block.row(k)
+            rng[j] = (float(zr[0]), float(zr[-1]))
+    return loops, rng, p_close, p_open
 
 
 def section_verdict(design: Design, z: np.ndarray, closing: np.ndarray, opening: np.ndarray,

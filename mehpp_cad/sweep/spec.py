@@ -209,7 +209,11 @@ class SweepSpec:
         from ..design import design_from_normalized
 
         base, template, by_key = self._derivation
-        src = _tree_copy(base)
+        # a copy of the base's dict along the paths to the varied leaves only: the subtrees a
+        # point does not change are shared with the base (nothing changes a design's source in
+        # place; a deep copy of the whole tree was a quarter of a linear point's design time)
+        src = dict(base)
+        fresh = {id(src)}
         leaf_values = []
         values = self.values(index) if values is None else values
         for key, targets in by_key.items():   # the template's leaf order
@@ -217,11 +221,19 @@ class SweepSpec:
             for table, name, idx in targets:
                 node = src
                 for part in table.split("."):
-                    node = node[part]
+                    child = node[part]
+                    if id(child) not in fresh:
+                        child = node[part] = dict(child)
+                        fresh.add(id(child))
+                    node = child
                 if idx is None:
                     node[name] = _tree_copy(value)
                 else:
-                    node[name][idx] = value
+                    seq = node[name]
+                    if id(seq) not in fresh:
+                        seq = node[name] = list(seq)
+                        fresh.add(id(seq))
+                    seq[idx] = value
                 leaf_values.append(value)
         src["name"] = f"{self.name}-{index}"
         design = design_from_normalized(src)
