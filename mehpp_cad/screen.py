@@ -50,7 +50,7 @@ from .hysteresis import (Classification, Loop, PowerLawCurve, SampledCurve, Sequ
 from .loops import LoopSummary, power_law_loops, sampled_loops
 from .lru import BoundedCache
 from .membrane import MembraneStiffness, secant_stiffness
-from .verdict import SectionVerdict, section_verdicts_or_errors
+from .verdict import SectionVerdict, VerdictTable, section_verdict_table
 
 __all__ = ["screen_warnings", "screen_columns", "screen_columns_or_errors", "ScreenColumns", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
            "magnet_curves", "magnet_curves_batch", "screen", "screen_batch", "screen_from_curves",
@@ -241,28 +241,45 @@ class ScreenColumns:
         "[]"), booleans 0/1. Rows whose dict columns are None in the same places share one
         names tuple."""
         idx = range(len(self)) if rows is None else rows
-        cols = [_store_column(col if rows is None else [col[i] for i in idx]) for col in self.values]
-        spread = [j for j, c in enumerate(cols) if any(type(v) is dict for v in c)]
-        if not spread:
-            return [(self.names, cells) for cells in zip(*cols)]
+        names: list[str] = []
+        cols: list[list] = []
+        mixed = []   # columns of dicts and None: spread row by row
+        for name, col in zip(self.names, self.values):
+            col = col if rows is None else [col[i] for i in idx]
+            kinds = set(map(type, col))
+            if dict not in kinds:
+                names.append(name)
+                cols.append(_store_column(col))
+                continue
+            keys = {tuple(v) for v in col if type(v) is dict}
+            if kinds == {dict} and len(keys) == 1:   # every row has the dict, with the same keys
+                for k in next(iter(keys)):
+                    names.append(f"{name}.{k}")
+                    cols.append(_store_column([v[k] for v in col]))
+                continue
+            mixed.append(len(cols))
+            names.append(name)
+            cols.append(col)
+        if not mixed:
+            head = tuple(names)
+            return [(head, cells) for cells in zip(*cols)]
         out = []
         names_of: dict[tuple, tuple[str, ...]] = {}
-        for r, cells in enumerate(zip(*cols)):
-            key = tuple(None if cells[j] is None else tuple(cells[j]) for j in spread)
-            names = names_of.get(key)
-            if names is None:
-                names = []
-                for j, name in enumerate(self.names):
-                    v = cells[j]
-                    names.extend([f"{name}.{k}" for k in v] if type(v) is dict else [name])
-                names = names_of[key] = tuple(names)
+        for cells in zip(*cols):
+            key = tuple(None if type(cells[j]) is not dict else tuple(cells[j]) for j in mixed)
+            row_names = names_of.get(key)
+            if row_names is None:
+                spread: list[str] = []
+                for name, v in zip(names, cells):
+                    spread.extend([f"{name}.{k}" for k in v] if type(v) is dict else [name])
+                row_names = names_of[key] = tuple(spread)
             flat: list[Any] = []
             for v in cells:
                 if type(v) is dict:
                     flat.extend(_store_cell(x) for x in v.values())
                 else:
-                    flat.append(v)
-            out.append((names, tuple(flat)))
+                    flat.append(_store_cell(v))
+            out.append((row_names, tuple(flat)))
         return out
 
 
@@ -341,33 +358,29 @@ def screen_columns(b: "_Batch") -> ScreenColumns:
     cols["a_crit"] = a_crit
     cols["margin"] = (b.a_crit / b.a_mi).tolist()
     cols["passes"] = (b.a_mi < b.a_crit).tolist()
-    cols["classification"] = [str(v.right.classification) for v in sv]
-    cols["zero_pressure_state"] = [str(v.right.zero_pressure_state) for v in sv]
+    right, left, seq_s, scale_s = sv.right, sv.left, sv.sequence, sv.pressure_scale
+    cols["classification"], cols["zero_pressure_state"] = right.class_names(), right.zero_state_names()
     cols["pressure_scale_kpa"] = (b.scale / 1e3).tolist()
-    cols["right.p_close_kpa"] = [v.kpa(v.right.p_close) for v in sv]
-    cols["right.p_open_kpa"] = [v.kpa(v.right.p_open) for v in sv]
-    cols["right.loop_area"] = [v.right.loop_area for v in sv]
-    cols["left.p_close_kpa"] = [v.kpa(v.left.p_close) for v in sv]
-    cols["left.p_open_kpa"] = [v.kpa(v.left.p_open) for v in sv]
-    ss = [v.sequence for v in sv]
-    cols["sequence.peristaltic"] = [q.peristaltic for q in ss]
-    cols["sequence.direction"] = [q.direction for q in ss]
-    cols["sequence.closing_order"] = [q.closing_order for q in ss]
-    cols["sequence.opening_order"] = [q.opening_order for q in ss]
-    cols["sequence.reason"] = [q.reason for q in ss]
+    cols["right.p_close_kpa"] = (right.p_close * scale_s / 1e3).tolist()
+    cols["right.p_open_kpa"] = (right.p_open * scale_s / 1e3).tolist()
+    cols["right.loop_area"] = right.loop_area.tolist()
+    cols["left.p_close_kpa"] = (left.p_close * scale_s / 1e3).tolist()
+    cols["left.p_open_kpa"] = (left.p_open * scale_s / 1e3).tolist()
+    (cols["sequence.peristaltic"], cols["sequence.direction"], cols["sequence.closing_order"],
+     cols["sequence.opening_order"], cols["sequence.reason"]) = seq_s.text_columns()
     sf = [b.seq.safety_factor] * D
-    cols["controller.p_high_kpa"] = [None if q.p_high is None else q.p_high / kpa for q in ss]
-    cols["controller.p_low_kpa"] = [None if q.p_low is None else q.p_low / kpa for q in ss]
+    cols["controller.p_high_kpa"] = (seq_s.p_high / kpa).tolist()
+    cols["controller.p_low_kpa"] = (seq_s.p_low / kpa).tolist()
     cols["controller.safety_factor"] = sf
-    bars = [model_error(v.model, d.content_hash) for v, d in zip(sv, b.designs)]
-    cols["section.model"] = [v.model.value for v in sv]
-    cols["section.support"] = [v.support.value for v in sv]
-    cols["section.k_secant_kpa_per_mm"] = [v.k_secant / 1e6 for v in sv]
+    bars = [model_error(m, d.content_hash) for m, d in zip(sv.models, b.designs)]
+    cols["section.model"] = [m.value for m in sv.models]
+    cols["section.support"] = [v.value for v in sv.supports]
+    cols["section.k_secant_kpa_per_mm"] = (sv.k_secant / 1e6).tolist()
     cols["section.rel_error_estimate"] = [None if e is None else e.estimate for e in bars]
     cols["section.error_bar"] = [None if e is None else e.to_dict() for e in bars]
-    cols["section.right_range_mm"] = [[x * 1e3 for x in v.right_range] for v in sv]
-    cols["section.left_range_mm"] = [[x * 1e3 for x in v.left_range] for v in sv]
-    cols["section.notes"] = [list(v.notes) for v in sv]
+    cols["section.right_range_mm"] = [[x * 1e3 for x in r] for r in sv.right_range]
+    cols["section.left_range_mm"] = [[x * 1e3 for x in r] for r in sv.left_range]
+    cols["section.notes"] = [list(n) for n in sv.notes]
     loops = b.both
     cls, zero = loops.class_names(), loops.zero_state_names()
     cols["paper.classification"], cols["paper.zero_pressure_state"] = cls[:D], zero[:D]
@@ -578,7 +591,7 @@ class _Batch:
 
     designs: list[Design]
     curves: list[MagnetCurves]
-    verdicts: list[SectionVerdict]
+    verdicts: VerdictTable
     z: np.ndarray
     closing: np.ndarray
     opening: np.ndarray
@@ -617,27 +630,20 @@ def _screen_arrays(designs: Sequence[Design], curves: Sequence[MagnetCurves], hi
     closing = np.stack([np.asarray(c.closing, float) for c in curves])
     opening = np.stack([np.asarray(c.opening, float) for c in curves])
     # step 4 first: the section mechanics' verdict (the headline), and its secant k_e
-    verdicts = section_verdicts_or_errors(designs, z, closing, opening, model=section_model,
-                                          safety_factor=safety_factor)
-    outcome: list[int | Exception] = []
-    good = []
-    for i, v in enumerate(verdicts):
-        if isinstance(v, Exception):
-            outcome.append(v)
-        else:
-            outcome.append(len(good))
-            good.append(i)
-    if not good:
+    table, outcome = section_verdict_table(designs, z, closing, opening, model=section_model,
+                                           safety_factor=safety_factor)
+    if table is None:
         return None, outcome
+    good = [i for i, o in enumerate(outcome) if not isinstance(o, Exception)]   # rows 0, 1, .. of the table
     if len(good) < len(designs):
         sel = np.array(good)
         z, closing, opening = z[sel], closing[sel], opening[sel]
-    batch = _arrays([designs[i] for i in good], [curves[i] for i in good], [verdicts[i] for i in good],  # type: ignore[misc]
-                    z, closing, opening, hifi, safety_factor)
+    batch = _arrays([designs[i] for i in good], [curves[i] for i in good], table, z, closing, opening, hifi,
+                    safety_factor)
     return batch, outcome
 
 
-def _arrays(designs: list[Design], curves: list[MagnetCurves], verdicts: list[SectionVerdict], z: np.ndarray,
+def _arrays(designs: list[Design], curves: list[MagnetCurves], verdicts: VerdictTable, z: np.ndarray,
             closing: np.ndarray, opening: np.ndarray, hifi: bool, safety_factor: float) -> _Batch:
     """Steps 2-3 and 5-7 for designs whose section verdicts are known."""
     D = len(designs)
@@ -657,7 +663,7 @@ def _arrays(designs: list[Design], curves: list[MagnetCurves], verdicts: list[Se
     d_both, p_both = np.concatenate([d_mi, d_mo]), np.concatenate([p_mi, p_mo])
     cube, free = fit_power_law_rows(d_both, p_both, 3.0), fit_free_exponent_rows(d_both, p_both)
     # step 4's secant k_e for the paper's a
-    stiff = [secant_stiffness(d, v.k_secant, v.model.value) for d, v in zip(designs, verdicts)]
+    stiff = [secant_stiffness(d, k, m.value) for d, k, m in zip(designs, verdicts.k_secant.tolist(), verdicts.models)]
     # step 5: a_mi, a_mo, a_crit
     k_e = np.array([s.k_e for s in stiff])
     a_mi, a_mo = cube.k[:D] / (k_e * z0**4), cube.k[D:] / (k_e * z0**4)
@@ -670,7 +676,7 @@ def _arrays(designs: list[Design], curves: list[MagnetCurves], verdicts: list[Se
     scale = k_e * z0
     seq = sequence_arrays(both.p_close[:D], both.p_open[:D], both.p_close[D:], both.p_open[D:], scale, scale,
                           safety_factor)
-    warnings = _warnings_rows(cube, free, stiff, verdicts)
+    warnings = _warnings_rows(cube, free, stiff, verdicts.notes)
     hifi_results = None
     # step 7: the loop on the computed curve p*(z) = 1 - z + (p_mo(z) - p_mi(z)) / (k_e z0)
     if hifi:
@@ -702,12 +708,12 @@ def _results(b: _Batch) -> list[ScreenResult]:
             a_mi=float(b.a_mi[i]), a_mo=float(b.a_mo[i]), a_crit=float(b.a_crit[i]),
             margin=float(b.a_crit[i] / b.a_mi[i]), passes=bool(b.a_mi[i] < b.a_crit[i]), right=b.both.row(i),
             left=b.both.row(D + i), sequence=b.seq.verdict(i), pressure_scale=float(b.scale[i]),
-            hifi=None if b.hifi is None else b.hifi[i], warnings=list(b.warnings[i]), section=b.verdicts[i],
+            hifi=None if b.hifi is None else b.hifi[i], warnings=list(b.warnings[i]), section=b.verdicts.verdict(i),
             columns=b.columns, row=i))
     return out
 
 
-def _warnings_rows(cube, free, stiff: list[MembraneStiffness], verdicts: list[SectionVerdict]) -> list[list[str]]:
+def _warnings_rows(cube, free, stiff: list[MembraneStiffness], notes: list[tuple[str, ...]]) -> list[list[str]]:
     """`screen_warnings` of each row of the batch's fits (rows 0..D-1 mi, D..2D-1 mo) with the
     section verdict's notes; the fits' texts are made only where a fit warns."""
     D = len(stiff)
@@ -719,7 +725,7 @@ def _warnings_rows(cube, free, stiff: list[MembraneStiffness], verdicts: list[Se
             if bad[j]:
                 w.append(_fit_warning(name, cube.row(j), free.row(j)))
         w += _stiffness_warning(stiff[i])
-        w += verdicts[i].notes
+        w += notes[i]
         out.append(w)
     return out
 

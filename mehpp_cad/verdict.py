@@ -37,12 +37,13 @@ import numpy as np
 
 from .design import Design
 from .errors import BadInput, InternalError, raise_first_error
-from .hysteresis import Loop, SampledCurve, SequenceVerdict, hysteresis_loop, sequence_arrays
-from .loops import LoopSummary, sampled_loops
+from .hysteresis import Loop, SampledCurve, SequenceArrays, SequenceVerdict, hysteresis_loop, sequence_arrays
+from .loops import LoopArrays, LoopSummary, sampled_loops
 from .section.geometry import CrossSection, SectionGeometry, Support, section_geometry
 from .section.models import SectionModel, resolve_model, section_reach, section_reach_folds
 
-__all__ = ["SectionVerdict", "section_verdicts", "section_verdicts_or_errors", "section_verdict",
+__all__ = ["SectionVerdict", "VerdictTable", "section_verdicts", "section_verdicts_or_errors",
+           "section_verdict_table", "section_verdict",
            "net_force_per_length", "calibrated_modulus"]
 
 
@@ -290,6 +291,58 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
                                safety_factor: float = 1.2) -> list[SectionVerdict | Exception]:
     """`section_verdicts`, with each design the model cannot screen as its error (BadInput,
     or InternalError for a model's bug) in its place, so a sweep's chunk keeps the rest."""
+    table, outcome = section_verdict_table(designs, z, closing, opening, model, safety_factor)
+    return [o if isinstance(o, Exception) else table.verdict(o) for o in outcome]  # type: ignore[union-attr]
+
+
+@dataclass(frozen=True, eq=False)
+class VerdictTable:
+    """The section verdicts of the designs a batch screens, as arrays over them (row j):
+    what `SectionVerdict` holds, without the objects (`verdict(j)` builds one). A sweep's
+    columns come from these arrays (`screen.screen_columns`).
+
+    z, p_right, p_left: (n, P); k_secant, pressure_scale: (n,); right, left: the loops
+    (`loops.LoopArrays`); sequence: `hysteresis.SequenceArrays`; ranges, notes, folds: lists.
+    """
+
+    models: list[SectionModel]
+    supports: list[Support]
+    z: np.ndarray
+    p_right: np.ndarray
+    p_left: np.ndarray
+    k_secant: np.ndarray
+    pressure_scale: np.ndarray
+    right: LoopArrays
+    left: LoopArrays
+    sequence: SequenceArrays
+    right_range: list[tuple[float, float]]
+    left_range: list[tuple[float, float]]
+    notes: list[tuple[str, ...]]
+    right_folds: list[tuple[tuple[float, float], ...]]
+    left_folds: list[tuple[tuple[float, float], ...]]
+
+    def __len__(self) -> int:
+        return len(self.models)
+
+    @cached_property
+    def _scalars(self) -> tuple[list, list]:
+        return self.k_secant.tolist(), self.pressure_scale.tolist()
+
+    def verdict(self, j: int) -> SectionVerdict:
+        """Row j as a SectionVerdict."""
+        k_s, scale = self._scalars
+        return SectionVerdict(model=self.models[j], support=self.supports[j], z=self.z[j], p_right=self.p_right[j],
+                              p_left=self.p_left[j], k_secant=k_s[j], pressure_scale=scale[j],
+                              right=self.right.row(j), left=self.left.row(j), sequence=self.sequence.verdict(j),
+                              right_range=self.right_range[j], left_range=self.left_range[j], notes=self.notes[j],
+                              right_folds=self.right_folds[j], left_folds=self.left_folds[j])
+
+
+def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
+                          opening: np.ndarray, model: str | SectionModel | None = None,
+                          safety_factor: float = 1.2) -> tuple[VerdictTable | None, list[int | Exception]]:
+    """`section_verdicts_or_errors` as a table: (the verdicts of the designs it screens, or None
+    if none; each design's row in the table or its error)."""
     D = len(designs)
     z = np.atleast_2d(np.asarray(z, float))
     closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
@@ -341,9 +394,11 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
         extra = path_notes.get(i)
         errors[i] = exc if not extra else BadInput(exc.key, exc.value, f"{exc.rule}; {'; '.join(extra)}")
     good = np.array(sorted(ranges), dtype=int)
-    out: list[SectionVerdict | Exception] = [errors.get(i) for i in range(D)]  # type: ignore[misc]
+    outcome: list[int | Exception] = [errors.get(i) for i in range(D)]  # type: ignore[misc]
     if good.size == 0:
-        return out
+        return None, outcome
+    for j, i in enumerate(good.tolist()):
+        outcome[i] = j
     scale = k_s[good] * z0[good]
     # rows without a located fold use none (most rows; the linear and frame models locate none)
     fold_r = np.isfinite(folds_right).any(axis=(1, 2))
@@ -352,28 +407,29 @@ def section_verdicts_or_errors(designs: Sequence[Design], z: np.ndarray, closing
                 _used_folds(z[i], *ranges[i][1], folds_left[i]) if fold_l[i] else ())
             for i in good}
     inc = np.all(np.diff(z, axis=1) > 0, axis=1)
-    right, r_rng, r_pc, r_po = _side_loops(z, p_right, good, [ranges[i][0] for i in good],
-                                           [used[i][0] for i in good], inc, z0, scale)
-    left, l_rng, l_pc, l_po = _side_loops(z, p_left, good, [ranges[i][1] for i in good],
-                                          [used[i][1] for i in good], inc, z0, scale)
-    seq = sequence_arrays(r_pc, r_po, l_pc, l_po, scale, scale, safety_factor)
-    for j, i in enumerate(good):
+    right, r_rng = _side_loops(z, p_right, good, [ranges[i][0] for i in good], [used[i][0] for i in good],
+                               inc, z0, scale)
+    left, l_rng = _side_loops(z, p_left, good, [ranges[i][1] for i in good], [used[i][1] for i in good],
+                              inc, z0, scale)
+    seq = sequence_arrays(right.p_close, right.p_open, left.p_close, left.p_open, scale, scale, safety_factor)
+    notes = []
+    for i in good:
         (rl, rh), (ll, lh) = ranges[i]
         fr, fl = used[i]
-        notes = (_fold_notes("right", z[i], p_right[i], rl, rh, fr)
-                 + _fold_notes("left", z[i], p_left[i], ll, lh, fl) + path_notes.get(i, []))
-        out[i] = SectionVerdict(model=models[i], support=right_geo[i].support, z=z[i], p_right=p_right[i],
-                                p_left=p_left[i], k_secant=float(k_s[i]), pressure_scale=float(scale[j]),
-                                right=right[j], left=left[j], sequence=seq.verdict(j),
-                                right_range=r_rng[j], left_range=l_rng[j], notes=tuple(notes),
-                                right_folds=fr, left_folds=fl)
-    return out
+        notes.append(tuple(_fold_notes("right", z[i], p_right[i], rl, rh, fr)
+                           + _fold_notes("left", z[i], p_left[i], ll, lh, fl) + path_notes.get(i, [])))
+    table = VerdictTable(models=[models[i] for i in good], supports=[right_geo[i].support for i in good],
+                         z=z[good], p_right=p_right[good], p_left=p_left[good], k_secant=k_s[good],
+                         pressure_scale=scale, right=right, left=left, sequence=seq, right_range=r_rng,
+                         left_range=l_rng, notes=notes, right_folds=[used[i][0] for i in good],
+                         left_folds=[used[i][1] for i in good])
+    return table, outcome
 
 
 def _side_loops(z: np.ndarray, p: np.ndarray, good: np.ndarray, ranges: list[tuple[int, int]],
                 folds: list[tuple], increasing: np.ndarray, z0: np.ndarray, scale: np.ndarray):
     """The loops of one side (right or left) of the rows `good` of (D, P) heights z and pressures p:
-    (LoopSummary of each, its reached range (m), p_close and p_open arrays), on the path of its
+    (their `LoopArrays`, in the order of good, and each row's reached range (m)), on the path of its
     reached heights lo..hi (`ranges`) with its located fold points (`folds`, `_reached_path`), in
     units z0 and scale (the j-th good row's).
 
@@ -383,9 +439,9 @@ def _side_loops(z: np.ndarray, p: np.ndarray, good: np.ndarray, ranges: list[tup
     row's loop does not depend on the rows beside it (local, Dask and resumed tables identical).
     """
     n = len(good)
-    loops: list[LoopSummary | None] = [None] * n
     rng: list[tuple[float, float] | None] = [None] * n
-    p_close, p_open = np.empty(n), np.empty(n)
+    fields = ("p_close", "p_open", "loop_area", "classification", "zero_pressure_state", "n_jumps")
+    parts: list[tuple[list[int], LoopArrays]] = []
     sliced: dict[tuple[int, int], list[int]] = {}
     by_length: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
     for j, i in enumerate(good):
@@ -397,21 +453,25 @@ def _side_loops(z: np.ndarray, p: np.ndarray, good: np.ndarray, ranges: list[tup
             by_length.setdefault(len(zr), []).append((j, zr, pr))
     for (lo, hi), js in sliced.items():
         rows = good[js]
-        block = sampled_loops(z[rows, lo:hi + 1] / z0[rows, None], p[rows, lo:hi + 1] / scale[js, None])
-        p_close[js], p_open[js] = block.p_close, block.p_open
+        parts.append((js, sampled_loops(z[rows, lo:hi + 1] / z0[rows, None], p[rows, lo:hi + 1] / scale[js, None])))
         first, last = z[rows, lo].tolist(), z[rows, hi].tolist()
         for k, j in enumerate(js):
-            loops[j] = block.row(k)
             rng[j] = (first[k], last[k])
     for group in by_length.values():
         js = [g[0] for g in group]
-        block = sampled_loops(np.stack([zr / z0[good[j]] for j, zr, _ in group]),
-                              np.stack([pr / scale[j] for j, _, pr in group]))
-        p_close[js], p_open[js] = block.p_close, block.p_open
-        for k, (j, zr, _) in enumerate(group):
-            loops[j] = block.row(k)
+        parts.append((js, sampled_loops(np.stack([zr / z0[good[j]] for j, zr, _ in group]),
+                                        np.stack([pr / scale[j] for j, _, pr in group]))))
+        for j, zr, _ in group:
             rng[j] = (float(zr[0]), float(zr[-1]))
-    return loops, rng, p_close, p_open
+    if len(parts) == 1 and parts[0][0] == list(range(n)):
+        return parts[0][1], rng  # type: ignore[return-value]
+    cols = {}
+    for name in fields:
+        col = np.empty(n, dtype=getattr(parts[0][1], name).dtype)
+        for js, block in parts:
+            col[js] = getattr(block, name)
+        cols[name] = col
+    return LoopArrays(**cols), rng  # type: ignore[return-value]
 
 
 def section_verdict(design: Design, z: np.ndarray, closing: np.ndarray, opening: np.ndarray,
