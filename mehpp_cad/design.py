@@ -266,10 +266,27 @@ class HashTemplate:
     def usable(self) -> bool:
         return self._pieces is not None
 
+    #: distinct leaf values whose text is kept (a grid's keys take a few values each)
+    MEMO_SIZE = 4096
+
+    def _encode(self, v: Any) -> str:
+        """_CANONICAL.encode(v), remembered per (type, value) for str, int and nonzero floats
+        (0.0 and -0.0 are equal keys but two texts; True == 1: hence the type)."""
+        t = type(v)
+        if t is not float and t is not int and t is not str or (t is float and v == 0.0):
+            return _CANONICAL.encode(v)
+        memo = self.__dict__.setdefault("_memo", {})
+        text = memo.get((t, v))
+        if text is None:
+            text = _CANONICAL.encode(v)
+            if len(memo) < self.MEMO_SIZE:
+                memo[(t, v)] = text
+        return text
+
     def content_hash(self, values: list[Any]) -> str:
         """The content hash of the design whose n-th leaf holds values[n] (normalized values)."""
         assert self._pieces is not None
-        enc = [_CANONICAL.encode(v) for v in values]
+        enc = [self._encode(v) for v in values]
         text = "".join(p + enc[n] for p, n in zip(self._pieces, self._slots)) + self._pieces[-1]
         return hashlib.sha256(text.encode()).hexdigest()
 
