@@ -122,7 +122,7 @@ def test_example_specs_load():
 
 
 def test_the_cost_estimate_follows_the_section_model():
-    """The frame's measured ~0.06 s per point and worker, the linear model's 1/450 s
+    """The frame's measured ~0.06 s per point and worker, the linear model's 1/600 s
     (README, Sweeps): 1,000,000 points on 2 workers are hours with the default, minutes linear."""
     from mehpp_cad.sweep.spec import sweep_cost
 

@@ -68,11 +68,13 @@ LARGE_SWEEP = 200_000
 #: cost model of the estimate printed for a large sweep. Time: the measured rates
 #: per point and worker -- the frame section model (the default, compiled kernel):
 #: 0.062 s (median of 3 runs of 1,200 baseline-like points on 2 workers, 37 s end to
-#: end, a shared machine; README, Sweeps); the linear model: 890-3,880 designs/s on
-#: 2 workers, i.e. 1/450 s. Disk: SQLite 2.1 kB per row (406 MB at 190,000 rows,
+#: end, a shared machine; README, Sweeps); the linear model: 1/600 s (the 20,000-design
+#: linear bench grid on 2 workers in 14.3 and 20.4 s end to end at load 5.8-6.4 on 2
+#: cores, 1,000-1,400 designs/s, with the columnar result path; 26.5 and 27.7 s before
+#: it). Disk: SQLite 2.1 kB per row (406 MB at 190,000 rows,
 #: measured) plus the CSV export, about as large again.
 SECONDS_PER_POINT_WORKER = 0.062
-SECONDS_PER_POINT_WORKER_LINEAR = 1 / 450
+SECONDS_PER_POINT_WORKER_LINEAR = 1 / 600
 BYTES_PER_POINT = 4_300
 DEFAULT_CHUNK = 256
 SPEC_KEYS = {
