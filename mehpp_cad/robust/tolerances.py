@@ -40,7 +40,7 @@ import numpy as np
 from ..design import Design
 from ..materials import GRADE_REMANENCE_HALF_RANGE_T, shore_a_to_youngs_modulus
 
-__all__ = ["Factor", "Tolerance", "tolerance_model", "perturbed_source", "SHORE_SPREAD",
+__all__ = ["Factor", "Tolerance", "tolerance_model", "perturbed_source", "SampleDesigns", "SHORE_SPREAD",
            "CALIBRATED_MODULUS_FRACTION", "EXPLICIT_POLARIZATION_FRACTION"]
 
 SHORE_SPREAD = 3.0                  #: Shore A points either side of the material's nominal
@@ -145,12 +145,10 @@ def perturbed_source(design: Design, model: list[Tolerance], u: np.ndarray) -> d
     src = copy.deepcopy(design.source)
     src["tolerances"] = {}
     st = src["stiffness"]
-    for t, x in zip(model, u):
-        if t.half_width == 0:        # untouched: a zero tolerance reproduces the nominal exactly
+    for t, x, moves in zip(model, u, _moved(design, model)):
+        if not moves:
             continue
         if t.factor is Factor.MODULUS:
-            if st["k_e_kpa_per_mm"] is not None:   # the linear model's override replaces the modulus
-                continue
             st["calibration_pressure_kpa"] = st["calibration_deflection_mm"] = None
         node = src
         for key in t.path[:-1]:
@@ -159,3 +157,65 @@ def perturbed_source(design: Design, model: list[Tolerance], u: np.ndarray) -> d
         if t.factor is Factor.POLARIZATION:
             node["grade"] = None
     return src
+
+
+def _moved(design: Design, model: list[Tolerance]) -> list[bool]:
+    """Per tolerance: does a sample write it? Not a zero half width (a zero tolerance reproduces
+    the nominal exactly), nor the modulus where the linear model's k_e override replaces it."""
+    override = design.source["stiffness"]["k_e_kpa_per_mm"] is not None
+    return [t.half_width != 0 and not (t.factor is Factor.MODULUS and override) for t in model]
+
+
+class SampleDesigns:
+    """The designs of samples u, each equal to `design_from_dict(perturbed_source(design, model, u))`
+    (tested: source and content hash), derived as a sweep derives its points: the normalized dict
+    of the sample at the nominal (u = 1/2) is built and validated once, and each sample's dict is
+    a copy with its toleranced values put in place, each value checked against its key's rule and
+    the rules between keys checked as for any design (BadInput names the key).
+
+    `axes`: the tolerances a sample moves (the others keep the file's value whatever u says).
+    """
+
+    def __init__(self, design: Design, model: list[Tolerance]):
+        from ..design import normalized_dict
+        from ..design_schema import SCHEMA
+
+        self.model = list(model)
+        moved = _moved(design, self.model)
+        self.axes = np.flatnonzero(moved)
+        self._base = normalized_dict(perturbed_source(design, self.model, np.full(len(self.model), 0.5)))
+        self._leaves = []          # (tables, key, index or None, tolerance) per moved tolerance
+        self._checks = {}          # (tables, key) -> (table, KeySpec), each checked once per sample
+        for i in self.axes.tolist():
+            path = self.model[i].path
+            idx = path[-1] if isinstance(path[-1], int) else None
+            keys = path[:-1] if idx is not None else path
+            self._leaves.append((tuple(keys[:-1]), keys[-1], idx, i))
+            table = ".".join(keys[:-1])
+            self._checks[(tuple(keys[:-1]), keys[-1])] = (table, next(sp for sp in SCHEMA[table]
+                                                                      if sp.name == keys[-1]))
+
+    def design(self, u: np.ndarray) -> Design:
+        """The design of one sample u (D,) in [0, 1)^D; BadInput where a rule refuses it."""
+        from ..design import check_value, design_from_normalized
+        from ..sweep.spec import _tree_copy     # the sweep's copy of a normalized dict (one implementation)
+
+        src = _tree_copy(self._base)
+        x = np.asarray(u, float).tolist()
+        for tables, key, idx, i in self._leaves:
+            node = src
+            for part in tables:
+                node = node[part]
+            t = self.model[i]
+            v = t.nominal + t.half_width * (2.0 * x[i] - 1.0)      # Tolerance.value
+            if idx is None:
+                node[key] = v
+            else:
+                node[key][idx] = v
+        for (tables, key), (table, spec) in self._checks.items():
+            node = src
+            for part in tables:
+                node = node[part]
+            node[key] = check_value(table, spec, node[key])
+        return design_from_normalized(src)
+

@@ -29,9 +29,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..design import Design, design_from_dict
+from typing import TYPE_CHECKING
+
+from ..design import Design
 from ..errors import BadInput
-from .tolerances import Tolerance, perturbed_source, tolerance_model
+from .tolerances import Tolerance, tolerance_model
+
+if TYPE_CHECKING:
+    from .yield_surrogate import SurrogateReport
 
 __all__ = ["YieldResult", "tolerance_yield", "evaluate_samples", "controller_window", "SampleOutcome",
            "sobol_points", "yield_estimate"]
@@ -71,6 +76,7 @@ class YieldResult:
     failures: dict[str, int]
     tolerances: list[Tolerance]
     outcome: SampleOutcome
+    screening: "SurrogateReport | None" = None   #: how the samples were screened (method, error)
 
     def to_dict(self) -> dict:
         kpa = (lambda w: None if w is None else {"p_high_kpa": w[0] / 1e3, "p_low_kpa": w[1] / 1e3})
@@ -81,7 +87,9 @@ class YieldResult:
                 "controller_window": kpa(self.window), "nominal_window": kpa(self.nominal_window),
                 "switching_quantiles_kpa": self.quantiles, "failures": self.failures,
                 "tolerances": [{"name": t.name, "factor": t.factor.value, "nominal": t.nominal,
-                                "half_width": t.half_width} for t in self.tolerances]}
+                                "half_width": t.half_width} for t in self.tolerances],
+                "method": None if self.screening is None else self.screening.method,
+                "screening": None if self.screening is None else self.screening.to_dict()}
 
 
 def sobol_points(d: int, n: int, replicates: int, seed: int) -> np.ndarray:
@@ -101,39 +109,58 @@ def evaluate_samples(design: Design, model: list[Tolerance], u: np.ndarray,
 
     direction: the nominal design's pumping direction (None: screened here).
     """
+    from .tolerances import SampleDesigns
+
+    nominal = direction if direction is not None else _direction(design, section_model)
+    sd = SampleDesigns(design, model)
+    from .yield_surrogate import build_designs
+
+    designs, refused = build_designs(sd, u)
+    reasons = [refused.get(i) for i in range(len(designs))]
+    arrays, screened = screen_rows(designs, section_model, nominal)
+    return outcome_of(arrays, [r if r is not None else screened[i] for i, r in enumerate(reasons)])
+
+
+_ARRAYS = ("p_high", "p_low", "right_close", "right_open", "left_close", "left_open")
+
+
+def screen_rows(designs: list[Design | None], section_model: str | None,
+                nominal: str) -> tuple[dict[str, np.ndarray], list[str | None]]:
+    """Exact screens of the given designs (None: not built, skipped) as one batch: the outcome's
+    arrays ("works" and the pressures, Pa; nan where none) and each row's failure reason (None
+    where it works or was not built)."""
     from ..screen import screen_batch_or_errors
 
-    n = len(u)
-    nan = np.full(n, np.nan)
-    out = {k: nan.copy() for k in ("p_high", "p_low", "right_close", "right_open", "left_close", "left_open")}
-    works = np.zeros(n, bool)
-    failures: Counter = Counter()
-    designs, where = [], []
-    for i, x in enumerate(u):
-        try:
-            designs.append(design_from_dict(perturbed_source(design, model, x)))
-            where.append(i)
-        except BadInput as exc:
-            failures[f"not buildable: {exc.key}"] += 1
-    nominal = direction if direction is not None else _direction(design, section_model)
-    if designs:
-        rows = screen_batch_or_errors(designs, safety_factor=1.0, section_model=section_model)
-        for i, r in zip(where, rows):
-            if isinstance(r, Exception):
-                failures[f"cannot be screened: {getattr(r, 'key', type(r).__name__)}"] += 1
-                continue
-            seq, sec = r.section.sequence, r.section
-            for key, v in (("p_high", seq.p_high), ("p_low", seq.p_low),
-                           ("right_close", sec.kpa(sec.right.p_close)),
-                           ("right_open", sec.kpa(sec.right.p_open)),
-                           ("left_close", sec.kpa(sec.left.p_close)),
-                           ("left_open", sec.kpa(sec.left.p_open))):
-                if v is not None:
-                    out[key][i] = v if key in ("p_high", "p_low") else 1e3 * v
-            works[i] = seq.peristaltic and seq.direction == nominal
-            if not works[i]:
-                failures["does not pump" if not seq.peristaltic else f"pumps {seq.direction}"] += 1
-    return SampleOutcome(works=works, failures=failures, **out)
+    n = len(designs)
+    out = {k: np.full(n, np.nan) for k in _ARRAYS}
+    out["works"] = np.zeros(n, bool)
+    reasons: list[str | None] = [None] * n
+    where = [i for i, d in enumerate(designs) if d is not None]
+    if not where:
+        return out, reasons
+    rows = screen_batch_or_errors([designs[i] for i in where], safety_factor=1.0, section_model=section_model)
+    for i, r in zip(where, rows):
+        if isinstance(r, Exception):
+            reasons[i] = f"cannot be screened: {getattr(r, 'key', type(r).__name__)}"
+            continue
+        seq, sec = r.section.sequence, r.section
+        for key, v in (("p_high", seq.p_high), ("p_low", seq.p_low),
+                       ("right_close", sec.kpa(sec.right.p_close)),
+                       ("right_open", sec.kpa(sec.right.p_open)),
+                       ("left_close", sec.kpa(sec.left.p_close)),
+                       ("left_open", sec.kpa(sec.left.p_open))):
+            if v is not None:
+                out[key][i] = v if key in ("p_high", "p_low") else 1e3 * v
+        out["works"][i] = seq.peristaltic and seq.direction == nominal
+        if not out["works"][i]:
+            reasons[i] = "does not pump" if not seq.peristaltic else f"pumps {seq.direction}"
+    return out, reasons
+
+
+def outcome_of(arrays: dict[str, np.ndarray], reasons: list[str | None]) -> SampleOutcome:
+    """A SampleOutcome of per-sample arrays and failure reasons (None: none)."""
+    return SampleOutcome(works=arrays["works"], failures=Counter(r for r in reasons if r is not None),
+                         **{k: arrays[k] for k in _ARRAYS})
 
 
 def _direction(design: Design, section_model: str | None) -> str:
@@ -202,25 +229,47 @@ def _evaluate_chunk(args: tuple) -> SampleOutcome:
     return evaluate_samples(*args)
 
 
+#: `method="auto"` uses the surrogate from this many samples (below it the training screens and
+#: the exact re-screens are a large part of the samples: all exact costs about as much)
+AUTO_MIN_SAMPLES = 2048
+METHODS = ("auto", "surrogate", "exact")
+
+
 def tolerance_yield(design: Design, samples: int = 1024, replicates: int = 8, seed: int = 2026,
                     fraction: float = 0.95, section_model: str | None = None,
-                    workers: int = 1) -> YieldResult:
+                    workers: int = 1, method: str = "auto", training: int = 256) -> YieldResult:
     """The design's yield under its tolerance model (see the module docstring).
 
     workers: local processes (the sweeps' `ChunkPool`); the samples are screened in contiguous
     chunks, each row independent of its chunk, so the result does not depend on it.
+    method: "exact" screens every sample; "surrogate" screens `training` of them (and the
+    cube's centre and faces), fits a quadratic response surface and screens exactly every
+    sample whose verdict it could get wrong (`yield_surrogate`); "auto": the surrogate from
+    AUTO_MIN_SAMPLES samples. `YieldResult.screening` says what was done and the error.
     """
     from ..sweep.runner import ChunkPool
+    from .yield_surrogate import SurrogateReport, surrogate_samples
 
+    if method not in METHODS:
+        raise BadInput("--method", method, f"must be one of {', '.join(METHODS)}")
     if samples < replicates * 2 or replicates < 1:
         raise BadInput("--samples", samples, f"must be at least 2 per replicate ({2 * replicates})")
+    if training < replicates:
+        raise BadInput("--training", training, f"must be at least --replicates ({replicates})")
     model = tolerance_model(design)
     per = samples // replicates
     u = sobol_points(len(model), per, replicates, seed).reshape(-1, len(model))
     direction = _direction(design, section_model)     # also loads the screen before any fork
+    use = method == "surrogate" or (method == "auto" and len(u) >= AUTO_MIN_SAMPLES)
     with ChunkPool(workers) as pool:
-        o = _concat(pool.map(_evaluate_chunk, [(design, model, u[i], section_model, direction)
-                                               for i in pool.split(len(u))]))
+        if use:
+            o, screening = surrogate_samples(design, model, u, replicates, training, section_model,
+                                             direction, pool)
+        else:
+            o = _concat(pool.map(_evaluate_chunk, [(design, model, u[i], section_model, direction)
+                                                   for i in pool.split(len(u))]))
+            screening = SurrogateReport(method="exact", reason=None, exact_screens=len(u),
+                                        exact=np.ones(len(u), bool))
     estimate, interval = yield_estimate(o.works.reshape(replicates, per))
     nominal = evaluate_samples(design, model, np.full((1, len(model)), 0.5), section_model, direction)
     q = {}
@@ -236,4 +285,5 @@ def tolerance_yield(design: Design, samples: int = 1024, replicates: int = 8, se
                        fraction_target=fraction, window=controller_window(o, fraction),
                        nominal_window=(None if not nominal.works[0] else
                                        (float(nominal.p_high[0]), float(nominal.p_low[0]))),
-                       quantiles=q, failures=dict(o.failures), tolerances=model, outcome=o)
+                       quantiles=q, failures=dict(o.failures), tolerances=model, outcome=o,
+                       screening=screening)
