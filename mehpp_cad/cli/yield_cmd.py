@@ -33,6 +33,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="section model (default: the design's section.model; auto is the frame)")
     p.add_argument("--sensitivity", type=_count, metavar="N", default=None,
                    help="also Sobol indices with base sample N (a power of 2; N x 7 screens)")
+    p.add_argument("--method", default="auto", choices=("auto", "surrogate", "exact"),
+                   help="auto (default): from 2048 samples a quadratic response surface fitted to "
+                   "256 exact screens predicts the samples, and every sample whose verdict it could "
+                   "get wrong is screened exactly; below that every sample is screened exactly")
+    p.add_argument("--exact", action="store_const", const="exact", dest="method",
+                   help="screen every sample exactly (the same as --method exact)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="write the switching pressures' histograms "
                    "and the window (and the sensitivities' bars)")
@@ -60,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
     if model is None and design.section.model != "auto":
         model = design.section.model
     res = tolerance_yield(design, samples=args.samples, replicates=args.replicates, seed=args.seed,
-                          fraction=args.fraction, section_model=model, workers=workers)
+                          fraction=args.fraction, section_model=model, workers=workers,
+                          method=args.method)
     indices = None
     if args.sensitivity is not None:
         from ..robust.sensitivity import tolerance_sensitivity
@@ -83,6 +90,24 @@ def run(args: argparse.Namespace) -> int:
           f"(95 % interval {100 * lo:.1f}-{100 * hi:.1f} %)")
     for reason, n in sorted(res.failures.items(), key=lambda kv: -kv[1]):
         print(f"    fails: {reason} ({n})")
+    sc = res.screening
+    if sc is not None and sc.method == "surrogate":
+        err = sc.errors or {}
+        print(f"  method: response surface; {sc.exact_screens} of {res.samples} samples screened exactly "
+              f"({sc.training} training, {sc.rest_band} near a grid height, {sc.uncertain} near the "
+              f"pumping boundary, {sc.outside} outside the training box; + {sc.extra} face points); "
+              "its leave-one-out error (RMS / max): "
+              + ", ".join(f"{k} {err[k]['rms'] / 1e3:.2g} / {err[k]['max'] / 1e3:.2g} kPa"
+                          for k in ("p_high", "p_low") if k in err))
+    elif sc is not None:
+        print("  method: every sample screened exactly" + (f" ({sc.reason})" if sc.reason else ""))
+    if sc is not None and sc.stuck:
+        o = res.outcome
+        fails = int((o.stuck & ~o.works).sum()) if o.stuck is not None else 0
+        print(f"  note: {sc.stuck} exactly screened samples' section path stops at its rest height on "
+              f"one side, {fails} of the {int((~o.works).sum())} that fail among them (the section "
+              "model's continuation fails where a grid height lies within ~1 % of a step of z0; "
+              "their verdicts are the screen's)")
     nom = res.nominal_window
     print(f"  nominal design's switching window: close at {_kpa(nom and nom[0])}, reopen at "
           f"{_kpa(nom and nom[1])}")

@@ -56,6 +56,9 @@ class SampleOutcome:
     left_close: np.ndarray
     left_open: np.ndarray
     failures: Counter = field(default_factory=Counter)
+    #: screened samples whose section path stops at its rest height on one side (a section
+    #: model's continuation failure, `yield_surrogate.REST_BAND`); None where not known
+    stuck: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -134,6 +137,7 @@ def screen_rows(designs: list[Design | None], section_model: str | None,
     n = len(designs)
     out = {k: np.full(n, np.nan) for k in _ARRAYS}
     out["works"] = np.zeros(n, bool)
+    out["stuck"] = np.zeros(n, bool)
     reasons: list[str | None] = [None] * n
     where = [i for i, d in enumerate(designs) if d is not None]
     if not where:
@@ -151,16 +155,29 @@ def screen_rows(designs: list[Design | None], section_model: str | None,
                        ("left_open", sec.kpa(sec.left.p_open))):
             if v is not None:
                 out[key][i] = v if key in ("p_high", "p_low") else 1e3 * v
+        out["stuck"][i] = stops_at_rest(sec, designs[i].geometry.z0)
         out["works"][i] = seq.peristaltic and seq.direction == nominal
         if not out["works"][i]:
             reasons[i] = "does not pump" if not seq.peristaltic else f"pumps {seq.direction}"
     return out, reasons
 
 
+def stops_at_rest(section, z0: float) -> bool:
+    """Does either section's reached path end at the grid height nearest its rest height z0 (m)?
+
+    The path is traced from rest outward and inward; a wall that holds at rest continues at
+    least one step each way (a located fold just past rest ends beyond it), so a path that
+    ends at rest is a continuation failure of the section model, not the wall's physics.
+    """
+    z = section.z
+    zk = z[int(np.argmin(np.abs(z - z0)))]
+    return any(rng[0] >= zk or rng[1] <= zk for rng in (section.right_range, section.left_range))
+
+
 def outcome_of(arrays: dict[str, np.ndarray], reasons: list[str | None]) -> SampleOutcome:
     """A SampleOutcome of per-sample arrays and failure reasons (None: none)."""
     return SampleOutcome(works=arrays["works"], failures=Counter(r for r in reasons if r is not None),
-                         **{k: arrays[k] for k in _ARRAYS})
+                         stuck=arrays.get("stuck"), **{k: arrays[k] for k in _ARRAYS})
 
 
 def _direction(design: Design, section_model: str | None) -> str:
@@ -222,7 +239,8 @@ def _concat(parts: list[SampleOutcome]) -> SampleOutcome:
         failures.update(o.failures)
     arrays = {k: np.concatenate([getattr(o, k) for o in parts])
               for k in ("works", "p_high", "p_low", "right_close", "right_open", "left_close", "left_open")}
-    return SampleOutcome(failures=failures, **arrays)
+    stuck = (None if any(o.stuck is None for o in parts) else np.concatenate([o.stuck for o in parts]))
+    return SampleOutcome(failures=failures, stuck=stuck, **arrays)
 
 
 def _evaluate_chunk(args: tuple) -> SampleOutcome:
@@ -268,8 +286,9 @@ def tolerance_yield(design: Design, samples: int = 1024, replicates: int = 8, se
         else:
             o = _concat(pool.map(_evaluate_chunk, [(design, model, u[i], section_model, direction)
                                                    for i in pool.split(len(u))]))
-            screening = SurrogateReport(method="exact", reason=None, exact_screens=len(u),
-                                        exact=np.ones(len(u), bool))
+            screening = SurrogateReport(
+                method="exact", reason=None if method == "exact" else f"fewer than {AUTO_MIN_SAMPLES} samples",
+                exact_screens=len(u), stuck=int(o.stuck.sum()), exact=np.ones(len(u), bool))
     estimate, interval = yield_estimate(o.works.reshape(replicates, per))
     nominal = evaluate_samples(design, model, np.full((1, len(model)), 0.5), section_model, direction)
     q = {}

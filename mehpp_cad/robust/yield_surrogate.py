@@ -87,6 +87,9 @@ class SurrogateReport:
     extra: int = 0
     errors: dict | None = None
     band: dict | None = None
+    rest_width: float = 0.0
+    stuck: int = 0
+    stuck_offset_max: float | None = None
     exact: np.ndarray | None = None
 
     def to_dict(self) -> dict:
@@ -97,7 +100,8 @@ class SurrogateReport:
                 "training_in_sample": self.training, "rest_band": self.rest_band,
                 "uncertain": self.uncertain, "outside_training_box": self.outside,
                 "extra_training_screens": self.extra, "surrogate_error_kpa": kpa(self.errors),
-                "uncertainty_band_kpa": kpa(self.band)}
+                "uncertainty_band_kpa": kpa(self.band), "rest_band_steps": self.rest_width,
+                "stuck_at_rest": self.stuck, "stuck_offset_max_steps": self.stuck_offset_max}
 
 
 def rest_offsets(designs: list[Design]) -> np.ndarray:
@@ -238,6 +242,7 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
     train[n:] = True
     arrays = {k: np.full(total, np.nan) for k in _ARRAYS}
     arrays["works"] = np.zeros(total, bool)
+    arrays["stuck"] = np.zeros(total, bool)
     reasons: list[str | None] = [None] * total
     built, offsets, exact = np.zeros(total, bool), np.full(total, np.nan), np.zeros(total, bool)
 
@@ -256,7 +261,22 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
         for i, r in refused.items():
             reasons[c[i]] = r
     sd_axes = SampleDesigns(design, model).axes
-    in_band = built & (offsets < REST_BAND)
+    # the band is measured on the baseline; where this design's stuck paths reach past half of
+    # it, it widens to twice the farthest one (those samples screened now, before the fit)
+    band_width = REST_BAND
+    stuck_off = offsets[exact & arrays["stuck"]]
+    while stuck_off.size and 2 * stuck_off.max() > band_width and band_width < 0.5:
+        band_width = min(0.5, 2 * float(stuck_off.max()))
+        more = np.flatnonzero(built & ~exact & (offsets < band_width))
+        if more.size:
+            parts = pool.split(more.size)
+            for p, (arr, rs) in zip(parts, pool.map(_stage_two, [(design, model, uu[more[p]], section_model,
+                                                                  direction) for p in parts])):
+                put(more[p], arr, rs)
+        stuck_off = offsets[exact & arrays["stuck"]]
+        if not more.size:
+            break
+    in_band = built & (offsets < band_width)
     usable = train & exact & ~in_band
     y = np.stack([arrays[k] for k in PRESSURES], axis=1)
     reason, surface = None, None
@@ -283,7 +303,8 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
         sure = ~(uncertain | outside)
         keep = todo[sure]
         for k in arrays:
-            arrays[k][keep] = pred[k][sure]
+            if k != "stuck":          # unknown without a screen (outside the rest band: none expected)
+                arrays[k][keep] = pred[k][sure]
         other = "right_to_left" if direction == "left_to_right" else "left_to_right"
         for i, w, rv in zip(keep.tolist(), pred["works"][sure], pred["reversed"][sure]):
             reasons[i] = None if w else (f"pumps {other}" if rv else "does not pump")
@@ -301,5 +322,8 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
         method="surrogate" if surface is not None else "exact", reason=reason,
         exact_screens=int(ex.sum()), training=int((train[:n] & exact[:n]).sum()) if surface is not None else 0,
         rest_band=int((in_band[:n] & ~train[:n]).sum()), uncertain=counts["uncertain"],
-        outside=counts["outside"], extra=total - n, errors=errors, band=band, exact=ex)
+        outside=counts["outside"], extra=total - n, errors=errors, band=band, rest_width=band_width,
+        stuck=int(arrays["stuck"][:n].sum()),
+        stuck_offset_max=(float(offsets[:n][arrays["stuck"][:n]].max()) if arrays["stuck"][:n].any() else None),
+        exact=ex)
     return o, report
