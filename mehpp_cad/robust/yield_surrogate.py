@@ -12,8 +12,8 @@ p_high = the later closing and p_low = the earlier opening pressure. So:
    of its rest height z0 from the nearest height of the screen's grid, in grid steps.
 2. Training: the first `training / replicates` points of every replicate (a Sobol
    prefix: balanced) and the 2 d + 1 centre and face points of the cube (u = 1/2, and
-   each axis at 0 and 1 with the others at 1/2: they make the training box the whole
-   cube) are screened exactly. The training samples are samples like the others: their
+   each toleranced axis at 0 and 1 with the others at 1/2: they make the training box
+   the whole cube) are screened exactly. The training samples are samples like the others: their
    exact outcome is theirs.
 3. A quadratic in the standardized tolerances (`surrogate.fit_quadratic`) is fitted to
    the four pressures of the training points outside the rest band (below), with
@@ -122,11 +122,13 @@ def margin_weights(direction: str) -> tuple[np.ndarray, np.ndarray]:
     return sign * np.array([1.0, 0.0, -1.0, 0.0]), sign * np.array([0.0, -1.0, 0.0, 1.0])
 
 
-def face_points(d: int) -> np.ndarray:
-    """(2 d + 1, d): the cube's centre and, per axis, that axis at 0 and at 1 (the others at 1/2)."""
-    out = np.full((2 * d + 1, d), 0.5)
-    for i in range(d):
-        out[1 + 2 * i, i], out[2 + 2 * i, i] = 0.0, 1.0
+def face_points(d: int, axes: np.ndarray | None = None) -> np.ndarray:
+    """(2 a + 1, d): the cube's centre and, per axis of `axes` (a of them; default all d), that
+    axis at 0 and at 1, the others at 1/2."""
+    axes = np.arange(d) if axes is None else np.asarray(axes, int)
+    out = np.full((2 * len(axes) + 1, d), 0.5)
+    for j, i in enumerate(axes):
+        out[1 + 2 * j, i], out[2 + 2 * j, i] = 0.0, 1.0
     return out
 
 
@@ -234,7 +236,8 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
 
     n, dim = u.shape
     per = n // replicates
-    faces = face_points(dim)
+    sd_axes = SampleDesigns(design, model).axes
+    faces = face_points(dim, sd_axes)
     uu = np.concatenate([u, faces])
     total = len(uu)
     train = np.zeros(total, bool)
@@ -260,7 +263,6 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
         put(c[rows], arr, rs)
         for i, r in refused.items():
             reasons[c[i]] = r
-    sd_axes = SampleDesigns(design, model).axes
     # the band is measured on the baseline; where this design's stuck paths reach past half of
     # it, it widens to twice the farthest one (those samples screened now, before the fit)
     band_width = REST_BAND

@@ -1,0 +1,166 @@
+"""The yield's response surface: its fit and leave-one-out error, the derived sample designs,
+and the surrogate yield against every sample screened exactly."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import DESIGNS, dump_toml, load_raw
+from mehpp_cad.cli import main
+from mehpp_cad.design import design_from_dict, load_design
+from mehpp_cad.errors import BadInput
+from mehpp_cad.robust.surrogate import feature_count, fit_quadratic, quadratic_features
+from mehpp_cad.robust.tolerances import SampleDesigns, perturbed_source, tolerance_model
+from mehpp_cad.robust.yield_mc import sobol_points, tolerance_yield
+from mehpp_cad.robust.yield_surrogate import face_points, margin_weights, training_rows
+from mehpp_cad.screen import screen
+
+
+def test_quadratic_fit_is_exact_on_a_quadratic_and_its_leave_one_out_matches_refitting():
+    rng = np.random.default_rng(3)
+    d, n = 4, 60
+    u = rng.random((n, d))
+    x = 2 * u - 1
+    exact = 1.5 + x[:, 0] - 2 * x[:, 1] * x[:, 2] + 0.5 * x[:, 3] ** 2
+    s = fit_quadratic(u, exact[:, None], np.arange(d))
+    np.testing.assert_allclose(s.predict(u)[:, 0], exact, atol=1e-12)
+    assert s.loo_max() < 1e-11          # a quadratic is represented: no leave-one-out error
+    # noisy output: the PRESS residuals equal refitting without each point (brute force)
+    y = np.stack([exact + 0.1 * rng.standard_normal(n), np.sin(3 * x[:, 0])], axis=1)
+    s = fit_quadratic(u, y, np.arange(d))
+    a = quadratic_features(u, np.arange(d))
+    assert a.shape[1] == feature_count(d) == 15
+    for i in range(n):
+        keep = np.arange(n) != i
+        coef = np.linalg.lstsq(a[keep], y[keep], rcond=None)[0]
+        np.testing.assert_allclose(s.loo[i], y[i] - a[i] @ coef, rtol=1e-9, atol=1e-12)
+    # a combination's residuals are the combination's (a margin between two outputs)
+    w = np.array([1.0, -1.0])
+    assert s.loo_rms(w) == pytest.approx(np.sqrt(np.mean((s.loo @ w) ** 2)), rel=1e-12)
+    with pytest.raises(BadInput):
+        fit_quadratic(u[:20], y[:20], np.arange(d))       # 20 points for 15 features: too few
+
+
+def test_the_training_box_and_the_face_points():
+    f = face_points(3)
+    assert f.shape == (7, 3) and np.all(f[0] == 0.5)
+    assert set(f[1:, 0]) == {0.0, 0.5, 1.0}
+    s = fit_quadratic(np.r_[np.random.default_rng(1).random((30, 3)) * 0.5 + 0.25, f],
+                      np.zeros((37, 1)), np.arange(3))
+    assert s.inside(np.array([[0.0, 1.0, 0.5]]))[0] and not s.inside(np.array([[-0.01, 0.5, 0.5]]))[0]
+    rows = training_rows(8, 100, 64)
+    assert len(rows) == 64 and rows[8] == 100 and rows[-1] == 707   # 8 from each replicate's start
+
+
+def test_sample_designs_equal_the_full_path_and_refuse_alike():
+    d = load_design(DESIGNS / "baseline.toml")
+    model = tolerance_model(d)
+    sd = SampleDesigns(d, model)
+    for x in sobol_points(len(model), 16, 2, seed=5).reshape(-1, len(model)):
+        full = design_from_dict(perturbed_source(d, model, x))
+        fast = sd.design(x)
+        assert fast.source == full.source and fast.content_hash == full.content_hash
+    # a membrane thinner than the pockets allow: both paths refuse it naming the same key
+    raw = load_raw("baseline")
+    raw["tolerances"] = {"membrane_thickness_mm": 0.9}
+    wide = design_from_dict(raw)
+    m = tolerance_model(wide)
+    x = np.full(len(m), 0.5)
+    x[[t.name for t in m].index("membrane thickness (mm)")] = 0.0
+    with pytest.raises(BadInput) as a:
+        design_from_dict(perturbed_source(wide, m, x))
+    with pytest.raises(BadInput) as b:
+        SampleDesigns(wide, m).design(x)
+    assert a.value.key == b.value.key
+
+
+def _paper_without_magnet_size_spread():
+    raw = load_raw("paper")
+    raw["tolerances"] = {"magnet_size_mm": 0.0}     # 7 toleranced inputs: 36 quadratic features
+    return design_from_dict(raw)
+
+
+def test_surrogate_yield_equals_the_exact_yield_sample_by_sample():
+    """512 samples of the paper's design (near its edge: 94.5 % pump) with 64 training screens.
+
+    Measured: identical verdicts for all 512 samples, 210 screened exactly (64 training, 104 in
+    the rest band -- widened to 0.053 steps: this design's stuck paths reach 0.026 --, 42 outside
+    the training box), 28 failures, every one a path stopped at rest. Per predicted sample the
+    right closing pressure is off by 107 Pa RMS (2.2 kPa max: a sample whose fold the frame
+    does not locate, so its exact loop ends at the last grid height); the quantiles within
+    4 Pa of the exact ones (the surrogate's leave-one-out RMS of p_high: 13 Pa).
+    """
+    d = _paper_without_magnet_size_spread()
+    sur = tolerance_yield(d, samples=512, replicates=8, seed=2026, method="surrogate", training=64,
+                          fraction=0.9)
+    ex = tolerance_yield(d, samples=512, replicates=8, seed=2026, method="exact", fraction=0.9)
+    sc = sur.screening
+    assert sc.method == "surrogate" and ex.screening.method == "exact"
+    assert sc.exact_screens < 300 and sc.training == 64 and sc.extra == 15
+    np.testing.assert_array_equal(sur.outcome.works, ex.outcome.works)
+    assert sur.yield_fraction == ex.yield_fraction and sur.failures == ex.failures
+    assert 0.8 < ex.yield_fraction < 1.0                 # not a trivial case
+    # every exactly screened sample carries its exact numbers
+    e = sc.exact
+    np.testing.assert_array_equal(sur.outcome.right_close[e], ex.outcome.right_close[e])
+    # quantiles within a few of the surrogate's stated error (its leave-one-out RMS; measured up to
+    # 2.2 RMS: the right opening's median, 0.64 Pa off with an RMS of 0.29 Pa; the closing's 0.3 RMS)
+    for key in ("right_close", "right_open", "p_high", "p_low", "left_close"):
+        tol = 5 * sc.errors[key]["rms"] / 1e3
+        for q in ("q05", "q50", "q95"):
+            assert abs(sur.quantiles[key][q] - ex.quantiles[key][q]) <= tol, (key, q)
+    # the controller window's two levels are chosen together (the smallest swing serving 90 %),
+    # so either moves with the larger level error (on the baseline, 1024 samples: p_low 43 Pa off
+    # with its own RMS 4 Pa, p_high's 550 Pa)
+    level = max(sc.errors["p_high"]["rms"], sc.errors["p_low"]["rms"])
+    assert sur.window is not None and ex.window is not None
+    for k in (0, 1):
+        assert abs(sur.window[k] - ex.window[k]) <= 3 * level
+    # the failures are paths stopped at rest, and the surrogate's exact screens found them all
+    assert np.all(ex.outcome.stuck[~ex.outcome.works]) and np.all(e[~ex.outcome.works])
+
+
+def test_zero_tolerances_give_the_nominal_screen_exactly_by_either_method():
+    raw = load_raw("baseline")
+    raw["tolerances"] = {"magnet_polarization_t": 0.0, "magnet_size_mm": 0.0, "membrane_thickness_mm": 0.0,
+                         "print_position_mm": 0.0, "modulus_fraction": 0.0}
+    d = design_from_dict(raw)
+    r = tolerance_yield(d, samples=16, replicates=2, method="surrogate", training=8)
+    nominal = screen(d, safety_factor=1.0).section
+    assert r.screening.method == "exact" and "no toleranced input" in r.screening.reason
+    assert r.outcome.works.all()
+    np.testing.assert_array_equal(r.outcome.p_high, np.full(16, nominal.sequence.p_high))
+    np.testing.assert_array_equal(r.outcome.right_open, np.full(16, 1e3 * nominal.kpa(nominal.right.p_open)))
+
+
+def test_far_inside_and_far_outside_by_the_surrogate():
+    raw = load_raw("baseline")
+    raw["tolerances"] = {"magnet_polarization_t": 0.005, "magnet_size_mm": 0.0, "membrane_thickness_mm": 0.01,
+                         "print_position_mm": 0.01, "modulus_fraction": 0.01}
+    good = tolerance_yield(design_from_dict(raw), samples=256, replicates=8, method="surrogate", training=64)
+    assert good.screening.method == "surrogate" and good.yield_fraction == 1.0
+    # magnets 30x weaker than N52: the flow reverses on depressurising
+    for role in ("inner", "outer"):
+        raw["magnets"][role].pop("grade", None)
+        raw["magnets"][role]["polarization_t"] = 0.05
+    bad = tolerance_yield(design_from_dict(raw), samples=256, replicates=8, method="surrogate", training=64)
+    assert bad.yield_fraction == 0.0 and bad.window is None
+    assert bad.failures == {"does not pump": 256}
+    wc, wo = margin_weights("left_to_right")
+    assert wc @ np.array([2.0, 0.0, 1.0, 0.0]) == 1.0 and wo @ np.array([0.0, -1.0, 0.0, 1.0]) == 2.0
+
+
+def test_cli_method_exact_and_json(tmp_path, capsys):
+    raw = load_raw("baseline")
+    raw["tolerances"] = {"magnet_size_mm": 0.02}
+    path = tmp_path / "d.toml"
+    path.write_text(dump_toml(raw))
+    assert main(["yield", str(path), "--samples", "16", "--replicates", "2", "--exact", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["method"] == "exact" and out["screening"]["exact_screens"] == 16
+    with pytest.raises(SystemExit) as exc:            # argparse refuses an unknown choice
+        main(["yield", str(path), "--samples", "8", "--replicates", "2", "--method", "nope"])
+    assert exc.value.code == 2
