@@ -2,12 +2,15 @@
 
 Rows: for each sample count, the yield with its 95 % interval, the
 controller window for 95 % of built pumps, and the time per sample (median
-of repeats, on one worker; the screens dominate: the frame, the magnet
-forces, the loops), then issue 12's speed case itself: 10,000 samples on 2
-workers (the sweeps' local pool), timed end to end. The error of an
-estimate is its distance from the largest run's (the reference, reported
-with its own interval). Notes: the Sobol indices of the switching
-separation per tolerance group, the README's sensitivity table.
+of repeats, on one worker, every sample screened exactly; the screens
+dominate: the frame, the magnet forces, the loops), then issue 12's speed
+case itself: 10,000 samples on 2 workers (the sweeps' local pool), timed end
+to end, by the response surface (`robust.yield_surrogate`) and every sample
+screened exactly, on the same samples: time against error (verdicts that
+differ, the window's and the quantiles' differences, the surrogate's own
+leave-one-out error). The error of an estimate is its distance from the
+largest run's. Notes: the Sobol indices of the switching separation per
+tolerance group, the README's sensitivity table.
 """
 
 from __future__ import annotations
@@ -20,8 +23,9 @@ from . import SuiteResult
 
 NAME = "yield"
 README_BLOCK = True
-COLUMNS = ["design", "modulus", "samples", "workers", "repeats", "time_s", "time_per_sample_s", "yield",
-           "interval_low", "interval_high", "error_vs_reference", "p_high_kpa", "p_low_kpa"]
+COLUMNS = ["design", "modulus", "samples", "workers", "method", "exact_screens", "repeats", "time_s",
+           "cpu_s", "time_per_sample_s", "yield", "interval_low", "interval_high", "error_vs_reference",
+           "p_high_kpa", "p_low_kpa", "stuck_at_rest"]
 #: issue 12's speed case: this many samples of the baseline on this many workers
 TARGET_SAMPLES, TARGET_WORKERS = 10_000, 2
 _DESIGNS = Path(__file__).resolve().parents[2] / "designs"
@@ -46,20 +50,22 @@ def run(quick: bool) -> SuiteResult:
             res = tolerance_yield(design, samples=n, replicates=8, seed=2026 + k, workers=1)
             times.append((time.perf_counter() - t0) / n)
         results[(n, 1)] = (res, median(times), repeats)
-    # the issue's case (a smaller one with --quick), once: its time includes forking the workers
+    # the issue's case (a smaller one with --quick), once per method on the same samples: its time
+    # includes forking the workers; CPU: this process and its workers (what 2 idle cores would take)
     n_big = 512 if quick else TARGET_SAMPLES
-    t0 = time.perf_counter()
-    big = tolerance_yield(design, samples=n_big, replicates=8, seed=2026, workers=TARGET_WORKERS)
-    results[(n_big, TARGET_WORKERS)] = (big, (time.perf_counter() - t0) / n_big, 1)
-    ref = big
+    big = {}
+    for method in ("surrogate", "exact"):
+        c0, t0 = _cpu(), time.perf_counter()
+        r = tolerance_yield(design, samples=n_big, replicates=8, seed=2026, workers=TARGET_WORKERS,
+                            method=method)
+        big[method] = (r, time.perf_counter() - t0, _cpu() - c0)
+    ref = big["exact"][0]
     rows = []
     for (n, workers), (r, t, reps) in results.items():
-        rows.append({"design": design.name, "modulus": "Shore +-3 (default)", "samples": n, "workers": workers,
-                     "repeats": reps, "time_s": n * t, "time_per_sample_s": t, "yield": r.yield_fraction,
-                     "interval_low": r.interval[0], "interval_high": r.interval[1],
-                     "error_vs_reference": abs(r.yield_fraction - ref.yield_fraction),
-                     "p_high_kpa": None if r.window is None else r.window[0] / 1e3,
-                     "p_low_kpa": None if r.window is None else r.window[1] / 1e3})
+        rows.append(_row(design.name, "Shore +-3 (default)", n, workers, reps, n * t, None, r, ref))
+    for method, (r, t, cpu) in big.items():
+        rows.append(_row(design.name, "Shore +-3 (default)", n_big, TARGET_WORKERS, 1, t, cpu, r, ref))
+    comparison = _comparison(big)
     # what a calibration does: the paper's design (near the edge) with the modulus spread of an
     # uncalibrated print (Shore +-3 through Gent) and of a calibrated one
     from ..robust.tolerances import CALIBRATED_MODULUS_FRACTION
@@ -73,27 +79,67 @@ def run(quick: bool) -> SuiteResult:
         t0 = time.perf_counter()
         r = tolerance_yield(design_from_dict(raw), samples=n_cal, replicates=8, seed=2026, workers=1)
         t = time.perf_counter() - t0
-        rows.append({"design": "paper", "modulus": label, "samples": n_cal, "workers": 1, "repeats": 1,
-                     "time_s": t, "time_per_sample_s": t / n_cal, "yield": r.yield_fraction,
-                     "interval_low": r.interval[0], "interval_high": r.interval[1],
-                     "error_vs_reference": None,
-                     "p_high_kpa": None if r.window is None else r.window[0] / 1e3,
-                     "p_low_kpa": None if r.window is None else r.window[1] / 1e3})
+        rows.append(_row("paper", label, n_cal, 1, 1, t, None, r, None))
     n_sobol = 8 if quick else 128
     t0 = time.perf_counter()
     s = tolerance_sensitivity(design, n=n_sobol)
     t_sobol = time.perf_counter() - t0
     one = rows[len(counts) - 1]
+    sur, ex = big["surrogate"], big["exact"]
     notes = [f"section model {ref.section_model}; tolerances: the design's defaults "
              "(README: tolerance model)",
-             f"{n_big:,} samples on {TARGET_WORKERS} workers: {n_big * results[(n_big, TARGET_WORKERS)][1]:.0f} s "
-             f"end to end (issue 12's target: 10,000 in 10 s on 2 cores); at the one-worker rate of "
-             f"{one['samples']} samples, 10,000 would take {10_000 * one['time_per_sample_s']:.0f} s on one core",
+             f"{n_big:,} samples on {TARGET_WORKERS} workers (issue 12's target: 10,000 in 10 s on 2 cores): "
+             f"response surface {sur[1]:.1f} s end to end ({sur[2]:.1f} s of CPU), every sample exact "
+             f"{ex[1]:.0f} s ({ex[2]:.0f} s of CPU); at the one-worker rate of {one['samples']} samples "
+             f"screened exactly, 10,000 would take {10_000 * one['time_per_sample_s']:.0f} s on one core",
              _load_note(),
              f"Sobol indices: {s.runs} screens in {t_sobol:.0f} s"
              + (f", {s.filled} not screenable set to the worst separation" if s.filled else "")]
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
-                       extra={"sensitivity": s.to_dict()}, readme=_readme(design.name, rows, s, notes))
+                       extra={"sensitivity": s.to_dict(), "comparison": comparison,
+                              "screening": sur[0].screening.to_dict()},
+                       readme=_readme(design.name, rows, s, notes, comparison, sur[0].screening, n_big))
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and its reaped children (the pool's workers)."""
+    import resource
+
+    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+
+
+def _row(name, modulus, n, workers, reps, t, cpu, r, ref) -> dict:
+    sc = r.screening
+    return {"design": name, "modulus": modulus, "samples": n, "workers": workers,
+            "method": "exact" if sc is None else sc.method,
+            "exact_screens": n if sc is None else sc.exact_screens, "repeats": reps, "time_s": t,
+            "cpu_s": cpu, "time_per_sample_s": t / n, "yield": r.yield_fraction,
+            "interval_low": r.interval[0], "interval_high": r.interval[1],
+            "error_vs_reference": None if ref is None else abs(r.yield_fraction - ref.yield_fraction),
+            "p_high_kpa": None if r.window is None else r.window[0] / 1e3,
+            "p_low_kpa": None if r.window is None else r.window[1] / 1e3,
+            "stuck_at_rest": None if sc is None else sc.stuck}
+
+
+def _comparison(big: dict) -> dict:
+    """The surrogate's numbers against every sample screened exactly (the same samples)."""
+    import numpy as np
+
+    a, b = big["surrogate"][0], big["exact"][0]
+    q = {k: {p: a.quantiles[k][p] - b.quantiles[k][p] for p in ("q05", "q50", "q95")}
+         for k in ("right_close", "right_open", "left_close") if a.quantiles[k] and b.quantiles[k]}
+    both = a.outcome.works & b.outcome.works
+    per = {k: float(np.max(np.abs(getattr(a.outcome, k)[both] - getattr(b.outcome, k)[both])) / 1e3)
+           if both.any() else None for k in ("p_high", "p_low")}
+    fails = ~b.outcome.works
+    return {"verdicts_differing": int(np.sum(a.outcome.works != b.outcome.works)),
+            "yield_difference": a.yield_fraction - b.yield_fraction,
+            "window_difference_kpa": (None if a.window is None or b.window is None else
+                                      [(a.window[k] - b.window[k]) / 1e3 for k in (0, 1)]),
+            "quantile_difference_kpa": q, "max_sample_error_kpa": per,
+            "exact_failures_stuck_at_rest": int(np.sum(fails & b.outcome.stuck)),
+            "exact_failures": int(fails.sum()), "stuck_at_rest": int(b.outcome.stuck.sum())}
 
 
 def _load_note() -> str:
@@ -107,21 +153,53 @@ def _load_note() -> str:
             "other jobs' load slows every row)")
 
 
-def _readme(name, rows, s, notes) -> str:
+def _readme(name, rows, s, notes, comparison, screening, n_big) -> str:
     lines = ["`mehpp bench --suite yield`: yield of the built pumps (pumping in the nominal "
              "direction) against the sample count for the baseline, and for the paper's design with "
              "the modulus spread of an uncalibrated and of a calibrated membrane; 95 % intervals from "
              "8 scrambled Sobol replicates; time: wall clock on one worker (median of 3 seeds for the "
-             "baseline), and issue 12's case, 10,000 samples on 2 workers, end to end once.", "",
-             "| design | modulus spread | samples | workers | time | time per sample | yield | 95 % interval "
-             "| controller for 95 % of pumps |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "baseline), and issue 12's case, 10,000 samples on 2 workers, end to end once by each "
+             "method on the same samples (`surrogate`: a quadratic response surface, every sample "
+             "whose verdict it could get wrong screened exactly; `exact`: every sample screened).", "",
+             "| design | modulus spread | samples | workers | method | exact screens | time | time per sample "
+             "| yield | 95 % interval | controller for 95 % of pumps |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         window = ("none" if r["p_high_kpa"] is None
-                  else f"{r['p_high_kpa']:.3g} / {r['p_low_kpa']:.3g} kPa")
-        lines.append(f"| {r['design']} | {r['modulus']} | {r['samples']} | {r['workers']} "
-                     f"| {r['time_s']:.3g} s | {r['time_per_sample_s'] * 1e3:.3g} ms | {100 * r['yield']:.1f} % "
-                     f"| {100 * r['interval_low']:.1f}-{100 * r['interval_high']:.1f} % | {window} |")
+                  else f"{r['p_high_kpa']:.4g} / {r['p_low_kpa']:.3g} kPa")
+        lines.append(f"| {r['design']} | {r['modulus']} | {r['samples']} | {r['workers']} | {r['method']} "
+                     f"| {r['exact_screens']} | {r['time_s']:.3g} s"
+                     + ("" if r["cpu_s"] is None else f" ({r['cpu_s']:.3g} s CPU)")
+                     + f" | {r['time_per_sample_s'] * 1e3:.3g} ms "
+                     f"| {100 * r['yield']:.2f} % | {100 * r['interval_low']:.1f}-{100 * r['interval_high']:.1f} % "
+                     f"| {window} |")
+    c, sc = comparison, screening
+    err = sc.errors or {}
+    fmt = (lambda v: "—" if v is None else f"{v * 1e3:+.0f} Pa")
+    lines += ["", f"Time against error, {n_big:,} samples (the surrogate against every sample screened "
+              "exactly):", "",
+              "| | surrogate's leave-one-out RMS / max | largest sample error | "
+              "window difference | q05 / q50 / q95 difference |", "|---|---|---|---|---|"]
+    win = c["window_difference_kpa"]
+    for k, level, label in (("right_close", "p_high", "closing (p_high, the right section)"),
+                            ("right_open", "p_low", "reopening (p_low, the right section)")):
+        e = err.get(level, {})
+        qd = c["quantile_difference_kpa"].get(k, {})
+        lines.append(f"| {label} | {e.get('rms', float('nan')):.3g} / {e.get('max', float('nan')):.3g} Pa "
+                     f"| {c['max_sample_error_kpa'][level] * 1e3:.3g} Pa "
+                     f"| {fmt(None if win is None else win[0 if level == 'p_high' else 1])} "
+                     f"| {' / '.join(fmt(qd.get(p)) for p in ('q05', 'q50', 'q95'))} |")
+    lines += ["", f"- verdicts that differ: {c['verdicts_differing']} of {n_big:,}; yield difference "
+              f"{100 * c['yield_difference']:+.2f} points",
+              f"- surrogate: {sc.exact_screens} samples screened exactly ({sc.training} training, "
+              f"{sc.rest_band} in the rest band of {sc.rest_width:.3g} grid steps, {sc.uncertain} near the "
+              f"pumping boundary, {sc.outside} outside the training box) and {sc.extra} face points; "
+              "margin bands (not trusted within): closing "
+              f"{(sc.band or {}).get('closing_margin', float('nan')) / 1e3:.3g} kPa, opening "
+              f"{(sc.band or {}).get('opening_margin', float('nan')) / 1e3:.3g} kPa",
+              f"- the frame's path stops at the rest height on one side in {c['stuck_at_rest']} of the "
+              f"{n_big:,} exact screens, {c['exact_failures_stuck_at_rest']} of the {c['exact_failures']} "
+              "that do not pump (README: yield speed and method)"]
     lines += ["", f"Sensitivity of the {name}'s switching separation (the smaller of the closing and the "
               "opening margins between the sections) to each tolerance group, Sobol indices:", "",
               "| tolerance | first order S1 | total ST |", "|---|---|---|"]

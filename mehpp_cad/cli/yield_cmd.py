@@ -35,8 +35,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="also Sobol indices with base sample N (a power of 2; N x 7 screens)")
     p.add_argument("--method", default="auto", choices=("auto", "surrogate", "exact"),
                    help="auto (default): from 2048 samples a quadratic response surface fitted to "
-                   "256 exact screens predicts the samples, and every sample whose verdict it could "
-                   "get wrong is screened exactly; below that every sample is screened exactly")
+                   "192 exact screens (and the cube's centre and face points) predicts the samples, "
+                   "and every sample whose verdict it could get wrong is screened exactly; below "
+                   "that every sample is screened exactly")
     p.add_argument("--exact", action="store_const", const="exact", dest="method",
                    help="screen every sample exactly (the same as --method exact)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -255,7 +255,7 @@ METHODS = ("auto", "surrogate", "exact")
 
 def tolerance_yield(design: Design, samples: int = 1024, replicates: int = 8, seed: int = 2026,
                     fraction: float = 0.95, section_model: str | None = None,
-                    workers: int = 1, method: str = "auto", training: int = 256) -> YieldResult:
+                    workers: int = 1, method: str = "auto", training: int = 192) -> YieldResult:
     """The design's yield under its tolerance model (see the module docstring).
 
     workers: local processes (the sweeps' `ChunkPool`); the samples are screened in contiguous
