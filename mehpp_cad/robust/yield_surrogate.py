@@ -13,8 +13,8 @@ p_high = the later closing and p_low = the earlier opening pressure. So:
 2. Training: the first `training / replicates` points of every replicate (a Sobol
    prefix: balanced) and the 2 d + 1 centre and face points of the cube (u = 1/2, and
    each toleranced axis at 0 and 1 with the others at 1/2: they make the training box
-   the whole cube) are screened exactly. The training samples are samples like the others: their
-   exact outcome is theirs.
+   the whole cube) are screened exactly. The training samples are samples like the
+   others: their exact outcome is theirs.
 3. A quadratic in the standardized tolerances (`surrogate.fit_quadratic`) is fitted to
    the four pressures of the training points outside the rest band (below), with
    leave-one-out residuals; each margin's error is the same combination of the
@@ -58,8 +58,9 @@ __all__ = ["SurrogateReport", "REST_BAND", "K_UNCERTAIN", "rest_offsets", "margi
 #: exactly (measured: the frame's path stops at rest for offsets up to 0.0108 steps)
 REST_BAND = 0.02
 #: a predicted margin within K leave-one-out RMS (or twice the largest leave-one-out residual)
-#: of zero is screened exactly (measured on the baseline: the surface's error over 10,000
-#: exact screens reached 11 RMS on the closing margin, 2x its largest leave-one-out residual)
+#: of zero is screened exactly (measured on the baseline, 256 training screens: the surface's
+#: error over 10,000 exact screens reached 11 RMS on the closing margin, 6.0 kPa, 1.5x its
+#: largest leave-one-out residual; the opening margin's 6.7 RMS, 1.2x)
 K_UNCERTAIN = 4.0
 #: the four pressures' order in the surface's outputs
 PRESSURES = ("right_close", "right_open", "left_close", "left_open")
