@@ -1,7 +1,9 @@
 """A `PumpModel` from a design, its section verdict and the flow settings (SI inside).
 
 The right (magnet) and left (magnet-free) sections' laws are the verdict's
-sampled curves p_right(z), p_left(z) (the section model is a black box here);
+sampled curves p_right(z), p_left(z) over their reached paths, ending at a
+located fold where the section model's path folds (`SectionVerdict.path`, the
+path the screen's loops run on; the section model is a black box here);
 the left section is upstream (the inlet reservoir is on its side), as the
 verdict's left_to_right direction means. Drive levels default to the
 verdict's controller levels p_high, p_low.
@@ -86,23 +88,23 @@ def contact_stiffness(youngs_modulus: float, thickness: float) -> float:
 
 
 def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, SectionLaw]:
-    """(left, right) tabulated wall laws from the verdict's curves, contacts k_c = E / t."""
+    """(left, right) tabulated wall laws over the verdict's reached paths (`SectionVerdict.path`:
+    the grid heights with the located fold points), contacts k_c = E / t."""
     g = section_geometry(design, with_magnet=False)
     if g.cross_section is not CrossSection.RECTANGULAR:
         raise BadInput("channel.cross_section", g.cross_section.value,
                        "mehpp simulate supports rectangular lumens only (the circular lens is not modelled yet)")
-    z = np.asarray(verdict.z)
 
-    def law(p: np.ndarray, reach: tuple[float, float]) -> SectionLaw:
-        # where the section model's path folds before a contact (verdict.notes), the last
-        # reached grid height acts as that contact: the wall is held there (the located fold
-        # point that ends the verdict's loop, `verdict.path`, lies past it and is not used here)
-        sel = (z >= reach[0]) & (z <= reach[1])
-        return SectionLaw(z[sel], np.asarray(p)[sel], z0=g.z0, z_in=float(z[sel][0]), z_out=float(z[sel][-1]),
+    def law(side: str) -> SectionLaw:
+        # the verdict's reached path: where the section model's path folds before a contact
+        # (verdict.notes) it ends at the located fold point, which then acts as that contact (the
+        # wall is held there), so the simulated switching pressures are the screen's
+        z, p = verdict.path(side)
+        return SectionLaw(z, p, z0=g.z0, z_in=float(z[0]), z_out=float(z[-1]),
                           b=g.lumen_width, h=g.half_opening,
                           contact_stiffness=contact_stiffness(g.youngs_modulus, g.thickness))
 
-    return law(verdict.p_left, verdict.left_range), law(verdict.p_right, verdict.right_range)
+    return law("left"), law("right")
 
 
 def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings = FlowSettings(),
