@@ -53,7 +53,8 @@ class Run:
     (t from that cycle's start; y the state rows of `network`, p the cells' fluid
     pressures, Pa); y0, y_end: the state at the start and end of the run;
     periodicity; steps, rejected: accepted and rejected steps over the run;
-    newton_iterations: over the run.
+    newton_iterations, newton_failures (steps cut for them), jacobian_refreshes (stages
+    the simplified Newton handed to full Newton): over the run.
     """
 
     model: PumpModel
@@ -67,6 +68,8 @@ class Run:
     steps: int
     rejected: int = 0
     newton_iterations: int = 0
+    newton_failures: int = 0
+    jacobian_refreshes: int = 0
 
 
 def rest_state(model: PumpModel) -> np.ndarray:
@@ -161,7 +164,7 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
     prm = _params(model, rtol, scale_v, max_step_fraction)
     corners = np.asarray(model.drive.corners(), float)
     p = consistent_pressures(model, y)
-    stats = np.zeros(5, np.int64)
+    stats = np.zeros(K.N_STATS, np.int64)
     cap = 4096
     rec_t, rec_y, rec_p = np.empty(cap), np.empty((n + N_EXTRA, cap)), np.empty((n, cap))
     h = 1e-3 * model.drive.rise_time
@@ -204,7 +207,8 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
     return Run(model=model, cycles=records, t=rec_t[:rec_n] - c_last * period, y=rec_y[:, :rec_n].copy(),
                p=rec_p[:, :rec_n].copy(), y0=start, y_end=y, periodicity=status,
                steps=int(stats[K.ST_STEPS]), rejected=int(stats[K.ST_REJECTS]),
-               newton_iterations=int(stats[K.ST_NEWTON_ITERS]))
+               newton_iterations=int(stats[K.ST_NEWTON_ITERS]), newton_failures=int(stats[K.ST_NEWTON_FAIL]),
+               jacobian_refreshes=int(stats[K.ST_REFRESH]))
 
 
 def _agree(r1: CycleRecord, r2: CycleRecord, s1: np.ndarray, s2: np.ndarray, scale_v: float,

@@ -74,7 +74,8 @@ def friction_factor_ratio(re):
 
 
 # counters returned in `stats`
-ST_STEPS, ST_REJECTS, ST_NEWTON_FAIL, ST_NEWTON_ITERS, ST_STATUS = range(5)
+ST_STEPS, ST_REJECTS, ST_NEWTON_FAIL, ST_NEWTON_ITERS, ST_STATUS, ST_REFRESH = range(6)
+N_STATS = 6
 
 
 @njit(**_JIT)
@@ -147,6 +148,12 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
     kmat: the coupling matrix K (Pa/m per m of deflection). kv (n,), kq (2,): the stage
     derivatives dV/dt and dq/dt at u, written here; wk (6, n): scratch.
     """
+    _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, True)
+
+
+@njit(**_JIT)
+def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too):
+    """`stage_system`; jac is left untouched unless jac_too (the simplified Newton's residuals)."""
     dx, ap, z0, bh2, law_of, rw, mid = cell
     lx, lc, ln, lzin, lzout, lkc, lb = laws
     n = dx.size
@@ -161,15 +168,18 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
         k = law_of[i]
         pw[i], dpw[i] = wall_law(lx, lc, ln, lzin, lzout, lkc, k, z[i])
         g[i], dg[i] = conductance(lb[k], lzin[k], mu, leak, z[i])
-    jac[:, :] = 0.0
+    if jac_too:
+        jac[:, :] = 0.0
     # dkv: rows of d(dV_i/dt)/du, kept in jac's V rows first (scaled below)
     for i in range(n):
         kv[i] = 0.0
     qin, qout = u[iqi], u[iqo]
     kv[0] += qin
-    jac[0, iqi] += 1.0
+    if jac_too:
+        jac[0, iqi] += 1.0
     kv[n - 1] -= qout
-    jac[n - 1, iqo] -= 1.0
+    if jac_too:
+        jac[n - 1, iqo] -= 1.0
     for j in range(n - 1):
         dp = u[n + j] - u[n + j + 1]
         th = math.tanh(dp / upw)
@@ -182,14 +192,15 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
         kv[j] -= f
         kv[j + 1] += f
         # the face flow leaves cell j and enters cell j + 1
-        jac[j, n + j] -= dfdp
-        jac[j, n + j + 1] += dfdp
-        jac[j, j] -= dfv0
-        jac[j, j + 1] -= dfv1
-        jac[j + 1, n + j] += dfdp
-        jac[j + 1, n + j + 1] -= dfdp
-        jac[j + 1, j] += dfv0
-        jac[j + 1, j + 1] += dfv1
+        if jac_too:
+            jac[j, n + j] -= dfdp
+            jac[j, n + j + 1] += dfdp
+            jac[j, j] -= dfv0
+            jac[j, j + 1] -= dfv1
+            jac[j + 1, n + j] += dfdp
+            jac[j + 1, n + j + 1] -= dfdp
+            jac[j + 1, j] += dfv0
+            jac[j + 1, j + 1] += dfv1
     # wall rows: 0 = pc - p_i - P(z_i) - C_i + rw_i dV_i/dt (a damper resists the wall's speed:
     # an inflow, dz/dt > 0, needs a higher fluid pressure)
     for i in range(n):
@@ -197,12 +208,13 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
         for k2 in range(n):
             c += kmat[i, k2] * (z[k2] - z0[k2])
         res[n + i] = pc - u[n + i] - pw[i] - c + rw[i] * kv[i]
-        for col in range(nu):
-            jac[n + i, col] = rw[i] * jac[i, col]
-        jac[n + i, n + i] -= 1.0
-        jac[n + i, i] -= dpw[i] * dzdv[i]
-        for k2 in range(n):
-            jac[n + i, k2] -= kmat[i, k2] * dzdv[k2]
+        if jac_too:
+            for col in range(nu):
+                jac[n + i, col] = rw[i] * jac[i, col]
+            jac[n + i, n + i] -= 1.0
+            jac[n + i, i] -= dpw[i] * dzdv[i]
+            for k2 in range(n):
+                jac[n + i, k2] -= kmat[i, k2] * dzdv[k2]
     # lines; a flow leaving an end cell crosses its half length (smoothed over qw)
     th = math.tanh(qin / qw)
     s = 0.5 * (1.0 - th)
@@ -214,9 +226,10 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
     dkq_dv = -qin * s * (-0.5 * dx[0] * dg[0] / (g[0] * g[0])) * dzdv[0] / prm[I_IN]
     dkq_dp = -1.0 / prm[I_IN]
     res[iqi] = qin - base[iqi] - hg * kq[0]
-    jac[iqi, iqi] = 1.0 - hg * dkq_dq
-    jac[iqi, 0] = -hg * dkq_dv
-    jac[iqi, n] = -hg * dkq_dp
+    if jac_too:
+        jac[iqi, iqi] = 1.0 - hg * dkq_dq
+        jac[iqi, 0] = -hg * dkq_dv
+        jac[iqi, n] = -hg * dkq_dp
     th = math.tanh(qout / qw)
     s = 0.5 * (1.0 + th)
     half = 0.5 * dx[n - 1] / g[n - 1]
@@ -226,49 +239,73 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
     dkq_dq = -(prm[R_OUT] * dphi + s * half + qout * (0.5 * (1.0 - th * th) / qw) * half) / prm[I_OUT]
     dkq_dv = -qout * s * (-0.5 * dx[n - 1] * dg[n - 1] / (g[n - 1] * g[n - 1])) * dzdv[n - 1] / prm[I_OUT]
     res[iqo] = qout - base[iqo] - hg * kq[1]
-    jac[iqo, iqo] = 1.0 - hg * dkq_dq
-    jac[iqo, n - 1] = -hg * dkq_dv
-    jac[iqo, 2 * n - 1] = -hg / prm[I_OUT]
+    if jac_too:
+        jac[iqo, iqo] = 1.0 - hg * dkq_dq
+        jac[iqo, n - 1] = -hg * dkq_dv
+        jac[iqo, 2 * n - 1] = -hg / prm[I_OUT]
     # volume rows: V - base - hg dV/dt
     for i in range(n):
         res[i] = u[i] - base[i] - hg * kv[i]
-        for col in range(nu):
-            jac[i, col] = -hg * jac[i, col]
-        jac[i, i] += 1.0
+        if jac_too:
+            for col in range(nu):
+                jac[i, col] = -hg * jac[i, col]
+            jac[i, i] += 1.0
 
 
 @njit(**_JIT)
-def solve_dense(a, b, lu):
-    """Solve a x = b in place of b by Gaussian elimination with partial pivoting on the copy lu.
+def lu_factor(a, lu, piv):
+    """LU of a with partial pivoting into lu (row swaps in piv); False for a singular or non-finite pivot.
 
     Written out because the systems are small (2n + 2 unknowns): LAPACK's call overhead
-    would dominate. False for a singular (or non-finite) pivot.
+    would dominate.
     """
-    m = b.size
+    m = a.shape[0]
     lu[:, :] = a
     for k in range(m):
-        piv, big = k, abs(lu[k, k])
+        p, big = k, abs(lu[k, k])
         for i in range(k + 1, m):
             if abs(lu[i, k]) > big:
-                piv, big = i, abs(lu[i, k])
+                p, big = i, abs(lu[i, k])
         if not (big > 0.0) or not math.isfinite(big):
             return False
-        if piv != k:
-            for j in range(k, m):
-                lu[k, j], lu[piv, j] = lu[piv, j], lu[k, j]
-            b[k], b[piv] = b[piv], b[k]
+        piv[k] = p
+        if p != k:
+            for j in range(m):
+                lu[k, j], lu[p, j] = lu[p, j], lu[k, j]
         inv = 1.0 / lu[k, k]
         for i in range(k + 1, m):
             f = lu[i, k] * inv
+            lu[i, k] = f
             if f != 0.0:
                 for j in range(k + 1, m):
                     lu[i, j] -= f * lu[k, j]
-                b[i] -= f * b[k]
+    return True
+
+
+@njit(**_JIT)
+def lu_solve(lu, piv, b):
+    """Solve a x = b in place of b with `lu_factor`'s lu, piv."""
+    m = b.size
+    for k in range(m):          # the row swaps first: lu's multipliers were swapped with their rows
+        p = piv[k]
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for k in range(m):
+        for i in range(k + 1, m):
+            b[i] -= lu[i, k] * b[k]
     for k in range(m - 1, -1, -1):
         acc = b[k]
         for j in range(k + 1, m):
             acc -= lu[k, j] * b[j]
         b[k] = acc / lu[k, k]
+
+
+@njit(**_JIT)
+def solve_dense(a, b, lu, piv):
+    """Solve a x = b in place of b (lu, piv: the factors, kept); False for a singular matrix."""
+    if not lu_factor(a, lu, piv):
+        return False
+    lu_solve(lu, piv, b)
     return True
 
 
@@ -281,12 +318,14 @@ def _scaled_max(v, wt):
 
 
 @njit(**_JIT)
-def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, du, ut):
+def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du, ut):
     """Solve one stage in place from the guess u; True when the scaled update is below NEWTON_TOL.
 
-    A backtracking line search on the scaled residual keeps Newton from overshooting where the
+    Full Newton (the Jacobian at every iterate), the fallback of `_simplified_newton`. A
+    backtracking line search on the scaled residual keeps Newton from overshooting where the
     upwind blend turns sharply (a damped wall makes the pressures enter the flows nonlinearly);
-    on return res, jac, kv, kq are those of the final u.
+    on return res, kv, kq are those of the final u, and lu, piv the factors of the last
+    iterate's matrix.
     """
     nu = u.size
     stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk)
@@ -294,7 +333,7 @@ def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, 
     for it in range(12):
         for i in range(nu):
             du[i] = -res[i]
-        if not solve_dense(jac, du, lu):
+        if not solve_dense(jac, du, lu, piv):
             return False
         step = _scaled_max(du, wt)
         if not math.isfinite(step):
@@ -314,6 +353,49 @@ def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, 
         if lam * step <= prm[NEWTON_TOL]:
             return True
     return False
+
+
+@njit(**_JIT)
+def _simplified_newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du,
+                       evaluated):
+    """Solve one stage in place from the guess u with the step's factored matrix lu, piv
+    (both stages of a step share it: the same hg); residuals only, no Jacobian. True when
+    the scaled update is below NEWTON_TOL; False when it does not contract
+    within 12 iterations (rate > 0.9), u then spoilt. evaluated: res is that of u already.
+    On return res, kv, kq are those of the final u.
+    """
+    nu = u.size
+    if not evaluated:
+        _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, False)
+    prev = np.inf
+    for it in range(12):
+        for i in range(nu):
+            du[i] = -res[i]
+        lu_solve(lu, piv, du)
+        step = _scaled_max(du, wt)
+        if not math.isfinite(step) or step > 0.9 * prev:
+            return False
+        for i in range(nu):
+            u[i] += du[i]
+        _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, False)
+        stats[ST_NEWTON_ITERS] += 1
+        if step <= prm[NEWTON_TOL]:
+            return True
+        prev = step
+    return False
+
+
+@njit(**_JIT)
+def _solve_stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du, ut, ug,
+                 evaluated):
+    """A stage by `_simplified_newton`, falling back to full Newton from the same guess."""
+    ug[:] = u
+    if _simplified_newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du,
+                          evaluated):
+        return True
+    stats[ST_REFRESH] += 1
+    u[:] = ug
+    return _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du, ut)
 
 
 @njit(**_JIT)
@@ -339,7 +421,10 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
     lu = np.empty((nu, nu))
     du = np.empty(nu)
     ut = np.empty(nu)
+    ug = np.empty(nu)
+    piv = np.empty(nu, np.int64)
     e = np.empty(nu)
+    rate = np.zeros(nu)      # d(V, p, q)/dt at the last accepted step's end: stage 1's predictor
     for i in range(n):
         wt[i] = 1.0 / prm[ATOL_V]
         wt[n + i] = 1.0 / prm[ATOL_P]
@@ -353,14 +438,21 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
         if t + h >= t1 - 1e-9 * h:
             h = t1 - t
             last = True
-        # stage 1 from y
+        # stage 1 from y, guessed by the last step's end rates
+        gh = gam * h
         for i in range(n):
-            u1[i] = y[i]
-            u1[n + i] = p[i]
+            u1[i] = y[i] + gh * rate[i]
+            u1[n + i] = p[i] + gh * rate[n + i]
             base[i] = y[i]
-        u1[2 * n], u1[2 * n + 1] = y[n], y[n + 1]
+        u1[2 * n], u1[2 * n + 1] = y[n] + gh * rate[2 * n], y[n + 1] + gh * rate[2 * n + 1]
         base[2 * n], base[2 * n + 1] = y[n], y[n + 1]
-        ok = _newton(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wt, stats, wk, lu, du, ut)
+        # the step's iteration matrix I - gamma h J, J at the step's start (both stages, the
+        # error filter): one Jacobian and one factorisation per step attempt
+        _stage(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wk, True)
+        ok = lu_factor(jac, lu, piv)
+        if ok:
+            ok = _solve_stage(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wt,
+                              stats, wk, lu, piv, du, ut, ug, True)
         if ok:
             for i in range(n):
                 base[i] = y[i] + h * (1.0 - gam) * k1v[i]
@@ -370,7 +462,8 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
             base[2 * n + 1] = y[n + 1] + h * (1.0 - gam) * k1q[1]
             u2[2 * n] = y[n] + h * k1q[0]
             u2[2 * n + 1] = y[n + 1] + h * k1q[1]
-            ok = _newton(cell, laws, kmat, prm, t + h, gam * h, u2, base, res, jac, k2v, k2q, wt, stats, wk, lu, du, ut)
+            ok = _solve_stage(cell, laws, kmat, prm, t + h, gam * h, u2, base, res, jac, k2v, k2q, wt, stats,
+                              wk, lu, piv, du, ut, ug, False)
         if not ok:
             stats[ST_NEWTON_FAIL] += 1
             h *= 0.25
@@ -378,13 +471,13 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
                 stats[ST_STATUS] = 1
                 return h, rec_n
             continue
-        # embedded estimate gamma h (K2 - K1), filtered by the stage matrix (last Newton's)
+        # embedded estimate gamma h (K2 - K1), filtered by the step's iteration matrix
         e[:] = 0.0
         for i in range(n):
             e[i] = gam * h * (k2v[i] - k1v[i])
         e[2 * n] = gam * h * (k2q[0] - k1q[0])
         e[2 * n + 1] = gam * h * (k2q[1] - k1q[1])
-        solve_dense(jac, e, lu)
+        lu_solve(lu, piv, e)
         ef = e
         err = 0.0
         for i in range(n):
@@ -408,7 +501,10 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
             y[i] += b1 * k1v[i] + b2 * k2v[i]
             dvsum1 += k1v[i]
             dvsum2 += k2v[i]
+            rate[i] = k2v[i]
+            rate[n + i] = (u2[n + i] - p[i]) / h
             p[i] = u2[n + i]
+        rate[2 * n], rate[2 * n + 1] = k2q[0], k2q[1]
         q1i, q1o, q2i, q2o = u1[2 * n], u1[2 * n + 1], u2[2 * n], u2[2 * n + 1]
         y[n] += b1 * k1q[0] + b2 * k2q[0]
         y[n + 1] += b1 * k1q[1] + b2 * k2q[1]
