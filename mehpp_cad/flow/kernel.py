@@ -60,6 +60,22 @@ N_PRM = 22
 _BLASIUS = 0.316 / 64.0
 
 
+#: |x| beyond which tanh(x) rounds to +-1 in double precision (1 - tanh(x) ~ 2 exp(-2x) < 2^-53)
+_TANH_ONE = 19.1
+_DUCT_C = 192.0 / math.pi**5
+
+
+@njit(**_JIT)
+def _tanh(x):
+    """tanh(x), skipping the library call where it is +-1 to rounding (the blends and the duct
+    series are saturated most of the time, and a transcendental costs ~10 flops' time)."""
+    if x > _TANH_ONE:
+        return 1.0
+    if x < -_TANH_ONE:
+        return -1.0
+    return math.tanh(x)
+
+
 @njit(**_JIT)
 def friction_factor_ratio(re):
     """(phi, phi + Re dphi/dRe): the line's friction over its laminar value at Reynolds number re.
@@ -68,9 +84,9 @@ def friction_factor_ratio(re):
     64/Re and Blasius' 0.316 Re^(-1/4) (smooth tubes, Re 4e3-1e5; Blasius 1913).
     """
     a4 = _BLASIUS**4
-    s = 1.0 + a4 * re**3
-    phi = s**0.25
-    return phi, phi + re * 0.75 * a4 * re * re * s**-0.75
+    s = 1.0 + a4 * re * re * re
+    phi = math.sqrt(math.sqrt(s))          # s^(1/4) without pow
+    return phi, phi + re * 0.75 * a4 * re * re / (phi * phi * phi)
 
 
 # counters returned in `stats`
@@ -114,12 +130,12 @@ def wall_law(lx, lc, ln, lzin, lzout, lkc, k, z):
 def _bracket(a):
     """(S, dS/da) of the duct formula's aspect-ratio bracket (as `duct.duct_shape_factor`)."""
     a = min(max(a, 1e-12), 1.0)
-    t1 = math.tanh(math.pi / (2.0 * a))
-    t3 = math.tanh(3.0 * math.pi / (2.0 * a))
+    t1 = _tanh(math.pi / (2.0 * a))
+    t3 = _tanh(3.0 * math.pi / (2.0 * a))
     s = t1 + t3 / 243.0 + _TAIL
     ds = (-(math.pi / (2.0 * a * a)) * (1.0 - t1 * t1)
           - (3.0 * math.pi / (2.0 * a * a)) * (1.0 - t3 * t3) / 243.0)
-    c = 192.0 / math.pi**5
+    c = _DUCT_C
     return 1.0 - c * a * s, -c * (s + a * ds)
 
 
@@ -131,12 +147,14 @@ def conductance(b, zin, mu, leak, z):
         return leak, 0.0
     if h <= b:
         s, ds = _bracket(h / b)
-        g = b * h**3 / (12.0 * mu) * s
-        dg = b / (12.0 * mu) * (3.0 * h * h * s + h**3 * ds / b)
+        h3 = h * h * h
+        g = b * h3 / (12.0 * mu) * s
+        dg = b / (12.0 * mu) * (3.0 * h * h * s + h3 * ds / b)
     else:
         s, ds = _bracket(b / h)
-        g = h * b**3 / (12.0 * mu) * s
-        dg = b**3 / (12.0 * mu) * (s - ds * b / h)
+        b3 = b * b * b
+        g = h * b3 / (12.0 * mu) * s
+        dg = b3 / (12.0 * mu) * (s - ds * b / h)
     return g + leak, dg * 2.0 * SHAPE_MEAN
 
 
@@ -182,7 +200,7 @@ def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too)
         jac[n - 1, iqo] -= 1.0
     for j in range(n - 1):
         dp = u[n + j] - u[n + j + 1]
-        th = math.tanh(dp / upw)
+        th = _tanh(dp / upw)
         w = 0.5 * (1.0 + th)
         gf = w * g[j] + (1.0 - w) * g[j + 1]
         f = dp * gf / mid[j]
@@ -216,7 +234,7 @@ def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too)
             for k2 in range(n):
                 jac[n + i, k2] -= kmat[i, k2] * dzdv[k2]
     # lines; a flow leaving an end cell crosses its half length (smoothed over qw)
-    th = math.tanh(qin / qw)
+    th = _tanh(qin / qw)
     s = 0.5 * (1.0 - th)
     half = 0.5 * dx[0] / g[0]
     phi, dphi = friction_factor_ratio(prm[RE_IN] * abs(qin))
@@ -230,7 +248,7 @@ def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too)
         jac[iqi, iqi] = 1.0 - hg * dkq_dq
         jac[iqi, 0] = -hg * dkq_dv
         jac[iqi, n] = -hg * dkq_dp
-    th = math.tanh(qout / qw)
+    th = _tanh(qout / qw)
     s = 0.5 * (1.0 + th)
     half = 0.5 * dx[n - 1] / g[n - 1]
     phi, dphi = friction_factor_ratio(prm[RE_OUT] * abs(qout))
