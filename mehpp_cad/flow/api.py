@@ -21,7 +21,13 @@ from .network import PumpModel
 from .quasistatic import quasi_static_cycle
 from .setup import FlowSettings, pump_model
 
-__all__ = ["Tier", "simulate", "simulate_model", "design_verdict"]
+__all__ = ["Tier", "simulate", "simulate_model", "design_verdict", "DEFAULT_RTOL"]
+
+
+#: the dynamic tiers' solver tolerance: on the baseline the lumped tier's net volume per cycle
+#: is within 2e-4 of rtol 1e-6's (bench simulate), a 20-point frequency sweep 0.5 % of rtol
+#: 1e-5's at its worst point, at a quarter of 1e-5's steps
+DEFAULT_RTOL = 1e-4
 
 
 class Tier(enum.Enum):
@@ -47,7 +53,7 @@ def _section_volumes(model: PumpModel, v: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycles: int = 60,
-                   rtol: float = 1e-5, fixed_cycles: int | None = None) -> FlowResult:
+                   rtol: float = DEFAULT_RTOL, fixed_cycles: int | None = None) -> FlowResult:
     """Run a model by a tier (LUMPED and CELLS differ only in the model's cells)."""
     t0 = time.perf_counter()
     d = model.drive

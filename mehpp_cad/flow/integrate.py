@@ -7,7 +7,7 @@ unknowns), so no step straddles a switch and sum V - Q_in + Q_out is kept to
 rounding. After every cycle the cycle's net outlet volume and the state at
 the cycle's start are compared with those of the previous cycle and of the
 one before: the run stops at the periodic state when consecutive cycles agree
-to `periodic_tol` (relative to the largest cell stroke), and a period-2 state
+to `periodic_tol` (relative to the largest section's stroke), and a period-2 state
 (cycles n and n - 2 agree, n and n - 1 do not) is reported as such.
 """
 
@@ -86,9 +86,21 @@ def rest_state(model: PumpModel) -> np.ndarray:
     return y
 
 
-def _stroke_scale(model: PumpModel) -> float:
+def _cell_strokes(model: PumpModel) -> np.ndarray:
     travel = np.array([model.laws[k].z_out - model.laws[k].z_in for k in model.cell_law])
-    return float(np.max(model.area_rate() * travel * model.dx))
+    return model.area_rate() * travel * model.dx
+
+
+def _stroke_scale(model: PumpModel) -> float:
+    """The largest cell's stroke (m^3): the error control's volume scale."""
+    return float(np.max(_cell_strokes(model)))
+
+
+def _section_scale(model: PumpModel) -> float:
+    """The largest section's stroke (m^3), its cells' together: the periodicity test's scale, so
+    that the test does not tighten as the cells get finer."""
+    strokes = _cell_strokes(model)
+    return float(max(strokes[model.cell_law == k].sum() for k in range(len(model.laws))))
 
 
 def kernel_arrays(model: PumpModel):
@@ -159,6 +171,7 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
     y = rest_state(model) if y0 is None else np.array(y0, float)
     start = y.copy()
     scale_v = _stroke_scale(model)
+    scale_p = _section_scale(model)
     period = model.drive.period
     cell, laws, kmat = kernel_arrays(model)
     prm = _params(model, rtol, scale_v, max_step_fraction)
@@ -194,12 +207,12 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
         records.append(CycleRecord(c, d[n + 2], d[n + 3], d[n + 4], d[n + 5], d[n + 6], d[n + 7]))
         if fixed or c + 1 < min_cycles:
             continue
-        if _agree(records[-1], records[-2], starts[-1], starts[-2], scale_v, period, periodic_tol):
+        if _agree(records[-1], records[-2], starts[-1], starts[-2], scale_p, period, periodic_tol):
             status = Periodicity.PERIODIC
             break
-        if (len(records) >= 4 and _agree(records[-1], records[-3], starts[-1], starts[-3], scale_v,
+        if (len(records) >= 4 and _agree(records[-1], records[-3], starts[-1], starts[-3], scale_p,
                                          period, periodic_tol)
-                and _agree(records[-2], records[-4], starts[-2], starts[-4], scale_v, period,
+                and _agree(records[-2], records[-4], starts[-2], starts[-4], scale_p, period,
                            periodic_tol)):
             status = Periodicity.PERIOD_2
             break
