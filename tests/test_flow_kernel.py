@@ -108,3 +108,18 @@ def test_slow_drive_split_is_the_quasi_static_network_split():
         share = outlet_volumes(m, m.heights(y[:2, j:j + 1]).T, dv[None, :])[0]
         # measured |deviation| <= 1.8e-3 (2e-6 to 1.8e-3 over these instants; 8.6e-4 at 0.5 Hz)
         assert (y[5, j + 1] - y[5, j]) / share == pytest.approx(1.0, abs=1e-2)
+
+
+@pytest.mark.parametrize("m", [2, 6, 22])
+def test_written_out_lu_against_numpy(m):
+    # the stepper's pivoting LU (factors kept for the simplified Newton) against LAPACK
+    rng = np.random.default_rng(m)
+    a = rng.standard_normal((m, m))
+    a[0, 0] = 0.0                                  # forces a row swap
+    b = rng.standard_normal(m)
+    lu, piv, x = np.empty((m, m)), np.empty(m, np.int64), b.copy()
+    assert K.lu_factor(a, lu, piv)
+    K.lu_solve(lu, piv, x)
+    # measured 3e-15 relative; rounding of a well-conditioned random matrix
+    np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-10, atol=1e-12)
+    assert not K.lu_factor(np.zeros((m, m)), lu, piv)

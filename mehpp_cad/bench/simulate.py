@@ -9,26 +9,47 @@ Design: the baseline under its default section model (the frame, as
   periodic net volume; time = median of repeats (after a warm-up, so the
   compiled kernel's load is not counted);
 - the N-cell tier (cells in left + right) to its periodic state at rtol
-  1e-4 at increasing cell counts, the spread against the finest count.
+  1e-4 at increasing cell counts, the spread against the finest count;
+- a 20-point frequency sweep (0.25-5 Hz) of the lumped tier at the default
+  tolerance (`flow.api.DEFAULT_RTOL`).
+cpu_s is the process's CPU time over the same runs: on a shared machine
+wall time also counts the other processes' share of the cores.
 """
 
 from __future__ import annotations
 
+import statistics
 import time
 from pathlib import Path
 
-from . import SuiteResult, median_time, readme_summary
+from . import SuiteResult, readme_summary
 
 NAME = "simulate"
 README_BLOCK = True
-COLUMNS = ["tier", "setting", "time_s", "cycles", "net_ul", "rel_error", "notes"]
+COLUMNS = ["tier", "setting", "time_s", "cpu_s", "cycles", "net_ul", "rel_error", "notes"]
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def _timed(fn, repeats: int, warmup: int = 1):
+    """(median wall s, median CPU s, the last result) of fn() over repeats after warmup runs."""
+    for _ in range(warmup):
+        fn()
+    wall, cpu = [], []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu), out
+
+
 def run(quick: bool) -> SuiteResult:
+    import numpy as np
+
     from ..design import load_design
-    from ..flow.api import design_verdict
+    from ..flow.api import DEFAULT_RTOL, Tier, design_verdict
+    from ..flow.curves import frequency_sweep
     from ..flow.integrate import integrate_cycles
     from ..flow.quasistatic import quasi_static_cycle
     from ..flow.setup import FlowSettings, pump_model
@@ -39,40 +60,57 @@ def run(quick: bool) -> SuiteResult:
     rows = []
     ref = quasi_static_cycle(lumped, 3201).net_out
     for samples in ((101, 401) if quick else (101, 201, 401, 801, 1601)):
-        t = median_time(lambda s=samples: quasi_static_cycle(lumped, s), 1 if quick else 3, warmup=0)
-        net = quasi_static_cycle(lumped, samples).net_out
-        rows.append({"tier": "quasi-static", "setting": f"{samples} samples", "time_s": t, "cycles": 1,
-                     "net_ul": net * 1e9, "rel_error": abs(net / ref - 1), "notes": "ref: 3201 samples"})
+        t, c, qs = _timed(lambda s=samples: quasi_static_cycle(lumped, s), 1 if quick else 3, warmup=0)
+        net = qs.net_out
+        rows.append({"tier": "quasi-static", "setting": f"{samples} samples", "time_s": t, "cpu_s": c,
+                     "cycles": 1, "net_ul": net * 1e9, "rel_error": abs(net / ref - 1),
+                     "notes": "ref: 3201 samples"})
     runs = {}
-    for rtol in ((1e-3, 1e-4) if quick else (1e-3, 1e-4, 1e-5, 1e-6)):
+    for rtol in ((1e-3, 1e-4) if quick else (1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6)):
         fn = lambda r=rtol: integrate_cycles(lumped, max_cycles=60, rtol=r, periodic_tol=10 * r)
-        t = median_time(fn, 1 if quick else 3, warmup=1)
-        runs[rtol] = (t, fn())
+        runs[rtol] = _timed(fn, 1 if quick else 3, warmup=1)
     tight = min(runs)
-    ref_l = runs[tight][1].cycles[-1].net_out
-    for rtol, (t, r) in sorted(runs.items(), reverse=True):
+    ref_l = runs[tight][2].cycles[-1].net_out
+    for rtol, (t, c, r) in sorted(runs.items(), reverse=True):
         net = r.cycles[-1].net_out
-        rows.append({"tier": "lumped", "setting": f"rtol {rtol:g}", "time_s": t, "cycles": len(r.cycles),
-                     "net_ul": net * 1e9, "rel_error": abs(net / ref_l - 1) if rtol != tight else 0.0,
-                     "notes": f"{r.periodicity.value}; {r.steps / len(r.cycles):.0f} steps/cycle; "
-                              f"{len(r.cycles) / t:.1f} cycles/s; ref rtol {tight:g}"})
+        rows.append({"tier": "lumped", "setting": f"rtol {rtol:g}", "time_s": t, "cpu_s": c,
+                     "cycles": len(r.cycles), "net_ul": net * 1e9,
+                     "rel_error": abs(net / ref_l - 1) if rtol != tight else 0.0,
+                     "notes": f"{r.periodicity.value}; {r.steps / len(r.cycles):.0f} steps/cycle "
+                              f"({r.rejected} rejected, {r.newton_failures} Newton failures); "
+                              f"{c / r.steps * 1e6:.1f} us CPU/step; {len(r.cycles) / c:.0f} cycles/s CPU; "
+                              f"ref rtol {tight:g}"})
     cell_runs = []
     for cl, cr in (((1, 2), (2, 3)) if quick else ((1, 2), (2, 3), (4, 6), (8, 12))):
         model = pump_model(design, verdict, FlowSettings(cells_left=cl, cells_right=cr))
-        integrate_cycles(model, max_cycles=1, rtol=1e-4, fixed=True)        # warm-up
-        t0 = time.perf_counter()
-        r = integrate_cycles(model, max_cycles=40, rtol=1e-4, periodic_tol=1e-3)
-        cell_runs.append(((cl, cr), time.perf_counter() - t0, r))
-    ref_c = cell_runs[-1][2].cycles[-1].net_out
-    for (cl, cr), t, r in cell_runs:
+        t, c, r = _timed(lambda m=model: integrate_cycles(m, max_cycles=40, rtol=1e-4, periodic_tol=1e-3),
+                         1, warmup=0)
+        cell_runs.append(((cl, cr), t, c, r))
+    ref_c = cell_runs[-1][3].cycles[-1].net_out
+    for (cl, cr), t, c, r in cell_runs:
         net = r.cycles[-1].net_out
-        rows.append({"tier": "cells", "setting": f"{cl}+{cr} cells, rtol 1e-4", "time_s": t,
+        rows.append({"tier": "cells", "setting": f"{cl}+{cr} cells, rtol 1e-4", "time_s": t, "cpu_s": c,
                      "cycles": len(r.cycles), "net_ul": net * 1e9, "rel_error": abs(net / ref_c - 1),
                      "notes": f"{r.periodicity.value}; {r.steps / len(r.cycles):.0f} steps/cycle; "
+                              f"{c / r.steps * 1e6:.0f} us CPU/step; "
                               f"ref {cell_runs[-1][0][0]}+{cell_runs[-1][0][1]} cells (single runs)"})
-    notes = ["The dynamic tiers are far from the issue's targets (1000 cycles/s lumped, 2 s to the "
-             "periodic state): the steps go to resolving the line columns ringing against the contacts "
-             "(tens to hundreds of Hz, lightly damped) and the snaps; see the README's simulate section.",
-             "The quasi-static tier is the one for sweeps; it has no frequency dependence."]
+    freqs = [1.0, 2.0] if quick else list(np.linspace(0.25, 5.0, 20))
+    t, c, sw = _timed(lambda: frequency_sweep(design, FlowSettings(), freqs, Tier.LUMPED, verdict=verdict),
+                      1, warmup=0)
+    not_periodic = [f"{p.frequency:.3g}" for p in sw.points if p.periodicity != "periodic"]
+    rows.append({"tier": "lumped sweep", "setting": f"{len(freqs)} frequencies {freqs[0]:g}-{freqs[-1]:g} Hz, "
+                 f"rtol {DEFAULT_RTOL:g}", "time_s": t, "cpu_s": c,
+                 "cycles": sum(p.cycles for p in sw.points), "net_ul": "", "rel_error": "",
+                 "notes": f"optimum {sw.optimum_frequency} Hz; not periodic at "
+                          f"{', '.join(not_periodic) or 'none'} Hz (60 cycles)"})
+    lum = runs[1e-3] if 1e-3 in runs else runs[min(runs)]
+    default_cells = next((x for x in cell_runs if x[0] == (4, 6)), cell_runs[-1])
+    notes = [f"Targets of issue 11, CPU time: lumped tier {len(lum[2].cycles) / lum[1]:.0f} cycles/s at "
+             f"rtol 1e-3 (target 1000: not met; the steps resolve the line columns ringing against "
+             f"the contacts and the snaps, see the README's simulate section); the cells tier's "
+             f"{default_cells[0][0]}+{default_cells[0][1]} default to its periodic state in "
+             f"{default_cells[2]:.2f} s (target 2 s); a {len(freqs)}-point lumped sweep in {c:.1f} s "
+             f"(target 20 s).",
+             "The quasi-static tier has no frequency dependence."]
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
                        readme=readme_summary(NAME, quick, COLUMNS, rows, notes))
