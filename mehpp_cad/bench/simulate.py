@@ -81,7 +81,7 @@ def run(quick: bool) -> SuiteResult:
                               f"{c / r.steps * 1e6:.1f} us CPU/step; {len(r.cycles) / c:.0f} cycles/s CPU; "
                               f"ref rtol {tight:g}"})
     cell_runs = []
-    for cl, cr in (((1, 2), (2, 3)) if quick else ((1, 2), (2, 3), (4, 6), (8, 12))):
+    for cl, cr in (((1, 2), (2, 3)) if quick else ((1, 2), (2, 3), (4, 6), (6, 9), (8, 12))):
         model = pump_model(design, verdict, FlowSettings(cells_left=cl, cells_right=cr))
         t, c, r = _timed(lambda m=model: integrate_cycles(m, max_cycles=40, rtol=1e-4, periodic_tol=1e-3),
                          1, warmup=0)
