@@ -23,8 +23,9 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
 With --frequency-sweep F1,F2,... the object is {design, tier, section_model,
 frequency_sweep: {points: [the above per point], optimum_frequency_hz,
 no_reopening_frequency_hz}}; with --pump-curve P1,P2,... (kPa) it has
-pump_curve: {points, stall_pressure_kpa}. Both are slow on the dynamic tiers
-(seconds per point for the baseline's lumped tier, tens of seconds on the cells tier).
+pump_curve: {points, stall_pressure_kpa}. On the dynamic tiers each point runs to its
+periodic state (the baseline: a tenth of a second per point on the lumped tier, about a
+second on the 4 + 6 cells tier; a point that does not settle runs its 60 cycles).
 """
 
 from __future__ import annotations
