@@ -97,12 +97,13 @@ def run(quick: bool) -> SuiteResult:
     freqs = [1.0, 2.0] if quick else list(np.linspace(0.25, 5.0, 20))
     t, c, sw = _timed(lambda: frequency_sweep(design, FlowSettings(), freqs, Tier.LUMPED, verdict=verdict),
                       1, warmup=0)
-    not_periodic = [f"{p.frequency:.3g}" for p in sw.points if p.periodicity != "periodic"]
+    not_periodic = [f"{p.frequency:.3g} Hz ({p.periodicity}, {p.cycles} cycles)" for p in sw.points
+                    if p.periodicity != "periodic"]
     rows.append({"tier": "lumped sweep", "setting": f"{len(freqs)} frequencies {freqs[0]:g}-{freqs[-1]:g} Hz, "
                  f"rtol {DEFAULT_RTOL:g}", "time_s": t, "cpu_s": c,
                  "cycles": sum(p.cycles for p in sw.points), "net_ul": "", "rel_error": "",
-                 "notes": f"optimum {sw.optimum_frequency} Hz; not periodic at "
-                          f"{', '.join(not_periodic) or 'none'} Hz (60 cycles)"})
+                 "notes": f"optimum {sw.optimum_frequency:.3g} Hz; not periodic: "
+                          f"{', '.join(not_periodic) or 'none'}"})
     lum = runs[1e-3] if 1e-3 in runs else runs[min(runs)]
     default_cells = next((x for x in cell_runs if x[0] == (4, 6)), cell_runs[-1])
     notes = [f"Targets of issue 11, CPU time: lumped tier {len(lum[2].cycles) / lum[1]:.0f} cycles/s at "
