@@ -102,7 +102,7 @@ def run(quick: bool) -> SuiteResult:
     rows.append({"tier": "lumped sweep", "setting": f"{len(freqs)} frequencies {freqs[0]:g}-{freqs[-1]:g} Hz, "
                  f"rtol {DEFAULT_RTOL:g}", "time_s": t, "cpu_s": c,
                  "cycles": sum(p.cycles for p in sw.points), "net_ul": "", "rel_error": "",
-                 "notes": f"optimum {sw.optimum_frequency:.3g} Hz; not periodic: "
+                 "notes": f"optimum {'none' if sw.optimum_frequency is None else f'{sw.optimum_frequency:.3g} Hz'}; not periodic: "
                           f"{', '.join(not_periodic) or 'none'}"})
     lum = runs[1e-3] if 1e-3 in runs else runs[min(runs)]
     default_cells = next((x for x in cell_runs if x[0] == (4, 6)), cell_runs[-1])
