@@ -7,7 +7,7 @@ unknowns), so no step straddles a switch and sum V - Q_in + Q_out is kept to
 rounding. After every cycle the cycle's net outlet volume and the state at
 the cycle's start are compared with those of the previous cycle and of the
 one before: the run stops at the periodic state when consecutive cycles agree
-to `periodic_tol` (relative to the largest cell stroke), and a period-2 state
+to `periodic_tol` (relative to the largest section's stroke), and a period-2 state
 (cycles n and n - 2 agree, n and n - 1 do not) is reported as such.
 """
 
@@ -53,7 +53,8 @@ class Run:
     (t from that cycle's start; y the state rows of `network`, p the cells' fluid
     pressures, Pa); y0, y_end: the state at the start and end of the run;
     periodicity; steps, rejected: accepted and rejected steps over the run;
-    newton_iterations: over the run.
+    newton_iterations, newton_failures (steps cut for them), jacobian_refreshes (stages
+    the simplified Newton handed to full Newton): over the run.
     """
 
     model: PumpModel
@@ -67,6 +68,8 @@ class Run:
     steps: int
     rejected: int = 0
     newton_iterations: int = 0
+    newton_failures: int = 0
+    jacobian_refreshes: int = 0
 
 
 def rest_state(model: PumpModel) -> np.ndarray:
@@ -83,9 +86,21 @@ def rest_state(model: PumpModel) -> np.ndarray:
     return y
 
 
-def _stroke_scale(model: PumpModel) -> float:
+def _cell_strokes(model: PumpModel) -> np.ndarray:
     travel = np.array([model.laws[k].z_out - model.laws[k].z_in for k in model.cell_law])
-    return float(np.max(model.area_rate() * travel * model.dx))
+    return model.area_rate() * travel * model.dx
+
+
+def _stroke_scale(model: PumpModel) -> float:
+    """The largest cell's stroke (m^3): the error control's volume scale."""
+    return float(np.max(_cell_strokes(model)))
+
+
+def _section_scale(model: PumpModel) -> float:
+    """The largest section's stroke (m^3), its cells' together: the periodicity test's scale, so
+    that the test does not tighten as the cells get finer."""
+    strokes = _cell_strokes(model)
+    return float(max(strokes[model.cell_law == k].sum() for k in range(len(model.laws))))
 
 
 def kernel_arrays(model: PumpModel):
@@ -156,12 +171,13 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
     y = rest_state(model) if y0 is None else np.array(y0, float)
     start = y.copy()
     scale_v = _stroke_scale(model)
+    scale_p = _section_scale(model)
     period = model.drive.period
     cell, laws, kmat = kernel_arrays(model)
     prm = _params(model, rtol, scale_v, max_step_fraction)
     corners = np.asarray(model.drive.corners(), float)
     p = consistent_pressures(model, y)
-    stats = np.zeros(5, np.int64)
+    stats = np.zeros(K.N_STATS, np.int64)
     cap = 4096
     rec_t, rec_y, rec_p = np.empty(cap), np.empty((n + N_EXTRA, cap)), np.empty((n, cap))
     h = 1e-3 * model.drive.rise_time
@@ -191,12 +207,12 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
         records.append(CycleRecord(c, d[n + 2], d[n + 3], d[n + 4], d[n + 5], d[n + 6], d[n + 7]))
         if fixed or c + 1 < min_cycles:
             continue
-        if _agree(records[-1], records[-2], starts[-1], starts[-2], scale_v, period, periodic_tol):
+        if _agree(records[-1], records[-2], starts[-1], starts[-2], scale_p, period, periodic_tol):
             status = Periodicity.PERIODIC
             break
-        if (len(records) >= 4 and _agree(records[-1], records[-3], starts[-1], starts[-3], scale_v,
+        if (len(records) >= 4 and _agree(records[-1], records[-3], starts[-1], starts[-3], scale_p,
                                          period, periodic_tol)
-                and _agree(records[-2], records[-4], starts[-2], starts[-4], scale_v, period,
+                and _agree(records[-2], records[-4], starts[-2], starts[-4], scale_p, period,
                            periodic_tol)):
             status = Periodicity.PERIOD_2
             break
@@ -204,7 +220,8 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
     return Run(model=model, cycles=records, t=rec_t[:rec_n] - c_last * period, y=rec_y[:, :rec_n].copy(),
                p=rec_p[:, :rec_n].copy(), y0=start, y_end=y, periodicity=status,
                steps=int(stats[K.ST_STEPS]), rejected=int(stats[K.ST_REJECTS]),
-               newton_iterations=int(stats[K.ST_NEWTON_ITERS]))
+               newton_iterations=int(stats[K.ST_NEWTON_ITERS]), newton_failures=int(stats[K.ST_NEWTON_FAIL]),
+               jacobian_refreshes=int(stats[K.ST_REFRESH]))
 
 
 def _agree(r1: CycleRecord, r2: CycleRecord, s1: np.ndarray, s2: np.ndarray, scale_v: float,
