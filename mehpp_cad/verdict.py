@@ -288,6 +288,27 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
     return k_s
 
 
+def _sway_note(design: Design, geom: SectionGeometry, z: np.ndarray, opening: np.ndarray,
+               z_end: float) -> list[str]:
+    """The 3-D sway estimate's warning where the right section's path ends beyond its margin
+    (`section.sway`: the whole tube shifting toward one wall magnet, held only by its collars)."""
+    if (geom.cross_section is not CrossSection.RECTANGULAR or geom.support is not Support.FREE_TUBE
+            or geom.magnet is None or len(z) < 2 or not np.all(np.diff(z) > 0)):
+        return []
+    from .section.sway import tube_sway_margin
+
+    slope = float(np.interp(z_end, z, np.gradient(np.asarray(opening, float), z)))
+    r = tube_sway_margin(geom.lumen_width, geom.half_opening, geom.thickness, geom.youngs_modulus,
+                         geom.poisson_ratio, design.channel.right_length, design.inner.count,
+                         np.array([slope]))
+    if r.margin[0] >= 1.0:
+        return []
+    return [f"3-D sway estimate: at the right section's path end (z = {z_end * 1e3:.3g} mm) the wall "
+            f"magnets' pull on the whole tube grows {1 / r.margin[0]:.2g}x faster with a shift than the "
+            "tube, bonded at its collars, resists it: the tube may shift bodily toward one wall magnet, "
+            "which this plane model does not hold (an order-of-magnitude estimate, README: symmetry)"]
+
+
 def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
                      opening: np.ndarray, model: str | SectionModel | None = None,
                      safety_factor: float = 1.2) -> list[SectionVerdict]:
@@ -430,11 +451,13 @@ def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.
                               inc, z0, scale)
     seq = sequence_arrays(right.p_close, right.p_open, left.p_close, left.p_open, scale, scale, safety_factor)
     notes = []
-    for i in good:
+    for j, i in enumerate(good):
         (rl, rh), (ll, lh) = ranges[i]
         fr, fl = used[i]
+        r_end = r_rng[j][1]
         notes.append(tuple(_fold_notes("right", z[i], p_right[i], rl, rh, fr)
-                           + _fold_notes("left", z[i], p_left[i], ll, lh, fl) + path_notes.get(i, [])))
+                           + _fold_notes("left", z[i], p_left[i], ll, lh, fl) + path_notes.get(i, [])
+                           + _sway_note(designs[i], right_geo[i], z[i], opening[i], r_end)))
     table = VerdictTable(models=[models[i] for i in good], supports=[right_geo[i].support for i in good],
                          z=z[good], p_right=p_right[good], p_left=p_left[good], k_secant=k_s[good],
                          pressure_scale=scale, right=right, left=left, sequence=seq, right_range=r_rng,
