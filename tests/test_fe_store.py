@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import io
+import math
 import os
 
 import numpy as np
@@ -115,6 +117,30 @@ def test_fe_seconds_count_the_stored_compute_time(store, geom, fake_fe):
     models._FE_CACHE.clear()
     models.fe_curve(geom, z)
     assert models.fe_cache_info()["fe_seconds"] - before == pytest.approx(c.seconds, abs=0)
+
+
+def test_fe_cpu_seconds_come_back_from_the_store_and_old_curves_count_as_untimed(store, geom, fake_fe):
+    """The CPU time recorded when a curve was computed is served again from the disk; a curve
+    stored without it (an earlier version's) is counted as untimed, never as NaN seconds."""
+    z = np.linspace(geom.z_in, geom.z_out, 3)
+    c = models.fe_curve(geom, z)
+    assert math.isfinite(c.cpu_seconds) and c.cpu_seconds >= 0
+    models._FE_CACHE.clear()
+    before = models.fe_cache_info()
+    models.fe_curve(geom, z)
+    after = models.fe_cache_info()
+    assert after["fe_cpu_seconds"] - before["fe_cpu_seconds"] == pytest.approx(c.cpu_seconds, abs=0)
+    assert after["fe_cpu_untimed"] == before["fe_cpu_untimed"]
+    old = fe_store.StoredCurve(p=np.zeros(2), reached=np.ones(2, bool), notes=(), failure="", seconds=1.0)
+    buf = io.BytesIO()     # the format before cpu_seconds was stored
+    np.savez(buf, p=old.p, reached=old.reached, notes=np.array((), dtype=str), failure=np.array(""),
+             seconds=np.float64(1.0), folds=old.folds)
+    (store / "old.npz").write_bytes(buf.getvalue())
+    back = fe_store.load_curve("old")
+    assert back is not None and math.isnan(back.cpu_seconds)
+    models._count_seconds(back)
+    assert models.fe_cache_info()["fe_cpu_untimed"] == after["fe_cpu_untimed"] + 1
+    assert models.fe_cache_info()["fe_cpu_seconds"] == after["fe_cpu_seconds"]
 
 
 def test_a_newton_failure_is_refused_also_when_read_back_from_the_store(store, geom, monkeypatch):

@@ -41,7 +41,7 @@ from . import SuiteResult
 
 NAME = "section"
 README_BLOCK = True
-COLUMNS = ["model", "designs", "time_per_design_s", "max_curve_error", "max_switch_error",
+COLUMNS = ["model", "designs", "time_per_design_s", "cpu_per_design_s", "max_curve_error", "max_switch_error",
            "median_switch_error", "max_switch_rel_error", "median_switch_rel_error", "verdicts_equal",
            "notes"]
 
@@ -107,8 +107,9 @@ def _curve_error(v, r) -> float:
     return err
 
 
-def _evaluate(designs, curves, model: str, repeats: int) -> tuple[list, float]:
-    """Verdicts of all designs by one model (one batched call) and the median time per design."""
+def _evaluate(designs, curves, model: str, repeats: int) -> tuple[list, float, float | None]:
+    """Verdicts of all designs by one model (one batched call) and the median time per design,
+    wall clock and CPU (s; CPU None for FE curves stored before their CPU time was recorded)."""
     from ..verdict import section_verdicts
 
     z = np.stack([c.z for c in curves])
@@ -119,16 +120,20 @@ def _evaluate(designs, curves, model: str, repeats: int) -> tuple[list, float]:
         # from the store of an earlier run still counts its real cost)
         from ..section.models import fe_cache_info
 
-        before = fe_cache_info()["fe_seconds"]
+        before = fe_cache_info()
         verdicts = section_verdicts(designs, z, cl, op, model=model)
-        return verdicts, (fe_cache_info()["fe_seconds"] - before) / len(designs)
-    times = []
+        after = fe_cache_info()
+        cpu = (None if after["fe_cpu_untimed"] > before["fe_cpu_untimed"]
+               else (after["fe_cpu_seconds"] - before["fe_cpu_seconds"]) / len(designs))
+        return verdicts, (after["fe_seconds"] - before["fe_seconds"]) / len(designs), cpu
+    times, cpus = [], []
     verdicts = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         verdicts = section_verdicts(designs, z, cl, op, model=model)
         times.append((time.perf_counter() - t0) / len(designs))
-    return verdicts, median(times)  # type: ignore[return-value]
+        cpus.append((time.process_time() - c0) / len(designs))
+    return verdicts, median(times), median(cpus)  # type: ignore[return-value]
 
 
 def run(quick: bool) -> SuiteResult:
@@ -143,7 +148,7 @@ def run(quick: bool) -> SuiteResult:
     # Newton failure -- is reported and left out); at most 3 n_random are drawn
     from ..errors import BadInput
 
-    kept, skipped, fe, fe_times = [], [], [], []
+    kept, skipped, fe, fe_times, fe_cpus = [], [], [], [], []
     n_kept_random = 0
     for i, d in enumerate(shipped + random_designs(3 * n_random)):
         is_random = i >= len(shipped)
@@ -151,7 +156,7 @@ def run(quick: bool) -> SuiteResult:
             break
         c = magnet_curves(d)
         try:
-            v, t = _evaluate([d], [c], "fe", 1)
+            v, t, cpu = _evaluate([d], [c], "fe", 1)
             _evaluate([d], [c], "frame", 1)
         except BadInput as exc:
             skipped.append(f"{d.name}: {exc}")
@@ -160,14 +165,16 @@ def run(quick: bool) -> SuiteResult:
         n_kept_random += is_random
         fe.append(v[0])
         fe_times.append(t)
+        fe_cpus.append(cpu)
     designs, curves = [d for d, _ in kept], [c for _, c in kept]
     fe_time = median(fe_times)
+    fe_cpu = None if any(c is None for c in fe_cpus) else median(fe_cpus)
     ref_scale = np.array([v.p_left[0] for v in fe])           # p_L,FE(z_in), z[0] = z_in
     ref_switch = np.stack([_switching(v) for v in fe])
     rows: list[dict[str, Any]] = []
     per_design: list[dict[str, Any]] = []
     for model in ("linear", "frame"):
-        vs, t = _evaluate(designs, curves, model, 3 if quick else 5)
+        vs, t, cpu = _evaluate(designs, curves, model, 3 if quick else 5)
         curve_err = np.array([_curve_error(v, r) for v, r in zip(vs, fe)]) / ref_scale
         sw_all = np.stack([_switching(v) for v in vs])
         sw = np.abs(sw_all - ref_switch) / ref_scale[:, None]
@@ -177,7 +184,7 @@ def run(quick: bool) -> SuiteResult:
         # about 0 kPa) relative to P_L instead: what "within 5 %" is judged on
         rel_max = _relative_switch_error(sw_all, ref_switch, ref_scale).max(axis=1)
         same = sum(v.sequence.peristaltic == r.sequence.peristaltic for v, r in zip(vs, fe))
-        rows.append({"model": model, "designs": len(designs), "time_per_design_s": t,
+        rows.append({"model": model, "designs": len(designs), "time_per_design_s": t, "cpu_per_design_s": cpu,
                      "max_curve_error": float(curve_err.max()), "max_switch_error": float(sw_max.max()),
                      "median_switch_error": float(np.median(sw_max)),
                      "max_switch_rel_error": float(rel_max.max()),
@@ -193,7 +200,7 @@ def run(quick: bool) -> SuiteResult:
     # verdict costs minutes per design
     n_study = 1 if quick else len(names)
     study = _fe_mesh_study(designs[:n_study], curves[:n_study], fe[:n_study])
-    rows.append({**study["row"], "time_per_design_s": fe_time})
+    rows.append({**study["row"], "time_per_design_s": fe_time, "cpu_per_design_s": fe_cpu})
     per_design += study["per_design"]
     ok = [r for r in rows if r["model"] != "fe" and r["max_switch_rel_error"] <= SWITCH_TOLERANCE]
     cheapest = min(ok, key=lambda r: r["time_per_design_s"])["model"] if ok else "fe"
@@ -226,13 +233,14 @@ def _readme(rows, per_design, names, n, quick: bool, notes) -> str:
     lines = [f"`mehpp bench --suite section{' --quick' if quick else ''}`: {n} designs "
              f"({', '.join(names)} and {n - len(names)} random valid ones); errors in units of the "
              "FE's left-section closing pressure P_L.", "",
-             "| model | time per design | max error of p(z) | switching pressures: max error "
+             "| model | time per design (wall clock; CPU) | max error of p(z) | switching pressures: max error "
              "| median | relative error: max | median | same verdict as FE |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         label = (f"fe (reference; its mesh error on {r['designs']} shipped design"
                  f"{'s' if r['designs'] > 1 else ''})" if r["model"] == "fe" else r["model"])
-        lines.append(f"| {label} | {r['time_per_design_s']:.3g} s | {r['max_curve_error']:.3g} "
+        cpu = "" if r.get("cpu_per_design_s") is None else f" ({r['cpu_per_design_s']:.3g} s CPU)"
+        lines.append(f"| {label} | {r['time_per_design_s']:.3g} s{cpu} | {r['max_curve_error']:.3g} "
                      f"| {r['max_switch_error']:.3g} | {r['median_switch_error']:.3g} "
                      f"| {100 * r['max_switch_rel_error']:.3g} % "
                      f"| {100 * r['median_switch_rel_error']:.3g} % | {r['verdicts_equal']} |")
@@ -274,7 +282,7 @@ def _fe_mesh_study(designs, curves, fe_verdicts) -> dict[str, Any]:
     from ..errors import BadInput
 
     fine = FEMesh(round(DEFAULT_MESH.through_thickness * MESH_STUDY_REFINEMENT), DEFAULT_MESH.aspect)
-    before = fe_cache_info()["fe_seconds"]
+    before = fe_cache_info()
     fine_v, refused = [], []
     with fe_mesh(fine):
         for d, c in zip(designs, curves):
@@ -284,7 +292,10 @@ def _fe_mesh_study(designs, curves, fe_verdicts) -> dict[str, Any]:
                 # the refined FE cannot screen it: said, and left out of the study's figures
                 refused.append(f"{d.name}: the refined FE cannot screen it ({exc.rule})")
                 fine_v.append(None)
-    seconds = (fe_cache_info()["fe_seconds"] - before) / len(designs)
+    after = fe_cache_info()
+    seconds = (after["fe_seconds"] - before["fe_seconds"]) / len(designs)
+    cpu = ("" if after["fe_cpu_untimed"] > before["fe_cpu_untimed"] else
+           f", {(after['fe_cpu_seconds'] - before['fe_cpu_seconds']) / len(designs):.0f} s of CPU")
     keep = [i for i, v in enumerate(fine_v) if v is not None]
     designs, fe_verdicts = [designs[i] for i in keep], [fe_verdicts[i] for i in keep]
     fine_v = [fine_v[i] for i in keep]
@@ -300,7 +311,7 @@ def _fe_mesh_study(designs, curves, fe_verdicts) -> dict[str, Any]:
             "refined_right_range_mm": [1e3 * x for x in r.right_range]}
            for d, v, r, c, e in zip(designs, fe_verdicts, fine_v, curve, rel)]
     text = (f"FE mesh study ({DEFAULT_MESH.through_thickness} vs {fine.through_thickness} elements "
-            f"through the wall, the whole verdict, folds included; {seconds:.0f} s per design refined): "
+            f"through the wall, the whole verdict, folds included; {seconds:.0f} s per design refined{cpu}): "
             + "; ".join(f"{p['design']} {100 * p['switch_rel_error']:.2g} % (right section's path "
                         f"{p['right_range_mm'][0]:.3f}-{p['right_range_mm'][1]:.3f} vs "
                         f"{p['refined_right_range_mm'][0]:.3f}-{p['refined_right_range_mm'][1]:.3f} mm)"

@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import io
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,9 +31,10 @@ __all__ = ["StoredCurve", "store_dir", "curve_key", "load_curve", "save_curve"]
 @dataclass(frozen=True)
 class StoredCurve:
     """p (Pa) and reached at the requested heights, the FE's notes, a Newton failure's
-    description ("" if every branch ended complete or at a shown fold), its compute time (s), and
-    folds (2, 2): the turning point (z m, p Pa) where the outward (row 0) or inward (row 1)
-    branch ends at a FOLD, NaN where it does not."""
+    description ("" if every branch ended complete or at a shown fold), its compute time (s, wall
+    clock), folds (2, 2): the turning point (z m, p Pa) where the outward (row 0) or inward (row 1)
+    branch ends at a FOLD, NaN where it does not, and its CPU time (s; NaN in a curve stored
+    before it was recorded): on a shared machine the wall clock says more about the other jobs."""
 
     p: np.ndarray
     reached: np.ndarray
@@ -40,6 +42,7 @@ class StoredCurve:
     failure: str
     seconds: float
     folds: np.ndarray = field(default_factory=lambda: np.full((2, 2), np.nan))
+    cpu_seconds: float = math.nan
 
 
 def store_dir() -> Path:
@@ -90,13 +93,14 @@ def load_curve(key: str) -> StoredCurve | None:
             notes = tuple(str(n) for n in data["notes"])
             failure = str(data["failure"])
             folds = np.asarray(data["folds"], float)
+            cpu = float(data["cpu_seconds"]) if "cpu_seconds" in data.files else math.nan
     except (OSError, ValueError, KeyError, EOFError):
         return None
     if p.shape != reached.shape or not np.all(np.isfinite(p)) or not np.isfinite(seconds) \
             or folds.shape != (2, 2):
         return None
     return StoredCurve(p=p.astype(float), reached=reached.astype(bool), notes=notes, failure=failure,
-                       seconds=seconds, folds=folds)
+                       seconds=seconds, folds=folds, cpu_seconds=cpu)
 
 
 def save_curve(key: str, curve: StoredCurve) -> bool:
@@ -104,7 +108,8 @@ def save_curve(key: str, curve: StoredCurve) -> bool:
     buf = io.BytesIO()
     np.savez(buf, p=np.asarray(curve.p, float), reached=np.asarray(curve.reached, bool),
              notes=np.array(curve.notes, dtype=str), failure=np.array(curve.failure),
-             seconds=np.float64(curve.seconds), folds=np.asarray(curve.folds, float))
+             seconds=np.float64(curve.seconds), folds=np.asarray(curve.folds, float),
+             cpu_seconds=np.float64(curve.cpu_seconds))
     try:
         atomic_write_bytes(store_dir() / f"{key}.npz", buf.getvalue())
     except OSError:

@@ -49,7 +49,9 @@ DEFAULT_MODEL = SectionModel.FRAME
 RUN_MODEL = SectionModel.FE
 
 _FE_CACHE = BoundedCache(256)
-_FE_SECONDS = [0.0]   #: FE compute seconds behind the curves served (fe_cache_info)
+#: FE compute seconds behind the curves served: wall clock, CPU, and the count of curves served
+#: whose CPU time was not recorded (stored by an earlier version; fe_cache_info)
+_FE_SECONDS = [0.0, 0.0, 0]
 #: the FE mesh `fe_curve` uses when none is given (None: fe.DEFAULT_MESH); set by `fe_mesh`
 _FE_MESH: contextvars.ContextVar = contextvars.ContextVar("fe_mesh", default=None)
 
@@ -165,10 +167,13 @@ def _key(geom: SectionGeometry, z: np.ndarray, f: np.ndarray, lumen_pressure: fl
 
 
 def fe_cache_info() -> dict[str, float]:
-    """Hits, misses and size of the in-memory FE curve cache, and `fe_seconds`: the FE's
-    compute time behind every curve served so far (a stored curve counts the time it took
-    when it was computed, so a benchmark reading the store still reports the FE's cost)."""
-    return {**_FE_CACHE.info(), "fe_seconds": _FE_SECONDS[0]}
+    """Hits, misses and size of the in-memory FE curve cache, and `fe_seconds` (wall clock) and
+    `fe_cpu_seconds`: the FE's compute time behind every curve served so far (a stored curve
+    counts the time it took when it was computed, so a benchmark reading the store still reports
+    the FE's cost; `fe_cpu_untimed` counts the curves served whose CPU time an earlier version did
+    not record)."""
+    return {**_FE_CACHE.info(), "fe_seconds": _FE_SECONDS[0], "fe_cpu_seconds": _FE_SECONDS[1],
+            "fe_cpu_untimed": _FE_SECONDS[2]}
 
 
 def section_pressures(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.ndarray,
@@ -273,12 +278,12 @@ def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
     key = (*_key(geom, z, f, lumen_pressure), mesh)
     hit = _FE_CACHE.get(key)
     if hit is not None:
-        _FE_SECONDS[0] += hit.seconds
+        _count_seconds(hit)
         return hit
     name = fe_store.curve_key(geom, z, f, lumen_pressure, mesh)
     stored = fe_store.load_curve(name)
     if stored is None or stored.p.shape != z.shape:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         tr = fe_section_trace(geom, z, f, lumen_pressure=lumen_pressure, mesh=mesh)
         failed = [e for e in tr.ends if e.kind is PathEnd.NEWTON_FAILURE]
         failure = "" if not failed else (
@@ -291,10 +296,20 @@ def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
                 folds[row] = (e.z, e.p)
         stored = fe_store.StoredCurve(p=np.asarray(tr.p, float), reached=np.asarray(tr.reached, bool),
                                       notes=tuple(tr.notes), failure=failure,
-                                      seconds=time.perf_counter() - t0, folds=folds)
+                                      seconds=time.perf_counter() - t0, folds=folds,
+                                      cpu_seconds=time.process_time() - c0)
         fe_store.save_curve(name, stored)
-    _FE_SECONDS[0] += stored.seconds
+    _count_seconds(stored)
     return _FE_CACHE.put(key, stored)
+
+
+def _count_seconds(curve) -> None:
+    """Add a served curve's compute time to fe_cache_info's totals."""
+    _FE_SECONDS[0] += curve.seconds
+    if math.isfinite(curve.cpu_seconds):
+        _FE_SECONDS[1] += curve.cpu_seconds
+    else:
+        _FE_SECONDS[2] += 1
 
 
 def fe_path_notes(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
