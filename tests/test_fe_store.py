@@ -129,7 +129,9 @@ def test_fe_cpu_seconds_come_back_from_the_store_and_old_curves_count_as_untimed
     before = models.fe_cache_info()
     models.fe_curve(geom, z)
     after = models.fe_cache_info()
-    assert after["fe_cpu_seconds"] - before["fe_cpu_seconds"] == pytest.approx(c.cpu_seconds, abs=0)
+    # the totals accumulate over the whole test session: their difference is exact to their rounding
+    assert after["fe_cpu_seconds"] - before["fe_cpu_seconds"] == pytest.approx(
+        c.cpu_seconds, abs=1e-14 * max(1.0, after["fe_cpu_seconds"]))
     assert after["fe_cpu_untimed"] == before["fe_cpu_untimed"]
     old = fe_store.StoredCurve(p=np.zeros(2), reached=np.ones(2, bool), notes=(), failure="", seconds=1.0)
     buf = io.BytesIO()     # the format before cpu_seconds was stored
