@@ -130,8 +130,10 @@ def test_land_section_snaps_back_and_its_curve_converges():
 
 
 def test_circular_design_fe_verdict_says_why_it_cannot_screen(monkeypatch):
-    """Wiring: a circular design screened with the FE (at a 1-element mesh here) whose land section
-    turns back in z is refused with the FE's own note on its path, not a bare 'folds'."""
+    """Wiring: a circular design screened with the FE (at a 1-element mesh here) whose sections'
+    paths turn or snap back in z is refused with the FE's own notes on its paths, not a bare
+    'folds' (its bare wall's inward fold now sets the secant, with a note; the refusal is the right
+    section's path ending at rest)."""
     from conftest import circular_raw
 
     from mehpp_cad.design import design_from_dict
@@ -146,7 +148,9 @@ def test_circular_design_fe_verdict_says_why_it_cannot_screen(monkeypatch):
     c = magnet_curves(d)
     out = section_verdicts_or_errors([d], c.z, c.closing, c.opening, model="fe")[0]
     assert isinstance(out, BadInput), out
-    assert "cannot screen" in str(out) and "turns back in z" in str(out)
+    msg = str(out)
+    assert "cannot screen" in msg and "rest height" in msg
+    assert "section (FE):" in msg and "back in z" in msg and "taken to the fold" in msg
 
 
 def test_run_auto_is_the_fe_for_rectangular_and_the_linear_ring_for_circular():
