@@ -28,6 +28,7 @@ SUITES = {
     "sweep": "sweep",
     "section": "section",
     "symmetry": "symmetry",
+    "magnet_length": "magnet_length",
     "simulate": "simulate",
     "yield": "yield_suite",
     "optimize": "optimize_suite",

@@ -77,6 +77,29 @@ def _fast_model_line(design, result) -> str | None:
             f"{fmt(fast)} kPa where the FE gives {fmt(fe)} kPa")
 
 
+def _magnet_length_line(design, result) -> str | None:
+    """The right section's switching pressures if the wall deflected alike along a magnet's pitch
+    instead of holding a magnet in every slice (`section.magnet_length`; None without magnets)."""
+    from ..errors import BadInput
+    from ..section.magnet_length import design_magnet_length_limits
+
+    if result.section is None or design.inner.count == 0:
+        return None
+    try:
+        lim = design_magnet_length_limits(design, result.section)
+    except BadInput as exc:
+        return f"3-D magnet length: not estimated ({exc})"
+    if lim.fill >= 1.0:
+        return None
+
+    def kpa(pair):
+        return "/".join(f"{x / 1e3:.4g}" for x in pair)
+
+    return (f"3-D magnet length: a magnet fills {lim.fill:.0%} of its pitch; with the wall deflecting alike "
+            f"along the pitch the right section would close/open at {kpa(lim.coupled)} kPa (modelled "
+            f"{kpa(lim.modelled)}; its slices independent: {kpa(lim.independent)}; README: magnet length)")
+
+
 def run(args: argparse.Namespace) -> int:
     import time
 
@@ -101,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
         + "), the hysteresis loops (and the paper's 1/d^3 model beside them) ...")
     result = screen(design, hifi=True, section_model=model)
     fast_line = _fast_model_line(design, result)
+    length_line = _magnet_length_line(design, result)
     build_result = None
     if not args.no_build:
         say(f"  screened in {time.perf_counter() - t0:.1f} s; building the printable parts "
@@ -121,6 +145,8 @@ def run(args: argparse.Namespace) -> int:
         else "does not pump (no peristaltic sequence)"
     if fast_line:
         print(fast_line)
+    if length_line:
+        print(length_line)
     print(f"{design.name}: {verdict} the screen (a_mi = {result.a_mi:.4g} vs a_crit = {result.a_crit:.4g}, "
           f"margin {result.margin:.3g}) and {pump}")
     stls = sorted(p.name for p in written if p.suffix == ".stl")

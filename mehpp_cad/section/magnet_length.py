@@ -1,0 +1,104 @@
+"""How far the plane models' smearing of a magnet along its pitch could move the switching pressures.
+
+Every section model is a plane slice through a magnet: the inclusion is a continuous strip
+along the channel and the force per magnet is spread over the pitch, f = F / pitch. In the
+pump a magnet of length L fills only phi = L / pitch of it; between the magnets the wall has
+no inclusion. Two limits bracket the real tube, each from three plane curves at the same
+heights z (the magnet's in the right section; the wall's mid-span in the left one):
+
+- p_right(z): the right section as modelled (inclusion and f);
+- E_m(z): the same section without the magnet forces (the inclusion alone);
+- E_g(z): the wall without inclusion or forces (the left section's curve).
+
+With the split p_right = E_m - M (M: the magnet forces' share of the pressure at z; exact
+where the deformed shape does not depend on the ratio of the loads, the model's first-order
+assumption here):
+
+- *coupled*: the wall deflects alike all along the pitch (strong axial coupling: a gap
+  P - L short against the wall's decay length ~ b / pi), so a pitch's pressure is the
+  length-weighted mean of its slices: p = phi E_m + (1 - phi) E_g - M
+  = p_right - (1 - phi)(E_m - E_g);
+- *independent*: the slices deflect independently (no axial coupling), so the magnet's
+  slice alone carries the force F / L: p = E_m - M / phi = p_right - (1/phi - 1)(E_m - p_right).
+
+The gap of the shipped designs (2 mm against a 16 mm lumen) makes the coupled limit the
+nearer one; the independent one is a bound. Neither is a 3-D model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import BadInput
+
+__all__ = ["MagnetLengthLimits", "magnet_length_limits", "design_magnet_length_limits"]
+
+
+@dataclass(frozen=True)
+class MagnetLengthLimits:
+    """The right section's switching pressures (Pa) as modelled and in the two limits.
+
+    fill: L / pitch; modelled, coupled, independent: (p_close, p_open) of the right
+    section's loop on the same path."""
+
+    fill: float
+    modelled: tuple[float, float]
+    coupled: tuple[float, float]
+    independent: tuple[float, float]
+
+    def shifts(self) -> dict[str, tuple[float, float]]:
+        """Each limit's (closing, opening) shift from the modelled pressures, Pa."""
+        return {name: (lim[0] - self.modelled[0], lim[1] - self.modelled[1])
+                for name, lim in (("coupled", self.coupled), ("independent", self.independent))}
+
+
+def _loop(z: np.ndarray, p: np.ndarray, z0: float, scale: float) -> tuple[float, float]:
+    from ..loops import sampled_loops
+
+    loops = sampled_loops((z / z0)[None, :], (p / scale)[None, :])
+    return float(loops.p_close[0]) * scale, float(loops.p_open[0]) * scale
+
+
+def magnet_length_limits(fill: float, z_path: np.ndarray, p_path: np.ndarray,
+                         z_inclusion: np.ndarray, p_inclusion: np.ndarray,
+                         z_bare: np.ndarray, p_bare: np.ndarray, z0: float,
+                         pressure_scale: float) -> MagnetLengthLimits:
+    """The two limits on the right section's reached path (z_path m, p_path Pa, increasing z,
+    its fold points included): E_m from (z_inclusion, p_inclusion), E_g from (z_bare, p_bare),
+    each a reached path interpolated linearly to z_path; loops in units z0 (m) and
+    pressure_scale (Pa). BadInput where either curve does not cover the right path."""
+    if not 0.0 < fill <= 1.0:
+        raise BadInput("magnets.inner", f"fill {fill:.4g}", "the magnet length over its pitch must be in (0, 1]")
+    for name, zc in (("the section without magnet forces", z_inclusion), ("the bare wall", z_bare)):
+        if len(zc) < 2 or z_path[0] < zc[0] - 1e-12 or z_path[-1] > zc[-1] + 1e-12:
+            raise BadInput("section", name, f"its path ({1e3 * zc[0]:.4g}-{1e3 * zc[-1]:.4g} mm) must cover "
+                           f"the right section's ({1e3 * z_path[0]:.4g}-{1e3 * z_path[-1]:.4g} mm)")
+    e_m = np.interp(z_path, z_inclusion, p_inclusion)
+    e_g = np.interp(z_path, z_bare, p_bare)
+    coupled = p_path - (1.0 - fill) * (e_m - e_g)
+    independent = p_path - (1.0 / fill - 1.0) * (e_m - p_path)
+    return MagnetLengthLimits(fill=fill, modelled=_loop(z_path, p_path, z0, pressure_scale),
+                              coupled=_loop(z_path, coupled, z0, pressure_scale),
+                              independent=_loop(z_path, independent, z0, pressure_scale))
+
+
+def design_magnet_length_limits(design, verdict) -> MagnetLengthLimits:
+    """`magnet_length_limits` of a design's section verdict (`verdict.SectionVerdict`), with the
+    section without magnet forces traced by the verdict's own model at its heights."""
+    from ..verdict import _geometries
+    from .models import section_reach_folds
+
+    right = _geometries(design, verdict.model)[0]      # with a calibrated modulus where given
+    if verdict.right_range is None or right.magnet is None:
+        raise BadInput("magnets.inner", "none", "the right section has no magnet to smear")
+    z = np.asarray(verdict.z, float)
+    p_m, reached, _ = section_reach_folds(verdict.model, [right], z[None, :], np.zeros((1, len(z))))
+    z_path, p_path = verdict.path("right")
+    z_bare, p_bare = verdict.path("left")
+    keep = reached[0]
+    order = np.argsort(z[keep])
+    return magnet_length_limits(design.inner.length / design.inner.pitch, z_path, p_path,
+                                z[keep][order], p_m[0][keep][order], z_bare, p_bare, right.z0,
+                                verdict.pressure_scale)
