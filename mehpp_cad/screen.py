@@ -30,6 +30,8 @@ a_crit, the loops of `loops.power_law_loops` / `loops.sampled_loops`, the
 sequence of `hysteresis.sequence_arrays`); `screen(design)` is a batch of one
 and the sweep calls the same function with a chunk. The full traced path of a
 loop (plots, the CLI table) is computed on demand: `ScreenResult.right_loop`.
+`rest_departures_batch` asks of the same inputs only whether each section path
+leaves its rest height (the tolerance yield's cheap test, `robust.yield_surrogate`).
 """
 
 from __future__ import annotations
@@ -50,11 +52,12 @@ from .hysteresis import (Classification, Loop, PowerLawCurve, SampledCurve, Sequ
 from .loops import LoopSummary, power_law_loops, sampled_loops
 from .lru import BoundedCache
 from .membrane import MembraneStiffness, secant_stiffness
-from .verdict import SectionVerdict, VerdictTable, section_verdict_table
+from .verdict import SectionVerdict, VerdictTable, rest_departures, section_verdict_table
 
 __all__ = ["screen_warnings", "screen_columns", "screen_columns_or_errors", "ScreenColumns", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
            "magnet_curves", "magnet_curves_batch", "screen", "screen_batch", "screen_from_curves",
-           "screen_batch_from_curves", "clear_caches", "curve_cache_info", "Z_SAMPLES", "ControllerLevels"]
+           "screen_batch_from_curves", "clear_caches", "curve_cache_info", "Z_SAMPLES", "ControllerLevels",
+           "rest_departures_batch"]
 
 #: heights sampled over [z_in, z_out] for the force curves
 Z_SAMPLES = 41
@@ -581,6 +584,21 @@ def screen_columns_or_errors(designs: Sequence[Design], method: str = "auto", rt
     batch, outcome = _screen_arrays(designs, magnet_curves_batch(designs, method, rtol), hifi, safety_factor,
                                     section_model)
     return (None if batch is None else batch.columns), outcome
+
+
+def rest_departures_batch(designs: Sequence[Design], method: str = "auto", rtol: float = 1e-3,
+                          section_model: str | None = None) -> np.ndarray:
+    """(D,) `verdict.rest_departures` of the designs on the force curves their screen uses: True
+    where every section path of their screen leaves the grid height nearest rest both ways. Only
+    the first two steps of each path are traced (about 1 ms a design against a screen's 6-7)."""
+    designs = list(designs)
+    if not designs:
+        return np.zeros(0, bool)
+    curves = magnet_curves_batch(designs, method, rtol)
+    z = np.stack([np.asarray(c.z, float) for c in curves])
+    closing = np.stack([np.asarray(c.closing, float) for c in curves])
+    opening = np.stack([np.asarray(c.opening, float) for c in curves])
+    return rest_departures(designs, z, closing, opening, model=section_model)
 
 
 @dataclass(frozen=True, eq=False)

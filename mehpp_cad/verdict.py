@@ -40,10 +40,11 @@ from .errors import BadInput, InternalError, raise_first_error
 from .hysteresis import Loop, SampledCurve, SequenceArrays, SequenceVerdict, hysteresis_loop, sequence_arrays
 from .loops import LoopArrays, LoopSummary, sampled_loops
 from .section.geometry import CrossSection, SectionGeometry, Support, section_geometry
-from .section.models import SectionModel, resolve_model, section_reach, section_reach_folds
+from .section.models import (SectionModel, resolve_model, section_prefix_reach, section_reach,
+                             section_reach_folds)
 
 __all__ = ["SectionVerdict", "VerdictTable", "section_verdicts", "section_verdicts_or_errors",
-           "section_verdict_table", "section_verdict",
+           "section_verdict_table", "section_verdict", "rest_departures",
            "net_force_per_length", "calibrated_modulus"]
 
 
@@ -376,6 +377,52 @@ class VerdictTable:
                               right_folds=self.right_folds[j], left_folds=self.left_folds[j])
 
 
+def _section_inputs(designs: Sequence[Design], closing: np.ndarray, opening: np.ndarray,
+                    model: str | SectionModel | None) -> tuple[list, list, list, list, np.ndarray]:
+    """Per design its section model, k_e override, right and left geometries, and the net
+    magnet force per length (D, P) on its right section: what the verdict's section curves take."""
+    closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
+    models = [_model_for(d, model) for d in designs]
+    overrides = [d.stiffness.k_e for d in designs]
+    # a k_e override only defines a linear spring
+    models = [SectionModel.LINEAR if k is not None else m for m, k in zip(models, overrides)]
+    geos = [_geometries(d, m) for d, m in zip(designs, models)]
+    f = np.stack([net_force_per_length(d, c, o) for d, c, o in zip(designs, closing, opening)])
+    return models, overrides, [g[0] for g in geos], [g[1] for g in geos], f
+
+
+def rest_departures(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray, opening: np.ndarray,
+                    model: str | SectionModel | None = None) -> np.ndarray:
+    """(D,) True where both sections' paths, as `section_verdict_table` traces them, leave the
+    height of z (D, P, increasing) nearest the rest height z0 on both sides: each reaches the
+    heights just below and just above it (so its reached range extends past it both ways). False
+    where a path may stop there (a continuation failure at its first step away from rest), or
+    where the model can tell only from its whole path (the FE).
+
+    Only the first two steps of each path are traced (`section.models.section_prefix_reach`),
+    from the same inputs: a path reaches those heights exactly where its whole trace does.
+    """
+    z = np.atleast_2d(np.asarray(z, float))
+    models, _, right_geo, left_geo, f = _section_inputs(designs, closing, opening, model)
+    n_z = z.shape[1]
+    z0 = np.array([g.z0 for g in right_geo])
+    k0 = np.argmin(np.abs(z - z0[:, None]), axis=1)
+    usable = (k0 > 0) & (k0 < n_z - 1) & np.all(np.diff(z, axis=1) > 0, axis=1)
+    out = np.zeros(len(designs), bool)
+    for m in dict.fromkeys(models):
+        idx = np.array([i for i, mi in enumerate(models) if mi is m])
+        zi = z[idx]
+        reached = section_prefix_reach(m, [right_geo[i] for i in idx] + [left_geo[i] for i in idx],
+                                       np.concatenate([zi, zi]), np.concatenate([f[idx], np.zeros_like(zi)]))
+        if reached is None:
+            continue
+        ks = np.clip(k0[idx, None] + np.arange(-1, 2)[None, :], 0, n_z - 1)
+        n = len(idx)
+        rows = np.arange(n)[:, None]
+        out[idx] = usable[idx] & reached[:n][rows, ks].all(axis=1) & reached[n:][rows, ks].all(axis=1)
+    return out
+
+
 def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
                           opening: np.ndarray, model: str | SectionModel | None = None,
                           safety_factor: float = 1.2) -> tuple[VerdictTable | None, list[int | Exception]]:
@@ -383,14 +430,7 @@ def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.
     if none; each design's row in the table or its error)."""
     D = len(designs)
     z = np.atleast_2d(np.asarray(z, float))
-    closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
-    models = [_model_for(d, model) for d in designs]
-    overrides = [d.stiffness.k_e for d in designs]
-    # a k_e override only defines a linear spring
-    models = [SectionModel.LINEAR if k is not None else m for m, k in zip(models, overrides)]
-    geos = [_geometries(d, m) for d, m in zip(designs, models)]
-    right_geo, left_geo = [g[0] for g in geos], [g[1] for g in geos]
-    f = np.stack([net_force_per_length(d, c, o) for d, c, o in zip(designs, closing, opening)])
+    models, overrides, right_geo, left_geo, f = _section_inputs(designs, closing, opening, model)
     p_right, p_left = np.empty_like(z), np.empty_like(z)
     path_notes: dict[int, list[str]] = {}
     reach_right, reach_left = np.ones(z.shape, bool), np.ones(z.shape, bool)

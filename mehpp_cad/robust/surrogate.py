@@ -22,6 +22,15 @@ from ..errors import BadInput
 
 __all__ = ["QuadraticSurface", "fit_quadratic", "quadratic_features", "feature_count"]
 
+def _one_blas_thread():
+    """BLAS on one thread for these small dense products and the QR: on a loaded machine a
+    threaded OpenBLAS spins (measured: a 219 x 105 QR 0.9 s of CPU instead of 1 ms at a load of
+    5 on 2 cores; the FE symmetry check does the same)."""
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 #: the fit needs this many training points per feature at least (an interpolating fit has no
 #: leave-one-out error worth the name)
 MIN_POINTS_PER_FEATURE = 1.5
@@ -60,7 +69,8 @@ class QuadraticSurface:
 
     def predict(self, u: np.ndarray) -> np.ndarray:
         """(N, M) predicted outputs at u (N, D)."""
-        return quadratic_features(u, self.axes) @ self.coef
+        with _one_blas_thread():
+            return quadratic_features(u, self.axes) @ self.coef
 
     def inside(self, u: np.ndarray) -> np.ndarray:
         """(N,) True where u lies in the training box on every axis the surface depends on."""
@@ -98,13 +108,15 @@ def fit_quadratic(u: np.ndarray, y: np.ndarray, axes: np.ndarray) -> QuadraticSu
     if n < MIN_POINTS_PER_FEATURE * f:
         raise BadInput("training", n, f"needs at least {MIN_POINTS_PER_FEATURE} x {f} features points")
     # thin QR: the hat matrix's diagonal is the row norms of Q, the fit the triangular solve
-    q, r = np.linalg.qr(a)
-    if np.min(np.abs(np.diag(r))) <= 1e-10 * np.max(np.abs(np.diag(r))):
-        raise BadInput("training", n, "the training points do not determine a quadratic (rank deficient)")
-    coef = np.linalg.solve(r, q.T @ y)
+    with _one_blas_thread():
+        q, r = np.linalg.qr(a)
+        if np.min(np.abs(np.diag(r))) <= 1e-10 * np.max(np.abs(np.diag(r))):
+            raise BadInput("training", n, "the training points do not determine a quadratic (rank deficient)")
+        coef = np.linalg.solve(r, q.T @ y)
+        fitted = a @ coef
     h = np.sum(q * q, axis=1)
     if np.max(h) > 1 - 1e-9:
         raise BadInput("training", n, "a training point has leverage 1: no leave-one-out error")
-    loo = (y - a @ coef) / (1.0 - h)[:, None]
+    loo = (y - fitted) / (1.0 - h)[:, None]
     x = u[:, axes]
     return QuadraticSurface(axes=axes, coef=coef, box=np.stack([x.min(axis=0), x.max(axis=0)]), loo=loo)

@@ -71,11 +71,12 @@ class SurrogateReport:
     """How a yield's samples were screened (pressures in Pa).
 
     method: "surrogate" or "exact"; reason: why exact where the surrogate was asked for;
-    exact_screens: samples screened exactly (training, rest band, uncertain, outside),
-    of which training (in the sample), rest_band, uncertain, outside; extra: screens not in
-    the sample (the centre and face points); errors: per output (the four pressures, both
-    margins, p_high, p_low) the leave-one-out RMS and max; band: the margins' uncertainty
-    band; exact: (N,) which samples have an exact screen.
+    exact_screens: samples screened exactly (training, at rest, uncertain, outside), of which
+    training (in the sample), rest_exact (in the rest band, their path may stop at rest),
+    uncertain, outside; rest_band: the samples outside the training in the rest band (each
+    given the rest test); extra: screens not in the sample (the centre and face points);
+    errors: per output (the four pressures, both margins, p_high, p_low) the leave-one-out RMS
+    and max; band: the margins' uncertainty band; exact: (N,) which samples have an exact screen.
     """
 
     method: str
@@ -83,6 +84,7 @@ class SurrogateReport:
     exact_screens: int
     training: int = 0
     rest_band: int = 0
+    rest_exact: int = 0
     uncertain: int = 0
     outside: int = 0
     extra: int = 0
@@ -99,22 +101,24 @@ class SurrogateReport:
                 for k, v in d.items()})
         return {"method": self.method, "reason": self.reason, "exact_screens": self.exact_screens,
                 "training_in_sample": self.training, "rest_band": self.rest_band,
-                "uncertain": self.uncertain, "outside_training_box": self.outside,
+                "rest_band_screened": self.rest_exact, "uncertain": self.uncertain, "outside_training_box": self.outside,
                 "extra_training_screens": self.extra, "surrogate_error_kpa": kpa(self.errors),
                 "uncertainty_band_kpa": kpa(self.band), "rest_band_steps": self.rest_width,
                 "stuck_at_rest": self.stuck, "stuck_offset_max_steps": self.stuck_offset_max}
 
 
 def rest_offsets(designs: list[Design]) -> np.ndarray:
-    """Per design: |z0 - the nearest height of the screen's grid| in grid steps (0 ... 1/2)."""
-    from ..magnets.scenes import z_grid
+    """Per design: |z0 - the nearest height of the screen's grid| in grid steps (0 ... 1/2).
+
+    The grid is `magnets.scenes.z_grid`'s (linspace z_in ... z_out, Z_SAMPLES heights), taken for
+    all designs in one call (the same heights: tested against z_grid)."""
     from ..screen import Z_SAMPLES
 
-    out = np.empty(len(designs))
-    for i, d in enumerate(designs):
-        z = z_grid(d, Z_SAMPLES)
-        out[i] = float(np.min(np.abs(z - d.geometry.z0)) / (z[1] - z[0]))
-    return out
+    if not designs:
+        return np.zeros(0)
+    g = np.array([(d.geometry.z_in, d.geometry.z_out, d.geometry.z0) for d in designs])
+    z = np.linspace(g[:, 0], g[:, 1], Z_SAMPLES, axis=1)
+    return np.min(np.abs(z - g[:, 2:]), axis=1) / (z[:, 1] - z[:, 0])
 
 
 def margin_weights(direction: str) -> tuple[np.ndarray, np.ndarray]:
@@ -200,23 +204,60 @@ def build_designs(sd: SampleDesigns, u: np.ndarray) -> tuple[list, dict[int, str
     return out, refused
 
 
+def leaves_rest(designs: list[Design], section_model: str | None) -> np.ndarray:
+    """(N,) True where every section path of a design's screen leaves its rest height both ways
+    (`screen.rest_departures_batch`: two steps of each path traced); False where a path may stop
+    there, and for every design where the test itself cannot be run (the screen decides)."""
+    from ..errors import InternalError
+    from ..screen import rest_departures_batch
 
-def _stage_one(args: tuple) -> tuple:
-    """A chunk's designs built (failure reasons of those refused), rest offsets, and the exact
-    screens of its training rows and of its rows in the rest band."""
+    try:
+        return rest_departures_batch(designs, section_model=section_model)
+    except (BadInput, InternalError):
+        return np.zeros(len(designs), bool)
+
+
+def _screen_needed(designs: list[Design], train: np.ndarray, band: np.ndarray, section_model: str | None,
+                   direction: str) -> tuple:
+    """Of built designs, the training ones (train) and those in the rest band (band): which of the
+    band leave rest (`leaves_rest`; the others True), and the exact screens of the training designs
+    and of those whose path may stop at rest: (departs, rows screened, their arrays, reasons)."""
     from .yield_mc import screen_rows
 
-    design, model, u, train, section_model, direction = args
+    departs = np.ones(len(designs), bool)
+    where = np.flatnonzero(band)
+    if where.size:
+        departs[where] = leaves_rest([designs[i] for i in where], section_model)
+    rows = np.flatnonzero(train | ~departs)
+    arrays, reasons = screen_rows([designs[i] for i in rows], section_model, direction)
+    return departs, rows, arrays, reasons
+
+
+def _stage_one(args: tuple) -> tuple:
+    """A chunk's designs built (failure reasons of those refused), their rest offsets, which of
+    those in the rest band leave rest, and the exact screens of its training rows and of its
+    rows whose path may stop at rest."""
+    design, model, u, train, band_width, section_model, direction = args
     sd = SampleDesigns(design, model)
     designs, refused = build_designs(sd, u)
     built = np.array([d is not None for d in designs], bool)
     offsets = np.full(len(u), np.nan)
     if built.any():
         offsets[built] = rest_offsets([d for d in designs if d is not None])
-    exact = built & (train | (offsets < REST_BAND))
-    rows = np.flatnonzero(exact)
-    arrays, reasons = screen_rows([designs[i] for i in rows], section_model, direction)
-    return built, offsets, rows, arrays, reasons, refused
+    sel = np.flatnonzero(built & (train | (offsets < band_width)))
+    departs, rows, arrays, reasons = _screen_needed([designs[i] for i in sel], train[sel],
+                                                    offsets[sel] < band_width, section_model, direction)
+    return built, offsets, sel, departs, sel[rows], arrays, reasons, refused
+
+
+def _stage_band(args: tuple) -> tuple:
+    """The rest test of a chunk of buildable samples in the (widened) rest band, and the exact
+    screens of those whose path may stop at rest."""
+    design, model, u, section_model, direction = args
+    sd = SampleDesigns(design, model)
+    n = len(u)
+    return _screen_needed([sd.design(x) for x in u], np.zeros(n, bool), np.ones(n, bool), section_model,
+                          direction)
 
 
 def _stage_two(args: tuple) -> tuple:
@@ -249,6 +290,8 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
     arrays["stuck"] = np.zeros(total, bool)
     reasons: list[str | None] = [None] * total
     built, offsets, exact = np.zeros(total, bool), np.full(total, np.nan), np.zeros(total, bool)
+    tested = np.zeros(total, bool)         # in the rest band: the rest test was run
+    at_rest = np.zeros(total, bool)        # ... and found that the path may stop at rest
 
     def put(idx: np.ndarray, arr: dict, rs: list) -> None:
         for k in arrays:
@@ -257,30 +300,36 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
             reasons[i] = r
         exact[idx] = True
 
+    def put_band(idx: np.ndarray, departs: np.ndarray, band: np.ndarray) -> None:
+        tested[idx[band]] = True
+        at_rest[idx[band & ~departs]] = True
+
+    band_width = REST_BAND
     chunks = pool.split(total)
-    for c, (b, off, rows, arr, rs, refused) in zip(chunks, pool.map(
-            _stage_one, [(design, model, uu[c], train[c], section_model, direction) for c in chunks])):
+    for c, (b, off, sel, departs, rows, arr, rs, refused) in zip(chunks, pool.map(
+            _stage_one, [(design, model, uu[c], train[c], band_width, section_model, direction)
+                         for c in chunks])):
         built[c], offsets[c] = b, off
+        put_band(c[sel], departs, off[sel] < band_width)
         put(c[rows], arr, rs)
         for i, r in refused.items():
             reasons[c[i]] = r
     # the band is measured on the baseline; where this design's stuck paths reach past half of
-    # it, it widens to twice the farthest one (those samples screened now, before the fit)
-    band_width = REST_BAND
+    # it, it widens to twice the farthest one (those samples tested now, before the fit)
     stuck_off = offsets[exact & arrays["stuck"]]
     while stuck_off.size and 2 * stuck_off.max() > band_width and band_width < 0.5:
         band_width = min(0.5, 2 * float(stuck_off.max()))
-        more = np.flatnonzero(built & ~exact & (offsets < band_width))
+        more = np.flatnonzero(built & ~tested & (offsets < band_width))
         if more.size:
             parts = pool.split(more.size)
-            for p, (arr, rs) in zip(parts, pool.map(_stage_two, [(design, model, uu[more[p]], section_model,
-                                                                  direction) for p in parts])):
-                put(more[p], arr, rs)
+            for p, (departs, rows, arr, rs) in zip(parts, pool.map(
+                    _stage_band, [(design, model, uu[more[p]], section_model, direction) for p in parts])):
+                put_band(more[p], departs, np.ones(len(p), bool))
+                put(more[p][rows], arr, rs)
         stuck_off = offsets[exact & arrays["stuck"]]
         if not more.size:
             break
-    in_band = built & (offsets < band_width)
-    usable = train & exact & ~in_band
+    usable = train & exact & ~at_rest
     y = np.stack([arrays[k] for k in PRESSURES], axis=1)
     reason, surface = None, None
     if (train & ~built).any():
@@ -306,7 +355,7 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
         sure = ~(uncertain | outside)
         keep = todo[sure]
         for k in arrays:
-            if k != "stuck":          # unknown without a screen (outside the rest band: none expected)
+            if k != "stuck":          # False: tested off rest in the band, none expected outside it
                 arrays[k][keep] = pred[k][sure]
         other = "right_to_left" if direction == "left_to_right" else "left_to_right"
         for i, w, rv in zip(keep.tolist(), pred["works"][sure], pred["reversed"][sure]):
@@ -324,9 +373,9 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
     report = SurrogateReport(
         method="surrogate" if surface is not None else "exact", reason=reason,
         exact_screens=int(ex.sum()), training=int((train[:n] & exact[:n]).sum()) if surface is not None else 0,
-        rest_band=int((in_band[:n] & ~train[:n]).sum()), uncertain=counts["uncertain"],
-        outside=counts["outside"], extra=total - n, errors=errors, band=band, rest_width=band_width,
-        stuck=int(arrays["stuck"][:n].sum()),
+        rest_band=int((tested[:n] & ~train[:n]).sum()), rest_exact=int((at_rest[:n] & ~train[:n]).sum()),
+        uncertain=counts["uncertain"], outside=counts["outside"], extra=total - n, errors=errors, band=band,
+        rest_width=band_width, stuck=int(arrays["stuck"][:n].sum()),
         stuck_offset_max=(float(offsets[:n][arrays["stuck"][:n]].max()) if arrays["stuck"][:n].any() else None),
         exact=ex)
     return o, report

@@ -85,7 +85,7 @@ from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 
 __all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR", "clear_row_cache",
            "frame_section_curves", "frame_section_curve", "frame_deformed_midline",
-           "frame_contact_force", "frame_section_reach", "frame_section_folds", "FrameReach",
+           "frame_contact_force", "frame_section_reach", "frame_section_folds", "frame_section_prefix", "FrameReach",
            "FOLD_Z_TOL"]
 
 DEFAULT_ELEMENTS = 24          #: elements on the quarter mid-line (the gap element included)
@@ -596,13 +596,16 @@ def _pressure_scale(geoms: Sequence[SectionGeometry]) -> np.ndarray:
 
 def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None,
            lumen_pressure: float, elements: int, law: AxialLaw, keep_u: bool = False,
-           locate: bool = False) -> tuple[np.ndarray, list[np.ndarray | None], np.ndarray,
-                                          list[tuple[_Mesh, int]], tuple | None]:
+           locate: bool = False, steps: int | None = None
+           ) -> tuple[np.ndarray, list[np.ndarray | None], np.ndarray, list[tuple[_Mesh, int]], tuple | None]:
     """p (D, P) in Pa, per design u (P, N, 3) (None unless keep_u), contact force (D, P)
     in N/m, per design its batch mesh and row (for pictures), and with locate the path
     ends: (folds (D, 2, 2) as `frame_section_folds`, kinds [(outward, inward) PathEnd] per
     design), else None. Without u the rows come from `_trace_cached` (each distinct
-    dimensionless row traced once)."""
+    dimensionless row traced once). steps: trace only the first `steps` heights of each
+    path, outward and inward (p NaN at the others; `frame_section_prefix`)."""
+    if steps is not None and (keep_u or locate or int(steps) != steps or steps < 1):
+        raise BadInput("steps", steps, "must be an integer >= 1, without keep_u or locate")
     geoms = list(geoms)
     if not geoms:
         raise BadInput("geoms", geoms, "needs at least one design")
@@ -622,7 +625,7 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
             raise BadInput("magnet_force_per_length", float(np.max(np.abs(f[i]))),
                            "must be 0 for a section without a magnet")
     dn, pn = z.shape
-    p_out = np.empty((dn, pn))
+    p_out = np.full((dn, pn), np.nan)
     u_out: list = [None] * dn
     lam_out = np.zeros((dn, pn))
     where: list = [None] * dn
@@ -656,10 +659,16 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
                     pad = np.concatenate([seq, np.full(path.shape[1] - len(seq), seq[-1])])
                     path[row], fpath[row] = zz[d, pad], ff[d, pad]
                     slot[row, :len(seq)] = seq
+        if steps is not None:
+            # each row is traced on its own through its heights in order: its first heights do
+            # not depend on those after them (the same numbers bit for bit)
+            path, fpath, slot = path[:, :steps], fpath[:, :steps], slot[:, :steps]
         both = _sub_mesh(mesh, np.r_[np.arange(m), np.arange(m)])
         args = (both, path, fpath, np.r_[pl, pl], np.r_[_pressure_scale(gs), _pressure_scale(gs)])
         lengths = np.sum(slot >= 0, axis=1)
-        if keep_u:
+        if steps is not None:
+            pss, _, lss = _trace(*args, keep_u=False)     # not cached: a prefix is not a row's path
+        elif keep_u:
             pss, uss, lss = _trace(*args)
         else:
             pss, lss = _trace_cached(*args, lengths)
@@ -720,6 +729,19 @@ def frame_section_reach(geoms: Sequence[SectionGeometry], z: np.ndarray,
     p = _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law)[0]
     reached = np.isfinite(p)
     return np.where(reached, p, 0.0), reached
+
+
+def frame_section_prefix(geoms: Sequence[SectionGeometry], z: np.ndarray,
+                         magnet_force_per_length: np.ndarray | None = None,
+                         lumen_pressure: float = 0.0, steps: int = 2, elements: int = DEFAULT_ELEMENTS,
+                         law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> np.ndarray:
+    """reached (D, P) of `frame_section_reach` at the first `steps` heights of each design's path
+    outward and inward from z0 (False at every other height: not traced), for the price of those
+    steps. Each path is traced from z0 through its heights in order, each row on its own, so what
+    it reaches of its first heights does not depend on the heights after them: the same as the
+    whole path's (tested bit for bit)."""
+    p = _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law, steps=steps)[0]
+    return np.isfinite(p)
 
 
 @dataclass(frozen=True)

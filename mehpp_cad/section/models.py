@@ -30,7 +30,7 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "section_reach_folds", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes", "deformed_outlines",
+           "section_reach_folds", "section_prefix_reach", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes", "deformed_outlines",
            "model_error", "ErrorBar", "describe_error_bar"]
 
 
@@ -252,6 +252,23 @@ def section_reach_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z
             raise BadInput("section.model", model.value, f"{curve.failure}: it cannot screen this section")
         out[i], reached[i], folds[i] = curve.p, curve.reached, curve.folds
     return out, reached, folds
+
+
+def section_prefix_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.ndarray,
+                         magnet_force_per_length: np.ndarray | None = None, lumen_pressure: float = 0.0,
+                         steps: int = 2) -> np.ndarray | None:
+    """What `section_reach` reaches (D, P) of the first `steps` heights of each section's path
+    outward and inward from rest (False at the heights not traced), for the price of those steps;
+    None where the model cannot trace part of a path (the FE: only its whole path is known).
+    The linear model reaches every height."""
+    z = np.atleast_2d(np.asarray(z, float))
+    if model is SectionModel.LINEAR:
+        return np.ones(z.shape, bool)
+    if model is SectionModel.FRAME:
+        from .frame import frame_section_prefix
+
+        return frame_section_prefix(list(geoms), z, magnet_force_per_length, lumen_pressure, steps=steps)
+    return None
 
 
 def fe_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
