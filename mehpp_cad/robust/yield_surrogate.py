@@ -233,6 +233,13 @@ def _screen_needed(designs: list[Design], train: np.ndarray, band: np.ndarray, s
     return departs, rows, arrays, reasons
 
 
+def interleaved(workers: int, n: int) -> list[np.ndarray]:
+    """n rows dealt to at most `workers` chunks in turn (row i to chunk i mod workers): the
+    training prefixes, the face points and the rest band spread evenly over the workers."""
+    w = max(1, min(int(workers), n))
+    return [np.arange(k, n, w) for k in range(w)]
+
+
 def _stage_one(args: tuple) -> tuple:
     """A chunk's designs built (failure reasons of those refused), their rest offsets, which of
     those in the rest band leave rest, and the exact screens of its training rows and of its
@@ -305,7 +312,7 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
         at_rest[idx[band & ~departs]] = True
 
     band_width = REST_BAND
-    chunks = pool.split(total)
+    chunks = interleaved(pool.workers, total)
     for c, (b, off, sel, departs, rows, arr, rs, refused) in zip(chunks, pool.map(
             _stage_one, [(design, model, uu[c], train[c], band_width, section_model, direction)
                          for c in chunks])):
@@ -329,7 +336,12 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
         stuck_off = offsets[exact & arrays["stuck"]]
         if not more.size:
             break
-    usable = train & exact & ~at_rest
+    # the fit leaves out the whole band, not only the paths at rest: its face points (those that do
+    # not move the grid keep the nominal's rest offset) would otherwise set the surface's corners
+    # (measured on the paper's design: its closing pressure's leave-one-out RMS 13 Pa without
+    # them, 406 Pa with them)
+    in_band = built & (offsets < band_width)
+    usable = train & exact & ~in_band
     y = np.stack([arrays[k] for k in PRESSURES], axis=1)
     reason, surface = None, None
     if (train & ~built).any():
