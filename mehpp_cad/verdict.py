@@ -430,6 +430,7 @@ def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.
     if none; each design's row in the table or its error)."""
     D = len(designs)
     z = np.atleast_2d(np.asarray(z, float))
+    closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
     models, overrides, right_geo, left_geo, f = _section_inputs(designs, closing, opening, model)
     p_right, p_left = np.empty_like(z), np.empty_like(z)
     path_notes: dict[int, list[str]] = {}

@@ -14,9 +14,10 @@ from mehpp_cad.design import design_from_dict, load_design
 from mehpp_cad.errors import BadInput
 from mehpp_cad.robust.surrogate import feature_count, fit_quadratic, quadratic_features
 from mehpp_cad.robust.tolerances import SampleDesigns, perturbed_source, tolerance_model
-from mehpp_cad.robust.yield_mc import sobol_points, tolerance_yield
-from mehpp_cad.robust.yield_surrogate import face_points, margin_weights, training_rows
-from mehpp_cad.screen import screen
+from mehpp_cad.robust.yield_mc import screen_rows, sobol_points, tolerance_yield
+from mehpp_cad.robust.yield_surrogate import (build_designs, face_points, interleaved, margin_weights,
+                                              rest_offsets, training_rows)
+from mehpp_cad.screen import Z_SAMPLES, magnet_curves_batch, rest_departures_batch, screen
 
 
 def test_quadratic_fit_is_exact_on_a_quadratic_and_its_leave_one_out_matches_refitting():
@@ -77,6 +78,90 @@ def test_sample_designs_equal_the_full_path_and_refuse_alike():
     assert a.value.key == b.value.key
 
 
+def _baseline_band(n: int = 1024, width: float = 0.03):
+    """The baseline's first n samples (the bench's first replicate) within `width` grid steps of
+    rest: (designs, offsets)."""
+    d = load_design(DESIGNS / "baseline.toml")
+    model = tolerance_model(d)
+    designs, refused = build_designs(SampleDesigns(d, model), sobol_points(len(model), n, 1, seed=2026)[0])
+    assert not refused
+    off = rest_offsets(designs)
+    band = np.flatnonzero(off < width)
+    return [designs[i] for i in band], off[band]
+
+
+def test_rest_offsets_are_those_of_the_screens_grid():
+    from mehpp_cad.magnets.scenes import z_grid
+
+    designs, _ = _baseline_band(64, 0.5)
+    ref = []
+    for x in designs:
+        z = z_grid(x, Z_SAMPLES)
+        ref.append(np.min(np.abs(z - x.geometry.z0)) / (z[1] - z[0]))
+    np.testing.assert_array_equal(rest_offsets(designs), ref)
+
+
+def test_the_rest_test_flags_exactly_the_paths_that_stop_at_rest():
+    """Baseline samples within 0.03 grid steps of rest (77 of the first 1024): the two-step rest test
+    says True exactly where the exact screen's path leaves rest both ways (measured: 22 stop at
+    rest, the frame's continuation failing at its first step away from it)."""
+    designs, off = _baseline_band()
+    arrays, _ = screen_rows(designs, None, "left_to_right")
+    stuck = arrays["stuck"]
+    assert stuck.sum() >= 10 and (~stuck).sum() >= 10        # both kinds present
+    np.testing.assert_array_equal(rest_departures_batch(designs), ~stuck)
+    # the FE traces only whole paths: the test cannot tell, so it says False (screen exactly)
+    assert not rest_departures_batch(designs[:2], section_model="fe").any()
+
+
+def test_a_frame_paths_first_steps_are_its_whole_paths_first_steps():
+    from mehpp_cad.section.frame import _solve, AxialLaw, DEFAULT_ELEMENTS, frame_section_prefix
+    from mehpp_cad.verdict import _section_inputs
+
+    designs, _ = _baseline_band()
+    curves = magnet_curves_batch(designs)
+    z = np.stack([c.z for c in curves])
+    _, _, right, left, f = _section_inputs(designs, np.stack([c.closing for c in curves]),
+                                           np.stack([c.opening for c in curves]), None)
+    geoms, zz, ff = right + left, np.concatenate([z, z]), np.concatenate([f, np.zeros_like(f)])
+    whole = _solve(geoms, zz, ff, 0.0, DEFAULT_ELEMENTS, AxialLaw.NEO_HOOKEAN)[0]
+    first = _solve(geoms, zz, ff, 0.0, DEFAULT_ELEMENTS, AxialLaw.NEO_HOOKEAN, steps=2)[0]
+    traced = _first_two(zz, geoms)
+    # the traced heights: two each way from rest, the same numbers bit for bit (NaN where not reached)
+    assert np.all(traced.sum(axis=1) == 4)
+    np.testing.assert_array_equal(first[traced], whole[traced])
+    assert np.isnan(first[~traced]).all()
+    np.testing.assert_array_equal(frame_section_prefix(geoms, zz, ff), np.isfinite(first))
+    assert not np.isfinite(whole[traced]).all()          # some paths do stop within two steps
+
+
+def _first_two(z: np.ndarray, geoms) -> np.ndarray:
+    """(D, P) the two heights of each path nearest rest, outward (z >= z0) and inward."""
+    z0 = np.array([g.z0 for g in geoms])[:, None]
+    above, below = np.where(z >= z0, z, np.inf), np.where(z < z0, z, -np.inf)
+    out = np.zeros(z.shape, bool)
+    rows = np.arange(len(z))[:, None]
+    out[rows, np.argsort(above, axis=1)[:, :2]] = True
+    out[rows, np.argsort(-below, axis=1)[:, :2]] = True
+    return out
+
+
+def test_sample_designs_leave_the_nominal_and_each_other_alone():
+    d = load_design(DESIGNS / "baseline.toml")
+    model = tolerance_model(d)
+    sd = SampleDesigns(d, model)
+    before = json.dumps(sd._base, sort_keys=True)
+    u = sobol_points(len(model), 4, 1, seed=9)[0]
+    a, b = sd.design(u[0]), sd.design(u[1])
+    assert json.dumps(sd._base, sort_keys=True) == before
+    assert a.source["magnets"]["inner"]["size_mm"] is not b.source["magnets"]["inner"]["size_mm"]
+    assert a.source["channel"] is not b.source["channel"]
+    assert a.source["channel"]["z0_mm"] != b.source["channel"]["z0_mm"]
+    chunks = interleaved(3, 10)
+    assert [c.tolist() for c in chunks] == [[0, 3, 6, 9], [1, 4, 7], [2, 5, 8]]
+    assert [c.tolist() for c in interleaved(4, 2)] == [[0], [1]]
+
+
 def _paper_without_magnet_size_spread():
     raw = load_raw("paper")
     raw["tolerances"] = {"magnet_size_mm": 0.0}     # 7 toleranced inputs: 36 quadratic features
@@ -86,16 +171,22 @@ def _paper_without_magnet_size_spread():
 def test_surrogate_yield_equals_the_exact_yield_sample_by_sample():
     """512 samples of the paper's design (near its edge: 94.5 % pump) with 64 training screens.
 
-    Measured: identical verdicts for all 512 samples, 210 screened exactly (64 training, 104 in
-    the rest band -- widened to 0.053 steps: this design's stuck paths reach 0.026 --, 42 outside
-    the training box), 28 failures, every one a path stopped at rest. Per predicted sample the
-    right closing pressure is off by 107 Pa RMS (2.2 kPa max: a sample whose fold the frame
-    does not locate, so its exact loop ends at the last grid height); the quantiles within
-    4 Pa of the exact ones (the surrogate's leave-one-out RMS of p_high: 13 Pa).
+    Measured: identical verdicts for all 512 samples, 166 screened exactly (64 training; of the
+    104 in the rest band -- widened to 0.053 steps: this design's stuck paths reach 0.026 -- the
+    52 whose path the rest test finds may stop at rest; 50 outside the training box), 28
+    failures, every one a path stopped at rest. Per predicted sample the right closing pressure
+    is off by 127 Pa RMS (2.2 kPa max: a sample whose fold the frame does not locate, so its exact
+    loop ends at the last grid height); the quantiles within 4 Pa of the exact ones (the
+    surrogate's leave-one-out RMS of p_high: 13 Pa). On two workers every number is the same.
     """
     d = _paper_without_magnet_size_spread()
     sur = tolerance_yield(d, samples=512, replicates=8, seed=2026, method="surrogate", training=64,
                           fraction=0.9)
+    two = tolerance_yield(d, samples=512, replicates=8, seed=2026, method="surrogate", training=64,
+                          fraction=0.9, workers=2)
+    for key in ("works", "p_high", "p_low", "right_close", "right_open", "left_close", "left_open", "stuck"):
+        np.testing.assert_array_equal(getattr(two.outcome, key), getattr(sur.outcome, key))
+    assert two.screening.to_dict() == sur.screening.to_dict()
     ex = tolerance_yield(d, samples=512, replicates=8, seed=2026, method="exact", fraction=0.9)
     sc = sur.screening
     assert sc.method == "surrogate" and ex.screening.method == "exact"
@@ -119,8 +210,13 @@ def test_surrogate_yield_equals_the_exact_yield_sample_by_sample():
     assert sur.window is not None and ex.window is not None
     for k in (0, 1):
         assert abs(sur.window[k] - ex.window[k]) <= 3 * level
-    # the failures are paths stopped at rest, and the surrogate's exact screens found them all
+    # the failures are paths stopped at rest, and the surrogate's exact screens found them all;
+    # the rest test sent every stopped path to an exact screen and spared the others in the band
     assert np.all(ex.outcome.stuck[~ex.outcome.works]) and np.all(e[~ex.outcome.works])
+    assert np.all(e[ex.outcome.stuck])
+    np.testing.assert_array_equal(sur.outcome.stuck, ex.outcome.stuck)
+    assert sc.rest_exact == int((ex.outcome.stuck & ~np.isin(np.arange(512), training_rows(8, 64, 64))).sum())
+    assert 0 < sc.rest_exact < sc.rest_band
 
 
 def test_zero_tolerances_give_the_nominal_screen_exactly_by_either_method():

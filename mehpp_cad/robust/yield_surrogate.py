@@ -22,7 +22,7 @@ p_high = the later closing and p_low = the earlier opening pressure. So:
 4. Every other sample is predicted, and screened exactly where the prediction could
    be wrong: either margin within `uncertain_band` of zero (K = 4 leave-one-out RMS,
    at least twice the largest leave-one-out residual), outside the training box, or
-   inside the rest band.
+   inside the rest band with a path that may stop at rest (the rest test below).
 
 The rest band (measured, not assumed): the frame's continuation fails at the first
 step away from rest when a grid height lies within about 1 % of a step of the rest
@@ -31,8 +31,15 @@ switching pressures jump (on the baseline: 241 of 10,000 samples, every one with
 rest offset below 0.0108 steps; their right closing pressure 3.8 instead of 18 kPa, or
 their right opening +3.8 instead of -2.6 kPa, the 116 that do not pump among them).
 That is a property of the section model's discretisation, not of the physics, and no
-smooth surface can follow it: samples with a rest offset below REST_BAND (2x the largest
-measured) are always screened exactly, and left out of the fit.
+smooth surface can follow it. But whether a path stops there is decided by its first
+two steps alone: the frame traces each path on its own from z0 through its heights in
+order, so `screen.rest_departures_batch` (the sample's force curves, then two steps of
+each section's path each way) reaches the heights beside rest exactly where the whole
+screen does, for about 1 ms instead of 6-7. So every sample with a rest offset below
+REST_BAND (2x the largest measured) is given that test, and only those whose path may
+stop at rest are screened exactly (on the baseline 241 of the 532-776 in the band:
+exactly the stuck ones, tested); the others are predicted like any sample. The fit
+leaves out the whole band (its face points keep the nominal's offset).
 
 Where the training cannot support the surface (a training sample refused by the schema
 or the section model, or without a switching pressure, outside the rest band; fewer
