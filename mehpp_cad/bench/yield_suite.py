@@ -53,18 +53,24 @@ def run(quick: bool) -> SuiteResult:
     # the issue's case (a smaller one with --quick), once per method on the same samples: its time
     # includes forking the workers; CPU: this process and its workers (what 2 idle cores would take)
     n_big = 512 if quick else TARGET_SAMPLES
-    big = {}
-    for method in ("surrogate", "exact"):
-        c0, t0 = _cpu(), time.perf_counter()
-        r = tolerance_yield(design, samples=n_big, replicates=8, seed=2026, workers=TARGET_WORKERS,
-                            method=method)
-        big[method] = (r, time.perf_counter() - t0, _cpu() - c0)
+    big, loads = {}, {}
+    for method, reps in (("surrogate", repeats), ("exact", 1)):
+        walls, cpus = [], []
+        for _ in range(reps):          # the same samples each time: the same result
+            c0, t0 = _cpu(), time.perf_counter()
+            r = tolerance_yield(design, samples=n_big, replicates=8, seed=2026, workers=TARGET_WORKERS,
+                                method=method)
+            walls.append(time.perf_counter() - t0)
+            cpus.append(_cpu() - c0)
+        big[method] = (r, median(walls), median(cpus))
+        loads[method] = _load()
     ref = big["exact"][0]
     rows = []
     for (n, workers), (r, t, reps) in results.items():
         rows.append(_row(design.name, "Shore +-3 (default)", n, workers, reps, n * t, None, r, ref))
     for method, (r, t, cpu) in big.items():
-        rows.append(_row(design.name, "Shore +-3 (default)", n_big, TARGET_WORKERS, 1, t, cpu, r, ref))
+        rows.append(_row(design.name, "Shore +-3 (default)", n_big, TARGET_WORKERS,
+                         repeats if method == "surrogate" else 1, t, cpu, r, ref))
     comparison = _comparison(big)
     # what a calibration does: the paper's design (near the edge) with the modulus spread of an
     # uncalibrated print (Shore +-3 through Gent) and of a calibrated one
@@ -89,9 +95,11 @@ def run(quick: bool) -> SuiteResult:
     notes = [f"section model {ref.section_model}; tolerances: the design's defaults "
              "(README: tolerance model)",
              f"{n_big:,} samples on {TARGET_WORKERS} workers (issue 12's target: 10,000 in 10 s on 2 cores): "
-             f"response surface {sur[1]:.1f} s end to end ({sur[2]:.1f} s of CPU), every sample exact "
-             f"{ex[1]:.0f} s ({ex[2]:.0f} s of CPU); at the one-worker rate of {one['samples']} samples "
-             f"screened exactly, 10,000 would take {10_000 * one['time_per_sample_s']:.0f} s on one core",
+             f"response surface {sur[1]:.1f} s end to end ({sur[2]:.1f} s of CPU; median of {repeats}, "
+             f"1-minute load average {_fmt_load(loads['surrogate'])} after them), every sample exact "
+             f"{ex[1]:.0f} s ({ex[2]:.0f} s of CPU; load {_fmt_load(loads['exact'])}); at the one-worker rate "
+             f"of {one['samples']} samples screened exactly, 10,000 would take "
+             f"{10_000 * one['time_per_sample_s']:.0f} s on one core",
              _load_note(),
              f"Sobol indices: {s.runs} screens in {t_sobol:.0f} s"
              + (f", {s.filled} not screenable set to the worst separation" if s.filled else "")]
@@ -140,6 +148,20 @@ def _comparison(big: dict) -> dict:
             "quantile_difference_kpa": q, "max_sample_error_kpa": per,
             "exact_failures_stuck_at_rest": int(np.sum(fails & b.outcome.stuck)),
             "exact_failures": int(fails.sum()), "stuck_at_rest": int(b.outcome.stuck.sum())}
+
+
+def _load() -> float | None:
+    """The 1-minute load average (None where unknown)."""
+    import os
+
+    try:
+        return os.getloadavg()[0]
+    except OSError:
+        return None
+
+
+def _fmt_load(load: float | None) -> str:
+    return "unknown" if load is None else f"{load:.1f}"
 
 
 def _load_note() -> str:
@@ -192,7 +214,8 @@ def _readme(name, rows, s, notes, comparison, screening, n_big) -> str:
     lines += ["", f"- verdicts that differ: {c['verdicts_differing']} of {n_big:,}; yield difference "
               f"{100 * c['yield_difference']:+.2f} points",
               f"- surrogate: {sc.exact_screens} samples screened exactly ({sc.training} training, "
-              f"{sc.rest_band} in the rest band of {sc.rest_width:.3g} grid steps, {sc.uncertain} near the "
+              f"{sc.rest_exact} of the {sc.rest_band} in the rest band of {sc.rest_width:.3g} grid steps "
+              f"whose path the rest test finds may stop at rest, {sc.uncertain} near the "
               f"pumping boundary, {sc.outside} outside the training box) and {sc.extra} face points; "
               "margin bands (not trusted within): closing "
               f"{(sc.band or {}).get('closing_margin', float('nan')) / 1e3:.3g} kPa, opening "
