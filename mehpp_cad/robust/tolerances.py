@@ -176,7 +176,7 @@ class SampleDesigns:
     The copy is structural: the tables on a toleranced key's path (and a toleranced list) are
     copied, every other table is the nominal's own, shared read-only (no code writes into a
     Design's source: a caller that derives a design copies it, as `perturbed_source` does); a
-    sample costs about 0.06 ms instead of 0.09 ms with a whole copy.
+    sample costs about 0.065 ms instead of 0.083 ms with a whole copy.
 
     `axes`: the tolerances a sample moves (the others keep the file's value whatever u says).
     """

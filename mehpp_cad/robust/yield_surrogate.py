@@ -108,7 +108,8 @@ class SurrogateReport:
                 for k, v in d.items()})
         return {"method": self.method, "reason": self.reason, "exact_screens": self.exact_screens,
                 "training_in_sample": self.training, "rest_band": self.rest_band,
-                "rest_band_screened": self.rest_exact, "uncertain": self.uncertain, "outside_training_box": self.outside,
+                "rest_band_screened": self.rest_exact, "uncertain": self.uncertain,
+                "outside_training_box": self.outside,
                 "extra_training_screens": self.extra, "surrogate_error_kpa": kpa(self.errors),
                 "uncertainty_band_kpa": kpa(self.band), "rest_band_steps": self.rest_width,
                 "stuck_at_rest": self.stuck, "stuck_offset_max_steps": self.stuck_offset_max}

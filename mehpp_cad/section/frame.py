@@ -85,7 +85,8 @@ from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 
 __all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR", "clear_row_cache",
            "frame_section_curves", "frame_section_curve", "frame_deformed_midline",
-           "frame_contact_force", "frame_section_reach", "frame_section_folds", "frame_section_prefix", "FrameReach",
+           "frame_contact_force", "frame_section_reach", "frame_section_folds", "frame_section_prefix",
+           "FrameReach",
            "FOLD_Z_TOL"]
 
 DEFAULT_ELEMENTS = 24          #: elements on the quarter mid-line (the gap element included)

@@ -30,7 +30,8 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
-           "section_reach_folds", "section_prefix_reach", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes", "deformed_outlines",
+           "section_reach_folds", "section_prefix_reach", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes",
+           "deformed_outlines",
            "model_error", "ErrorBar", "describe_error_bar"]
 
 
