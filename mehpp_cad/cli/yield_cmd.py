@@ -95,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
     if sc is not None and sc.method == "surrogate":
         err = sc.errors or {}
         print(f"  method: response surface; {sc.exact_screens} of {res.samples} samples screened exactly "
-              f"({sc.training} training, {sc.rest_band} near a grid height, {sc.uncertain} near the "
+              f"({sc.training} training, {sc.rest_exact} of the {sc.rest_band} near a grid height whose path "
+              f"may stop at rest, {sc.uncertain} near the "
               f"pumping boundary, {sc.outside} outside the training box; + {sc.extra} face points); "
               "its leave-one-out error (RMS / max): "
               + ", ".join(f"{k} {err[k]['rms'] / 1e3:.2g} / {err[k]['max'] / 1e3:.2g} kPa"
