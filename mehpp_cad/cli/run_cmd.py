@@ -95,9 +95,19 @@ def _magnet_length_line(design, result) -> str | None:
     def kpa(pair):
         return "/".join(f"{x / 1e3:.4g}" for x in pair)
 
+    levels = result.controller_levels()
+
+    def served(pair) -> str:
+        """Whether the printed controller levels still close and reopen the right section."""
+        if levels.p_high_kpa is None or levels.p_low_kpa is None:
+            return ""
+        ok = levels.p_high_kpa * 1e3 >= pair[0] and levels.p_low_kpa * 1e3 <= pair[1]
+        return ", the controller levels above " + ("still switch it" if ok else "do NOT switch it")
+
     return (f"3-D magnet length: a magnet fills {lim.fill:.0%} of its pitch; with the wall deflecting alike "
-            f"along the pitch the right section would close/open at {kpa(lim.coupled)} kPa (modelled "
-            f"{kpa(lim.modelled)}; its slices independent: {kpa(lim.independent)}; README: magnet length)")
+            f"along the pitch the right section would close/open at {kpa(lim.coupled)} kPa"
+            f"{served(lim.coupled)} (modelled {kpa(lim.modelled)}; its slices independent: "
+            f"{kpa(lim.independent)} kPa{served(lim.independent)}; README: magnet length)")
 
 
 def run(args: argparse.Namespace) -> int:
