@@ -2,8 +2,8 @@
 
 For each shipped design and section model, the right section's switching pressures as
 modelled (the inclusion a continuous strip, the force per magnet spread over the pitch) and
-in the two limits of `section.magnet_length` (the wall deflecting alike along the pitch, and
-the slices deflecting independently), each as a shift from the modelled pressure, relative to
+in the two other cases of `section.magnet_length` (the slices' centre heights tied with their
+profiles free, an illustrative middle case; the slices independent, the outer bound), each as a shift from the modelled pressure, relative to
 max(|p|, P_L) as in the section bench (P_L: the left section's closing pressure at z_in).
 """
 
@@ -17,8 +17,8 @@ from . import SuiteResult, rows_markdown
 NAME = "magnet_length"
 README_BLOCK = True
 
-COLUMNS = ["design", "model", "fill", "p_close_kpa", "p_open_kpa", "coupled_close_kpa", "coupled_open_kpa",
-           "coupled_max_rel", "independent_close_kpa", "independent_open_kpa", "independent_max_rel",
+COLUMNS = ["design", "model", "fill", "p_close_kpa", "p_open_kpa", "centre_tied_close_kpa", "centre_tied_open_kpa",
+           "centre_tied_max_rel", "independent_close_kpa", "independent_open_kpa", "independent_max_rel",
            "seconds"]
 _DESIGNS = Path(__file__).resolve().parents[2] / "designs"
 
@@ -42,8 +42,8 @@ def _row(name: str, model: str) -> dict:
     sh = lim.shifts()
     return {"design": name, "model": model, "fill": lim.fill,
             "p_close_kpa": lim.modelled[0] / 1e3, "p_open_kpa": lim.modelled[1] / 1e3,
-            "coupled_close_kpa": lim.coupled[0] / 1e3, "coupled_open_kpa": lim.coupled[1] / 1e3,
-            "coupled_max_rel": rel(sh["coupled"]),
+            "centre_tied_close_kpa": lim.centre_tied[0] / 1e3, "centre_tied_open_kpa": lim.centre_tied[1] / 1e3,
+            "centre_tied_max_rel": rel(sh["centre_tied"]),
             "independent_close_kpa": lim.independent[0] / 1e3, "independent_open_kpa": lim.independent[1] / 1e3,
             "independent_max_rel": rel(sh["independent"]), "seconds": round(time.perf_counter() - t0, 2)}
 
@@ -52,10 +52,12 @@ def run(quick: bool) -> SuiteResult:
     cases = [("baseline", "frame")] if quick else [(n, m) for n in ("baseline", "paper", "too_strong")
                                                    for m in ("fe", "frame")]
     rows = [_row(n, m) for n, m in cases]
-    notes = ["fill: the magnet's length over its pitch; coupled: the wall deflecting alike along the pitch "
-             "(a pitch's pressure the length-weighted mean of its slices'); independent: each slice on its "
-             "own, the magnet's slice carrying the whole force; *_max_rel: the larger of the closing and "
-             "opening shifts, relative to max(|p|, P_L)",
+    notes = ["fill: the magnet's length over its pitch; p_close/p_open: as modelled (strong coupling: the "
+             "gap wall between rigid magnets takes the inclusion's profile); centre_tied: the slices' centre "
+             "heights tied, their profiles free (a pitch's pressure the length-weighted mean of its slices'; "
+             "an illustrative middle case); independent: each slice on its own, the magnet's slice carrying "
+             "the whole force (the outer bound); *_max_rel: the larger of the closing and opening shifts, "
+             "relative to max(|p|, P_L)",
              "seconds: the verdict (FE curves from the store where computed before) and the section "
              "without magnet forces traced at the verdict's heights"]
     readme = (f"`mehpp bench --suite magnet_length{' --quick' if quick else ''}`:\n\n"

@@ -78,8 +78,8 @@ def _fast_model_line(design, result) -> str | None:
 
 
 def _magnet_length_line(design, result) -> str | None:
-    """The right section's switching pressures if the wall deflected alike along a magnet's pitch
-    instead of holding a magnet in every slice (`section.magnet_length`; None without magnets)."""
+    """The right section's switching pressures with the gaps between the magnets coupled more weakly
+    than the plane model's full strip (`section.magnet_length`; None without magnets)."""
     from ..errors import BadInput
     from ..section.magnet_length import design_magnet_length_limits
 
@@ -104,10 +104,11 @@ def _magnet_length_line(design, result) -> str | None:
         ok = levels.p_high_kpa * 1e3 >= pair[0] and levels.p_low_kpa * 1e3 <= pair[1]
         return ", the controller levels above " + ("still switch it" if ok else "do NOT switch it")
 
-    return (f"3-D magnet length: a magnet fills {lim.fill:.0%} of its pitch; with the wall deflecting alike "
-            f"along the pitch the right section would close/open at {kpa(lim.coupled)} kPa"
-            f"{served(lim.coupled)} (modelled {kpa(lim.modelled)}; its slices independent: "
-            f"{kpa(lim.independent)} kPa{served(lim.independent)}; README: magnet length)")
+    return (f"3-D magnet length (an estimate): a magnet fills {lim.fill:.0%} of its pitch, which the plane "
+            f"model treats as full (strong axial coupling); with the slices between magnets tied only at "
+            f"their centre heights the right section would close/open at {kpa(lim.centre_tied)} kPa"
+            f"{served(lim.centre_tied)}; with no axial coupling at all (the outer bound) at "
+            f"{kpa(lim.independent)} kPa{served(lim.independent)} (README: magnet length)")
 
 
 def run(args: argparse.Namespace) -> int:

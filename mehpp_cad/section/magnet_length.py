@@ -2,27 +2,31 @@
 
 Every section model is a plane slice through a magnet: the inclusion is a continuous strip
 along the channel and the force per magnet is spread over the pitch, f = F / pitch. In the
-pump a magnet of length L fills only phi = L / pitch of it; between the magnets the wall has
-no inclusion. Two limits bracket the real tube, each from three plane curves at the same
-heights z (the magnet's in the right section; the wall's mid-span in the left one):
+pump a magnet of length L fills phi = L / pitch of it; between the magnets (the gap) the wall
+has no inclusion. From three plane curves at the same heights z (the magnet's in the right
+section; the wall's mid-span in the left one, the same material point with the same lumen
+closure z_in):
 
 - p_right(z): the right section as modelled (inclusion and f);
 - E_m(z): the same section without the magnet forces (the inclusion alone);
-- E_g(z): the wall without inclusion or forces (the left section's curve).
+- E_g(z): the wall without inclusion or forces (the left section's curve);
 
-With the split p_right = E_m - M (M: the magnet forces' share of the pressure at z; exact
-where the deformed shape does not depend on the ratio of the loads, the model's first-order
-assumption here):
+and the split p_right = E_m - M (M: the magnet forces' share at z; exact for a linear(ized)
+wall by superposition at fixed z, first order beyond), three cases of the axial coupling:
 
-- *coupled*: the wall deflects alike all along the pitch (strong axial coupling: a gap
-  P - L short against the wall's decay length ~ b / pi), so a pitch's pressure is the
-  length-weighted mean of its slices: p = phi E_m + (1 - phi) E_g - M
-  = p_right - (1 - phi)(E_m - E_g);
-- *independent*: the slices deflect independently (no axial coupling), so the magnet's
-  slice alone carries the force F / L: p = E_m - M / phi = p_right - (1/phi - 1)(E_m - p_right).
+- *modelled* (strong coupling): the short gap wall between two rigid magnets bonded to
+  their pockets takes the inclusion's profile, so every slice is the plane model's;
+- *independent* (no coupling, the outer bound): each slice on its own, so the magnet's
+  slice alone carries the force F / L: p = E_m - M / phi = p_right - (1/phi - 1)(E_m - p_right);
+- *centre-tied* (an illustrative middle case): the slices' centre heights tied, their
+  profiles free, a pitch's pressure the length-weighted mean of its slices':
+  p = phi E_m + (1 - phi) E_g - M = p_right - (1 - phi)(E_m - E_g) (the weights should be
+  the slices' swept areas per height, not their lengths: a first-order version).
 
-The gap of the shipped designs (2 mm against a 16 mm lumen) makes the coupled limit the
-nearer one; the independent one is a bound. Neither is a 3-D model.
+An independent review with a shape-resolved toy (two large-deflection strips across the
+half-width, one with a rigid pad, tied node by node by springs of plausible stiffness) put
+the truth between modelled and centre-tied, at 35-56 % of the centre-tied shift. None of
+these is a 3-D model: a periodic cell of one pitch would settle it.
 """
 
 from __future__ import annotations
@@ -38,20 +42,20 @@ __all__ = ["MagnetLengthLimits", "magnet_length_limits", "design_magnet_length_l
 
 @dataclass(frozen=True)
 class MagnetLengthLimits:
-    """The right section's switching pressures (Pa) as modelled and in the two limits.
+    """The right section's switching pressures (Pa) as modelled and in the other two cases.
 
-    fill: L / pitch; modelled, coupled, independent: (p_close, p_open) of the right
+    fill: L / pitch; modelled, centre_tied, independent: (p_close, p_open) of the right
     section's loop on the same path."""
 
     fill: float
     modelled: tuple[float, float]
-    coupled: tuple[float, float]
+    centre_tied: tuple[float, float]
     independent: tuple[float, float]
 
     def shifts(self) -> dict[str, tuple[float, float]]:
-        """Each limit's (closing, opening) shift from the modelled pressures, Pa."""
+        """Each case's (closing, opening) shift from the modelled pressures, Pa."""
         return {name: (lim[0] - self.modelled[0], lim[1] - self.modelled[1])
-                for name, lim in (("coupled", self.coupled), ("independent", self.independent))}
+                for name, lim in (("centre_tied", self.centre_tied), ("independent", self.independent))}
 
 
 def _loop(z: np.ndarray, p: np.ndarray, z0: float, scale: float) -> tuple[float, float]:
@@ -65,7 +69,7 @@ def magnet_length_limits(fill: float, z_path: np.ndarray, p_path: np.ndarray,
                          z_inclusion: np.ndarray, p_inclusion: np.ndarray,
                          z_bare: np.ndarray, p_bare: np.ndarray, z0: float,
                          pressure_scale: float) -> MagnetLengthLimits:
-    """The two limits on the right section's reached path (z_path m, p_path Pa, increasing z,
+    """The three cases on the right section's reached path (z_path m, p_path Pa, increasing z,
     its fold points included): E_m from (z_inclusion, p_inclusion), E_g from (z_bare, p_bare),
     each a reached path interpolated linearly to z_path; loops in units z0 (m) and
     pressure_scale (Pa). BadInput where either curve does not cover the right path."""
@@ -77,10 +81,10 @@ def magnet_length_limits(fill: float, z_path: np.ndarray, p_path: np.ndarray,
                            f"the right section's ({1e3 * z_path[0]:.4g}-{1e3 * z_path[-1]:.4g} mm)")
     e_m = np.interp(z_path, z_inclusion, p_inclusion)
     e_g = np.interp(z_path, z_bare, p_bare)
-    coupled = p_path - (1.0 - fill) * (e_m - e_g)
+    centre_tied = p_path - (1.0 - fill) * (e_m - e_g)
     independent = p_path - (1.0 / fill - 1.0) * (e_m - p_path)
     return MagnetLengthLimits(fill=fill, modelled=_loop(z_path, p_path, z0, pressure_scale),
-                              coupled=_loop(z_path, coupled, z0, pressure_scale),
+                              centre_tied=_loop(z_path, centre_tied, z0, pressure_scale),
                               independent=_loop(z_path, independent, z0, pressure_scale))
 
 
@@ -99,6 +103,10 @@ def design_magnet_length_limits(design, verdict) -> MagnetLengthLimits:
     z_bare, p_bare = verdict.path("left")
     keep = reached[0]
     order = np.argsort(z[keep])
+    inside = (z >= z_path[0]) & (z <= z_path[-1])
+    if np.any(inside & ~keep):
+        raise BadInput("section", "the section without magnet forces",
+                       f"its path misses {int(np.sum(inside & ~keep))} heights within the right section's")
     return magnet_length_limits(design.inner.length / design.inner.pitch, z_path, p_path,
                                 z[keep][order], p_m[0][keep][order], z_bare, p_bare, right.z0,
                                 verdict.pressure_scale)
