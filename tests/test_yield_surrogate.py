@@ -260,3 +260,24 @@ def test_cli_method_exact_and_json(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:            # argparse refuses an unknown choice
         main(["yield", str(path), "--samples", "8", "--replicates", "2", "--method", "nope"])
     assert exc.value.code == 2
+
+
+def test_the_validation_error_is_the_worst_margin_error_and_distrusts_a_non_switching_sample():
+    """_validation_error against hand arithmetic on a surface that predicts zeros: the margins'
+    errors are the exact margins themselves; a sample without all four pressures gives inf."""
+    from mehpp_cad.robust import yield_surrogate as ys
+
+    class Zero:
+        def predict(self, u):
+            return np.zeros((len(u), 4))
+
+    y = np.array([[10.0, -1.0, 4.0, 2.0], [8.0, -2.0, 5.0, 1.0]])   # right close/open, left close/open
+    err = ys._validation_error(Zero(), np.zeros((2, 3)), y, "left_to_right")
+    # closing margin right_close - left_close: 6, 3; opening margin left_open - right_open: 3, 3
+    assert err == {"closing_margin": 6.0, "opening_margin": 3.0}
+    y[1, 2] = np.nan
+    assert ys._validation_error(Zero(), np.zeros((2, 3)), y, "left_to_right") == {
+        "closing_margin": np.inf, "opening_margin": np.inf}
+    assert ys._validation_rows(np.ones(10, bool)).tolist() == list(range(10))
+    rows = ys._validation_rows(np.ones(1000, bool))
+    assert len(rows) == ys.VALIDATION and rows[0] == 0 and rows[-1] == 999

@@ -97,8 +97,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"  method: response surface; {sc.exact_screens} of {res.samples} samples screened exactly "
               f"({sc.training} training, {sc.rest_exact} of the {sc.rest_band} near a grid height whose path "
               f"may stop at rest, {sc.uncertain} near the "
-              f"pumping boundary, {sc.outside} outside the training box; + {sc.extra} face points); "
-              "its leave-one-out error (RMS / max): "
+              f"pumping boundary, {sc.outside} outside the training box, {sc.validated} trusted predictions "
+              f"checked; + {sc.extra} face points); "
+              + ("" if not sc.validation_error else
+                 "the checks' worst margin errors "
+                 + ", ".join(f"{k.replace('_', ' ')} {v / 1e3:.2g} kPa" for k, v in sc.validation_error.items())
+                 + "; ")
+              + "its leave-one-out error (RMS / max): "
               + ", ".join(f"{k} {err[k]['rms'] / 1e3:.2g} / {err[k]['max'] / 1e3:.2g} kPa"
                           for k in ("p_high", "p_low") if k in err))
     elif sc is not None:

@@ -21,8 +21,10 @@ p_high = the later closing and p_low = the earlier opening pressure. So:
    pressures' residuals.
 4. Every other sample is predicted, and screened exactly where the prediction could
    be wrong: either margin within `uncertain_band` of zero (K = 4 leave-one-out RMS,
-   at least twice the largest leave-one-out residual), outside the training box, or
-   inside the rest band with a path that may stop at rest (the rest test below).
+   at least twice the largest leave-one-out residual, and at least twice the largest
+   error of VALIDATION trusted predictions screened exactly as a check), outside the
+   training box, or inside the rest band with a path that may stop at rest (the rest
+   test below).
 
 The rest band (measured, not assumed): the frame's continuation fails at the first
 step away from rest when a grid height lies within about 1 % of a step of the rest
@@ -58,12 +60,17 @@ from ..errors import BadInput
 from .surrogate import QuadraticSurface, feature_count, fit_quadratic
 from .tolerances import SampleDesigns, Tolerance
 
-__all__ = ["SurrogateReport", "REST_BAND", "K_UNCERTAIN", "rest_offsets", "margin_weights",
+__all__ = ["SurrogateReport", "REST_BAND", "VALIDATION", "K_UNCERTAIN", "rest_offsets", "margin_weights",
            "face_points", "training_rows", "surrogate_samples"]
 
 #: a sample whose rest height lies within this many grid steps of a grid height is screened
 #: exactly (measured: the frame's path stops at rest for offsets up to 0.0108 steps)
 REST_BAND = 0.02
+#: trusted predictions screened exactly as a check on the surface, spread evenly over them: the
+#: leave-one-out residuals can understate a prediction's error (the paper's design: 13 Pa RMS of
+#: p_high, one sample's right closing pressure 2.2 kPa off where its exact loop ends at a fold the
+#: frame did not locate), so the margins' band widens to twice the worst error these show
+VALIDATION = 64
 #: a predicted margin within K leave-one-out RMS (or twice the largest leave-one-out residual)
 #: of zero is screened exactly (measured on the baseline, 256 training screens: the surface's
 #: error over 10,000 exact screens reached 11 RMS on the closing margin, 6.0 kPa, 1.5x its
@@ -83,7 +90,9 @@ class SurrogateReport:
     uncertain, outside; rest_band: the samples outside the training in the rest band (each
     given the rest test); extra: screens not in the sample (the centre and face points);
     errors: per output (the four pressures, both margins, p_high, p_low) the leave-one-out RMS
-    and max; band: the margins' uncertainty band; exact: (N,) which samples have an exact screen.
+    and max; band: the margins' uncertainty band; exact: (N,) which samples have an exact screen;
+    validated: trusted predictions screened exactly as a check (VALIDATION), validation_error: the
+    largest margin errors they showed (Pa; inf where one's exact screen has no switching pressure).
     """
 
     method: str
@@ -101,6 +110,8 @@ class SurrogateReport:
     stuck: int = 0
     stuck_offset_max: float | None = None
     exact: np.ndarray | None = None
+    validated: int = 0
+    validation_error: dict | None = None
 
     def to_dict(self) -> dict:
         kpa = (lambda d: None if d is None else
@@ -112,7 +123,8 @@ class SurrogateReport:
                 "outside_training_box": self.outside,
                 "extra_training_screens": self.extra, "surrogate_error_kpa": kpa(self.errors),
                 "uncertainty_band_kpa": kpa(self.band), "rest_band_steps": self.rest_width,
-                "stuck_at_rest": self.stuck, "stuck_offset_max_steps": self.stuck_offset_max}
+                "stuck_at_rest": self.stuck, "stuck_offset_max_steps": self.stuck_offset_max,
+                "validated": self.validated, "validation_error_kpa": kpa(self.validation_error)}
 
 
 def rest_offsets(designs: list[Design]) -> np.ndarray:
@@ -197,6 +209,27 @@ def predicted_outcome_arrays(surface: QuadraticSurface, u: np.ndarray, direction
     out["reversed"] = (mc < 0) & (mo < 0)
     uncertain = (np.abs(mc) < bands[0]) | (np.abs(mo) < bands[1])
     return out, uncertain, ~surface.inside(u)
+
+
+def _validation_rows(sure: np.ndarray) -> np.ndarray:
+    """Indices into sure of at most VALIDATION trusted predictions, evenly spread over them."""
+    idx = np.flatnonzero(sure)
+    if idx.size <= VALIDATION:
+        return idx
+    return idx[np.unique(np.linspace(0, idx.size - 1, VALIDATION).round().astype(int))]
+
+
+def _validation_error(surface: QuadraticSurface, u: np.ndarray, y: np.ndarray, direction: str) -> dict:
+    """The largest error (Pa) of each margin's prediction on exactly screened samples u with
+    pressures y (N, 4); inf where a sample has no switching pressure (its verdict cannot be
+    predicted by a smooth surface: every prediction is then distrusted)."""
+    wc, wo = margin_weights(direction)
+    p = surface.predict(u)
+    ok = np.all(np.isfinite(y), axis=1)
+    if not ok.all():
+        return {"closing_margin": float("inf"), "opening_margin": float("inf")}
+    return {"closing_margin": float(np.max(np.abs((y - p) @ wc))),
+            "opening_margin": float(np.max(np.abs((y - p) @ wo)))}
 
 
 def build_designs(sd: SampleDesigns, u: np.ndarray) -> tuple[list, dict[int, str]]:
@@ -364,15 +397,32 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
             reason = f"no surrogate: {exc.rule}"
     todo = np.flatnonzero(built[:n] & ~exact[:n])
     counts = {"uncertain": 0, "outside": 0}
-    errors = band = None
+    errors = band = validation_error = None
+    validated = 0
     if surface is not None and todo.size:
         wc, wo = margin_weights(direction)
         bands = (uncertain_band(surface, wc), uncertain_band(surface, wo))
         band = {"closing_margin": bands[0], "opening_margin": bands[1]}
         errors = surface_errors(surface, direction, y[usable])
         pred, uncertain, outside = predicted_outcome_arrays(surface, uu[todo], direction, bands)
-        counts = {"uncertain": int((uncertain & ~outside).sum()), "outside": int(outside.sum())}
         sure = ~(uncertain | outside)
+        check = _validation_rows(sure)
+        if check.size:
+            rows = todo[check]
+            parts = pool.split(rows.size)
+            for q, (arr, rs) in zip(parts, pool.map(_stage_two, [(design, model, uu[rows[q]], section_model,
+                                                                  direction) for q in parts])):
+                put(rows[q], arr, rs)
+            validation_error = _validation_error(surface, uu[rows], np.stack([arrays[k][rows] for k in PRESSURES],
+                                                                             axis=1), direction)
+            bands = (max(bands[0], 2.0 * validation_error["closing_margin"]),
+                     max(bands[1], 2.0 * validation_error["opening_margin"]))
+            band = {"closing_margin": bands[0], "opening_margin": bands[1]}
+            validated = int(check.size)
+            todo = np.delete(todo, check)                  # screened now: counted as validated
+            pred, uncertain, outside = predicted_outcome_arrays(surface, uu[todo], direction, bands)
+            sure = ~(uncertain | outside)
+        counts = {"uncertain": int((uncertain & ~outside).sum()), "outside": int(outside.sum())}
         keep = todo[sure]
         for k in arrays:
             if k != "stuck":          # False: tested off rest in the band, none expected outside it
@@ -397,5 +447,5 @@ def surrogate_samples(design: Design, model: list[Tolerance], u: np.ndarray, rep
         uncertain=counts["uncertain"], outside=counts["outside"], extra=total - n, errors=errors, band=band,
         rest_width=band_width, stuck=int(arrays["stuck"][:n].sum()),
         stuck_offset_max=(float(offsets[:n][arrays["stuck"][:n]].max()) if arrays["stuck"][:n].any() else None),
-        exact=ex)
+        exact=ex, validated=validated, validation_error=validation_error)
     return o, report
