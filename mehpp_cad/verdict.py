@@ -290,23 +290,87 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
 
 def _sway_note(design: Design, geom: SectionGeometry, z: np.ndarray, opening: np.ndarray,
                z_end: float) -> list[str]:
-    """The 3-D sway estimate's warning where the right section's path ends beyond its margin
-    (`section.sway`: the whole tube shifting toward one wall magnet, held only by its collars)."""
-    if (geom.cross_section is not CrossSection.RECTANGULAR or geom.support is not Support.FREE_TUBE
-            or geom.magnet is None or len(z) < 2 or not np.all(np.diff(z) > 0)):
-        return []
+    """The 3-D sway estimate's warning of one design (`_sway_notes` with a batch of one)."""
+    z = np.asarray(z, float)
+    inc = np.array([len(z) >= 2 and bool(np.all(np.diff(z) > 0))])
+    return _sway_notes([design], [geom], z[None, :], np.asarray(opening, float)[None, :], [z_end], inc)[0]
+
+
+def _sway_notes(designs: Sequence[Design], geoms: Sequence[SectionGeometry], z: np.ndarray,
+                opening: np.ndarray, z_end: Sequence[float], increasing: np.ndarray) -> list[list[str]]:
+    """The 3-D sway estimate's warning of each design where the right section's path ends beyond
+    its margin (`section.sway`: the whole tube shifting toward one wall magnet, held only by its
+    collars), over rows of heights z (n, P) (m; `increasing`: z increases strictly along the row)
+    and the magnets' opening forces (n, P) (N). The pull's slope at z_end is np.interp of
+    np.gradient along each row, computed for all rows at once (`_row_gradient`, `_row_interp`:
+    the same arithmetic, tested equal)."""
+    out: list[list[str]] = [[] for _ in designs]
+    rows = [j for j, g in enumerate(geoms)
+            if g.cross_section is CrossSection.RECTANGULAR and g.support is Support.FREE_TUBE
+            and g.magnet is not None and z.shape[1] >= 2 and increasing[j]]
+    if not rows:
+        return out
     from .section.sway import tube_sway_margin
 
-    slope = float(np.interp(z_end, z, np.gradient(np.asarray(opening, float), z)))
-    r = tube_sway_margin(geom.lumen_width, geom.half_opening, geom.thickness, geom.youngs_modulus,
-                         geom.poisson_ratio, design.channel.right_length, design.inner.count,
-                         np.array([slope]))
-    if r.margin[0] >= 1.0:
-        return []
-    return [f"3-D sway estimate: at the right section's path end (z = {z_end * 1e3:.3g} mm) the wall "
-            f"magnets' pull on the whole tube grows {1 / r.margin[0]:.2g}x faster with a shift than the "
-            "tube, bonded at its collars, resists it: the tube may shift bodily toward one wall magnet, "
-            "which this plane model does not hold (an order-of-magnitude estimate, README: symmetry)"]
+    zr = z[rows]
+    slope = _row_interp(np.array([z_end[j] for j in rows], float), zr, _row_gradient(opening[rows], zr))
+    g = [geoms[j] for j in rows]
+    r = tube_sway_margin(*(np.array([getattr(x, a) for x in g], float) for a in
+                           ("lumen_width", "half_opening", "thickness", "youngs_modulus", "poisson_ratio")),
+                         np.array([designs[j].channel.right_length for j in rows], float),
+                         np.array([designs[j].inner.count for j in rows]), slope)
+    for k in np.flatnonzero(r.margin < 1.0).tolist():
+        j = rows[k]
+        out[j] = [f"3-D sway estimate: at the right section's path end (z = {z_end[j] * 1e3:.3g} mm) the wall "
+                  f"magnets' pull on the whole tube grows {1 / float(r.margin[k]):.2g}x faster with a shift than "
+                  "the tube, bonded at its collars, resists it: the tube may shift bodily toward one wall "
+                  "magnet, which this plane model does not hold (an order-of-magnitude estimate, README: "
+                  "symmetry)"]
+    return out
+
+
+def _row_gradient(f: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """np.gradient(f[i], x[i]) of each row i (n, P >= 2; first-order edges), in one set of array
+    operations: a row with equal steps takes numpy's uniform-spacing formula, the others its
+    non-uniform one, so each row is what np.gradient gives for it alone (tested bit for bit)."""
+    f = np.asarray(f, float)
+    dx = np.diff(x, axis=1)
+    out = np.empty_like(f)
+    if f.shape[1] > 2:
+        uniform = np.all(dx == dx[:, :1], axis=1)
+        dx1, dx2 = dx[:, :-1], dx[:, 1:]
+        a = -(dx2) / (dx1 * (dx1 + dx2))
+        b = (dx2 - dx1) / (dx1 * dx2)
+        c = dx1 / (dx2 * (dx1 + dx2))
+        out[:, 1:-1] = a * f[:, :-2] + b * f[:, 1:-1] + c * f[:, 2:]
+        if uniform.any():
+            u = np.flatnonzero(uniform)
+            out[u, 1:-1] = (f[u, 2:] - f[u, :-2]) / (2. * dx[u, :1])
+    out[:, 0] = (f[:, 1] - f[:, 0]) / dx[:, 0]
+    out[:, -1] = (f[:, -1] - f[:, -2]) / dx[:, -1]
+    return out
+
+
+def _row_interp(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """np.interp(x[i], xp[i], fp[i]) of each row i (xp increasing along each row), as numpy's C
+    loop computes it: the end values outside and at the last point, fp[j] where x equals xp[j],
+    else slope * (x - xp[j]) + fp[j] (tested bit for bit)."""
+    n, m = xp.shape
+    rows = np.arange(n)
+    j = np.clip((xp <= x[:, None]).sum(axis=1) - 1, 0, m - 1)
+    lo = np.minimum(j, m - 2) if m > 1 else j
+    hi = np.minimum(lo + 1, m - 1)
+    x0, x1, y0, y1 = xp[rows, lo], xp[rows, hi], fp[rows, lo], fp[rows, hi]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = (y1 - y0) / (x1 - x0)
+        res = slope * (x - x0) + y0
+        nan = np.isnan(res)
+        if nan.any():   # numpy's fallbacks for a non-finite slope
+            alt = slope * (x - x1) + y1
+            res = np.where(nan, np.where(np.isnan(alt) & (y0 == y1), y0, alt), res)
+    res = np.where(xp[rows, j] == x, fp[rows, j], res)
+    res = np.where(x >= xp[:, -1], fp[:, -1], res)
+    return np.where(x < xp[:, 0], fp[:, 0], res)
 
 
 def section_verdicts(designs: Sequence[Design], z: np.ndarray, closing: np.ndarray,
@@ -450,14 +514,15 @@ def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.
     left, l_rng = _side_loops(z, p_left, good, [ranges[i][1] for i in good], [used[i][1] for i in good],
                               inc, z0, scale)
     seq = sequence_arrays(right.p_close, right.p_open, left.p_close, left.p_open, scale, scale, safety_factor)
+    sway = _sway_notes([designs[i] for i in good], [right_geo[i] for i in good], z[good], opening[good],
+                       [r[1] for r in r_rng], inc[good])
     notes = []
     for j, i in enumerate(good):
         (rl, rh), (ll, lh) = ranges[i]
         fr, fl = used[i]
-        r_end = r_rng[j][1]
         notes.append(tuple(_fold_notes("right", z[i], p_right[i], rl, rh, fr)
                            + _fold_notes("left", z[i], p_left[i], ll, lh, fl) + path_notes.get(i, [])
-                           + _sway_note(designs[i], right_geo[i], z[i], opening[i], r_end)))
+                           + sway[j]))
     table = VerdictTable(models=[models[i] for i in good], supports=[right_geo[i].support for i in good],
                          z=z[good], p_right=p_right[good], p_left=p_left[good], k_secant=k_s[good],
                          pressure_scale=scale, right=right, left=left, sequence=seq, right_range=r_rng,

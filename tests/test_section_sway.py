@@ -47,3 +47,19 @@ def test_sway_margin_by_hand():
 def test_sway_margin_refuses_bad_input(args):
     with pytest.raises(BadInput):
         tube_sway_margin(*args, np.ones(2))
+
+
+def test_sway_margin_of_arrays_is_the_margin_of_each_design():
+    """Arrays (D,) of designs give each design's scalar estimate exactly (the verdict's chunk path)."""
+    rng = np.random.default_rng(2)
+    D = 16
+    args = [rng.uniform(0.008, 0.024, D), rng.uniform(0.001, 0.004, D), rng.uniform(0.0008, 0.002, D),
+            10 ** rng.uniform(5, 7, D), rng.uniform(0.3, 0.49, D), rng.uniform(0.02, 0.1, D),
+            rng.integers(1, 8, D)]
+    slope = rng.uniform(-100.0, 3000.0, D)
+    r = tube_sway_margin(*args, slope)
+    for i in range(D):
+        one = tube_sway_margin(*(float(a[i]) if a.dtype.kind == "f" else int(a[i]) for a in args), slope[i:i + 1])
+        assert (r.k_crit[i], r.k_magnets[i], r.margin[i]) == (one.k_crit, one.k_magnets[0], one.margin[0])
+    with pytest.raises(BadInput):
+        tube_sway_margin(*args[:4], np.full(D, 0.5), *args[5:], slope)

@@ -40,30 +40,43 @@ CLAMPED_BETA_L = 4.730040744862704
 
 @dataclass(frozen=True)
 class SwayMargin:
-    """k_bend, k_shear, k_crit (N/m^2: per unit length per unit shift) and, at each height, the
-    magnets' negative stiffness k_magnets (N/m^2) and margin = k_crit / k_magnets (1e12 where the
-    pull does not grow as the magnets near: no sway limit)."""
+    """k_bend, k_shear, k_crit (N/m^2: per unit length per unit shift; floats, or arrays (D,) for D
+    designs) and, at each height, the magnets' negative stiffness k_magnets (N/m^2) and
+    margin = k_crit / k_magnets (1e12 where the pull does not grow as the magnets near: no sway
+    limit)."""
 
-    k_bend: float
-    k_shear: float
-    k_crit: float
+    k_bend: float | np.ndarray
+    k_shear: float | np.ndarray
+    k_crit: float | np.ndarray
     k_magnets: np.ndarray
     margin: np.ndarray
 
 
-def tube_sway_margin(lumen_width: float, half_opening: float, thickness: float, youngs_modulus: float,
-                     poisson_ratio: float, length: float, stations: int,
+def tube_sway_margin(lumen_width, half_opening, thickness, youngs_modulus, poisson_ratio, length, stations,
                      d_opening_dz: np.ndarray) -> SwayMargin:
     """The sway estimate of a rectangular tube section (m, Pa) with `stations` magnet pairs over
     `length`, at the heights where d_opening_dz (N/m per magnet: the wall magnet's pull's growth
-    as the membrane magnet nears it) is given."""
+    as the membrane magnet nears it) is given.
+
+    Each dimension, the modulus, nu, length and stations: a number, or an array (D,) of D
+    designs' values; d_opening_dz broadcasts against them (one height per design: shape (D,))."""
     vals = (lumen_width, half_opening, thickness, youngs_modulus, length)
-    if not all(math.isfinite(v) and v > 0 for v in vals) or not (0 <= poisson_ratio < 0.5) or stations < 1:
+    if np.ndim(lumen_width) == 0:
+        ok = all(math.isfinite(v) and v > 0 for v in vals) and 0 <= poisson_ratio < 0.5 and stations >= 1
+    else:
+        arr = np.array(vals, float)
+        nu = np.asarray(poisson_ratio, float)
+        ok = bool(np.all(np.isfinite(arr) & (arr > 0)) and np.all((0 <= nu) & (nu < 0.5))
+                  and np.all(np.asarray(stations) >= 1))
+    if not ok:
         raise BadInput("section", vals, "needs positive finite dimensions, modulus and length, "
                        "0 <= nu < 0.5 and at least one magnet station")
     d_open = np.asarray(d_opening_dz, float)
     if not np.all(np.isfinite(d_open)):
         raise BadInput("d_opening_dz", "non-finite", "must be finite")
+    if np.ndim(lumen_width) != 0:
+        lumen_width, half_opening, thickness, youngs_modulus, length = (np.asarray(v, float) for v in vals)
+        poisson_ratio = np.asarray(poisson_ratio, float)
     outer_w, outer_h = lumen_width + 2 * thickness, 2 * (half_opening + thickness)
     inertia = (outer_w * outer_h ** 3 - lumen_width * (2 * half_opening) ** 3) / 12.0
     beta = CLAMPED_BETA_L / length
