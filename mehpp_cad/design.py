@@ -441,18 +441,29 @@ def design_from_dict(raw: dict[str, Any]) -> Design:
     return design_from_normalized(normalized_dict(raw))
 
 
-def design_from_normalized(src: dict[str, Any]) -> Design:
+def design_from_normalized(src: dict[str, Any], like: Design | None = None) -> Design:
     """Build a validated Design from a `normalized_dict` (kept as the design's source: the
     caller hands it over). The rules that involve several keys are checked here; a sweep
-    derives its points' normalized dicts from its base design's by replacing checked values."""
+    derives its points' normalized dicts from its base design's by replacing checked values.
+
+    like: a design whose source shares src's unchanged tables (the same dict objects, as a
+    sweep point's shares its base's): the parts built from those tables alone are taken from
+    it as they are (frozen, equal by construction); the rules are checked all the same."""
     if src["name"] is None:
         src["name"] = "design"
     check_name("name", src["name"])
     ch_src, hs_src, st_src = src["channel"], src["housing"], src["stiffness"]
-    channel = _build_channel(ch_src)
-    inner = _build_magnet("magnets.inner", src["magnets"]["inner"], None, channel)
-    outer = _build_magnet("magnets.outer", src["magnets"]["outer"], inner, channel)
-    housing = Housing(
+    mi_src, mo_src = src["magnets"]["inner"], src["magnets"]["outer"]
+    old = like.source if like is not None else None
+    same = (lambda *path: False) if old is None else (lambda *path: _same_table(src, old, path))
+    channel = like.channel if same("channel") else _build_channel(ch_src)   # type: ignore[union-attr]
+    # the inner magnets depend on the channel only through its length (their default pitch)
+    inner = like.inner if (same("magnets", "inner") and (mi_src["pitch_mm"] is not None or  # type: ignore[union-attr]
+                                                           channel.right_length == like.channel.right_length)) \
+        else _build_magnet("magnets.inner", mi_src, None, channel)
+    outer = like.outer if (same("magnets", "outer") and inner is like.inner) \
+        else _build_magnet("magnets.outer", mo_src, inner, channel)   # type: ignore[union-attr]
+    housing = like.housing if same("housing") else Housing(   # type: ignore[union-attr]
         stop_gap=mm_to_m(hs_src["stop_gap_mm"]),
         skin_thickness=mm_to_m(hs_src["skin_thickness_mm"]),
         wall_thickness=mm_to_m(hs_src["wall_thickness_mm"]),
@@ -464,14 +475,21 @@ def design_from_normalized(src: dict[str, Any]) -> Design:
         barb_length=mm_to_m(hs_src["barb_length_mm"]),
         material=MATERIALS[hs_src["material"]],
     )
-    stiffness = _build_stiffness(st_src)
+    stiffness = like.stiffness if same("stiffness") else _build_stiffness(st_src)   # type: ignore[union-attr]
+    section = like.section if same("section") else \
+        SectionSpec(support=src["section"]["support"], model=src["section"]["model"])   # type: ignore[union-attr]
     design = Design(name=src["name"], description=src["description"],
                     printer=PRINTERS[src["printer"]], channel=channel, inner=inner,
-                    outer=outer, housing=housing,
-                    section=SectionSpec(support=src["section"]["support"], model=src["section"]["model"]),
-                    stiffness=stiffness, source=src)
+                    outer=outer, housing=housing, section=section, stiffness=stiffness, source=src)
     _check_cross_rules(design)
     return design
+
+
+def _same_table(src: dict[str, Any], old: dict[str, Any], path: tuple[str, ...]) -> bool:
+    """Whether src and old hold the same dict object at path (a table nothing has replaced)."""
+    for part in path:
+        src, old = src[part], old[part]
+    return src is old
 
 
 def _build_channel(c: dict[str, Any]) -> Channel:

@@ -39,11 +39,12 @@ def check_name(key: str, value: object) -> str:
         rule = "must not be '.' or '..'"
     elif len(value) > MAX_NAME_CHARS:
         rule = f"must be at most {MAX_NAME_CHARS} characters"
-    elif any(c in _FORBIDDEN for c in value):
+    elif not _FORBIDDEN.isdisjoint(value):
         bad = sorted({c for c in value if c in _FORBIDDEN})
         rule = f"must not contain {' '.join(repr(c) for c in bad)} (path separators and " \
                "characters Windows forbids)"
-    elif any(unicodedata.category(c)[0] == "C" for c in value):
+    elif not (value.isascii() and value.isprintable()) and any(unicodedata.category(c)[0] == "C" for c in value):
+        # (printable ASCII holds no category-C character: the per-character test only for the rest)
         rule = "must not contain control or invisible format characters"
     elif value != value.strip() or value.endswith("."):
         rule = "must not begin or end with a space, or end with '.'"

@@ -370,3 +370,22 @@ def test_csv_lines_are_the_csv_modules_for_every_kind_of_cell():
         r = tuple(None if isinstance(v, float) and math.isnan(v) else v for v in r)
         w.writerow(r + (None,) * (width - len(r)))
     assert "".join(_csv_lines(rows, width)) == buf.getvalue()
+
+
+def test_csv_lines_of_equal_width_rows_column_by_column():
+    """Rows of one width (a chunk of screened rows) go column by column: float, int, string, empty and
+    mixed columns, NaN, signed zeros and strings that need quoting, against the csv module's rows."""
+    import io
+    import math
+
+    from mehpp_cad.sweep.store import _csv_lines
+
+    cols = [[0.0, -0.0, math.nan, 1e-300, math.inf, 0.1 + 0.2], [3, -7, 0, 10 ** 20, 1, 2],
+            ["", " lead", 'say "fe"', "a,b", "line\nbreak", "cr\rx"], [None] * 6,
+            [1.5, None, "x,y", 4, -0.0, math.nan], ["plain", "plain", "[]", '["a \\"b\\", c"]', "nan", "0"]]
+    rows = [tuple(c[i] for c in cols) for i in range(6)]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    for r in rows:
+        w.writerow(tuple(None if isinstance(v, float) and math.isnan(v) else v for v in r))
+    assert "".join(_csv_lines(rows, len(cols))) == buf.getvalue()

@@ -181,3 +181,28 @@ def test_point_design_is_the_design_of_point_raw(tmp_path, body):
         got.__dict__.pop("content_hash")            # the template's hash against the full text's
         assert got.content_hash == want.content_hash
     assert 0 < errors < spec.n_points               # both paths met
+
+
+def test_point_design_takes_the_base_parts_only_where_their_tables_are_unchanged(tmp_path):
+    """A base without the inner pitch (its default: right length / count): varying the right length
+    changes the magnets' pitch, so they are rebuilt; the tables no key touches (housing aside from its
+    stop gap, stiffness, section) are the base's objects. Equal to the full path in every point."""
+    from mehpp_cad.design import design_from_dict
+
+    text = Path(BASE).read_text().replace("pitch_mm = 8.0\n", "")
+    assert "pitch_mm" not in text
+    (tmp_path / "base.toml").write_text(text)
+    path = tmp_path / "s.toml"
+    path.write_text('base = "base.toml"\n' + textwrap.dedent("""
+        [vary]
+        "channel.right_length_mm" = [24.0, 30.0, 45.0]
+        "housing.stop_gap_mm" = [1.0, 1.5]
+        """))
+    spec = load_spec(path)
+    like = spec._derivation[3]
+    for i in range(spec.n_points):
+        got, want = spec.point_design(i), design_from_dict(spec.point_raw(i))
+        assert got == want and got.content_hash == want.content_hash
+        assert got.inner.pitch == got.channel.right_length / 3
+        assert (got.inner is like.inner) == (got.channel.right_length == like.channel.right_length)
+        assert got.stiffness is like.stiffness and got.section is like.section and got.housing is not like.housing

@@ -190,16 +190,19 @@ class SweepSpec:
 
 
     @cached_property
-    def _derivation(self) -> tuple[dict[str, Any], Any, dict[str, tuple]]:
-        """The base design's normalized dict, the content-hash template of its varied leaves
-        and the leaves of each varied key (computed once per process)."""
-        from ..design import HashTemplate, normalized_dict
+    def _derivation(self) -> tuple[dict[str, Any], Any, dict[str, tuple], Design]:
+        """The base design's normalized dict, the content-hash template of its varied leaves,
+        the leaves of each varied key (table path split, name, index) and the base design built from that dict (whose parts a
+        point takes where it shares their tables; computed once per process)."""
+        from ..design import HashTemplate, design_from_normalized, normalized_dict
 
         base = normalized_dict({**self.base_raw, "name": "base"})
         by_key = {vk.key: vk.targets for vk, _ in self.grid}
         by_key.update({vk.key: vk.targets for vk in self.sample_keys})
         leaves = [t for targets in by_key.values() for t in targets]
-        return base, HashTemplate(base, leaves), by_key
+        paths = {k: tuple((tuple(table.split(".")), name, idx) for table, name, idx in targets)
+                 for k, targets in by_key.items()}
+        return base, HashTemplate(base, leaves), paths, design_from_normalized(dict(base))
 
     def point_design(self, index: int, values: dict[str, Any] | None = None) -> Design:
         """The design of point `index`, equal to `design_from_dict(point_raw(index))` (tested),
@@ -210,7 +213,7 @@ class SweepSpec:
         base's canonical text. values: `values(index)` if the caller has it already."""
         from ..design import design_from_normalized
 
-        base, template, by_key = self._derivation
+        base, template, by_key, like = self._derivation
         # a copy of the base's dict along the paths to the varied leaves only: the subtrees a
         # point does not change are shared with the base (nothing changes a design's source in
         # place; a deep copy of the whole tree was a quarter of a linear point's design time)
@@ -220,9 +223,9 @@ class SweepSpec:
         values = self.values(index) if values is None else values
         for key, targets in by_key.items():   # the template's leaf order
             value = values[key]
-            for table, name, idx in targets:
+            for parts, name, idx in targets:
                 node = src
-                for part in table.split("."):
+                for part in parts:
                     child = node[part]
                     if id(child) not in fresh:
                         child = node[part] = dict(child)
@@ -238,7 +241,7 @@ class SweepSpec:
                     seq[idx] = value
                 leaf_values.append(value)
         src["name"] = f"{self.name}-{index}"
-        design = design_from_normalized(src)
+        design = design_from_normalized(src, like)
         if template.usable:
             # a cached_property's value lives in the instance __dict__ (frozen dataclasses allow it)
             design.__dict__["content_hash"] = template.content_hash(leaf_values)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
 import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
@@ -109,10 +110,39 @@ def _csv_lines(rows: list[tuple[Any, ...]], width: int) -> tuple[str, ...]:
     shorter rows padded with empty cells (the columns they lack are NULL there), NaN empty
     (SQLite stores NaN as NULL), a float as its repr, a string quoted as the csv module quotes it.
 
-    Each distinct cell's text is made once per chunk (a chunk's rows share most of their values:
-    about 3 of 4 floats of a grid chunk repeat), so the cost per row is a few dict lookups and
-    a join rather than ~55 float reprs and the csv module's scan of every string.
+    Rows of one width (a chunk of screened rows) are formatted column by column (`_csv_column`:
+    one type test per column, each distinct string's text once), the others cell by cell
+    (`_csv_cells`); the lines are joined row by row.
     """
+    if not rows:
+        return ()
+    if any(len(c) != width for c in rows):
+        return _csv_cells(rows, width)
+    texts = [_csv_column(col) for col in zip(*rows)]
+    texts[-1] = [t + "\n" for t in texts[-1]]
+    return tuple(map(",".join, zip(*texts)))
+
+
+def _csv_column(col: tuple[Any, ...]) -> list[str]:
+    """One column's cells as `_csv_cells` writes them."""
+    kinds = set(map(type, col))
+    if kinds == {float}:
+        out = list(map(repr, col))
+        if "nan" in out:
+            out = ["" if t == "nan" else t for t in out]
+        return out
+    if kinds == {int}:
+        return list(map(str, col))
+    if kinds == {str}:
+        memo = {v: _csv_field(v) for v in set(col)}
+        return [memo[v] for v in col]
+    if kinds == {type(None)}:
+        return [""] * len(col)
+    return [line[:-1] for line in _csv_cells([(v,) for v in col], 1)]
+
+
+def _csv_cells(rows: list[tuple[Any, ...]], width: int) -> tuple[str, ...]:
+    """`_csv_lines` cell by cell, each distinct cell's text made once per chunk."""
     floats: dict[float, str] = {}
     texts: dict[str, str] = {}
     out = []
@@ -143,9 +173,15 @@ def _csv_lines(rows: list[tuple[Any, ...]], width: int) -> tuple[str, ...]:
     return tuple(out)
 
 
+#: what makes the csv module quote a field (its lineterminator here is "\n"; a "\r" goes to the module)
+_QUOTED = re.compile(r'[,"\n]').search
+
+
 def _csv_field(v: Any) -> str:
     """One cell as the csv module writes it inside a row of several cells (a row of one
     empty cell is written '""', hence the second cell)."""
+    if type(v) is str and v and "\r" not in v:
+        return '"' + v.replace('"', '""') + '"' if _QUOTED(v) else v
     buf = io.StringIO()
     csv.writer(buf, lineterminator="\n").writerow([v, None])
     return buf.getvalue()[:-2]
