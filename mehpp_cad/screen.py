@@ -302,9 +302,9 @@ def _store_cell(v: Any) -> Any:
 def _store_column(col: list) -> list:
     """One column's cells as the table takes them (`_store_cell`); dicts are left for spreading.
 
-    A list of strings (orders, notes, warnings) is encoded once per distinct value in the
-    column: a chunk's rows share most of them. Lists of numbers are encoded row by row (0.0 and
-    -0.0 would be one key but two texts)."""
+    A list of strings (orders, notes, warnings) or of nonzero floats (reached ranges) is encoded
+    once per distinct value in the column: a chunk's rows share most of them. Other lists are
+    encoded row by row (0.0 and -0.0, 1 and 1.0 would be one key but two texts)."""
     kinds = set(map(type, col))
     if kinds <= _PLAIN:
         return col
@@ -314,7 +314,8 @@ def _store_column(col: list) -> list:
     out = []
     for v in col:
         t = type(v)
-        if (t is list or t is tuple) and v and all(type(x) is str for x in v):
+        if (t is list or t is tuple) and v and (all(type(x) is str for x in v) or
+                                                 (all(type(x) is float for x in v) and 0.0 not in v)):
             key = tuple(v)
             text = memo.get(key)
             if text is None:

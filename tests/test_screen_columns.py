@@ -32,6 +32,13 @@ def test_store_rows_equal_the_flattened_dicts():
         assert [type(v) for v in rows[i][1]] == [type(v) for v in _expected(cols, i)[1]]
         assert cols.flat(i) == dict(zip(*_expected(cols, i)))
     assert cols.store_rows([2, 1]) == [rows[2], rows[1]]
+    # lists encoded once per distinct value: equal floats and ints are two texts, so are 0.0 and -0.0
+    lists = ScreenColumns(names=("r",), values=([[1.0, 2.0], [1, 2], [1.0, 2.0], [math.nan, 1.0], [math.nan, 1.0],
+                                                 [0.0, 1.0], [-0.0, 1.0], ["a"], ["a"], [True, 2.0], [1.0, 2.0]],))
+    assert [r[1][0] for r in lists.store_rows()] == ["[1.0, 2.0]", "[1, 2]", "[1.0, 2.0]", "[NaN, 1.0]", "[NaN, 1.0]",
+                                                    "[0.0, 1.0]", "[-0.0, 1.0]", '["a"]', '["a"]', "[true, 2.0]",
+                                                    "[1.0, 2.0]"]
+    assert all(r == _expected(lists, i) for i, r in enumerate(lists.store_rows()))
     # a column of dicts with the same keys in every row is spread into one names tuple for all rows
     same = ScreenColumns(names=("x", "bar"), values=([1.0, 2.0], [dict(bar), dict(bar)]))
     assert {r[0] for r in same.store_rows()} == {("x", "bar.max", "bar.median", "bar.designs", "bar.this_design")}

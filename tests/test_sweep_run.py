@@ -382,7 +382,8 @@ def test_csv_lines_of_equal_width_rows_column_by_column():
 
     cols = [[0.0, -0.0, math.nan, 1e-300, math.inf, 0.1 + 0.2], [3, -7, 0, 10 ** 20, 1, 2],
             ["", " lead", 'say "fe"', "a,b", "line\nbreak", "cr\rx"], [None] * 6,
-            [1.5, None, "x,y", 4, -0.0, math.nan], ["plain", "plain", "[]", '["a \\"b\\", c"]', "nan", "0"]]
+            [1.5, None, "x,y", 4, -0.0, math.nan], ["plain", "plain", "[]", '["a \\"b\\", c"]', "nan", "0"],
+            [0.0, -0.0, -0.0, 2.5, 2.5, 0.0], [math.nan, 1e-7, math.nan, 1e-7, 1e-7, math.nan]]   # repeats: one repr each
     rows = [tuple(c[i] for c in cols) for i in range(6)]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")

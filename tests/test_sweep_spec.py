@@ -199,7 +199,7 @@ def test_point_design_takes_the_base_parts_only_where_their_tables_are_unchanged
         "housing.stop_gap_mm" = [1.0, 1.5]
         """))
     spec = load_spec(path)
-    like = spec._derivation[3]
+    like = spec._derivation[-1]
     for i in range(spec.n_points):
         got, want = spec.point_design(i), design_from_dict(spec.point_raw(i))
         assert got == want and got.content_hash == want.content_hash

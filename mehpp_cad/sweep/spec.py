@@ -190,19 +190,37 @@ class SweepSpec:
 
 
     @cached_property
-    def _derivation(self) -> tuple[dict[str, Any], Any, dict[str, tuple], Design]:
-        """The base design's normalized dict, the content-hash template of its varied leaves,
-        the leaves of each varied key (table path split, name, index) and the base design built from that dict (whose parts a
-        point takes where it shares their tables; computed once per process)."""
+    def _derivation(self) -> tuple[dict[str, Any], Any, tuple, tuple, Design]:
+        """What `point_design` derives every point from (computed once per process): the base
+        design's normalized dict, the content-hash template of its varied leaves, the copy plan
+        (the tables and lists on the paths to the varied leaves, parents first: (parent's
+        position in the plan, key)), each varied key's leaves ((plan position, key or index) in
+        the template's leaf order) and the base design built from that dict (whose parts a point
+        takes where it shares their tables)."""
         from ..design import HashTemplate, design_from_normalized, normalized_dict
 
         base = normalized_dict({**self.base_raw, "name": "base"})
         by_key = {vk.key: vk.targets for vk, _ in self.grid}
         by_key.update({vk.key: vk.targets for vk in self.sample_keys})
         leaves = [t for targets in by_key.values() for t in targets]
-        paths = {k: tuple((tuple(table.split(".")), name, idx) for table, name, idx in targets)
-                 for k, targets in by_key.items()}
-        return base, HashTemplate(base, leaves), paths, design_from_normalized(dict(base))
+        at: dict[tuple, int] = {(): 0}
+        copies: list[tuple[int, str]] = []
+
+        def node(path: tuple) -> int:
+            if path not in at:
+                parent = node(path[:-1])
+                copies.append((parent, path[-1]))
+                at[path] = len(copies)
+            return at[path]
+
+        slots = []
+        for key, targets in by_key.items():
+            mine = []
+            for table, name, idx in targets:
+                parts = tuple(table.split("."))
+                mine.append((node(parts), name) if idx is None else (node(parts + (name,)), idx))
+            slots.append((key, tuple(mine)))
+        return base, HashTemplate(base, leaves), tuple(copies), tuple(slots), design_from_normalized(dict(base))
 
     def point_design(self, index: int, values: dict[str, Any] | None = None) -> Design:
         """The design of point `index`, equal to `design_from_dict(point_raw(index))` (tested),
@@ -213,32 +231,24 @@ class SweepSpec:
         base's canonical text. values: `values(index)` if the caller has it already."""
         from ..design import design_from_normalized
 
-        base, template, by_key, like = self._derivation
-        # a copy of the base's dict along the paths to the varied leaves only: the subtrees a
-        # point does not change are shared with the base (nothing changes a design's source in
-        # place; a deep copy of the whole tree was a quarter of a linear point's design time)
+        base, template, copies, slots, like = self._derivation
+        # a copy of the base's dict along the paths to the varied leaves only (the same tables
+        # for every point: the plan): the subtrees a point does not change are shared with the
+        # base (nothing changes a design's source in place; a deep copy of the whole tree was a
+        # quarter of a linear point's design time)
         src = dict(base)
-        fresh = {id(src)}
+        nodes: list[Any] = [src]
+        for parent, key in copies:
+            up = nodes[parent]
+            child = up[key]
+            child = up[key] = list(child) if type(child) is list else dict(child)
+            nodes.append(child)
         leaf_values = []
         values = self.values(index) if values is None else values
-        for key, targets in by_key.items():   # the template's leaf order
+        for key, places in slots:   # the template's leaf order
             value = values[key]
-            for parts, name, idx in targets:
-                node = src
-                for part in parts:
-                    child = node[part]
-                    if id(child) not in fresh:
-                        child = node[part] = dict(child)
-                        fresh.add(id(child))
-                    node = child
-                if idx is None:
-                    node[name] = _tree_copy(value)
-                else:
-                    seq = node[name]
-                    if id(seq) not in fresh:
-                        seq = node[name] = list(seq)
-                        fresh.add(id(seq))
-                    seq[idx] = value
+            for at, slot in places:
+                nodes[at][slot] = value if type(value) in _SCALARS else _tree_copy(value)
                 leaf_values.append(value)
         src["name"] = f"{self.name}-{index}"
         design = design_from_normalized(src, like)
@@ -246,6 +256,10 @@ class SweepSpec:
             # a cached_property's value lives in the instance __dict__ (frozen dataclasses allow it)
             design.__dict__["content_hash"] = template.content_hash(leaf_values)
         return design
+
+
+#: parsed TOML values that need no copy
+_SCALARS = frozenset({str, float, int, bool})
 
 
 def _tree_copy(value: Any) -> Any:

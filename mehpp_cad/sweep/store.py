@@ -127,7 +127,14 @@ def _csv_column(col: tuple[Any, ...]) -> list[str]:
     """One column's cells as `_csv_cells` writes them."""
     kinds = set(map(type, col))
     if kinds == {float}:
-        out = list(map(repr, col))
+        uniq = set(col)
+        if 2 * len(uniq) > len(col):
+            out = list(map(repr, col))
+        else:   # most of a grid chunk's float columns repeat a few values: each repr once
+            memo = {v: repr(v) for v in uniq}
+            out = [memo[v] for v in col]
+            if 0.0 in memo:   # 0.0 and -0.0 are one key but two texts
+                out = [repr(v) if v == 0.0 else t for v, t in zip(col, out)]
         if "nan" in out:
             out = ["" if t == "nan" else t for t in out]
         return out
