@@ -719,12 +719,19 @@ def _warnings_rows(cube, free, stiff: list[MembraneStiffness], notes: list[tuple
     section verdict's notes; the fits' texts are made only where a fit warns."""
     D = len(stiff)
     bad = ((np.abs(free.n - 3.0) > EXPONENT_WARNING) | (cube.max_rel_error > 0.1)).tolist()
+    n_free = free._lists[1]
+    _, _, rel, _, d_min, d_max = cube._lists
+    texts: dict[tuple, str] = {}   # a chunk's curves share few fits: each text once
     out = []
     for i in range(D):
         w = []
         for name, j in (_FIT_NAMES[0], i), (_FIT_NAMES[1], D + i):
             if bad[j]:
-                w.append(_fit_warning(name, cube.row(j), free.row(j)))
+                key = (name, n_free[j], d_min[j], d_max[j], rel[j])
+                text = texts.get(key)
+                if text is None:
+                    text = texts[key] = _fit_warning_text(*key)
+                w.append(text)
         w += _stiffness_warning(stiff[i])
         w += notes[i]
         out.append(w)
@@ -735,9 +742,15 @@ _FIT_NAMES = ("inner pair (k_mi)", "inner-outer pair (k_mo)")
 
 
 def _fit_warning(name: str, cube: PowerLawFit, free: PowerLawFit) -> str:
-    return (f"{name}: the real force falls as 1/d^{free.n:.2f} over "
-            f"{cube.d_min * 1e3:.2f}-{cube.d_max * 1e3:.2f} mm, not 1/d^3; the paper's law "
-            f"misses it by up to {100 * cube.max_rel_error:.0f} % -- compare with --hifi")
+    return _fit_warning_text(name, free.n, cube.d_min, cube.d_max, cube.max_rel_error)
+
+
+def _fit_warning_text(name: str, n: float, d_min: float, d_max: float, max_rel_error: float) -> str:
+    """The warning of a fit whose free exponent is n over d_min..d_max (m), the 1/d^3 law's
+    largest relative error max_rel_error."""
+    return (f"{name}: the real force falls as 1/d^{n:.2f} over "
+            f"{d_min * 1e3:.2f}-{d_max * 1e3:.2f} mm, not 1/d^3; the paper's law "
+            f"misses it by up to {100 * max_rel_error:.0f} % -- compare with --hifi")
 
 
 def _stiffness_warning(stiff: MembraneStiffness) -> list[str]:
