@@ -31,7 +31,7 @@ import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from .design_schema import REQUIRED, SCHEMA, KeySpec
 from .errors import BadInput
@@ -456,26 +456,15 @@ def design_from_normalized(src: dict[str, Any], like: Design | None = None) -> D
     mi_src, mo_src = src["magnets"]["inner"], src["magnets"]["outer"]
     old = like.source if like is not None else None
     same = (lambda *path: False) if old is None else (lambda *path: _same_table(src, old, path))
-    channel = like.channel if same("channel") else _build_channel(ch_src)   # type: ignore[union-attr]
+    channel = like.channel if same("channel") else _built("channel", ch_src, _build_channel)   # type: ignore[union-attr]
     # the inner magnets depend on the channel only through its length (their default pitch)
     inner = like.inner if (same("magnets", "inner") and (mi_src["pitch_mm"] is not None or  # type: ignore[union-attr]
                                                            channel.right_length == like.channel.right_length)) \
         else _build_magnet("magnets.inner", mi_src, None, channel)
     outer = like.outer if (same("magnets", "outer") and inner is like.inner) \
         else _build_magnet("magnets.outer", mo_src, inner, channel)   # type: ignore[union-attr]
-    housing = like.housing if same("housing") else Housing(   # type: ignore[union-attr]
-        stop_gap=mm_to_m(hs_src["stop_gap_mm"]),
-        skin_thickness=mm_to_m(hs_src["skin_thickness_mm"]),
-        wall_thickness=mm_to_m(hs_src["wall_thickness_mm"]),
-        side_clearance=mm_to_m(hs_src["side_clearance_mm"]),
-        port_bore=mm_to_m(hs_src["port_bore_mm"]),
-        port_barb_od=mm_to_m(hs_src["port_barb_od_mm"]),
-        fluid_bore=mm_to_m(hs_src["fluid_bore_mm"]),
-        fluid_barb_od=mm_to_m(hs_src["fluid_barb_od_mm"]),
-        barb_length=mm_to_m(hs_src["barb_length_mm"]),
-        material=MATERIALS[hs_src["material"]],
-    )
-    stiffness = like.stiffness if same("stiffness") else _build_stiffness(st_src)   # type: ignore[union-attr]
+    housing = like.housing if same("housing") else _built("housing", hs_src, _build_housing)   # type: ignore[union-attr]
+    stiffness = like.stiffness if same("stiffness") else _built("stiffness", st_src, _build_stiffness)   # type: ignore[union-attr]
     section = like.section if same("section") else \
         SectionSpec(support=src["section"]["support"], model=src["section"]["model"])   # type: ignore[union-attr]
     design = Design(name=src["name"], description=src["description"],
@@ -483,6 +472,46 @@ def design_from_normalized(src: dict[str, Any], like: Design | None = None) -> D
                     outer=outer, housing=housing, section=section, stiffness=stiffness, source=src)
     _check_cross_rules(design)
     return design
+
+
+#: parts built from a table's content (frozen: shared by the designs whose tables are equal)
+_PARTS: dict[tuple, Any] = {}
+_PARTS_MAX = 4096
+
+
+def _built(name: str, table: dict[str, Any], build: Callable[[dict[str, Any]], Any]) -> Any:
+    """build(table), or the part built before from a table of the same content (a sweep's points
+    take a few values per key: their channels, housings and stiffnesses repeat). Keyed by the
+    table's items (each key's values of one type: the schema's); a table holding a zero (0.0
+    and -0.0 are equal keys but two parts) or a list is built every time."""
+    if 0.0 in table.values():
+        return build(table)
+    key = (name, *table.items())
+    try:
+        part = _PARTS.get(key)
+    except TypeError:   # a list value (a calibration)
+        return build(table)
+    if part is None:
+        part = build(table)
+        if len(_PARTS) >= _PARTS_MAX:
+            _PARTS.clear()
+        _PARTS[key] = part
+    return part
+
+
+def _build_housing(h: dict[str, Any]) -> Housing:
+    return Housing(
+        stop_gap=mm_to_m(h["stop_gap_mm"]),
+        skin_thickness=mm_to_m(h["skin_thickness_mm"]),
+        wall_thickness=mm_to_m(h["wall_thickness_mm"]),
+        side_clearance=mm_to_m(h["side_clearance_mm"]),
+        port_bore=mm_to_m(h["port_bore_mm"]),
+        port_barb_od=mm_to_m(h["port_barb_od_mm"]),
+        fluid_bore=mm_to_m(h["fluid_bore_mm"]),
+        fluid_barb_od=mm_to_m(h["fluid_barb_od_mm"]),
+        barb_length=mm_to_m(h["barb_length_mm"]),
+        material=MATERIALS[h["material"]],
+    )
 
 
 def _same_table(src: dict[str, Any], old: dict[str, Any], path: tuple[str, ...]) -> bool:

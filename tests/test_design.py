@@ -162,3 +162,22 @@ def test_check_json_and_no_heavy_imports():
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert res.stdout.strip() == "0 1.5 []"
+
+
+def test_parts_are_shared_only_between_tables_of_equal_content():
+    """design._built: equal tables give the same (frozen) part; a table with a zero is built each
+    time (0.0 and -0.0 are equal keys but two parts), so is one holding a list (a calibration)."""
+    from mehpp_cad import design as dm
+
+    h = {"stop_gap_mm": 1.5, "skin_thickness_mm": 0.5, "wall_thickness_mm": 2.0, "side_clearance_mm": 1.0,
+         "port_bore_mm": 2.0, "port_barb_od_mm": 4.4, "fluid_bore_mm": 3.0, "fluid_barb_od_mm": 5.0,
+         "barb_length_mm": 8.0, "bond_gap_mm": 0.1, "material": "clear_v4"}
+    a, b = dm._built("housing", dict(h), dm._build_housing), dm._built("housing", dict(h), dm._build_housing)
+    assert a is b and a == dm._build_housing(h)
+    assert dm._built("housing", {**h, "stop_gap_mm": 2.0}, dm._build_housing).stop_gap == 2.0e-3
+    plus, minus = ({**h, "side_clearance_mm": v} for v in (0.0, -0.0))
+    p, m = dm._built("housing", plus, dm._build_housing), dm._built("housing", minus, dm._build_housing)
+    assert str(p.side_clearance) == "0.0" and str(m.side_clearance) == "-0.0"
+    cal = {"youngs_modulus_mpa": None, "k_e_kpa_per_mm": None, "calibration_pressure_kpa": [1.0, 2.0],
+           "calibration_deflection_mm": [0.1, 0.2]}
+    assert dm._built("stiffness", cal, dm._build_stiffness) is not dm._built("stiffness", cal, dm._build_stiffness)

@@ -205,4 +205,5 @@ def test_point_design_takes_the_base_parts_only_where_their_tables_are_unchanged
         assert got == want and got.content_hash == want.content_hash
         assert got.inner.pitch == got.channel.right_length / 3
         assert (got.inner is like.inner) == (got.channel.right_length == like.channel.right_length)
-        assert got.stiffness is like.stiffness and got.section is like.section and got.housing is not like.housing
+        assert got.stiffness is like.stiffness and got.section is like.section
+        assert (got.housing is like.housing) == (got.housing.stop_gap == like.housing.stop_gap)
