@@ -456,15 +456,18 @@ def design_from_normalized(src: dict[str, Any], like: Design | None = None) -> D
     mi_src, mo_src = src["magnets"]["inner"], src["magnets"]["outer"]
     old = like.source if like is not None else None
     same = (lambda *path: False) if old is None else (lambda *path: _same_table(src, old, path))
-    channel = like.channel if same("channel") else _built("channel", ch_src, _build_channel)   # type: ignore[union-attr]
+    channel = like.channel if same("channel") else \
+        _built("channel", ch_src, _build_channel)   # type: ignore[union-attr]
     # the inner magnets depend on the channel only through its length (their default pitch)
-    inner = like.inner if (same("magnets", "inner") and (mi_src["pitch_mm"] is not None or  # type: ignore[union-attr]
-                                                           channel.right_length == like.channel.right_length)) \
+    inner = like.inner if (same("magnets", "inner") and (  # type: ignore[union-attr]
+        mi_src["pitch_mm"] is not None or channel.right_length == like.channel.right_length)) \
         else _build_magnet("magnets.inner", mi_src, None, channel)
     outer = like.outer if (same("magnets", "outer") and inner is like.inner) \
         else _build_magnet("magnets.outer", mo_src, inner, channel)   # type: ignore[union-attr]
-    housing = like.housing if same("housing") else _built("housing", hs_src, _build_housing)   # type: ignore[union-attr]
-    stiffness = like.stiffness if same("stiffness") else _built("stiffness", st_src, _build_stiffness)   # type: ignore[union-attr]
+    housing = like.housing if same("housing") else \
+        _built("housing", hs_src, _build_housing)   # type: ignore[union-attr]
+    stiffness = like.stiffness if same("stiffness") else \
+        _built("stiffness", st_src, _build_stiffness)   # type: ignore[union-attr]
     section = like.section if same("section") else \
         SectionSpec(support=src["section"]["support"], model=src["section"]["model"])   # type: ignore[union-attr]
     design = Design(name=src["name"], description=src["description"],

@@ -12,6 +12,11 @@ screening, SQLite commits and the CSV export; interpreter start-up excluded):
   geometry (the closed-form array forces dominate);
 - screen() per design: the one-by-one path the batch replaces, for reference.
 
+CPU time (cpu_s) is user + system of the command's process and its workers (getrusage of the
+child itself and of its waited-for children, the pool's workers; the memory sampler's own
+few milliseconds included): on this shared machine it says more than wall time about the
+sweep's own cost.
+
 Peak RSS is the largest VmHWM of the command's process and its workers
 (sampled every 50 ms from /proc; getrusage would report the bench's own
 size, since ru_maxrss is inherited across fork and exec): flat in N
@@ -33,14 +38,14 @@ from . import SuiteResult, readme_summary
 
 NAME = "sweep"
 README_BLOCK = True  # `--readme` writes the rows between <!-- bench:sweep:start/end -->
-COLUMNS = ["case", "designs", "workers", "force_geometries", "wall_s", "designs_per_s",
+COLUMNS = ["case", "designs", "workers", "force_geometries", "wall_s", "cpu_s", "designs_per_s",
            "peak_rss_mb"]
 
 _ROOT = Path(__file__).resolve().parents[2]
 _BASE = (_ROOT / "designs" / "baseline.toml").as_posix()
 
 _CHILD = r"""
-import json, os, sys, threading, time
+import json, os, resource, sys, threading, time
 from mehpp_cad.cli import main
 
 # Peak RSS from /proc VmHWM, not getrusage: ru_maxrss survives fork and exec,
@@ -76,13 +81,16 @@ def sample():
 
 sampler = threading.Thread(target=sample, daemon=True)
 sampler.start()
+cpu0 = sum(r.ru_utime + r.ru_stime for r in (resource.getrusage(resource.RUSAGE_SELF),))
 t0 = time.perf_counter()
 rc = main(sys.argv[1:])
 dt = time.perf_counter() - t0
 done.set()
 sampler.join()
 top = max([hwm_kb("self")] + list(peak.values()))
-print(json.dumps({"rc": rc, "wall_s": dt, "peak_rss_mb": top / 1024}))
+ru = [resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
+cpu = sum(r.ru_utime + r.ru_stime for r in ru) - cpu0
+print(json.dumps({"rc": rc, "wall_s": dt, "cpu_s": cpu, "peak_rss_mb": top / 1024}))
 """
 
 def _grid_spec(n_modulus: int, n_side: int = 10, section_model: str | None = None) -> str:
@@ -146,8 +154,8 @@ def _force_geometries(spec_path: Path) -> int:
     return len(keys)
 
 
-def _screen_reference(n: int) -> float:
-    """Seconds per design of screen() one by one (fresh force cache each time)."""
+def _screen_reference(n: int) -> tuple[float, float]:
+    """Seconds per design of screen() one by one (fresh force cache each time): wall, CPU."""
     from ..design import design_from_dict
     from ..errors import BadInput
     from ..screen import clear_caches, screen
@@ -157,14 +165,14 @@ def _screen_reference(n: int) -> float:
 
     spec = spec_from_dict(parse_toml(_grid_spec(2)), _ROOT / "designs" / "sweeps" / "bench.toml")
     designs = [design_from_dict(spec.point_raw(i)) for i in range(0, spec.n_points, spec.n_points // n)][:n]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for d in designs:
         clear_caches()
         try:
             screen(d)
         except BadInput:   # a design the section model cannot screen: timed all the same
             pass
-    return (time.perf_counter() - t0) / len(designs)
+    return (time.perf_counter() - t0) / len(designs), (time.process_time() - c0) / len(designs)
 
 
 def run(quick: bool) -> SuiteResult:
@@ -178,6 +186,7 @@ def run(quick: bool) -> SuiteResult:
     r = runs[len(runs) // 2]
     rows.append({"case": "throughput.toml (240 points, median)", "designs": 240, "workers": workers,
                  "force_geometries": _force_geometries(tp), "wall_s": round(r["wall_s"], 3),
+                 "cpu_s": round(r["cpu_s"], 2),
                  "designs_per_s": round(240 / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
     # quick (the test of the suite's plumbing): 4^3 geometries; full: 10^3, x moduli
     n_side = 4 if quick else 10
@@ -187,11 +196,12 @@ def run(quick: bool) -> SuiteResult:
         n = n_side ** 3 * n_mod
         rows.append({"case": "grid (shared force geometries)", "designs": n, "workers": workers,
                      "force_geometries": n_side ** 2, "wall_s": round(r["wall_s"], 3),
-                     "designs_per_s": round(n / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)})
+                     "cpu_s": round(r["cpu_s"], 2), "designs_per_s": round(n / r["wall_s"], 1),
+                     "peak_rss_mb": round(r["peak_rss_mb"], 1)})
     n_sob = 64 if quick else 20000
     r = _run_case(_sobol_spec(n_sob), workers)
     sobol = {"case": "sobol (every geometry distinct)", "designs": n_sob, "workers": workers,
-             "force_geometries": n_sob, "wall_s": round(r["wall_s"], 3),
+             "force_geometries": n_sob, "wall_s": round(r["wall_s"], 3), "cpu_s": round(r["cpu_s"], 2),
              "designs_per_s": round(n_sob / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)}
     rows.append(sobol)
     # the paper's pipeline (section.model = "linear"), the issue-9 speed line: 20,000 grid designs
@@ -200,12 +210,13 @@ def run(quick: bool) -> SuiteResult:
     n = n_side ** 3 * n_mod
     linear = {"case": "grid, section.model linear", "designs": n, "workers": workers,
               "force_geometries": n_side ** 2, "wall_s": round(r["wall_s"], 3),
-              "designs_per_s": round(n / r["wall_s"], 1), "peak_rss_mb": round(r["peak_rss_mb"], 1)}
+              "cpu_s": round(r["cpu_s"], 2), "designs_per_s": round(n / r["wall_s"], 1),
+              "peak_rss_mb": round(r["peak_rss_mb"], 1)}
     rows.append(linear)
     n_ref = 8 if quick else 60
-    per = _screen_reference(n_ref)
+    per, cpu = _screen_reference(n_ref)
     rows.append({"case": "screen() one by one (reference)", "designs": n_ref, "workers": 1,
-                 "force_geometries": n_ref, "wall_s": round(per * n_ref, 3),
+                 "force_geometries": n_ref, "wall_s": round(per * n_ref, 3), "cpu_s": round(cpu * n_ref, 2),
                  "designs_per_s": round(1.0 / per, 1), "peak_rss_mb": None})
     big = rows[len(grid_sizes)]
     notes = [
@@ -218,7 +229,9 @@ def run(quick: bool) -> SuiteResult:
         f"{rows[1]['peak_rss_mb']} MB at {rows[1]['designs']} designs vs {big['peak_rss_mb']} MB at "
         f"{big['designs']}.",
         f"Linear section model (the paper's pipeline): {linear['designs']} grid designs at "
-        f"{linear['designs_per_s']:.0f} designs/s on {workers} workers (issue 9's line: >= 3,800/s).",
+        f"{linear['designs_per_s']:.0f} designs/s on {workers} workers (issue 9's line: >= 3,800/s), "
+        f"{linear['cpu_s']:.1f} s of CPU in all ({1e3 * linear['cpu_s'] / linear['designs']:.2f} ms per "
+        "design, start-up included; the line's budget is about 0.5 ms).",
         f"Every geometry distinct: {sobol['designs_per_s']:.0f} designs/s; the "
         "closed-form pair forces of all new geometries of a chunk (9 pairs x 41 heights for the "
         "3-magnet baseline array) go in a few vectorised calls, shared geometries are a cache "
