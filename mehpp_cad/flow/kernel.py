@@ -30,8 +30,9 @@ controller (Hairer & Wanner II, IV.8, (8.21): the smaller of the standard and
 the predictive proposals; no growth on the step after a rejection), which
 halves to thirds the rejections where the error trend is steady, e.g. a lumen
 closing and the line flow stopping (measured on the baseline at rtol 1e-3:
-413 -> 153 rejected steps over 3 cycles). Stage 1 is guessed by the last
-step's end rates, stage 2 by stage 1's rates. Newton on each stage with the analytic
+413 -> 141 rejected steps over 3 cycles). Stage 1 is guessed by the last
+step's end rates, stage 2 by those rates and stage 1's, linear in time and
+integrated over the step. Newton on each stage with the analytic
 Jacobian (banded in structure: a cell couples to two neighbours each side
 through the bending term; solved densely here, the systems have at most a few
 tens of unknowns at the tiers' resolutions). Steps end exactly on each
@@ -458,7 +459,7 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
     wt[2 * n + 1] = 1.0 / prm[ATOL_Q]
     t = t0
     span = t1 - t0
-    h_acc, err_acc, rejected = 0.0, 1.0, False
+    h_acc, err_acc, rejected, have_rate = 0.0, 1.0, False, False
     while t1 - t > 1e-13 * span:
         h = min(h, prm[HMAX])
         last = False
@@ -481,14 +482,20 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
             ok = _solve_stage(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wt,
                               stats, wk, lu, piv, du, ut, ug, True)
         if ok:
+            # stage 2's guess: the rates linear through the step's start (the last step's end
+            # rates) and stage 1, integrated to t + h; pressures extrapolated linearly
+            if have_rate:
+                c1, c0, cp = 0.5 / gam, 1.0 - 0.5 / gam, 1.0 / gam
+            else:
+                c1, c0, cp = 1.0, 0.0, 0.0
             for i in range(n):
                 base[i] = y[i] + h * (1.0 - gam) * k1v[i]
-                u2[i] = y[i] + h * k1v[i]
-                u2[n + i] = u1[n + i]
+                u2[i] = y[i] + h * (c1 * k1v[i] + c0 * rate[i])
+                u2[n + i] = p[i] + (u1[n + i] - p[i]) * cp
             base[2 * n] = y[n] + h * (1.0 - gam) * k1q[0]
             base[2 * n + 1] = y[n + 1] + h * (1.0 - gam) * k1q[1]
-            u2[2 * n] = y[n] + h * k1q[0]
-            u2[2 * n + 1] = y[n + 1] + h * k1q[1]
+            u2[2 * n] = y[n] + h * (c1 * k1q[0] + c0 * rate[2 * n])
+            u2[2 * n + 1] = y[n + 1] + h * (c1 * k1q[1] + c0 * rate[2 * n + 1])
             ok = _solve_stage(cell, laws, kmat, prm, t + h, gam * h, u2, base, res, jac, k2v, k2q, wt, stats,
                               wk, lu, piv, du, ut, ug, False)
         if not ok:
@@ -533,6 +540,7 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
             rate[n + i] = (u2[n + i] - p[i]) / h
             p[i] = u2[n + i]
         rate[2 * n], rate[2 * n + 1] = k2q[0], k2q[1]
+        have_rate = True
         q1i, q1o, q2i, q2o = u1[2 * n], u1[2 * n + 1], u2[2 * n], u2[2 * n + 1]
         y[n] += b1 * k1q[0] + b2 * k2q[0]
         y[n + 1] += b1 * k1q[1] + b2 * k2q[1]
