@@ -25,14 +25,7 @@ Integrator: the two-stage, stiffly accurate, L-stable SDIRK of Alexander
 with the first-order embedded solution b^ = (1, 0); its error estimate
 gamma h (K2 - K1) is filtered through the stage matrix (Shampine's device for
 stiff problems: Hairer & Wanner, Solving ODEs II, section IV.8), measured on
-the volumes and the line flows. The step size follows Gustafsson's predictive
-controller (Hairer & Wanner II, IV.8, (8.21): the smaller of the standard and
-the predictive proposals; no growth on the step after a rejection), which
-halves to thirds the rejections where the error trend is steady, e.g. a lumen
-closing and the line flow stopping (measured on the baseline at rtol 1e-3:
-413 -> 141 rejected steps over 3 cycles). Stage 1 is guessed by the last
-step's end rates, stage 2 by those rates and stage 1's, linear in time and
-integrated over the step. Newton on each stage with the analytic
+the volumes and the line flows. Newton on each stage with the analytic
 Jacobian (banded in structure: a cell couples to two neighbours each side
 through the bending term; solved densely here, the systems have at most a few
 tens of unknowns at the tiers' resolutions). Steps end exactly on each
@@ -138,12 +131,10 @@ def _bracket(a):
     """(S, dS/da) of the duct formula's aspect-ratio bracket (as `duct.duct_shape_factor`)."""
     a = min(max(a, 1e-12), 1.0)
     t1 = _tanh(math.pi / (2.0 * a))
-    t3 = t1 * (3.0 + t1 * t1) / (1.0 + 3.0 * t1 * t1)     # tanh(3x) from tanh(x): one library call
+    t3 = _tanh(3.0 * math.pi / (2.0 * a))
     s = t1 + t3 / 243.0 + _TAIL
-    s1 = 1.0 - t1 * t1
-    d3 = 1.0 + 3.0 * t1 * t1
-    ds = (-(math.pi / (2.0 * a * a)) * s1
-          - (3.0 * math.pi / (2.0 * a * a)) * (s1 * s1 * s1 / (d3 * d3)) / 243.0)   # 1 - tanh(3x)^2
+    ds = (-(math.pi / (2.0 * a * a)) * (1.0 - t1 * t1)
+          - (3.0 * math.pi / (2.0 * a * a)) * (1.0 - t3 * t3) / 243.0)
     c = _DUCT_C
     return 1.0 - c * a * s, -c * (s + a * ds)
 
@@ -459,7 +450,6 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
     wt[2 * n + 1] = 1.0 / prm[ATOL_Q]
     t = t0
     span = t1 - t0
-    h_acc, err_acc, rejected, have_rate = 0.0, 1.0, False, False
     while t1 - t > 1e-13 * span:
         h = min(h, prm[HMAX])
         last = False
@@ -482,20 +472,14 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
             ok = _solve_stage(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wt,
                               stats, wk, lu, piv, du, ut, ug, True)
         if ok:
-            # stage 2's guess: the rates linear through the step's start (the last step's end
-            # rates) and stage 1, integrated to t + h; pressures extrapolated linearly
-            if have_rate:
-                c1, c0, cp = 0.5 / gam, 1.0 - 0.5 / gam, 1.0 / gam
-            else:
-                c1, c0, cp = 1.0, 0.0, 0.0
             for i in range(n):
                 base[i] = y[i] + h * (1.0 - gam) * k1v[i]
-                u2[i] = y[i] + h * (c1 * k1v[i] + c0 * rate[i])
-                u2[n + i] = p[i] + (u1[n + i] - p[i]) * cp
+                u2[i] = y[i] + h * k1v[i]
+                u2[n + i] = u1[n + i]
             base[2 * n] = y[n] + h * (1.0 - gam) * k1q[0]
             base[2 * n + 1] = y[n + 1] + h * (1.0 - gam) * k1q[1]
-            u2[2 * n] = y[n] + h * (c1 * k1q[0] + c0 * rate[2 * n])
-            u2[2 * n + 1] = y[n + 1] + h * (c1 * k1q[1] + c0 * rate[2 * n + 1])
+            u2[2 * n] = y[n] + h * k1q[0]
+            u2[2 * n + 1] = y[n + 1] + h * k1q[1]
             ok = _solve_stage(cell, laws, kmat, prm, t + h, gam * h, u2, base, res, jac, k2v, k2q, wt, stats,
                               wk, lu, piv, du, ut, ug, False)
         if not ok:
@@ -524,7 +508,6 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
         if err > 1.0:
             stats[ST_REJECTS] += 1
             h *= max(0.2, fac)
-            rejected = True
             if h < 1e-14 * prm[PERIOD]:
                 stats[ST_STATUS] = 1
                 return h, rec_n
@@ -540,7 +523,6 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
             rate[n + i] = (u2[n + i] - p[i]) / h
             p[i] = u2[n + i]
         rate[2 * n], rate[2 * n + 1] = k2q[0], k2q[1]
-        have_rate = True
         q1i, q1o, q2i, q2o = u1[2 * n], u1[2 * n + 1], u2[2 * n], u2[2 * n + 1]
         y[n] += b1 * k1q[0] + b2 * k2q[0]
         y[n + 1] += b1 * k1q[1] + b2 * k2q[1]
@@ -558,14 +540,7 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
             rec_y[:, rec_n] = y
             rec_p[:, rec_n] = p
             rec_n += 1
-        if not last:         # a step cut to the segment's end says nothing of the error's trend
-            if h_acc > 0.0:
-                # Gustafsson's predictive controller (Hairer & Wanner II, IV.8, (8.21)): where the
-                # error grows from step to step it shrinks the step before a rejection would
-                fac = min(fac, 0.9 * (h / h_acc) * math.sqrt(err_acc) / max(err, 1e-10))
-            h_acc, err_acc = h, max(err, 1e-2)
-        h *= max(0.2, min(1.0 if rejected else 4.0, fac))
-        rejected = False
+        h *= min(4.0, fac)
     return h, rec_n
 
 
