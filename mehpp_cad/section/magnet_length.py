@@ -97,6 +97,9 @@ def design_magnet_length_limits(design, verdict) -> MagnetLengthLimits:
     right = _geometries(design, verdict.model)[0]      # with a calibrated modulus where given
     if verdict.right_range is None or right.magnet is None:
         raise BadInput("magnets.inner", "none", "the right section has no magnet to smear")
+    if design.stiffness.k_e is not None:
+        raise BadInput("stiffness.k_e_kpa_per_mm", "given", "a given k_e is one spring for the whole wall: "
+                       "it has no inclusion to take apart")
     z = np.asarray(verdict.z, float)
     p_m, reached, _ = section_reach_folds(verdict.model, [right], z[None, :], np.zeros((1, len(z))))
     z_path, p_path = verdict.path("right")
