@@ -30,7 +30,7 @@ def test_run_writes_parts_screen_and_report(tmp_path, capsys):
     assert "the fast frame model (sweeps, screens) gives" in text
     # the magnet-length bracket of the right section (6 mm magnets at an 8 mm pitch)
     assert "3-D magnet length (an estimate): a magnet fills 75% of its pitch" in text
-    assert "centre heights the right section would close/open at" in text and "still switch it" in text
+    assert "a linear plate cell of one pitch puts the wall at" in text and "still switch it" in text
 
 
 def test_run_section_option_and_design_key_choose_the_verdict_model(write_design, tmp_path, capsys):

@@ -104,10 +104,14 @@ def _magnet_length_line(design, result) -> str | None:
         ok = levels.p_high_kpa * 1e3 >= pair[0] and levels.p_low_kpa * 1e3 <= pair[1]
         return ", the controller levels above " + ("still switch it" if ok else "do NOT switch it")
 
+    est = ""
+    if lim.estimate is not None and lim.coupling is not None:
+        est = (f"; a linear plate cell of one pitch puts the wall at {lim.coupling[0]:.0%} of the "
+               f"centre-tied softening and {lim.coupling[1]:.1%} of the independent force: close/open "
+               f"{kpa(lim.estimate)} kPa{served(lim.estimate)}")
     return (f"3-D magnet length (an estimate): a magnet fills {lim.fill:.0%} of its pitch, which the plane "
-            f"model treats as full (strong axial coupling); with the slices between magnets tied only at "
-            f"their centre heights the right section would close/open at {kpa(lim.centre_tied)} kPa"
-            f"{served(lim.centre_tied)}; with no axial coupling at all (the outer bound) at "
+            f"model ({kpa(lim.modelled)} kPa) treats as full{est}; bounds: the slices tied only at their centre "
+            f"heights {kpa(lim.centre_tied)} kPa{served(lim.centre_tied)}, no axial coupling at all "
             f"{kpa(lim.independent)} kPa{served(lim.independent)} (README: magnet length)")
 
 

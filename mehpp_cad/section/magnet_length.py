@@ -23,10 +23,14 @@ wall by superposition at fixed z, first order beyond), three cases of the axial 
   p = phi E_m + (1 - phi) E_g - M = p_right - (1 - phi)(E_m - E_g) (the weights should be
   the slices' swept areas per height, not their lengths: a first-order version).
 
-An independent review with a shape-resolved toy (two large-deflection strips across the
-half-width, one with a rigid pad, tied node by node by springs of plausible stiffness) put
-the truth between modelled and centre-tied, at 35-56 % of the centre-tied shift. None of
-these is a 3-D model: a periodic cell of one pitch would settle it.
+Where the truth lies between them: a linear plate cell of one pitch (`pitch_cell`) gives the
+fractions of the centre-tied softening (alpha_stiffness) and of the independent force
+concentration (alpha_force) the real wall shows; the *estimate* applies them to the two
+shifts, p_right - a_s (1 - phi)(E_m - E_g) - a_f (1/phi - 1)(E_m - p_right). For the baseline
+the cell gives 0.11 and 0.011: the wall is nearly the plane model. (An independent review's
+shape-resolved toy, two large-deflection strips tied node by node by springs of guessed
+stiffness, had put it at 35-56 % of the centre-tied shift; the cell resolves the coupling the
+springs guessed.)
 """
 
 from __future__ import annotations
@@ -45,12 +49,15 @@ class MagnetLengthLimits:
     """The right section's switching pressures (Pa) as modelled and in the other two cases.
 
     fill: L / pitch; modelled, centre_tied, independent: (p_close, p_open) of the right
-    section's loop on the same path."""
+    section's loop on the same path; estimate: with the plate cell's fractions (None without
+    them), coupling: (alpha_stiffness, alpha_force) or None."""
 
     fill: float
     modelled: tuple[float, float]
     centre_tied: tuple[float, float]
     independent: tuple[float, float]
+    estimate: tuple[float, float] | None = None
+    coupling: tuple[float, float] | None = None
 
     def shifts(self) -> dict[str, tuple[float, float]]:
         """Each case's (closing, opening) shift from the modelled pressures, Pa."""
@@ -68,11 +75,13 @@ def _loop(z: np.ndarray, p: np.ndarray, z0: float, scale: float) -> tuple[float,
 def magnet_length_limits(fill: float, z_path: np.ndarray, p_path: np.ndarray,
                          z_inclusion: np.ndarray, p_inclusion: np.ndarray,
                          z_bare: np.ndarray, p_bare: np.ndarray, z0: float,
-                         pressure_scale: float) -> MagnetLengthLimits:
+                         pressure_scale: float,
+                         coupling: tuple[float, float] | None = None) -> MagnetLengthLimits:
     """The three cases on the right section's reached path (z_path m, p_path Pa, increasing z,
     its fold points included): E_m from (z_inclusion, p_inclusion), E_g from (z_bare, p_bare),
     each a reached path interpolated linearly to z_path; loops in units z0 (m) and
-    pressure_scale (Pa). BadInput where either curve does not cover the right path."""
+    pressure_scale (Pa); coupling: (alpha_stiffness, alpha_force) for the estimate. BadInput
+    where either curve does not cover the right path."""
     if not 0.0 < fill <= 1.0:
         raise BadInput("magnets.inner", f"fill {fill:.4g}", "the magnet length over its pitch must be in (0, 1]")
     for name, zc in (("the section without magnet forces", z_inclusion), ("the bare wall", z_bare)):
@@ -81,17 +90,24 @@ def magnet_length_limits(fill: float, z_path: np.ndarray, p_path: np.ndarray,
                            f"the right section's ({1e3 * z_path[0]:.4g}-{1e3 * z_path[-1]:.4g} mm)")
     e_m = np.interp(z_path, z_inclusion, p_inclusion)
     e_g = np.interp(z_path, z_bare, p_bare)
-    centre_tied = p_path - (1.0 - fill) * (e_m - e_g)
-    independent = p_path - (1.0 / fill - 1.0) * (e_m - p_path)
+    softening = (1.0 - fill) * (e_m - e_g)
+    concentration = (1.0 / fill - 1.0) * (e_m - p_path)
+    estimate = None
+    if coupling is not None:
+        estimate = _loop(z_path, p_path - coupling[0] * softening - coupling[1] * concentration, z0,
+                         pressure_scale)
     return MagnetLengthLimits(fill=fill, modelled=_loop(z_path, p_path, z0, pressure_scale),
-                              centre_tied=_loop(z_path, centre_tied, z0, pressure_scale),
-                              independent=_loop(z_path, independent, z0, pressure_scale))
+                              centre_tied=_loop(z_path, p_path - softening, z0, pressure_scale),
+                              independent=_loop(z_path, p_path - concentration, z0, pressure_scale),
+                              estimate=estimate, coupling=coupling)
 
 
 def design_magnet_length_limits(design, verdict) -> MagnetLengthLimits:
     """`magnet_length_limits` of a design's section verdict (`verdict.SectionVerdict`), with the
-    section without magnet forces traced by the verdict's own model at its heights."""
+    section without magnet forces traced by the verdict's own model at its heights and, for a
+    rectangular lumen, the plate cell's coupling (`pitch_cell.coupling`; a ring has none)."""
     from ..verdict import _geometries
+    from .geometry import CrossSection
     from .models import section_reach_folds
 
     right = _geometries(design, verdict.model)[0]      # with a calibrated modulus where given
@@ -110,6 +126,13 @@ def design_magnet_length_limits(design, verdict) -> MagnetLengthLimits:
     if np.any(inside & ~keep):
         raise BadInput("section", "the section without magnet forces",
                        f"its path misses {int(np.sum(inside & ~keep))} heights within the right section's")
+    cell = None
+    if right.cross_section is CrossSection.RECTANGULAR and design.inner.length < design.inner.pitch:
+        from .pitch_cell import coupling
+
+        c = coupling(right.lumen_width, right.thickness, design.inner.pitch, design.inner.length,
+                     min(design.inner.width, right.lumen_width))
+        cell = (c.alpha_stiffness, c.alpha_force)
     return magnet_length_limits(design.inner.length / design.inner.pitch, z_path, p_path,
                                 z[keep][order], p_m[0][keep][order], z_bare, p_bare, right.z0,
-                                verdict.pressure_scale)
+                                verdict.pressure_scale, cell)
