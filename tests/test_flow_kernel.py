@@ -123,3 +123,40 @@ def test_written_out_lu_against_numpy(m):
     # measured 3e-15 relative; rounding of a well-conditioned random matrix
     np.testing.assert_allclose(x, np.linalg.solve(a, b), rtol=1e-10, atol=1e-12)
     assert not K.lu_factor(np.zeros((m, m)), lu, piv)
+
+
+@pytest.mark.parametrize("cells, damping", [((9, 12), 0.0), ((12, 18), 3e3)])
+def test_banded_stage_solve_against_numpy(cells, damping):
+    """Fine chains (2n + 2 >= BAND_MIN_UNKNOWNS) factor the stage matrix in the interleaved band
+    ordering: a real stage matrix, damped wall included (its wall rows copy the continuity
+    rows), solved against LAPACK on the dense matrix, and every entry outside the band zero."""
+    m = replace(chain(*cells, True), wall_damping=damping, _cache={})
+    cell, laws, kmat = kernel_arrays(m)
+    n = m.n_cells
+    nu = 2 * n + 2
+    assert nu >= K.BAND_MIN_UNKNOWNS
+    prm = _params(m, 1e-4, _stroke_scale(m), 0.05)
+    y = rest_state(m)
+    p = consistent_pressures(m, y)
+    rng = np.random.default_rng(7)
+    u = np.concatenate([y[:n] * (1 + 0.1 * rng.standard_normal(n)), p + 300 * rng.standard_normal(n),
+                        [3e-5, -2e-5]])
+    # zeros: for fine chains stage_system writes only the entries the matrix can hold
+    res, jac, kv, kq, wk = np.empty(nu), np.zeros((nu, nu)), np.empty(n), np.empty(2), np.empty((6, n))
+    K.stage_system(cell, laws, kmat, prm, 0.3, 1e-3, u, 0.99 * u, res, jac, kv, kq, wk)
+    piv = np.empty(2 * nu + 2, np.int64)
+    K.band_layout(n, piv)
+    order = piv[nu:2 * nu]
+    assert sorted(order) == list(range(nu))
+    kl, ku = piv[2 * nu], piv[2 * nu + 1]
+    ordered = jac[np.ix_(order, order)]
+    r, c = np.nonzero(ordered)
+    assert np.all(c - r <= ku) and np.all(r - c <= kl)
+    b = rng.standard_normal(nu)
+    x, lu = b.copy(), np.full((nu, nu), np.nan)     # NaN outside the band: it must not be read
+    assert K.lu_factor(jac, lu, piv)
+    K.lu_solve(lu, piv, x)
+    # norm-wise (the matrix mixes m^3 and Pa: condition ~1e27 unscaled): measured 5e-11 banded,
+    # 4e-12 for the dense factorisation of the same matrix
+    ref = np.linalg.solve(jac, b)
+    assert np.linalg.norm(x - ref) < 5e-10 * np.linalg.norm(ref)

@@ -9,7 +9,9 @@ Design: the baseline under its default section model (the frame, as
   periodic net volume; time = median of repeats (after a warm-up, so the
   compiled kernel's load is not counted);
 - the N-cell tier (cells in left + right) to its periodic state at rtol
-  1e-4 at increasing cell counts, the spread against the finest count;
+  1e-4 at increasing cell counts, each against the finest count, and the
+  default (`flow.setup.default_cells` at `flow.api.CELLS_RTOL`, median of 3)
+  with the spread of it and every count at least as fine;
 - a 20-point frequency sweep (0.25-5 Hz) of the lumped tier at the default
   tolerance (`flow.api.DEFAULT_RTOL`).
 cpu_s is the process's CPU time over the same runs: on a shared machine
@@ -48,11 +50,11 @@ def run(quick: bool) -> SuiteResult:
     import numpy as np
 
     from ..design import load_design
-    from ..flow.api import DEFAULT_RTOL, Tier, design_verdict
+    from ..flow.api import CELLS_RTOL, DEFAULT_RTOL, Tier, design_verdict
     from ..flow.curves import frequency_sweep
     from ..flow.integrate import integrate_cycles
     from ..flow.quasistatic import quasi_static_cycle
-    from ..flow.setup import FlowSettings, pump_model
+    from ..flow.setup import FlowSettings, default_cells, pump_model
 
     design = load_design(ROOT / "designs" / "baseline.toml")
     verdict = design_verdict(design)
@@ -80,20 +82,38 @@ def run(quick: bool) -> SuiteResult:
                               f"({r.rejected} rejected, {r.newton_failures} Newton failures); "
                               f"{c / r.steps * 1e6:.1f} us CPU/step; {len(r.cycles) / c:.0f} cycles/s CPU; "
                               f"ref rtol {tight:g}"})
+    # cell-count convergence at rtol 1e-4 (time-converged: 1e-5 moves 16 + 24 and 32 + 48 by < 1e-3),
+    # the spread against the finest; then the default (cells of DEFAULT_CELL_LENGTH at CELLS_RTOL)
     cell_runs = []
-    for cl, cr in (((1, 2), (2, 3)) if quick else ((1, 2), (2, 3), (4, 6), (6, 9), (8, 12))):
+    counts = ((2, 3), (4, 6), (8, 12)) if quick else ((2, 3), (4, 6), (8, 12), (16, 24), (24, 36), (32, 48),
+                                                       (48, 72), (64, 96))
+    for cl, cr in counts:
         model = pump_model(design, verdict, FlowSettings(cells_left=cl, cells_right=cr))
         t, c, r = _timed(lambda m=model: integrate_cycles(m, max_cycles=40, rtol=1e-4, periodic_tol=1e-3),
                          1, warmup=0)
         cell_runs.append(((cl, cr), t, c, r))
     ref_c = cell_runs[-1][3].cycles[-1].net_out
+    finest = f"{cell_runs[-1][0][0]}+{cell_runs[-1][0][1]}"
     for (cl, cr), t, c, r in cell_runs:
         net = r.cycles[-1].net_out
         rows.append({"tier": "cells", "setting": f"{cl}+{cr} cells, rtol 1e-4", "time_s": t, "cpu_s": c,
                      "cycles": len(r.cycles), "net_ul": net * 1e9, "rel_error": abs(net / ref_c - 1),
                      "notes": f"{r.periodicity.value}; {r.steps / len(r.cycles):.0f} steps/cycle; "
-                              f"{c / r.steps * 1e6:.0f} us CPU/step; "
-                              f"ref {cell_runs[-1][0][0]}+{cell_runs[-1][0][1]} cells (single runs)"})
+                              f"{c / r.steps * 1e6:.0f} us CPU/step; ref {finest} cells (single runs)"})
+    dl, dr = default_cells(design)
+    default_model = pump_model(design, verdict, FlowSettings(cells_left=dl, cells_right=dr))
+    t, c, r = _timed(lambda: integrate_cycles(default_model, max_cycles=40, rtol=CELLS_RTOL,
+                                              periodic_tol=10 * CELLS_RTOL), 1 if quick else 3, warmup=0)
+    net_default = r.cycles[-1].net_out
+    rows.append({"tier": "cells (default)", "setting": f"{dl}+{dr} cells, rtol {CELLS_RTOL:g}", "time_s": t,
+                 "cpu_s": c, "cycles": len(r.cycles), "net_ul": net_default * 1e9,
+                 "rel_error": abs(net_default / ref_c - 1),
+                 "notes": f"{r.periodicity.value}; {r.steps / len(r.cycles):.0f} steps/cycle; median of "
+                          f"{1 if quick else 3}; ref {finest} cells at rtol 1e-4"})
+    at_or_finer = [x for x in cell_runs if x[0][1] >= dr]
+    nets = [x[3].cycles[-1].net_out for x in at_or_finer] + [net_default]
+    spread = (max(nets) - min(nets)) / ref_c
+    default_cpu = c
     freqs = [1.0, 2.0] if quick else list(np.linspace(0.25, 5.0, 20))
     t, c, sw = _timed(lambda: frequency_sweep(design, FlowSettings(), freqs, Tier.LUMPED, verdict=verdict),
                       1, warmup=0)
@@ -105,13 +125,15 @@ def run(quick: bool) -> SuiteResult:
                  "notes": f"optimum {'none' if sw.optimum_frequency is None else f'{sw.optimum_frequency:.3g} Hz'}; not periodic: "
                           f"{', '.join(not_periodic) or 'none'}"})
     lum = runs[1e-3] if 1e-3 in runs else runs[min(runs)]
-    default_cells = next((x for x in cell_runs if x[0] == (4, 6)), cell_runs[-1])
     notes = [f"Targets of issue 11, CPU time: lumped tier {len(lum[2].cycles) / lum[1]:.0f} cycles/s at "
              f"rtol 1e-3 (target 1000: not met; the steps resolve the line columns ringing against "
              f"the contacts and the snaps, see the README's simulate section); the cells tier's "
-             f"{default_cells[0][0]}+{default_cells[0][1]} default to its periodic state in "
-             f"{default_cells[2]:.2f} s (target 2 s); a {len(freqs)}-point lumped sweep in {c:.1f} s "
-             f"(target 20 s).",
+             f"{dl}+{dr} default to its periodic state in {default_cpu:.2f} s (target 2 s); a "
+             f"{len(freqs)}-point lumped sweep in {c:.1f} s (target 20 s).",
+             (f"Cell count: the net volume per cycle of the default and of every count at least as fine "
+              f"({', '.join(f'{x[0][0]}+{x[0][1]}' for x in at_or_finer)}) spread by {100 * spread:.2g} % of "
+              f"the finest's (issue 11: below 2 %)." if at_or_finer else
+              "Cell count: no count as fine as the default in this (quick) run: no spread measured."),
              "The quasi-static tier has no frequency dependence."]
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
                        readme=readme_summary(NAME, quick, COLUMNS, rows, notes))

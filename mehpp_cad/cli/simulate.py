@@ -24,8 +24,8 @@ With --frequency-sweep F1,F2,... the object is {design, tier, section_model,
 frequency_sweep: {points: [the above per point], optimum_frequency_hz,
 no_reopening_frequency_hz}}; with --pump-curve P1,P2,... (kPa) it has
 pump_curve: {points, stall_pressure_kpa}. On the dynamic tiers each point runs to its
-periodic state (the baseline: a tenth of a second per point on the lumped tier, about a
-second on the 4 + 6 cells tier; a point that does not settle runs its 60 cycles).
+periodic state (the baseline: a tenth of a second per point on the lumped tier, 2-3 s of CPU
+on the cells tier's default 32 + 48 cells; a point that does not settle runs its 60 cycles).
 """
 
 from __future__ import annotations
@@ -66,8 +66,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--rise-time-ms", type=positive_float, default=20.0)
     p.add_argument("--wall-loss-factor", type=_float, default=0.0,
                    help="loss factor of a viscoelastic (Kelvin-Voigt) wall in the dynamic tiers (default 0: none)")
-    p.add_argument("--cells-left", type=int, default=4)
-    p.add_argument("--cells-right", type=int, default=6)
+    p.add_argument("--cells-left", type=int, default=None,
+                   help="cells in the left section (default: cells of at most 0.625 mm, 32 for the baseline)")
+    p.add_argument("--cells-right", type=int, default=None,
+                   help="cells in the right section (default: cells of at most 0.625 mm, 48 for the baseline)")
     p.add_argument("--section", default=None, choices=SECTION_CHOICES,
                    help="section model for the wall law (default: the design's section.model, auto)")
     p.add_argument("--frequency-sweep", metavar="F1,F2,...", type=_floats, default=None,
@@ -84,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
     from ..flow.api import Tier, design_verdict, simulate
     from ..flow.fluids import fluid
-    from ..flow.setup import FlowSettings, Tubing
+    from ..flow.setup import FlowSettings, Tubing, default_cells
     from ._common import print_json
 
     if args.plot and not args.plot.lower().endswith(".png"):
@@ -96,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
     if args.cycles < 2:
         raise BadInput("--cycles", args.cycles, "must be at least 2")
     design = load_design(args.design)
+    auto_left, auto_right = default_cells(design)
     fl = fluid(args.fluid, None if args.viscosity_mpas is None else args.viscosity_mpas * 1e-3, args.density)
     settings = FlowSettings(
         frequency=args.frequency_hz, rise_time=args.rise_time_ms * 1e-3, fluid=fl,
@@ -103,7 +106,9 @@ def run(args: argparse.Namespace) -> int:
         tubing=Tubing(args.tube_id_mm * 1e-3, args.tube_length_mm * 1e-3, args.tube_length_mm * 1e-3),
         p_high=None if args.p_high_kpa is None else args.p_high_kpa * 1e3,
         p_low=None if args.p_low_kpa is None else args.p_low_kpa * 1e3,
-        cells_left=args.cells_left, cells_right=args.cells_right, wall_loss_factor=args.wall_loss_factor)
+        cells_left=auto_left if args.cells_left is None else args.cells_left,
+        cells_right=auto_right if args.cells_right is None else args.cells_right,
+        wall_loss_factor=args.wall_loss_factor)
     tier = Tier(args.tier)
     if tier is Tier.QUASI_STATIC and args.back_pressure_kpa != 0.0:
         raise BadInput("--back-pressure-kpa", args.back_pressure_kpa,

@@ -21,13 +21,16 @@ from .network import PumpModel
 from .quasistatic import quasi_static_cycle
 from .setup import FlowSettings, pump_model
 
-__all__ = ["Tier", "simulate", "simulate_model", "design_verdict", "DEFAULT_RTOL"]
+__all__ = ["Tier", "simulate", "simulate_model", "design_verdict", "DEFAULT_RTOL", "CELLS_RTOL"]
 
 
 #: the dynamic tiers' solver tolerance: on the baseline the lumped tier's net volume per cycle
 #: is within 2e-4 of rtol 1e-6's (bench simulate), a 20-point frequency sweep 0.5 % of rtol
 #: 1e-5's at its worst point, at a quarter of 1e-5's steps
 DEFAULT_RTOL = 1e-4
+#: the cells tier's: at its default resolution (`setup.DEFAULT_CELL_LENGTH`) the baseline's net volume
+#: per cycle at rtol 1e-3 is within 1e-3 of rtol 1e-5's (bench simulate), at a third of 1e-4's steps
+CELLS_RTOL = 1e-3
 
 
 class Tier(enum.Enum):
@@ -53,8 +56,11 @@ def _section_volumes(model: PumpModel, v: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycles: int = 60,
-                   rtol: float = DEFAULT_RTOL, fixed_cycles: int | None = None) -> FlowResult:
-    """Run a model by a tier (LUMPED and CELLS differ only in the model's cells)."""
+                   rtol: float | None = None, fixed_cycles: int | None = None) -> FlowResult:
+    """Run a model by a tier (LUMPED and CELLS differ only in the model's cells); rtol None:
+    the tier's default (CELLS_RTOL for the cells tier, DEFAULT_RTOL otherwise)."""
+    if rtol is None:
+        rtol = CELLS_RTOL if tier is Tier.CELLS else DEFAULT_RTOL
     t0 = time.perf_counter()
     d = model.drive
     common = dict(design=design_name, tier=tier.value, frequency=d.frequency, fluid=model.fluid.name,

@@ -53,6 +53,14 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy")
 #: call: inlining it too gained 15 % more but tripled the compile time.
 _INLINE = dict(_JIT, inline="always")
 
+#: the coupling matrix K's half-bandwidth: T_x D2 - D_x D2 D2 on the cell centres is pentadiagonal
+#: (`network.PumpModel.coupling_matrix`; `integrate.kernel_arrays` checks it)
+KMAT_BAND = 2
+#: systems of at least this many unknowns are factored in the band ordering (`band_layout`); the
+#: smaller ones densely, as before (the lumped tier and the 4 + 6 default keep their arithmetic)
+BAND_MIN_UNKNOWNS = 32
+
+
 GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 SHAPE_MEAN = 8.0 / 15.0
 #: sum over odd n >= 5 of 1/n^5 (as `duct._TAIL`)
@@ -164,9 +172,42 @@ def conductance(b, zin, mu, leak, z):
     return g + leak, dg * 2.0 * SHAPE_MEAN
 
 
+@njit(**_INLINE)
+def _zero_pattern(jac, n):
+    """Zero the entries a stage matrix of n cells can hold (the rest is never written)."""
+    for i in range(n):
+        for col in range(max(0, i - KMAT_BAND), min(n, i + KMAT_BAND + 1)):
+            jac[i, col] = 0.0
+            jac[n + i, col] = 0.0
+        for col in range(n + max(0, i - 1), n + min(n, i + 2)):
+            jac[i, col] = 0.0
+            jac[n + i, col] = 0.0
+        for col in range(2 * n, 2 * n + 2):
+            jac[i, col] = 0.0
+            jac[n + i, col] = 0.0
+    for row in range(2 * n, 2 * n + 2):
+        for col in range(2 * n + 2):
+            jac[row, col] = 0.0
+
+
+@njit(**_INLINE)
+def _scaled_continuity_row(jac, dst, i, f, n):
+    """jac[dst, c] = f jac[i, c] over the columns cell i's continuity row can hold (V and p of
+    cells i - 1..i + 1, the two line flows); the other columns are zero in both rows."""
+    for col in range(max(0, i - 1), min(n, i + 2)):
+        jac[dst, col] = f * jac[i, col]
+    for col in range(n + max(0, i - 1), n + min(n, i + 2)):
+        jac[dst, col] = f * jac[i, col]
+    jac[dst, 2 * n] = f * jac[i, 2 * n]
+    jac[dst, 2 * n + 1] = f * jac[i, 2 * n + 1]
+
+
 @njit(**_JIT)
 def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
     """Residual res and Jacobian jac of one stage u = base + hg K(u) (with the wall rows).
+
+    For 2n + 2 >= BAND_MIN_UNKNOWNS only the entries the stage matrix can hold are written
+    (O(n), not O(n^2)): jac must be zero elsewhere (allocate it with np.zeros).
 
     cell = (dx, ap, z0, bh2, law_of, rw, mid); laws = (lx, lc, ln, lzin, lzout, lkc, lb);
     kmat: the coupling matrix K (Pa/m per m of deflection). kv (n,), kq (2,): the stage
@@ -193,7 +234,10 @@ def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too)
         pw[i], dpw[i] = wall_law(lx, lc, ln, lzin, lzout, lkc, k, z[i])
         g[i], dg[i] = conductance(lb[k], lzin[k], mu, leak, z[i])
     if jac_too:
-        jac[:, :] = 0.0
+        if nu < BAND_MIN_UNKNOWNS:
+            jac[:, :] = 0.0
+        else:
+            _zero_pattern(jac, n)
     # dkv: rows of d(dV_i/dt)/du, kept in jac's V rows first (scaled below)
     for i in range(n):
         kv[i] = 0.0
@@ -228,16 +272,16 @@ def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too)
     # wall rows: 0 = pc - p_i - P(z_i) - C_i + rw_i dV_i/dt (a damper resists the wall's speed:
     # an inflow, dz/dt > 0, needs a higher fluid pressure)
     for i in range(n):
+        lo, hi = max(0, i - KMAT_BAND), min(n, i + KMAT_BAND + 1)
         c = 0.0
-        for k2 in range(n):
+        for k2 in range(lo, hi):
             c += kmat[i, k2] * (z[k2] - z0[k2])
         res[n + i] = pc - u[n + i] - pw[i] - c + rw[i] * kv[i]
         if jac_too:
-            for col in range(nu):
-                jac[n + i, col] = rw[i] * jac[i, col]
+            _scaled_continuity_row(jac, n + i, i, rw[i], n)
             jac[n + i, n + i] -= 1.0
             jac[n + i, i] -= dpw[i] * dzdv[i]
-            for k2 in range(n):
+            for k2 in range(lo, hi):
                 jac[n + i, k2] -= kmat[i, k2] * dzdv[k2]
     # lines; a flow leaving an end cell crosses its half length (smoothed over qw)
     th = _tanh(qin / qw)
@@ -271,9 +315,28 @@ def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too)
     for i in range(n):
         res[i] = u[i] - base[i] - hg * kv[i]
         if jac_too:
-            for col in range(nu):
-                jac[i, col] = -hg * jac[i, col]
+            _scaled_continuity_row(jac, i, i, -hg, n)
             jac[i, i] += 1.0
+
+
+@njit(**_JIT)
+def band_layout(n, piv):
+    """Write the band ordering of the 2n + 2 stage unknowns into piv[nu:] (piv: (2 nu + 2,) int64).
+
+    Interleaved [q_in, V_0, p_0, V_1, p_1, ..., q_out]: a cell's rows then couple only to cells
+    within KMAT_BAND, so the stage matrix is banded with kl = 2 KMAT_BAND + 1 sub- and
+    ku = max(3, 2 KMAT_BAND - 1) superdiagonals (the wall row of cell i reaches V_{i-2}..V_{i+2},
+    the continuity row p_{i-1}..p_{i+1}). piv[nu + r] is the natural index of ordered unknown r;
+    piv[2 nu], piv[2 nu + 1] = kl, ku.
+    """
+    nu = 2 * n + 2
+    piv[nu] = 2 * n
+    for i in range(n):
+        piv[nu + 1 + 2 * i] = i
+        piv[nu + 2 + 2 * i] = n + i
+    piv[nu + 2 * n + 1] = 2 * n + 1
+    piv[2 * nu] = min(nu - 1, 2 * KMAT_BAND + 1)
+    piv[2 * nu + 1] = min(nu - 1, max(3, 2 * KMAT_BAND - 1))
 
 
 @njit(**_JIT)
@@ -281,8 +344,45 @@ def lu_factor(a, lu, piv):
     """LU of a with partial pivoting into lu (row swaps in piv); False for a singular or non-finite pivot.
 
     Written out because the systems are small (2n + 2 unknowns): LAPACK's call overhead
-    would dominate.
+    would dominate. piv of size m: dense. piv of size 2m + 2 carrying a `band_layout`: the
+    rows and columns are taken in that ordering and eliminated within the band (LAPACK gbtrf's
+    scheme: pivoting widens U to kl + ku superdiagonals), O(m kl (kl + ku)) instead of O(m^3);
+    lu then holds the ordered factors, valid within the band only.
     """
+    m = a.shape[0]
+    if piv.size == m:
+        return _lu_factor_dense(a, lu, piv)
+    kl, ku = piv[2 * m], piv[2 * m + 1]
+    wu = min(m - 1, kl + ku)
+    for i in range(m):
+        ri = piv[m + i]
+        for j in range(max(0, i - kl), min(m, i + wu + 1)):
+            lu[i, j] = a[ri, piv[m + j]]
+    for k in range(m):
+        last = min(m - 1, k + kl)
+        p, big = k, abs(lu[k, k])
+        for i in range(k + 1, last + 1):
+            if abs(lu[i, k]) > big:
+                p, big = i, abs(lu[i, k])
+        if not (big > 0.0) or not math.isfinite(big):
+            return False
+        piv[k] = p
+        right = min(m - 1, k + wu)
+        if p != k:
+            for j in range(k, right + 1):
+                lu[k, j], lu[p, j] = lu[p, j], lu[k, j]
+        inv = 1.0 / lu[k, k]
+        for i in range(k + 1, last + 1):
+            f = lu[i, k] * inv
+            lu[i, k] = f
+            if f != 0.0:
+                for j in range(k + 1, right + 1):
+                    lu[i, j] -= f * lu[k, j]
+    return True
+
+
+@njit(**_INLINE)
+def _lu_factor_dense(a, lu, piv):
     m = a.shape[0]
     lu[:, :] = a
     for k in range(m):
@@ -308,8 +408,11 @@ def lu_factor(a, lu, piv):
 
 @njit(**_INLINE)
 def lu_solve(lu, piv, b):
-    """Solve a x = b in place of b with `lu_factor`'s lu, piv."""
+    """Solve a x = b in place of b with `lu_factor`'s lu, piv (dense or banded, as factored)."""
     m = b.size
+    if piv.size != m:
+        _lu_solve_band(lu, piv, b)
+        return
     for k in range(m):          # the row swaps first: lu's multipliers were swapped with their rows
         p = piv[k]
         if p != k:
@@ -322,6 +425,32 @@ def lu_solve(lu, piv, b):
         for j in range(k + 1, m):
             acc -= lu[k, j] * b[j]
         b[k] = acc / lu[k, k]
+
+
+@njit(**_JIT)
+def _lu_solve_band(lu, piv, b):
+    """`lu_solve` for banded factors: order b, eliminate (swaps interleaved, multipliers not
+    swapped, as gbtrs), back-substitute within kl + ku, restore the natural order."""
+    m = b.size
+    kl, ku = piv[2 * m], piv[2 * m + 1]
+    wu = min(m - 1, kl + ku)
+    x = np.empty(m)
+    for r in range(m):
+        x[r] = b[piv[m + r]]
+    for k in range(m):
+        p = piv[k]
+        if p != k:
+            x[k], x[p] = x[p], x[k]
+        xk = x[k]
+        for i in range(k + 1, min(m, k + kl + 1)):
+            x[i] -= lu[i, k] * xk
+    for k in range(m - 1, -1, -1):
+        acc = x[k]
+        for j in range(k + 1, min(m, k + wu + 1)):
+            acc -= lu[k, j] * x[j]
+        x[k] = acc / lu[k, k]
+    for r in range(m):
+        b[piv[m + r]] = x[r]
 
 
 @njit(**_JIT)
@@ -435,7 +564,7 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
     u2 = np.empty(nu)
     base = np.zeros(nu)
     res = np.empty(nu)
-    jac = np.empty((nu, nu))
+    jac = np.zeros((nu, nu))     # zero outside the stage pattern for good (`stage_system`)
     k1v = np.empty(n)
     k1q = np.empty(2)
     k2v = np.empty(n)
@@ -446,7 +575,11 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
     du = np.empty(nu)
     ut = np.empty(nu)
     ug = np.empty(nu)
-    piv = np.empty(nu, np.int64)
+    if nu >= BAND_MIN_UNKNOWNS:
+        piv = np.empty(2 * nu + 2, np.int64)
+        band_layout(n, piv)
+    else:
+        piv = np.empty(nu, np.int64)
     e = np.empty(nu)
     rate = np.zeros(nu)      # d(V, p, q)/dt at the last accepted step's end: stage 1's predictor
     for i in range(n):

@@ -26,7 +26,21 @@ from .fluids import Fluid, fluid as fluid_preset
 from .network import Line, PumpModel, coupling_coefficients
 from .wall import SectionLaw
 
-__all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness"]
+__all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness", "DEFAULT_CELL_LENGTH",
+           "default_cells"]
+
+#: the cells tier's default cell length (m): on the baseline (20 + 30 mm sections, 32 + 48 cells)
+#: the net volume per cycle is within 0.3 % of 48 + 72 and 64 + 96 cells' (bench simulate); coarser
+#: chains do not resolve the wall's bending boundary layers at the collars and the junction, about
+#: (D_x / |dP/dz|)^(1/4) ~ 1-5 mm long (16 + 24 cells: 4 % low; 8 + 12: 15 % high)
+DEFAULT_CELL_LENGTH = 0.625e-3
+
+
+def default_cells(design: Design, cell_length: float = DEFAULT_CELL_LENGTH) -> tuple[int, int]:
+    """(left, right) cell counts of the cells tier: each section cut into cells of at most cell_length."""
+    ch = design.channel
+    return (max(1, math.ceil(ch.left_length / cell_length - 1e-9)),
+            max(1, math.ceil(ch.right_length / cell_length - 1e-9)))
 
 
 @dataclass(frozen=True)
