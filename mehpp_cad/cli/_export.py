@@ -54,12 +54,13 @@ def export_folder(name: str, out: str | None, need_bytes: int) -> Path:
 
 
 def write_export(stage: Path, screen_result: Any | None = None, build_result: Any | None = None,
-                 keep_from: Path | None = None) -> list[Path]:
+                 keep_from: Path | None = None, flow: Any = None) -> list[Path]:
     """Write an export into the staging folder; returns the files (paths in `stage`).
 
     build_result: a checked build (its files and manifest.json); keep_from: an
     earlier export whose build (the files its manifest lists) is carried over
-    when only the report is renewed. The manifest then lists every other file.
+    when only the report is renewed. The manifest then lists every other file. flow: the
+    report's flow section (`report.flow_section.FlowReport`), None for none.
     """
     from ..atomic import atomic_write_text
 
@@ -82,7 +83,7 @@ def write_export(stage: Path, screen_result: Any | None = None, build_result: An
                                          json.dumps(screen_result.to_dict(), indent=2)))
         manifest_path = stage / "manifest.json"
         written += write_design_report(stage, screen_result,
-                                       manifest_path if manifest_path.is_file() else None)
+                                       manifest_path if manifest_path.is_file() else None, flow=flow)
     if (stage / "manifest.json").is_file():
         from ..cad.build import record_extra_files
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ._common import SECTION_CHOICES, positive_float
 
@@ -29,6 +30,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--tolerance-mm", type=positive_float, default=0.01,
                    help="absolute STL chord tolerance, mm (default 0.01)")
     p.add_argument("--no-build", action="store_true", help="screen and report only, no CAD")
+    p.add_argument("--no-flow", action="store_true",
+                   help="no flow section in the report (saves the few seconds of mehpp simulate)")
     p.add_argument("--section", choices=SECTION_CHOICES, default=None,
                    help="section model of the verdict (default: the design's section.model; its "
                    "auto here means fe, the finite-element reference: about a minute per design "
@@ -140,6 +143,16 @@ def run(args: argparse.Namespace) -> int:
     result = screen(design, hifi=True, section_model=model)
     fast_line = _fast_model_line(design, result)
     length_line = _magnet_length_line(design, result)
+    flow = None
+    if not args.no_flow:
+        from ..report.flow_section import flow_report
+
+        t1 = time.perf_counter()
+        say("  simulating the flow (cells tier at 1 Hz; lumped-tier frequency sweep and pump curve) ...")
+        flow = flow_report(design, result.section)
+        say(f"  simulated in {time.perf_counter() - t1:.1f} s")
+        if flow.failure:
+            sys.stderr.write(f"mehpp run: warning: no flow section: {flow.failure}\n")
     build_result = None
     if not args.no_build:
         say(f"  screened in {time.perf_counter() - t0:.1f} s; building the printable parts "
@@ -151,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
         say(f"  built and checked in {time.perf_counter() - t1:.1f} s")
     say(f"writing the export and its report into {out}/ ...")
     with atomic_dir(out) as stage:
-        written = write_export(stage, result, build_result)
+        written = write_export(stage, result, build_result, flow=flow)
     print()
     print_report(result)
     print()
@@ -162,6 +175,12 @@ def run(args: argparse.Namespace) -> int:
         print(fast_line)
     if length_line:
         print(length_line)
+    if flow is not None and flow.point is not None:
+        d = flow.point.to_dict()
+        print(f"flow (cells tier, {flow.cells[0]} + {flow.cells[1]} cells, 1 Hz, water): net "
+              f"{d['net_volume_per_cycle_ul']:.0f} uL per cycle, mean {d['mean_flow_ml_min']:.3g} mL/min, "
+              + ("" if d["backflow_fraction"] is None else f"backflow fraction {d['backflow_fraction']:.2f} ")
+              + "(report: flow section)")
     print(f"{design.name}: {verdict} the screen (a_mi = {result.a_mi:.4g} vs a_crit = {result.a_crit:.4g}, "
           f"margin {result.margin:.3g}) and {pump}")
     stls = sorted(p.name for p in written if p.suffix == ".stl")

@@ -77,7 +77,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--pump-curve", metavar="P1,P2,...", type=_floats, default=None,
                    help="net flow at these back-pressures (kPa) and the stall pressure (dynamic tiers)")
     p.add_argument("--json", action="store_true", help="print one JSON object (keys in the module docstring)")
-    p.add_argument("--plot", metavar="FILE.png", help="space-time wall heights, flows and volume (dynamic tiers)")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="space-time wall heights, flows and volume (dynamic tiers); with --frequency-sweep or "
+                        "--pump-curve, the curves")
     return p
 
 
@@ -93,8 +95,6 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput("--plot", args.plot, "must name a .png file")
     if args.plot and args.tier == "quasi-static":
         raise BadInput("--plot", args.plot, "needs a dynamic tier (--tier lumped or cells)")
-    if args.plot and (args.frequency_sweep is not None or args.pump_curve is not None):
-        raise BadInput("--plot", args.plot, "plots one operating point (not with a sweep or curve)")
     if args.cycles < 2:
         raise BadInput("--cycles", args.cycles, "must be at least 2")
     design = load_design(args.design)
@@ -151,6 +151,12 @@ def _curves(args, design, settings, tier, verdict) -> int:
                         max_cycles=args.cycles)
         out["pump_curve"] = {"points": [p.to_dict() for p in pc.points],
                              "stall_pressure_kpa": None if pc.stall_pressure is None else pc.stall_pressure / 1e3}
+    if args.plot:
+        from ..flow.plots import write_curves_figure
+
+        write_curves_figure(args.plot, sw if args.frequency_sweep is not None else None,
+                            pc if args.pump_curve is not None else None,
+                            f"{design.name}: {tier.value} tier, section model {verdict.model.value}")
     if args.json:
         print_json(out)
         return 0

@@ -1,11 +1,13 @@
-"""Figures of a dynamic flow run (the paper's Fig. 6 quantities), written as one PNG.
+"""Figures of flow runs: one cycle (the paper's Fig. 6 quantities) and the two curves.
 
-Three panels over the last (periodic) cycle: the wall height along x against
-time as a space-time picture (each cell's tracked height z, mm, the lumen
-closed where it is dark), the inlet and outlet flows (mL/s, + towards the
-outlet) with the drive pressure, and the accumulated volume through each line
-since the cycle's start (uL). Matplotlib is imported inside the function
-(Agg backend), as in `model_plots`.
+`cycle_figure`: three panels over the last (periodic) cycle: the wall height
+along x against time as a space-time picture (each cell's tracked height z,
+mm, the lumen closed where it is dark), the inlet and outlet flows (mL/s, +
+towards the outlet) with the drive pressure, and the accumulated volume
+through each line since the cycle's start (uL). `curves_figure`: mean flow
+against frequency (the optimum, where the magnet section stops reopening) and
+against back-pressure (the stall pressure). Matplotlib is imported inside the
+functions (Agg backend), as in `model_plots`.
 """
 
 from __future__ import annotations
@@ -17,13 +19,18 @@ import numpy as np
 from ..atomic import atomic_write_bytes
 from .integrate import Run
 
-__all__ = ["write_flow_figure"]
+__all__ = ["write_flow_figure", "cycle_figure", "curves_figure", "write_curves_figure"]
 
 
 def write_flow_figure(path: str | Path, run: Run, title: str = "", dpi: int = 120) -> Path:
     """Write the three panels of run's last cycle to path (PNG, atomically). Returns the path."""
     from ..report.html import figure_png
 
+    return atomic_write_bytes(path, figure_png(cycle_figure(run, title), dpi=dpi))
+
+
+def cycle_figure(run: Run, title: str = ""):
+    """The three panels of run's last cycle (a matplotlib Figure)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -62,4 +69,57 @@ def write_flow_figure(path: str | Path, run: Run, title: str = "", dpi: int = 12
     except BaseException:
         plt.close(fig)
         raise
-    return atomic_write_bytes(path, figure_png(fig, dpi=dpi))
+    return fig
+
+
+def curves_figure(sweep=None, curve=None, title: str = ""):
+    """Mean flow against frequency (`curves.SweepSummary` of a frequency sweep) and against
+    back-pressure (of a pump curve), side by side where both are given (a matplotlib Figure)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [x for x in (("sweep", sweep), ("curve", curve)) if x[1] is not None]
+    if not panels:
+        raise ValueError("curves_figure needs a sweep or a curve")
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 3.8), squeeze=False)
+    try:
+        for ax, (kind, summary) in zip(axes[0], panels):
+            pts = summary.points
+            flow = [p.mean_flow * 6e7 for p in pts]          # m^3/s -> mL/min
+            if kind == "sweep":
+                ax.plot([p.frequency for p in pts], flow, "o-")
+                ax.set_xlabel("drive frequency (Hz)")
+                if summary.optimum_frequency is not None:
+                    ax.axvline(summary.optimum_frequency, color="0.5", ls="--", lw=0.8,
+                               label=f"optimum {summary.optimum_frequency:.3g} Hz")
+                if summary.no_reopening_frequency is not None:
+                    ax.axvline(summary.no_reopening_frequency, color="C3", ls=":", lw=1.0,
+                               label=f"no reopening from {summary.no_reopening_frequency:.3g} Hz")
+                ax.set_title("mean flow against frequency", fontsize=10)
+            else:
+                ax.plot([p.back_pressure / 1e3 for p in pts], flow, "o-")
+                ax.set_xlabel("outlet back-pressure (kPa)")
+                if summary.stall_pressure is not None:
+                    ax.axvline(summary.stall_pressure / 1e3, color="C3", ls=":", lw=1.0,
+                               label=f"stall {summary.stall_pressure / 1e3:.3g} kPa")
+                ax.set_title(f"pump curve at {pts[0].frequency:g} Hz", fontsize=10)
+            ax.axhline(0.0, color="0.6", lw=0.5)
+            ax.set_ylabel("mean flow (mL/min)")
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
+        if title:
+            fig.suptitle(title, fontsize=10)
+        fig.tight_layout()
+    except BaseException:
+        plt.close(fig)
+        raise
+    return fig
+
+
+def write_curves_figure(path: str | Path, sweep=None, curve=None, title: str = "", dpi: int = 120) -> Path:
+    """`curves_figure` written to path (PNG, atomically). Returns the path."""
+    from ..report.html import figure_png
+
+    return atomic_write_bytes(path, figure_png(curves_figure(sweep, curve, title), dpi=dpi))

@@ -88,11 +88,12 @@ def _numbers(x: dict[str, Any]) -> list[list[Any]]:
 
 
 def write_design_report(out_dir: str | Path, screen_result: Any,
-                        manifest_path: str | Path | None = None) -> list[Path]:
+                        manifest_path: str | Path | None = None, flow: Any = None) -> list[Path]:
     """Write report.html / report.md (and their images) for one screened design into out_dir.
 
     manifest_path: a build's manifest.json (its SVG previews and STL parts are
     read from the manifest's folder), or None for a screen-only report.
+    flow: a `flow_section.FlowReport` for the flow section (None: no flow section).
     """
     from ..screen_plots import draw_screen
 
@@ -111,6 +112,10 @@ def write_design_report(out_dir: str | Path, screen_result: Any,
     rep.table(["quantity", "value"], _numbers(x), text_cols=2)
     rep.image("design_screen.png", figure_png(draw_screen(res)),
               "force fits, residuals of the 1/d^3 law and the loop in kPa")
+    if flow is not None:
+        from .flow_section import add_flow_section
+
+        add_flow_section(rep, flow, x["design"])
     if manifest_path is not None and manifest is not None:
         folder = Path(manifest_path).parent
         files = manifest.get("files", {})

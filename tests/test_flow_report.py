@@ -1,0 +1,59 @@
+"""The flow in the design report (`report.flow_section`) and the curves' figure of `mehpp simulate`."""
+
+from __future__ import annotations
+
+from mehpp_cad.cli import main
+from mehpp_cad.design import load_design
+from mehpp_cad.flow.api import design_verdict
+from mehpp_cad.report.flow_section import FlowReport, add_flow_section, flow_report
+from mehpp_cad.report.html import Report
+
+from conftest import DESIGNS
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def test_run_report_has_the_flow_section(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(out), "--no-build",
+                 "--section", "frame"]) == 0
+    text = capsys.readouterr().out
+    assert "flow (cells tier, 32 + 48 cells, 1 Hz, water): net" in text
+    for name in ("flow_cycle.png", "flow_curves.png"):
+        assert (out / name).read_bytes()[:8] == PNG
+    md = (out / "report.md").read_text()
+    assert "## Flow (mehpp simulate)" in md and "| net volume per cycle |" in md
+    assert "the lumped tier pumps" in md and "stall back-pressure (lumped tier)" in md
+    assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(out), "--no-build",
+                 "--section", "frame", "--no-flow"]) == 0
+    assert not (out / "flow_cycle.png").exists() and "## Flow" not in (out / "report.md").read_text()
+
+
+def test_flow_report_point_obeys_continuity_and_the_strokes():
+    design = load_design(DESIGNS / "baseline.toml")
+    fr = flow_report(design, design_verdict(design, "frame"))
+    d = fr.point.to_dict()
+    assert d["periodicity"] == "periodic" and fr.cells == (32, 48)
+    # over a periodic cycle the lumen returns: the same net volume through both lines
+    # (measured 1.2e-4 relative: the periodic test's level at rtol 1e-3)
+    assert abs(d["inlet"]["net_ul"] / d["outlet"]["net_ul"] - 1) < 1e-3
+    # a pump cannot move more per cycle than its two sections displace
+    assert 0 < d["net_volume_per_cycle_ul"] < sum(d["displaced_volume_ul"].values())
+    assert len(fr.sweep.points) == 20 and len(fr.curve.points) == 6
+
+
+def test_a_design_that_does_not_pump_says_so():
+    rep = Report("x")
+    add_flow_section(rep, FlowReport(point=None, cells=(4, 6), sweep=None, curve=None), "x")
+    add_flow_section(rep, FlowReport(point=None, cells=(4, 6), sweep=None, curve=None,
+                                     failure="InternalError: boom"), "x")
+    text = " ".join(str(b) for b in rep.blocks)
+    assert "it does not pump in the screen" in text and "the flow model failed (InternalError: boom)" in text
+
+
+def test_simulate_plots_the_curves(tmp_path, capsys):
+    png = tmp_path / "curves.png"
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--pump-curve", "0,0.5,1",
+                 "--frequency-sweep", "0.5,1", "--plot", str(png)]) == 0
+    assert "stall pressure" in capsys.readouterr().out
+    assert png.read_bytes()[:8] == PNG
