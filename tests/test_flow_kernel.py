@@ -153,7 +153,7 @@ def test_banded_stage_solve_against_numpy(cells, damping):
     r, c = np.nonzero(ordered)
     assert np.all(c - r <= ku) and np.all(r - c <= kl)
     b = rng.standard_normal(nu)
-    x, lu = b.copy(), np.full((nu, nu), np.nan)     # NaN outside the band: it must not be read
+    x, lu = b.copy(), np.full((nu + 1, nu), np.nan)     # NaN outside the band: it must not be read
     assert K.lu_factor(jac, lu, piv)
     K.lu_solve(lu, piv, x)
     # norm-wise (the matrix mixes m^3 and Pa: condition ~1e27 unscaled): measured 5e-11 banded,

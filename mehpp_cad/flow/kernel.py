@@ -81,13 +81,22 @@ _DUCT_C = 192.0 / math.pi**5
 
 @njit(**_INLINE)
 def _tanh(x):
-    """tanh(x), skipping the library call where it is +-1 to rounding (the blends and the duct
-    series are saturated most of the time, and a transcendental costs ~10 flops' time)."""
+    """tanh(x) = (1 - e) / (1 + e), e = exp(-2|x|), with the sign of x (through expm1 for small |x|,
+    so to ~1 ulp everywhere), and +-1 where tanh rounds to it. libm's tanh cost ~32 ns a call, half of
+    a fine chain's residual (80 cells: 14.6 -> 7.4 us a residual with this and `_bracket`'s
+    tanh(3x) from tanh(x), in-process)."""
     if x > _TANH_ONE:
         return 1.0
     if x < -_TANH_ONE:
         return -1.0
-    return math.tanh(x)
+    ax = abs(x)
+    if ax > 0.5:                        # no cancellation in 1 - e: exp is cheaper than expm1
+        e = math.exp(-2.0 * ax)
+        t = (1.0 - e) / (1.0 + e)
+    else:
+        em = math.expm1(-2.0 * ax)
+        t = -em / (2.0 + em)
+    return t if x >= 0.0 else -t
 
 
 @njit(**_INLINE)
@@ -145,7 +154,7 @@ def _bracket(a):
     """(S, dS/da) of the duct formula's aspect-ratio bracket (as `duct.duct_shape_factor`)."""
     a = min(max(a, 1e-12), 1.0)
     t1 = _tanh(math.pi / (2.0 * a))
-    t3 = _tanh(3.0 * math.pi / (2.0 * a))
+    t3 = t1 * (3.0 + t1 * t1) / (1.0 + 3.0 * t1 * t1)     # tanh(3x) from t1 = tanh(x)
     s = t1 + t3 / 243.0 + _TAIL
     ds = (-(math.pi / (2.0 * a * a)) * (1.0 - t1 * t1)
           - (3.0 * math.pi / (2.0 * a * a)) * (1.0 - t3 * t3) / 243.0)
@@ -347,7 +356,8 @@ def lu_factor(a, lu, piv):
     would dominate. piv of size m: dense. piv of size 2m + 2 carrying a `band_layout`: the
     rows and columns are taken in that ordering and eliminated within the band (LAPACK gbtrf's
     scheme: pivoting widens U to kl + ku superdiagonals), O(m kl (kl + ku)) instead of O(m^3);
-    lu then holds the ordered factors, valid within the band only.
+    lu, (m + 1, m), then holds the ordered factors in its first m rows, valid within the band
+    only; its last row is `lu_solve`'s scratch.
     """
     m = a.shape[0]
     if piv.size == m:
@@ -384,7 +394,7 @@ def lu_factor(a, lu, piv):
 @njit(**_INLINE)
 def _lu_factor_dense(a, lu, piv):
     m = a.shape[0]
-    lu[:, :] = a
+    lu[:m, :] = a
     for k in range(m):
         p, big = k, abs(lu[k, k])
         for i in range(k + 1, m):
@@ -430,11 +440,12 @@ def lu_solve(lu, piv, b):
 @njit(**_JIT)
 def _lu_solve_band(lu, piv, b):
     """`lu_solve` for banded factors: order b, eliminate (swaps interleaved, multipliers not
-    swapped, as gbtrs), back-substitute within kl + ku, restore the natural order."""
+    swapped, as gbtrs), back-substitute within kl + ku, restore the natural order. lu's row m
+    (banded factors are kept in an (m + 1, m) array) is the scratch vector."""
     m = b.size
     kl, ku = piv[2 * m], piv[2 * m + 1]
     wu = min(m - 1, kl + ku)
-    x = np.empty(m)
+    x = lu[m]                   # the scratch row (no allocation per solve)
     for r in range(m):
         x[r] = b[piv[m + r]]
     for k in range(m):
@@ -571,7 +582,7 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
     k2q = np.empty(2)
     wt = np.empty(nu)        # 1 / tolerance per unknown (Newton and the error norm)
     wk = np.empty((6, n))
-    lu = np.empty((nu, nu))
+    lu = np.empty((nu + 1, nu))   # banded: the last row is the solve's scratch
     du = np.empty(nu)
     ut = np.empty(nu)
     ug = np.empty(nu)
