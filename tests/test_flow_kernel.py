@@ -15,20 +15,27 @@ from mehpp_cad.flow.integrate import (_params, _stroke_scale, consistent_pressur
 from test_flow_volume import chain
 
 
-@pytest.mark.parametrize("cells, coupled", [((1, 1), False), ((3, 4), True)])
-def test_analytic_jacobian_against_central_differences(cells, coupled):
-    m = chain(*cells, coupled)
-    m = replace(m, inlet=replace(m.inlet, reynolds_per_flow=3e8), outlet=replace(m.outlet, reynolds_per_flow=3e8),
-                _cache={})
+def _off_equilibrium(m, seed):
+    """The kernel's arrays of model m and a stage state off equilibrium: volumes perturbed by
+    10 % (some cells partly closed), pressures by 300 Pa, flows in both lines."""
     cell, laws, kmat = kernel_arrays(m)
     n = m.n_cells
     prm = _params(m, 1e-4, _stroke_scale(m), 0.05)
     y = rest_state(m)
     p = consistent_pressures(m, y)
-    rng = np.random.default_rng(1)
-    # a state off equilibrium, some cells partly closed, flows in both lines (turbulent range)
+    rng = np.random.default_rng(seed)
     u = np.concatenate([y[:n] * (1 + 0.1 * rng.standard_normal(n)), p + 300 * rng.standard_normal(n),
                         [3e-5, -2e-5]])
+    return cell, laws, kmat, prm, u
+
+
+@pytest.mark.parametrize("cells, coupled", [((1, 1), False), ((3, 4), True)])
+def test_analytic_jacobian_against_central_differences(cells, coupled):
+    m = chain(*cells, coupled)
+    m = replace(m, inlet=replace(m.inlet, reynolds_per_flow=3e8), outlet=replace(m.outlet, reynolds_per_flow=3e8),
+                _cache={})
+    cell, laws, kmat, prm, u = _off_equilibrium(m, 1)
+    n = m.n_cells
     base = 0.99 * u
     nu = 2 * n + 2
     res, jac, kv, kq, wk = np.empty(nu), np.empty((nu, nu)), np.empty(n), np.empty(2), np.empty((6, n))
@@ -131,16 +138,11 @@ def test_banded_stage_solve_against_numpy(cells, damping):
     ordering: a real stage matrix, damped wall included (its wall rows copy the continuity
     rows), solved against LAPACK on the dense matrix, and every entry outside the band zero."""
     m = replace(chain(*cells, True), wall_damping=damping, _cache={})
-    cell, laws, kmat = kernel_arrays(m)
+    cell, laws, kmat, prm, u = _off_equilibrium(m, 7)
     n = m.n_cells
     nu = 2 * n + 2
     assert nu >= K.BAND_MIN_UNKNOWNS
-    prm = _params(m, 1e-4, _stroke_scale(m), 0.05)
-    y = rest_state(m)
-    p = consistent_pressures(m, y)
-    rng = np.random.default_rng(7)
-    u = np.concatenate([y[:n] * (1 + 0.1 * rng.standard_normal(n)), p + 300 * rng.standard_normal(n),
-                        [3e-5, -2e-5]])
+    rng = np.random.default_rng(8)
     # zeros: for fine chains stage_system writes only the entries the matrix can hold
     res, jac, kv, kq, wk = np.empty(nu), np.zeros((nu, nu)), np.empty(n), np.empty(2), np.empty((6, n))
     K.stage_system(cell, laws, kmat, prm, 0.3, 1e-3, u, 0.99 * u, res, jac, kv, kq, wk)
