@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_write_bytes
+from ..plot_warnings import quiet_glyphs
 from .integrate import Run
 
 __all__ = ["write_flow_figure", "cycle_figure", "curves_figure", "write_curves_figure"]
@@ -65,7 +66,8 @@ def cycle_figure(run: Run, title: str = ""):
         ax.set_ylabel("accumulated volume (uL)")
         ax.set_xlabel("time in the cycle (s)")
         ax.legend(loc="upper left")
-        fig.tight_layout()
+        with quiet_glyphs():     # the title's design name may be in any script
+            fig.tight_layout()
     except BaseException:
         plt.close(fig)
         raise
@@ -111,7 +113,8 @@ def curves_figure(sweep=None, curve=None, title: str = ""):
                 ax.legend(fontsize=8)
         if title:
             fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
+        with quiet_glyphs():     # the title's design name may be in any script
+            fig.tight_layout()
     except BaseException:
         plt.close(fig)
         raise

@@ -1,0 +1,197 @@
+"""`mehpp simulate DESIGN`: how much the pump pumps (volume per cycle, mean flow, backflow).
+
+Tiers (--tier): `quasi-static` (default; the closed-form slow-drive limit,
+sections switching on their hysteresis loops, each stroke split by the
+resistances of the lines and the sections), `lumped` (one cell per section
+and the line inertances, integrated to the periodic state), `cells` (the
+N-cell chain with the wall's axial coupling; --cells-left/--cells-right).
+The section laws come from the linear section model unless --section says
+otherwise. Tubing defaults: 4 mm inner diameter, 0.2 m per line.
+
+JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
+  design, tier, frequency_hz, fluid, back_pressure_kpa, p_high_kpa, p_low_kpa
+  displaced_volume_ul: {left, right}   stroke (max - min lumen volume) per section
+  outlet, inlet: {forward_ul, backward_ul, net_ul}
+  net_volume_per_cycle_ul              = outlet.net_ul
+  mean_flow_ml_min                     net volume x frequency
+  backflow_fraction                    outlet backward / forward (null if no forward flow)
+  peak_fluid_pressure_kpa              max |lumen pressure| over the cycle (null: quasi-static)
+  pneumatic_work_mj, hydraulic_efficiency   (null: quasi-static; efficiency null at zero work)
+  closing_time_s, reopening_time_s: {left, right}   from the switch (null: not reached / quasi-static)
+  periodicity ("periodic", "period_2", "not_reached", "fixed"), cycles, solver_steps, run_time_s
+  section_model                        the section law's model
+With --frequency-sweep F1,F2,... the object is {design, tier, section_model,
+frequency_sweep: {points: [the above per point], optimum_frequency_hz,
+no_reopening_frequency_hz}}; with --pump-curve P1,P2,... (kPa) it has
+pump_curve: {points, stall_pressure_kpa}. On the dynamic tiers each point runs to its
+periodic state (the baseline: a tenth of a second per point on the lumped tier, 2-3 s of CPU
+on the cells tier's default 32 + 48 cells; a point that does not settle runs its 60 cycles).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from ._common import SECTION_CHOICES, number_type, positive_float
+
+
+_float = number_type()
+
+
+def _floats(text: str) -> list[float]:
+    return [_float(t) for t in text.split(",") if t.strip()]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    p = sub.add_parser(
+        "simulate",
+        help="the pump's volume per cycle and mean flow: a reduced-order many-cycle flow model",
+        description="Simulate the pump's flow: displaced volume per section, forward, backward and "
+        "net volume per cycle at inlet and outlet, mean flow, backflow fraction. The section walls "
+        "follow the section model's law p(z); the fluid is 1-D lubrication flow with duct "
+        "conductances, inlet and outlet tubing with resistance and inertance, reservoirs and a "
+        "back-pressure.")
+    p.add_argument("design", help="path to a design .toml file")
+    p.add_argument("--tier", default="quasi-static", choices=("quasi-static", "lumped", "cells"))
+    p.add_argument("--frequency-hz", type=positive_float, default=1.0)
+    p.add_argument("--cycles", type=int, default=60, help="most cycles to reach the periodic state")
+    p.add_argument("--fluid", default="water", choices=("water", "blood", "glycerol50"))
+    p.add_argument("--viscosity-mpas", type=positive_float, default=None, help="override the fluid's viscosity")
+    p.add_argument("--density", type=positive_float, default=None, help="override the density (kg/m^3)")
+    p.add_argument("--back-pressure-kpa", type=_float, default=0.0)
+    p.add_argument("--tube-id-mm", type=positive_float, default=4.0)
+    p.add_argument("--tube-length-mm", type=positive_float, default=200.0, help="each line's length")
+    p.add_argument("--p-high-kpa", type=_float, default=None)
+    p.add_argument("--p-low-kpa", type=_float, default=None)
+    p.add_argument("--rise-time-ms", type=positive_float, default=20.0)
+    p.add_argument("--wall-loss-factor", type=_float, default=0.0,
+                   help="loss factor of a viscoelastic (Kelvin-Voigt) wall in the dynamic tiers (default 0: none)")
+    p.add_argument("--cells-left", type=int, default=None,
+                   help="cells in the left section (default: cells of at most 0.625 mm, 32 for the baseline)")
+    p.add_argument("--cells-right", type=int, default=None,
+                   help="cells in the right section (default: cells of at most 0.625 mm, 48 for the baseline)")
+    p.add_argument("--section", default=None, choices=SECTION_CHOICES,
+                   help="section model for the wall law (default: the design's section.model, auto)")
+    p.add_argument("--frequency-sweep", metavar="F1,F2,...", type=_floats, default=None,
+                   help="mean flow at these frequencies (Hz): the optimum, where the magnet section stops reopening")
+    p.add_argument("--pump-curve", metavar="P1,P2,...", type=_floats, default=None,
+                   help="net flow at these back-pressures (kPa) and the stall pressure (dynamic tiers)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (keys in the module docstring)")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="space-time wall heights, flows and volume (dynamic tiers); with --frequency-sweep or "
+                        "--pump-curve, the curves")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..design import load_design
+    from ..errors import BadInput
+    from ..flow.api import Tier, design_verdict, simulate
+    from ..flow.fluids import fluid
+    from ..flow.setup import FlowSettings, Tubing, default_cells
+    from ._common import print_json
+
+    if args.plot and not args.plot.lower().endswith(".png"):
+        raise BadInput("--plot", args.plot, "must name a .png file")
+    if args.plot and args.tier == "quasi-static":
+        raise BadInput("--plot", args.plot, "needs a dynamic tier (--tier lumped or cells)")
+    if args.cycles < 2:
+        raise BadInput("--cycles", args.cycles, "must be at least 2")
+    design = load_design(args.design)
+    auto_left, auto_right = default_cells(design)
+    fl = fluid(args.fluid, None if args.viscosity_mpas is None else args.viscosity_mpas * 1e-3, args.density)
+    settings = FlowSettings(
+        frequency=args.frequency_hz, rise_time=args.rise_time_ms * 1e-3, fluid=fl,
+        back_pressure=args.back_pressure_kpa * 1e3,
+        tubing=Tubing(args.tube_id_mm * 1e-3, args.tube_length_mm * 1e-3, args.tube_length_mm * 1e-3),
+        p_high=None if args.p_high_kpa is None else args.p_high_kpa * 1e3,
+        p_low=None if args.p_low_kpa is None else args.p_low_kpa * 1e3,
+        cells_left=auto_left if args.cells_left is None else args.cells_left,
+        cells_right=auto_right if args.cells_right is None else args.cells_right,
+        wall_loss_factor=args.wall_loss_factor)
+    tier = Tier(args.tier)
+    if tier is Tier.QUASI_STATIC and args.back_pressure_kpa != 0.0:
+        raise BadInput("--back-pressure-kpa", args.back_pressure_kpa,
+                       "needs a dynamic tier (--tier lumped or cells); the quasi-static limit has none")
+    if args.frequency_sweep is not None and any(f <= 0 for f in args.frequency_sweep):
+        raise BadInput("--frequency-sweep", args.frequency_sweep, "frequencies must be > 0 Hz")
+    if args.pump_curve is not None and tier is Tier.QUASI_STATIC:
+        raise BadInput("--pump-curve", args.pump_curve, "needs a dynamic tier (--tier lumped or cells)")
+    verdict = design_verdict(design, args.section)
+    if args.frequency_sweep is not None or args.pump_curve is not None:
+        return _curves(args, design, settings, tier, verdict)
+    result = simulate(design, settings, tier, verdict=verdict, max_cycles=args.cycles)
+    data = result.to_dict()
+    data["section_model"] = verdict.model.value
+    if args.plot:
+        from ..flow.plots import write_flow_figure
+
+        write_flow_figure(args.plot, result.run, f"{design.name}: {tier.value} tier, "
+                          f"{args.frequency_hz:g} Hz, last of {result.cycles} cycles ({result.periodicity})")
+    if args.json:
+        print_json(data)
+        return 0
+    _print_point(design, data)
+    return 0
+
+
+def _curves(args, design, settings, tier, verdict) -> int:
+    from ..flow.curves import frequency_sweep, pump_curve
+    from ._common import print_json
+
+    out: dict = {"design": design.name, "tier": tier.value, "section_model": verdict.model.value}
+    if args.frequency_sweep is not None:
+        sw = frequency_sweep(design, settings, args.frequency_sweep, tier, verdict=verdict,
+                             max_cycles=args.cycles)
+        out["frequency_sweep"] = {"points": [p.to_dict() for p in sw.points],
+                                  "optimum_frequency_hz": sw.optimum_frequency,
+                                  "no_reopening_frequency_hz": sw.no_reopening_frequency}
+    if args.pump_curve is not None:
+        pc = pump_curve(design, settings, [p * 1e3 for p in args.pump_curve], tier, verdict=verdict,
+                        max_cycles=args.cycles)
+        out["pump_curve"] = {"points": [p.to_dict() for p in pc.points],
+                             "stall_pressure_kpa": None if pc.stall_pressure is None else pc.stall_pressure / 1e3}
+    if args.plot:
+        from ..flow.plots import write_curves_figure
+
+        write_curves_figure(args.plot, sw if args.frequency_sweep is not None else None,
+                            pc if args.pump_curve is not None else None,
+                            f"{design.name}: {tier.value} tier, section model {verdict.model.value}")
+    if args.json:
+        print_json(out)
+        return 0
+    if "frequency_sweep" in out:
+        print(f"design {design.name}: frequency sweep, {tier.value} tier")
+        for p in out["frequency_sweep"]["points"]:
+            print(f"  {p['frequency_hz']:8.3g} Hz  net {p['net_volume_per_cycle_ul']:9.1f} uL  "
+                  f"{p['mean_flow_ml_min']:8.3g} mL/min")
+        fs = out["frequency_sweep"]
+        print(f"  optimum {fs['optimum_frequency_hz']} Hz; magnet section no longer reopens from "
+              f"{fs['no_reopening_frequency_hz']} Hz")
+    if "pump_curve" in out:
+        print(f"design {design.name}: pump curve, {tier.value} tier")
+        for p in out["pump_curve"]["points"]:
+            print(f"  {p['back_pressure_kpa']:8.3g} kPa  net {p['net_volume_per_cycle_ul']:9.1f} uL  "
+                  f"{p['mean_flow_ml_min']:8.3g} mL/min")
+        print(f"  stall pressure {out['pump_curve']['stall_pressure_kpa']} kPa")
+    return 0
+
+
+def _print_point(design, d: dict) -> None:
+    print(f"design {design.name}: {d['tier']} tier, section model {d['section_model']}, "
+          f"{d['frequency_hz']:g} Hz, {d['fluid']}, back-pressure {d['back_pressure_kpa']:g} kPa, "
+          f"drive {d['p_low_kpa']:.3g} -> {d['p_high_kpa']:.3g} kPa")
+    dv = d["displaced_volume_ul"]
+    print(f"  displaced volume: left {dv['left']:.1f} uL, right {dv['right']:.1f} uL")
+    for side in ("inlet", "outlet"):
+        s = d[side]
+        print(f"  {side:>6}: forward {s['forward_ul']:.1f} uL, backward {s['backward_ul']:.1f} uL, "
+              f"net {s['net_ul']:.1f} uL per cycle")
+    bf = d["backflow_fraction"]
+    print(f"  mean flow {d['mean_flow_ml_min']:.3g} mL/min; backflow fraction "
+          + ("n/a" if bf is None else f"{bf:.3f}"))
+    if d["peak_fluid_pressure_kpa"] is not None:
+        print(f"  peak fluid pressure {d['peak_fluid_pressure_kpa']:.3g} kPa; pneumatic work "
+              f"{d['pneumatic_work_mj']:.3g} mJ per cycle")
+        print(f"  {d['periodicity']} after {d['cycles']} cycles ({d['solver_steps']} steps, "
+              f"{d['run_time_s']:.2f} s)")

@@ -1,0 +1,113 @@
+"""`simulate`: one design's flow at one operating point, by the chosen tier.
+
+Tiers: `quasi-static` (the closed-form limit of `quasistatic`, instant; mean
+flow = its net volume x frequency, so frequency only scales it), `lumped`
+(one cell per section, BDF to the periodic state), `cells` (the N-cell chain
+with the axial coupling).
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+
+import numpy as np
+
+from ..design import Design
+from ..verdict import SectionVerdict
+from .integrate import integrate_cycles
+from .metrics import FlowResult, section_times
+from .network import PumpModel
+from .quasistatic import quasi_static_cycle
+from .setup import FlowSettings, pump_model
+
+__all__ = ["Tier", "simulate", "simulate_model", "design_verdict", "DEFAULT_RTOL", "CELLS_RTOL"]
+
+
+#: the dynamic tiers' solver tolerance: on the baseline the lumped tier's net volume per cycle
+#: is within 2e-4 of rtol 1e-6's (bench simulate), a 20-point frequency sweep 0.5 % of rtol
+#: 1e-5's at its worst point, at a quarter of 1e-5's steps
+DEFAULT_RTOL = 1e-4
+#: the cells tier's: at its default resolution (`setup.DEFAULT_CELL_LENGTH`) the baseline's net volume
+#: per cycle at rtol 1e-3 is within 1e-3 of rtol 1e-5's (bench simulate), at a third of 1e-4's steps
+CELLS_RTOL = 1e-3
+
+
+class Tier(enum.Enum):
+    QUASI_STATIC = "quasi-static"
+    LUMPED = "lumped"
+    CELLS = "cells"
+
+
+def design_verdict(design: Design, section_model: str | None = None) -> SectionVerdict:
+    """The section verdict the flow model takes its laws from (magnet curves from the screen)."""
+    from ..screen import magnet_curves
+    from ..verdict import section_verdict
+
+    c = magnet_curves(design)
+    return section_verdict(design, c.z, c.closing, c.opening, model=section_model)
+
+
+def _section_volumes(model: PumpModel, v: np.ndarray) -> dict[str, np.ndarray]:
+    out = {}
+    for k, name in enumerate(model.section_names or [f"s{k}" for k in range(len(model.laws))]):
+        out[name] = v[model.cell_law == k].sum(axis=0)
+    return out
+
+
+def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycles: int = 60,
+                   rtol: float | None = None, fixed_cycles: int | None = None) -> FlowResult:
+    """Run a model by a tier (LUMPED and CELLS differ only in the model's cells); rtol None:
+    the tier's default (CELLS_RTOL for the cells tier, DEFAULT_RTOL otherwise)."""
+    if rtol is None:
+        rtol = CELLS_RTOL if tier is Tier.CELLS else DEFAULT_RTOL
+    t0 = time.perf_counter()
+    d = model.drive
+    common = dict(design=design_name, tier=tier.value, frequency=d.frequency, fluid=model.fluid.name,
+                  back_pressure=model.p_out - model.p_in, p_high=d.p_high, p_low=d.p_low)
+    if tier is Tier.QUASI_STATIC:
+        qs = quasi_static_cycle(model)
+        vols = _section_volumes(model, model.volumes(qs.z))
+        dv = float(np.sum(np.diff(model.volumes(qs.z), axis=1)))
+        return FlowResult(**common, displaced={k: float(v.max() - v.min()) for k, v in vols.items()},
+                          net_out=qs.net_out, net_in=qs.net_out + dv, fwd_out=qs.fwd_out,
+                          bwd_out=qs.fwd_out - qs.net_out, fwd_in=qs.fwd_in,
+                          bwd_in=qs.fwd_in - (qs.net_out + dv), peak_pressure=None,
+                          pneumatic_work=None, hydraulic_work=None,
+                          closing_time={k: None for k in vols}, reopening_time={k: None for k in vols},
+                          periodicity="periodic", cycles=1, steps=0,
+                          run_time=time.perf_counter() - t0)
+    fixed = fixed_cycles is not None
+    # consecutive cycles agree to the error control's level, not better (measured: the net
+    # volume per cycle wanders by ~6e-4 of the stroke at rtol 1e-3)
+    run = integrate_cycles(model, max_cycles=fixed_cycles if fixed else max_cycles, rtol=rtol,
+                           fixed=fixed, periodic_tol=10.0 * rtol)
+    n = model.n_cells
+    last = run.cycles[-1]
+    vols = _section_volumes(model, run.y[:n])
+    z = model.heights(run.y[:n])
+    p = run.p
+    closing, reopening = {}, {}
+    for k, name in enumerate(model.section_names or [f"s{k}" for k in range(len(model.laws))]):
+        law = model.laws[k]
+        gap = law.gap(z[model.cell_law == k]).mean(axis=0) / law.gap(np.array(law.z0))
+        closing[name], reopening[name] = section_times(run.t, gap, d.period / 2)
+    return FlowResult(**common, displaced={k: float(v.max() - v.min()) for k, v in vols.items()},
+                      net_out=last.net_out, net_in=last.net_in, fwd_out=last.fwd_out,
+                      bwd_out=last.fwd_out - last.net_out, fwd_in=last.fwd_in,
+                      bwd_in=last.fwd_in - last.net_in, peak_pressure=float(np.max(np.abs(p))),
+                      pneumatic_work=last.pneumatic_work, hydraulic_work=last.hydraulic_work,
+                      closing_time=closing, reopening_time=reopening,
+                      periodicity=run.periodicity.value, cycles=len(run.cycles), steps=run.steps,
+                      run_time=time.perf_counter() - t0, run=run)
+
+
+def simulate(design: Design, settings: FlowSettings = FlowSettings(), tier: Tier = Tier.QUASI_STATIC,
+             verdict: SectionVerdict | None = None, **kw) -> FlowResult:
+    """One design's flow; the lumped tier forces one cell per section."""
+    v = verdict if verdict is not None else design_verdict(design)
+    if tier is not Tier.CELLS:
+        from dataclasses import replace
+
+        settings = replace(settings, cells_left=1, cells_right=1)
+    return simulate_model(pump_model(design, v, settings), tier, design.name, **kw)

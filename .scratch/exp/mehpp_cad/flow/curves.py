@@ -1,0 +1,92 @@
+"""Frequency sweep and pump curve: `simulate` at many operating points, and what they show.
+
+Frequency sweep: mean flow against frequency; the optimum (the sampled
+maximum) and the first frequency at which the right (magnet) section no
+longer reopens within the cycle. Pump curve: net flow against
+back-pressure; the stall pressure is the linear interpolation of the first
+sign change of the net volume. Both need a dynamic tier to mean anything
+(the quasi-static tier's mean flow is proportional to frequency and it has
+no back-pressure).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+import numpy as np
+
+from ..design import Design
+from ..errors import BadInput
+from ..verdict import SectionVerdict
+from .api import Tier, simulate
+from .metrics import FlowResult
+from .setup import FlowSettings
+
+__all__ = ["SweepSummary", "frequency_sweep", "pump_curve", "optimum", "stall_pressure",
+           "no_reopening_frequency"]
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """Points and what they show (SI: Hz, Pa); None where the sampled range does not show it."""
+
+    points: list[FlowResult]
+    optimum_frequency: float | None = None
+    no_reopening_frequency: float | None = None
+    stall_pressure: float | None = None
+
+
+def optimum(freqs: Sequence[float], flows: Sequence[float]) -> float | None:
+    """The sampled frequency of the largest mean flow (None if no point pumps forward)."""
+    flows = np.asarray(flows, float)
+    if flows.size == 0 or np.max(flows) <= 0:
+        return None
+    return float(np.asarray(freqs, float)[int(np.argmax(flows))])
+
+
+def stall_pressure(back: Sequence[float], net: Sequence[float]) -> float | None:
+    """Back-pressure (Pa) where the net volume first changes sign (linear interpolation)."""
+    back, net = np.asarray(back, float), np.asarray(net, float)
+    order = np.argsort(back)
+    back, net = back[order], net[order]
+    for i in range(len(net) - 1):
+        if net[i] > 0 >= net[i + 1]:
+            return float(back[i] + net[i] * (back[i + 1] - back[i]) / (net[i] - net[i + 1]))
+    return None
+
+
+def no_reopening_frequency(points: Sequence[FlowResult], section: str = "right") -> float | None:
+    """The lowest sampled frequency at which the section does not reopen within the cycle."""
+    late = [p.frequency for p in points if p.reopening_time.get(section) is None]
+    return min(late) if late else None
+
+
+def _check(values: Sequence[float], key: str) -> None:
+    if len(values) < 2:
+        raise BadInput(key, list(values), "needs at least two points")
+
+
+def frequency_sweep(design: Design, settings: FlowSettings, frequencies: Sequence[float], tier: Tier,
+                    verdict: SectionVerdict | None = None, **kw) -> SweepSummary:
+    """Mean flow at each frequency (Hz); the rise time is capped at a fifth of each period."""
+    _check(frequencies, "--frequency-sweep")
+    pts = []
+    for f in frequencies:
+        s = replace(settings, frequency=f, rise_time=min(settings.rise_time, 0.2 / f))
+        pts.append(simulate(design, s, tier, verdict=verdict, **kw))
+    dynamic = tier is not Tier.QUASI_STATIC
+    return SweepSummary(points=pts, optimum_frequency=optimum(frequencies, [p.mean_flow for p in pts]),
+                        no_reopening_frequency=no_reopening_frequency(pts) if dynamic else None)
+
+
+def pump_curve(design: Design, settings: FlowSettings, back_pressures: Sequence[float], tier: Tier,
+               verdict: SectionVerdict | None = None, **kw) -> SweepSummary:
+    """Net flow at each back-pressure (Pa); a dynamic tier only."""
+    _check(back_pressures, "--pump-curve")
+    if tier is Tier.QUASI_STATIC:
+        raise BadInput("--pump-curve", list(back_pressures),
+                       "needs a dynamic tier (--tier lumped or cells)")
+    pts = [simulate(design, replace(settings, back_pressure=p), tier, verdict=verdict, **kw)
+           for p in back_pressures]
+    return SweepSummary(points=pts, stall_pressure=stall_pressure(back_pressures, [p.net_out for p in pts]))

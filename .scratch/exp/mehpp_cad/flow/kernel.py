@@ -1,0 +1,705 @@
+"""The dynamic tiers' compiled stepper: residual, analytic Jacobian and an L-stable SDIRK (numba).
+
+Unknowns per stage u = [V_0..V_{n-1}, p_0..p_{n-1}, q_in, q_out] (SI): the
+cells' lumen volumes, their fluid pressures and the two line flows. The
+equations are those of `network` (its docstring derives them) written as an
+index-1 DAE, so that a wall with viscous damping fits in:
+
+    dV_i/dt = F_i - F_{i+1}                     (continuity; F the face flows)
+    0 = p_c - p_i - P(z_i) - C_i + r_i dV_i/dt  (the wall: r_i = c_w / (A' dx_i))
+    I dq/dt = (line pressure drop) - R phi(Re) q
+
+phi(Re) >= 1 is the line's friction over its laminar (Hagen-Poiseuille) value:
+a smooth maximum of the laminar and the Blasius friction factors
+(`friction_factor_ratio`), because the dynamic tiers' line flows reach
+Re ~ 1e4 (tens of mL/s in 4 mm tubing at a snap), where the laminar R
+underestimates the drop several-fold. Re = (4 rho / (pi d mu)) |q|, the
+factor per flow given by `Line.reynolds_per_flow` (0: laminar only).
+
+With r_i = 0 the second line is `network.fluid_pressure` (the massless,
+undamped wall); the pressure is then still an unknown (it costs n more rows
+of a small dense solve, nothing else).
+
+Integrator: the two-stage, stiffly accurate, L-stable SDIRK of Alexander
+(SIAM J. Numer. Anal. 14:1006, 1977), gamma = 1 - 1/sqrt(2), second order,
+with the first-order embedded solution b^ = (1, 0); its error estimate
+gamma h (K2 - K1) is filtered through the stage matrix (Shampine's device for
+stiff problems: Hairer & Wanner, Solving ODEs II, section IV.8), measured on
+the volumes and the line flows. Newton on each stage with the analytic
+Jacobian (banded in structure: a cell couples to two neighbours each side
+through the bending term; solved densely here, the systems have at most a few
+tens of unknowns at the tiers' resolutions). Steps end exactly on each
+segment's end (the drive's switches). Volume: the new volumes and the line
+totals Q_in, Q_out are formed from the same stage face flows with the same
+weights, so sum V - Q_in + Q_out changes only by rounding, whatever Newton's
+residual.
+
+error_model="numpy": a singular matrix or a wild iterate gives inf/NaN, caught
+by the step test (the step is retried smaller), never a raised exception.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_JIT = dict(cache=True, nogil=True, error_model="numpy")
+#: the small functions and the Newton drivers are inlined into their callers (numba IR): a call
+#: between compiled functions passes the tuples of arrays and increfs and decrefs each array it
+#: unpacks, which cost a quarter of a step (measured on the baseline's lumped tier: 12.3 -> 9.2 ms
+#: CPU at rtol 1e-3, the same steps and results to the last digit). `_stage` itself stays a
+#: call: inlining it too gained 15 % more but tripled the compile time.
+_INLINE = dict(_JIT, inline="always")
+
+#: the coupling matrix K's half-bandwidth: T_x D2 - D_x D2 D2 on the cell centres is pentadiagonal
+#: (`network.PumpModel.coupling_matrix`; `integrate.kernel_arrays` checks it)
+KMAT_BAND = 2
+#: systems of at least this many unknowns are factored in the band ordering (`band_layout`); the
+#: smaller ones densely, as before (the lumped tier and the 4 + 6 default keep their arithmetic)
+BAND_MIN_UNKNOWNS = 32
+
+
+GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
+SHAPE_MEAN = 8.0 / 15.0
+#: sum over odd n >= 5 of 1/n^5 (as `duct._TAIL`)
+_TAIL = 1.0045237627325392 - 1.0 - 1.0 / 243.0
+
+# scalar parameters, array `prm`
+(P_LOW, P_HIGH, PERIOD, RISE, R_IN, I_IN, R_OUT, I_OUT, PRES_IN, PRES_OUT, UPW, QW, MU, LEAK,
+ RTOL, ATOL_V, ATOL_Q, ATOL_P, HMAX, NEWTON_TOL, RE_IN, RE_OUT) = range(22)
+N_PRM = 22
+#: Blasius over laminar friction factor per Re^(3/4): 0.316 / 64
+_BLASIUS = 0.316 / 64.0
+
+
+#: |x| beyond which tanh(x) rounds to +-1 in double precision (1 - tanh(x) ~ 2 exp(-2x) < 2^-53)
+_TANH_ONE = 19.1
+_DUCT_C = 192.0 / math.pi**5
+
+
+@njit(**_INLINE)
+def _tanh(x):
+    """tanh(x) = (1 - e) / (1 + e), e = exp(-2|x|), with the sign of x (through expm1 for small |x|,
+    so to ~1 ulp everywhere), and +-1 where tanh rounds to it. libm's tanh cost ~32 ns a call, half of
+    a fine chain's residual (80 cells: 14.6 -> 7.4 us a residual with this and `_bracket`'s
+    tanh(3x) from tanh(x), in-process)."""
+    if x > _TANH_ONE:
+        return 1.0
+    if x < -_TANH_ONE:
+        return -1.0
+    ax = abs(x)
+    if ax > 0.5:                        # no cancellation in 1 - e: exp is cheaper than expm1
+        e = math.exp(-2.0 * ax)
+        t = (1.0 - e) / (1.0 + e)
+    else:
+        em = math.expm1(-2.0 * ax)
+        t = -em / (2.0 + em)
+    return t if x >= 0.0 else -t
+
+
+@njit(**_INLINE)
+def friction_factor_ratio(re):
+    """(phi, phi + Re dphi/dRe): the line's friction over its laminar value at Reynolds number re.
+
+    phi = (1 + (f_Blasius / f_laminar)^4)^(1/4), a smooth maximum of the laminar
+    64/Re and Blasius' 0.316 Re^(-1/4) (smooth tubes, Re 4e3-1e5; Blasius 1913).
+    """
+    a4 = _BLASIUS**4
+    s = 1.0 + a4 * re * re * re
+    phi = math.sqrt(math.sqrt(s))          # s^(1/4) without pow
+    return phi, phi + re * 0.75 * a4 * re * re / (phi * phi * phi)
+
+
+# counters returned in `stats`
+ST_STEPS, ST_REJECTS, ST_NEWTON_FAIL, ST_NEWTON_ITERS, ST_STATUS, ST_REFRESH = range(6)
+N_STATS = 6
+
+
+@njit(**_INLINE)
+def drive_pressure(prm, t):
+    """The trapezoid drive p_c(t) (Pa), as `Drive.pressure`."""
+    T, r, lo, hi = prm[PERIOD], prm[RISE], prm[P_LOW], prm[P_HIGH]
+    tau = t % T
+    if tau < 0.5 * T:
+        return lo + (hi - lo) * min(tau / r, 1.0)
+    return hi - (hi - lo) * min((tau - 0.5 * T) / r, 1.0)
+
+
+@njit(**_INLINE)
+def wall_law(lx, lc, ln, lzin, lzout, lkc, k, z):
+    """(P, dP/dz) of law k at z: the PCHIP table inside [z_in, z_out], penalty contacts outside."""
+    m = ln[k]
+    zc = min(max(z, lzin[k]), lzout[k])
+    lo, hi = 0, m - 1
+    while hi - lo > 1:              # the knot interval holding zc
+        mid = (lo + hi) // 2
+        if lx[k, mid] <= zc:
+            lo = mid
+        else:
+            hi = mid
+    d = zc - lx[k, lo]
+    c0, c1, c2, c3 = lc[k, 0, lo], lc[k, 1, lo], lc[k, 2, lo], lc[k, 3, lo]
+    p = ((c0 * d + c1) * d + c2) * d + c3
+    if z < lzin[k]:
+        return p + lkc[k] * (lzin[k] - z), -lkc[k]
+    if z > lzout[k]:
+        return p - lkc[k] * (z - lzout[k]), -lkc[k]
+    return p, (3.0 * c0 * d + 2.0 * c1) * d + c2
+
+
+@njit(**_INLINE)
+def _bracket(a):
+    """(S, dS/da) of the duct formula's aspect-ratio bracket (as `duct.duct_shape_factor`)."""
+    a = min(max(a, 1e-12), 1.0)
+    t1 = _tanh(math.pi / (2.0 * a))
+    t3 = t1 * (3.0 + t1 * t1) / (1.0 + 3.0 * t1 * t1)     # tanh(3x) from t1 = tanh(x)
+    s = t1 + t3 / 243.0 + _TAIL
+    ds = (-(math.pi / (2.0 * a * a)) * (1.0 - t1 * t1)
+          - (3.0 * math.pi / (2.0 * a * a)) * (1.0 - t3 * t3) / 243.0)
+    c = _DUCT_C
+    return 1.0 - c * a * s, -c * (s + a * ds)
+
+
+@njit(**_INLINE)
+def conductance(b, zin, mu, leak, z):
+    """(G, dG/dz) of a cell (m^4/(Pa s)): the duct of gap H = 2 phi (z - z_in) plus the leak."""
+    h = 2.0 * SHAPE_MEAN * (z - zin)
+    if h <= 0.0:
+        return leak, 0.0
+    if h <= b:
+        s, ds = _bracket(h / b)
+        h3 = h * h * h
+        g = b * h3 / (12.0 * mu) * s
+        dg = b / (12.0 * mu) * (3.0 * h * h * s + h3 * ds / b)
+    else:
+        s, ds = _bracket(b / h)
+        b3 = b * b * b
+        g = h * b3 / (12.0 * mu) * s
+        dg = b3 / (12.0 * mu) * (s - ds * b / h)
+    return g + leak, dg * 2.0 * SHAPE_MEAN
+
+
+@njit(**_INLINE)
+def _zero_pattern(jac, n):
+    """Zero the entries a stage matrix of n cells can hold (the rest is never written)."""
+    for i in range(n):
+        for col in range(max(0, i - KMAT_BAND), min(n, i + KMAT_BAND + 1)):
+            jac[i, col] = 0.0
+            jac[n + i, col] = 0.0
+        for col in range(n + max(0, i - 1), n + min(n, i + 2)):
+            jac[i, col] = 0.0
+            jac[n + i, col] = 0.0
+        for col in range(2 * n, 2 * n + 2):
+            jac[i, col] = 0.0
+            jac[n + i, col] = 0.0
+    for row in range(2 * n, 2 * n + 2):
+        for col in range(2 * n + 2):
+            jac[row, col] = 0.0
+
+
+@njit(**_INLINE)
+def _scaled_continuity_row(jac, dst, i, f, n):
+    """jac[dst, c] = f jac[i, c] over the columns cell i's continuity row can hold (V and p of
+    cells i - 1..i + 1, the two line flows); the other columns are zero in both rows."""
+    for col in range(max(0, i - 1), min(n, i + 2)):
+        jac[dst, col] = f * jac[i, col]
+    for col in range(n + max(0, i - 1), n + min(n, i + 2)):
+        jac[dst, col] = f * jac[i, col]
+    jac[dst, 2 * n] = f * jac[i, 2 * n]
+    jac[dst, 2 * n + 1] = f * jac[i, 2 * n + 1]
+
+
+@njit(**_JIT)
+def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
+    """Residual res and Jacobian jac of one stage u = base + hg K(u) (with the wall rows).
+
+    For 2n + 2 >= BAND_MIN_UNKNOWNS only the entries the stage matrix can hold are written
+    (O(n), not O(n^2)): jac must be zero elsewhere (allocate it with np.zeros).
+
+    cell = (dx, ap, z0, bh2, law_of, rw, mid); laws = (lx, lc, ln, lzin, lzout, lkc, lb);
+    kmat: the coupling matrix K (Pa/m per m of deflection). kv (n,), kq (2,): the stage
+    derivatives dV/dt and dq/dt at u, written here; wk (6, n): scratch.
+    """
+    _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, True)
+
+
+@njit(**_JIT)
+def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too):
+    """`stage_system`; jac is left untouched unless jac_too (the simplified Newton's residuals)."""
+    dx, ap, z0, bh2, law_of, rw, mid = cell
+    lx, lc, ln, lzin, lzout, lkc, lb = laws
+    n = dx.size
+    nu = 2 * n + 2
+    iqi, iqo = 2 * n, 2 * n + 1
+    mu, leak, upw, qw = prm[MU], prm[LEAK], prm[UPW], prm[QW]
+    pc = drive_pressure(prm, t)
+    z, dzdv, g, dg, pw, dpw = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5]
+    for i in range(n):
+        dzdv[i] = 1.0 / (ap[i] * dx[i])
+        z[i] = z0[i] - (bh2[i] - u[i] / dx[i]) / ap[i]
+        k = law_of[i]
+        pw[i], dpw[i] = wall_law(lx, lc, ln, lzin, lzout, lkc, k, z[i])
+        g[i], dg[i] = conductance(lb[k], lzin[k], mu, leak, z[i])
+    if jac_too:
+        if nu < BAND_MIN_UNKNOWNS:
+            jac[:, :] = 0.0
+        else:
+            _zero_pattern(jac, n)
+    # dkv: rows of d(dV_i/dt)/du, kept in jac's V rows first (scaled below)
+    for i in range(n):
+        kv[i] = 0.0
+    qin, qout = u[iqi], u[iqo]
+    kv[0] += qin
+    if jac_too:
+        jac[0, iqi] += 1.0
+    kv[n - 1] -= qout
+    if jac_too:
+        jac[n - 1, iqo] -= 1.0
+    for j in range(n - 1):
+        dp = u[n + j] - u[n + j + 1]
+        th = _tanh(dp / upw)
+        w = 0.5 * (1.0 + th)
+        gf = w * g[j] + (1.0 - w) * g[j + 1]
+        f = dp * gf / mid[j]
+        dfdp = (gf + dp * 0.5 * (1.0 - th * th) / upw * (g[j] - g[j + 1])) / mid[j]
+        dfv0 = dp * w * dg[j] * dzdv[j] / mid[j]
+        dfv1 = dp * (1.0 - w) * dg[j + 1] * dzdv[j + 1] / mid[j]
+        kv[j] -= f
+        kv[j + 1] += f
+        # the face flow leaves cell j and enters cell j + 1
+        if jac_too:
+            jac[j, n + j] -= dfdp
+            jac[j, n + j + 1] += dfdp
+            jac[j, j] -= dfv0
+            jac[j, j + 1] -= dfv1
+            jac[j + 1, n + j] += dfdp
+            jac[j + 1, n + j + 1] -= dfdp
+            jac[j + 1, j] += dfv0
+            jac[j + 1, j + 1] += dfv1
+    # wall rows: 0 = pc - p_i - P(z_i) - C_i + rw_i dV_i/dt (a damper resists the wall's speed:
+    # an inflow, dz/dt > 0, needs a higher fluid pressure)
+    for i in range(n):
+        lo, hi = max(0, i - KMAT_BAND), min(n, i + KMAT_BAND + 1)
+        c = 0.0
+        for k2 in range(lo, hi):
+            c += kmat[i, k2] * (z[k2] - z0[k2])
+        res[n + i] = pc - u[n + i] - pw[i] - c + rw[i] * kv[i]
+        if jac_too:
+            _scaled_continuity_row(jac, n + i, i, rw[i], n)
+            jac[n + i, n + i] -= 1.0
+            jac[n + i, i] -= dpw[i] * dzdv[i]
+            for k2 in range(lo, hi):
+                jac[n + i, k2] -= kmat[i, k2] * dzdv[k2]
+    # lines; a flow leaving an end cell crosses its half length (smoothed over qw)
+    th = _tanh(qin / qw)
+    s = 0.5 * (1.0 - th)
+    half = 0.5 * dx[0] / g[0]
+    phi, dphi = friction_factor_ratio(prm[RE_IN] * abs(qin))
+    r_in = prm[R_IN] * phi + s * half
+    kq[0] = (prm[PRES_IN] - u[n] - r_in * qin) / prm[I_IN]
+    dkq_dq = -(prm[R_IN] * dphi + s * half + qin * (-0.5 * (1.0 - th * th) / qw) * half) / prm[I_IN]
+    dkq_dv = -qin * s * (-0.5 * dx[0] * dg[0] / (g[0] * g[0])) * dzdv[0] / prm[I_IN]
+    dkq_dp = -1.0 / prm[I_IN]
+    res[iqi] = qin - base[iqi] - hg * kq[0]
+    if jac_too:
+        jac[iqi, iqi] = 1.0 - hg * dkq_dq
+        jac[iqi, 0] = -hg * dkq_dv
+        jac[iqi, n] = -hg * dkq_dp
+    th = _tanh(qout / qw)
+    s = 0.5 * (1.0 + th)
+    half = 0.5 * dx[n - 1] / g[n - 1]
+    phi, dphi = friction_factor_ratio(prm[RE_OUT] * abs(qout))
+    r_out = prm[R_OUT] * phi + s * half
+    kq[1] = (u[2 * n - 1] - prm[PRES_OUT] - r_out * qout) / prm[I_OUT]
+    dkq_dq = -(prm[R_OUT] * dphi + s * half + qout * (0.5 * (1.0 - th * th) / qw) * half) / prm[I_OUT]
+    dkq_dv = -qout * s * (-0.5 * dx[n - 1] * dg[n - 1] / (g[n - 1] * g[n - 1])) * dzdv[n - 1] / prm[I_OUT]
+    res[iqo] = qout - base[iqo] - hg * kq[1]
+    if jac_too:
+        jac[iqo, iqo] = 1.0 - hg * dkq_dq
+        jac[iqo, n - 1] = -hg * dkq_dv
+        jac[iqo, 2 * n - 1] = -hg / prm[I_OUT]
+    # volume rows: V - base - hg dV/dt
+    for i in range(n):
+        res[i] = u[i] - base[i] - hg * kv[i]
+        if jac_too:
+            _scaled_continuity_row(jac, i, i, -hg, n)
+            jac[i, i] += 1.0
+
+
+@njit(**_JIT)
+def band_layout(n, piv):
+    """Write the band ordering of the 2n + 2 stage unknowns into piv[nu:] (piv: (2 nu + 2,) int64).
+
+    Interleaved [q_in, V_0, p_0, V_1, p_1, ..., q_out]: a cell's rows then couple only to cells
+    within KMAT_BAND, so the stage matrix is banded with kl = 2 KMAT_BAND + 1 sub- and
+    ku = max(3, 2 KMAT_BAND - 1) superdiagonals (the wall row of cell i reaches V_{i-2}..V_{i+2},
+    the continuity row p_{i-1}..p_{i+1}). piv[nu + r] is the natural index of ordered unknown r;
+    piv[2 nu], piv[2 nu + 1] = kl, ku.
+    """
+    nu = 2 * n + 2
+    piv[nu] = 2 * n
+    for i in range(n):
+        piv[nu + 1 + 2 * i] = i
+        piv[nu + 2 + 2 * i] = n + i
+    piv[nu + 2 * n + 1] = 2 * n + 1
+    piv[2 * nu] = min(nu - 1, 2 * KMAT_BAND + 1)
+    piv[2 * nu + 1] = min(nu - 1, max(3, 2 * KMAT_BAND - 1))
+
+
+@njit(**_JIT)
+def lu_factor(a, lu, piv):
+    """LU of a with partial pivoting into lu (row swaps in piv); False for a singular or non-finite pivot.
+
+    Written out because the systems are small (2n + 2 unknowns): LAPACK's call overhead
+    would dominate. piv of size m: dense. piv of size 2m + 2 carrying a `band_layout`: the
+    rows and columns are taken in that ordering and eliminated within the band (LAPACK gbtrf's
+    scheme: pivoting widens U to kl + ku superdiagonals), O(m kl (kl + ku)) instead of O(m^3);
+    lu, (m + 1, m), then holds the ordered factors in its first m rows, valid within the band
+    only; its last row is `lu_solve`'s scratch.
+    """
+    m = a.shape[0]
+    if piv.size == m:
+        return _lu_factor_dense(a, lu, piv)
+    kl, ku = piv[2 * m], piv[2 * m + 1]
+    wu = min(m - 1, kl + ku)
+    for i in range(m):
+        ri = piv[m + i]
+        for j in range(max(0, i - kl), min(m, i + wu + 1)):
+            lu[i, j] = a[ri, piv[m + j]]
+    for k in range(m):
+        last = min(m - 1, k + kl)
+        p, big = k, abs(lu[k, k])
+        for i in range(k + 1, last + 1):
+            if abs(lu[i, k]) > big:
+                p, big = i, abs(lu[i, k])
+        if not (big > 0.0) or not math.isfinite(big):
+            return False
+        piv[k] = p
+        right = min(m - 1, k + wu)
+        if p != k:
+            for j in range(k, right + 1):
+                lu[k, j], lu[p, j] = lu[p, j], lu[k, j]
+        inv = 1.0 / lu[k, k]
+        for i in range(k + 1, last + 1):
+            f = lu[i, k] * inv
+            lu[i, k] = f
+            if f != 0.0:
+                for j in range(k + 1, right + 1):
+                    lu[i, j] -= f * lu[k, j]
+    return True
+
+
+@njit(**_INLINE)
+def _lu_factor_dense(a, lu, piv):
+    m = a.shape[0]
+    lu[:m, :] = a
+    for k in range(m):
+        p, big = k, abs(lu[k, k])
+        for i in range(k + 1, m):
+            if abs(lu[i, k]) > big:
+                p, big = i, abs(lu[i, k])
+        if not (big > 0.0) or not math.isfinite(big):
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(m):
+                lu[k, j], lu[p, j] = lu[p, j], lu[k, j]
+        inv = 1.0 / lu[k, k]
+        for i in range(k + 1, m):
+            f = lu[i, k] * inv
+            lu[i, k] = f
+            if f != 0.0:
+                for j in range(k + 1, m):
+                    lu[i, j] -= f * lu[k, j]
+    return True
+
+
+@njit(**_INLINE)
+def lu_solve(lu, piv, b):
+    """Solve a x = b in place of b with `lu_factor`'s lu, piv (dense or banded, as factored)."""
+    m = b.size
+    if piv.size != m:
+        _lu_solve_band(lu, piv, b)
+        return
+    for k in range(m):          # the row swaps first: lu's multipliers were swapped with their rows
+        p = piv[k]
+        if p != k:
+            b[k], b[p] = b[p], b[k]
+    for k in range(m):
+        for i in range(k + 1, m):
+            b[i] -= lu[i, k] * b[k]
+    for k in range(m - 1, -1, -1):
+        acc = b[k]
+        for j in range(k + 1, m):
+            acc -= lu[k, j] * b[j]
+        b[k] = acc / lu[k, k]
+
+
+@njit(**_JIT)
+def _lu_solve_band(lu, piv, b):
+    """`lu_solve` for banded factors: order b, eliminate (swaps interleaved, multipliers not
+    swapped, as gbtrs), back-substitute within kl + ku, restore the natural order. lu's row m
+    (banded factors are kept in an (m + 1, m) array) is the scratch vector."""
+    m = b.size
+    kl, ku = piv[2 * m], piv[2 * m + 1]
+    wu = min(m - 1, kl + ku)
+    x = lu[m]                   # the scratch row (no allocation per solve)
+    for r in range(m):
+        x[r] = b[piv[m + r]]
+    for k in range(m):
+        p = piv[k]
+        if p != k:
+            x[k], x[p] = x[p], x[k]
+        xk = x[k]
+        for i in range(k + 1, min(m, k + kl + 1)):
+            x[i] -= lu[i, k] * xk
+    for k in range(m - 1, -1, -1):
+        acc = x[k]
+        for j in range(k + 1, min(m, k + wu + 1)):
+            acc -= lu[k, j] * x[j]
+        x[k] = acc / lu[k, k]
+    for r in range(m):
+        b[piv[m + r]] = x[r]
+
+
+@njit(**_JIT)
+def solve_dense(a, b, lu, piv):
+    """Solve a x = b in place of b (lu, piv: the factors, kept); False for a singular matrix."""
+    if not lu_factor(a, lu, piv):
+        return False
+    lu_solve(lu, piv, b)
+    return True
+
+
+@njit(**_INLINE)
+def _scaled_max(v, wt):
+    out = 0.0
+    for i in range(v.size):
+        out = max(out, abs(v[i]) * wt[i])
+    return out if math.isfinite(out) else np.inf
+
+
+@njit(**_JIT)
+def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du, ut):
+    """Solve one stage in place from the guess u; True when the scaled update is below NEWTON_TOL.
+
+    Full Newton (the Jacobian at every iterate), the fallback of `_simplified_newton`. A
+    backtracking line search on the scaled residual keeps Newton from overshooting where the
+    upwind blend turns sharply (a damped wall makes the pressures enter the flows nonlinearly);
+    on return res, kv, kq are those of the final u, and lu, piv the factors of the last
+    iterate's matrix.
+    """
+    nu = u.size
+    stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk)
+    rn = _scaled_max(res, wt)
+    for it in range(12):
+        for i in range(nu):
+            du[i] = -res[i]
+        if not solve_dense(jac, du, lu, piv):
+            return False
+        step = _scaled_max(du, wt)
+        if not math.isfinite(step):
+            return False
+        lam = 1.0
+        for ls in range(12):
+            for i in range(nu):
+                ut[i] = u[i] + lam * du[i]
+            stage_system(cell, laws, kmat, prm, t, hg, ut, base, res, jac, kv, kq, wk)
+            rt = _scaled_max(res, wt)
+            stats[ST_NEWTON_ITERS] += 1
+            if rt <= (1.0 - 1e-4 * lam) * rn or lam * step <= prm[NEWTON_TOL]:
+                break
+            lam *= 0.5
+        u[:] = ut
+        rn = rt
+        if lam * step <= prm[NEWTON_TOL]:
+            return True
+    return False
+
+
+@njit(**_INLINE)
+def _simplified_newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du,
+                       evaluated):
+    """Solve one stage in place from the guess u with the step's factored matrix lu, piv
+    (both stages of a step share it: the same hg); residuals only, no Jacobian. True when
+    the scaled update is below NEWTON_TOL; False when it does not contract
+    within 12 iterations (rate > 0.9), u then spoilt. evaluated: res is that of u already.
+    On return res, kv, kq are those of the final u.
+    """
+    nu = u.size
+    if not evaluated:
+        _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, False)
+    prev = np.inf
+    for it in range(12):
+        for i in range(nu):
+            du[i] = -res[i]
+        lu_solve(lu, piv, du)
+        step = _scaled_max(du, wt)
+        if not math.isfinite(step) or step > 0.9 * prev:
+            return False
+        for i in range(nu):
+            u[i] += du[i]
+        _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, False)
+        stats[ST_NEWTON_ITERS] += 1
+        if step <= prm[NEWTON_TOL]:
+            return True
+        prev = step
+    return False
+
+
+@njit(**_INLINE)
+def _solve_stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du, ut, ug,
+                 evaluated):
+    """A stage by `_simplified_newton`, falling back to full Newton from the same guess."""
+    ug[:] = u
+    if _simplified_newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du,
+                          evaluated):
+        return True
+    stats[ST_REFRESH] += 1
+    u[:] = ug
+    return _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du, ut)
+
+
+@njit(**_JIT)
+def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, rec_p, rec_n):
+    """Advance y (n + 8: V, q_in, q_out, Q_in, Q_out, Qf_in, Qf_out, W_pn, W_hy) and the
+    pressures p (n,) from t0 to exactly t1 by SDIRK steps. h: the first step to try. Accepted
+    steps are appended to the records from index rec_n (while there is room). Returns
+    (the next step to try, the new record count); stats[ST_STATUS] = 1 on failure."""
+    n = p.size
+    nu = 2 * n + 2
+    gam = GAMMA
+    u1 = np.empty(nu)
+    u2 = np.empty(nu)
+    base = np.zeros(nu)
+    res = np.empty(nu)
+    jac = np.zeros((nu, nu))     # zero outside the stage pattern for good (`stage_system`)
+    k1v = np.empty(n)
+    k1q = np.empty(2)
+    k2v = np.empty(n)
+    k2q = np.empty(2)
+    wt = np.empty(nu)        # 1 / tolerance per unknown (Newton and the error norm)
+    wk = np.empty((6, n))
+    lu = np.empty((nu + 1, nu))   # banded: the last row is the solve's scratch
+    du = np.empty(nu)
+    ut = np.empty(nu)
+    ug = np.empty(nu)
+    if nu >= BAND_MIN_UNKNOWNS:
+        piv = np.empty(2 * nu + 2, np.int64)
+        band_layout(n, piv)
+    else:
+        piv = np.empty(nu, np.int64)
+    e = np.empty(nu)
+    rate = np.zeros(nu)      # d(V, p, q)/dt at the last accepted step's end: stage 1's predictor
+    for i in range(n):
+        wt[i] = 1.0 / prm[ATOL_V]
+        wt[n + i] = 1.0 / prm[ATOL_P]
+    wt[2 * n] = 1.0 / prm[ATOL_Q]
+    wt[2 * n + 1] = 1.0 / prm[ATOL_Q]
+    t = t0
+    span = t1 - t0
+    while t1 - t > 1e-13 * span:
+        h = min(h, prm[HMAX])
+        last = False
+        if t + h >= t1 - 1e-9 * h:
+            h = t1 - t
+            last = True
+        # stage 1 from y, guessed by the last step's end rates
+        gh = gam * h
+        for i in range(n):
+            u1[i] = y[i] + gh * rate[i]
+            u1[n + i] = p[i] + gh * rate[n + i]
+            base[i] = y[i]
+        u1[2 * n], u1[2 * n + 1] = y[n] + gh * rate[2 * n], y[n + 1] + gh * rate[2 * n + 1]
+        base[2 * n], base[2 * n + 1] = y[n], y[n + 1]
+        # the step's iteration matrix I - gamma h J, J at the step's start (both stages, the
+        # error filter): one Jacobian and one factorisation per step attempt
+        _stage(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wk, True)
+        ok = lu_factor(jac, lu, piv)
+        if ok:
+            ok = _solve_stage(cell, laws, kmat, prm, t + gam * h, gam * h, u1, base, res, jac, k1v, k1q, wt,
+                              stats, wk, lu, piv, du, ut, ug, True)
+        if ok:
+            for i in range(n):
+                base[i] = y[i] + h * (1.0 - gam) * k1v[i]
+                u2[i] = y[i] + h * k1v[i]
+                u2[n + i] = u1[n + i]
+            base[2 * n] = y[n] + h * (1.0 - gam) * k1q[0]
+            base[2 * n + 1] = y[n + 1] + h * (1.0 - gam) * k1q[1]
+            u2[2 * n] = y[n] + h * k1q[0]
+            u2[2 * n + 1] = y[n + 1] + h * k1q[1]
+            ok = _solve_stage(cell, laws, kmat, prm, t + h, gam * h, u2, base, res, jac, k2v, k2q, wt, stats,
+                              wk, lu, piv, du, ut, ug, False)
+        if not ok:
+            stats[ST_NEWTON_FAIL] += 1
+            h *= 0.25
+            if h < 1e-14 * prm[PERIOD]:
+                stats[ST_STATUS] = 1
+                return h, rec_n
+            continue
+        # embedded estimate gamma h (K2 - K1), filtered by the step's iteration matrix
+        e[:] = 0.0
+        for i in range(n):
+            e[i] = gam * h * (k2v[i] - k1v[i])
+        e[2 * n] = gam * h * (k2q[0] - k1q[0])
+        e[2 * n + 1] = gam * h * (k2q[1] - k1q[1])
+        lu_solve(lu, piv, e)
+        ef = e
+        err = 0.0
+        for i in range(n):
+            err = max(err, abs(ef[i]) / prm[ATOL_V])
+        for i in range(2):
+            err = max(err, abs(ef[2 * n + i]) / (prm[ATOL_Q] + prm[RTOL] * abs(u2[2 * n + i])))
+        if not math.isfinite(err):
+            err = 1e10
+        fac = 0.9 / math.sqrt(max(err, 1e-10))
+        if err > 1.0:
+            stats[ST_REJECTS] += 1
+            h *= max(0.2, fac)
+            if h < 1e-14 * prm[PERIOD]:
+                stats[ST_STATUS] = 1
+                return h, rec_n
+            continue
+        # accept: volumes and line totals from the same stage flows and weights
+        b1, b2 = h * (1.0 - gam), h * gam
+        dvsum1, dvsum2 = 0.0, 0.0
+        for i in range(n):
+            y[i] += b1 * k1v[i] + b2 * k2v[i]
+            dvsum1 += k1v[i]
+            dvsum2 += k2v[i]
+            rate[i] = k2v[i]
+            rate[n + i] = (u2[n + i] - p[i]) / h
+            p[i] = u2[n + i]
+        rate[2 * n], rate[2 * n + 1] = k2q[0], k2q[1]
+        q1i, q1o, q2i, q2o = u1[2 * n], u1[2 * n + 1], u2[2 * n], u2[2 * n + 1]
+        y[n] += b1 * k1q[0] + b2 * k2q[0]
+        y[n + 1] += b1 * k1q[1] + b2 * k2q[1]
+        y[n + 2] += b1 * q1i + b2 * q2i
+        y[n + 3] += b1 * q1o + b2 * q2o
+        y[n + 4] += b1 * max(q1i, 0.0) + b2 * max(q2i, 0.0)
+        y[n + 5] += b1 * max(q1o, 0.0) + b2 * max(q2o, 0.0)
+        y[n + 6] += -(b1 * drive_pressure(prm, t + gam * h) * dvsum1 + b2 * drive_pressure(prm, t + h) * dvsum2)
+        y[n + 7] += (b1 * (prm[PRES_OUT] * q1o - prm[PRES_IN] * q1i)
+                     + b2 * (prm[PRES_OUT] * q2o - prm[PRES_IN] * q2i))
+        t = t1 if last else t + h
+        stats[ST_STEPS] += 1
+        if rec_n < rec_t.size:
+            rec_t[rec_n] = t
+            rec_y[:, rec_n] = y
+            rec_p[:, rec_n] = p
+            rec_n += 1
+        h *= min(4.0, fac)
+    return h, rec_n
+
+
+@njit(**_JIT)
+def integrate_cycle(cell, laws, kmat, prm, corners, t0, y, p, h, stats, rec_t, rec_y, rec_p, rec_n):
+    """One drive period from t0 (a period start): each segment between corners on its own."""
+    for s in range(corners.size - 1):
+        h, rec_n = integrate_span(cell, laws, kmat, prm, t0 + corners[s], t0 + corners[s + 1], y, p, h,
+                                  stats, rec_t, rec_y, rec_p, rec_n)
+        if stats[ST_STATUS] != 0:
+            break
+    return h, rec_n

@@ -1,0 +1,168 @@
+"""A `PumpModel` from a design, its section verdict and the flow settings (SI inside).
+
+The right (magnet) and left (magnet-free) sections' laws are the verdict's
+sampled curves p_right(z), p_left(z) over their reached paths, ending at a
+located fold where the section model's path folds (`SectionVerdict.path`, the
+path the screen's loops run on; the section model is a black box here);
+the left section is upstream (the inlet reservoir is on its side), as the
+verdict's left_to_right direction means. Drive levels default to the
+verdict's controller levels p_high, p_low.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..design import Design
+from ..errors import BadInput
+from ..section.geometry import CrossSection, section_geometry
+from ..verdict import SectionVerdict
+from .drive import Drive
+from .duct import corner_leak_conductance, line_inertance, line_resistance
+from .fluids import Fluid, fluid as fluid_preset
+from .network import Line, PumpModel, coupling_coefficients
+from .wall import SectionLaw
+
+__all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness", "DEFAULT_CELL_LENGTH",
+           "default_cells"]
+
+#: the cells tier's default cell length (m): on the baseline (20 + 30 mm sections, 32 + 48 cells)
+#: the net volume per cycle is within 0.3 % of 48 + 72 and 64 + 96 cells' (bench simulate); coarser
+#: chains do not resolve the wall's bending boundary layers at the collars and the junction, about
+#: (D_x / |dP/dz|)^(1/4) ~ 1-5 mm long (16 + 24 cells: 4 % low; 8 + 12: 15 % high)
+DEFAULT_CELL_LENGTH = 0.625e-3
+
+
+def default_cells(design: Design, cell_length: float = DEFAULT_CELL_LENGTH) -> tuple[int, int]:
+    """(left, right) cell counts of the cells tier: each section cut into cells of at most cell_length."""
+    ch = design.channel
+    return (max(1, math.ceil(ch.left_length / cell_length - 1e-9)),
+            max(1, math.ceil(ch.right_length / cell_length - 1e-9)))
+
+
+@dataclass(frozen=True)
+class Tubing:
+    """Inlet and outlet lines (m): inner diameter and length of each."""
+
+    inner_diameter: float = 4.0e-3
+    inlet_length: float = 0.2
+    outlet_length: float = 0.2
+
+    def __post_init__(self) -> None:
+        for key in ("inner_diameter", "inlet_length", "outlet_length"):
+            v = getattr(self, key)
+            if not (math.isfinite(v) and v > 0):
+                raise BadInput(f"tubing.{key}", v, "must be a finite length > 0")
+
+
+@dataclass(frozen=True)
+class FlowSettings:
+    """Everything the flow model needs besides the design (SI: Hz, s, Pa, m).
+
+    cells_left, cells_right: cells per section (1, 1 is the lumped tier);
+    p_high, p_low: drive levels (None: the verdict's controller levels);
+    corner: side of each corner leak channel (None: a quarter of the wall
+    thickness, an estimate of the rounded-corner channel a flattened
+    rectangular tube keeps; no section model resolves it yet).
+    coupling: the axial bending coupling between cells (N-cell tier).
+    wall_loss_factor: eta of a Kelvin-Voigt wall in the dynamic tiers, c_w =
+    eta k_w / (2 pi f) with k_w = |dP/dz| of the magnet-free wall at its printed
+    height (so the wall dissipates the fraction eta of a drive-frequency cycle's
+    elastic energy, as a loss factor means). 0 (default): no wall damping, for
+    want of loss data on Silicone 40A; the net volume depends on it (README).
+    """
+
+    frequency: float = 1.0
+    rise_time: float = 0.02
+    fluid: Fluid = fluid_preset("water")
+    back_pressure: float = 0.0
+    tubing: Tubing = Tubing()
+    p_high: float | None = None
+    p_low: float | None = None
+    cells_left: int = 1
+    cells_right: int = 1
+    corner: float | None = None
+    coupling: bool = True
+    wall_loss_factor: float = 0.0
+
+
+def contact_stiffness(youngs_modulus: float, thickness: float) -> float:
+    """k_c = E / t (Pa/m): the membrane pressed through its thickness at a contact.
+
+    A wall driven past a contact (the opposite wall at z_in, the housing stop at
+    z_out) by d compresses the silicone layer of thickness t by d: a strain d / t,
+    a contact pressure E d / t (uniaxial, the layer free to bulge sideways; a
+    laterally confined layer would be stiffer). The magnet and the resin stop
+    are rigid next to it. Replaces the numerical 1000 x max |dP/dz| of `wall`.
+    """
+    return youngs_modulus / thickness
+
+
+def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, SectionLaw]:
+    """(left, right) tabulated wall laws over the verdict's reached paths (`SectionVerdict.path`:
+    the grid heights with the located fold points), contacts k_c = E / t."""
+    g = section_geometry(design, with_magnet=False)
+    if g.cross_section is not CrossSection.RECTANGULAR:
+        raise BadInput("channel.cross_section", g.cross_section.value,
+                       "mehpp simulate supports rectangular lumens only (the circular lens is not modelled yet)")
+
+    def law(side: str) -> SectionLaw:
+        # the verdict's reached path: where the section model's path folds before a contact
+        # (verdict.notes) it ends at the located fold point, which then acts as that contact (the
+        # wall is held there), so the simulated switching pressures are the screen's
+        z, p = verdict.path(side)
+        return SectionLaw(z, p, z0=g.z0, z_in=float(z[0]), z_out=float(z[-1]),
+                          b=g.lumen_width, h=g.half_opening,
+                          contact_stiffness=contact_stiffness(g.youngs_modulus, g.thickness))
+
+    return law("left"), law("right")
+
+
+def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings = FlowSettings(),
+               laws: tuple[SectionLaw, SectionLaw] | None = None) -> PumpModel:
+    """The cell chain of a design: left cells then right cells, lines, reservoirs, drive.
+
+    laws: (left, right) to replace the verdict's (tests use ideal or magnet-free sections).
+    """
+    s = settings
+    for key in ("cells_left", "cells_right"):
+        v = getattr(s, key)
+        if not (isinstance(v, int) and 1 <= v <= 400):
+            raise BadInput(key, v, "must be an integer from 1 to 400")
+    if not (math.isfinite(s.wall_loss_factor) and 0.0 <= s.wall_loss_factor <= 10.0):
+        raise BadInput("wall_loss_factor", s.wall_loss_factor, "must be a number from 0 to 10")
+    if not math.isfinite(s.back_pressure):
+        raise BadInput("back_pressure", s.back_pressure, "must be finite")
+    left, right = section_laws(design, verdict) if laws is None else laws
+    p_high = s.p_high if s.p_high is not None else verdict.sequence.p_high
+    p_low = s.p_low if s.p_low is not None else verdict.sequence.p_low
+    if p_high is None or p_low is None:
+        raise BadInput("drive", design.name, "the design has no controller levels (it does not pump "
+                       "in the screen); give p_high and p_low")
+    ch = design.channel
+    cells = np.array([0] * s.cells_left + [1] * s.cells_right)
+    dx = np.concatenate([np.full(s.cells_left, ch.left_length / s.cells_left),
+                         np.full(s.cells_right, ch.right_length / s.cells_right)])
+    t = s.tubing
+    mu, rho = s.fluid.viscosity, s.fluid.density
+    re_q = 4.0 * rho / (math.pi * t.inner_diameter * mu)     # Re per unit flow
+    inlet = Line(line_resistance(t.inner_diameter, t.inlet_length, mu),
+                 line_inertance(t.inner_diameter, t.inlet_length, rho), re_q)
+    outlet = Line(line_resistance(t.inner_diameter, t.outlet_length, mu),
+                  line_inertance(t.inner_diameter, t.outlet_length, rho), re_q)
+    corner = s.corner if s.corner is not None else 0.25 * ch.membrane_thickness
+    d_x, t_x = 0.0, 0.0
+    if s.coupling and len(dx) > 2:
+        geo = section_geometry(design, with_magnet=False)
+        d_x, t_x = coupling_coefficients(geo.youngs_modulus, geo.thickness, geo.poisson_ratio,
+                                         geo.lumen_width)
+    k_wall = abs(float(left.slope(np.array(left.z0))))
+    damping = s.wall_loss_factor * k_wall / (2.0 * math.pi * s.frequency)
+    return PumpModel(laws=(left, right), cell_law=cells, dx=dx, fluid=s.fluid, inlet=inlet,
+                     outlet=outlet, drive=Drive(p_high, p_low, s.frequency, s.rise_time),
+                     leak=corner_leak_conductance(corner, mu), d_x=d_x, t_x=t_x,
+                     p_in=0.0, p_out=s.back_pressure, section_names=("left", "right"),
+                     wall_damping=damping)

@@ -1,0 +1,131 @@
+"""Where output may go: safe names, folders proven under their root, a writable disk.
+
+A design or sweep name becomes one folder name under `exports/`, so it must
+be one harmless path component on every common file system: not empty, no
+separator, not `.` or `..`, no control character, none of the characters
+Windows forbids (`< > : " / \\ | ? *`), no trailing dot or space, not a
+Windows device name (CON, NUL, COM1 ...). Unicode letters are fine.
+Everything here only checks; nothing is created.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import shutil
+import unicodedata
+from pathlib import Path
+
+from .errors import BadInput
+
+__all__ = ["check_name", "folder_under", "preflight_folder", "check_replaceable", "MAX_NAME_CHARS",
+           "os_error_text", "EXPORT_MARKERS"]
+
+#: longest accepted name (characters); file systems allow 255 bytes per component
+MAX_NAME_CHARS = 80
+_FORBIDDEN = set('<>:"/\\|?*')
+_DEVICES = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)),
+            *(f"LPT{i}" for i in range(1, 10))}
+
+
+def check_name(key: str, value: object) -> str:
+    """A name usable as one folder name anywhere; BadInput(key, value, rule) otherwise."""
+    if not isinstance(value, str):
+        raise BadInput(key, value, "must be a string")
+    rule = None
+    if not value.strip():
+        rule = "must not be empty"
+    elif value in (".", ".."):
+        rule = "must not be '.' or '..'"
+    elif len(value) > MAX_NAME_CHARS:
+        rule = f"must be at most {MAX_NAME_CHARS} characters"
+    elif not _FORBIDDEN.isdisjoint(value):
+        bad = sorted({c for c in value if c in _FORBIDDEN})
+        rule = f"must not contain {' '.join(repr(c) for c in bad)} (path separators and " \
+               "characters Windows forbids)"
+    elif not (value.isascii() and value.isprintable()) and any(unicodedata.category(c)[0] == "C" for c in value):
+        # (printable ASCII holds no category-C character: the per-character test only for the rest)
+        rule = "must not contain control or invisible format characters"
+    elif value != value.strip() or value.endswith("."):
+        rule = "must not begin or end with a space, or end with '.'"
+    elif value.split(".")[0].upper() in _DEVICES:
+        rule = "must not be a Windows device name (CON, PRN, AUX, NUL, COM1-9, LPT1-9)"
+    if rule:
+        raise BadInput(key, value, rule + "; it names the output folder")
+    return value
+
+
+def folder_under(root: str | Path, name: str, key: str = "name") -> Path:
+    """root / name, proven to be a real folder (or nothing yet) directly under root."""
+    check_name(key, name)
+    root_r = Path(root).resolve()
+    target = root_r / name
+    if target.is_symlink():
+        raise BadInput(key, name, f"{target} is a symbolic link; the output must be a real "
+                       f"folder in {root_r}")
+    if target.parent != root_r or target.name != name:  # pragma: no cover - check_name holds
+        raise BadInput(key, name, f"the output folder would leave {root_r}")
+    return target
+
+
+def os_error_text(exc: OSError) -> str:
+    """'path: reason' of a file-system error."""
+    reason = exc.strerror or str(exc)
+    return f"{exc.filename}: {reason}" if exc.filename else reason
+
+
+def preflight_folder(path: str | Path, key: str, need_bytes: int = 0) -> Path:
+    """Check, before any work, that `path` can become an output folder; returns it.
+
+    BadInput(key, path, reason) when it (or a parent) is a file, when the
+    nearest existing parent is not writable, or when its disk has less than
+    need_bytes free. Creates nothing.
+    """
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise BadInput(key, str(path), "exists and is not a folder")
+    probe = path if path.exists() else path.parent
+    while not probe.exists():
+        if probe.is_symlink():
+            raise BadInput(key, str(path), f"{probe} is a broken symbolic link")
+        probe = probe.parent
+    if not probe.is_dir():
+        raise BadInput(key, str(path), f"{probe} is a file, not a folder")
+    # the export is swapped in beside the target: the parent must be writable
+    parent = path.parent if path.exists() else probe
+    while not parent.exists():  # pragma: no cover - covered by the loop above
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise BadInput(key, str(path), f"{parent} is not writable ({os.strerror(errno.EACCES)})")
+    if need_bytes:
+        free = shutil.disk_usage(parent).free
+        if free < need_bytes:
+            raise BadInput(key, str(path), f"the disk of {parent} has {free / 1e6:.1f} MB free; "
+                           f"this output needs about {need_bytes / 1e6:.1f} MB")
+    return path
+
+
+#: files that mark a folder as an mehpp export (a build or a design report)
+EXPORT_MARKERS = ("manifest.json", "screen.json")
+
+
+def check_replaceable(path: str | Path, key: str) -> None:
+    """An output folder that is replaced whole must be new, empty or an earlier export.
+
+    Guards against `--out ~/Documents`: a folder holding anything else (sub-folders,
+    a sweep database, files but no export marker) is refused, never deleted.
+    """
+    path = Path(path)
+    here = Path.cwd().resolve()
+    if path.resolve() == here or path.resolve() in here.parents:
+        raise BadInput(key, str(path), "is the current folder or contains it; an export "
+                       "replaces its folder whole, so name a folder inside it")
+    if not path.is_dir():
+        return
+    entries = list(path.iterdir())
+    if not entries:
+        return
+    if any(e.is_dir() or e.is_symlink() for e in entries) \
+            or not any((path / m).is_file() for m in EXPORT_MARKERS):
+        raise BadInput(key, str(path), "is a folder that does not hold an mehpp export; an "
+                       "export replaces its folder whole, so choose a new or empty folder")
