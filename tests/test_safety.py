@@ -116,7 +116,7 @@ def test_a_rerun_replaces_the_export_whole(tmp_path, capsys):
     assert json.loads((out / "screen.json").read_text())["design"] == "baseline"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x"]
     text = capsys.readouterr().out
-    assert "screening baseline" in text and "wrote 5 files" in text and "report.html" in text
+    assert "screening baseline" in text and "wrote 7 files" in text and "report.html" in text   # with the flow PNGs
 
 
 def test_after_any_build_the_folder_holds_exactly_what_its_manifest_lists(tmp_path, capsys):
