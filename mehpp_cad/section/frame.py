@@ -372,16 +372,40 @@ def _sub_mesh(mesh: _Mesh, sel: np.ndarray) -> _Mesh:
     return _Mesh(**kw)
 
 
-def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
-           pscale: np.ndarray, keep_u: bool = True) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-    """Follow each design from the undeformed state at z0 (f = 0) through the tracked
-    offsets path (D, K) (monotone away from 0, dimensionless), f ramped in with z.
+@dataclass(frozen=True)
+class _States:
+    """Continuation states of R rows (dimensionless, `frame_kernel.trace`'s start and end states):
+    u, du (R, N, 3) the displacements and the secant predictor, s (R, 3) (p / E, offset, force)."""
 
-    Returns p (D, K), u (D, K, N, 3) (None unless keep_u) and the contact force (D, K); where a row's
-    continuation fails (the branch folds), its p from there on is NaN. Each row is
-    traced on its own (`frame_kernel.trace`: sub-steps of at most MAX_STEP, Newton on
-    the bordered block-tridiagonal system, the step halved up to _RETRIES times where
-    Newton fails or jumps to another branch), so a row does not depend on its batch.
+    u: np.ndarray
+    du: np.ndarray
+    s: np.ndarray
+
+    @classmethod
+    def rest(cls, rows: int, nodes: int) -> "_States":
+        """The undeformed state at z0, f = 0 (where every path starts)."""
+        return cls(np.zeros((rows, nodes, 3)), np.zeros((rows, nodes, 3)), np.zeros((rows, 3)))
+
+    def take(self, sel) -> "_States":
+        """The rows sel (a list or an index array: copies)."""
+        return _States(self.u[sel], self.du[sel], self.s[sel])
+
+
+def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
+           pscale: np.ndarray, keep_u: bool = True, start: _States | None = None
+           ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, tuple[_States, _States]]:
+    """Follow each design from its start state (None: the undeformed state at z0, f = 0) through
+    the tracked offsets path (D, K) (monotone away from the start, dimensionless), f ramped in
+    with z.
+
+    Returns p (D, K), u (D, K, N, 3) (None unless keep_u), the contact force (D, K) and the
+    states after each row's last requested height reached and after the one before it (the start
+    state where fewer were reached); where a row's continuation fails (the branch folds), its p
+    from there on is NaN. Each row is traced on its own (`frame_kernel.trace`: sub-steps of at
+    most MAX_STEP, Newton on the bordered block-tridiagonal system, the step halved up to
+    _RETRIES times where Newton fails or jumps to another branch), so a row does not depend on
+    its batch, and a row resumed from a height's end state continues as it would have (bit for
+    bit).
     """
     from . import frame_kernel as fk
 
@@ -390,10 +414,15 @@ def _trace(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
     ps, lams = np.full((dn, kk), np.nan), np.zeros((dn, kk))
     us = np.zeros((dn, kk, nn, 3)) if keep_u else np.zeros((dn, 0, nn, 3))   # the kernel skips u
     counts = np.zeros((dn, 4))
+    start = _States.rest(dn, nn) if start is None else start
+    u_end, du_end, s_end = np.empty((dn, 2, nn, 3)), np.empty((dn, 2, nn, 3)), np.empty((dn, 2, 3))
     fk.trace(*_kernel_args(mesh), np.ascontiguousarray(path, dtype=np.float64),
              np.ascontiguousarray(fpath, dtype=np.float64), np.ascontiguousarray(pl, dtype=np.float64),
-             np.ascontiguousarray(pscale, dtype=np.float64), ps, us, lams, counts)
-    return ps, (us if keep_u else None), lams
+             np.ascontiguousarray(pscale, dtype=np.float64), ps, us, lams, counts,
+             *(np.ascontiguousarray(a, dtype=np.float64) for a in (start.u, start.du, start.s)),
+             u_end, du_end, s_end)
+    ends = (_States(u_end[:, 0], du_end[:, 0], s_end[:, 0]), _States(u_end[:, 1], du_end[:, 1], s_end[:, 1]))
+    return ps, (us if keep_u else None), lams, ends
 
 
 #: traced rows (p and contact force, dimensionless) by their exact dimensionless inputs
@@ -417,8 +446,10 @@ def _row_keys(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
 
 
 def _trace_cached(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
-                  pscale: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """`_trace`'s p and contact force, each distinct row traced once per process.
+                  pscale: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+    """`_trace`'s p and contact force, each distinct row traced once per process, and per row
+    the state after the last requested height but one that it reached, where it stops before
+    its last (None where it reaches every height): where `_locate_ends` resumes it.
 
     The problem is dimensionless (lengths / b, stresses / E), so designs that
     differ only in E (or a right section's magnet strength where its force is
@@ -431,6 +462,7 @@ def _trace_cached(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarr
     keys = _row_keys(mesh, path, fpath, pl, pscale, lengths)
     dn, kk = path.shape
     ps, lams = np.full((dn, kk), np.nan), np.zeros((dn, kk))
+    resume: list = [None] * dn
     todo: dict[bytes, list[int]] = {}
     for i, k in enumerate(keys):
         hit = _ROWS.get(k)
@@ -438,19 +470,23 @@ def _trace_cached(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarr
             todo.setdefault(k, []).append(i)
         else:
             n = len(hit[0])
-            ps[i, :n], lams[i, :n] = hit
+            ps[i, :n], lams[i, :n] = hit[0], hit[1]
+            resume[i] = hit[2]
     if todo:
         first = np.array([rows[0] for rows in todo.values()])
-        p_new, _, lam_new = _trace(_sub_mesh(mesh, first), path[first], fpath[first], pl[first],
-                                   pscale[first], keep_u=False)
+        p_new, _, lam_new, (_, before_last) = _trace(_sub_mesh(mesh, first), path[first], fpath[first],
+                                                     pl[first], pscale[first], keep_u=False)
         for j, (k, rows) in enumerate(todo.items()):
             n = int(lengths[rows[0]])
             pj, lj = p_new[j, :n].copy(), lam_new[j, :n].copy()
             pj.setflags(write=False)
             lj.setflags(write=False)
-            _ROWS.put(k, (pj, lj))
+            state = None if np.all(np.isfinite(pj)) else before_last.take([j])
+            _ROWS.put(k, (pj, lj, state))
             ps[rows, :n], lams[rows, :n] = pj, lj
-    return ps, lams
+            for i in rows:
+                resume[i] = state
+    return ps, lams, resume
 
 
 def clear_row_cache() -> None:
@@ -502,15 +538,19 @@ def _classify_end(zs: np.ndarray, qs: np.ndarray, slope_grid: float, bracket: fl
 
 
 def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray, pscale: np.ndarray,
-                 ps: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray, list]:
+                 ps: np.ndarray, lengths: np.ndarray, resume: list) -> tuple[np.ndarray, np.ndarray, list]:
     """Where each row's path stops before its last requested height: (offset, p / E, kind) per row.
 
     ps (R, K): `_trace`'s p / E (NaN from a row's first unreached height); lengths (R,): each row's
-    requested heights. A row that stops is re-traced from z0 (batched; the kernel follows each row
-    on its own, through the same requested heights first, so the path up to its last reached height
-    is the same bit for bit) with FOLD_REFINE - 1 heights spread evenly over its gap, the magnet
-    force linear in z there as the kernel ramps it between heights; each round keeps the heights
-    reached and narrows the gap to one subdivision, until it is below FOLD_Z_TOL wall thicknesses.
+    requested heights; resume (R,): per row that stops, its state after the last requested height
+    but one that it reached (`_trace`'s second end state, a `_States` of one row). A row that stops
+    is continued from that state (batched; the kernel follows each row on its own, and resumed from
+    a height's end state it continues as the row traced from z0 through the same heights would,
+    bit for bit) with FOLD_REFINE - 1 heights spread evenly over its gap, the magnet force linear
+    in z there as the kernel ramps it between heights; each round keeps the heights reached,
+    continues from the state after the last of them and narrows the gap to one subdivision, until
+    it is below FOLD_Z_TOL wall thicknesses. (Re-tracing each round from z0 instead gives the same
+    numbers and cost about 2.5x more kernel time on the bench grid's folding rows.)
     The end is then classified (`_classify_end`): a FOLD's point is the vertex of z(p) through the
     last three points, which is within the bracket of the last reached one. Rows that reach every
     height: COMPLETE, NaN; rows that reach none: NEWTON_FAILURE, NaN (the verdict refuses them).
@@ -539,13 +579,15 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
     if not live:
         return zf, qf, kinds
     rows = np.array([r for r, _ in live])
+    if any(resume[r] is None for r in rows):
+        raise InternalError("frame model: a stopping path without its state to resume from")
     tol = FOLD_Z_TOL * 2 * mesh.tau[rows]                 # t / b: offsets are in units of b
     n0 = n_ok[rows]
     # the first round re-traces the last requested step reached as well as the gap: arriving at the
     # last height by one whole step, the secant predictor is too poor near a fold for any step
     # past it to converge (measured: on 4 of the 24 folds of 60 random designs none did)
+    state = _States(*(np.concatenate([getattr(resume[r], k) for r in rows]) for k in ("u", "du", "s")))
     zs = [list(path[r, :n - 1]) for r, n in zip(rows, n0)]
-    fs = [list(fpath[r, :n - 1]) for r, n in zip(rows, n0)]
     qs = [list(ps[r, :n - 1] / pscale[r]) for r, n in zip(rows, n0)]
     slope_grid = np.full(rows.size, np.nan)       # |dq/dz| over the last requested step reached
     for i, (r, n) in enumerate(zip(rows, n0)):
@@ -565,21 +607,14 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
         # the force as the kernel ramps it: linear in z between the requested heights
         new_f = np.stack([np.interp(sgn[i] * new_z[j], sgn[i] * path[rows[i], :lengths[rows[i]]],
                                     fpath[rows[i], :lengths[rows[i]]]) for j, i in enumerate(act)])
-        width = max(len(zs[i]) for i in act) + FOLD_REFINE - 1
-        pz, pf = np.empty((act.size, width)), np.empty((act.size, width))
+        got, _, _, (last, _) = _trace(_sub_mesh(sub, act), new_z, new_f, pl[rows[act]], pscale[rows[act]],
+                                      keep_u=False, start=state.take(act))
+        state.u[act], state.du[act], state.s[act] = last.u, last.du, last.s
         for j, i in enumerate(act):
-            row_z, row_f = np.r_[zs[i], new_z[j]], np.r_[fs[i], new_f[j]]
-            pad = width - len(row_z)
-            pz[j] = np.r_[row_z, np.full(pad, row_z[-1])]
-            pf[j] = np.r_[row_f, np.full(pad, row_f[-1])]
-        got = _trace(_sub_mesh(sub, act), pz, pf, pl[rows[act]], pscale[rows[act]], keep_u=False)[0]
-        for j, i in enumerate(act):
-            k0 = len(zs[i])
-            reach = np.isfinite(got[j, k0:k0 + FOLD_REFINE - 1])
+            reach = np.isfinite(got[j])
             nk = int(np.argmin(reach)) if not reach.all() else reach.size
             zs[i] += list(new_z[j, :nk])
-            fs[i] += list(new_f[j, :nk])
-            qs[i] += list(got[j, k0:k0 + nk] / pscale[rows[i]])
+            qs[i] += list(got[j, :nk] / pscale[rows[i]])
             lo[i] = zs[i][-1] if nk else lo[i]
             hi[i] = new_z[j, nk] if nk < FOLD_REFINE - 1 else hi[i]
     for i, (r, key) in enumerate(live):
@@ -668,13 +703,14 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
         args = (both, path, fpath, np.r_[pl, pl], np.r_[_pressure_scale(gs), _pressure_scale(gs)])
         lengths = np.sum(slot >= 0, axis=1)
         if steps is not None:
-            pss, _, lss = _trace(*args, keep_u=False)     # not cached: a prefix is not a row's path
+            pss, _, lss, _ = _trace(*args, keep_u=False)     # not cached: a prefix is not a row's path
         elif keep_u:
-            pss, uss, lss = _trace(*args)
+            pss, uss, lss, (_, before_last) = _trace(*args)
+            resume = [before_last.take([r]) for r in range(2 * m)]
         else:
-            pss, lss = _trace_cached(*args, lengths)
+            pss, lss, resume = _trace_cached(*args, lengths)
         if locate:
-            z_end, q_end, k_end = _locate_ends(*args, pss, lengths)
+            z_end, q_end, k_end = _locate_ends(*args, pss, lengths, resume)
             for d, gi in enumerate(members):
                 for col, row in ((0, m + d), (1, d)):      # outward, inward
                     folds[gi, col] = ((mesh.z0[d] + z_end[row]) * b[d], q_end[row] * e[d])

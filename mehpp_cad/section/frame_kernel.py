@@ -504,12 +504,21 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
 
 @njit(**_JIT)
 def trace(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, clamped,
-          path, fpath, pl, pscale, ps, us, lams, counts):
-    """Follow each design d from the undeformed state at z0 (f = 0) through its tracked
-    offsets path[d] (monotone away from 0), f ramped in with z; fills ps (D, K) (NaN from
-    where a row's continuation fails), us (D, K, N, 3) (or (D, 0, N, 3): u not kept), the
-    contact force lams (D, K) and counts (D, 4): each row's Newton iterations, Newton solves, step halvings and the
-    iterations spent in solves that failed (diagnostics for profiling).
+          path, fpath, pl, pscale, ps, us, lams, counts, u0, du0, s0, u_end, du_end, s_end):
+    """Follow each design d from its start state through its tracked offsets path[d] (monotone
+    away from the start), f ramped in with z; fills ps (D, K) (NaN from where a row's
+    continuation fails), us (D, K, N, 3) (or (D, 0, N, 3): u not kept), the contact force
+    lams (D, K) and counts (D, 4): each row's Newton iterations, Newton solves, step halvings
+    and the iterations spent in solves that failed (diagnostics for profiling).
+
+    The start state of row d: u0[d] (N, 3), the secant predictor du0[d] (N, 3) and s0[d] =
+    (p, z, f), the pressure, tracked offset and force it is in equilibrium at (all zero: the
+    undeformed state at z0, f = 0). The end states: u_end, du_end (D, 2, N, 3) and s_end
+    (D, 2, 3) after the last requested height reached (slot 0) and the one before it (slot 1);
+    the start state where fewer were reached. The continuation from a height depends on that
+    state alone, so a row resumed from the state after its height j through the heights after j
+    gives what the row traced from rest through all of them gives, bit for bit (what
+    `frame._locate_ends` resumes its refined paths from).
 
     The mesh (frame._Mesh, dimensionless): x (D, N, 2) node positions; alpha, l0, ea,
     ga, ei, ecc (D, E) element angle, length, stiffnesses and eccentricity; sc (D, 8)
@@ -525,11 +534,15 @@ def trace(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, cl
     for d in range(dn):
         m = (x[d], alpha[d], l0[d], ea[d], ga[d], ei[d], ecc[d], sc[d], trib[d], corner, neo, contact,
              prm, clamped)
-        u[:] = 0.0
-        du_last[:] = 0.0
+        u[:] = u0[d]
+        du_last[:] = du0[d]
         ws[20][:] = 0.0
-        p = 0.0
-        z_cur, f_cur = 0.0, 0.0
+        p = s0[d, 0]
+        z_cur, f_cur = s0[d, 1], s0[d, 2]
+        for slot in range(2):
+            u_end[d, slot] = u
+            du_end[d, slot] = du_last
+            s_end[d, slot, 0], s_end[d, slot, 1], s_end[d, slot, 2] = p, z_cur, f_cur
         for j in range(kk):
             z_to, f_to = path[d, j], fpath[d, j]
             # the row's own sub-steps of at most MAX_STEP
@@ -552,4 +565,10 @@ def trace(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, cl
             if contact:
                 # the contact force alone (its residual and tangent terms land in scratch)
                 lams[d, j] = _contact(x[d], sc[d], prm, u, ws[0], ws[3], ws[4], ws[7], ws[8])
+            u_end[d, 1] = u_end[d, 0]
+            du_end[d, 1] = du_end[d, 0]
+            s_end[d, 1] = s_end[d, 0]
+            u_end[d, 0] = u
+            du_end[d, 0] = du_last
+            s_end[d, 0, 0], s_end[d, 0, 1], s_end[d, 0, 2] = p, z_cur, f_cur
         counts[d] = ws[20]
