@@ -371,11 +371,12 @@ def workspace(nn, depth_max):
     n = nn - 1
     return (np.empty((nn, 3)), np.empty((nn, 3)), np.empty((nn, 3, 3)), np.empty((nn, 3, 3)),
             np.empty((nn, 3, 3)), np.empty((6, 6)), np.empty(6), np.empty(4), np.empty((4, 4)),
-            np.empty((n, 3, 2)), np.empty((n, 3, 3)), np.empty((n, 3, 2)), np.empty((3, 3)),
-            np.empty((3, 5)), np.empty((nn, 3)), np.empty((nn, 3)),
+            np.empty((n, 3, 2)), np.empty((n, 3, 3)), np.empty((n, 3, 2)), np.empty((3, depth_max + 1)),
+            np.empty(0), np.empty((nn, 3)), np.empty((nn, 3)),
             np.empty((depth_max + 1, nn, 3)), np.empty((depth_max + 1, nn, 3)),
             np.empty((nn, 3)), np.empty((nn, 3)), np.zeros(4))
-    # 0-4 res rp aa bb cc, 5-6 ke fe, 7-8 contact dg h2, 9-11 rhs gs ys (the solve), 12-13 unused,
+    # 0-4 res rp aa bb cc, 5-6 ke fe, 7-8 contact dg h2, 9-11 rhs gs ys (the solve), 12 each
+    # halving level's target offset, force and whether its second half runs (`advance`), 13 unused,
     # 14-15 guess un (a step), 16-19 su sdl cu dl (the halving stack), 20 counters
     # (Newton iterations, Newton solves, halvings, iterations of failed solves)
 
@@ -511,9 +512,10 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
     su, sdl, cu, dl = ws[16], ws[17], ws[18], ws[19]
     depth_max = int(prm[RETRIES])
     nn = u.shape[0]
-    tz = np.empty(depth_max + 1)              # each level's target
-    tf = np.empty(depth_max + 1)
-    second = np.zeros(depth_max + 1, np.bool_)  # the level's second half is running
+    # each level's target, and 1.0 where the level's second half is running (in the workspace:
+    # allocated once per trace, not per step)
+    tz, tf, second = ws[12][0], ws[12][1], ws[12][2]
+    second[:] = 0.0
     cu[:] = u
     dl[:] = du_last
     cp = p
@@ -531,10 +533,10 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
                     du_last[:] = dl
                     return cp, True
                 parent = lev - 1
-                if not second[parent]:
-                    second[parent] = True
+                if second[parent] == 0.0:
+                    second[parent] = 1.0
                     su[lev], sdl[lev], tz[lev], tf[lev] = cu, dl, tz[parent], tf[parent]
-                    second[lev] = False
+                    second[lev] = 0.0
                     break
                 lev = parent
                 dz = tz[lev] - su[lev, 0, 1]
@@ -551,10 +553,10 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
             assemble(m, ws, cu, cp, pl, 0.0)
             fm = 0.5 * (tf[lev] + 2.0 * ws[0][0, 1])   # 2 x node 0's residual at f = 0
             zm = 0.5 * (tz[lev] + cu[0, 1])
-            second[lev] = False
+            second[lev] = 0.0
             lev += 1
             su[lev], sdl[lev], tz[lev], tf[lev] = cu, dl, zm, fm
-            second[lev] = False
+            second[lev] = 0.0
 
 
 @njit(**_JIT)
