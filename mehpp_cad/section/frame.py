@@ -684,17 +684,18 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
         n_in = np.sum(zs < 0, axis=1)
         k_in, k_out = max(int(n_in.max()), 1), max(int((pn - n_in).max()), 1)
         m = len(gs)
-        path = np.zeros((2 * m, max(k_in, k_out)))
-        fpath = np.zeros_like(path)
-        slot = np.full(path.shape, -1)
-        for d in range(m):
-            down = order[d, :n_in[d]][::-1]
-            up = order[d, n_in[d]:]
-            for row, seq in ((d, down), (m + d, up)):
-                if len(seq):
-                    pad = np.concatenate([seq, np.full(path.shape[1] - len(seq), seq[-1])])
-                    path[row], fpath[row] = zz[d, pad], ff[d, pad]
-                    slot[row, :len(seq)] = seq
+        # row d: the inward heights from z0 down, row m + d: the outward ones up, each padded
+        # with its last height (a row without heights: zeros, no slots)
+        j = np.arange(max(k_in, k_out))[None, :]
+        n_row = np.r_[n_in, pn - n_in][:, None]
+        col = np.r_[np.broadcast_to(np.maximum(n_in[:, None] - 1 - j, 0), (m, j.size)),
+                    np.broadcast_to(np.minimum(n_in[:, None] + j, pn - 1), (m, j.size))]
+        seq = np.take_along_axis(np.r_[order, order], col, axis=1)
+        at = np.r_[np.arange(m), np.arange(m)][:, None]
+        some = n_row > 0
+        path = np.where(some, zz[at, seq], 0.0)
+        fpath = np.where(some, ff[at, seq], 0.0)
+        slot = np.where(j < n_row, seq, -1)
         if steps is not None:
             # each row is traced on its own through its heights in order: its first heights do
             # not depend on those after them (the same numbers bit for bit)
@@ -709,21 +710,26 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
             resume = [before_last.take([r]) for r in range(2 * m)]
         else:
             pss, lss, resume = _trace_cached(*args, lengths)
+        mem = np.asarray(members)
         if locate:
             z_end, q_end, k_end = _locate_ends(*args, pss, lengths, resume)
+            for col, rows in ((0, slice(m, 2 * m)), (1, slice(0, m))):      # outward, inward
+                folds[mem, col, 0] = (mesh.z0 + z_end[rows]) * b
+                folds[mem, col, 1] = q_end[rows] * e
             for d, gi in enumerate(members):
-                for col, row in ((0, m + d), (1, d)):      # outward, inward
-                    folds[gi, col] = ((mesh.z0[d] + z_end[row]) * b[d], q_end[row] * e[d])
                 kinds[gi] = (k_end[m + d], k_end[d])
+        # each row's heights back into its design's columns
+        r_at, k_at = np.nonzero(slot >= 0)
+        d_at = r_at % m
+        p_out[mem[d_at], slot[r_at, k_at]] = pss[r_at, k_at] * e[d_at]
+        lam_out[mem[d_at], slot[r_at, k_at]] = lss[r_at, k_at] * e[d_at] * b[d_at]
         for d, gi in enumerate(members):
-            uu = np.empty((pn,) + uss.shape[2:]) if keep_u else None
-            for row in (d, m + d):
-                sel = slot[row] >= 0
-                p_out[gi, slot[row, sel]] = pss[row, sel] * e[d]
-                if keep_u:
+            if keep_u:
+                uu = np.empty((pn,) + uss.shape[2:])
+                for row in (d, m + d):
+                    sel = slot[row] >= 0
                     uu[slot[row, sel]] = uss[row, sel]
-                lam_out[gi, slot[row, sel]] = lss[row, sel] * e[d] * b[d]
-            u_out[gi] = uu
+                u_out[gi] = uu
             where[gi] = (mesh, d)
     return p_out, u_out, lam_out, where, ((folds, kinds) if locate else None)
 
