@@ -70,3 +70,44 @@ def test_a_row_does_not_depend_on_its_batch_through_the_cache():
     for i in range(len(gs)):
         one = frame.frame_section_reach(gs[i:i + 1], z[i:i + 1])
         assert np.array_equal(one[0][0], batch[0][i]) and np.array_equal(one[1][0], batch[1][i])
+
+
+def test_a_row_resumed_from_an_end_state_continues_bit_for_bit():
+    # what the fold location relies on: continued from the state after a height (slot 0: the
+    # last reached, slot 1: the one before), a row gives what the row traced from rest through
+    # all its heights gives, bit for bit; the shipped designs' right sections under their own
+    # magnet forces (pocket contact, halved steps, and a fold before z_out) in both directions
+    from mehpp_cad import screen as sc
+    from mehpp_cad.design import load_design
+    from mehpp_cad.verdict import net_force_per_length
+
+    from conftest import DESIGNS
+
+    gs, rows_z, rows_f = [], [], []
+    for name in ("baseline", "too_strong", "paper"):
+        d = load_design(DESIGNS / f"{name}.toml")
+        c = sc.magnet_curves_batch([d], "auto", 1e-3)[0]
+        f = net_force_per_length(d, c.closing, c.opening)
+        g = section_geometry(d, True)
+        b, e = g.lumen_width, g.youngs_modulus
+        for sel in (c.z >= g.z0, c.z < g.z0):
+            order = np.argsort(c.z[sel]) if sel[-1] else np.argsort(c.z[sel])[::-1]
+            gs.append(g)
+            rows_z.append((c.z[sel][order] - g.z0) / b)
+            rows_f.append(f[sel][order] / (e * b))
+    k = min(len(r) for r in rows_z)
+    path, fpath = np.stack([r[:k] for r in rows_z]), np.stack([r[:k] for r in rows_f])
+    mesh = frame._build_mesh(gs, frame.DEFAULT_ELEMENTS, frame.AxialLaw.NEO_HOOKEAN)
+    tail = (np.zeros(len(gs)), frame._pressure_scale(gs))
+    p_all = frame._trace(mesh, path, fpath, *tail, keep_u=False)[0]
+    assert not np.all(np.isfinite(p_all))       # some rows fold: their NaN tails agree too
+    for j in (2, k // 2, k - 3):
+        p_head, _, _, (last, before_last) = frame._trace(mesh, path[:, :j], fpath[:, :j], *tail,
+                                                         keep_u=False)
+        assert np.array_equal(p_head, p_all[:, :j], equal_nan=True)
+        sel = np.flatnonzero(np.isfinite(p_head[:, -1]))
+        assert sel.size
+        for state, at in ((last, j), (before_last, j - 1)):
+            p_rest = frame._trace(frame._sub_mesh(mesh, sel), path[sel, at:], fpath[sel, at:],
+                                  tail[0][sel], tail[1][sel], keep_u=False, start=state.take(sel))[0]
+            assert np.array_equal(p_rest, p_all[sel, at:], equal_nan=True)
