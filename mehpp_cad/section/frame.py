@@ -550,7 +550,7 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
     in z there as the kernel ramps it between heights; each round keeps the heights reached,
     continues from the state after the last of them and narrows the gap to one subdivision, until
     it is below FOLD_Z_TOL wall thicknesses. (Re-tracing each round from z0 instead gives the same
-    numbers and cost about 2.5x more kernel time on the bench grid's folding rows.)
+    numbers at 2.3-4x the kernel time on the bench grid's folding chunks.)
     The end is then classified (`_classify_end`): a FOLD's point is the vertex of z(p) through the
     last three points, which is within the bracket of the last reached one. Rows that reach every
     height: COMPLETE, NaN; rows that reach none: NEWTON_FAILURE, NaN (the verdict refuses them).
