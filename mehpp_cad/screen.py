@@ -54,7 +54,7 @@ from .lru import BoundedCache
 from .membrane import MembraneStiffness, secant_stiffness
 from .verdict import SectionVerdict, VerdictTable, rest_departures, section_verdict_table
 
-__all__ = ["screen_warnings", "screen_columns", "screen_columns_or_errors", "ScreenColumns", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
+__all__ = ["screen_warnings", "screen_columns", "screen_columns_or_errors", "screen_columns_verdicts_or_errors", "ScreenColumns", "ForceFit", "HiFiComparison", "MagnetCurves", "ScreenResult",
            "magnet_curves", "magnet_curves_batch", "screen", "screen_batch", "screen_from_curves",
            "screen_batch_from_curves", "clear_caches", "curve_cache_info", "Z_SAMPLES", "ControllerLevels",
            "rest_departures_batch"]
@@ -579,12 +579,25 @@ def screen_columns_or_errors(designs: Sequence[Design], method: str = "auto", rt
                              ) -> tuple[ScreenColumns | None, list[int | Exception]]:
     """The columns of `screen_batch_or_errors` without the result objects (a sweep's chunk):
     (columns of the screened designs or None, each design's row there or its error)."""
+    cols, _, outcome = screen_columns_verdicts_or_errors(designs, method, rtol, hifi, safety_factor, section_model)
+    return cols, outcome
+
+
+def screen_columns_verdicts_or_errors(designs: Sequence[Design], method: str = "auto", rtol: float = 1e-3,
+                                      hifi: bool = False, safety_factor: float = 1.2,
+                                      section_model: str | None = None
+                                      ) -> tuple[ScreenColumns | None, VerdictTable | None, list[int | Exception]]:
+    """`screen_columns_or_errors` with the batch's section verdicts (`VerdictTable`, row j the
+    design at row j of the columns): what a sweep's flow columns take, without recomputing the
+    section curves."""
     designs = list(designs)
     if not designs:
-        return None, []
+        return None, None, []
     batch, outcome = _screen_arrays(designs, magnet_curves_batch(designs, method, rtol), hifi, safety_factor,
                                     section_model)
-    return (None if batch is None else batch.columns), outcome
+    if batch is None:
+        return None, None, outcome
+    return batch.columns, batch.verdicts, outcome
 
 
 def rest_departures_batch(designs: Sequence[Design], method: str = "auto", rtol: float = 1e-3,

@@ -34,7 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="continue the sweep in OUT: finished points are kept, the rest computed")
     p.add_argument("--best", type=int, metavar="K",
                    help="list the K best passing designs (those that pump first, then by margin, then by "
-                   "lower controller pressure)")
+                   "lower controller pressure; by the spec's [flow] rank_by column when it names one)")
     p.add_argument("--build", action="store_true",
                    help="with --best: build their printable parts into OUT/best/<hash12>/")
     p.add_argument("--hifi", action="store_true",
@@ -48,11 +48,12 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     return p
 
 
-def best_rows(store, k: int) -> list[dict]:
-    """The k best rows, ranked as the report ranks them (report.sweep_report.rank_best)."""
+def best_rows(store, k: int, rank_by: str | None = None) -> list[dict]:
+    """The k best rows, ranked as the report ranks them (report.sweep_report.rank_best; rank_by:
+    the spec's [flow] rank_by column)."""
     from ..report.sweep_report import rank_best
 
-    return rank_best(store.rows(), k)
+    return rank_best(store.rows(), k, rank_by)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -171,12 +172,18 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
     print(f"sweep {spec.name}: {spec.n_points} points, {summary['valid']} valid designs, "
           f"{summary['passes']} pass (a_mi < a_crit), {summary['peristaltic']} peristaltic, "
           f"{summary['errors']} errors")
+    if spec.flow is not None:
+        print(f"  flow ({spec.flow.tier} tier, {spec.flow.frequency_hz:g} Hz): {summary['flow']} designs "
+              f"that pump, {summary['flow_refused']} refused (flow.error)")
     print(f"wrote {store.path}")
     print(f"wrote {csv_path}")
-    best = best_rows(store, args.best) if args.best else []
+    rank_col = None if spec.flow is None else spec.flow.rank_column
+    best = best_rows(store, args.best, rank_col) if args.best else []
     for rank, r in enumerate(best, 1):
+        flow = "" if spec.flow is None or r.get("flow.net_volume_ul") is None else (
+            f", {r['flow.net_volume_ul']:.4g} uL/cycle, {r['flow.mean_flow_ml_min']:.4g} mL/min")
         print(f"  best {rank}: point {r['idx']} ({r['hash'][:12]}) margin {r['margin']:.4g}, "
-              f"p_high {r.get('controller.p_high_kpa'):.4g} kPa, {r['classification']}")
+              f"p_high {r.get('controller.p_high_kpa'):.4g} kPa, {r['classification']}{flow}")
     failed_builds = _build_best(spec, best, out) if args.build and best else 0
     if not args.no_report:
         from ..report.sweep_report import write_sweep_report
@@ -225,8 +232,14 @@ def _summary(store) -> dict[str, int]:
     valid = q('SELECT COUNT(*) FROM results WHERE error IS NULL')
     passes = q('SELECT SUM("passes") FROM results') if "passes" in cols else 0
     peri = q('SELECT SUM("sequence.peristaltic") FROM results') if "sequence.peristaltic" in cols else 0
-    return {"valid": valid, "passes": passes, "peristaltic": peri,
-            "errors": q("SELECT COUNT(*) FROM results WHERE error IS NOT NULL")}
+    out = {"valid": valid, "passes": passes, "peristaltic": peri,
+           "errors": q("SELECT COUNT(*) FROM results WHERE error IS NOT NULL")}
+    if "flow.net_volume_ul" in cols:
+        out["flow"] = q('SELECT COUNT("flow.net_volume_ul") FROM results')
+        out["flow_refused"] = q('SELECT COUNT("flow.error") FROM results')
+    else:
+        out["flow"] = out["flow_refused"] = 0
+    return out
 
 
 def _build_best(spec, best: list[dict], out: Path) -> int:

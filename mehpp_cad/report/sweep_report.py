@@ -51,14 +51,21 @@ def rank_by_margin(rows: list[dict], k: int) -> list[dict]:
     return good[:k]
 
 
-def rank_best(rows: list[dict], k: int) -> list[dict]:
+def rank_best(rows: list[dict], k: int, rank_by: str | None = None) -> list[dict]:
     """The best designs (those `mehpp sweep --best` builds): passing designs, working pumps
     first, then the largest margin, then the lower controller p_high.
 
     A design that passes a_mi < a_crit by a wide margin usually has magnets too
     weak to latch either section, so it does not pump; margin alone would pick those.
+    rank_by: a flow column (the spec's [flow] rank_by, e.g. "flow.mean_flow_ml_min"): passing
+    designs that have it (they pump and their flow was computed), largest first, ties as above.
     """
     good = [r for r in rows if _ok(r) and r.get("passes") == 1]
+    if rank_by is not None:
+        good = [r for r in good if r.get(rank_by) is not None]
+        good.sort(key=lambda r: (-r[rank_by], r.get("sequence.peristaltic") != 1, -r["margin"],
+                                 r.get("controller.p_high_kpa") or 0.0, r["idx"]))
+        return good[:k]
     good.sort(key=lambda r: (r.get("sequence.peristaltic") != 1, -r["margin"],
                              r.get("controller.p_high_kpa") or 0.0, r["idx"]))
     return good[:k]
@@ -94,15 +101,22 @@ def _axis_values(rows: list[dict], key: str) -> tuple[np.ndarray, list[str] | No
     return np.array([pos[str(v)] for v in vals], dtype=float), labels
 
 
-def _table(rows: list[dict], keys: list[str]) -> tuple[list[str], list[list[Any]]]:
+#: the flow columns a report's tables show when the sweep has them: (column, header)
+_FLOW_TABLE = (("flow.net_volume_ul", "net uL/cycle"), ("flow.mean_flow_ml_min", "mean flow mL/min"),
+               ("flow.backflow_fraction", "backflow fraction"))
+
+
+def _table(rows: list[dict], keys: list[str], flow: bool = False) -> tuple[list[str], list[list[Any]]]:
+    extra = _FLOW_TABLE if flow else ()
     headers = ["rank", "point", "design hash"] + keys + [
-        "margin", "a_mi", "a_crit", "classification", "peristaltic", "p_high kPa", "p_low kPa"]
+        "margin", "a_mi", "a_crit", "classification", "peristaltic", "p_high kPa", "p_low kPa"] + [
+        h for _, h in extra]
     body = []
     for i, r in enumerate(rows, 1):
         body.append([str(i), str(r["idx"]), r["hash"][:12]] + [r.get(k) for k in keys] + [
             r["margin"], r["a_mi"], r["a_crit"], r["classification"],
             bool(r.get("sequence.peristaltic")), r.get("controller.p_high_kpa"),
-            r.get("controller.p_low_kpa")])
+            r.get("controller.p_low_kpa")] + [r.get(c) for c, _ in extra])
     return headers, body
 
 
@@ -215,16 +229,32 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
              + "; ".join(f"{vk.key} ({spec.sample_info['method']}, {spec.n_sample} samples)"
                          for vk in spec.sample_keys) + ".")
 
+    flow = spec.flow
+    rank_col = None if flow is None else flow.rank_column
+    if flow is not None:
+        n_flow = sum(1 for r in rows if r.get("flow.net_volume_ul") is not None)
+        n_refused = sum(1 for r in rows if r.get("flow.error"))
+        rep.para(f"Flow ({flow.tier} tier, {flow.frequency_hz:g} Hz, {flow.fluid}, back-pressure "
+                 f"{flow.back_pressure_kpa:g} kPa, tubing {flow.tube_id_mm:g} mm x {flow.tube_length_mm:g} mm "
+                 f"per line; driven between each design's controller levels): computed for {n_flow} "
+                 f"designs that pump, refused for {n_refused}.")
+    if rank_col is not None:
+        by_flow = rank_best(rows, top_n, rank_col)
+        rep.heading(f"Top {len(by_flow)} designs by {rank_col}")
+        rep.para(f"Passing designs (a_mi < a_crit) that pump, largest {rank_col} first, ties by "
+                 "working pumps, then margin, then the lower p_high (the ranking of --best).")
+        h, b = _table(by_flow, keys, True)
+        rep.table(h, b, text_cols=3)
     by_margin = rank_by_margin(rows, top_n)
     rep.heading(f"Top {len(by_margin)} designs by margin a_crit / a_mi")
     rep.para("Passing designs (a_mi < a_crit), largest margin first, ties by the lower p_high. "
              "A large margin means weak magnetic coupling: check the loop and the sequence too.")
-    h, b = _table(by_margin, keys)
+    h, b = _table(by_margin, keys, flow is not None)
     rep.table(h, b, text_cols=3)
     by_pressure = rank_by_pressure(rows, top_n)
     rep.heading(f"Top {len(by_pressure)} peristaltic designs by the controller pressure they need")
     rep.para("Ranked by max(|p_high|, |p_low|), the larger of the two controller levels.")
-    h, b = _table(by_pressure, keys)
+    h, b = _table(by_pressure, keys, flow is not None)
     rep.table(h, b, text_cols=3)
 
     good = [r for r in rows if _ok(r)]
@@ -236,13 +266,14 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
         rep.heading(f"Feasible region over {kx} and {ky}")
         rep.image("sweep_map.png", _plot_map(rows, kx, ky), f"feasible region over {kx} and {ky}")
 
-    best = rank_best(rows, 3)
+    best = rank_best(rows, 3, rank_col)
     if best:
         results = []
         for i, r in enumerate(best):
             d = design_from_dict(spec.point_raw(int(r["idx"])))
             results.append((r, screen(d, hifi=i < n_hifi)))
-        rep.heading("p*(z) and the hysteresis loop of the best designs (working pumps first, then margin)")
+        order = (f"by {rank_col}" if rank_col is not None else "working pumps first, then margin")
+        rep.heading(f"p*(z) and the hysteresis loop of the best designs ({order})")
         rep.image("sweep_best_loops.png", _plot_best(results), "p*(z) and loops of the best designs")
         rep.heading(f"Force fits and residuals of the best design (point {best[0]['idx']})")
         rep.image("sweep_best_screen.png", figure_png(draw_screen(results[0][1])),

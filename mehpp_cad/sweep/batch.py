@@ -16,9 +16,12 @@ sequence as arrays over the chunk.
 from __future__ import annotations
 
 import json
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from ..design import Design
+
+if TYPE_CHECKING:
+    from .flow_columns import FlowSpec
 
 __all__ = ["screen_rows", "screen_table", "flatten", "curve_cache_info", "clear_curve_cache"]
 
@@ -65,19 +68,40 @@ def clear_curve_cache() -> None:
 
 
 def screen_table(designs: Sequence[Design], rtol: float = 1e-3, hifi: bool = False,
-                 safety_factor: float = 1.2) -> list[tuple[tuple[str, ...], tuple[Any, ...]] | Exception]:
+                 safety_factor: float = 1.2, flow: "FlowSpec | None" = None
+                 ) -> list[tuple[tuple[str, ...], tuple[Any, ...]] | Exception]:
     """Each design's (column names, cells) as the sweep's table takes them
     (`ScreenColumns.store_rows`; force method "auto"), or the error of a design the section
     model cannot screen.
 
+    flow: a spec's [flow] table: each screened row gets the `flow_columns.FLOW_COLUMNS` after
+    the screen's, from the section verdict the screen computed for the chunk.
     Other rejections (e.g. a force curve the fit cannot take) raise for the
     whole chunk: the sweep then isolates the failing designs (runner.py).
     """
-    from ..screen import screen_columns_or_errors
+    from ..screen import screen_columns_or_errors, screen_columns_verdicts_or_errors
 
-    cols, outcome = screen_columns_or_errors(designs, "auto", rtol, hifi, safety_factor)
+    if flow is None:
+        cols, outcome = screen_columns_or_errors(designs, "auto", rtol, hifi, safety_factor)
+        rows = cols.store_rows() if cols is not None else []
+        return [rows[o] if isinstance(o, int) else o for o in outcome]
+    from .flow_columns import FLOW_COLUMNS, flow_cells
+
+    cols, verdicts, outcome = screen_columns_verdicts_or_errors(designs, "auto", rtol, hifi, safety_factor)
     rows = cols.store_rows() if cols is not None else []
-    return [rows[o] if isinstance(o, int) else o for o in outcome]
+    settings = flow.settings()
+    names_of: dict[tuple[str, ...], tuple[str, ...]] = {}
+    out: list[tuple[tuple[str, ...], tuple[Any, ...]] | Exception] = []
+    for d, o in zip(designs, outcome):
+        if not isinstance(o, int):
+            out.append(o)
+            continue
+        names, cells = rows[o]
+        wide = names_of.get(names)
+        if wide is None:
+            wide = names_of[names] = names + FLOW_COLUMNS
+        out.append((wide, cells + flow_cells(flow, d, verdicts.verdict(o), settings)))
+    return out
 
 
 def screen_rows(designs: Sequence[Design], rtol: float = 1e-3, hifi: bool = False,

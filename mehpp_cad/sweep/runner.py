@@ -11,6 +11,7 @@ ordered by index when read.
 
 from __future__ import annotations
 
+import functools
 import gc
 import os
 import signal
@@ -104,7 +105,8 @@ def run_chunk(spec: SweepSpec, indices: Sequence[int], hifi: bool = False, csv_t
             rows.append(cells)
         out: list[tuple[tuple[str, ...], tuple[Any, ...]]] = [(head, tuple(c)) for c in rows]
         merged: dict[tuple[str, ...], tuple] = {}
-        for slot, res in zip(slots, _screen_isolating(screen_table, designs, hifi)):
+        table = screen_table if spec.flow is None else functools.partial(screen_table, flow=spec.flow)
+        for slot, res in zip(slots, _screen_isolating(table, designs, hifi)):
             if isinstance(res, Exception):
                 res = _error_text(res)
             if isinstance(res, str):

@@ -28,6 +28,12 @@ Spec syntax (see designs/sweeps/README.md):
     top = 10                          # designs listed in the report
     hifi = 3                          # best designs re-screened with --hifi for the report
 
+    [flow]                            # optional: flow columns of the points that pump (flow_columns.py)
+    tier = "quasi-static"             # or "lumped"
+    frequency_hz = 1.0
+    fluid = "water"                   # back_pressure_kpa (lumped), tube_id_mm, tube_length_mm too
+    rank_by = "mean_flow_ml_min"      # optional: --best and the report rank by this, largest first
+
 Points are numbered grid-major: index = grid_index * n_sample + sample_index,
 the grid in the order the [vary] keys are written, the last one fastest.
 `[vary]` keys may also be written as TOML dotted keys (channel.z0_mm = [...])
@@ -55,6 +61,7 @@ from ..design_schema import SCHEMA, KeySpec, all_keys
 from ..errors import BadInput
 from ..paths import check_name
 from ..toml_files import read_toml
+from .flow_columns import FLOW_KEYS, FlowSpec
 
 __all__ = ["SweepSpec", "VaryKey", "load_spec", "spec_from_dict", "MAX_POINTS", "SPEC_KEYS",
            "LARGE_SWEEP", "MAX_SAMPLES", "SECONDS_PER_POINT_WORKER", "BYTES_PER_POINT", "SweepCost",
@@ -78,10 +85,11 @@ SECONDS_PER_POINT_WORKER_LINEAR = 1 / 600
 BYTES_PER_POINT = 4_300
 DEFAULT_CHUNK = 256
 SPEC_KEYS = {
-    "": ("name", "description", "base", "vary", "sample", "run", "report"),
+    "": ("name", "description", "base", "vary", "sample", "run", "report", "flow"),
     "sample": ("method", "n", "seed", "bounds", "log"),
     "run": ("chunk", "yes"),
     "report": ("map", "top", "hifi"),
+    "flow": FLOW_KEYS,
 }
 _RANGE_KINDS = ("linspace", "logspace")
 _KEY_RE = re.compile(r"^(?P<path>[A-Za-z0-9_.*]+?)(?:\[(?P<index>-?\d+)\])?$")
@@ -120,6 +128,7 @@ class SweepSpec:
     sample_info: dict[str, Any]
     chunk: int
     report: dict[str, Any] = field(default_factory=dict)
+    flow: FlowSpec | None = None   # the [flow] table: flow columns (None: none, the screen only)
 
     @property
     def keys(self) -> list[str]:
@@ -140,7 +149,8 @@ class SweepSpec:
 
     @property
     def spec_hash(self) -> str:
-        """sha256 of everything that decides the points and their chunks (not [report])."""
+        """sha256 of everything that decides the points, their chunks and their columns (not
+        [report], not [flow] rank_by; a spec without [flow] hashes as before it existed)."""
         body = {
             "base": self.base_raw,
             "grid": [[vk.key, list(v)] for vk, v in self.grid],
@@ -150,6 +160,8 @@ class SweepSpec:
                                       ).hexdigest() + f":{self.samples.shape}",
             "chunk": self.chunk,
         }
+        if self.flow is not None:
+            body["flow"] = self.flow.hash_body()
         text = json.dumps(body, sort_keys=True, separators=(",", ":"), default=str)
         return hashlib.sha256(text.encode()).hexdigest()
 
@@ -554,10 +566,15 @@ def spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml",
                 raise BadInput("report.map", k, "is not a varied key" + hint)
     top = _count(report.get("top", 10), "report.top")
     hifi = _count(report.get("hifi", 3), "report.hifi", lo=0)
+    flow = None
+    if "flow" in raw:
+        from .flow_columns import flow_spec_from_dict
+
+        flow = flow_spec_from_dict(raw["flow"])
     spec = SweepSpec(raw=raw, name=name, description=description, path=str(path), base_path=str(base_path),
                      base_raw=base_raw, grid=tuple(grid), sample_keys=sample_keys, samples=samples,
                      sample_info=info, chunk=chunk,
-                     report={"map": rmap, "top": top, "hifi": hifi})
+                     report={"map": rmap, "top": top, "hifi": hifi}, flow=flow)
     if spec.n_points > MAX_POINTS:
         raise BadInput("vary", spec.n_points, f"the sweep has more than {MAX_POINTS} points")
     return spec
