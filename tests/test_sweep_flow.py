@@ -114,7 +114,7 @@ def _check_against_direct(spec, rows: list[dict], tier: str, frequency: float) -
             continue
         f = _direct(spec, r["idx"], tier, frequency)
         stroke = max(f["displaced_volume_ul"].values())
-        # measured: bit-identical (0 difference on 16 quasi-static and 6 lumped points, the screen's
+        # measured: bit-identical (0 difference on 16 quasi-static and 16 lumped points, the screen's
         # verdict row is the scalar verdict); the tolerance allows rounding only
         tol = 1e-12 * stroke
         assert r["flow.net_volume_ul"] == pytest.approx(f["net_volume_per_cycle_ul"], abs=tol)
@@ -244,3 +244,23 @@ def test_rank_by_orders_pumping_passing_designs_by_the_flow_column_descending():
     # without rank_by: working pumps first, then margin (as before)
     assert [r["idx"] for r in rank_best(rows, 10)] == [2, 0, 4, 1, 5, 6]
     assert not any(math.isnan(r["margin"]) for r in rows)
+
+
+def test_a_design_the_flow_model_refuses_keeps_its_screen_row_and_says_why(tmp_path, capsys):
+    # a circular lumen: screened (the linear section model), not simulated (rectangular lumens only)
+    text = (ROOT / "designs" / "baseline.toml").read_text()
+    lines = [ln for ln in text.splitlines() if not ln.startswith("lumen_width_mm")]
+    lines = ['cross_section = "circular"' if ln.startswith("cross_section") else
+             "z0_mm = 5.0" if ln.startswith("z0_mm") else ln for ln in lines]   # room for the magnets
+    (tmp_path / "circ.toml").write_text("\n".join(lines) + "\n")
+    path = tmp_path / "c.toml"
+    path.write_text('name = "c"\nbase = "circ.toml"\n[vary]\n"stiffness.youngs_modulus_mpa" = [1.0, 2.0]\n'
+                    '[flow]\ntier = "lumped"\nrank_by = "net_volume_ul"\n')
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--best", "2", "--no-report",
+                 "--quiet"]) == 0
+    assert "computed for 0 designs that pump, refused for 2" in capsys.readouterr().out
+    for r in dict_rows(out):
+        assert r["error"] is None and r["controller.p_high_kpa"] is not None
+        assert "channel.cross_section" in r["flow.error"] and "rectangular lumens only" in r["flow.error"]
+        assert all(r[c] is None for c in FLOW_COLUMNS[:-1])

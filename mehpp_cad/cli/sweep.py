@@ -173,8 +173,8 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
           f"{summary['passes']} pass (a_mi < a_crit), {summary['peristaltic']} peristaltic, "
           f"{summary['errors']} errors")
     if spec.flow is not None:
-        print(f"  flow ({spec.flow.tier} tier, {spec.flow.frequency_hz:g} Hz): {summary['flow']} designs "
-              f"that pump, {summary['flow_refused']} refused (flow.error)")
+        print(f"  flow ({spec.flow.tier} tier, {spec.flow.frequency_hz:g} Hz): computed for {summary['flow']} "
+              f"designs that pump, refused for {summary['flow_refused']} (flow.error)")
     print(f"wrote {store.path}")
     print(f"wrote {csv_path}")
     rank_col = None if spec.flow is None else spec.flow.rank_column
