@@ -264,3 +264,12 @@ def test_a_design_the_flow_model_refuses_keeps_its_screen_row_and_says_why(tmp_p
         assert r["error"] is None and r["controller.p_high_kpa"] is not None
         assert "channel.cross_section" in r["flow.error"] and "rectangular lumens only" in r["flow.error"]
         assert all(r[c] is None for c in FLOW_COLUMNS[:-1])
+
+
+def test_a_large_sweeps_estimate_counts_the_flow_tier():
+    from mehpp_cad.sweep.spec import FLOW_SECONDS_PER_POINT, SECONDS_PER_POINT_WORKER, sweep_cost
+
+    assert sweep_cost(1000, 2).seconds == pytest.approx(1000 * SECONDS_PER_POINT_WORKER / 2)
+    for tier, extra in FLOW_SECONDS_PER_POINT.items():
+        assert sweep_cost(1000, 2, "auto", tier).seconds == pytest.approx(
+            1000 * (SECONDS_PER_POINT_WORKER + extra) / 2)

@@ -21,7 +21,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "each one (forces -> fit -> a vs a_crit -> loop; no CAD) on local cores or a Dask "
         "cluster, commit the rows to OUT/results.sqlite chunk by chunk, export "
         "OUT/results.csv and write OUT/report.html and OUT/report.md. Points that are not "
-        "valid designs are recorded with their error. An interrupted sweep continues with "
+        "valid designs are recorded with their error. With a [flow] table, the points that pump "
+        "get mehpp simulate's flow columns too. An interrupted sweep continues with "
         "--resume.",
     )
     p.add_argument("spec", help="path to a sweep spec .toml file")
@@ -77,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else folder_under(Path("exports") / "sweeps", spec.name, "name")
     section = spec.base_raw.get("section")
     base_model = str(section.get("model", "auto")) if isinstance(section, dict) else "auto"
-    cost = sweep_cost(spec.n_points, 1 if args.scheduler else workers, base_model)
+    cost = sweep_cost(spec.n_points, 1 if args.scheduler else workers, base_model,
+                      None if spec.flow is None else spec.flow.tier)
     if spec.n_points > LARGE_SWEEP and not (args.yes or spec.raw.get("run", {}).get("yes")):
         raise BadInput("--yes", False, f"this is a large sweep: {cost.describe(workers)}; pass "
                        "--yes (or set [run] yes = true in the spec) to start it")

@@ -64,7 +64,7 @@ from ..toml_files import read_toml
 from .flow_columns import FLOW_KEYS, FlowSpec
 
 __all__ = ["SweepSpec", "VaryKey", "load_spec", "spec_from_dict", "MAX_POINTS", "SPEC_KEYS",
-           "LARGE_SWEEP", "MAX_SAMPLES", "SECONDS_PER_POINT_WORKER", "BYTES_PER_POINT", "SweepCost",
+           "LARGE_SWEEP", "MAX_SAMPLES", "SECONDS_PER_POINT_WORKER", "FLOW_SECONDS_PER_POINT", "BYTES_PER_POINT", "SweepCost",
            "sweep_cost"]
 
 MAX_POINTS = 10_000_000
@@ -82,6 +82,9 @@ LARGE_SWEEP = 200_000
 #: measured) plus the CSV export, about as large again.
 SECONDS_PER_POINT_WORKER = 0.062
 SECONDS_PER_POINT_WORKER_LINEAR = 1 / 600
+#: a [flow] table's extra CPU per design that pumps, by tier (throughput.toml, 192 of 240 points pump,
+#: 2 workers, medians of 2 interleaved runs at load 5.3-6.0; README, Sweeps): counted for every point
+FLOW_SECONDS_PER_POINT = {"quasi-static": 0.27, "lumped": 0.051}
 BYTES_PER_POINT = 4_300
 DEFAULT_CHUNK = 256
 SPEC_KEYS = {
@@ -608,9 +611,11 @@ class SweepCost:
                 f"{self.bytes / 1e9:.2f} GB of disk")
 
 
-def sweep_cost(n_points: int, workers: int, section_model: str = "auto") -> SweepCost:
-    """Estimated time and disk of n_points on `workers` local workers."""
-    return SweepCost(points=n_points,
-                     seconds=n_points * (SECONDS_PER_POINT_WORKER_LINEAR if section_model == "linear"
-                                         else SECONDS_PER_POINT_WORKER) / max(1, workers),
+def sweep_cost(n_points: int, workers: int, section_model: str = "auto", flow_tier: str | None = None) -> SweepCost:
+    """Estimated time and disk of n_points on `workers` local workers (flow_tier: the [flow]
+    table's tier, its cost counted as if every point pumped)."""
+    per = SECONDS_PER_POINT_WORKER_LINEAR if section_model == "linear" else SECONDS_PER_POINT_WORKER
+    if flow_tier is not None:
+        per += FLOW_SECONDS_PER_POINT[flow_tier]
+    return SweepCost(points=n_points, seconds=n_points * per / max(1, workers),
                      bytes=n_points * BYTES_PER_POINT)
