@@ -124,6 +124,8 @@ def quasi_static_cycle(model: PumpModel, samples: int = 401) -> QuasiStaticCycle
 
     Snaps are resolved as dense straight segments of z at the switching pressure.
     """
+    from .branch_kernel import walk_branches
+
     n = model.n_cells
     lo, hi = model.drive.p_low - model.p_in, model.drive.p_high - model.p_in
     up = np.linspace(lo, hi, samples)
@@ -131,21 +133,29 @@ def quasi_static_cycle(model: PumpModel, samples: int = 401) -> QuasiStaticCycle
     z = np.empty(n)
     for i in range(n):
         z[i] = follow_branch(model.laws[model.cell_law[i]], model.laws[model.cell_law[i]].z_out, lo)
+    tables = [law.fine_table() for law in model.laws]
+    zt, pt = np.array([t[0] for t in tables]), np.array([t[1] for t in tables])
+    z_in = np.array([law.z_in for law in model.laws], float)
+    z_out = np.array([law.z_out for law in model.laws], float)
+    law_of = np.asarray(model.cell_law, np.int64)
     # two cycles: the first settles the state reached from rest
     for _ in range(2):
-        zs, ps = [z.copy()], [path_p[0]]
-        for p in path_p[1:]:
-            znew = np.array([follow_branch(model.laws[model.cell_law[i]], zs[-1][i], p) for i in range(n)])
-            # a snap: intermediate points along it, so the share is integrated along the jump
-            pre = zs[-1]
-            m = int(min(400, np.ceil(np.max(np.abs(znew - pre)) / 2e-6)))
-            for f in np.linspace(0.0, 1.0, m + 1)[1:-1]:
-                zs.append((1.0 - f) * pre + f * znew)
-                ps.append(p)
-            zs.append(znew)
-            ps.append(p)
-        z = zs[-1]
-    Z = np.array(zs).T
+        eq = walk_branches(zt, pt, z_in, z_out, law_of, z, path_p)
+        z = eq[:, -1].copy()
+    # a snap: intermediate points along it, so the share is integrated along the jump
+    jumps = np.minimum(400, np.ceil(np.max(np.abs(np.diff(eq, axis=1)), axis=0) / 2e-6)).astype(int)
+    cols, pcols, last = [], [], 0
+    for k in np.nonzero(jumps >= 2)[0] + 1:          # the step eq[:, k - 1] -> eq[:, k]
+        cols.append(eq[:, last:k])
+        pcols.append(path_p[last:k])
+        f = np.linspace(0.0, 1.0, jumps[k - 1] + 1)[1:-1]
+        cols.append((1.0 - f)[None, :] * eq[:, k - 1, None] + f[None, :] * eq[:, k, None])
+        pcols.append(np.full(f.size, path_p[k]))
+        last = k
+    cols.append(eq[:, last:])
+    pcols.append(path_p[last:])
+    zs, ps = np.concatenate(cols, axis=1), np.concatenate(pcols)
+    Z = zs
     V = model.volumes(Z)
     dV = np.diff(V, axis=1)
     z_mid = 0.5 * (Z[:, 1:] + Z[:, :-1])     # midpoint rule along the path
