@@ -52,6 +52,14 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy")
 #: CPU at rtol 1e-3, the same steps and results to the last digit). `_stage` itself stays a
 #: call: inlining it too gained 15 % more but tripled the compile time.
 _INLINE = dict(_JIT, inline="always")
+#: the stepper itself runs without numba's reference counting (NRT): every array it touches is owned
+#: by its caller (`integrate_cycle` allocates the scratch, `_workspace`), yet with NRT each inlined
+#: call and each call of `_stage` or `lu_factor` increfs and decrefs its array arguments, atomic
+#: operations that took 36 % of the kernel's samples (perf, baseline lumped tier at rtol 1e-3).
+#: Without them: 14.3 -> 9.4 ms of CPU for the 3 cycles at rtol 1e-3, every step and result
+#: bit-identical. Functions called from here are compiled with the caller's flags, so they must
+#: not allocate (no temporaries: copies are written as loops).
+_NOREF = dict(_JIT, _nrt=False)
 
 GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 SHAPE_MEAN = 8.0 / 15.0
@@ -175,7 +183,7 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
     _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, True)
 
 
-@njit(**_JIT)
+@njit(**_NOREF)
 def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too):
     """`stage_system`; jac is left untouched unless jac_too (the simplified Newton's residuals)."""
     dx, ap, z0, bh2, law_of, rw, mid = cell
@@ -284,7 +292,9 @@ def lu_factor(a, lu, piv):
     would dominate.
     """
     m = a.shape[0]
-    lu[:, :] = a
+    for i in range(m):          # a copy without a temporary (the stepper runs without NRT)
+        for j in range(m):
+            lu[i, j] = a[i, j]
     for k in range(m):
         p, big = k, abs(lu[k, k])
         for i in range(k + 1, m):
@@ -372,7 +382,8 @@ def _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, 
             if rt <= (1.0 - 1e-4 * lam) * rn or lam * step <= prm[NEWTON_TOL]:
                 break
             lam *= 0.5
-        u[:] = ut
+        for i in range(nu):
+            u[i] = ut[i]
         rn = rt
         if lam * step <= prm[NEWTON_TOL]:
             return True
@@ -413,42 +424,38 @@ def _simplified_newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, 
 def _solve_stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du, ut, ug,
                  evaluated):
     """A stage by `_simplified_newton`, falling back to full Newton from the same guess."""
-    ug[:] = u
+    for i in range(u.size):
+        ug[i] = u[i]
     if _simplified_newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du,
                           evaluated):
         return True
     stats[ST_REFRESH] += 1
-    u[:] = ug
+    for i in range(u.size):
+        u[i] = ug[i]
     return _newton(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, stats, wk, lu, piv, du, ut)
 
 
 @njit(**_JIT)
-def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, rec_p, rec_n):
+def _workspace(n):
+    """The stepper's scratch arrays for n cells (`integrate_span`'s ws)."""
+    nu = 2 * n + 2
+    return (np.empty(nu), np.empty(nu), np.zeros(nu), np.empty(nu), np.empty((nu, nu)), np.empty(n),
+            np.empty(2), np.empty(n), np.empty(2), np.empty(nu), np.empty((6, n)), np.empty((nu, nu)),
+            np.empty(nu), np.empty(nu), np.empty(nu), np.empty(nu, np.int64), np.empty(nu), np.zeros(nu))
+
+
+@njit(**_NOREF)
+def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, rec_p, rec_n, ws):
     """Advance y (n + 8: V, q_in, q_out, Q_in, Q_out, Qf_in, Qf_out, W_pn, W_hy) and the
-    pressures p (n,) from t0 to exactly t1 by SDIRK steps. h: the first step to try. Accepted
+    pressures p (n,) from t0 to exactly t1 by SDIRK steps. h: the first step to try. ws: the scratch
+    arrays of `_workspace`. Accepted
     steps are appended to the records from index rec_n (while there is room). Returns
     (the next step to try, the new record count); stats[ST_STATUS] = 1 on failure."""
     n = p.size
-    nu = 2 * n + 2
     gam = GAMMA
-    u1 = np.empty(nu)
-    u2 = np.empty(nu)
-    base = np.zeros(nu)
-    res = np.empty(nu)
-    jac = np.empty((nu, nu))
-    k1v = np.empty(n)
-    k1q = np.empty(2)
-    k2v = np.empty(n)
-    k2q = np.empty(2)
-    wt = np.empty(nu)        # 1 / tolerance per unknown (Newton and the error norm)
-    wk = np.empty((6, n))
-    lu = np.empty((nu, nu))
-    du = np.empty(nu)
-    ut = np.empty(nu)
-    ug = np.empty(nu)
-    piv = np.empty(nu, np.int64)
-    e = np.empty(nu)
-    rate = np.zeros(nu)      # d(V, p, q)/dt at the last accepted step's end: stage 1's predictor
+    u1, u2, base, res, jac, k1v, k1q, k2v, k2q, wt, wk, lu, du, ut, ug, piv, e, rate = ws
+    base[:] = 0.0
+    rate[:] = 0.0            # d(V, p, q)/dt at the last accepted step's end: stage 1's predictor
     for i in range(n):
         wt[i] = 1.0 / prm[ATOL_V]
         wt[n + i] = 1.0 / prm[ATOL_P]
@@ -543,8 +550,10 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
         stats[ST_STEPS] += 1
         if rec_n < rec_t.size:
             rec_t[rec_n] = t
-            rec_y[:, rec_n] = y
-            rec_p[:, rec_n] = p
+            for i in range(y.size):
+                rec_y[i, rec_n] = y[i]
+            for i in range(n):
+                rec_p[i, rec_n] = p[i]
             rec_n += 1
         h *= min(4.0, fac)
     return h, rec_n
@@ -553,9 +562,10 @@ def integrate_span(cell, laws, kmat, prm, t0, t1, y, p, h, stats, rec_t, rec_y, 
 @njit(**_JIT)
 def integrate_cycle(cell, laws, kmat, prm, corners, t0, y, p, h, stats, rec_t, rec_y, rec_p, rec_n):
     """One drive period from t0 (a period start): each segment between corners on its own."""
+    ws = _workspace(p.size)
     for s in range(corners.size - 1):
         h, rec_n = integrate_span(cell, laws, kmat, prm, t0 + corners[s], t0 + corners[s + 1], y, p, h,
-                                  stats, rec_t, rec_y, rec_p, rec_n)
+                                  stats, rec_t, rec_y, rec_p, rec_n, ws)
         if stats[ST_STATUS] != 0:
             break
     return h, rec_n
