@@ -15,6 +15,8 @@ from mehpp_cad.errors import BadInput
 from mehpp_cad.sweep.flow_columns import FLOW_COLUMNS
 from mehpp_cad.sweep.spec import load_spec
 
+from test_sweep_spec import assert_spec_refused
+
 ROOT = Path(__file__).resolve().parents[1]
 BASE = (ROOT / "designs" / "baseline.toml").as_posix()
 # 6 points in chunks of 4: point 2 (0.9 mm) is not a valid design (too thin a pocket floor), so the
@@ -69,17 +71,9 @@ def dict_rows(out: Path) -> list[dict]:
     ('flow = 3\n', "flow", "TOML table"),
 ])
 def test_bad_flow_tables_exit_2_naming_key_value_and_rule(tmp_path, capsys, flow, key, words):
-    path = write_spec(tmp_path, flow)
-    with pytest.raises(BadInput) as exc:
-        load_spec(path)
-    assert exc.value.key == key
-    out = tmp_path / "out"
-    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and key in err and words in err
+    err = assert_spec_refused(write_spec(tmp_path, flow), tmp_path, capsys, key, words)
     value = flow.split("=", 1)[-1].strip().splitlines()[-1].split("=")[-1].strip().strip('"')
     assert value.lower() in err.lower()   # the value as read
-    assert not out.exists()
 
 
 def test_a_spec_without_flow_hashes_as_before_and_a_flow_table_changes_the_hash(tmp_path):

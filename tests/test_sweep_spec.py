@@ -92,7 +92,12 @@ def test_samples_times_grid_and_dotted_toml_keys(tmp_path):
     ("", "vary", "nothing to sweep"),
 ])
 def test_bad_specs_exit_2_naming_the_key(tmp_path, capsys, body, key, words):
-    path = write_spec(tmp_path, body)
+    assert_spec_refused(write_spec(tmp_path, body), tmp_path, capsys, key, words)
+
+
+def assert_spec_refused(path: Path, tmp_path: Path, capsys, key: str, words: str) -> str:
+    """load_spec refuses the spec naming key, and `mehpp sweep` exits 2 with one stderr line
+    holding key and words, writing nothing; returns that line."""
     with pytest.raises(BadInput) as exc:
         load_spec(path)
     assert exc.value.key == key
@@ -101,6 +106,7 @@ def test_bad_specs_exit_2_naming_the_key(tmp_path, capsys, body, key, words):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and key in err and words in err
     assert not out.exists()
+    return err
 
 
 def test_missing_base_and_bad_toml(tmp_path, capsys):

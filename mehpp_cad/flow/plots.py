@@ -66,9 +66,20 @@ def cycle_figure(run: Run, title: str = ""):
         ax.set_ylabel("accumulated volume (uL)")
         ax.set_xlabel("time in the cycle (s)")
         ax.legend(loc="upper left")
-        with quiet_glyphs():     # the title's design name may be in any script
+    except BaseException:
+        plt.close(fig)
+        raise
+    return _laid_out(fig)
+
+
+def _laid_out(fig):
+    """fig after tight_layout (closed if that fails); the title's design name may be in any script."""
+    try:
+        with quiet_glyphs():
             fig.tight_layout()
     except BaseException:
+        import matplotlib.pyplot as plt
+
         plt.close(fig)
         raise
     return fig
@@ -113,12 +124,10 @@ def curves_figure(sweep=None, curve=None, title: str = ""):
                 ax.legend(fontsize=8)
         if title:
             fig.suptitle(title, fontsize=10)
-        with quiet_glyphs():     # the title's design name may be in any script
-            fig.tight_layout()
     except BaseException:
         plt.close(fig)
         raise
-    return fig
+    return _laid_out(fig)
 
 
 def write_curves_figure(path: str | Path, sweep=None, curve=None, title: str = "", dpi: int = 120) -> Path:
