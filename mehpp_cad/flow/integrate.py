@@ -96,35 +96,35 @@ def _coupled_rest(model: PumpModel, z: np.ndarray, p: float) -> np.ndarray:
     cells rest off z0 bends into it over a boundary layer of about (D_x / |dP/dz|)^(1/4); fine
     chains started from the uncoupled heights instead began with end-cell pressures of tens
     of MPa (the ghost's jump over one short cell) and the stepper could not take a first step.
-    The coupling is switched on in steps (continuation), each solved by damped Newton, so the
-    equilibrium is the one connected to the cells' own (the stable branch of a bistable cell).
+    The chain relaxes by implicit pseudo-time steps, c (z_new - z) = R(z_new) with c (Pa/m)
+    falling from ten times the coupling's stiffness to 0 (Newton on each), so it settles into
+    the stable equilibrium next to the cells' own instead of jumping over a branch of a
+    bistable cell (a stable wall has dR/dz negative definite: P falls as the wall moves out).
     """
     kmat = model.coupling_matrix().toarray()
+    k_max = float(np.max(np.abs(np.diag(kmat))))
     z0 = np.array([model.laws[k].z0 for k in model.cell_law])
     masks = [model.cell_law == k for k in range(len(model.laws))]
 
-    def residual(zz: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
-        r, slope = np.empty_like(zz), np.empty_like(zz)
+    def wall(zz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(P(z), dP/dz) of every cell's own law."""
+        pw, slope = np.empty_like(zz), np.empty_like(zz)
         for law, m in zip(model.laws, masks):
-            r[m], slope[m] = law.pressure(zz[m]), law.slope(zz[m])
-        return r + scale * (kmat @ (zz - z0)) - p, slope
+            pw[m], slope[m] = law.pressure(zz[m]), law.slope(zz[m])
+        return pw, slope
 
     # a cell held by a stop (follow_branch gives the stop's height) sits in its contact's penalty
-    r, _ = residual(z, 0.0)
+    r = wall(z)[0] - p
     for law, m in zip(model.laws, masks):
         z[m] += np.where(z[m] >= law.z_out, r[m], np.where(z[m] <= law.z_in, -r[m], 0.0)) / law.k_contact
-    # relax by implicit pseudo-time steps, c (z_new - z) = R(z_new) with c (Pa/m) falling
-    # from the coupling's stiffness to 0 (Newton on each), so the chain settles into the stable
-    # equilibrium next to the cells' own instead of jumping over a branch of a bistable cell
-    # (a stable wall has dR/dz negative definite: P falls as the wall moves out)
     tol = 1e-9 * max(abs(p), 1.0)
-    c = 10.0 * float(np.max(np.abs(np.diag(kmat))))
+    c = 10.0 * k_max
     for _ in range(400):
         z_prev = z.copy()
         ok = False
         for _ in range(30):
-            r, slope = residual(z, 1.0)
-            g = c * (z - z_prev) - r
+            pw, slope = wall(z)
+            g = c * (z - z_prev) - (pw + kmat @ (z - z0) - p)
             if np.max(np.abs(g)) <= tol:
                 ok = True
                 break
@@ -134,8 +134,9 @@ def _coupled_rest(model: PumpModel, z: np.ndarray, p: float) -> np.ndarray:
             continue
         if c == 0.0:
             return z
-        c = 0.0 if c < 1e-6 * float(np.max(np.abs(np.diag(kmat)))) else 0.3 * c
-    raise InternalError(f"no coupled rest state: residual {float(np.max(np.abs(residual(z, 1.0)[0]))):.3g} Pa")
+        c = 0.0 if c < 1e-6 * k_max else 0.3 * c
+    residual = wall(z)[0] + kmat @ (z - z0) - p
+    raise InternalError(f"no coupled rest state: residual {float(np.max(np.abs(residual))):.3g} Pa")
 
 
 def _cell_strokes(model: PumpModel) -> np.ndarray:
@@ -184,9 +185,9 @@ def kernel_arrays(model: PumpModel):
     lb = np.array([law.b for law in model.laws], float)
     kmat = (model.coupling_matrix().toarray() if (model.d_x or model.t_x) else np.zeros((n, n)))
     rows, cols = np.nonzero(kmat)
-    if rows.size and np.max(np.abs(rows - cols)) > K.KMAT_BAND:
-        raise InternalError(f"the coupling matrix reaches {np.max(np.abs(rows - cols))} cells, the kernel "
-                            f"{K.KMAT_BAND}")
+    reach = int(np.max(np.abs(rows - cols))) if rows.size else 0
+    if reach > K.KMAT_BAND:
+        raise InternalError(f"the coupling matrix reaches {reach} cells, the kernel {K.KMAT_BAND}")
     out = ((dx, ap, z0, bh2, law_of, rw, mid), (lx, lc, ln, lzin, lzout, lkc, lb),
            np.ascontiguousarray(kmat, float))
     model._cache["kernel"] = out
