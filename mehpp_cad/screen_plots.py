@@ -46,41 +46,51 @@ def draw_screen(result: ScreenResult):
     ax_r.set_title("residuals of the paper's 1/d^3 law", fontsize=9)
     ax_r.legend(fontsize=7)
 
-    g, s = result.design.geometry, result.pressure_scale / 1e3
-    right, left = result.right_loop, result.left_loop
-    zz = np.linspace(right.z_in, right.z_out, 600)
-    ax_l.plot(zz * g.z0 * 1e3, right.curve.p(zz) * s, color="0.75", lw=1, label="equilibrium (fit)")
-    ax_l.plot(right.dense_z * g.z0 * 1e3, right.dense_p * s, color="C0", lw=2,
-              label="right section cycle (fit)")
-    ax_l.plot(left.dense_z * g.z0 * 1e3, left.dense_p * s, color="C2", lw=1.5,
-              label="left section (no magnets)")
-    if result.hifi is not None:
-        h = result.hifi.loop
-        ax_l.plot(h.dense_z * g.z0 * 1e3, h.dense_p * s, color="C1", lw=1.2, ls="--",
-                  label="right section, hi-fi curve")
-    for pt in right.path:
-        if pt.point:
-            ax_l.annotate(pt.point, (pt.z * g.z0 * 1e3, pt.p * s), color="C3", fontsize=10,
-                          weight="bold", textcoords="offset points", xytext=(5, 5))
-    for z_mm in (g.z_in * 1e3, g.z_out * 1e3):
-        ax_l.axvline(z_mm, color="k", ls=":", lw=0.8)
-    ax_l.axhline(0, color="k", lw=0.5)
-    seq = result.sequence
-    if seq.p_high is not None:
-        for level in (seq.p_high, seq.p_low):
-            ax_l.axhline(level / 1e3, color="C4", lw=0.8, ls="-.")
-    lo, hi = right.p_min * s, right.p_max * s
-    pad = 0.05 * (hi - lo)
-    ax_l.set_ylim(lo - pad, hi + pad)
-    ax_l.set_xlabel("z (mm)")
-    ax_l.set_ylabel("chamber pressure (kPa)")
-    verdict = "PASS" if result.passes else "FAIL"
-    ax_l.set_title(f"{result.design.name}: a_mi = {result.a_mi:.3g}, a_crit = {result.a_crit:.3g} ({verdict})\n"
-                   "loop in kPa; controller levels dash-dot", fontsize=9)
-    ax_l.legend(fontsize=7)
+    _draw_loops(ax_l, result)
     with quiet_glyphs():  # the design's name may be in any script
         fig.tight_layout()
     return fig
+
+
+def _draw_loops(ax, result: ScreenResult) -> None:
+    """The loops panel: the verdict's section curves and controller levels (the headline), and
+    the paper's fitted 1/d^3 model beside them, thin and grey, for comparison."""
+    g, sec = result.design.geometry, result.section
+    model = sec.model.value
+    fit_s, sec_s = result.pressure_scale / 1e3, sec.pressure_scale / 1e3
+    z0_fit, z0_sec = g.z0 * 1e3, sec.pressure_scale / sec.k_secant * 1e3
+    fit = result.right_loop
+    ax.plot(fit.dense_z * z0_fit, fit.dense_p * fit_s, color="0.6", lw=0.9, ls="--",
+            label="paper's 1/d^3 model, right section (fit)")
+    ranges = [float(np.min(fit.dense_p)) * 1e3 * fit_s, float(np.max(fit.dense_p)) * 1e3 * fit_s]
+    for side, loop, color in (("right", sec.right_loop, "C0"), ("left", sec.left_loop, "C2")):
+        z, p = sec.path(side)
+        ax.plot(z * 1e3, p / 1e3, color="0.8", lw=1)
+        ax.plot(loop.dense_z * z0_sec, loop.dense_p * sec_s, color=color, lw=2 if side == "right" else 1.5,
+                label=f"{side} section cycle ({model})")
+        ranges += [float(np.min(p)), float(np.max(p))]
+        for pt in loop.path:
+            if pt.point and side == "right":
+                ax.annotate(pt.point, (pt.z * z0_sec, pt.p * sec_s), color="C3", fontsize=10,
+                            weight="bold", textcoords="offset points", xytext=(5, 5))
+    for z_mm in (g.z_in * 1e3, g.z_out * 1e3):
+        ax.axvline(z_mm, color="k", ls=":", lw=0.8)
+    ax.axhline(0, color="k", lw=0.5)
+    seq = sec.sequence
+    if seq.p_high is not None and seq.p_low is not None:
+        for k, level in enumerate((seq.p_high, seq.p_low)):
+            ax.axhline(level / 1e3, color="C4", lw=0.9, ls="-.",
+                       label=f"controller levels ({model})" if k == 0 else None)
+            ranges.append(level)
+    lo, hi = min(ranges) / 1e3, max(ranges) / 1e3
+    pad = 0.05 * (hi - lo)
+    ax.set_ylim(lo - pad, hi + pad)
+    ax.set_xlabel("z (mm)")
+    ax.set_ylabel("chamber pressure (kPa)")
+    verdict = "PASS" if result.passes else "FAIL"
+    ax.set_title(f"{result.design.name}: the verdict, from the {model} section model\n(grey dashed: the "
+                 f"paper's fit; a_mi = {result.a_mi:.3g}, a_crit = {result.a_crit:.3g}: {verdict})", fontsize=9)
+    ax.legend(fontsize=7)
 
 
 def write_screen_plot(result: ScreenResult, path: str | Path, dpi: int = 110) -> Path:
