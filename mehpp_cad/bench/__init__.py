@@ -30,6 +30,7 @@ SUITES = {
     "symmetry": "symmetry",
     "magnet_length": "magnet_length",
     "simulate": "simulate",
+    "flow_tiers": "flow_tiers",
     "yield": "yield_suite",
     "optimize": "optimize_suite",
 }

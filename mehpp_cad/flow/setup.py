@@ -27,13 +27,18 @@ from .network import Line, PumpModel, coupling_coefficients
 from .wall import SectionLaw
 
 __all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness", "DEFAULT_CELL_LENGTH",
-           "default_cells"]
+           "COARSE_CELL_LENGTH", "default_cells", "cells_settings"]
 
 #: the cells tier's default cell length (m): on the baseline (20 + 30 mm sections, 32 + 48 cells)
 #: the net volume per cycle is within 0.3 % of 48 + 72 and 64 + 96 cells' (bench simulate); coarser
 #: chains do not resolve the wall's bending boundary layers at the collars and the junction, about
 #: (D_x / |dP/dz|)^(1/4) ~ 1-5 mm long (16 + 24 cells: 4 % low; 8 + 12: 15 % high)
 DEFAULT_CELL_LENGTH = 0.625e-3
+#: the cells tier's cell length where many runs are needed (the report's curves, sweeps' flow
+#: columns): twice the default, under half its CPU, its net volume per cycle within a few per cent
+#: of the default's stroke and its ranking of designs the default's (bench flow_tiers,
+#: "cells-coarse"); the one-state tiers are far from both
+COARSE_CELL_LENGTH = 2 * DEFAULT_CELL_LENGTH
 
 
 def default_cells(design: Design, cell_length: float = DEFAULT_CELL_LENGTH) -> tuple[int, int]:
@@ -41,6 +46,16 @@ def default_cells(design: Design, cell_length: float = DEFAULT_CELL_LENGTH) -> t
     ch = design.channel
     return (max(1, math.ceil(ch.left_length / cell_length - 1e-9)),
             max(1, math.ceil(ch.right_length / cell_length - 1e-9)))
+
+
+def cells_settings(design: Design, settings: "FlowSettings | None" = None,
+                   cell_length: float = DEFAULT_CELL_LENGTH) -> "FlowSettings":
+    """settings (default `FlowSettings()`) with the cells tier's counts for this design: each
+    section cut into cells of at most cell_length (m)."""
+    from dataclasses import replace
+
+    left, right = default_cells(design, cell_length)
+    return replace(FlowSettings() if settings is None else settings, cells_left=left, cells_right=right)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,147 @@
+"""Benchmark suite "flow_tiers": the cheap flow tiers against the cells tier, design by design.
+
+Sweeps rank designs by flow on a one-state-per-section tier (quasi-static or
+lumped); `mehpp simulate` answers on the cells tier. Over the shipped designs
+and seeded random valid designs that pump (drawn as the section bench draws
+them; those the frame cannot screen or that do not pump are skipped), each at
+1 Hz, water, default tubing and its verdict's controller levels (the frame,
+as `mehpp simulate` uses it), this suite runs the quasi-static tier, the
+lumped tier, the cells tier at `flow.setup.COARSE_CELL_LENGTH`, twice the
+default cell length ("cells-coarse": the sweeps' and the report curves') and the cells tier at its default (the reference), and
+measures per tier: the error of the net volume per cycle in units of the
+design's stroke S (the reference's displaced volume of both sections), the
+direction of the net flow, the Spearman rank correlation over the set, and
+the CPU time per design. It writes the error bars to `flow/tier_errors.json`,
+which `mehpp simulate` and the sweep report quote.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+from . import SuiteResult, readme_summary
+
+NAME = "flow_tiers"
+README_BLOCK = True
+COLUMNS = ["tier", "setting", "cpu_s_per_design", "median_error", "max_error", "direction_right",
+           "rank_correlation", "failed"]
+#: a reference net volume below this fraction of the stroke has no direction worth judging
+DIRECTION_FLOOR = 0.05
+TIERS = ("quasi-static", "lumped", "cells-coarse")
+
+
+def _designs(n_random: int):
+    """The shipped designs and the first n_random seeded random designs the frame screens as pumping,
+    each with its verdict; and the names of those skipped, with why."""
+    from ..design import load_design
+    from ..errors import BadInput
+    from ..flow.api import design_verdict
+    from .section import DESIGNS, random_designs
+
+    kept, skipped, n_kept = [], [], 0
+    shipped = [load_design(DESIGNS / f"{n}.toml") for n in ("baseline", "paper", "too_strong")]
+    for i, d in enumerate(shipped + random_designs(3 * n_random)):
+        if i >= len(shipped) and n_kept >= n_random:
+            break
+        try:
+            v = design_verdict(d)
+        except BadInput as exc:
+            skipped.append(f"{d.name}: {exc}")
+            continue
+        if v.sequence.p_high is None or v.sequence.p_low is None:
+            skipped.append(f"{d.name}: does not pump (no controller levels)")
+            continue
+        kept.append((d, v))
+        n_kept += i >= len(shipped)
+    return kept, skipped
+
+
+def _run_tier(design, verdict, tier: str):
+    """(FlowResult, CPU s) of one design on one tier ('cells' the reference, 'cells-coarse' at
+    twice the default cell length)."""
+    from ..flow.api import Tier, simulate
+    from ..flow.setup import COARSE_CELL_LENGTH, DEFAULT_CELL_LENGTH, FlowSettings, cells_settings
+
+    s, t = FlowSettings(), Tier.CELLS
+    if tier.startswith("cells"):
+        s = cells_settings(design, s, COARSE_CELL_LENGTH if tier == "cells-coarse" else DEFAULT_CELL_LENGTH)
+    else:
+        t = Tier(tier)
+    c0 = time.process_time()
+    r = simulate(design, s, t, verdict=verdict)
+    return r, time.process_time() - c0
+
+
+def tier_statistics(reference: list[float], strokes: list[float], values: list[float]) -> dict:
+    """A tier's error bar from per-design net volumes (any unit) against the reference's."""
+    from scipy.stats import spearmanr
+
+    errors = [float(abs(v - r) / s) for v, r, s in zip(values, reference, strokes)]
+    judged = [(v, r) for v, r, s in zip(values, reference, strokes) if abs(r) >= DIRECTION_FLOOR * s]
+    rho = float(spearmanr(values, reference).statistic) if len(values) > 2 else float("nan")
+    return {"median": statistics.median(errors), "max": max(errors), "designs": len(errors),
+            "direction_right": int(sum(bool(v > 0) == bool(r > 0) for v, r in judged)), "direction_judged": len(judged),
+            "rank_correlation": rho if rho == rho else 0.0}
+
+
+def run(quick: bool) -> SuiteResult:
+    from ..flow.setup import COARSE_CELL_LENGTH, DEFAULT_CELL_LENGTH
+    from ..flow.tier_errors import write_tier_errors
+
+    from ..errors import BadInput, InternalError
+
+    designs, skipped = _designs(3 if quick else 20)
+    per_design, cpu, failed = [], {t: [] for t in ("cells",) + TIERS}, {t: [] for t in TIERS}
+    for d, v in designs:
+        row = {"design": d.name, "hash": d.content_hash}
+        for tier in ("cells",) + TIERS:
+            try:
+                r, c = _run_tier(d, v, tier)
+            except (BadInput, InternalError) as exc:   # a tier that cannot run a design is a finding
+                if tier == "cells":
+                    skipped.append(f"{d.name}: the cells tier (the reference) failed: {exc}")
+                    break
+                failed[tier].append(f"{d.name}: {exc}")
+                row[tier], row[f"{tier}_periodicity"] = None, "failed"
+                continue
+            cpu[tier].append(c)
+            row[tier] = float(r.net_out) * 1e9
+            row[f"{tier}_periodicity"] = r.periodicity
+            if tier == "cells":
+                row["stroke_ul"] = float(sum(r.displaced.values())) * 1e9
+        else:
+            per_design.append(row)
+    settings = {"quasi-static": "one state per section, closed form", "lumped": "one cell per section",
+                "cells-coarse": f"cells of <= {1e3 * COARSE_CELL_LENGTH:g} mm (sweeps, report curves)"}
+    stats, rows = {}, []
+    for tier in TIERS:
+        ran = [p for p in per_design if p[tier] is not None]
+        st = tier_statistics([p["cells"] for p in ran], [p["stroke_ul"] for p in ran], [p[tier] for p in ran])
+        st["cpu_s_per_design"] = statistics.median(cpu[tier])
+        st["failed"] = len(failed[tier])
+        stats[tier] = st
+        rows.append({"tier": tier, "setting": settings[tier], "cpu_s_per_design": st["cpu_s_per_design"],
+                     "median_error": st["median"], "max_error": st["max"],
+                     "direction_right": f"{st['direction_right']}/{st['direction_judged']}",
+                     "rank_correlation": st["rank_correlation"], "failed": st["failed"]})
+    rows.append({"tier": "cells (reference)", "setting": f"cells of <= {1e3 * DEFAULT_CELL_LENGTH:g} mm",
+                 "cpu_s_per_design": statistics.median(cpu["cells"]), "median_error": 0.0, "max_error": 0.0,
+                 "direction_right": "", "rank_correlation": 1.0, "failed": 0})
+    point = "1 Hz, water, default tubing, the verdict's controller levels, the frame's section laws"
+    write_tier_errors(stats, per_design, point, quick)
+    table = ["| design | stroke (uL) | cells | cells-coarse | lumped | quasi-static |", "|---|---|---|---|---|---|"]
+    for p in per_design:
+        mark = {t: "" if p[f"{t}_periodicity"] == "periodic" else f" ({p[f'{t}_periodicity']})"
+                for t in ("cells",) + TIERS}
+        table.append(f"| {p['design']} | {p['stroke_ul']:.0f} | " + " | ".join(
+            "failed" if p[t] is None else f"{p[t]:.0f}{mark[t]}"
+            for t in ("cells", "cells-coarse", "lumped", "quasi-static")) + " |")
+    notes = [f"{len(per_design)} designs ({point}); error = |V - V_cells| / S, V the net volume per cycle, "
+             f"S the cells tier's displaced volume of both sections; direction judged where |V_cells| >= "
+             f"{100 * DIRECTION_FLOOR:g} % of S; rank correlation: Spearman over the set",
+             "net volume per cycle (uL) by design and tier:\n\n" + "\n".join(table) + "\n"]
+    notes += [f"skipped: {s}" for s in skipped]
+    notes += [f"{tier} tier failed (left out of its statistics): {f}" for tier in TIERS for f in failed[tier]]
+    return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes, extra={"per_design": per_design},
+                       readme=readme_summary(NAME, quick, COLUMNS, rows, notes))

@@ -1,0 +1,86 @@
+"""The flow tiers' measured error bars against the cells tier (written by `mehpp bench --suite flow_tiers`).
+
+The quasi-static and lumped tiers have one state per section; the cells
+tier resolves the wall along the channel. The bench runs each tier and the
+cells tier at its default resolution (the reference) on the same designs and
+operating point and stores, per tier: the error of the net volume per cycle
+in units of the design's stroke (the reference's displaced volume of both
+sections), its median and max over the set, how often the tier gets the
+direction of the net flow right, and the Spearman rank correlation of the
+net volumes over the set (what ranking a sweep by that tier is worth).
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["TierErrorBar", "tier_error", "describe_tier_error", "write_tier_errors", "ERRORS_FILE"]
+
+ERRORS_FILE = Path(__file__).with_name("tier_errors.json")
+
+
+@dataclass(frozen=True)
+class TierErrorBar:
+    """One tier against the cells tier: stroke-relative error of the net volume per cycle."""
+
+    median: float
+    max: float
+    designs: int
+    direction_right: int      #: designs whose net flow the tier gives the reference's direction
+    direction_judged: int     #: designs whose reference net volume is at least 5 % of the stroke
+    rank_correlation: float   #: Spearman's rho of the net volumes over the set
+
+
+@functools.lru_cache(maxsize=1)
+def _table() -> dict | None:
+    try:
+        data = json.loads(ERRORS_FILE.read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def tier_error(tier: str) -> TierErrorBar | None:
+    """The bench's error bar for a tier ('quasi-static', 'lumped', 'cells-coarse'), None if not measured."""
+    data = _table()
+    try:
+        e = data["tiers"][tier]  # type: ignore[index]
+        return TierErrorBar(median=float(e["median"]), max=float(e["max"]), designs=int(e["designs"]),
+                            direction_right=int(e["direction_right"]),
+                            direction_judged=int(e["direction_judged"]),
+                            rank_correlation=float(e["rank_correlation"]))
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def describe_tier_error(tier: str) -> str:
+    """One line: how far a tier's net volume is from the cells tier's (or that it is unmeasured)."""
+    if tier == "cells":
+        return "cells tier: the reference (its own cell-count error: README, bench simulate)"
+    bar = tier_error(tier)
+    if bar is None:
+        return f"{tier} tier: its error against the cells tier is not measured (mehpp bench --suite flow_tiers)"
+    return (f"{tier} tier against the cells tier (bench flow_tiers, {bar.designs} designs): net volume "
+            f"off by {100 * bar.median:.0f} % of the stroke (median; max {100 * bar.max:.0f} %), direction "
+            f"right on {bar.direction_right}/{bar.direction_judged}, rank correlation {bar.rank_correlation:.2f}")
+
+
+def write_tier_errors(tiers: dict[str, dict[str, Any]], by_design: list[dict[str, Any]], setting: str,
+                      quick: bool) -> Path:
+    """Store the bench's per-tier error bars (and its per-design numbers) where `tier_error` reads them."""
+    from datetime import date
+
+    from ..atomic import atomic_write_text
+
+    atomic_write_text(ERRORS_FILE, json.dumps({
+        "written_by": "mehpp bench --suite flow_tiers" + (" --quick" if quick else ""),
+        "date": date.today().isoformat(), "operating_point": setting,
+        "unit": "|V - V_cells| / S: net volume per cycle against the cells tier at its default "
+                "resolution, S that reference's displaced volume of both sections",
+        "tiers": tiers, "by_design": by_design}, indent=2) + "\n")
+    _table.cache_clear()
+    return ERRORS_FILE
