@@ -1,4 +1,4 @@
-"""`mehpp simulate`: the quasi-static tier on the baseline, its JSON keys and its bad inputs."""
+"""`mehpp simulate`: the quasi-static tier on the baseline, its JSON keys and its bad inputs; the default tier."""
 
 from __future__ import annotations
 
@@ -14,14 +14,22 @@ KEYS = {"design", "tier", "frequency_hz", "fluid", "back_pressure_kpa", "p_high_
         "displaced_volume_ul", "outlet", "inlet", "net_volume_per_cycle_ul", "mean_flow_ml_min",
         "backflow_fraction", "peak_fluid_pressure_kpa", "pneumatic_work_mj", "hydraulic_efficiency",
         "closing_time_s", "reopening_time_s", "periodicity", "cycles", "solver_steps", "run_time_s",
-        "section_model"}
+        "section_model", "tier_error"}
 
 
 def test_simulate_json_on_the_baseline(capsys):
-    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--json", "--frequency-hz", "2"]) == 0
+    from dataclasses import asdict
+
+    from mehpp_cad.flow.tier_errors import tier_error
+
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "quasi-static", "--json",
+                 "--frequency-hz", "2"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert set(data) == KEYS
     assert data["tier"] == "quasi-static" and data["section_model"] == "frame"   # the design's default (auto)
+    # the tier's error bar against the cells tier, as bench flow_tiers stored it
+    bar = tier_error("quasi-static")
+    assert bar is not None and data["tier_error"] == asdict(bar)
     out, inlet = data["outlet"], data["inlet"]
     # continuity over a closed cycle: the same net volume through both lines
     assert out["net_ul"] == pytest.approx(inlet["net_ul"], rel=1e-9)
@@ -33,7 +41,7 @@ def test_simulate_json_on_the_baseline(capsys):
 
 @pytest.mark.parametrize("argv", [["--back-pressure-kpa", "1"], ["--plot", "x.svg"], ["--plot", "x.png"], ["--cycles", "1"], ["--pump-curve", "0,1"], ["--frequency-sweep", "1"]])
 def test_simulate_bad_input_exits_2(argv, capsys):
-    assert main(["simulate", str(DESIGNS / "baseline.toml")] + argv) == 2
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "quasi-static"] + argv) == 2
     assert "error" in capsys.readouterr().err
 
 
@@ -57,7 +65,20 @@ def test_curve_summaries():
 
 
 def test_quasi_static_frequency_sweep_scales_with_frequency(capsys):
-    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--json", "--frequency-sweep", "0.5,1,2"]) == 0
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "quasi-static", "--json",
+                 "--frequency-sweep", "0.5,1,2"]) == 0
     pts = json.loads(capsys.readouterr().out)["frequency_sweep"]["points"]
     flows = [p["mean_flow_ml_min"] for p in pts]
     assert flows[1] == pytest.approx(2 * flows[0], rel=1e-9) and flows[2] == pytest.approx(4 * flows[0], rel=1e-9)
+
+
+def test_the_default_tier_is_the_cells_tier():
+    """The one-state tiers are far from the cells tier (bench flow_tiers), so a plain
+    `mehpp simulate` answers on the cells tier."""
+    import argparse
+
+    from mehpp_cad.cli import simulate as cmd
+
+    sub = argparse.ArgumentParser().add_subparsers()
+    args = cmd.add_parser(sub).parse_args([str(DESIGNS / "baseline.toml")])
+    assert args.tier == "cells" and args.cells_left is None and args.cells_right is None

@@ -1,12 +1,14 @@
 """`mehpp simulate DESIGN`: how much the pump pumps (volume per cycle, mean flow, backflow).
 
-Tiers (--tier): `quasi-static` (default; the closed-form slow-drive limit,
-sections switching on their hysteresis loops, each stroke split by the
-resistances of the lines and the sections), `lumped` (one cell per section
-and the line inertances, integrated to the periodic state), `cells` (the
-N-cell chain with the wall's axial coupling; --cells-left/--cells-right).
-The section laws come from the linear section model unless --section says
-otherwise. Tubing defaults: 4 mm inner diameter, 0.2 m per line.
+Tiers (--tier): `cells` (default; the N-cell chain with the wall's axial
+coupling, cells of at most 0.625 mm unless --cells-left/--cells-right say
+otherwise), `lumped` (one cell per section and the line inertances,
+integrated to the periodic state), `quasi-static` (the closed-form
+slow-drive limit, sections switching on their hysteresis loops, each stroke
+split by the resistances of the lines and the sections). The two one-state
+tiers are far from the cells tier (bench flow_tiers: the output says how far).
+The section laws come from the design's section model (auto: the frame) unless
+--section says otherwise. Tubing defaults: 4 mm inner diameter, 0.2 m per line.
 
 JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
   design, tier, frequency_hz, fluid, back_pressure_kpa, p_high_kpa, p_low_kpa
@@ -20,6 +22,10 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
   closing_time_s, reopening_time_s: {left, right}   from the switch (null: not reached / quasi-static)
   periodicity ("periodic", "period_2", "not_reached", "fixed"), cycles, solver_steps, run_time_s
   section_model                        the section law's model
+  tier_error                           the tier against the cells tier, from bench flow_tiers
+                                       (null for the cells tier or when unmeasured): {median,
+                                       max (net volume error in units of the stroke), designs,
+                                       direction_right, direction_judged, rank_correlation}
 With --frequency-sweep F1,F2,... the object is {design, tier, section_model,
 frequency_sweep: {points: [the above per point], optimum_frequency_hz,
 no_reopening_frequency_hz}}; with --pump-curve P1,P2,... (kPa) it has
@@ -52,7 +58,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "conductances, inlet and outlet tubing with resistance and inertance, reservoirs and a "
         "back-pressure.")
     p.add_argument("design", help="path to a design .toml file")
-    p.add_argument("--tier", default="quasi-static", choices=("quasi-static", "lumped", "cells"))
+    p.add_argument("--tier", default="cells", choices=("cells", "lumped", "quasi-static"),
+                   help="flow model (default cells; lumped and quasi-static are one state per section, "
+                        "far from it: see bench flow_tiers)")
     p.add_argument("--frequency-hz", type=positive_float, default=1.0)
     p.add_argument("--cycles", type=int, default=60, help="most cycles to reach the periodic state")
     p.add_argument("--fluid", default="water", choices=("water", "blood", "glycerol50"))
@@ -123,6 +131,7 @@ def run(args: argparse.Namespace) -> int:
     result = simulate(design, settings, tier, verdict=verdict, max_cycles=args.cycles)
     data = result.to_dict()
     data["section_model"] = verdict.model.value
+    data["tier_error"] = _tier_error(tier)
     if args.plot:
         from ..flow.plots import write_flow_figure
 
@@ -132,6 +141,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(data)
         return 0
     _print_point(design, data)
+    _print_tier_error(tier)
     return 0
 
 
@@ -139,7 +149,8 @@ def _curves(args, design, settings, tier, verdict) -> int:
     from ..flow.curves import frequency_sweep, pump_curve
     from ._common import print_json
 
-    out: dict = {"design": design.name, "tier": tier.value, "section_model": verdict.model.value}
+    out: dict = {"design": design.name, "tier": tier.value, "section_model": verdict.model.value,
+                 "tier_error": _tier_error(tier)}
     if args.frequency_sweep is not None:
         sw = frequency_sweep(design, settings, args.frequency_sweep, tier, verdict=verdict,
                              max_cycles=args.cycles)
@@ -174,7 +185,25 @@ def _curves(args, design, settings, tier, verdict) -> int:
             print(f"  {p['back_pressure_kpa']:8.3g} kPa  net {p['net_volume_per_cycle_ul']:9.1f} uL  "
                   f"{p['mean_flow_ml_min']:8.3g} mL/min")
         print(f"  stall pressure {out['pump_curve']['stall_pressure_kpa']} kPa")
+    _print_tier_error(tier)
     return 0
+
+
+def _tier_error(tier) -> dict | None:
+    """The tier's measured error bar against the cells tier (None for cells or unmeasured)."""
+    from dataclasses import asdict
+
+    from ..flow.tier_errors import tier_error
+
+    bar = None if tier.value == "cells" else tier_error(tier.value)
+    return None if bar is None else asdict(bar)
+
+
+def _print_tier_error(tier) -> None:
+    from ..flow.tier_errors import describe_tier_error
+
+    if tier.value != "cells":
+        print(f"  {describe_tier_error(tier.value)}")
 
 
 def _print_point(design, d: dict) -> None:
