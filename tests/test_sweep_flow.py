@@ -56,7 +56,9 @@ def dict_rows(out: Path) -> list[dict]:
 
 @pytest.mark.parametrize("flow, key, words", [
     ('[flow]\ntier = "cell"\n', "flow.tier", "quasi-static, lumped"),
-    ('[flow]\ntier = "cells"\n', "flow.tier", "seconds per design"),
+    ('[flow]\ntier = "lumped"\ncell_length_mm = 1.0\n', "flow.cell_length_mm", 'needs tier = "cells"'),
+    ('[flow]\ncell_length_mm = 0.01\n', "flow.cell_length_mm", "at least 0.1 mm"),
+    ('[flow]\ncell_length_mm = -1\n', "flow.cell_length_mm", "> 0"),
     ('[flow]\nfrequncy_hz = 2.0\n', "flow.frequncy_hz", "did you mean 'frequency_hz'"),
     ('[flow]\nfrequency_hz = 0\n', "flow.frequency_hz", "> 0"),
     ('[flow]\nfrequency_hz = "fast"\n', "flow.frequency_hz", "finite number"),
@@ -64,7 +66,8 @@ def dict_rows(out: Path) -> list[dict]:
     ('[flow]\nfluid = "oil"\n', "flow.fluid", "water, blood, glycerol50"),
     ('[flow]\ntube_id_mm = -4\n', "flow.tube_id_mm", "> 0"),
     ('[flow]\ntube_length_mm = inf\n', "flow.tube_length_mm", "finite number"),
-    ('[flow]\nback_pressure_kpa = 1.0\n', "flow.back_pressure_kpa", 'needs tier = "lumped"'),
+    ('[flow]\ntier = "quasi-static"\nback_pressure_kpa = 1.0\n', "flow.back_pressure_kpa",
+     'needs tier = "cells" or "lumped"'),
     ('[flow]\ntier = "lumped"\nback_pressure_kpa = nan\n', "flow.back_pressure_kpa", "finite number"),
     ('[flow]\nrank_by = "backflow_fraction"\n', "flow.rank_by", "net_volume_ul, mean_flow_ml_min"),
     ('[flow]\nrank_by = "mean_flow"\n', "flow.rank_by", "did you mean 'mean_flow_ml_min'"),
@@ -83,10 +86,16 @@ def test_a_spec_without_flow_hashes_as_before_and_a_flow_table_changes_the_hash(
     assert load_spec(ROOT / "designs/sweeps/throughput.toml").spec_hash.startswith("f94766623176")
     plain = load_spec(write_spec(tmp_path, "", "a")).spec_hash
     qs = load_spec(write_spec(tmp_path, '[flow]\ntier = "quasi-static"\n', "a")).spec_hash
-    ranked = load_spec(write_spec(tmp_path, '[flow]\nrank_by = "net_volume_ul"\n', "a")).spec_hash
-    faster = load_spec(write_spec(tmp_path, '[flow]\nfrequency_hz = 2.0\n', "a")).spec_hash
+    ranked = load_spec(write_spec(tmp_path, '[flow]\ntier = "quasi-static"\nrank_by = "net_volume_ul"\n',
+                                  "a")).spec_hash
+    faster = load_spec(write_spec(tmp_path, '[flow]\ntier = "quasi-static"\nfrequency_hz = 2.0\n', "a")).spec_hash
     assert plain != qs and qs != faster
     assert ranked == qs   # rank_by only orders the rows
+    # the default tier is the cells tier, and its cell length is part of what the columns depend on
+    cells = load_spec(write_spec(tmp_path, '[flow]\n', "a"))
+    finer = load_spec(write_spec(tmp_path, '[flow]\ncell_length_mm = 0.625\n', "a"))
+    assert cells.flow.tier == "cells" and cells.flow.cell_length_mm == 1.25
+    assert len({cells.spec_hash, finer.spec_hash, qs}) == 3
 
 
 def _direct(spec, idx: int, tier: str, frequency: float = 1.0) -> dict:
@@ -168,6 +177,35 @@ def test_lumped_tier_columns_equal_simulate(tmp_path):
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--no-report", "--quiet"]) == 0
     assert _check_against_direct(load_spec(path), dict_rows(out), "lumped", 1.0) == 2
+
+
+def test_cells_tier_columns_equal_simulate_with_the_sweeps_cells(tmp_path):
+    """The default tier: each pumping point's flow is `simulate` on the cells tier with cells of
+    at most cell_length_mm (32+48 cells of 0.625 mm on the baseline at 1.25 mm: 16 + 24)."""
+    from dataclasses import replace
+
+    from mehpp_cad.design import design_from_dict
+    from mehpp_cad.flow.api import Tier, simulate
+    from mehpp_cad.flow.setup import FlowSettings, default_cells
+
+    path = write_spec(tmp_path, '[flow]\nrank_by = "net_volume_ul"\n', grid="""
+        [vary]
+        "stiffness.youngs_modulus_mpa" = [1.0, 1.5]
+        [run]
+        chunk = 2
+    """)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--no-report", "--quiet"]) == 0
+    spec = load_spec(path)
+    rows = dict_rows(out)
+    assert len(rows) == 2
+    for r in rows:
+        d = design_from_dict(spec.point_raw(r["idx"]))
+        assert default_cells(d, 1.25e-3) == (16, 24)
+        f = simulate(d, replace(FlowSettings(), cells_left=16, cells_right=24), Tier.CELLS).to_dict()
+        # measured: bit-identical; the tolerance allows rounding only
+        assert r["flow.net_volume_ul"] == pytest.approx(f["net_volume_per_cycle_ul"], abs=1e-9)
+        assert r["flow.periodicity"] == f["periodicity"] and r["flow.error"] is None
 
 
 def test_resume_keeps_the_flow_columns_and_refuses_another_flow_table(tmp_path, capsys, monkeypatch):

@@ -177,6 +177,10 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
     if spec.flow is not None:
         print(f"  flow ({spec.flow.tier} tier, {spec.flow.frequency_hz:g} Hz): computed for {summary['flow']} "
               f"designs that pump, refused for {summary['flow_refused']} (flow.error)")
+        if spec.flow.tier != "cells":
+            from ..flow.tier_errors import describe_tier_error
+
+            print(f"  {describe_tier_error(spec.flow.tier)}")
     print(f"wrote {store.path}")
     print(f"wrote {csv_path}")
     rank_col = None if spec.flow is None else spec.flow.rank_column

@@ -229,6 +229,8 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
              + "; ".join(f"{vk.key} ({spec.sample_info['method']}, {spec.n_sample} samples)"
                          for vk in spec.sample_keys) + ".")
 
+    from ..flow.tier_errors import describe_tier_error
+
     flow = spec.flow
     rank_col = None if flow is None else flow.rank_column
     if flow is not None:
@@ -237,7 +239,9 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
         rep.para(f"Flow ({flow.tier} tier, {flow.frequency_hz:g} Hz, {flow.fluid}, back-pressure "
                  f"{flow.back_pressure_kpa:g} kPa, tubing {flow.tube_id_mm:g} mm x {flow.tube_length_mm:g} mm "
                  f"per line; driven between each design's controller levels): computed for {n_flow} "
-                 f"designs that pump, refused for {n_refused}.")
+                 f"designs that pump, refused for {n_refused}."
+                 + ("" if flow.tier != "cells" else f" Cells of at most {flow.cell_length_mm:g} mm.")
+                 + ("" if flow.tier == "cells" else " " + describe_tier_error(flow.tier) + "."))
     if rank_col is not None:
         by_flow = rank_best(rows, top_n, rank_col)
         rep.heading(f"Top {len(by_flow)} designs by {rank_col}")

@@ -28,9 +28,15 @@ __all__ = ["FlowSpec", "flow_spec_from_dict", "flow_cells", "FLOW_KEYS", "FLOW_C
            "SWEEP_TIERS"]
 
 #: keys of the spec's [flow] table
-FLOW_KEYS = ("tier", "frequency_hz", "fluid", "back_pressure_kpa", "tube_id_mm", "tube_length_mm", "rank_by")
-#: the tiers a sweep may run (the cells tier takes seconds per design)
-SWEEP_TIERS = ("quasi-static", "lumped")
+FLOW_KEYS = ("tier", "frequency_hz", "fluid", "back_pressure_kpa", "tube_id_mm", "tube_length_mm", "rank_by",
+             "cell_length_mm")
+#: the tiers a sweep may run; the default is the cells tier, because the one-state tiers rank
+#: designs by flow little better than chance (bench flow_tiers: their rank correlation with the
+#: cells tier, and how often they get the direction of the flow right, are in README, Sweeps)
+SWEEP_TIERS = ("cells", "quasi-static", "lumped")
+#: the cells tier's cell length in sweeps (mm): twice `mehpp simulate`'s default, at less than half
+#: its cost and within a few per cent of its stroke (bench flow_tiers, "cells-coarse")
+SWEEP_CELL_LENGTH_MM = 1.25
 #: the flow columns a screened row gets, in this order (`mehpp simulate --json`'s keys and units)
 FLOW_COLUMNS = ("flow.net_volume_ul", "flow.mean_flow_ml_min", "flow.backflow_fraction",
                 "flow.displaced_left_ul", "flow.displaced_right_ul", "flow.periodicity", "flow.error")
@@ -43,13 +49,14 @@ _NONE = (None,) * len(FLOW_COLUMNS)
 class FlowSpec:
     """A validated [flow] table (user units as written: Hz, kPa, mm)."""
 
-    tier: str = "quasi-static"
+    tier: str = "cells"
     frequency_hz: float = 1.0
     fluid: str = "water"
     back_pressure_kpa: float = 0.0
     tube_id_mm: float = 4.0
     tube_length_mm: float = 200.0
     rank_by: str | None = None
+    cell_length_mm: float = SWEEP_CELL_LENGTH_MM   #: the cells tier's longest cell
 
     @property
     def rank_column(self) -> str | None:
@@ -58,12 +65,16 @@ class FlowSpec:
 
     def hash_body(self) -> dict[str, Any]:
         """What decides the flow columns (the spec hash covers it; rank_by only orders rows)."""
-        return {"tier": self.tier, "frequency_hz": self.frequency_hz, "fluid": self.fluid,
+        body = {"tier": self.tier, "frequency_hz": self.frequency_hz, "fluid": self.fluid,
                 "back_pressure_kpa": self.back_pressure_kpa, "tube_id_mm": self.tube_id_mm,
                 "tube_length_mm": self.tube_length_mm}
+        if self.tier == "cells":   # the one-state tiers' hashes stay as they were
+            body["cell_length_mm"] = self.cell_length_mm
+        return body
 
     def settings(self):
-        """The `flow.setup.FlowSettings` of this operating point (SI), one cell per section."""
+        """The `flow.setup.FlowSettings` of this operating point (SI), one cell per section (the
+        cells tier's counts depend on the design: `design_settings`)."""
         from ..flow.fluids import fluid
         from ..flow.setup import FlowSettings, Tubing
 
@@ -72,6 +83,14 @@ class FlowSpec:
                             back_pressure=self.back_pressure_kpa * 1e3,
                             tubing=Tubing(self.tube_id_mm * 1e-3, length, length),
                             cells_left=1, cells_right=1)
+
+    def design_settings(self, design: Design, settings=None):
+        """`settings` (default `settings()`) with the cells tier's counts for this design: cells
+        of at most cell_length_mm in each section (one per section on the other tiers)."""
+        from ..flow.setup import cells_settings
+
+        s = self.settings() if settings is None else settings
+        return s if self.tier != "cells" else cells_settings(design, s, self.cell_length_mm * 1e-3)
 
 
 def _positive(raw: dict, key: str, default: float) -> float:
@@ -103,23 +122,27 @@ def flow_spec_from_dict(raw: Any) -> FlowSpec:
             close = difflib.get_close_matches(k, FLOW_KEYS, n=1, cutoff=0.6)
             hint = f"; did you mean '{close[0]}'?" if close else f" (known: {', '.join(FLOW_KEYS)})"
             raise BadInput(f"flow.{k}", v, "unknown spec key" + hint)
-    if raw.get("tier") == "cells":
-        raise BadInput("flow.tier", "cells", "must be one of quasi-static, lumped (the cells tier takes "
-                       "seconds per design: run mehpp simulate --tier cells on the best designs)")
-    tier = _choice(raw, "tier", "quasi-static", SWEEP_TIERS)
+    tier = _choice(raw, "tier", "cells", SWEEP_TIERS)
     back = raw.get("back_pressure_kpa", 0.0)
     if isinstance(back, bool) or not isinstance(back, (int, float)) or not math.isfinite(float(back)):
         raise BadInput("flow.back_pressure_kpa", back, "must be a finite number")
     if tier == "quasi-static" and back != 0:
-        raise BadInput("flow.back_pressure_kpa", back, "needs tier = \"lumped\"; the quasi-static limit "
-                       "has no back-pressure")
+        raise BadInput("flow.back_pressure_kpa", back, "needs tier = \"cells\" or \"lumped\"; the "
+                       "quasi-static limit has no back-pressure")
+    if "cell_length_mm" in raw and tier != "cells":
+        raise BadInput("flow.cell_length_mm", raw["cell_length_mm"], "needs tier = \"cells\"")
+    cell = _positive(raw, "cell_length_mm", SWEEP_CELL_LENGTH_MM)
+    if cell < 0.1:
+        raise BadInput("flow.cell_length_mm", cell, "must be at least 0.1 mm (finer than the converged "
+                       "0.625 mm default of mehpp simulate buys nothing)")
     return FlowSpec(tier=tier, frequency_hz=_positive(raw, "frequency_hz", 1.0),
                     fluid=_choice(raw, "fluid", "water", tuple(FLUIDS)),
                     back_pressure_kpa=float(back),
                     tube_id_mm=_positive(raw, "tube_id_mm", 4.0),
                     tube_length_mm=_positive(raw, "tube_length_mm", 200.0),
                     rank_by=_choice(raw, "rank_by", None, tuple(RANK_BY),
-                                    " (flow columns ranked largest first)"))
+                                    " (flow columns ranked largest first)"),
+                    cell_length_mm=cell)
 
 
 def _error_text(exc: BaseException) -> str:
@@ -143,7 +166,7 @@ def flow_cells(flow: FlowSpec, design: Design, verdict: SectionVerdict, settings
         return _NONE
     try:
         # driven between the verdict's controller levels, the ones the screen reports
-        d = simulate(design, flow.settings() if settings is None else settings, Tier(flow.tier),
+        d = simulate(design, flow.design_settings(design, settings), Tier(flow.tier),
                      verdict=verdict).to_dict()
     except Exception as exc:  # noqa: BLE001 - recorded in the row, not fatal for the chunk
         return _NONE[:-1] + (_error_text(exc),)

@@ -85,7 +85,9 @@ SECONDS_PER_POINT_WORKER_LINEAR = 1 / 600
 #: a [flow] table's extra CPU per design that pumps, by tier (throughput.toml, 192 of 240 points pump,
 #: 2 workers, two interleaved pairs at load 1-2 after the compiled branch walk: quasi-static 5-13 ms,
 #: lumped 42-52 ms; README, Sweeps): counted for every point, the larger of each
-FLOW_SECONDS_PER_POINT = {"quasi-static": 0.013, "lumped": 0.052}
+FLOW_SECONDS_PER_POINT = {"quasi-static": 0.013, "lumped": 0.052,
+                          # cells of 1.25 mm: median over bench flow_tiers' designs, about 1 s
+                          "cells": 1.0}
 BYTES_PER_POINT = 4_300
 DEFAULT_CHUNK = 256
 SPEC_KEYS = {
