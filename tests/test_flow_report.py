@@ -23,7 +23,7 @@ def test_run_report_has_the_flow_section(tmp_path, capsys):
         assert (out / name).read_bytes()[:8] == PNG
     md = (out / "report.md").read_text()
     assert "## Flow (mehpp simulate)" in md and "| net volume per cycle |" in md
-    assert "the lumped tier pumps" in md and "stall back-pressure (lumped tier)" in md
+    assert "the curves' chain pumps" in md and "stall back-pressure (curves' chain)" in md
     assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(out), "--no-build",
                  "--section", "frame", "--no-flow"]) == 0
     assert not (out / "flow_cycle.png").exists() and "## Flow" not in (out / "report.md").read_text()
@@ -39,7 +39,7 @@ def test_flow_report_point_obeys_continuity_and_the_strokes():
     assert abs(d["inlet"]["net_ul"] / d["outlet"]["net_ul"] - 1) < 1e-3
     # a pump cannot move more per cycle than its two sections displace
     assert 0 < d["net_volume_per_cycle_ul"] < sum(d["displaced_volume_ul"].values())
-    assert len(fr.sweep.points) == 20 and len(fr.curve.points) == 6
+    assert len(fr.sweep.points) == 8 and len(fr.curve.points) == 6 and fr.curve_cells == (16, 24)
 
 
 def test_a_design_that_does_not_pump_says_so():

@@ -148,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
         from ..report.flow_section import flow_report
 
         t1 = time.perf_counter()
-        say("  simulating the flow (cells tier at 1 Hz; lumped-tier frequency sweep and pump curve) ...")
+        say("  simulating the flow (cells tier at 1 Hz; frequency sweep and pump curve on coarser cells) ...")
         flow = flow_report(design, result.section)
         say(f"  simulated in {time.perf_counter() - t1:.1f} s")
         if flow.failure:

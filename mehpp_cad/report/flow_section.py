@@ -2,11 +2,12 @@
 
 One operating point on the cells tier (1 Hz, water, default tubing, the
 screen's controller levels, cells of `flow.setup.DEFAULT_CELL_LENGTH`): its
-numbers and its cycle figure; and the two curves on the lumped tier (a
-frequency sweep and a pump curve: a few seconds where the cells tier would
-take minutes), labelled with that tier's measured difference from the
-converged chain (README: *How much it pumps*). The flow runs on the screen's
-own section verdict, so its drive levels and wall laws are the report's.
+numbers and its cycle figure; and the two curves on the cells tier at
+`flow.setup.COARSE_CELL_LENGTH` (a frequency sweep and a pump curve, about
+15-25 s of CPU for the baseline; the one-state lumped tier would take two
+seconds but is far from the cells tier, even in the direction of the flow:
+bench flow_tiers). The flow runs on the screen's own section verdict, so its
+drive levels and wall laws are the report's.
 """
 
 from __future__ import annotations
@@ -14,59 +15,58 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 __all__ = ["FlowReport", "flow_report", "add_flow_section", "CURVE_FREQUENCIES", "CURVE_BACK_PRESSURES"]
 
-#: the report's frequency sweep (Hz) and pump curve (Pa), lumped tier
-CURVE_FREQUENCIES = tuple(float(f) for f in np.linspace(0.25, 5.0, 20))
+#: the report's frequency sweep (Hz) and pump curve (Pa), cells tier at COARSE_CELL_LENGTH
+CURVE_FREQUENCIES = (0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0)
 CURVE_BACK_PRESSURES = (0.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0)
 
 
 @dataclass(frozen=True)
 class FlowReport:
-    """The report's flow numbers: the cells-tier point and the lumped-tier curves."""
+    """The report's flow numbers: the cells-tier point and the coarse cells tier's curves."""
 
     point: Any            #: flow.metrics.FlowResult, cells tier, 1 Hz (None: the design does not pump)
     cells: tuple[int, int]
-    sweep: Any            #: flow.curves.SweepSummary, lumped tier
-    curve: Any            #: flow.curves.SweepSummary, lumped tier, 1 Hz
+    sweep: Any            #: flow.curves.SweepSummary, cells tier at curve_cells
+    curve: Any            #: flow.curves.SweepSummary, cells tier at curve_cells, 1 Hz
     failure: str = ""     #: why the flow model gave no answer (point None), "" otherwise
+    curve_cells: tuple[int, int] = (0, 0)   #: the curves' cells (COARSE_CELL_LENGTH)
 
 
 def flow_report(design: Any, verdict: Any) -> FlowReport:
     """The flow section's runs for a screened design (point, sweep and curve None when it has no
     controller levels: a pump that does not pump has no flow to report)."""
-    from dataclasses import replace
-
     from ..errors import BadInput, InternalError
     from ..flow.api import Tier, simulate
     from ..flow.curves import frequency_sweep, pump_curve
-    from ..flow.setup import FlowSettings, default_cells
+    from ..flow.setup import COARSE_CELL_LENGTH, FlowSettings, cells_settings, default_cells
 
     cl, cr = default_cells(design)
+    coarse = default_cells(design, COARSE_CELL_LENGTH)
     if verdict.sequence.p_high is None or verdict.sequence.p_low is None:
         return FlowReport(point=None, cells=(cl, cr), sweep=None, curve=None)
     base = FlowSettings()
     try:
-        point = simulate(design, replace(base, cells_left=cl, cells_right=cr), Tier.CELLS, verdict=verdict)
-        sweep = frequency_sweep(design, base, CURVE_FREQUENCIES, Tier.LUMPED, verdict=verdict)
-        curve = pump_curve(design, base, CURVE_BACK_PRESSURES, Tier.LUMPED, verdict=verdict)
+        point = simulate(design, cells_settings(design, base), Tier.CELLS, verdict=verdict)
+        curves = cells_settings(design, base, COARSE_CELL_LENGTH)
+        sweep = frequency_sweep(design, curves, CURVE_FREQUENCIES, Tier.CELLS, verdict=verdict)
+        curve = pump_curve(design, curves, CURVE_BACK_PRESSURES, Tier.CELLS, verdict=verdict)
     except (BadInput, InternalError) as exc:
         # the report (and the parts) still come out; the failure is said there and by the caller
         return FlowReport(point=None, cells=(cl, cr), sweep=None, curve=None,
                           failure=f"{type(exc).__name__}: {exc}")
-    return FlowReport(point=point, cells=(cl, cr), sweep=sweep, curve=curve)
+    return FlowReport(point=point, cells=(cl, cr), sweep=sweep, curve=curve, curve_cells=coarse)
 
 
-def _lumped_vs_cells(fr: FlowReport) -> str:
-    """The lumped tier's net volume at the point's frequency against the cells tier's, in words."""
+def _coarse_vs_default(fr: FlowReport) -> str:
+    """The curves' net volume at the point's frequency against the point's own, in words."""
     same = [p for p in fr.sweep.points if abs(p.frequency - fr.point.frequency) < 1e-9]
     if not same or fr.point.net_out == 0.0:
         return ""
     ratio = same[0].net_out / fr.point.net_out
-    return (f"At {fr.point.frequency:g} Hz the lumped tier pumps {same[0].net_out * 1e9:.0f} uL per cycle, "
-            f"{ratio:.0%} of the cells tier's.")
+    return (f"At {fr.point.frequency:g} Hz the curves' chain pumps {same[0].net_out * 1e9:.0f} uL per cycle, "
+            f"{ratio:.0%} of the point's.")
 
 
 def _rows(fr: FlowReport) -> list[list[Any]]:
@@ -84,11 +84,11 @@ def _rows(fr: FlowReport) -> list[list[Any]]:
             ["peak fluid pressure", f"{d['peak_fluid_pressure_kpa']:.3g} kPa"],
             ["pneumatic work per cycle", f"{d['pneumatic_work_mj']:.3g} mJ"]]
     sw, pc = fr.sweep, fr.curve
-    rows.append(["optimum frequency (lumped tier)",
+    rows.append(["optimum frequency (curves' chain)",
                  "none in 0.25-5 Hz" if sw.optimum_frequency is None else f"{sw.optimum_frequency:.3g} Hz"])
-    rows.append(["magnet section stops reopening (lumped tier)",
+    rows.append(["magnet section stops reopening (curves' chain)",
                  "not below 5 Hz" if sw.no_reopening_frequency is None else f"from {sw.no_reopening_frequency:.3g} Hz"])
-    rows.append(["stall back-pressure (lumped tier)",
+    rows.append(["stall back-pressure (curves' chain)",
                  f"above {CURVE_BACK_PRESSURES[-1] / 1e3:g} kPa or none" if pc.stall_pressure is None
                  else f"{pc.stall_pressure / 1e3:.3g} kPa"])
     return rows
@@ -104,16 +104,19 @@ def add_flow_section(rep: Any, fr: FlowReport, design_name: str) -> None:
         rep.para(f"No flow: the flow model failed ({fr.failure})." if fr.failure else
                  "No flow: the design has no controller levels (it does not pump in the screen).")
         return
+    not_periodic = [f"{p.frequency:g} Hz ({p.periodicity})" for p in fr.sweep.points if p.periodicity != "periodic"]
     rep.para("One operating point on the cells tier, the tool's converged flow model (the baseline's "
              "net volume per cycle is within 0.2 % of finer chains and tighter time steps), then the "
-             "frequency sweep and the pump curve on the lumped tier, one cell per section, which "
-             f"takes seconds where the cells tier would take minutes. {_lumped_vs_cells(fr)} Read "
-             "its curves for their shape and thresholds, not their level. Water, 4 mm tubing of 0.2 m "
-             "each side, no wall damping (README: How much it pumps).")
+             f"frequency sweep and the pump curve on the cells tier at twice the cell length "
+             f"({fr.curve_cells[0]} + {fr.curve_cells[1]} cells), at under half the cost. "
+             f"{_coarse_vs_default(fr)} "
+             + (f"Points that do not settle to one periodic cycle: {', '.join(not_periodic)}; their "
+                "volume is the last cycle's. " if not_periodic else "")
+             + "Water, 4 mm tubing of 0.2 m each side, no wall damping (README: How much it pumps).")
     rep.table(["quantity", "value"], _rows(fr), text_cols=2)
     rep.image("flow_cycle.png", figure_png(cycle_figure(fr.point.run, f"{design_name}: cells tier, "
                                                         f"{fr.point.frequency:g} Hz, last cycle"), dpi=100),
               "wall height along the tube over the last cycle, inlet and outlet flows, accumulated volume")
-    rep.image("flow_curves.png", figure_png(curves_figure(fr.sweep, fr.curve, f"{design_name}: lumped tier"),
-                                            dpi=100),
-              "mean flow against frequency and against outlet back-pressure (lumped tier)")
+    title = f"{design_name}: cells tier, {fr.curve_cells[0]} + {fr.curve_cells[1]} cells"
+    rep.image("flow_curves.png", figure_png(curves_figure(fr.sweep, fr.curve, title), dpi=100),
+              f"mean flow against frequency and against outlet back-pressure ({title})")
