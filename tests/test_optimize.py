@@ -151,7 +151,7 @@ def test_cli_writes_the_best_designs_their_flow_and_with_build_their_parts(tmp_p
                  "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert [f.split("/")[-1] for f in rep["files"][:2]] == ["best1.toml", "best2.toml"]
-    assert rep["best"][0]["quasi_static_flow"]["net_volume_ul"] > 0
+    assert rep["best"][0]["flow"]["tier"] == "cells" and rep["best"][0]["flow"]["net_volume_ul"] > 0
     assert (out / "best1" / "manifest.json").exists() and (out / "best1" / "membrane.stl").exists()
     assert all(os.path.exists(f) for f in rep["files"])
 

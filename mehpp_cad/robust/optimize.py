@@ -28,8 +28,10 @@ implementation each, from the screen's verdict):
   its sequence;
 - swing (kPa, negated): the controller's swing p_high - p_low at the
   screen's safety factor, the lowest pressures a controller must make;
-- net_volume (uL): the net volume per cycle at the outlet in the
-  quasi-static flow tier (`flow`, closed form: no frequency dependence).
+- net_volume (uL): the net volume per cycle at the outlet at 1 Hz, water,
+  default tubing, on the cells flow tier at `flow.setup.COARSE_CELL_LENGTH`
+  (about a second of CPU per candidate; the one-state tiers rank designs by
+  flow little better than chance: bench flow_tiers).
 
 A candidate that breaks a constraint (does not pump, cannot be built or
 screened, exceeds max_chamber_kpa, yields less than min_yield) scores
@@ -127,6 +129,8 @@ class OptimizeSpec:
         body = {"base": self.base_raw, "objective": names[0] if len(names) == 1 else names,
                 "free": [[f.key, f.low, f.high] for f in self.free],
                 "constraints": [self.max_chamber, self.min_yield, self.yield_samples]}
+        if Objective.NET_VOLUME in self.objectives:   # its flow tier (it was once the quasi-static one)
+            body["net_volume"] = "cells tier, cells of at most 1.25 mm"
         return hashlib.sha256(json.dumps(body, sort_keys=True, default=str).encode()).hexdigest()
 
     def design_raw(self, x: np.ndarray, name: str) -> dict[str, Any]:
@@ -315,8 +319,10 @@ def _objective_value(objective: Objective, design: Design, row) -> float:
     if objective is Objective.SEPARATION:
         return verdict_separation(sec) / 1e3          # the candidate pumps (checked before)
     from ..flow.api import Tier, simulate
+    from ..flow.setup import COARSE_CELL_LENGTH, cells_settings
 
-    return simulate(design, tier=Tier.QUASI_STATIC, verdict=sec).net_out * 1e9
+    return simulate(design, cells_settings(design, cell_length=COARSE_CELL_LENGTH), Tier.CELLS,
+                    verdict=sec).net_out * 1e9
 
 
 def _evaluate(spec: OptimizeSpec, xs: np.ndarray, base_direction: str,
@@ -380,7 +386,7 @@ class OptimizeResult:
     cached: int
     message: str
     files: list[str] = field(default_factory=list)
-    flow: list[dict[str, Any]] = field(default_factory=list)   #: quasi-static flow of each best design
+    flow: list[dict[str, Any]] = field(default_factory=list)   #: cells-tier flow of each best design
     pareto: list[Evaluation] = field(default_factory=list)     #: several objectives: the front
     feasible: list[Evaluation] = field(default_factory=list)   #: every feasible evaluation
 
@@ -396,7 +402,7 @@ class OptimizeResult:
         out = {"name": self.spec.name, "objective": names[0] if len(names) == 1 else names,
                "unit": self.spec.objective.unit, "units": {o.value: o.unit for o in self.spec.objectives},
                "base": ev(self.base),
-               "best": [{**ev(e), **({"quasi_static_flow": self.flow[k]} if k < len(self.flow) else {})}
+               "best": [{**ev(e), **({"flow": self.flow[k]} if k < len(self.flow) else {})}
                         for k, e in enumerate(self.best)],
                "history": self.history,
                "evaluations_computed": self.computed, "evaluations_read_back": self.cached,
@@ -523,6 +529,7 @@ def write_results(result: OptimizeResult, out_dir: str | Path) -> list[str]:
     objectives, the Pareto front's plot (pareto.png), each atomically."""
     from ..atomic import atomic_write_bytes, atomic_write_text
     from ..flow.api import Tier, simulate
+    from ..flow.setup import cells_settings
     from ..report.html import figure_png
     from ..toml_files import dump_toml
     from .plots import convergence_figure, pareto_figure
@@ -538,9 +545,11 @@ def write_results(result: OptimizeResult, out_dir: str | Path) -> list[str]:
                               + (f"Pareto front point {k} of {len(result.best)} spread along it)"
                                  if spec.pareto else f"rank {k})"))
         design = design_from_dict(raw)
-        flow = simulate(design, tier=Tier.QUASI_STATIC)
-        result.flow.append({"net_volume_ul": flow.net_out * 1e9, "backflow_fraction":
-                            flow.to_dict().get("backflow_fraction")})
+        # the answer `mehpp simulate` gives the design (cells tier, default cells, 1 Hz, water)
+        flow = simulate(design, cells_settings(design), Tier.CELLS).to_dict()
+        result.flow.append({"tier": "cells", "net_volume_ul": flow["net_volume_per_cycle_ul"],
+                            "mean_flow_ml_min": flow["mean_flow_ml_min"],
+                            "backflow_fraction": flow["backflow_fraction"], "periodicity": flow["periodicity"]})
         files.append(str(atomic_write_text(out / f"best{k}.toml", dump_toml(design.source))))
     pictures = ["convergence.png"] + (["pareto.png"] if spec.pareto else [])
     result.files = files + [str(out / "report.json")] + [str(out / name) for name in pictures]
