@@ -108,7 +108,9 @@ def test_sweep_report_claims_only_designs_in_the_database(sweep_dir):
         assert body, "the report lists designs"
         for line, row in zip(body, want):
             idx, h12 = int(line[1]), line[2]
-            assert rows[idx]["hash"][:12] == h12 and rows[idx]["passes"] == 1
+            assert rows[idx]["hash"][:12] == h12
+            # the margin table is the paper's criterion; the pressure table is of designs that pump
+            assert rows[idx]["passes"] == 1 if want is expect[0] else rows[idx]["sequence.peristaltic"] == 1
             assert idx == row["idx"]
         assert len(body) == len(want)
     margins = [rows[int(line[1])]["margin"] for line in ranked[0][2:]]

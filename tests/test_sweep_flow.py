@@ -266,15 +266,17 @@ def _row(idx, flow=None, passes=1, peri=1, margin=1.0, p_high=10.0):
             "sequence.peristaltic": peri, "controller.p_high_kpa": p_high, "flow.mean_flow_ml_min": flow}
 
 
-def test_rank_by_orders_pumping_passing_designs_by_the_flow_column_descending():
+def test_rank_by_orders_pumping_designs_by_the_flow_column_descending():
     from mehpp_cad.report.sweep_report import rank_best
 
     rows = [_row(0, 50.0, margin=3.0), _row(1, 120.0, margin=1.1), _row(2, None, margin=9.0),   # no flow
             _row(3, 200.0, passes=0), _row(4, 120.0, margin=2.0), _row(5, -5.0, peri=0, margin=5.0),
             _row(6, 80.0, peri=0)]
-    assert [r["idx"] for r in rank_best(rows, 10, "flow.mean_flow_ml_min")] == [4, 1, 6, 0, 5]
-    # without rank_by: working pumps first, then margin (as before)
-    assert [r["idx"] for r in rank_best(rows, 10)] == [2, 0, 4, 1, 5, 6]
+    # whether a design pumps is the section verdict's: point 3 fails the paper's a_mi < a_crit
+    # but pumps the most, so it leads
+    assert [r["idx"] for r in rank_best(rows, 10, "flow.mean_flow_ml_min")] == [3, 4, 1, 6, 0, 5]
+    # without rank_by: working pumps first, then margin
+    assert [r["idx"] for r in rank_best(rows, 10)] == [2, 0, 4, 1, 3, 5, 6]
     assert not any(math.isnan(r["margin"]) for r in rows)
 
 

@@ -230,10 +230,10 @@ def test_best_build_writes_parts_of_the_best_design(tmp_path, spec_path, capsys)
                  "--best", "1", "--build", "--quiet"]) == 0
     names, *rows = table(out)
     col = {n: i for i, n in enumerate(names)}
-    passing = [r for r in rows if r[col["passes"]] == 1]
-    # working pumps first, then the widest margin, then the lower controller pressure
-    best = max(passing, key=lambda r: (r[col["sequence.peristaltic"]] == 1, r[col["margin"]],
-                                       -r[col["controller.p_high_kpa"]]))
+    valid = [r for r in rows if r[col["error"]] is None]
+    # working pumps (the section verdict) first, then the widest margin, then the lower controller pressure
+    best = max(valid, key=lambda r: (r[col["sequence.peristaltic"]] == 1, r[col["margin"]],
+                                     -(r[col["controller.p_high_kpa"]] or 0.0)))
     folder = out / "best" / best[col["hash"]][:12]
     assert (folder / "manifest.json").is_file() and (folder / "membrane.stl").is_file()
     assert f"best 1: point {best[col['idx']]}" in capsys.readouterr().out

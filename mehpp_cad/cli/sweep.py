@@ -34,7 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep in OUT: finished points are kept, the rest computed")
     p.add_argument("--best", type=int, metavar="K",
-                   help="list the K best passing designs (those that pump first, then by margin, then by "
+                   help="list the K best designs (those that pump by the section verdict first, then by margin, then by "
                    "lower controller pressure; by the spec's [flow] rank_by column when it names one)")
     p.add_argument("--build", action="store_true",
                    help="with --best: build their printable parts into OUT/best/<hash12>/")

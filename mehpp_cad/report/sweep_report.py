@@ -20,8 +20,11 @@ from .html import Report, figure_png
 
 __all__ = ["write_sweep_report", "load_sweep", "rank_by_margin", "rank_by_pressure", "rank_best"]
 
-_CATEGORIES = (("invalid design", "0.6", "x"), ("fails a_mi < a_crit", "C3", "o"),
-               ("passes, not peristaltic", "C1", "o"), ("peristaltic", "C2", "o"))
+#: the feasibility map's and the count table's categories: whether the design pumps is the section
+#: verdict's (the screen's headline, sequence.peristaltic); the paper's criterion only splits the pumps
+_CATEGORIES = (("invalid design", "0.6", "x"), ("does not pump", "C3", "o"),
+               ("pumps, fails the paper's a_mi < a_crit", "C1", "o"),
+               ("pumps, passes the paper's a_mi < a_crit", "C2", "o"))
 
 
 def load_sweep(out_dir: str | Path):
@@ -52,15 +55,16 @@ def rank_by_margin(rows: list[dict], k: int) -> list[dict]:
 
 
 def rank_best(rows: list[dict], k: int, rank_by: str | None = None) -> list[dict]:
-    """The best designs (those `mehpp sweep --best` builds): passing designs, working pumps
-    first, then the largest margin, then the lower controller p_high.
+    """The best designs (those `mehpp sweep --best` builds): valid designs, those that pump by
+    the section verdict first, then the largest margin, then the lower controller p_high.
 
-    A design that passes a_mi < a_crit by a wide margin usually has magnets too
-    weak to latch either section, so it does not pump; margin alone would pick those.
-    rank_by: a flow column (the spec's [flow] rank_by, e.g. "flow.mean_flow_ml_min"): passing
+    Whether a design pumps is the section model's verdict (sequence.peristaltic), not the
+    paper's a_mi < a_crit, which many pumps fail; a design that passes it by a wide margin
+    usually has magnets too weak to latch either section, so margin alone would pick those.
+    rank_by: a flow column (the spec's [flow] rank_by, e.g. "flow.mean_flow_ml_min"): the
     designs that have it (they pump and their flow was computed), largest first, ties as above.
     """
-    good = [r for r in rows if _ok(r) and r.get("passes") == 1]
+    good = [r for r in rows if _ok(r)]
     if rank_by is not None:
         good = [r for r in good if r.get(rank_by) is not None]
         good.sort(key=lambda r: (-r[rank_by], r.get("sequence.peristaltic") != 1, -r["margin"],
@@ -77,8 +81,8 @@ def _need(r: dict) -> float:
 
 
 def rank_by_pressure(rows: list[dict], k: int) -> list[dict]:
-    """Peristaltic passing designs needing the smallest controller pressure max(|p_high|, |p_low|)."""
-    good = [r for r in rows if _ok(r) and r.get("passes") == 1 and r.get("sequence.peristaltic") == 1]
+    """Designs that pump (section verdict) needing the smallest controller pressure max(|p_high|, |p_low|)."""
+    good = [r for r in rows if _ok(r) and r.get("sequence.peristaltic") == 1]
     good.sort(key=lambda r: (_need(r), -r["margin"], r["idx"]))
     return good[:k]
 
@@ -86,9 +90,9 @@ def rank_by_pressure(rows: list[dict], k: int) -> list[dict]:
 def _category(r: dict) -> int:
     if not _ok(r):
         return 0
-    if r.get("passes") != 1:
+    if r.get("sequence.peristaltic") != 1:
         return 1
-    return 3 if r.get("sequence.peristaltic") == 1 else 2
+    return 3 if r.get("passes") == 1 else 2
 
 
 def _axis_values(rows: list[dict], key: str) -> tuple[np.ndarray, list[str] | None]:
@@ -220,8 +224,8 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
     if desc and not desc.endswith("."):
         desc += "."
     rep.para(f"{desc} Base design: {spec.base_path}. Spec hash {spec.spec_hash[:12]}.".strip())
-    rep.table(["points", "in the database", "valid designs", "fail a_mi < a_crit",
-               "pass, not peristaltic", "peristaltic"],
+    rep.table(["points", "in the database", "valid designs", "do not pump",
+               "pump, fail the paper's a_mi < a_crit", "pump, pass it"],
               [[str(spec.n_points), str(len(rows)), str(len(rows) - cats[0]), str(cats[1]),
                 str(cats[2]), str(cats[3])]], text_cols=0)
     rep.para("Varied: " + "; ".join(f"{vk.key} ({len(v)} values)" for vk, v in spec.grid)
@@ -245,19 +249,21 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
     if rank_col is not None:
         by_flow = rank_best(rows, top_n, rank_col)
         rep.heading(f"Top {len(by_flow)} designs by {rank_col}")
-        rep.para(f"Passing designs (a_mi < a_crit) that pump, largest {rank_col} first, ties by "
+        rep.para(f"Designs that pump (the section verdict), largest {rank_col} first, ties by "
                  "working pumps, then margin, then the lower p_high (the ranking of --best).")
         h, b = _table(by_flow, keys, True)
         rep.table(h, b, text_cols=3)
     by_margin = rank_by_margin(rows, top_n)
-    rep.heading(f"Top {len(by_margin)} designs by margin a_crit / a_mi")
-    rep.para("Passing designs (a_mi < a_crit), largest margin first, ties by the lower p_high. "
-             "A large margin means weak magnetic coupling: check the loop and the sequence too.")
+    rep.heading(f"Top {len(by_margin)} designs by the paper's margin a_crit / a_mi")
+    rep.para("The paper's criterion: designs that pass a_mi < a_crit, largest margin first, ties by "
+             "the lower p_high. It is not the verdict: a large margin means weak magnetic coupling, and "
+             "many designs that pump fail it; see the peristaltic column.")
     h, b = _table(by_margin, keys, flow is not None)
     rep.table(h, b, text_cols=3)
     by_pressure = rank_by_pressure(rows, top_n)
-    rep.heading(f"Top {len(by_pressure)} peristaltic designs by the controller pressure they need")
-    rep.para("Ranked by max(|p_high|, |p_low|), the larger of the two controller levels.")
+    rep.heading(f"Top {len(by_pressure)} designs that pump, by the controller pressure they need")
+    rep.para("Designs that pump (the section verdict, whether or not they pass the paper's criterion), "
+             "ranked by max(|p_high|, |p_low|), the larger of the two controller levels.")
     h, b = _table(by_pressure, keys, flow is not None)
     rep.table(h, b, text_cols=3)
 
