@@ -172,7 +172,8 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
         or store.export_csv()
     summary = _summary(store)
     print(f"sweep {spec.name}: {spec.n_points} points, {summary['valid']} valid designs, "
-          f"{summary['passes']} pass (a_mi < a_crit), {summary['peristaltic']} peristaltic, "
+          f"{summary['peristaltic']} pump (section verdict), {summary['passes']} pass the paper's "
+          f"a_mi < a_crit, "
           f"{summary['errors']} errors")
     if spec.flow is not None:
         print(f"  flow ({spec.flow.tier} tier, {spec.flow.frequency_hz:g} Hz): computed for {summary['flow']} "
