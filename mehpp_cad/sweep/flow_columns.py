@@ -31,11 +31,12 @@ __all__ = ["FlowSpec", "flow_spec_from_dict", "flow_cells", "FLOW_KEYS", "FLOW_C
 FLOW_KEYS = ("tier", "frequency_hz", "fluid", "back_pressure_kpa", "tube_id_mm", "tube_length_mm", "rank_by",
              "cell_length_mm")
 #: the tiers a sweep may run; the default is the cells tier, because the one-state tiers rank
-#: designs by flow little better than chance (bench flow_tiers: their rank correlation with the
-#: cells tier, and how often they get the direction of the flow right, are in README, Sweeps)
+#: designs by flow poorly (bench flow_tiers over 22 designs: rank correlation with the cells tier
+#: 0.70 quasi-static, 0.66 lumped; the direction of the flow wrong on 5 and 3 of 18; 1.25 mm
+#: cells: 0.994, none wrong)
 SWEEP_TIERS = ("cells", "quasi-static", "lumped")
-#: the cells tier's cell length in sweeps (mm): twice `mehpp simulate`'s default, at less than half
-#: its cost and within a few per cent of its stroke (bench flow_tiers, "cells-coarse")
+#: the cells tier's cell length in sweeps (mm): twice `mehpp simulate`'s default, at about half
+#: its cost and within 1 % of its stroke, median (bench flow_tiers, "cells-coarse")
 SWEEP_CELL_LENGTH_MM = 1.25
 #: the flow columns a screened row gets, in this order (`mehpp simulate --json`'s keys and units)
 FLOW_COLUMNS = ("flow.net_volume_ul", "flow.mean_flow_ml_min", "flow.backflow_fraction",

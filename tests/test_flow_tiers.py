@@ -1,0 +1,36 @@
+"""bench flow_tiers' statistics against hand-worked numbers, and its error bars' round trip."""
+
+from __future__ import annotations
+
+import pytest
+
+from mehpp_cad.bench.flow_tiers import tier_statistics
+from mehpp_cad.flow import tier_errors
+
+
+def test_tier_statistics_by_hand():
+    # reference net volumes 100, -50, 10 with strokes 1000, 500, 400; the tier gives 120, 50, 0
+    st = tier_statistics([100.0, -50.0, 10.0], [1000.0, 500.0, 400.0], [120.0, 50.0, 0.0])
+    # |V - V_ref| / S = 0.02, 0.2, 0.025
+    assert st["median"] == pytest.approx(0.025) and st["max"] == pytest.approx(0.2)
+    # direction judged where |V_ref| >= 5 % of S: the first two; the tier gets the first right
+    assert (st["direction_right"], st["direction_judged"]) == (1, 2) and st["designs"] == 3
+    # Spearman: ranks (3, 2, 1) against (3, 1, 2), rho = 1 - 6 * 2 / (3 * 8) = 0.5
+    assert st["rank_correlation"] == pytest.approx(0.5)
+
+
+def test_error_bars_round_trip_and_describe(tmp_path, monkeypatch):
+    monkeypatch.setattr(tier_errors, "ERRORS_FILE", tmp_path / "tier_errors.json")
+    tier_errors._table.cache_clear()
+    try:
+        assert tier_errors.tier_error("lumped") is None
+        assert "not measured" in tier_errors.describe_tier_error("lumped")
+        st = tier_statistics([100.0, -50.0, 10.0], [1000.0, 500.0, 400.0], [120.0, 50.0, 0.0])
+        tier_errors.write_tier_errors({"lumped": st}, [], "test point", quick=True)
+        bar = tier_errors.tier_error("lumped")
+        assert bar.median == pytest.approx(0.025) and bar.rank_correlation == pytest.approx(0.5)
+        line = tier_errors.describe_tier_error("lumped")
+        assert "3 designs" in line and "2 % of the stroke" in line and "1/2" in line and "0.50" in line
+        assert "reference" in tier_errors.describe_tier_error("cells")
+    finally:
+        tier_errors._table.cache_clear()
