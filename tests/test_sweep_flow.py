@@ -105,8 +105,13 @@ def _direct(spec, idx: int, tier: str, frequency: float = 1.0) -> dict:
     from mehpp_cad.flow.api import Tier, simulate
     from mehpp_cad.flow.setup import FlowSettings
 
+    from mehpp_cad.flow.setup import COARSE_CELL_LENGTH, cells_settings
+
     d = design_from_dict(spec.point_raw(idx))
-    return simulate(d, FlowSettings(frequency=frequency), Tier(tier)).to_dict()
+    settings = FlowSettings(frequency=frequency)
+    if tier == "cells":   # the sweep's default cell length, 1.25 mm
+        settings = cells_settings(d, settings, COARSE_CELL_LENGTH)
+    return simulate(d, settings, Tier(tier)).to_dict()
 
 
 def _check_against_direct(spec, rows: list[dict], tier: str, frequency: float) -> int:
@@ -167,28 +172,14 @@ def test_flow_columns_equal_simulate_on_each_points_design(tmp_path, capsys, mon
     assert "designs by flow.mean_flow_ml_min" in report and "mean flow mL/min" in report
 
 
-def test_lumped_tier_columns_equal_simulate(tmp_path):
-    path = write_spec(tmp_path, '[flow]\ntier = "lumped"\n', grid="""
-        [vary]
-        "stiffness.youngs_modulus_mpa" = [1.0, 1.5]
-        [run]
-        chunk = 2
-    """)
-    out = tmp_path / "out"
-    assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--no-report", "--quiet"]) == 0
-    assert _check_against_direct(load_spec(path), dict_rows(out), "lumped", 1.0) == 2
-
-
-def test_cells_tier_columns_equal_simulate_with_the_sweeps_cells(tmp_path):
-    """The default tier: each pumping point's flow is `simulate` on the cells tier with cells of
-    at most cell_length_mm (32+48 cells of 0.625 mm on the baseline at 1.25 mm: 16 + 24)."""
-    from dataclasses import replace
-
+@pytest.mark.parametrize("tier", ["lumped", "cells"])
+def test_dynamic_tier_columns_equal_simulate(tmp_path, tier):
+    """Each pumping point's flow is `simulate` on its design; the cells tier (the default, so the
+    table names no tier) with the sweep's cells of at most 1.25 mm (16 + 24 on the baseline)."""
     from mehpp_cad.design import design_from_dict
-    from mehpp_cad.flow.api import Tier, simulate
-    from mehpp_cad.flow.setup import FlowSettings, default_cells
+    from mehpp_cad.flow.setup import default_cells
 
-    path = write_spec(tmp_path, '[flow]\nrank_by = "net_volume_ul"\n', grid="""
+    path = write_spec(tmp_path, '[flow]\ntier = "lumped"\n' if tier == "lumped" else '[flow]\n', grid="""
         [vary]
         "stiffness.youngs_modulus_mpa" = [1.0, 1.5]
         [run]
@@ -197,15 +188,8 @@ def test_cells_tier_columns_equal_simulate_with_the_sweeps_cells(tmp_path):
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1", "--no-report", "--quiet"]) == 0
     spec = load_spec(path)
-    rows = dict_rows(out)
-    assert len(rows) == 2
-    for r in rows:
-        d = design_from_dict(spec.point_raw(r["idx"]))
-        assert default_cells(d, 1.25e-3) == (16, 24)
-        f = simulate(d, replace(FlowSettings(), cells_left=16, cells_right=24), Tier.CELLS).to_dict()
-        # measured: bit-identical; the tolerance allows rounding only
-        assert r["flow.net_volume_ul"] == pytest.approx(f["net_volume_per_cycle_ul"], abs=1e-9)
-        assert r["flow.periodicity"] == f["periodicity"] and r["flow.error"] is None
+    assert default_cells(design_from_dict(spec.point_raw(0)), 1.25e-3) == (16, 24)
+    assert _check_against_direct(spec, dict_rows(out), tier, 1.0) == 2
 
 
 def test_resume_keeps_the_flow_columns_and_refuses_another_flow_table(tmp_path, capsys, monkeypatch):
