@@ -88,20 +88,23 @@ def shipped_table() -> str:
 
 
 def simulate_table() -> str:
-    """The baseline's quasi-static pumping (water, 1 Hz) under the linear and the default section model."""
+    """The baseline's pumping (water, 1 Hz) under the linear and the default section model, on the
+    cells tier (`mehpp simulate`'s default) and the quasi-static tier."""
     from ..design import load_design
-    from ..flow.api import design_verdict, simulate
+    from ..flow.api import Tier, design_verdict, simulate
+    from ..flow.setup import cells_settings
 
     design = load_design(ROOT / "designs" / "baseline.toml")
-    lines = ["| section model | drive | strokes left / right | net per cycle | mean flow at 1 Hz | backflow fraction |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| section model | tier | drive | strokes left / right | net per cycle | mean flow at 1 Hz | "
+             "backflow fraction |", "|---|---|---|---|---|---|---|"]
     for model in ("linear", None):
         v = design_verdict(design, model)
-        x = simulate(design, verdict=v).to_dict()
-        dv = x["displaced_volume_ul"]
-        lines.append(f"| {v.model.value} | {x['p_low_kpa']:.3g} → {x['p_high_kpa']:.3g} kPa | "
-                     f"{dv['left']:.0f} / {dv['right']:.0f} µL | {x['net_volume_per_cycle_ul']:.0f} µL | "
-                     f"{x['mean_flow_ml_min']:.3g} mL/min | {x['backflow_fraction']:.2f} |")
+        for tier in (Tier.CELLS, Tier.QUASI_STATIC):
+            x = simulate(design, cells_settings(design), tier, verdict=v).to_dict()
+            dv = x["displaced_volume_ul"]
+            lines.append(f"| {v.model.value} | {tier.value} | {x['p_low_kpa']:.3g} → {x['p_high_kpa']:.3g} kPa | "
+                         f"{dv['left']:.0f} / {dv['right']:.0f} µL | {x['net_volume_per_cycle_ul']:.0f} µL | "
+                         f"{x['mean_flow_ml_min']:.3g} mL/min | {x['backflow_fraction']:.2f} |")
     return "\n".join(lines) + "\n"
 
 
