@@ -25,7 +25,7 @@ from conftest import DESIGNS
 def baseline():
     design = load_design(DESIGNS / "baseline.toml")
     verdict = design_verdict(design)
-    return verdict, pump_model(design, verdict, FlowSettings())
+    return verdict, pump_model(design, verdict, FlowSettings(cells_left=1, cells_right=1))
 
 
 def _screen(verdict, section: str, event: str) -> float:

@@ -58,7 +58,7 @@ def run(quick: bool) -> SuiteResult:
 
     design = load_design(ROOT / "designs" / "baseline.toml")
     verdict = design_verdict(design)
-    lumped = pump_model(design, verdict, FlowSettings())
+    lumped = pump_model(design, verdict, FlowSettings(cells_left=1, cells_right=1))
     rows = []
     ref = quasi_static_cycle(lumped, 3201).net_out
     for samples in ((101, 401) if quick else (101, 201, 401, 801, 1601)):

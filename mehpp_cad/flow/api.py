@@ -102,9 +102,10 @@ def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycl
                       run_time=time.perf_counter() - t0, run=run)
 
 
-def simulate(design: Design, settings: FlowSettings = FlowSettings(), tier: Tier = Tier.QUASI_STATIC,
+def simulate(design: Design, settings: FlowSettings = FlowSettings(), tier: Tier = Tier.CELLS,
              verdict: SectionVerdict | None = None, **kw) -> FlowResult:
-    """One design's flow; the lumped tier forces one cell per section."""
+    """One design's flow (default: the cells tier at the settings' cells, by default cells of at
+    most `setup.DEFAULT_CELL_LENGTH`); the other tiers force one cell per section."""
     v = verdict if verdict is not None else design_verdict(design)
     if tier is not Tier.CELLS:
         from dataclasses import replace

@@ -12,7 +12,7 @@ verdict's controller levels p_high, p_low.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -52,8 +52,6 @@ def cells_settings(design: Design, settings: "FlowSettings | None" = None,
                    cell_length: float = DEFAULT_CELL_LENGTH) -> "FlowSettings":
     """settings (default `FlowSettings()`) with the cells tier's counts for this design: each
     section cut into cells of at most cell_length (m)."""
-    from dataclasses import replace
-
     left, right = default_cells(design, cell_length)
     return replace(FlowSettings() if settings is None else settings, cells_left=left, cells_right=right)
 
@@ -77,7 +75,8 @@ class Tubing:
 class FlowSettings:
     """Everything the flow model needs besides the design (SI: Hz, s, Pa, m).
 
-    cells_left, cells_right: cells per section (1, 1 is the lumped tier);
+    cells_left, cells_right: cells per section (1, 1 is the lumped tier; None: cells of at most
+    DEFAULT_CELL_LENGTH, the cells tier's converged default, `default_cells`);
     p_high, p_low: drive levels (None: the verdict's controller levels);
     corner: side of each corner leak channel (None: a quarter of the wall
     thickness, an estimate of the rounded-corner channel a flattened
@@ -97,8 +96,8 @@ class FlowSettings:
     tubing: Tubing = Tubing()
     p_high: float | None = None
     p_low: float | None = None
-    cells_left: int = 1
-    cells_right: int = 1
+    cells_left: int | None = None
+    cells_right: int | None = None
     corner: float | None = None
     coupling: bool = True
     wall_loss_factor: float = 0.0
@@ -143,6 +142,10 @@ def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings =
     laws: (left, right) to replace the verdict's (tests use ideal or magnet-free sections).
     """
     s = settings
+    if s.cells_left is None or s.cells_right is None:
+        left, right = default_cells(design)
+        s = replace(s, cells_left=left if s.cells_left is None else s.cells_left,
+                    cells_right=right if s.cells_right is None else s.cells_right)
     for key in ("cells_left", "cells_right"):
         v = getattr(s, key)
         if not (isinstance(v, int) and 1 <= v <= 400):
