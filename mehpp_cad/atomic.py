@@ -41,7 +41,11 @@ def atomic_open(path: str | Path, mode: str = "wb", **kwargs) -> Iterator[IO]:
         raise ValueError(f"mode must be 'wb' or 'w'; instead received {mode!r}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        # the hidden temporary name means nothing to the user: name the file asked for
+        raise OSError(exc.errno, exc.strerror, str(path)) from exc
     try:
         # mkstemp creates 0600; give the file the mode a plain open() would
         os.fchmod(fd, 0o666 & ~_umask())
@@ -52,8 +56,9 @@ def atomic_open(path: str | Path, mode: str = "wb", **kwargs) -> Iterator[IO]:
         os.replace(tmp, path)
     except OSError as exc:
         Path(tmp).unlink(missing_ok=True)
-        if exc.filename is None:
-            # a write or fsync that fails (a full disk) names no file: the user needs the path
+        if exc.filename is None or exc.filename == tmp:
+            # a write or fsync that fails (a full disk) names no file, or the hidden temporary
+            # one: the user needs the path
             raise OSError(exc.errno, exc.strerror, str(path)) from exc
         raise
     except BaseException:

@@ -5,7 +5,7 @@ be one harmless path component on every common file system: not empty, no
 separator, not `.` or `..`, no control character, none of the characters
 Windows forbids (`< > : " / \\ | ? *`), no trailing dot or space, not a
 Windows device name (CON, NUL, COM1 ...). Unicode letters are fine.
-Everything here only checks; nothing is created.
+Everything here only checks; nothing is left behind.
 """
 
 from __future__ import annotations
@@ -13,12 +13,13 @@ from __future__ import annotations
 import errno
 import os
 import shutil
+import tempfile
 import unicodedata
 from pathlib import Path
 
 from .errors import BadInput
 
-__all__ = ["check_name", "folder_under", "preflight_folder", "check_replaceable", "MAX_NAME_CHARS",
+__all__ = ["check_name", "folder_under", "preflight_folder", "preflight_file", "check_replaceable", "MAX_NAME_CHARS",
            "os_error_text", "EXPORT_MARKERS"]
 
 #: longest accepted name (characters); file systems allow 255 bytes per component
@@ -78,31 +79,58 @@ def preflight_folder(path: str | Path, key: str, need_bytes: int = 0) -> Path:
     """Check, before any work, that `path` can become an output folder; returns it.
 
     BadInput(key, path, reason) when it (or a parent) is a file, when the
-    nearest existing parent is not writable, or when its disk has less than
-    need_bytes free. Creates nothing.
+    nearest existing parent does not take new entries, or when its disk has
+    less than need_bytes free. Leaves nothing behind (see `_writable_parent`).
     """
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise BadInput(key, str(path), "exists and is not a folder")
-    probe = path if path.exists() else path.parent
+    # the export is swapped in beside the target: its parent must take new entries
+    _writable_parent(path, key, need_bytes)
+    return path
+
+
+def preflight_file(path: str | Path, key: str, need_bytes: int = 0) -> Path:
+    """Check, before any work, that `path` can be written as an output file (a --plot PNG).
+
+    The same checks as `preflight_folder` on the folder the file goes into (the
+    atomic write makes its temporary file there), and `path` must not be a folder.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise BadInput(key, str(path), "is a folder; name the file to write")
+    _writable_parent(path, key, need_bytes)
+    return path
+
+
+def _writable_parent(path: Path, key: str, need_bytes: int) -> Path:
+    """The nearest existing folder above `path`, proven to take a new file; BadInput(key, path) if not.
+
+    os.access is not enough: root passes it on /proc and on read-only mounts that
+    refuse the write itself, so a probe file is made there and removed at once.
+    """
+    probe = path.parent
     while not probe.exists():
         if probe.is_symlink():
             raise BadInput(key, str(path), f"{probe} is a broken symbolic link")
         probe = probe.parent
     if not probe.is_dir():
         raise BadInput(key, str(path), f"{probe} is a file, not a folder")
-    # the export is swapped in beside the target: the parent must be writable
-    parent = path.parent if path.exists() else probe
-    while not parent.exists():  # pragma: no cover - covered by the loop above
-        parent = parent.parent
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise BadInput(key, str(path), f"{parent} is not writable ({os.strerror(errno.EACCES)})")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise BadInput(key, str(path), f"{probe} is not writable ({os.strerror(errno.EACCES)})")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".mehpp-probe-", dir=probe)
+    except OSError as exc:
+        raise BadInput(key, str(path), f"{probe} does not take new files "
+                       f"({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(tmp)
     if need_bytes:
-        free = shutil.disk_usage(parent).free
+        free = shutil.disk_usage(probe).free
         if free < need_bytes:
-            raise BadInput(key, str(path), f"the disk of {parent} has {free / 1e6:.1f} MB free; "
+            raise BadInput(key, str(path), f"the disk of {probe} has {free / 1e6:.1f} MB free; "
                            f"this output needs about {need_bytes / 1e6:.1f} MB")
-    return path
+    return probe
 
 
 #: files that mark a folder as an mehpp export (a build or a design report)

@@ -222,3 +222,106 @@ def test_an_os_error_that_is_not_the_users_is_exit_1_not_2(monkeypatch, capsys):
     assert main(["screen", str(BASELINE), "--section", "linear"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "internal error: OSError" in err
+
+
+# ------------------------------------------------------------------ output files checked before the work
+
+#: every command with --plot, with the arguments it needs
+PLOT_COMMANDS = {"screen": [str(BASELINE)], "section": [str(BASELINE)], "simulate": [str(BASELINE)],
+                 "yield": [str(BASELINE)], "hysteresis": []}
+
+
+def _no_work(monkeypatch):
+    """Any design load (every command but hysteresis) or the hysteresis model fails the test."""
+    import mehpp_cad.cli.hysteresis as hysteresis
+    import mehpp_cad.design as design
+
+    def fail(*a, **k):
+        pytest.fail("the work started before --plot was checked")
+
+    monkeypatch.setattr(design, "load_design", fail)
+    monkeypatch.setattr(hysteresis, "compute", fail)
+
+
+def _bad_plots(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("mine\n")
+    (tmp_path / "adir.png").mkdir()
+    bad = [(str(afile / "x.png"), f"{afile} is a file, not a folder"),
+           (str(afile / "sub" / "x.png"), f"{afile} is a file, not a folder"),
+           (str(tmp_path / "adir.png"), "is a folder")]
+    if os.path.isdir("/proc/self"):   # Linux: root passes os.access there, the write itself fails
+        bad.append(("/proc/x.png", "/proc does not take new files"))
+    return bad
+
+
+@pytest.mark.parametrize("command", sorted(PLOT_COMMANDS))
+def test_a_plot_path_that_cannot_be_written_is_exit_2_before_the_work(command, tmp_path, monkeypatch,
+                                                                      capsys):
+    """The option, the path and the reason, in one line, before any work; nothing written
+    (was: the work, then `afile: File exists` or a hidden temporary file's name)."""
+    _no_work(monkeypatch)
+    for plot, reason in _bad_plots(tmp_path):
+        before = sorted(p.name for p in tmp_path.iterdir())
+        assert main([command, *PLOT_COMMANDS[command], "--plot", plot]) == 2, plot
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1, err
+        assert err.startswith(f"mehpp {command}: error: --plot = {plot!r}: ") and reason in err, err
+        assert ".tmp" not in err and "probe" not in err
+        assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_the_commands_with_plot_are_all_checked():
+    """Every sub-command with a --plot option is in PLOT_COMMANDS (a new one must be checked too)."""
+    from mehpp_cad.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    with_plot = {name for name, p in sub.choices.items()
+                 if any("--plot" in a.option_strings for a in p._actions)}
+    assert with_plot == set(PLOT_COMMANDS)
+
+
+def test_preflight_file_leaves_nothing_and_accepts_a_new_folder(tmp_path):
+    from mehpp_cad.paths import preflight_file
+
+    assert preflight_file(tmp_path / "new" / "deeper" / "x.png", "--plot") == tmp_path / "new" / "deeper" / "x.png"
+    assert list(tmp_path.iterdir()) == []   # neither the folders nor the probe file
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux /proc")
+def test_a_failed_atomic_write_names_the_file_not_its_hidden_temporary():
+    from mehpp_cad.atomic import atomic_write_bytes
+
+    with pytest.raises(OSError) as exc:
+        atomic_write_bytes("/proc/x.png", b"png")
+    assert exc.value.filename == "/proc/x.png"
+
+
+def test_bench_out_and_readme_are_checked_before_measuring(tmp_path, monkeypatch, capsys):
+    import mehpp_cad.bench.forces as forces
+
+    monkeypatch.setattr(forces, "run", lambda quick: pytest.fail("measured before checking --out"))
+    afile = tmp_path / "afile"
+    afile.write_text("mine\n")
+    assert main(["bench", "--quick", "--suite", "forces", "--out", str(afile / "bench")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--out = '{afile / 'bench'}'" in err and "is a file, not a folder" in err
+    if os.path.isdir("/proc/self"):
+        readme = "/proc/self/status"   # readable, but no new file can be made beside it
+        assert main(["bench", "--quick", "--suite", "forces", "--out", str(tmp_path / "b"),
+                     "--readme", readme]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"--readme = '{readme}': /proc/self " in err
+    assert not (tmp_path / "b").exists()
+
+
+def test_optimize_out_is_checked_before_the_search(tmp_path, monkeypatch, capsys):
+    import mehpp_cad.robust.optimize as opt
+
+    monkeypatch.setattr(opt, "optimize", lambda *a, **k: pytest.fail("searched before checking --out"))
+    afile = tmp_path / "afile"
+    afile.write_text("mine\n")
+    spec = DESIGNS / "optimize" / "separation.toml"
+    assert main(["optimize", str(spec), "--out", str(afile / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--out" in err and "is a file, not a folder" in err

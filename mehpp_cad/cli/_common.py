@@ -8,7 +8,7 @@ import math
 import sys
 from typing import Any
 
-__all__ = ["print_json", "positive_float", "number_type", "jsonable", "SECTION_CHOICES"]
+__all__ = ["print_json", "positive_float", "number_type", "jsonable", "SECTION_CHOICES", "check_plot"]
 
 #: the names --section accepts: auto and each section.models.SectionModel (a test holds them equal;
 #: spelled out so that building the parsers imports nothing)
@@ -85,3 +85,16 @@ def workers_from(args) -> int:
     if args.workers < 1:
         raise BadInput("--workers", args.workers, "must be at least 1")
     return args.workers
+
+
+def check_plot(path: str | None, key: str = "--plot") -> None:
+    """A --plot FILE.png, checked before the work: a .png name whose folder takes a new file
+    (paths.preflight_file); BadInput naming the option, the path and the reason."""
+    from ..errors import BadInput
+    from ..paths import preflight_file
+
+    if path is None:
+        return
+    if not path.lower().endswith(".png"):
+        raise BadInput(key, path, "must name a .png file")
+    preflight_file(path, key)

@@ -46,7 +46,9 @@ def run(args: argparse.Namespace) -> int:
     from ..bench import replace_readme_block
     from ..errors import BadInput
 
-    out = Path(args.out)
+    from ..paths import preflight_file, preflight_folder
+
+    out = preflight_folder(args.out, "--out")   # before the minutes of measuring
     names = args.suite or list(SUITES)
     readme_text = None
     if args.readme:
@@ -54,6 +56,7 @@ def run(args: argparse.Namespace) -> int:
             readme_text = Path(args.readme).read_text()
         except OSError as exc:
             raise BadInput("--readme", args.readme, f"cannot be read: {exc.strerror}") from None
+        preflight_file(args.readme, "--readme")
         for name in names:  # fail before the minutes of measuring, not after
             suite = load_suite(name)
             if suite is not None and getattr(suite, "README_BLOCK", False):

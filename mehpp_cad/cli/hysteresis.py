@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 from typing import Any
 
 from ..errors import BadInput
-from ._common import number_type, print_json
+from ._common import check_plot, number_type, print_json
 
 #: library parameter name -> the command-line option a user typed
 _OPTION = {"a_mi": "--a-mi", "a_mo": "--a-mo", "z1": "--z1", "z_in": "--z-in", "z_out": "--z-out",
@@ -174,8 +173,7 @@ def _fmt(v: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.plot is not None and Path(args.plot).suffix.lower() != ".png":
-        raise BadInput("--plot", args.plot, "must be a .png file name")
+    check_plot(args.plot)
     res = compute(args)
     loop = res.pop("_loop")
     if args.plot is not None:

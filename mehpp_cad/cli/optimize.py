@@ -44,8 +44,9 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput("--top", args.top, "must be between 1 and 100")
     spec = load_optimize_spec(args.spec)
     out = Path(args.out) if args.out else Path("exports") / "optimize" / spec.name
-    if out.exists() and not out.is_dir():
-        raise BadInput("--out", str(out), "names a file, not a folder")
+    from ..paths import preflight_folder
+
+    preflight_folder(out, "--out")
     res = optimize(spec, out, top=args.top, progress=not args.no_progress, workers=workers)
     if not res.best:
         raise BadInput("spec", spec.path, "no candidate met the constraints (see report: widen the bounds "

@@ -95,12 +95,11 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
     from ..magnets.engine import parse_method
     from ..screen import screen
-    from ._common import print_json
+    from ._common import check_plot, print_json
 
     if not (args.rtol > 0 and args.rtol < 1):
         raise BadInput("--rtol", args.rtol, "must lie in (0, 1)")
-    if args.plot and not args.plot.lower().endswith(".png"):
-        raise BadInput("--plot", args.plot, "must name a .png file")
+    check_plot(args.plot)
     parse_method(args.method)
     design = load_design(args.design)
     result = screen(design, method=args.method, rtol=args.rtol, hifi=args.hifi, section_model=args.section)

@@ -55,13 +55,11 @@ def _kpa(v) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from ..design import load_design
-    from ..errors import BadInput
     from ..screen import magnet_curves
     from ..verdict import section_verdicts
-    from ._common import print_json
+    from ._common import check_plot, print_json
 
-    if args.plot and not args.plot.lower().endswith(".png"):
-        raise BadInput("--plot", args.plot, "must name a .png file")
+    check_plot(args.plot)
     design = load_design(args.design)
     curves = magnet_curves(design)
     model = args.section if args.section is not None else design.section.model

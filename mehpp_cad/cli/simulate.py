@@ -92,15 +92,15 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ._common import check_plot, print_json
+
+    check_plot(args.plot)   # before the flow model's imports (a second or two)
     from ..design import load_design
     from ..errors import BadInput
     from ..flow.api import Tier, design_verdict, simulate
     from ..flow.fluids import fluid
     from ..flow.setup import FlowSettings, Tubing, default_cells
-    from ._common import print_json
 
-    if args.plot and not args.plot.lower().endswith(".png"):
-        raise BadInput("--plot", args.plot, "must name a .png file")
     if args.plot and args.tier == "quasi-static":
         raise BadInput("--plot", args.plot, "needs a dynamic tier (--tier lumped or cells)")
     if args.cycles < 2:

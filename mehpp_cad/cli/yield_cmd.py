@@ -55,10 +55,9 @@ def run(args: argparse.Namespace) -> int:
     from ..design import load_design
     from ..errors import BadInput
     from ..robust.yield_mc import tolerance_yield
-    from ._common import print_json
+    from ._common import check_plot, print_json
 
-    if args.plot and not args.plot.lower().endswith(".png"):
-        raise BadInput("--plot", args.plot, "must name a .png file")
+    check_plot(args.plot)
     if args.samples < 2 * args.replicates:
         raise BadInput("--samples", args.samples, f"must be at least 2 x --replicates ({2 * args.replicates})")
     workers = workers_from(args)
