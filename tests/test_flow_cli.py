@@ -64,12 +64,92 @@ def test_curve_summaries():
     assert optimum([0.5, 1.0], [-1.0, -2.0]) is None
 
 
-def test_quasi_static_frequency_sweep_scales_with_frequency(capsys):
-    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "quasi-static", "--json",
-                 "--frequency-sweep", "0.5,1,2"]) == 0
-    pts = json.loads(capsys.readouterr().out)["frequency_sweep"]["points"]
-    flows = [p["mean_flow_ml_min"] for p in pts]
-    assert flows[1] == pytest.approx(2 * flows[0], rel=1e-9) and flows[2] == pytest.approx(4 * flows[0], rel=1e-9)
+def test_quasi_static_frequency_sweep_is_refused(capsys):
+    """The quasi-static tier has no frequency dependence (its flow is the stroke's times the
+    frequency): a sweep there would name the top of the list the optimum. Refused, as
+    --pump-curve is, before any flow runs."""
+    from mehpp_cad.design import load_design
+    from mehpp_cad.errors import BadInput
+    from mehpp_cad.flow.api import Tier
+    from mehpp_cad.flow.curves import frequency_sweep
+    from mehpp_cad.flow.setup import FlowSettings
+
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "quasi-static",
+                 "--frequency-sweep", "0.5,1,2"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert "--frequency-sweep = [0.5, 1.0, 2.0]: needs a dynamic tier" in err and "no frequency dependence" in err
+    with pytest.raises(BadInput, match="needs a dynamic tier"):
+        frequency_sweep(load_design(DESIGNS / "baseline.toml"), FlowSettings(), [0.5, 1.0], Tier.QUASI_STATIC)
+
+
+def test_the_optimum_is_over_the_periodic_points_only():
+    """Regression pin: the baseline's lumped sweep at 3.75, 4, 4.5, 5 Hz gave these mean flows
+    (mL/min, measured) with 4.5 and 5 Hz not_reached after 60 cycles; 4.5 Hz was named the optimum."""
+    from mehpp_cad.flow.curves import optimum
+
+    freqs, flows = [3.75, 4.0, 4.5, 5.0], [397.0, 365.1, 536.6, 359.2]
+    assert optimum(freqs, flows) == 4.5                                  # every point counted
+    assert optimum(freqs, flows, [True, True, False, False]) == 3.75
+    assert optimum(freqs, flows, [False] * 4) is None                    # nothing settled
+    assert optimum(freqs, [-1.0, 2.0, 3.0, 4.0], [True, False, False, False]) is None
+
+
+def _fake_point(settings, frequency=None, periodicity="periodic", cycles=6, net=1e-6, reopens=True):
+    from mehpp_cad.flow.metrics import FlowResult
+
+    return FlowResult(design="baseline", tier="lumped", frequency=frequency or settings.frequency,
+                      fluid="water", back_pressure=settings.back_pressure, p_high=2e3, p_low=-2e3,
+                      displaced={"left": 2e-6, "right": 2e-6}, net_out=net, net_in=net, fwd_out=net,
+                      bwd_out=0.0, fwd_in=net, bwd_in=0.0, peak_pressure=1e3, pneumatic_work=1e-3,
+                      hydraulic_work=0.0, closing_time={"left": 0.01, "right": 0.02},
+                      reopening_time={"left": 0.05, "right": 0.06 if reopens else None},
+                      periodicity=periodicity, cycles=cycles, steps=100, run_time=0.01)
+
+
+def test_the_sweep_text_says_each_points_periodicity_and_the_periodic_optimum(monkeypatch, capsys):
+    """With the flow runs replaced by points shaped as the baseline's lumped sweep measured."""
+    import mehpp_cad.flow.curves as curves
+
+    shape = {3.75: ("periodic", 6, 1.764e-6, True), 4.0: ("periodic", 5, 1.521e-6, False),
+             4.5: ("not_reached", 60, 1.988e-6, False), 5.0: ("not_reached", 60, 1.197e-6, False)}
+
+    def fake(design, settings, tier, verdict=None, **kw):
+        per, cycles, net, reopens = shape[settings.frequency]
+        return _fake_point(settings, periodicity=per, cycles=cycles, net=net, reopens=reopens)
+
+    monkeypatch.setattr(curves, "simulate", fake)
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--section", "linear",
+                 "--frequency-sweep", "3.75,4,4.5,5"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1].strip().startswith("3.75 Hz") and lines[1].endswith("periodic after 6 cycles")
+    assert lines[3].strip().startswith("4.5 Hz") and lines[3].endswith("not_reached after 60 cycles")
+    assert "optimum 3.75 Hz (over the periodic points); magnet section no longer reopens from 4 Hz" in lines[5]
+
+    shape = {f: ("not_reached", 60, 1e-6, True) for f in shape}
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--section", "linear",
+                 "--frequency-sweep", "3.75,4,4.5,5", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["frequency_sweep"]["optimum_frequency_hz"] is None
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--section", "linear",
+                 "--frequency-sweep", "3.75,4,4.5,5"]) == 0
+    out = capsys.readouterr().out
+    assert "optimum none (no periodic point pumps forward); magnet section reopens at every sampled " \
+           "frequency" in out and "None" not in out
+
+
+def test_the_pump_curve_text_says_each_points_periodicity(monkeypatch, capsys):
+    import mehpp_cad.flow.curves as curves
+
+    def fake(design, settings, tier, verdict=None, **kw):
+        settled = settings.back_pressure < 500
+        return _fake_point(settings, periodicity="periodic" if settled else "period_2",
+                           cycles=7 if settled else 60, net=1e-6 - 2e-9 * settings.back_pressure)
+
+    monkeypatch.setattr(curves, "simulate", fake)
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--section", "linear",
+                 "--pump-curve", "0,1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1].endswith("periodic after 7 cycles") and lines[2].endswith("period_2 after 60 cycles")
 
 
 def test_the_default_tier_is_the_cells_tier():

@@ -57,3 +57,30 @@ def test_simulate_plots_the_curves(tmp_path, capsys):
                  "--frequency-sweep", "0.5,1", "--plot", str(png)]) == 0
     assert "stall pressure" in capsys.readouterr().out
     assert png.read_bytes()[:8] == PNG
+
+
+def test_the_reports_optimum_is_over_the_periodic_points_and_none_says_why():
+    """The report's row uses flow.curves' optimum (periodic points only) and says why there is none."""
+    from dataclasses import replace
+
+    from mehpp_cad.flow.curves import SweepSummary, optimum
+    from mehpp_cad.flow.setup import FlowSettings
+    from mehpp_cad.report.flow_section import CURVE_FREQUENCIES, _rows
+
+    from test_flow_cli import _fake_point
+
+    base = FlowSettings()
+    pts = [_fake_point(base, frequency=f, periodicity="periodic" if f < 3 else "not_reached",
+                       net=f * 1e-7 if f < 3 else 1e-5) for f in CURVE_FREQUENCIES]
+    curve = SweepSummary(points=pts[:2], stall_pressure=None)
+
+    def row(sweep):
+        fr = FlowReport(point=pts[0], cells=(32, 48), sweep=sweep, curve=curve, curve_cells=(16, 24))
+        return dict(_rows(fr))["optimum frequency (curves' chain)"]
+
+    best = optimum(CURVE_FREQUENCIES, [p.mean_flow for p in pts], [p.periodicity == "periodic" for p in pts])
+    assert best == 2.0   # the largest flow, 5 Hz, did not settle
+    assert row(SweepSummary(points=pts, optimum_frequency=best)) == "2 Hz (over the periodic points)"
+    unsettled = [replace(p, periodicity="not_reached") for p in pts]
+    assert row(SweepSummary(points=unsettled)) == "none: no point in 0.25-5 Hz settled to a periodic cycle"
+    assert row(SweepSummary(points=pts)) == "none: no periodic point in 0.25-5 Hz pumps forward"

@@ -27,8 +27,9 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
                                        max (net volume error in units of the stroke), designs,
                                        direction_right, direction_judged, rank_correlation}
 With --frequency-sweep F1,F2,... the object is {design, tier, section_model,
-frequency_sweep: {points: [the above per point], optimum_frequency_hz,
-no_reopening_frequency_hz}}; with --pump-curve P1,P2,... (kPa) it has
+frequency_sweep: {points: [the above per point], optimum_frequency_hz (over the periodic
+points; null if none pumps forward), no_reopening_frequency_hz}} (dynamic tiers only: the
+quasi-static tier has no frequency dependence); with --pump-curve P1,P2,... (kPa) it has
 pump_curve: {points, stall_pressure_kpa}. On the dynamic tiers each point runs to its
 periodic state (the baseline: a tenth of a second per point on the lumped tier, 2-3 s of CPU
 on the cells tier's default 32 + 48 cells; a point that does not settle runs its 60 cycles).
@@ -125,6 +126,9 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput("--frequency-sweep", args.frequency_sweep, "frequencies must be > 0 Hz")
     if args.pump_curve is not None and tier is Tier.QUASI_STATIC:
         raise BadInput("--pump-curve", args.pump_curve, "needs a dynamic tier (--tier lumped or cells)")
+    if args.frequency_sweep is not None and tier is Tier.QUASI_STATIC:
+        raise BadInput("--frequency-sweep", args.frequency_sweep, "needs a dynamic tier (--tier lumped or "
+                       "cells); the quasi-static tier has no frequency dependence")
     verdict = design_verdict(design, args.section)
     if args.frequency_sweep is not None or args.pump_curve is not None:
         return _curves(args, design, settings, tier, verdict)
@@ -175,18 +179,26 @@ def _curves(args, design, settings, tier, verdict) -> int:
         print(f"design {design.name}: frequency sweep, {tier.value} tier")
         for p in out["frequency_sweep"]["points"]:
             print(f"  {p['frequency_hz']:8.3g} Hz  net {p['net_volume_per_cycle_ul']:9.1f} uL  "
-                  f"{p['mean_flow_ml_min']:8.3g} mL/min")
+                  f"{p['mean_flow_ml_min']:8.3g} mL/min  {_settled(p)}")
         fs = out["frequency_sweep"]
-        print(f"  optimum {fs['optimum_frequency_hz']} Hz; magnet section no longer reopens from "
-              f"{fs['no_reopening_frequency_hz']} Hz")
+        opt, late = fs["optimum_frequency_hz"], fs["no_reopening_frequency_hz"]
+        print("  optimum " + ("none (no periodic point pumps forward)" if opt is None
+                              else f"{opt:g} Hz (over the periodic points)")
+              + "; magnet section " + ("reopens at every sampled frequency" if late is None
+                                       else f"no longer reopens from {late:g} Hz"))
     if "pump_curve" in out:
         print(f"design {design.name}: pump curve, {tier.value} tier")
         for p in out["pump_curve"]["points"]:
             print(f"  {p['back_pressure_kpa']:8.3g} kPa  net {p['net_volume_per_cycle_ul']:9.1f} uL  "
-                  f"{p['mean_flow_ml_min']:8.3g} mL/min")
+                  f"{p['mean_flow_ml_min']:8.3g} mL/min  {_settled(p)}")
         print(f"  stall pressure {out['pump_curve']['stall_pressure_kpa']} kPa")
     _print_tier_error(tier)
     return 0
+
+
+def _settled(point: dict) -> str:
+    """A curve point's periodicity in words: 'periodic after 6 cycles'."""
+    return f"{point['periodicity']} after {point['cycles']} cycles"
 
 
 def _tier_error(tier) -> dict | None:

@@ -70,6 +70,8 @@ def _coarse_vs_default(fr: FlowReport) -> str:
 
 
 def _rows(fr: FlowReport) -> list[list[Any]]:
+    from ..flow.curves import is_periodic
+
     d = fr.point.to_dict()
     dv = d["displaced_volume_ul"]
     bf = d["backflow_fraction"]
@@ -84,10 +86,17 @@ def _rows(fr: FlowReport) -> list[list[Any]]:
             ["peak fluid pressure", f"{d['peak_fluid_pressure_kpa']:.3g} kPa"],
             ["pneumatic work per cycle", f"{d['pneumatic_work_mj']:.3g} mJ"]]
     sw, pc = fr.sweep, fr.curve
-    rows.append(["optimum frequency (curves' chain)",
-                 "none in 0.25-5 Hz" if sw.optimum_frequency is None else f"{sw.optimum_frequency:.3g} Hz"])
+    span = f"{CURVE_FREQUENCIES[0]:g}-{CURVE_FREQUENCIES[-1]:g} Hz"
+    if sw.optimum_frequency is not None:
+        optimum = f"{sw.optimum_frequency:.3g} Hz (over the periodic points)"
+    elif not any(is_periodic(p) for p in sw.points):
+        optimum = f"none: no point in {span} settled to a periodic cycle"
+    else:
+        optimum = f"none: no periodic point in {span} pumps forward"
+    rows.append(["optimum frequency (curves' chain)", optimum])
     rows.append(["magnet section stops reopening (curves' chain)",
-                 "not below 5 Hz" if sw.no_reopening_frequency is None else f"from {sw.no_reopening_frequency:.3g} Hz"])
+                 f"not up to {CURVE_FREQUENCIES[-1]:g} Hz" if sw.no_reopening_frequency is None
+                 else f"from {sw.no_reopening_frequency:.3g} Hz"])
     rows.append(["stall back-pressure (curves' chain)",
                  f"above {CURVE_BACK_PRESSURES[-1] / 1e3:g} kPa or none" if pc.stall_pressure is None
                  else f"{pc.stall_pressure / 1e3:.3g} kPa"])
@@ -104,14 +113,16 @@ def add_flow_section(rep: Any, fr: FlowReport, design_name: str) -> None:
         rep.para(f"No flow: the flow model failed ({fr.failure})." if fr.failure else
                  "No flow: the design has no controller levels (it does not pump in the screen).")
         return
-    not_periodic = [f"{p.frequency:g} Hz ({p.periodicity})" for p in fr.sweep.points if p.periodicity != "periodic"]
+    from ..flow.curves import is_periodic
+
+    not_periodic = [f"{p.frequency:g} Hz ({p.periodicity})" for p in fr.sweep.points if not is_periodic(p)]
     rep.para("One operating point on the cells tier, the tool's converged flow model (the baseline's "
              "net volume per cycle is within 0.2 % of finer chains and tighter time steps), then the "
              f"frequency sweep and the pump curve on the cells tier at twice the cell length "
              f"({fr.curve_cells[0]} + {fr.curve_cells[1]} cells), at under half the cost. "
              f"{_coarse_vs_default(fr)} "
              + (f"Points that do not settle to one periodic cycle: {', '.join(not_periodic)}; their "
-                "volume is the last cycle's. " if not_periodic else "")
+                "volume is the last cycle's, and the optimum is not taken among them. " if not_periodic else "")
              + "Water, 4 mm tubing of 0.2 m each side, no wall damping (README: How much it pumps).")
     rep.table(["quantity", "value"], _rows(fr), text_cols=2)
     rep.image("flow_cycle.png", figure_png(cycle_figure(fr.point.run, f"{design_name}: cells tier, "
