@@ -19,7 +19,7 @@ from pathlib import Path
 
 from .errors import BadInput
 
-__all__ = ["check_name", "folder_under", "preflight_folder", "preflight_file", "check_replaceable", "MAX_NAME_CHARS",
+__all__ = ["check_name", "folder_under", "preflight_folder", "preflight_file", "check_replaceable", "check_sweep_folder", "MAX_NAME_CHARS",
            "os_error_text", "EXPORT_MARKERS"]
 
 #: longest accepted name (characters); file systems allow 255 bytes per component
@@ -157,3 +157,21 @@ def check_replaceable(path: str | Path, key: str) -> None:
             or not any((path / m).is_file() for m in EXPORT_MARKERS):
         raise BadInput(key, str(path), "is a folder that does not hold an mehpp export; an "
                        "export replaces its folder whole, so choose a new or empty folder")
+
+
+def check_sweep_folder(path: str | Path, key: str) -> None:
+    """A sweep's output folder must be new, empty or an earlier sweep's (it holds the sweep's
+    database, sweep.store.DB_NAME).
+
+    A sweep writes its database, CSV and report into the folder beside what is there, so a
+    folder of the user's own files is refused (BadInput), never written into.
+    """
+    from .sweep.store import DB_NAME
+
+    path = Path(path)
+    if not path.is_dir() or not any(path.iterdir()):
+        return
+    if not (path / DB_NAME).is_file():
+        raise BadInput(key, str(path), f"is a folder that does not hold an mehpp sweep output "
+                       f"({DB_NAME}); a sweep writes its database, CSV and report there, so choose "
+                       "a new or empty folder")

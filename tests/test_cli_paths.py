@@ -325,3 +325,32 @@ def test_optimize_out_is_checked_before_the_search(tmp_path, monkeypatch, capsys
     assert main(["optimize", str(spec), "--out", str(afile / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--out" in err and "is a file, not a folder" in err
+
+
+# ------------------------------------------------------------------ sweep --out: the user's folder
+
+def test_sweep_into_a_folder_of_the_users_files_is_exit_2_and_writes_nothing(small_spec, tmp_path,
+                                                                             monkeypatch, capsys):
+    """As run/build --out refuse a folder that holds no mehpp export (was: accepted, and the
+    database, CSV and report written beside the user's files)."""
+    _no_screening(monkeypatch)
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("mine\n")
+    for extra in ([], ["--resume"]):
+        assert main(["sweep", str(small_spec), "--out", str(mine), "--quiet", *extra]) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and err.count("\n") == 1
+        assert f"--out = '{mine}': is a folder that does not hold an mehpp sweep output (results.sqlite)" in err
+        assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]
+
+
+def test_sweep_into_an_empty_folder_and_resume_into_its_own_output_still_work(small_spec, tmp_path, capsys):
+    out = tmp_path / "empty"
+    out.mkdir()
+    assert main(["sweep", str(small_spec), "--out", str(out), "--quiet", "--workers", "1", "--no-report"]) == 0
+    assert (out / "results.sqlite").is_file() and (out / "results.csv").is_file()
+    assert main(["sweep", str(small_spec), "--out", str(out), "--quiet", "--workers", "1", "--no-report",
+                 "--resume"]) == 0
+    capsys.readouterr()
+

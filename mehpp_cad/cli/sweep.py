@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler and args.workers is not None:
         raise BadInput("--workers", args.workers, "applies to local runs; the Dask cluster sets "
                        "its own workers (drop --workers or --scheduler)")
-    from ..paths import folder_under, preflight_folder
+    from ..paths import check_sweep_folder, folder_under, preflight_folder
     from ..sweep.spec import sweep_cost
 
     out = Path(args.out) if args.out else folder_under(Path("exports") / "sweeps", spec.name, "name")
@@ -84,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput("--yes", False, f"this is a large sweep: {cost.describe(workers)}; pass "
                        "--yes (or set [run] yes = true in the spec) to start it")
     preflight_folder(out, "--out", cost.bytes)
+    check_sweep_folder(out, "--out")
     existing = Store.existing_rows(out)
     meta = Store.stored_meta(out)
     if existing and not args.resume:
