@@ -162,3 +162,17 @@ def test_the_default_tier_is_the_cells_tier():
     sub = argparse.ArgumentParser().add_subparsers()
     args = cmd.add_parser(sub).parse_args([str(DESIGNS / "baseline.toml")])
     assert args.tier == "cells" and args.cells_left is None and args.cells_right is None
+
+
+@pytest.mark.parametrize("option, value, rule", [("--cells-left", "-3", "must be an integer from 1 to 400"),
+                                                 ("--cells-right", "401", "must be an integer from 1 to 400"),
+                                                 ("--wall-loss-factor", "-1", "must be a number from 0 to 10")])
+def test_a_bad_flow_setting_names_the_option_not_the_field(option, value, rule, monkeypatch, capsys):
+    """Was: `cells_left = -3: ...` (FlowSettings' field); refused before the section verdict."""
+    import mehpp_cad.flow.api as api
+
+    monkeypatch.setattr(api, "design_verdict", lambda *a, **k: pytest.fail("the work started"))
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), option, value]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert err.startswith(f"mehpp simulate: error: {option} = ") and err.rstrip().endswith(rule)

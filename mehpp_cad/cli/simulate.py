@@ -44,6 +44,10 @@ from ._common import SECTION_CHOICES, number_type, positive_float
 
 _float = number_type()
 
+#: FlowSettings field -> the option that sets it (the same value and unit)
+_OPTION = {"cells_left": "--cells-left", "cells_right": "--cells-right",
+           "wall_loss_factor": "--wall-loss-factor"}
+
 
 def _floats(text: str) -> list[float]:
     return [_float(t) for t in text.split(",") if t.strip()]
@@ -100,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
     from ..flow.api import Tier, design_verdict, simulate
     from ..flow.fluids import fluid
-    from ..flow.setup import FlowSettings, Tubing, default_cells
+    from ..flow.setup import FlowSettings, Tubing, check_settings, default_cells
 
     if args.plot and args.tier == "quasi-static":
         raise BadInput("--plot", args.plot, "needs a dynamic tier (--tier lumped or cells)")
@@ -118,6 +122,10 @@ def run(args: argparse.Namespace) -> int:
         cells_left=auto_left if args.cells_left is None else args.cells_left,
         cells_right=auto_right if args.cells_right is None else args.cells_right,
         wall_loss_factor=args.wall_loss_factor)
+    try:
+        check_settings(settings)
+    except BadInput as exc:   # the option the user typed, not the field's name
+        raise BadInput(_OPTION.get(exc.key, exc.key), exc.value, exc.rule) from None
     tier = Tier(args.tier)
     if tier is Tier.QUASI_STATIC and args.back_pressure_kpa != 0.0:
         raise BadInput("--back-pressure-kpa", args.back_pressure_kpa,

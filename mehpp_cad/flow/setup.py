@@ -27,7 +27,7 @@ from .network import Line, PumpModel, coupling_coefficients
 from .wall import SectionLaw
 
 __all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness", "DEFAULT_CELL_LENGTH",
-           "COARSE_CELL_LENGTH", "default_cells", "cells_settings"]
+           "COARSE_CELL_LENGTH", "default_cells", "cells_settings", "check_settings"]
 
 #: the cells tier's default cell length (m): on the baseline (20 + 30 mm sections, 32 + 48 cells)
 #: the net volume per cycle is within 0.3 % of 48 + 72 and 64 + 96 cells' (bench simulate); coarser
@@ -135,6 +135,20 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
     return law("left"), law("right")
 
 
+def check_settings(s: FlowSettings) -> None:
+    """The settings' cell counts (None: the design's default), wall loss factor and back-pressure
+    in range; BadInput names the field (`pump_model` calls it first; a command line calls it
+    before the work)."""
+    for key in ("cells_left", "cells_right"):
+        v = getattr(s, key)
+        if v is not None and not (isinstance(v, int) and 1 <= v <= 400):
+            raise BadInput(key, v, "must be an integer from 1 to 400")
+    if not (math.isfinite(s.wall_loss_factor) and 0.0 <= s.wall_loss_factor <= 10.0):
+        raise BadInput("wall_loss_factor", s.wall_loss_factor, "must be a number from 0 to 10")
+    if not math.isfinite(s.back_pressure):
+        raise BadInput("back_pressure", s.back_pressure, "must be finite")
+
+
 def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings = FlowSettings(),
                laws: tuple[SectionLaw, SectionLaw] | None = None) -> PumpModel:
     """The cell chain of a design: left cells then right cells, lines, reservoirs, drive.
@@ -146,14 +160,7 @@ def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings =
         left, right = default_cells(design)
         s = replace(s, cells_left=left if s.cells_left is None else s.cells_left,
                     cells_right=right if s.cells_right is None else s.cells_right)
-    for key in ("cells_left", "cells_right"):
-        v = getattr(s, key)
-        if not (isinstance(v, int) and 1 <= v <= 400):
-            raise BadInput(key, v, "must be an integer from 1 to 400")
-    if not (math.isfinite(s.wall_loss_factor) and 0.0 <= s.wall_loss_factor <= 10.0):
-        raise BadInput("wall_loss_factor", s.wall_loss_factor, "must be a number from 0 to 10")
-    if not math.isfinite(s.back_pressure):
-        raise BadInput("back_pressure", s.back_pressure, "must be finite")
+    check_settings(s)
     left, right = section_laws(design, verdict) if laws is None else laws
     p_high = s.p_high if s.p_high is not None else verdict.sequence.p_high
     p_low = s.p_low if s.p_low is not None else verdict.sequence.p_low
