@@ -137,19 +137,29 @@ def test_the_sweep_text_says_each_points_periodicity_and_the_periodic_optimum(mo
            "frequency" in out and "None" not in out
 
 
-def test_the_pump_curve_text_says_each_points_periodicity(monkeypatch, capsys):
+def test_the_pump_curve_text_says_each_points_periodicity_and_a_rounded_stall(monkeypatch, capsys):
+    """The stall pressure to 3 significant digits in the text (was 0.5907600691540239 kPa), in
+    full in the JSON; the flow runs replaced by a line whose stall is 1 / 1.6927 kPa."""
     import mehpp_cad.flow.curves as curves
 
     def fake(design, settings, tier, verdict=None, **kw):
         settled = settings.back_pressure < 500
         return _fake_point(settings, periodicity="periodic" if settled else "period_2",
-                           cycles=7 if settled else 60, net=1e-6 - 2e-9 * settings.back_pressure)
+                           cycles=7 if settled else 60, net=1e-6 - 1.6927e-9 * settings.back_pressure)
 
     monkeypatch.setattr(curves, "simulate", fake)
-    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--section", "linear",
-                 "--pump-curve", "0,1"]) == 0
+    argv = ["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--section", "linear",
+            "--pump-curve", "0,1"]
+    assert main(argv) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[1].endswith("periodic after 7 cycles") and lines[2].endswith("period_2 after 60 cycles")
+    assert lines[3] == "  stall pressure 0.591 kPa"
+    assert main([*argv, "--json"]) == 0
+    stall = json.loads(capsys.readouterr().out)["pump_curve"]["stall_pressure_kpa"]
+    assert stall == pytest.approx(1 / 1.6927, rel=1e-12)
+    monkeypatch.setattr(curves, "simulate", lambda design, settings, tier, **kw: _fake_point(settings))
+    assert main(argv) == 0
+    assert "  stall pressure none: the net flow does not change sign over the curve" in capsys.readouterr().out
 
 
 def test_the_default_tier_is_the_cells_tier():

@@ -199,7 +199,9 @@ def _curves(args, design, settings, tier, verdict) -> int:
         for p in out["pump_curve"]["points"]:
             print(f"  {p['back_pressure_kpa']:8.3g} kPa  net {p['net_volume_per_cycle_ul']:9.1f} uL  "
                   f"{p['mean_flow_ml_min']:8.3g} mL/min  {_settled(p)}")
-        print(f"  stall pressure {out['pump_curve']['stall_pressure_kpa']} kPa")
+        stall = out["pump_curve"]["stall_pressure_kpa"]   # full precision in the JSON
+        print("  stall pressure " + ("none: the net flow does not change sign over the curve" if stall is None
+                                     else f"{stall:.3g} kPa"))
     _print_tier_error(tier)
     return 0
 
