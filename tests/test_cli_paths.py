@@ -354,3 +354,19 @@ def test_sweep_into_an_empty_folder_and_resume_into_its_own_output_still_work(sm
                  "--resume"]) == 0
     capsys.readouterr()
 
+
+
+#: quick settings of each --plot command for a real run
+_QUICK = {"screen": ["--section", "linear"], "section": ["--section", "linear"],
+          "simulate": ["--tier", "lumped", "--section", "linear"],
+          "yield": ["--samples", "8", "--replicates", "2", "--section", "linear", "--workers", "1"],
+          "hysteresis": []}
+
+
+@pytest.mark.parametrize("command", sorted(PLOT_COMMANDS))
+def test_every_plot_command_says_wrote_path_last(command, tmp_path, capsys):
+    """As `mehpp section` does (was: simulate and yield said nothing, hysteresis 'figure written to')."""
+    png = tmp_path / "p.png"
+    assert main([command, *PLOT_COMMANDS[command], *_QUICK[command], "--plot", str(png)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == f"wrote {png}"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

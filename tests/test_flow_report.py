@@ -55,7 +55,8 @@ def test_simulate_plots_the_curves(tmp_path, capsys):
     png = tmp_path / "curves.png"
     assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--pump-curve", "0,0.5,1",
                  "--frequency-sweep", "0.5,1", "--plot", str(png)]) == 0
-    assert "stall pressure" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "stall pressure" in out and out.splitlines()[-1] == f"wrote {png}"
     assert png.read_bytes()[:8] == PNG
 
 

@@ -213,5 +213,5 @@ def run(args: argparse.Namespace) -> int:
         print(f"  controller levels (safety factor {s['safety_factor']:g}): high {s['p_high']:.6g}, "
               f"low {s['p_low']:.6g} (units k_e z0)")
     if args.plot is not None:
-        print(f"figure written to {args.plot}")
+        print(f"wrote {args.plot}")
     return 0

@@ -154,6 +154,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     _print_point(design, data)
     _print_tier_error(tier)
+    if args.plot:
+        print(f"wrote {args.plot}")
     return 0
 
 
@@ -203,6 +205,8 @@ def _curves(args, design, settings, tier, verdict) -> int:
         print("  stall pressure " + ("none: the net flow does not change sign over the curve" if stall is None
                                      else f"{stall:.3g} kPa"))
     _print_tier_error(tier)
+    if args.plot:
+        print(f"wrote {args.plot}")
     return 0
 
 

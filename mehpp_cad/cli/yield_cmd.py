@@ -133,4 +133,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"  sensitivity of the switching separation ({indices.runs} screens; first order / total):")
         for n, s1, st in sorted(zip(indices.names, indices.first, indices.total), key=lambda x: -x[2]):
             print(f"    {n:42s} {s1:6.2f} / {st:6.2f}")
+    if args.plot:
+        print(f"wrote {args.plot}")
     return 0
