@@ -95,6 +95,20 @@ def test_bad_specs_exit_2_naming_the_key(tmp_path, capsys, body, key, words):
     assert_spec_refused(write_spec(tmp_path, body), tmp_path, capsys, key, words)
 
 
+@pytest.mark.parametrize("body, line", [
+    ('[vary]\n"channel.membrane_thicknes_mm" = [1.2, 1.6]\n',
+     "vary.channel.membrane_thicknes_mm = [1.2, 1.6]: unknown design key; did you mean "
+     "'channel.membrane_thickness_mm'?"),
+    ('[vary]\n"channel.z0_mm[1]" = [3.0]\n', "vary.channel.z0_mm[1] = [3.0]: [1] indexes a list"),
+    ('[sample]\nn = 4\nbounds = { "channel.z0_mmm" = [3.0, 5.0] }\n',
+     "sample.bounds.channel.z0_mmm = [3.0, 5.0]: unknown design key"),
+])
+def test_a_bad_key_shows_the_value_given(tmp_path, capsys, body, line):
+    """Was: `vary.channel.membrane_thicknes_mm = None: unknown design key; ...`."""
+    err = assert_spec_refused(write_spec(tmp_path, body), tmp_path, capsys, line.split(" = ")[0], line)
+    assert "= None" not in err
+
+
 def assert_spec_refused(path: Path, tmp_path: Path, capsys, key: str, words: str) -> str:
     """load_spec refuses the spec naming key, and `mehpp sweep` exits 2 with one stderr line
     holding key and words, writing nothing; returns that line."""

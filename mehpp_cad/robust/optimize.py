@@ -221,7 +221,7 @@ def optimize_spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml")
     free = []
     for key, bounds in free_raw.items():
         where = f"free.{key}"
-        vk = _resolve_key(key, "free")
+        vk = _resolve_key(key, "free", bounds)
         if not vk.numeric:
             raise BadInput(where, bounds, "only numeric keys can move freely")
         _check_base_index(vk, base_raw, where)

@@ -318,36 +318,37 @@ def _check_table(raw: Any, table: str) -> dict[str, Any]:
     return raw
 
 
-def _resolve_key(key: str, where: str) -> VaryKey:
-    """'magnets.*.size_mm[2]' -> the design keys it sets; BadInput if none or ill-formed."""
+def _resolve_key(key: str, where: str, value: Any) -> VaryKey:
+    """'magnets.*.size_mm[2]' -> the design keys it sets; BadInput (with the value given) if none
+    or ill-formed."""
     if not isinstance(key, str):
         raise BadInput(where, key, "keys must be strings")
     m = _KEY_RE.match(key)
     if not m:
-        raise BadInput(f"{where}.{key}", None, "ill-formed key; write table.key, table.key[i] "
+        raise BadInput(f"{where}.{key}", value, "ill-formed key; write table.key, table.key[i] "
                        "or magnets.*.key")
     path, index = m.group("path"), m.group("index")
     table, _, name = path.rpartition(".")
     if "*" in name:
-        raise BadInput(f"{where}.{key}", None, "'*' may stand for a table name only (magnets.*.grade)")
+        raise BadInput(f"{where}.{key}", value, "'*' may stand for a table name only (magnets.*.grade)")
     pattern = re.compile("^" + re.escape(table).replace(r"\*", "[^.]+") + "$")
     tables = [t for t in SCHEMA if pattern.match(t)] if "*" in table else [table]
     found = [(t, s) for t in tables if t in SCHEMA for s in SCHEMA[t] if s.name == name]
     if not found:
         close = difflib.get_close_matches(path, all_keys(), n=1, cutoff=0.6)
         hint = f"; did you mean '{close[0]}'?" if close else ""
-        raise BadInput(f"{where}.{key}", None, "unknown design key" + hint)
+        raise BadInput(f"{where}.{key}", value, "unknown design key" + hint)
     spec = found[0][1]
     if spec.name == "name":
-        raise BadInput(f"{where}.{key}", None, "the design name is set by the sweep (<spec>-<index>)")
+        raise BadInput(f"{where}.{key}", value, "the design name is set by the sweep (<spec>-<index>)")
     idx = None
     if index is not None:
         if spec.kind != "floats":
-            raise BadInput(f"{where}.{key}", None, f"[{index}] indexes a list, but {path} is not a list")
+            raise BadInput(f"{where}.{key}", value, f"[{index}] indexes a list, but {path} is not a list")
         idx = int(index)
         top = max(spec.lengths or (3,))
         if not 0 <= idx < top:
-            raise BadInput(f"{where}.{key}", None, f"index must lie in 0..{top - 1}")
+            raise BadInput(f"{where}.{key}", value, f"index must lie in 0..{top - 1}")
     return VaryKey(key=key, targets=tuple((t, s.name, idx) for t, s in found), spec=spec)
 
 
@@ -452,7 +453,7 @@ def _samples(raw: dict[str, Any], taken: set[str]) -> tuple[tuple[VaryKey, ...],
     keys, lows, highs = [], [], []
     for key, b in flat:
         where = f"sample.bounds.{key}"
-        vk = _resolve_key(key, "sample.bounds")
+        vk = _resolve_key(key, "sample.bounds", b)
         if not vk.numeric:
             raise BadInput(where, b, f"sampling needs a number key; {key} is a {vk.spec.kind}")
         if key in taken:
@@ -540,7 +541,7 @@ def spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml",
         raise BadInput("vary", vary, "must be a table of key = values")
     grid = []
     for key, value in _flatten_vary(vary):
-        vk = _resolve_key(key, "vary")
+        vk = _resolve_key(key, "vary", value)
         _check_base_index(vk, base_raw, f"vary.{key}")
         grid.append((vk, _expand(vk, value, f"vary.{key}")))
     _no_overlap([vk for vk, _ in grid], "vary")
