@@ -174,11 +174,17 @@ def test_the_default_tier_is_the_cells_tier():
     assert args.tier == "cells" and args.cells_left is None and args.cells_right is None
 
 
-@pytest.mark.parametrize("option, value, rule", [("--cells-left", "-3", "must be an integer from 1 to 400"),
+@pytest.mark.parametrize("option, value, rule", [
+    ("--tube-id-mm", "400", "must be from 0.5 to 25 mm (micro-bore tubing to 1-inch hose)"),
+    ("--tube-id-mm", "0.1", "must be from 0.5 to 25 mm (micro-bore tubing to 1-inch hose)"),
+    ("--tube-length-mm", "2", "must be from 10 to 5000 mm (a stub over the hose barb to a 5 m line)"),
+    ("--tube-length-mm", "1e5", "must be from 10 to 5000 mm (a stub over the hose barb to a 5 m line)"),
+    ("--cells-left", "-3", "must be an integer from 1 to 400"),
                                                  ("--cells-right", "401", "must be an integer from 1 to 400"),
                                                  ("--wall-loss-factor", "-1", "must be a number from 0 to 10")])
 def test_a_bad_flow_setting_names_the_option_not_the_field(option, value, rule, monkeypatch, capsys):
-    """Was: `cells_left = -3: ...` (FlowSettings' field); refused before the section verdict."""
+    """Was: `cells_left = -3: ...` (FlowSettings' field), and `--tube-id-mm 400` accepted;
+    refused before the section verdict."""
     import mehpp_cad.flow.api as api
 
     monkeypatch.setattr(api, "design_verdict", lambda *a, **k: pytest.fail("the work started"))

@@ -66,6 +66,8 @@ def dict_rows(out: Path) -> list[dict]:
     ('[flow]\nfluid = "oil"\n', "flow.fluid", "water, blood, glycerol50"),
     ('[flow]\ntube_id_mm = -4\n', "flow.tube_id_mm", "> 0"),
     ('[flow]\ntube_length_mm = inf\n', "flow.tube_length_mm", "finite number"),
+    ('[flow]\ntube_id_mm = 400\n', "flow.tube_id_mm", "must be from 0.5 to 25 mm (micro-bore"),
+    ('[flow]\ntube_length_mm = 6000\n', "flow.tube_length_mm", "must be from 10 to 5000 mm"),
     ('[flow]\ntier = "quasi-static"\nback_pressure_kpa = 1.0\n', "flow.back_pressure_kpa",
      'needs tier = "cells" or "lumped"'),
     ('[flow]\ntier = "lumped"\nback_pressure_kpa = nan\n', "flow.back_pressure_kpa", "finite number"),

@@ -104,8 +104,10 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
     from ..flow.api import Tier, design_verdict, simulate
     from ..flow.fluids import fluid
-    from ..flow.setup import FlowSettings, Tubing, check_settings, default_cells
+    from ..flow.setup import FlowSettings, Tubing, check_settings, check_tubing_mm, default_cells
 
+    check_tubing_mm("--tube-id-mm", args.tube_id_mm, "inner_diameter")
+    check_tubing_mm("--tube-length-mm", args.tube_length_mm, "length")
     if args.plot and args.tier == "quasi-static":
         raise BadInput("--plot", args.plot, "needs a dynamic tier (--tier lumped or cells)")
     if args.cycles < 2:

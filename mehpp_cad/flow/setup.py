@@ -27,7 +27,8 @@ from .network import Line, PumpModel, coupling_coefficients
 from .wall import SectionLaw
 
 __all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness", "DEFAULT_CELL_LENGTH",
-           "COARSE_CELL_LENGTH", "default_cells", "cells_settings", "check_settings"]
+           "COARSE_CELL_LENGTH", "default_cells", "cells_settings", "check_settings", "check_tubing_mm",
+           "TUBING_BOUNDS_MM"]
 
 #: the cells tier's default cell length (m): on the baseline (20 + 30 mm sections, 32 + 48 cells)
 #: the net volume per cycle is within 0.3 % of 48 + 72 and 64 + 96 cells' (bench simulate); coarser
@@ -54,6 +55,24 @@ def cells_settings(design: Design, settings: "FlowSettings | None" = None,
     section cut into cells of at most cell_length (m)."""
     left, right = default_cells(design, cell_length)
     return replace(FlowSettings() if settings is None else settings, cells_left=left, cells_right=right)
+
+
+#: the tubing sizes the user may give (mm): (low, high, why), for `check_tubing_mm`. The inner
+#: diameter runs from micro-bore tubing to 1-inch hose (the pump's own fluid barbs,
+#: housing.fluid_barb_od_mm = 5 mm, take about 4 mm); each line's length from a stub over the hose
+#: barb (barb_length_mm is 8 mm) to 5 m (the lines are rigid in the model: a longer soft line is
+#: outside it anyway)
+TUBING_BOUNDS_MM = {"inner_diameter": (0.5, 25.0, "micro-bore tubing to 1-inch hose"),
+                    "length": (10.0, 5000.0, "a stub over the hose barb to a 5 m line")}
+
+
+def check_tubing_mm(key: str, value: float, size: str) -> float:
+    """A tubing size (mm) within TUBING_BOUNDS_MM[size] ("inner_diameter" or "length"); returns it,
+    or BadInput(key, value, rule) naming the range and why."""
+    low, high, why = TUBING_BOUNDS_MM[size]
+    if not (math.isfinite(value) and low <= value <= high):
+        raise BadInput(key, value, f"must be from {low:g} to {high:g} mm ({why})")
+    return value
 
 
 @dataclass(frozen=True)

@@ -115,6 +115,7 @@ def _choice(raw: dict, key: str, default: str | None, choices, why: str = "") ->
 def flow_spec_from_dict(raw: Any) -> FlowSpec:
     """Validate a spec's [flow] table; BadInput names the key, its value and the rule."""
     from ..flow.fluids import FLUIDS
+    from ..flow.setup import check_tubing_mm
 
     if not isinstance(raw, dict):
         raise BadInput("flow", raw, "must be a TOML table")
@@ -139,8 +140,10 @@ def flow_spec_from_dict(raw: Any) -> FlowSpec:
     return FlowSpec(tier=tier, frequency_hz=_positive(raw, "frequency_hz", 1.0),
                     fluid=_choice(raw, "fluid", "water", tuple(FLUIDS)),
                     back_pressure_kpa=float(back),
-                    tube_id_mm=_positive(raw, "tube_id_mm", 4.0),
-                    tube_length_mm=_positive(raw, "tube_length_mm", 200.0),
+                    tube_id_mm=check_tubing_mm("flow.tube_id_mm", _positive(raw, "tube_id_mm", 4.0),
+                                               "inner_diameter"),
+                    tube_length_mm=check_tubing_mm("flow.tube_length_mm",
+                                                   _positive(raw, "tube_length_mm", 200.0), "length"),
                     rank_by=_choice(raw, "rank_by", None, tuple(RANK_BY),
                                     " (flow columns ranked largest first)"),
                     cell_length_mm=cell)
