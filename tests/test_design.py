@@ -149,6 +149,25 @@ def test_designs_readme_documents_every_key_with_its_default():
     assert documented == set(all_keys())
 
 
+def test_designs_readme_states_each_shipped_designs_grade_and_sizes_as_its_file_does():
+    """The shipped-designs table's magnet grade, magnet size, membrane thickness and lumen width
+    are the files' (was: 'small N42 cuboids' for the baseline's N52)."""
+    text = (DESIGNS / "README.md").read_text()
+    rows = dict(re.findall(r"^\| `([a-z_]+\.toml)` \| (.*) \|$", text, flags=re.M))
+    assert set(rows) == {p.name for p in DESIGNS.glob("*.toml")}
+    for name, what in rows.items():
+        raw = load_raw(name.removesuffix(".toml"))
+        mags = raw["magnets"]
+        grades = {m["grade"] for m in mags.values()}
+        assert set(re.findall(r"\bN\d\d\b", what)) == grades, name
+        sizes = {" x ".join(f"{v:g}" for v in m["size_mm"]) + " mm" for m in mags.values()}
+        assert set(re.findall(r"\d+(?:\.\d+)?(?: x \d+(?:\.\d+)?)+ mm", what)) == sizes, name
+        ch = raw["channel"]
+        for value, label in re.findall(r"(\d+(?:\.\d+)?) mm (Silicone|rectangular)", what):
+            key = "membrane_thickness_mm" if label == "Silicone" else "lumen_width_mm"
+            assert float(value) == ch[key], (name, key)
+
+
 def test_check_json_and_no_heavy_imports():
     code = (
         "import sys, json, io, contextlib\n"
