@@ -10,6 +10,17 @@ depend on the rows it is batched with.
 
 error_model="numpy": a singular pivot or a wild iterate gives inf/NaN (caught by
 Newton's step test) instead of raising, and numba emits no warnings for it.
+
+Speed without changing a number (each change checked bit for bit on the rows of 12 chunks of the
+bench grid, 6,000 designs, the 120 pinned random designs, 40 of them clamped, both stretching laws
+and the shipped designs): `trace` allocates the scratch and hands it to `_trace_rows`, which runs
+without numba's reference counting (NRT: every array it touches is owned by `trace` or its caller,
+so the atomic increfs and decrefs of each array unpacked from the tuples it passes down were pure
+cost; functions called from it are compiled with its flags, so they must not allocate: copies are
+loops, `_put`); `assemble` adds each element's terms straight into the blocks in the same
+operations as its 6 x 6 K_e would (the same sums in the same order), and node a's sin and cos of
+(alpha + theta) are node b's of the element before where the two share alpha; consecutive step
+halvings from one state assemble its node-0 residual once.
 """
 
 from __future__ import annotations
@@ -29,6 +40,15 @@ TAU, HW, HW_RIGID, MAG_TOP, ETA_FLOOR, WIDTH, Y_HOUSE, W_HOUSE = range(8)
 N_SCALARS = 8
 
 _JIT = dict(cache=True, nogil=True, error_model="numpy")
+_NOREF = dict(_JIT, _nrt=False)
+
+
+@njit(**_JIT)
+def _put(dst, src):
+    """dst[:] = src for (N, 3) arrays, as a loop (a slice copy would allocate a temporary)."""
+    for i in range(dst.shape[0]):
+        for r in range(3):
+            dst[i, r] = src[i, r]
 
 
 @njit(**_JIT)
@@ -43,15 +63,22 @@ def assemble(m, ws, u, p, pl, f):
     `trace`) at u (N, 3) = (uy, uz, theta), chamber pressure p, lumen pressure pl and
     magnet force f. Returns the pocket contact force."""
     x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, _ = m
-    res, rp, aa, bb, cc, ke, fe = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6]
+    res, rp, aa, bb, cc = ws[0], ws[1], ws[2], ws[3], ws[4]
     nn = u.shape[0]
     tau = sc[TAU]
     res[:] = 0.0
     rp[:] = 0.0
-    aa[:] = 0.0
     bb[:] = 0.0
-    cc[:] = 0.0
+    # every element assigns its own blocks of aa and cc (K[e+1, e], K[e, e+1]): only the two the
+    # elements leave are cleared
+    for i in range(3):
+        for j in range(3):
+            aa[0, i, j] = 0.0
+            cc[nn - 1, i, j] = 0.0
     pp, ps = p - pl, p + pl
+    # sin and cos of (alpha + theta) at node b of the previous element: node a of this one has the
+    # same angle where the two elements' alpha are the same (the straight walls), so the same values
+    al_prev, sb_prev, cb_prev = math.nan, 0.0, 0.0
     for e in range(nn - 1):
         tha, thb = u[e, 2], u[e + 1, 2]
         dry = (x[e + 1, 0] + u[e + 1, 0]) - (x[e, 0] + u[e, 0])
@@ -59,8 +86,12 @@ def assemble(m, ws, u, p, pl, f):
         al, le, ec = alpha[e], l0[e], ecc[e]
         # an eccentric element (the pocket floor) joins its nodes by rigid links of
         # length ecc along the director d = (-sin, cos): its chord gains ecc (d_b - d_a)
-        sa, ca = math.sin(al + tha), math.cos(al + tha)
+        if al == al_prev and math.copysign(1.0, al) == math.copysign(1.0, al_prev):
+            sa, ca = sb_prev, cb_prev
+        else:
+            sa, ca = math.sin(al + tha), math.cos(al + tha)
         sb, cb = math.sin(al + thb), math.cos(al + thb)
+        al_prev, sb_prev, cb_prev = al, sb, cb
         inv = 1.0 / le
         dx = (dry - ec * (sb - sa)) * inv
         dz = (drz + ec * (cb - ca)) * inv
@@ -104,29 +135,12 @@ def assemble(m, ws, u, p, pl, f):
         hb2 = h02 * cb0 + h12 * cb1 + 0.5 * h22
         eil = eie * inv * inv
         v00, v01, v11 = h00 * inv, h01 * inv, h11 * inv
-        ke[0, 0] = ke[3, 3] = v00
-        ke[0, 3] = ke[3, 0] = -v00
-        ke[0, 1] = ke[3, 4] = v01
-        ke[0, 4] = ke[3, 1] = -v01
-        ke[1, 0] = ke[4, 3] = v01
-        ke[1, 3] = ke[4, 0] = -v01
-        ke[1, 1] = ke[4, 4] = v11
-        ke[1, 4] = ke[4, 1] = -v11
-        ke[0, 2] = ke[2, 0] = -ha0
-        ke[3, 2] = ke[2, 3] = ha0
-        ke[0, 5] = ke[5, 0] = -hb0
-        ke[3, 5] = ke[5, 3] = hb0
-        ke[1, 2] = ke[2, 1] = -ha1
-        ke[4, 2] = ke[2, 4] = ha1
-        ke[1, 5] = ke[5, 1] = -hb1
-        ke[4, 5] = ke[5, 4] = hb1
-        ke[2, 5] = ke[5, 2] = le * (ca0 * hb0 + ca1 * hb1 + 0.5 * hb2 - eil)
+        k25 = le * (ca0 * hb0 + ca1 * hb1 + 0.5 * hb2 - eil)
         # the links' curvature: second derivatives of dx, dz in the rotations
-        ke[2, 2] = le * (ca0 * ha0 + ca1 * ha1 + 0.5 * ha2 + eil + el * (-g0 * sa + g1 * ca))
-        ke[5, 5] = le * (cb0 * hb0 + cb1 * hb1 + 0.5 * hb2 + eil + el * (g0 * sb - g1 * cb))
-        fe[0], fe[1], fe[3], fe[4] = -g0, -g1, g0, g1
-        fe[2] = le * (ca0 * g0 + ca1 * g1 + 0.5 * g2) - g3
-        fe[5] = le * (cb0 * g0 + cb1 * g1 + 0.5 * g2) + g3
+        k22 = le * (ca0 * ha0 + ca1 * ha1 + 0.5 * ha2 + eil + el * (-g0 * sa + g1 * ca))
+        k55 = le * (cb0 * hb0 + cb1 * hb1 + 0.5 * hb2 + eil + el * (g0 * sb - g1 * cb))
+        f2 = le * (ca0 * g0 + ca1 * g1 + 0.5 * g2) - g3
+        f5 = le * (cb0 * g0 + cb1 * g1 + 0.5 * g2) + g3
         # follower pressure on the element's outer (+tau) and inner (-tau) face chords:
         # each node carries half of p Rm (chord + tau (t_b - t_a)), t = (cos, sin)(alpha + theta)
         rmy, rmz = drz, -dry                                       # Rm (chord)
@@ -136,25 +150,56 @@ def assemble(m, ws, u, p, pl, f):
         flz = 0.5 * (pp * rmz + ps * tau * dtz)
         hp = 0.5 * pp
         half = 0.5 * ps * tau
-        for base in (0, 3):   # the same force on node a's and node b's translations
-            ke[base, 1] += hp
-            ke[base, 4] -= hp
-            ke[base + 1, 0] -= hp
-            ke[base + 1, 3] += hp
-            ke[base, 2] -= half * sa
-            ke[base + 1, 2] += half * ca
-            ke[base, 5] += half * sb
-            ke[base + 1, 5] -= half * cb
-            fe[base] -= fly
-            fe[base + 1] -= flz
-        for i in range(3):
-            res[e, i] += fe[i]
-            res[e + 1, i] += fe[i + 3]
-            for j in range(3):
-                bb[e, i, j] += ke[i, j]
-                bb[e + 1, i, j] += ke[i + 3, j + 3]
-                cc[e, i, j] = ke[i, j + 3]
-                aa[e + 1, i, j] = ke[i + 3, j]
+        hsa, hca, hsb, hcb = half * sa, half * ca, half * sb, half * cb
+        # the element's 6 x 6 K_e (q as above) and force, with the same force on node a's and
+        # node b's translations, added into the blocks: K_e[a, a] to bb[e], K_e[b, b] to bb[e + 1],
+        # K_e[a, b] is cc[e] and K_e[b, a] is aa[e + 1]
+        res[e, 0] += -g0 - fly
+        res[e, 1] += -g1 - flz
+        res[e, 2] += f2
+        res[e + 1, 0] += g0 - fly
+        res[e + 1, 1] += g1 - flz
+        res[e + 1, 2] += f5
+        nb = bb[e]
+        nb[0, 0] += v00
+        nb[0, 1] += v01 + hp
+        nb[0, 2] += -ha0 - hsa
+        nb[1, 0] += v01 - hp
+        nb[1, 1] += v11
+        nb[1, 2] += -ha1 + hca
+        nb[2, 0] += -ha0
+        nb[2, 1] += -ha1
+        nb[2, 2] += k22
+        nb = bb[e + 1]
+        nb[0, 0] += v00
+        nb[0, 1] += v01 - hp
+        nb[0, 2] += hb0 + hsb
+        nb[1, 0] += v01 + hp
+        nb[1, 1] += v11
+        nb[1, 2] += hb1 - hcb
+        nb[2, 0] += hb0
+        nb[2, 1] += hb1
+        nb[2, 2] += k55
+        nb = cc[e]
+        nb[0, 0] = -v00
+        nb[0, 1] = -v01 - hp
+        nb[0, 2] = -hb0 + hsb
+        nb[1, 0] = -v01 + hp
+        nb[1, 1] = -v11
+        nb[1, 2] = -hb1 - hcb
+        nb[2, 0] = ha0
+        nb[2, 1] = ha1
+        nb[2, 2] = k25
+        nb = aa[e + 1]
+        nb[0, 0] = -v00
+        nb[0, 1] = -v01 + hp
+        nb[0, 2] = ha0 - hsa
+        nb[1, 0] = -v01 - hp
+        nb[1, 1] = -v11
+        nb[1, 2] = ha1 + hca
+        nb[2, 0] = -hb0
+        nb[2, 1] = -hb1
+        nb[2, 2] = k25
         rp[e, 0] -= gy
         rp[e + 1, 0] -= gy
         rp[e, 1] -= gz
@@ -370,12 +415,12 @@ def workspace(nn, depth_max):
     """Scratch arrays for a mesh of nn nodes (allocated once per trace, not per iteration)."""
     n = nn - 1
     return (np.empty((nn, 3)), np.empty((nn, 3)), np.empty((nn, 3, 3)), np.empty((nn, 3, 3)),
-            np.empty((nn, 3, 3)), np.empty((6, 6)), np.empty(6), np.empty(4), np.empty((4, 4)),
+            np.empty((nn, 3, 3)), np.empty(0), np.empty(0), np.empty(4), np.empty((4, 4)),
             np.empty((n, 3, 2)), np.empty((n, 3, 3)), np.empty((n, 3, 2)), np.empty((3, depth_max + 1)),
             np.empty(0), np.empty((nn, 3)), np.empty((nn, 3)),
             np.empty((depth_max + 1, nn, 3)), np.empty((depth_max + 1, nn, 3)),
             np.empty((nn, 3)), np.empty((nn, 3)), np.zeros(4))
-    # 0-4 res rp aa bb cc, 5-6 ke fe, 7-8 contact dg h2, 9-11 rhs gs ys (the solve), 12 each
+    # 0-4 res rp aa bb cc, 5-6 unused, 7-8 contact dg h2, 9-11 rhs gs ys (the solve), 12 each
     # halving level's target offset, force and whether its second half runs (`advance`), 13 unused,
     # 14-15 guess un (a step), 16-19 su sdl cu dl (the halving stack), 20 counters
     # (Newton iterations, Newton solves, halvings, iterations of failed solves)
@@ -469,7 +514,7 @@ def _step(m, ws, u, p, du_last, zt, ft, pl, pscale):
         for r in range(3):
             guess[i, r] = u[i, r] + dz * du_last[i, r]
     guess[0, 1] = zt
-    un[:] = guess
+    _put(un, guess)
     pn, ok = newton(m, ws, un, p, pl, ft, pscale)
     if not ok:
         return p, False
@@ -491,7 +536,7 @@ def _step(m, ws, u, p, du_last, zt, ft, pl, pscale):
         for i in range(nn):
             for r in range(3):
                 du_last[i, r] = (un[i, r] - u[i, r]) / dz
-    u[:] = un
+    _put(u, un)
     return pn, True
 
 
@@ -516,26 +561,34 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
     # allocated once per trace, not per step)
     tz, tf, second = ws[12][0], ws[12][1], ws[12][2]
     second[:] = 0.0
-    cu[:] = u
-    dl[:] = du_last
+    _put(cu, u)
+    _put(dl, du_last)
     cp = p
     lev = 0
-    su[0], sdl[0], tz[0], tf[0] = cu, dl, zt, ft
+    _put(su[0], cu)
+    _put(sdl[0], dl)
+    tz[0], tf[0] = zt, ft
+    # node 0's residual at f = 0 of the state (cu, cp), which a failed step leaves as it was: the
+    # halvings that follow one another from one state assemble it once
+    r0, r0_known = 0.0, False
     while True:
         pn, ok = _step(m, ws, cu, cp, dl, tz[lev], tf[lev], pl, pscale)
         if ok:
             cp = pn
+            r0_known = False
             # climb: a finished first half starts its sibling; a finished second half
             # finishes its parent, whose predictor becomes the parent's own secant
             while True:
                 if lev == 0:
-                    u[:] = cu
-                    du_last[:] = dl
+                    _put(u, cu)
+                    _put(du_last, dl)
                     return cp, True
                 parent = lev - 1
                 if second[parent] == 0.0:
                     second[parent] = 1.0
-                    su[lev], sdl[lev], tz[lev], tf[lev] = cu, dl, tz[parent], tf[parent]
+                    _put(su[lev], cu)
+                    _put(sdl[lev], dl)
+                    tz[lev], tf[lev] = tz[parent], tf[parent]
                     second[lev] = 0.0
                     break
                 lev = parent
@@ -545,18 +598,73 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
                         for r in range(3):
                             dl[i, r] = (cu[i, r] - su[lev, i, r]) / dz
                 else:
-                    dl[:] = sdl[lev]
+                    _put(dl, sdl[lev])
         else:
             if lev >= depth_max:
                 return p, False
             ws[20][2] += 1.0
-            assemble(m, ws, cu, cp, pl, 0.0)
-            fm = 0.5 * (tf[lev] + 2.0 * ws[0][0, 1])   # 2 x node 0's residual at f = 0
+            if not r0_known:
+                assemble(m, ws, cu, cp, pl, 0.0)
+                r0, r0_known = ws[0][0, 1], True
+            fm = 0.5 * (tf[lev] + 2.0 * r0)   # 2 x node 0's residual at f = 0
             zm = 0.5 * (tz[lev] + cu[0, 1])
             second[lev] = 0.0
             lev += 1
-            su[lev], sdl[lev], tz[lev], tf[lev] = cu, dl, zm, fm
+            _put(su[lev], cu)
+            _put(sdl[lev], dl)
+            tz[lev], tf[lev] = zm, fm
             second[lev] = 0.0
+
+
+@njit(**_NOREF)
+def _trace_rows(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, clamped,
+                path, fpath, pl, pscale, ps, us, lams, counts, u0, du0, s0, u_end, du_end, s_end,
+                ws, u, du_last):
+    """`trace` with its scratch arrays, without reference counting."""
+    dn, kk = path.shape
+    for d in range(dn):
+        m = (x[d], alpha[d], l0[d], ea[d], ga[d], ei[d], ecc[d], sc[d], trib[d], corner, neo, contact,
+             prm, clamped)
+        _put(u, u0[d])
+        _put(du_last, du0[d])
+        ws[20][:] = 0.0
+        p = s0[d, 0]
+        z_cur, f_cur = s0[d, 1], s0[d, 2]
+        for slot in range(2):
+            _put(u_end[d, slot], u)
+            _put(du_end[d, slot], du_last)
+            s_end[d, slot, 0], s_end[d, slot, 1], s_end[d, slot, 2] = p, z_cur, f_cur
+        for j in range(kk):
+            z_to, f_to = path[d, j], fpath[d, j]
+            # the row's own sub-steps of at most MAX_STEP
+            nsub = max(1, int(math.ceil(abs(z_to - z_cur) / prm[MAX_STEP] - 1e-9)))
+            if z_to == z_cur:
+                nsub = 4 if f_to != f_cur else 0   # a force ramp at a fixed height; a padded path
+            ok = True
+            for i in range(1, nsub + 1):
+                w = i / nsub
+                p, ok = advance(m, ws, u, p, du_last, z_cur + w * (z_to - z_cur),
+                                f_cur + w * (f_to - f_cur), pl[d], pscale[d])
+                if not ok:
+                    break
+            if not ok:
+                break
+            z_cur, f_cur = z_to, f_to
+            ps[d, j] = p
+            if us.shape[1] == kk:            # u kept (pictures); else only p and the contact
+                _put(us[d, j], u)
+            if contact:
+                # the contact force alone (its residual and tangent terms land in scratch)
+                lams[d, j] = _contact(x[d], sc[d], prm, u, ws[0], ws[3], ws[4], ws[7], ws[8])
+            _put(u_end[d, 1], u_end[d, 0])
+            _put(du_end[d, 1], du_end[d, 0])
+            for q in range(3):
+                s_end[d, 1, q] = s_end[d, 0, q]
+            _put(u_end[d, 0], u)
+            _put(du_end[d, 0], du_last)
+            s_end[d, 0, 0], s_end[d, 0, 1], s_end[d, 0, 2] = p, z_cur, f_cur
+        for q in range(4):
+            counts[d, q] = ws[20][q]
 
 
 @njit(**_JIT)
@@ -583,49 +691,7 @@ def trace(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, cl
     corner node (-1: clamped strip); neo the neo-Hookean law; contact the pocket
     contact; prm the numerical constants (K_HOUSE ...); clamped the support.
     """
-    dn, kk = path.shape
     nn = x.shape[1]
-    ws = workspace(nn, int(prm[RETRIES]))
-    u = np.empty((nn, 3))
-    du_last = np.empty((nn, 3))
-    for d in range(dn):
-        m = (x[d], alpha[d], l0[d], ea[d], ga[d], ei[d], ecc[d], sc[d], trib[d], corner, neo, contact,
-             prm, clamped)
-        u[:] = u0[d]
-        du_last[:] = du0[d]
-        ws[20][:] = 0.0
-        p = s0[d, 0]
-        z_cur, f_cur = s0[d, 1], s0[d, 2]
-        for slot in range(2):
-            u_end[d, slot] = u
-            du_end[d, slot] = du_last
-            s_end[d, slot, 0], s_end[d, slot, 1], s_end[d, slot, 2] = p, z_cur, f_cur
-        for j in range(kk):
-            z_to, f_to = path[d, j], fpath[d, j]
-            # the row's own sub-steps of at most MAX_STEP
-            nsub = max(1, int(math.ceil(abs(z_to - z_cur) / prm[MAX_STEP] - 1e-9)))
-            if z_to == z_cur:
-                nsub = 4 if f_to != f_cur else 0   # a force ramp at a fixed height; a padded path
-            ok = True
-            for i in range(1, nsub + 1):
-                w = i / nsub
-                p, ok = advance(m, ws, u, p, du_last, z_cur + w * (z_to - z_cur),
-                                f_cur + w * (f_to - f_cur), pl[d], pscale[d])
-                if not ok:
-                    break
-            if not ok:
-                break
-            z_cur, f_cur = z_to, f_to
-            ps[d, j] = p
-            if us.shape[1] == kk:            # u kept (pictures); else only p and the contact
-                us[d, j] = u
-            if contact:
-                # the contact force alone (its residual and tangent terms land in scratch)
-                lams[d, j] = _contact(x[d], sc[d], prm, u, ws[0], ws[3], ws[4], ws[7], ws[8])
-            u_end[d, 1] = u_end[d, 0]
-            du_end[d, 1] = du_end[d, 0]
-            s_end[d, 1] = s_end[d, 0]
-            u_end[d, 0] = u
-            du_end[d, 0] = du_last
-            s_end[d, 0, 0], s_end[d, 0, 1], s_end[d, 0, 2] = p, z_cur, f_cur
-        counts[d] = ws[20]
+    _trace_rows(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, prm, clamped,
+                path, fpath, pl, pscale, ps, us, lams, counts, u0, du0, s0, u_end, du_end, s_end,
+                workspace(nn, int(prm[RETRIES])), np.empty((nn, 3)), np.empty((nn, 3)))
