@@ -246,9 +246,10 @@ def _model_groups(models: list[SectionModel], overrides: list, right_geo: list[S
 
 def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overrides: list,
              designs: Sequence[Design], errors: dict[int, Exception],
-             notes: dict[int, list[str]]) -> np.ndarray:
+             notes: dict[int, list[str]], frame: bool | None = None) -> np.ndarray:
     """k_s = p_el(z_in) / (z0 - z_in) of each right section's wall without magnet forces (Pa/m);
-    NaN, with the reason in errors, where the model cannot give it.
+    NaN, with the reason in errors, where the model cannot give it. frame: True for the frame
+    model's designs only, False for the others only, None for all (NaN for those left out).
 
     Where the magnet-free path folds before the lumen closes and the model locates the fold
     (z_f, p_f), k_s is the secant to it, p_f / (z0 - z_f), and notes[i] says so: the bare wall
@@ -258,6 +259,8 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
     """
     k_s = np.full(len(models), np.nan)
     for m, idx, k in _model_groups(models, overrides, right_geo):
+        if frame is not None and (m is SectionModel.FRAME) is not frame:
+            continue
         geos = [right_geo[i] for i in idx]
         heights = np.array([[g.z_in] for g in geos])
         p, ok, folds = section_reach_folds(m, geos, heights, None, k_e=k)
@@ -496,16 +499,34 @@ def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.
     z = np.atleast_2d(np.asarray(z, float))
     closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
     models, overrides, right_geo, left_geo, f = _section_inputs(designs, closing, opening, model)
-    p_right, p_left = np.empty_like(z), np.empty_like(z)
+    p_right, p_left = np.zeros_like(z), np.zeros_like(z)
     path_notes: dict[int, list[str]] = {}
     reach_right, reach_left = np.ones(z.shape, bool), np.ones(z.shape, bool)
     folds_right, folds_left = np.full((D, 2, 2), np.nan), np.full((D, 2, 2), np.nan)
+    z0 = np.array([g.z0 for g in right_geo])
+    errors: dict[int, Exception] = {}
+    # the frame's secants first: a frame design that its secant refuses needs no section curves
+    # (that error is its row either way)
+    k_s = _secants(models, right_geo, overrides, designs, errors, path_notes, frame=True)
     for m, idx, k in _model_groups(models, overrides, right_geo):
+        locate = None
+        if m is SectionModel.FRAME:
+            idx = [i for i in idx if i not in errors]
+            if not idx:
+                continue
+            # the frame re-traces a fold only for a design whose sections both reach the range
+            # the verdict needs around z0 (the test below): the others are refused, folds unused
+            zr, z0r, nr = z[idx], z0[idx], len(idx)
+
+            def locate(reached: np.ndarray, zr=zr, z0r=z0r, nr=nr) -> np.ndarray:
+                keep = _reached_ranges(zr, reached[:nr], z0r)[2] & _reached_ranges(zr, reached[nr:], z0r)[2]
+                return np.concatenate([keep, keep])
         zi = z[idx]
         # one batched call: the right sections with their magnet forces and the left sections
         p, ok, located = section_reach_folds(
             m, [right_geo[i] for i in idx] + [left_geo[i] for i in idx], np.concatenate([zi, zi]),
-            np.concatenate([f[idx], np.zeros_like(zi)]), k_e=None if k is None else np.concatenate([k, k]))
+            np.concatenate([f[idx], np.zeros_like(zi)]), k_e=None if k is None else np.concatenate([k, k]),
+            locate=locate)
         n = len(idx)
         p_right[idx], p_left[idx] = p[:n], p[n:]
         reach_right[idx], reach_left[idx] = ok[:n], ok[n:]
@@ -521,9 +542,10 @@ def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.
                     continue
                 path_notes[i] = ([f"right section (FE): {t}" for t in fe_path_notes(right_geo[i], zi[j], f[i])]
                                  + [f"left section (FE): {t}" for t in fe_path_notes(left_geo[i], zi[j])])
-    z0 = np.array([g.z0 for g in right_geo])
-    errors: dict[int, Exception] = {}
-    k_s = _secants(models, right_geo, overrides, designs, errors, path_notes)
+    # the other models' secants after their curves, as before (an FE curve may raise: which error a
+    # design gets must not change)
+    k_s = np.where([m is SectionModel.FRAME for m in models], k_s,
+                   _secants(models, right_geo, overrides, designs, errors, path_notes, frame=False))
     ranges: dict[int, tuple[tuple[int, int], tuple[int, int]]] = {}
     (r_lo, r_hi, r_ok), (l_lo, l_hi, l_ok) = (_reached_ranges(z, reach_right, z0),
                                               _reached_ranges(z, reach_left, z0))

@@ -146,3 +146,24 @@ def test_repeated_heights_at_the_end_still_locate_the_fold(baseline):
     assert got.ends[0][0] is PathEnd.FOLD
     assert got.folds[0, 0, 1] == pytest.approx(ref[1], rel=1e-4)
     assert got.folds[0, 0, 0] == pytest.approx(ref[0], abs=1e-6 * r.thickness)
+
+
+def test_locate_chooses_designs_and_a_located_end_does_not_depend_on_the_others(baseline):
+    # frame_section_folds(locate=...): the verdict asks only for the designs it does not refuse;
+    # the others get NaN folds and ends None, and the ones located are those of locating them all
+    # (bit for bit: each row is re-traced on its own)
+    _, c, f, r, left = baseline
+    geoms, z, ff = [r, left, r], np.stack([c.z] * 3), np.stack([f, 0 * f, 0.5 * f])
+    every = frame.frame_section_folds(geoms, z, ff)
+    seen = []
+
+    def only_first(reached):
+        seen.append(reached.copy())
+        return np.array([True, False, False])
+
+    some = frame.frame_section_folds(geoms, z, ff, locate=only_first)
+    assert len(seen) == 1 and np.array_equal(seen[0], every.reached)
+    assert np.isfinite(every.folds[0, 0]).all()
+    assert some.folds[0].tobytes() == every.folds[0].tobytes() and some.ends[0] == every.ends[0]
+    assert np.isnan(some.folds[1:]).all() and some.ends[1:] == (None, None)
+    assert some.p.tobytes() == every.p.tobytes() and np.array_equal(some.reached, every.reached)

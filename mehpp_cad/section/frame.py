@@ -73,7 +73,7 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -538,8 +538,10 @@ def _classify_end(zs: np.ndarray, qs: np.ndarray, slope_grid: float, bracket: fl
 
 
 def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray, pscale: np.ndarray,
-                 ps: np.ndarray, lengths: np.ndarray, resume: list) -> tuple[np.ndarray, np.ndarray, list]:
-    """Where each row's path stops before its last requested height: (offset, p / E, kind) per row.
+                 ps: np.ndarray, lengths: np.ndarray, resume: list, want: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, list]:
+    """Where each row's path stops before its last requested height: (offset, p / E, kind) per row
+    (want (R,): the rows to locate, None: all; the others NaN, kind None).
 
     ps (R, K): `_trace`'s p / E (NaN from a row's first unreached height); lengths (R,): each row's
     requested heights; resume (R,): per row that stops, its state after the last requested height
@@ -559,9 +561,10 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
 
     nr = path.shape[0]
     zf, qf = np.full(nr, np.nan), np.full(nr, np.nan)
-    kinds = [PathEnd.COMPLETE] * nr
+    want = np.ones(nr, bool) if want is None else want
+    kinds: list = [PathEnd.COMPLETE if w else None for w in want.tolist()]
     n_ok = np.array([int(np.sum(np.isfinite(ps[r, :lengths[r]]))) for r in range(nr)])
-    todo = [r for r in range(nr) if n_ok[r] < lengths[r]]
+    todo = [r for r in range(nr) if n_ok[r] < lengths[r] and want[r]]
     for r in todo:
         kinds[r] = PathEnd.NEWTON_FAILURE
     todo = [r for r in todo if n_ok[r] >= 2]
@@ -632,14 +635,16 @@ def _pressure_scale(geoms: Sequence[SectionGeometry]) -> np.ndarray:
 
 def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None,
            lumen_pressure: float, elements: int, law: AxialLaw, keep_u: bool = False,
-           locate: bool = False, steps: int | None = None
+           locate: bool | Callable[[np.ndarray], np.ndarray] = False, steps: int | None = None
            ) -> tuple[np.ndarray, list[np.ndarray | None], np.ndarray, list[tuple[_Mesh, int]], tuple | None]:
     """p (D, P) in Pa, per design u (P, N, 3) (None unless keep_u), contact force (D, P)
     in N/m, per design its batch mesh and row (for pictures), and with locate the path
     ends: (folds (D, 2, 2) as `frame_section_folds`, kinds [(outward, inward) PathEnd] per
-    design), else None. Without u the rows come from `_trace_cached` (each distinct
-    dimensionless row traced once). steps: trace only the first `steps` heights of each
-    path, outward and inward (p NaN at the others; `frame_section_prefix`)."""
+    design), else None. locate may be a function of reached (D, P) (every path traced) that
+    returns the (D,) designs whose ends to locate: the others keep NaN folds and kinds None.
+    Without u the rows come from `_trace_cached` (each distinct dimensionless row traced
+    once). steps: trace only the first `steps` heights of each path, outward and inward (p NaN
+    at the others; `frame_section_prefix`)."""
     if steps is not None and (keep_u or locate or int(steps) != steps or steps < 1):
         raise BadInput("steps", steps, "must be an integer >= 1, without keep_u or locate")
     geoms = list(geoms)
@@ -668,6 +673,7 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
     folds = np.full((dn, 2, 2), np.nan)
     kinds: list = [None] * dn
     groups: dict = {}
+    traced: list = []
     for i, g in enumerate(geoms):
         groups.setdefault(_topology(g), []).append(i)
     for members in groups.values():
@@ -712,12 +718,7 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
             pss, lss, resume = _trace_cached(*args, lengths)
         mem = np.asarray(members)
         if locate:
-            z_end, q_end, k_end = _locate_ends(*args, pss, lengths, resume)
-            for col, rows in ((0, slice(m, 2 * m)), (1, slice(0, m))):      # outward, inward
-                folds[mem, col, 0] = (mesh.z0 + z_end[rows]) * b
-                folds[mem, col, 1] = q_end[rows] * e
-            for d, gi in enumerate(members):
-                kinds[gi] = (k_end[m + d], k_end[d])
+            traced.append((mem, mesh, b, e, args, pss, lengths, resume))
         # each row's heights back into its design's columns
         r_at, k_at = np.nonzero(slot >= 0)
         d_at = r_at % m
@@ -731,6 +732,20 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
                     uu[slot[row, sel]] = uss[row, sel]
                 u_out[gi] = uu
             where[gi] = (mesh, d)
+    if locate:
+        # the ends are located once every path is traced, so that `locate` can choose the designs
+        # from all of their paths (a design's two sections are in different topology groups)
+        want = np.ones(dn, bool) if locate is True else np.asarray(locate(np.isfinite(p_out)), bool)
+        for mem, mesh, b, e, args, pss, lengths, resume in traced:
+            m = len(mem)
+            sel = want[mem]
+            z_end, q_end, k_end = _locate_ends(*args, pss, lengths, resume, np.r_[sel, sel])
+            for col, rows in ((0, slice(m, 2 * m)), (1, slice(0, m))):      # outward, inward
+                folds[mem, col, 0] = (mesh.z0 + z_end[rows]) * b
+                folds[mem, col, 1] = q_end[rows] * e
+            for d, gi in enumerate(mem.tolist()):
+                if sel[d]:
+                    kinds[gi] = (k_end[m + d], k_end[d])
     return p_out, u_out, lam_out, where, ((folds, kinds) if locate else None)
 
 
@@ -795,7 +810,7 @@ class FrameReach:
     (row 0) or inward (row 1) path ends at a fold between two requested heights, its turning
     point (z m, p Pa), else NaN; ends: per design (outward, inward) `fe.PathEnd`, COMPLETE
     (every height reached), FOLD, or NEWTON_FAILURE (the path stops without a fold's signature,
-    or before its first height).
+    or before its first height); None for a design `frame_section_folds` was asked not to locate.
     """
 
     p: np.ndarray
@@ -807,7 +822,8 @@ class FrameReach:
 def frame_section_folds(geoms: Sequence[SectionGeometry], z: np.ndarray,
                         magnet_force_per_length: np.ndarray | None = None,
                         lumen_pressure: float = 0.0, elements: int = DEFAULT_ELEMENTS,
-                        law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> FrameReach:
+                        law: AxialLaw = AxialLaw.NEO_HOOKEAN,
+                        locate: Callable[[np.ndarray], np.ndarray] | None = None) -> FrameReach:
     """`frame_section_reach` and the turning point of each path that folds between two heights.
 
     Displacement control cannot pass a limit point in z (dp/dz is infinite there), so a path
@@ -823,8 +839,14 @@ def frame_section_folds(geoms: Sequence[SectionGeometry], z: np.ndarray,
     signature (the vertex not ahead within the bracket, dp/dz not steepening: `_classify_end`) is a
     NEWTON_FAILURE with NaN. A frame fold may be a snap-back that the FE's arc length passes (the
     frame cannot see past it).
+
+    locate: None (every design's ends), or a function of reached (D, P), called once every path
+    is traced, that returns the (D,) designs whose ends are wanted (the verdict's: those it does
+    not refuse); the others get NaN folds and ends None, without the re-traces. Each row is
+    located on its own, so a located end does not depend on which others are.
     """
-    p, _, _, _, ends = _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law, locate=True)
+    p, _, _, _, ends = _solve(geoms, z, magnet_force_per_length, lumen_pressure, elements, law,
+                              locate=True if locate is None else locate)
     folds, kinds = ends
     reached = np.isfinite(p)
     return FrameReach(p=np.where(reached, p, 0.0), reached=reached, folds=folds, ends=tuple(kinds))

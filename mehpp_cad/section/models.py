@@ -21,7 +21,7 @@ import enum
 import functools
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -215,7 +215,8 @@ def section_reach(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.n
 
 def section_reach_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z: np.ndarray,
                         magnet_force_per_length: np.ndarray | None = None,
-                        lumen_pressure: float = 0.0, k_e: np.ndarray | None = None
+                        lumen_pressure: float = 0.0, k_e: np.ndarray | None = None,
+                        locate: Callable[[np.ndarray], np.ndarray] | None = None
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """`section_reach` and folds (D, 2, 2): where each section's outward (row 0) and inward
     (row 1) path ends at a fold, its turning point (z m, p Pa); NaN where it does not or the
@@ -228,6 +229,10 @@ def section_reach_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z
     pressure does not depend on where the height grid happens to fall (too_strong's outward
     fold lies 0.1 um past a grid height at 4 elements through t: at that height p = 52.9 kPa,
     at the one before 41.9 kPa).
+
+    locate (the frame's): a function of reached (D, P) that returns the (D,) sections whose
+    folds are wanted, so that the frame re-traces only theirs (the others NaN); the other
+    models ignore it (the FE's folds come with its curves).
     """
     z = np.atleast_2d(np.asarray(z, float))
     f = (np.zeros_like(z) if magnet_force_per_length is None
@@ -247,7 +252,7 @@ def section_reach_folds(model: SectionModel, geoms: Sequence[SectionGeometry], z
 
         # a frame path that stops without a fold's signature (a Newton failure) keeps NaN: its
         # loop ends at the last height reached, which the verdict's note calls a bound
-        fr = frame_section_folds(list(geoms), z, f, lumen_pressure=lumen_pressure)
+        fr = frame_section_folds(list(geoms), z, f, lumen_pressure=lumen_pressure, locate=locate)
         return fr.p, fr.reached, fr.folds
     out = np.empty_like(z)
     reached = np.empty(z.shape, bool)
