@@ -51,9 +51,28 @@ def _put(dst, src):
             dst[i, r] = src[i, r]
 
 
+#: 2^-54: below it libm's log1p returns its argument (fdlibm's s_log1p.c, glibc's included)
+_LOG1P_SELF = 2.0 ** -54
+#: from |x| = 22 on libm's tanh returns +-1 (fdlibm's s_tanh.c, glibc's included)
+_TANH_ONE = 22.0
+
+
 @njit(**_JIT)
 def _softplus(x):
-    return max(x, 0.0) + math.log1p(math.exp(-abs(x)))
+    """max(x, 0) + log1p(exp(-|x|)); log1p's call skipped where it would return its argument
+    (a contact far open: the same number without the call)."""
+    e = math.exp(-abs(x))
+    return max(x, 0.0) + (e if e < _LOG1P_SELF else math.log1p(e))
+
+
+@njit(**_JIT)
+def _tanh(x):
+    """math.tanh, its call skipped where it returns +-1 (the same number)."""
+    if x <= -_TANH_ONE:
+        return -1.0
+    if x >= _TANH_ONE:
+        return 1.0
+    return math.tanh(x)
 
 
 @njit(**_JIT)
@@ -219,12 +238,13 @@ def assemble(m, ws, u, p, pl, f):
         # the side wall's outer face (r + tau d_side) against the housing's side face
         w = sc[W_HOUSE]
         for n in range(k, nn):
-            ct, sn = math.cos(u[n, 2]), math.sin(u[n, 2])
+            if n > k:                                            # the corner's: computed above
+                ct, sn = math.cos(u[n, 2]), math.sin(u[n, 2])
             gap = sc[Y_HOUSE] - (x[n, 0] + u[n, 0] + tau * ct)
             xx = -gap / w
             kl = prm[K_HOUSE] * trib[n]
             lam = kl * w * _softplus(xx)
-            sig = kl * 0.5 * (1.0 + math.tanh(0.5 * xx))
+            sig = kl * 0.5 * (1.0 + _tanh(0.5 * xx))
             dgy, dgt = -1.0, tau * sn                            # dg/d(uy, theta)
             res[n, 0] -= lam * dgy
             res[n, 2] -= lam * dgt
@@ -269,7 +289,7 @@ def _contact(x, sc, prm, u, res, bb, cc, dg, h2):
             h2[2, 2] = eta * sn
         xx = -g / w
         lam = prm[K_CONTACT] * w * _softplus(xx)
-        sig = prm[K_CONTACT] * 0.5 * (1.0 + math.tanh(0.5 * xx))   # d lam / d(-g)
+        sig = prm[K_CONTACT] * 0.5 * (1.0 + _tanh(0.5 * xx))   # d lam / d(-g)
         lam_tot += lam
         # residual += dPi/dq = -lam dg/dq
         for i in range(3):
