@@ -494,7 +494,12 @@ def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.
                           opening: np.ndarray, model: str | SectionModel | None = None,
                           safety_factor: float = 1.2) -> tuple[VerdictTable | None, list[int | Exception]]:
     """`section_verdicts_or_errors` as a table: (the verdicts of the designs it screens, or None
-    if none; each design's row in the table or its error)."""
+    if none; each design's row in the table or its error).
+
+    With the frame, a design pays only for what its row shows: one that its secant refuses gets
+    no section curves, and folds are located only for designs whose two paths reach the range
+    around z0 that the loops need (`_reached_ranges`); every number of a row is the same as
+    with all of them traced and located (each row of the frame is traced on its own)."""
     D = len(designs)
     z = np.atleast_2d(np.asarray(z, float))
     closing, opening = np.atleast_2d(closing), np.atleast_2d(opening)
