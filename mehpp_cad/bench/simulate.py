@@ -10,7 +10,8 @@ Design: the baseline under its default section model (the frame, as
   compiled kernel's load is not counted);
 - the N-cell tier (cells in left + right) to its periodic state at rtol
   1e-4 at increasing cell counts, each against the finest count, and the
-  default (`flow.setup.default_cells` at `flow.api.CELLS_RTOL`, median of 3)
+  default (`flow.setup.default_cells` at `flow.api.CELLS_RTOL` after its
+  warm-up cycle, as `mehpp simulate --tier cells` runs it; median of 3)
   with the spread of it and every count at least as fine;
 - a 20-point frequency sweep (0.25-5 Hz) of the lumped tier at the default
   tolerance (`flow.api.DEFAULT_RTOL`).
@@ -50,7 +51,8 @@ def run(quick: bool) -> SuiteResult:
     import numpy as np
 
     from ..design import load_design
-    from ..flow.api import CELLS_RTOL, DEFAULT_RTOL, Tier, design_verdict
+    from ..flow.api import (CELLS_RTOL, CELLS_WARMUP_CYCLES, CELLS_WARMUP_RTOL_FACTOR, DEFAULT_RTOL, Tier,
+                            design_verdict)
     from ..flow.curves import frequency_sweep
     from ..flow.integrate import integrate_cycles
     from ..flow.quasistatic import quasi_static_cycle
@@ -102,13 +104,17 @@ def run(quick: bool) -> SuiteResult:
                               f"{c / r.steps * 1e6:.0f} us CPU/step; ref {finest} cells (single runs)"})
     dl, dr = default_cells(design)
     default_model = pump_model(design, verdict, FlowSettings(cells_left=dl, cells_right=dr))
+    # as `mehpp simulate --tier cells` runs it: the warm-up cycle, then cycles at CELLS_RTOL
     t, c, r = _timed(lambda: integrate_cycles(default_model, max_cycles=40, rtol=CELLS_RTOL,
-                                              periodic_tol=10 * CELLS_RTOL), 1 if quick else 3, warmup=0)
+                                              periodic_tol=10 * CELLS_RTOL, warmup_cycles=CELLS_WARMUP_CYCLES,
+                                              warmup_rtol=CELLS_WARMUP_RTOL_FACTOR * CELLS_RTOL),
+                     1 if quick else 3, warmup=0)
     net_default = r.cycles[-1].net_out
     rows.append({"tier": "cells (default)", "setting": f"{dl}+{dr} cells, rtol {CELLS_RTOL:g}", "time_s": t,
                  "cpu_s": c, "cycles": len(r.cycles), "net_ul": net_default * 1e9,
                  "rel_error": abs(net_default / ref_c - 1),
-                 "notes": f"{r.periodicity.value}; {r.steps / len(r.cycles):.0f} steps/cycle; median of "
+                 "notes": f"{r.periodicity.value} ({r.warmup_cycles} warm-up cycle at rtol "
+                          f"{CELLS_WARMUP_RTOL_FACTOR * CELLS_RTOL:g}); {r.steps / len(r.cycles):.0f} steps/cycle; median of "
                           f"{1 if quick else 3}; ref {finest} cells at rtol 1e-4"})
     at_or_finer = [x for x in cell_runs if x[0][1] >= dr]
     nets = [x[3].cycles[-1].net_out for x in at_or_finer] + [net_default]

@@ -3,7 +3,8 @@
 Tiers: `quasi-static` (the closed-form limit of `quasistatic`, instant; mean
 flow = its net volume x frequency, so frequency only scales it), `lumped`
 (one cell per section, BDF to the periodic state), `cells` (the N-cell chain
-with the axial coupling).
+with the axial coupling; its transient from rest through one warm-up cycle at
+ten times its tolerance, `CELLS_WARMUP_CYCLES`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from .network import PumpModel
 from .quasistatic import quasi_static_cycle
 from .setup import FlowSettings, pump_model
 
-__all__ = ["Tier", "simulate", "simulate_model", "design_verdict", "DEFAULT_RTOL", "CELLS_RTOL"]
+__all__ = ["Tier", "simulate", "simulate_model", "design_verdict", "DEFAULT_RTOL", "CELLS_RTOL",
+           "CELLS_WARMUP_CYCLES", "CELLS_WARMUP_RTOL_FACTOR"]
 
 
 #: the dynamic tiers' solver tolerance: on the baseline the lumped tier's net volume per cycle
@@ -31,6 +33,12 @@ DEFAULT_RTOL = 1e-4
 #: the cells tier's: at its default resolution (`setup.DEFAULT_CELL_LENGTH`) the baseline's net volume
 #: per cycle at rtol 1e-3 is within 1e-3 of rtol 1e-5's (bench simulate), at a third of 1e-4's steps
 CELLS_RTOL = 1e-3
+#: the cells tier's warm-up: its first cycle from rest at 10 x its rtol (`integrate_cycles`'
+#: warmup_cycles), the periodicity test on the cycles after it only. From rest the baseline's
+#: 32 + 48 chain needs 4 cycles at rtol 1e-3 to agree; after one cycle at 1e-2 (a third of the
+#: steps) it needs 2: 11528 -> 6768 steps, 1673.46 -> 1673.56 uL (64 + 96 at 1e-4: ~1674)
+CELLS_WARMUP_CYCLES = 1
+CELLS_WARMUP_RTOL_FACTOR = 10.0
 
 
 class Tier(enum.Enum):
@@ -80,8 +88,10 @@ def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycl
     fixed = fixed_cycles is not None
     # consecutive cycles agree to the error control's level, not better (measured: the net
     # volume per cycle wanders by ~6e-4 of the stroke at rtol 1e-3)
+    warm = dict(warmup_cycles=CELLS_WARMUP_CYCLES, warmup_rtol=CELLS_WARMUP_RTOL_FACTOR * rtol) \
+        if tier is Tier.CELLS and not fixed else {}
     run = integrate_cycles(model, max_cycles=fixed_cycles if fixed else max_cycles, rtol=rtol,
-                           fixed=fixed, periodic_tol=10.0 * rtol)
+                           fixed=fixed, periodic_tol=10.0 * rtol, **warm)
     n = model.n_cells
     last = run.cycles[-1]
     vols = _section_volumes(model, run.y[:n])

@@ -5,10 +5,15 @@ by `kernel` (two-stage L-stable SDIRK with error control on every volume and
 line flow, Newton with the analytic Jacobian, the pressures as DAE
 unknowns), so no step straddles a switch and sum V - Q_in + Q_out is kept to
 rounding. After every cycle the cycle's net outlet volume and the state at
-the cycle's start are compared with those of the previous cycle and of the
-one before: the run stops at the periodic state when consecutive cycles agree
-to `periodic_tol` (relative to the largest section's stroke), and a period-2 state
-(cycles n and n - 2 agree, n and n - 1 do not) is reported as such.
+the cycle's end are compared with those of the previous cycle (whose end is
+this cycle's start) and of the one before: the run stops at the periodic
+state when consecutive cycles agree to `periodic_tol` (relative to the
+largest section's stroke; so the last cycle, the one reported, ends where it
+started), and a period-2 state (cycles n and n - 2 agree, n and n - 1 do
+not) is reported as such. Optional warm-up cycles run first at a looser
+tolerance: the transient from rest at a third of the steps; they are never
+compared, so the periodic state is verified by at least two cycles at the
+run's own tolerance.
 """
 
 from __future__ import annotations
@@ -54,7 +59,8 @@ class Run:
     pressures, Pa); y0, y_end: the state at the start and end of the run;
     periodicity; steps, rejected: accepted and rejected steps over the run;
     newton_iterations, newton_failures (steps cut for them), jacobian_refreshes (stages
-    the simplified Newton handed to full Newton): over the run.
+    the simplified Newton handed to full Newton): over the run; warmup_cycles: the leading
+    cycles run at the warm-up tolerance (in cycles, not in the periodicity test).
     """
 
     model: PumpModel
@@ -70,6 +76,7 @@ class Run:
     newton_iterations: int = 0
     newton_failures: int = 0
     jacobian_refreshes: int = 0
+    warmup_cycles: int = 0
 
 
 def rest_state(model: PumpModel) -> np.ndarray:
@@ -222,8 +229,15 @@ def consistent_pressures(model: PumpModel, y: np.ndarray, t: float = 0.0) -> np.
 
 def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3,
                      rtol: float = 1e-6, periodic_tol: float = 1e-6, y0: np.ndarray | None = None,
-                     fixed: bool = False, max_step_fraction: float = 0.05) -> Run:
-    """Integrate up to max_cycles periods (exactly max_cycles when fixed) from y0 (default rest)."""
+                     fixed: bool = False, max_step_fraction: float = 0.05, warmup_cycles: int = 0,
+                     warmup_rtol: float | None = None) -> Run:
+    """Integrate up to max_cycles periods (exactly max_cycles when fixed) from y0 (default rest).
+
+    warmup_cycles: the first cycles run at warmup_rtol (None: rtol; looser than rtol: cheaper
+    steps through the start's transient; where it cannot step through, the cycle is redone at
+    rtol), counted in max_cycles, min_cycles and the run's cycles and steps but never in the
+    periodicity test, which compares cycles at rtol only (at least two of them).
+    """
     n = model.n_cells
     y = rest_state(model) if y0 is None else np.array(y0, float)
     start = y.copy()
@@ -232,6 +246,9 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
     period = model.drive.period
     cell, laws, kmat = kernel_arrays(model)
     prm = _params(model, rtol, scale_v, max_step_fraction)
+    warmup_cycles = max(0, min(int(warmup_cycles), max_cycles))
+    prm_warm = (_params(model, warmup_rtol, scale_v, max_step_fraction) if warmup_cycles and warmup_rtol
+                else prm)
     corners = np.asarray(model.drive.corners(), float)
     p = consistent_pressures(model, y)
     stats = np.zeros(K.N_STATS, np.int64)
@@ -239,15 +256,23 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
     rec_t, rec_y, rec_p = np.empty(cap), np.empty((n + N_EXTRA, cap)), np.empty((n, cap))
     h = 1e-3 * model.drive.rise_time
     records: list[CycleRecord] = []
-    starts: list[np.ndarray] = []
+    # the state (volumes, line flows) at each cycle's end, ends[0] the start's: cycle c runs
+    # from ends[c] to ends[c + 1]
+    ends: list[np.ndarray] = [y[:n + 2].copy()]
     status = Periodicity.FIXED if fixed else Periodicity.NOT_REACHED
     for c in range(max_cycles):
-        starts.append(y[:n + 2].copy())
+        prm_c = prm_warm if c < warmup_cycles else prm
         y_cycle0, p_cycle0, h_cycle0 = y.copy(), p.copy(), h
         while True:
             rec_t[0], rec_y[:, 0], rec_p[:, 0] = c * period, y, p
-            h, rec_n = K.integrate_cycle(cell, laws, kmat, prm, corners, c * period, y, p, h, stats,
+            h, rec_n = K.integrate_cycle(cell, laws, kmat, prm_c, corners, c * period, y, p, h, stats,
                                          rec_t, rec_y, rec_p, 1)
+            if stats[K.ST_STATUS] != 0 and prm_c is not prm:
+                # the warm-up tolerance could not step through: this cycle and on at rtol
+                stats[K.ST_STATUS] = 0
+                prm_warm = prm_c = prm
+                y[:], p[:], h = y_cycle0, p_cycle0, h_cycle0
+                continue
             if stats[K.ST_STATUS] != 0:
                 raise InternalError(f"flow integration failed in cycle {c}: step size underflow at "
                                     f"t = {rec_t[max(rec_n - 1, 0)]:.6g} s ({stats[K.ST_NEWTON_FAIL]} Newton "
@@ -262,15 +287,17 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
             raise InternalError(f"flow integration gave a non-finite state in cycle {c}")
         d = y - y_cycle0
         records.append(CycleRecord(c, d[n + 2], d[n + 3], d[n + 4], d[n + 5], d[n + 6], d[n + 7]))
-        if fixed or c + 1 < min_cycles:
+        ends.append(y[:n + 2].copy())
+        tested = c + 1 - warmup_cycles          # cycles at rtol so far
+        if fixed or c + 1 < min_cycles or tested < 2:
             continue
-        if _agree(records[-1], records[-2], starts[-1], starts[-2], scale_p, period, periodic_tol):
+        # the last cycle ends where it started, and its net volume is the one before's
+        if _agree(records[-1], records[-2], ends[-1], ends[-2], scale_p, period, periodic_tol):
             status = Periodicity.PERIODIC
             break
-        if (len(records) >= 4 and _agree(records[-1], records[-3], starts[-1], starts[-3], scale_p,
-                                         period, periodic_tol)
-                and _agree(records[-2], records[-4], starts[-2], starts[-4], scale_p, period,
-                           periodic_tol)):
+        if (tested >= 4 and _agree(records[-1], records[-3], ends[-1], ends[-3], scale_p, period,
+                                   periodic_tol)
+                and _agree(records[-2], records[-4], ends[-2], ends[-4], scale_p, period, periodic_tol)):
             status = Periodicity.PERIOD_2
             break
     c_last = len(records) - 1
@@ -278,7 +305,7 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
                p=rec_p[:, :rec_n].copy(), y0=start, y_end=y, periodicity=status,
                steps=int(stats[K.ST_STEPS]), rejected=int(stats[K.ST_REJECTS]),
                newton_iterations=int(stats[K.ST_NEWTON_ITERS]), newton_failures=int(stats[K.ST_NEWTON_FAIL]),
-               jacobian_refreshes=int(stats[K.ST_REFRESH]))
+               jacobian_refreshes=int(stats[K.ST_REFRESH]), warmup_cycles=warmup_cycles)
 
 
 def _agree(r1: CycleRecord, r2: CycleRecord, s1: np.ndarray, s2: np.ndarray, scale_v: float,

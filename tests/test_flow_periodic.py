@@ -1,0 +1,61 @@
+"""The periodic state of the dynamic tiers: the test on the last cycle, the warm-up's start.
+
+The reference for a warm-started run is the plain cycle-by-cycle run of the
+same chain from rest, every cycle at the run's tolerance: the warm-up (a first
+cycle at a looser tolerance, never compared) may only change how many cycles
+it takes to get there, not where it gets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mehpp_cad.design import load_design
+from mehpp_cad.flow.api import design_verdict
+from mehpp_cad.flow.integrate import Periodicity, _section_scale, integrate_cycles
+from mehpp_cad.flow.setup import FlowSettings, pump_model
+
+from conftest import DESIGNS
+
+RTOL, PERIODIC_TOL = 1e-3, 1e-2
+
+
+@pytest.fixture(scope="module")
+def chain16():
+    """The baseline's chain at 16 + 24 cells (it settles in a few cycles, as the default does)."""
+    design = load_design(DESIGNS / "baseline.toml")
+    return pump_model(design, design_verdict(design), FlowSettings(cells_left=16, cells_right=24))
+
+
+@pytest.fixture(scope="module")
+def runs(chain16):
+    plain = integrate_cycles(chain16, max_cycles=20, rtol=RTOL, periodic_tol=PERIODIC_TOL)
+    warm = integrate_cycles(chain16, max_cycles=20, rtol=RTOL, periodic_tol=PERIODIC_TOL, warmup_cycles=1,
+                            warmup_rtol=10 * RTOL)
+    return plain, warm
+
+
+def test_the_reported_cycle_ends_where_it_started(chain16, runs):
+    """Periodic means the last cycle, the one reported, closes (its recorded start against its end)."""
+    n = chain16.n_cells
+    scale = _section_scale(chain16)
+    for run in runs:
+        assert run.periodicity is Periodicity.PERIODIC
+        assert np.max(np.abs(run.y_end[:n] - run.y[:n, 0])) <= PERIODIC_TOL * scale
+        assert abs(run.cycles[-1].net_out - run.cycles[-2].net_out) <= PERIODIC_TOL * scale
+
+
+def test_warm_up_reaches_the_plain_runs_periodic_state(chain16, runs):
+    plain, warm = runs
+    n = chain16.n_cells
+    scale = _section_scale(chain16)
+    # the warm-up cycle is never one of the two compared
+    assert warm.warmup_cycles == 1 and len(warm.cycles) >= 3
+    # measured: the last cycles' nets 1.2e-6 of the section's stroke apart (0.003 uL of 1609),
+    # the end volumes 4.5e-6 (both runs stop at their third cycle); the periodicity test's own
+    # tolerance is 1e-2
+    assert abs(warm.cycles[-1].net_out - plain.cycles[-1].net_out) <= 3e-5 * scale
+    assert np.max(np.abs(warm.y_end[:n] - plain.y_end[:n])) <= 3e-5 * scale
+    # and it is cheaper: the transient from rest at the looser tolerance (measured 6506 against 8324 steps)
+    assert warm.steps < plain.steps
