@@ -162,3 +162,28 @@ def test_banded_stage_solve_against_numpy(cells, damping):
     # 4e-12 for the dense factorisation of the same matrix
     ref = np.linalg.solve(jac, b)
     assert np.linalg.norm(x - ref) < 5e-10 * np.linalg.norm(ref)
+
+
+def test_table_search_from_a_guess_is_the_bisection():
+    """`wall_law` from any guess (right, wrong, out of range, none) finds the interval the plain
+    bisection finds, so the stage residual with the knot row is the one without, bit for bit."""
+    m = chain(9, 12, True)
+    cell, laws, kmat, prm, u = _off_equilibrium(m, 3)
+    lx, lc, ln, lzin, lzout, lkc, lb = laws
+    rng = np.random.default_rng(4)
+    for k in range(len(ln)):
+        knots = lx[k, :ln[k]]
+        zs = np.concatenate([knots, rng.uniform(lzin[k] - 1e-4, lzout[k] + 1e-4, 200)])
+        for z in zs:
+            ref = K.wall_law(lx, lc, ln, lzin, lzout, lkc, k, z)
+            for guess in (-1, 0, 1, ln[k] - 2, ln[k] - 1, ln[k] + 5, ref[2], ref[2] + 1, ref[2] - 1):
+                assert K.wall_law(lx, lc, ln, lzin, lzout, lkc, k, z, guess) == ref
+    n = m.n_cells
+    nu = 2 * n + 2
+    out = []
+    for wk in (np.empty((6, n)), K._knot_rows(n)):
+        res, jac, kv, kq = np.empty(nu), np.zeros((nu, nu)), np.empty(n), np.empty(2)
+        for _ in range(2):          # the second call starts from the first's intervals
+            K.stage_system(cell, laws, kmat, prm, 0.3, 1e-3, u, 0.99 * u, res, jac, kv, kq, wk)
+        out.append((res.copy(), jac.copy()))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])

@@ -136,25 +136,32 @@ def drive_pressure(prm, t):
 
 
 @njit(**_INLINE)
-def wall_law(lx, lc, ln, lzin, lzout, lkc, k, z):
-    """(P, dP/dz) of law k at z: the PCHIP table inside [z_in, z_out], penalty contacts outside."""
+def wall_law(lx, lc, ln, lzin, lzout, lkc, k, z, guess=-1):
+    """(P, dP/dz, knot interval) of law k at z: the PCHIP table inside [z_in, z_out], penalty
+    contacts outside. guess: an interval to try first (the cell's last; -1 none): where it holds
+    z it is the one the bisection would find (the knots increase strictly), so the result is the
+    same, without the search's mispredicted branches."""
     m = ln[k]
     zc = min(max(z, lzin[k]), lzout[k])
-    lo, hi = 0, m - 1
-    while hi - lo > 1:              # the knot interval holding zc
-        mid = (lo + hi) // 2
-        if lx[k, mid] <= zc:
-            lo = mid
-        else:
-            hi = mid
+    if (0 <= guess < m - 1 and (guess == 0 or lx[k, guess] <= zc)
+            and (guess == m - 2 or zc < lx[k, guess + 1])):
+        lo = guess
+    else:
+        lo, hi = 0, m - 1
+        while hi - lo > 1:              # the knot interval holding zc
+            mid = (lo + hi) // 2
+            if lx[k, mid] <= zc:
+                lo = mid
+            else:
+                hi = mid
     d = zc - lx[k, lo]
     c0, c1, c2, c3 = lc[k, 0, lo], lc[k, 1, lo], lc[k, 2, lo], lc[k, 3, lo]
     p = ((c0 * d + c1) * d + c2) * d + c3
     if z < lzin[k]:
-        return p + lkc[k] * (lzin[k] - z), -lkc[k]
+        return p + lkc[k] * (lzin[k] - z), -lkc[k], lo
     if z > lzout[k]:
-        return p - lkc[k] * (z - lzout[k]), -lkc[k]
-    return p, (3.0 * c0 * d + 2.0 * c1) * d + c2
+        return p - lkc[k] * (z - lzout[k]), -lkc[k], lo
+    return p, (3.0 * c0 * d + 2.0 * c1) * d + c2, lo
 
 
 @njit(**_INLINE)
@@ -228,7 +235,8 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
 
     cell = (dx, ap, z0, bh2, law_of, rw, mid); laws = (lx, lc, ln, lzin, lzout, lkc, lb);
     kmat: the coupling matrix K (Pa/m per m of deflection). kv (n,), kq (2,): the stage
-    derivatives dV/dt and dq/dt at u, written here; wk (6, n): scratch.
+    derivatives dV/dt and dq/dt at u, written here; wk (6, n): scratch, or (7, n) with each cell's
+    last knot interval in its last row (the table search's guess; `_knot_rows`).
     """
     _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, True)
 
@@ -244,11 +252,17 @@ def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too)
     mu, leak, upw, qw = prm[MU], prm[LEAK], prm[UPW], prm[QW]
     pc = drive_pressure(prm, t)
     z, dzdv, g, dg, pw, dpw = wk[0], wk[1], wk[2], wk[3], wk[4], wk[5]
+    # wk[6], where the caller gave the row (`_workspace`): each cell's last knot interval, the
+    # table search's first guess (a float holding an integer; -1 none)
+    hunt = wk.shape[0] > 6
+    knot = wk[6] if hunt else wk[5]
     for i in range(n):
         dzdv[i] = 1.0 / (ap[i] * dx[i])
         z[i] = z0[i] - (bh2[i] - u[i] / dx[i]) / ap[i]
         k = law_of[i]
-        pw[i], dpw[i] = wall_law(lx, lc, ln, lzin, lzout, lkc, k, z[i])
+        pw[i], dpw[i], lo = wall_law(lx, lc, ln, lzin, lzout, lkc, k, z[i], int(knot[i]) if hunt else -1)
+        if hunt:
+            knot[i] = lo
         g[i], dg[i] = conductance(lb[k], lzin[k], mu, leak, z[i])
     if jac_too:
         if nu < BAND_MIN_UNKNOWNS:
@@ -576,6 +590,14 @@ def _solve_stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wt, st
 
 
 @njit(**_JIT)
+def _knot_rows(n):
+    """`_stage`'s scratch wk: six rows, and a seventh of knot-interval guesses (none yet)."""
+    wk = np.empty((7, n))
+    wk[6, :] = -1.0
+    return wk
+
+
+@njit(**_JIT)
 def _workspace(n):
     """The stepper's scratch arrays for n cells (`integrate_span`'s ws)."""
     nu = 2 * n + 2
@@ -587,7 +609,7 @@ def _workspace(n):
     # jac: zero outside the stage pattern for good (`stage_system`); lu: banded factors keep the
     # solve's scratch vector in the last row
     return (np.empty(nu), np.empty(nu), np.zeros(nu), np.empty(nu), np.zeros((nu, nu)), np.empty(n),
-            np.empty(2), np.empty(n), np.empty(2), np.empty(nu), np.empty((6, n)), np.empty((nu + 1, nu)),
+            np.empty(2), np.empty(n), np.empty(2), np.empty(nu), _knot_rows(n), np.empty((nu + 1, nu)),
             np.empty(nu), np.empty(nu), np.empty(nu), piv, np.empty(nu), np.zeros(nu))
 
 
