@@ -35,8 +35,9 @@ DEFAULT_RTOL = 1e-4
 CELLS_RTOL = 1e-3
 #: the cells tier's warm-up: its first cycle from rest at 10 x its rtol (`integrate_cycles`'
 #: warmup_cycles), the periodicity test on the cycles after it only. From rest the baseline's
-#: 32 + 48 chain needs 4 cycles at rtol 1e-3 to agree; after one cycle at 1e-2 (a third of the
-#: steps) it needs 2: 11528 -> 6768 steps, 1673.46 -> 1673.56 uL (64 + 96 at 1e-4: ~1674)
+#: 32 + 48 chain needs 5 cycles at rtol 1e-3 to agree; after one cycle at 1e-2 (a third of the
+#: steps) it needs 2: 14434 -> 6768 steps, 1673.52 -> 1673.56 uL (64 + 96 at 1e-4: ~1674). At
+#: other operating points it saves or costs up to ~15 % of the steps (README)
 CELLS_WARMUP_CYCLES = 1
 CELLS_WARMUP_RTOL_FACTOR = 10.0
 

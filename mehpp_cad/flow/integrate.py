@@ -8,9 +8,10 @@ rounding. After every cycle the cycle's net outlet volume and the state at
 the cycle's end are compared with those of the previous cycle (whose end is
 this cycle's start) and of the one before: the run stops at the periodic
 state when consecutive cycles agree to `periodic_tol` (relative to the
-largest section's stroke; so the last cycle, the one reported, ends where it
-started), and a period-2 state (cycles n and n - 2 agree, n and n - 1 do
-not) is reported as such. Optional warm-up cycles run first at a looser
+largest section's stroke): the last two cycles each end where they started
+(so the last, the one reported, closes) and have the same net volume; a
+period-2 state (cycles n and n - 2 agree, n and n - 1 do not) is reported
+as such. Optional warm-up cycles run first at a looser
 tolerance: the transient from rest at a third of the steps; they are never
 compared, so the periodic state is verified by at least two cycles at the
 run's own tolerance.
@@ -291,8 +292,9 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
         tested = c + 1 - warmup_cycles          # cycles at rtol so far
         if fixed or c + 1 < min_cycles or tested < 2:
             continue
-        # the last cycle ends where it started, and its net volume is the one before's
-        if _agree(records[-1], records[-2], ends[-1], ends[-2], scale_p, period, periodic_tol):
+        # the last two cycles each end where they started, and their net volumes agree
+        if (_agree(records[-1], records[-2], ends[-1], ends[-2], scale_p, period, periodic_tol)
+                and _agree(records[-1], records[-2], ends[-2], ends[-3], scale_p, period, periodic_tol)):
             status = Periodicity.PERIODIC
             break
         if (tested >= 4 and _agree(records[-1], records[-3], ends[-1], ends[-3], scale_p, period,
