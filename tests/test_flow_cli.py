@@ -14,7 +14,7 @@ KEYS = {"design", "tier", "frequency_hz", "fluid", "back_pressure_kpa", "p_high_
         "displaced_volume_ul", "outlet", "inlet", "net_volume_per_cycle_ul", "mean_flow_ml_min",
         "backflow_fraction", "peak_fluid_pressure_kpa", "pneumatic_work_mj", "hydraulic_efficiency",
         "closing_time_s", "reopening_time_s", "periodicity", "cycles", "solver_steps", "run_time_s",
-        "section_model", "tier_error"}
+        "section_model", "tier_error", "solver_rtol"}
 
 
 def test_simulate_json_on_the_baseline(capsys):

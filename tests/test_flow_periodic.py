@@ -58,3 +58,31 @@ def test_warm_up_reaches_the_plain_runs_periodic_state(chain16, runs):
     # the end volumes 1.9e-6-4.5e-6; the periodicity test's own tolerance is 1e-2
     assert abs(warm.cycles[-1].net_out - plain.cycles[-1].net_out) <= 1e-3 * scale
     assert np.max(np.abs(warm.y_end[:n] - plain.y_end[:n])) <= 3e-5 * scale
+
+
+def test_a_step_size_underflow_is_retried_at_a_tighter_tolerance(monkeypatch):
+    """Wiring: simulate_model redoes a run whose step underflows at rtol / RETRY_RTOL_FACTOR (at most
+    RETRY_ATTEMPTS times), says the tolerance it ran at, and raises the underflow after the last."""
+    from mehpp_cad.flow import api
+    from mehpp_cad.flow.integrate import StepSizeUnderflow
+
+    design = load_design(DESIGNS / "baseline.toml")
+    model = pump_model(design, design_verdict(design), FlowSettings(cells_left=1, cells_right=1))
+    real, tried = api.integrate_cycles, []
+
+    def flaky(m, **kw):
+        tried.append(kw["rtol"])
+        if kw["rtol"] > limit:
+            raise StepSizeUnderflow("step size underflow (test)")
+        return real(m, **kw)
+
+    monkeypatch.setattr(api, "integrate_cycles", flaky)
+    limit = 1e-4 / api.RETRY_RTOL_FACTOR ** 1.5       # passes on the second retry
+    r = api.simulate_model(model, api.Tier.LUMPED, rtol=1e-4)
+    assert tried == pytest.approx([1e-4, 1e-4 / 3, 1e-4 / 9]) and r.solver_rtol == pytest.approx(1e-4 / 9)
+    assert r.to_dict()["solver_rtol"] == r.solver_rtol and r.periodicity == "periodic"
+    tried.clear()
+    limit = 0.0                                       # never passes
+    with pytest.raises(StepSizeUnderflow):
+        api.simulate_model(model, api.Tier.LUMPED, rtol=1e-4)
+    assert len(tried) == api.RETRY_ATTEMPTS + 1

@@ -21,6 +21,8 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
   pneumatic_work_mj, hydraulic_efficiency   (null: quasi-static; efficiency null at zero work)
   closing_time_s, reopening_time_s: {left, right}   from the switch (null: not reached / quasi-static)
   periodicity ("periodic", "period_2", "not_reached", "fixed"), cycles, solver_steps, run_time_s
+  solver_rtol                          the dynamic tiers' tolerance as run: the tier's default, or
+                                       smaller after a step-size underflow (null: quasi-static)
   section_model                        the section law's model
   tier_error                           the tier against the cells tier, from bench flow_tiers
                                        (null for the cells tier or when unmeasured): {median,
@@ -250,5 +252,5 @@ def _print_point(design, d: dict) -> None:
     if d["peak_fluid_pressure_kpa"] is not None:
         print(f"  peak fluid pressure {d['peak_fluid_pressure_kpa']:.3g} kPa; pneumatic work "
               f"{d['pneumatic_work_mj']:.3g} mJ per cycle")
-        print(f"  {d['periodicity']} after {d['cycles']} cycles ({d['solver_steps']} steps, "
-              f"{d['run_time_s']:.2f} s)")
+        print(f"  {d['periodicity']} after {d['cycles']} cycles ({d['solver_steps']} steps at rtol "
+              f"{d['solver_rtol']:.2g}, {d['run_time_s']:.2f} s)")

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..design import Design
 from ..verdict import SectionVerdict
-from .integrate import integrate_cycles
+from .integrate import StepSizeUnderflow, integrate_cycles
 from .metrics import FlowResult, section_times
 from .network import PumpModel
 from .quasistatic import quasi_static_cycle
@@ -40,6 +40,15 @@ CELLS_RTOL = 1e-3
 #: other operating points it saves or costs up to ~15 % of the steps (README)
 CELLS_WARMUP_CYCLES = 1
 CELLS_WARMUP_RTOL_FACTOR = 10.0
+
+
+#: a run whose step size underflows (the stepper cannot pass an event at its tolerance) is redone
+#: at the tolerance / RETRY_RTOL_FACTOR, at most RETRY_ATTEMPTS times, and the result says the
+#: tolerance it ran at (solver_rtol). Measured: a random design of bench flow_tiers (random17,
+#: 32 + 48 cells) underflowed at rtol 1e-3 and 3e-3 before the warm-up cycle existed, and ran
+#: at 3e-4 (-132.0 uL; -131.1 at 1e-4)
+RETRY_RTOL_FACTOR = 3.0
+RETRY_ATTEMPTS = 2
 
 
 class Tier(enum.Enum):
@@ -87,12 +96,19 @@ def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycl
                           periodicity="periodic", cycles=1, steps=0,
                           run_time=time.perf_counter() - t0)
     fixed = fixed_cycles is not None
-    # consecutive cycles agree to the error control's level, not better (measured: the net
-    # volume per cycle wanders by ~6e-4 of the stroke at rtol 1e-3)
-    warm = dict(warmup_cycles=CELLS_WARMUP_CYCLES, warmup_rtol=CELLS_WARMUP_RTOL_FACTOR * rtol) \
-        if tier is Tier.CELLS and not fixed else {}
-    run = integrate_cycles(model, max_cycles=fixed_cycles if fixed else max_cycles, rtol=rtol,
-                           fixed=fixed, periodic_tol=10.0 * rtol, **warm)
+    for attempt in range(RETRY_ATTEMPTS + 1):
+        # consecutive cycles agree to the error control's level, not better (measured: the net
+        # volume per cycle wanders by ~6e-4 of the stroke at rtol 1e-3)
+        warm = dict(warmup_cycles=CELLS_WARMUP_CYCLES, warmup_rtol=CELLS_WARMUP_RTOL_FACTOR * rtol) \
+            if tier is Tier.CELLS and not fixed else {}
+        try:
+            run = integrate_cycles(model, max_cycles=fixed_cycles if fixed else max_cycles, rtol=rtol,
+                                   fixed=fixed, periodic_tol=10.0 * rtol, **warm)
+            break
+        except StepSizeUnderflow:
+            if attempt == RETRY_ATTEMPTS:
+                raise
+            rtol /= RETRY_RTOL_FACTOR
     n = model.n_cells
     last = run.cycles[-1]
     vols = _section_volumes(model, run.y[:n])
@@ -110,6 +126,7 @@ def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycl
                       pneumatic_work=last.pneumatic_work, hydraulic_work=last.hydraulic_work,
                       closing_time=closing, reopening_time=reopening,
                       periodicity=run.periodicity.value, cycles=len(run.cycles), steps=run.steps,
+                      solver_rtol=rtol,
                       run_time=time.perf_counter() - t0, run=run)
 
 

@@ -38,6 +38,10 @@ class Periodicity(enum.Enum):
     FIXED = "fixed"              #: ran the asked number of cycles without testing
 
 
+class StepSizeUnderflow(InternalError):
+    """The stepper's step fell below its floor: it cannot pass an event at this tolerance."""
+
+
 @dataclass(frozen=True)
 class CycleRecord:
     """One cycle's integrals (SI): volumes through each line (+ = towards the outlet), work."""
@@ -275,7 +279,7 @@ def integrate_cycles(model: PumpModel, max_cycles: int = 60, min_cycles: int = 3
                 y[:], p[:], h = y_cycle0, p_cycle0, h_cycle0
                 continue
             if stats[K.ST_STATUS] != 0:
-                raise InternalError(f"flow integration failed in cycle {c}: step size underflow at "
+                raise StepSizeUnderflow(f"flow integration failed in cycle {c}: step size underflow at "
                                     f"t = {rec_t[max(rec_n - 1, 0)]:.6g} s ({stats[K.ST_NEWTON_FAIL]} Newton "
                                     f"failures, {stats[K.ST_REJECTS]} rejected steps)")
             if rec_n < cap:

@@ -51,6 +51,7 @@ class FlowResult:
     steps: int
     run_time: float
     run: object = field(default=None, compare=False, repr=False)   #: the dynamic tiers' `integrate.Run`
+    solver_rtol: float | None = None      #: the dynamic tiers' tolerance as run (after any retry)
 
     @property
     def mean_flow(self) -> float:
@@ -87,7 +88,7 @@ class FlowResult:
             "hydraulic_efficiency": self.efficiency,
             "closing_time_s": self.closing_time, "reopening_time_s": self.reopening_time,
             "periodicity": self.periodicity, "cycles": self.cycles, "solver_steps": self.steps,
-            "run_time_s": self.run_time,
+            "run_time_s": self.run_time, "solver_rtol": self.solver_rtol,
         }
 
 
