@@ -31,7 +31,7 @@ implementation each, from the screen's verdict):
 - net_volume (uL): the net volume per cycle at the outlet at 1 Hz, water,
   default tubing, on the cells flow tier at `flow.setup.COARSE_CELL_LENGTH`
   (about a second of CPU per candidate; the one-state tiers rank designs by
-  flow poorly, rank correlation 0.66-0.70 with the cells tier, and get the
+  flow poorly, rank correlation 0.56-0.70 with the cells tier, and get the
   direction of the flow wrong on 3-5 of 18 designs: bench flow_tiers).
 
 A candidate that breaks a constraint (does not pump, cannot be built or
