@@ -97,6 +97,11 @@ def test_a_spec_without_flow_hashes_as_before_and_a_flow_table_changes_the_hash(
     cells = load_spec(write_spec(tmp_path, '[flow]\n', "a"))
     finer = load_spec(write_spec(tmp_path, '[flow]\ncell_length_mm = 0.625\n', "a"))
     assert cells.flow.tier == "cells" and cells.flow.cell_length_mm == 1.25
+    # the spec module keeps its own copy of the length (it imports no flow code): the same one
+    from mehpp_cad.flow.setup import COARSE_CELL_LENGTH
+    from mehpp_cad.sweep.flow_columns import SWEEP_CELL_LENGTH_MM
+
+    assert SWEEP_CELL_LENGTH_MM * 1e-3 == COARSE_CELL_LENGTH
     assert len({cells.spec_hash, finer.spec_hash, qs}) == 3
 
 

@@ -131,7 +131,9 @@ class OptimizeSpec:
                 "free": [[f.key, f.low, f.high] for f in self.free],
                 "constraints": [self.max_chamber, self.min_yield, self.yield_samples]}
         if Objective.NET_VOLUME in self.objectives:   # its flow tier (it was once the quasi-static one)
-            body["net_volume"] = "cells tier, cells of at most 1.25 mm"
+            from ..flow.setup import COARSE_CELL_LENGTH
+
+            body["net_volume"] = f"cells tier, cells of at most {COARSE_CELL_LENGTH * 1e3:g} mm"
         return hashlib.sha256(json.dumps(body, sort_keys=True, default=str).encode()).hexdigest()
 
     def design_raw(self, x: np.ndarray, name: str) -> dict[str, Any]:
