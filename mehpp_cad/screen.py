@@ -376,7 +376,10 @@ def screen_columns(b: "_Batch") -> ScreenColumns:
     cols["controller.p_high_kpa"] = (seq_s.p_high / kpa).tolist()
     cols["controller.p_low_kpa"] = (seq_s.p_low / kpa).tolist()
     cols["controller.safety_factor"] = sf
-    bars = [model_error(m, d.content_hash) for m, d in zip(sv.models, b.designs)]
+    from .section.frame import design_domain
+
+    # each design's error bar is spread over the bench designs of its frame domain
+    bars = [model_error(m, d.content_hash, design_domain(d).value) for m, d in zip(sv.models, b.designs)]
     cols["section.model"] = [m.value for m in sv.models]
     cols["section.support"] = [v.value for v in sv.supports]
     cols["section.k_secant_kpa_per_mm"] = (sv.k_secant / 1e6).tolist()

@@ -142,13 +142,50 @@ def test_error_bar_is_the_designs_own_only_for_the_exact_design_the_bench_measur
     assert own.this_design == table["errors"]["frame"]["by_design"][baseline.content_hash]["switch_rel_error"]
     assert own.median <= own.max and own.estimate == own.this_design
     edited = design_from_dict(set_dotted(load_raw("baseline"), "channel.membrane_thickness_mm", 1.3))
-    other = model_error(SectionModel.FRAME, edited.content_hash)
+    # an unmeasured design gets the spread over the bench's designs of its own domain (a beam here)
+    other = model_error(SectionModel.FRAME, edited.content_hash, "beam")
     assert other is not None and other.this_design is None and other.estimate == other.max
+    assert other.domain == "beam" and other.max == table["errors"]["frame"]["domains"]["beam"]["max"]
     assert "not measured for this design" in describe_error_bar(other.to_dict(), "frame")
     assert "this design" in describe_error_bar(own.to_dict(), "frame")
     assert "not measured" in describe_error_bar(None, "frame")
     x = screen(edited).to_dict()["section"]
     assert x["error_bar"] == other.to_dict() and x["rel_error_estimate"] == other.max
+
+
+def test_frame_domain_is_the_free_wall_beside_the_magnet_in_thicknesses(baseline):
+    from mehpp_cad.section.frame import SHORT_WALL, FrameDomain, frame_domain, free_wall_thicknesses
+
+    # baseline: 16 mm lumen, 6 mm magnet, 0.1 mm clearance, 1.2 mm wall: (8 - 3 - 0.1) / 1.2
+    right = section_geometry(baseline, with_magnet=True)
+    assert free_wall_thicknesses(right) == pytest.approx(4.9 / 1.2, rel=1e-12)
+    assert frame_domain(right) is FrameDomain.BEAM
+    assert free_wall_thicknesses(section_geometry(baseline, with_magnet=False)) is None
+    # too_strong: a 12 mm magnet in the 16 mm lumen, 1.6 mm wall: (8 - 6 - 0.1) / 1.6 = 1.19 < 2.5
+    strong = section_geometry(load_design(DESIGNS / "too_strong.toml"), with_magnet=True)
+    assert free_wall_thicknesses(strong) == pytest.approx(1.9 / 1.6, rel=1e-12)
+    assert 1.9 / 1.6 < SHORT_WALL
+    assert frame_domain(strong) is FrameDomain.SHORT_WALL
+
+
+def test_the_bench_error_bars_by_domain_hold_their_designs():
+    """bench_errors.json's consistency (a lookup check, not physics): each domain's spread covers
+    the designs filed under it, and the domains' counts add up to the set."""
+    from mehpp_cad.section.models import _error_table, describe_error_bar, model_error
+
+    table = _error_table()
+    frame = table["errors"]["frame"]
+    doms = frame["domains"]
+    assert set(doms) <= {"beam", "short_wall"}
+    assert sum(d["designs"] for d in doms.values()) == frame["designs"]
+    assert max(d["max"] for d in doms.values()) == frame["max"]
+    for dom, spread in doms.items():
+        bar = model_error(SectionModel.FRAME, None, dom)
+        assert (bar.max, bar.median, bar.designs, bar.domain) == (spread["max"], spread["median"],
+                                                                   spread["designs"], dom)
+        assert "thicknesses wide" in describe_error_bar(bar.to_dict(), "frame")
+    # a domain the bench did not measure falls back to the whole set
+    assert model_error(SectionModel.FRAME, None, "nowhere").max == frame["max"]
 
 
 def test_the_cli_section_choices_are_the_models():

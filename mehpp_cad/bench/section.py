@@ -84,6 +84,18 @@ def random_designs(n: int, seed: int = 2026) -> list:
     return out
 
 
+def domain_errors(per_design: list[dict[str, Any]], model: str) -> dict[str, dict[str, Any]]:
+    """A model's relative switching error over the bench designs of each `frame.FrameDomain`:
+    max, median, count, and how many get the FE's verdict."""
+    out = {}
+    for dom in dict.fromkeys(p["domain"] for p in per_design if p["model"] == model):
+        errs = [p["switch_rel_error"] for p in per_design if p["model"] == model and p["domain"] == dom]
+        same = sum(p["same_verdict"] for p in per_design if p["model"] == model and p["domain"] == dom)
+        out[dom] = {"max": float(max(errs)), "median": float(median(errs)), "designs": len(errs),
+                    "verdicts_equal": f"{same}/{len(errs)}"}
+    return out
+
+
 def _switching(v) -> np.ndarray:
     """[right close, right open, left close] in Pa (nan where a section never switches)."""
     vals = [v.right.p_close, v.right.p_open, v.left.p_close]
@@ -139,6 +151,7 @@ def _evaluate(designs, curves, model: str, repeats: int) -> tuple[list, float, f
 def run(quick: bool) -> SuiteResult:
     from ..design import load_design
     from ..screen import magnet_curves
+    from ..section.frame import design_domain
 
     names = ("baseline",) if quick else ("baseline", "paper", "too_strong")
     n_random = 3 if quick else 20
@@ -190,10 +203,12 @@ def run(quick: bool) -> SuiteResult:
                      "max_switch_rel_error": float(rel_max.max()),
                      "median_switch_rel_error": float(np.median(rel_max)),
                      "verdicts_equal": f"{same}/{len(designs)}", "notes": ""})
-        for d, v, e, s, r in zip(designs, vs, curve_err, sw_max, rel_max):
+        for d, v, e, s, r, ref in zip(designs, vs, curve_err, sw_max, rel_max, fe):
             per_design.append({"model": model, "design": d.name, "hash": d.content_hash,
                                "curve_error": float(e), "switch_error": float(s),
-                               "switch_rel_error": float(r), "peristaltic": v.sequence.peristaltic})
+                               "switch_rel_error": float(r), "peristaltic": v.sequence.peristaltic,
+                               "same_verdict": v.sequence.peristaltic == ref.sequence.peristaltic,
+                               "domain": design_domain(d).value})
     from ..section.models import DEFAULT_MODEL, RUN_MODEL
 
     # the FE's own mesh error on the shipped designs (the baseline alone with --quick): a refined
@@ -244,6 +259,19 @@ def _readme(rows, per_design, names, n, quick: bool, notes) -> str:
                      f"| {r['max_switch_error']:.3g} | {r['median_switch_error']:.3g} "
                      f"| {100 * r['max_switch_rel_error']:.3g} % "
                      f"| {100 * r['median_switch_rel_error']:.3g} % | {r['verdicts_equal']} |")
+    from ..section.frame import SHORT_WALL
+    from ..section.models import domain_label
+
+    lines += ["", f"By where a beam model of the walls holds (the wall beside the magnet at least "
+              f"{SHORT_WALL:g} wall thicknesses wide, `frame.FrameDomain`); a design's error bar is its "
+              "domain's:", "", "| model | designs | relative error of the switching pressures: max "
+              "| median | same verdict as FE |", "|---|---|---|---|---|"]
+    for r in rows:
+        if r["model"] == "fe":
+            continue
+        for dom, e in domain_errors(per_design, r["model"]).items():
+            lines.append(f"| {r['model']}, {domain_label(dom).replace('whose ', '')} | {e['designs']} "
+                         f"| {100 * e['max']:.3g} % | {100 * e['median']:.3g} % | {e['verdicts_equal']} |")
     models = [r["model"] for r in rows]
     lines += ["", "Shipped designs, error of the switching pressures (units of P_L; relative; fe: "
               "default mesh against the refined one):", "",
@@ -348,6 +376,9 @@ def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]
             "by_design": {p["hash"]: {"name": p["design"], "switch_rel_error": p["switch_rel_error"],
                                       "switch_error": p["switch_error"]}
                           for p in per_design if p["model"] == r["model"]}}
+        if r["model"] != "fe":
+            errors[r["model"]]["domains"] = {k: {"max": v["max"], "median": v["median"], "designs": v["designs"]}
+                                             for k, v in domain_errors(per_design, r["model"]).items()}
     path = Path(models.__file__).with_name(models._ERRORS_FILE)
     atomic_write_text(path, json.dumps({
         "written_by": "mehpp bench --suite section" + (" --quick" if quick else ""),

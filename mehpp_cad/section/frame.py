@@ -131,6 +131,39 @@ FOLD_STEEPENING = 4.0
 
 
 
+class FrameDomain(enum.Enum):
+    """Where a design's right section lies for the frame: a beam model of its walls holds
+    (BEAM: the wall beside the magnet at least SHORT_WALL thicknesses wide, or no magnet) or not
+    (SHORT_WALL: a squat block between the pocket and the corner). The bench measures the
+    frame's error in each (`mehpp bench --suite section`)."""
+
+    BEAM = "beam"
+    SHORT_WALL = "short_wall"
+
+
+def free_wall_thicknesses(g: SectionGeometry) -> float | None:
+    """The wall beside the magnet, from the pocket wall to the lumen's edge, in wall thicknesses
+    ((b/2 - magnet half width - clearance) / t); None without a magnet."""
+    m = g.magnet
+    if m is None:
+        return None
+    return (g.lumen_width / 2 - m.half_width - m.clearance) / g.thickness
+
+
+def frame_domain(g: SectionGeometry) -> FrameDomain:
+    """The section's `FrameDomain` (a rectangular lumen's; the circular one has no pocket wall)."""
+    free = free_wall_thicknesses(g)
+    short = g.cross_section is CrossSection.RECTANGULAR and free is not None and free < SHORT_WALL
+    return FrameDomain.SHORT_WALL if short else FrameDomain.BEAM
+
+
+def design_domain(design) -> FrameDomain:
+    """A design's `FrameDomain`: its right section's (as `geometry.section_geometry` builds it)."""
+    from .geometry import section_geometry
+
+    return frame_domain(section_geometry(design, with_magnet=True))
+
+
 class AxialLaw(enum.Enum):
     """The wall's stretching law (bending and shear stay linear in kap and gam)."""
 
@@ -873,13 +906,10 @@ def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | No
             zc = z[real & touch]
             notes.append(f"the pocket wall touches the magnet for z in [{zc.min() * 1e3:.3g}, "
                          f"{zc.max() * 1e3:.3g}] mm")
-    m = geom.magnet
-    if m is not None:
-        free = (geom.lumen_width / 2 - m.half_width - m.clearance) / geom.thickness
-        if free < SHORT_WALL:
-            # measured: a 12.3 mm magnet in a 16.1 mm lumen (free wall 1.3 t) is 12-30 % soft vs the FE
-            notes.append(f"the wall beside the magnet is only {free:.2g} thicknesses wide: a beam "
-                         "model is poor there (the FE is up to 30 % stiffer)")
+    if frame_domain(geom) is FrameDomain.SHORT_WALL:
+        # measured: a 12.3 mm magnet in a 16.1 mm lumen (free wall 1.3 t) is 12-30 % soft vs the FE
+        notes.append(f"the wall beside the magnet is only {free_wall_thicknesses(geom):.2g} thicknesses "
+                     "wide: a beam model is poor there (the FE is up to 30 % stiffer)")
     return SectionCurve(z=z.copy(), p=p[0], model="frame", rel_error_estimate=FRAME_REL_ERROR,
                         notes=tuple(notes))
 

@@ -32,7 +32,7 @@ from .geometry import SectionGeometry
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
            "section_reach_folds", "section_prefix_reach", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes",
            "deformed_outlines",
-           "model_error", "ErrorBar", "describe_error_bar"]
+           "model_error", "ErrorBar", "describe_error_bar", "domain_label"]
 
 
 class SectionModel(enum.Enum):
@@ -84,23 +84,26 @@ class ErrorBar:
     Each pressure's error relative to the FE's, or to the FE's left closing pressure where that
     is larger (an opening pressure near 0 kPa).
 
-    max / median: over the bench's designs (count `designs`); this_design: the design's own
-    error where the bench measured that exact design (same content hash), else None.
+    max / median: over the bench's designs (count `designs`) of the design's domain
+    (`frame.FrameDomain`: whether a beam model of its walls holds) where the bench measured that
+    domain, else over all its designs (domain None); this_design: the design's own error where
+    the bench measured that exact design (same content hash), else None.
     """
 
     max: float
     median: float
     designs: int
     this_design: float | None
+    domain: str | None = None
 
     @property
     def estimate(self) -> float:
-        """The design's own measured error if known, else the worst over the bench set."""
+        """The design's own measured error if known, else the worst over its domain's bench designs."""
         return self.this_design if self.this_design is not None else self.max
 
-    def to_dict(self) -> dict[str, float | int | None]:
+    def to_dict(self) -> dict[str, float | int | str | None]:
         return {"max": self.max, "median": self.median, "designs": self.designs,
-                "this_design": self.this_design}
+                "this_design": self.this_design, "domain": self.domain}
 
 
 @functools.lru_cache(maxsize=1)
@@ -116,15 +119,29 @@ def _error_table() -> dict | None:
     return data if isinstance(data, dict) else None
 
 
-def model_error(model: SectionModel, content_hash: str | None = None) -> ErrorBar | None:
-    """The bench's error bar for a model (None if the bench has not measured it)."""
+def domain_label(domain: str) -> str:
+    """What a `frame.FrameDomain` value is called in error bars."""
+    from .frame import SHORT_WALL, FrameDomain
+
+    return {FrameDomain.BEAM.value: f"whose wall beside the magnet is at least {SHORT_WALL:g} thicknesses wide",
+            FrameDomain.SHORT_WALL.value: f"whose wall beside the magnet is under {SHORT_WALL:g} thicknesses "
+                                          "wide"}.get(domain, domain)
+
+
+def model_error(model: SectionModel, content_hash: str | None = None,
+                domain: str | None = None) -> ErrorBar | None:
+    """The bench's error bar for a model (None if the bench has not measured it); domain (a
+    `frame.FrameDomain` value): the spread over the bench's designs of that domain, if measured."""
     data = _error_table()
     try:
         entry = data["errors"][model.value]  # type: ignore[index]
         own = entry.get("by_design", {}).get(content_hash) if content_hash is not None else None
-        return ErrorBar(max=float(entry["max"]), median=float(entry["median"]),
-                        designs=int(entry.get("designs", data["designs"])),  # type: ignore[index]
-                        this_design=None if own is None else float(own["switch_rel_error"]))
+        part = entry.get("domains", {}).get(domain) if domain is not None else None
+        spread = part if part else entry
+        return ErrorBar(max=float(spread["max"]), median=float(spread["median"]),
+                        designs=int(spread.get("designs", data["designs"])),  # type: ignore[index]
+                        this_design=None if own is None else float(own["switch_rel_error"]),
+                        domain=domain if part else None)
     except (KeyError, TypeError, ValueError, AttributeError):
         return None
 
@@ -142,7 +159,8 @@ def describe_error_bar(bar: dict | None, model: str) -> str:
         return (f"it is the reference; its mesh error (default against a refined mesh, switching "
                 f"pressures): {own}max {100 * bar['max']:.2g} % over the {bar['designs']} designs "
                 "of the bench's mesh study")
-    spread = (f"over the bench's {bar['designs']} designs median {100 * bar['median']:.3g} %, "
+    within = "" if bar.get("domain") is None else f" {domain_label(bar['domain'])}"
+    spread = (f"over the bench's {bar['designs']} designs{within} median {100 * bar['median']:.3g} %, "
               f"max {100 * bar['max']:.3g} %")
     own = ("not measured for this design" if bar['this_design'] is None
            else f"this design {100 * bar['this_design']:.3g} %")
