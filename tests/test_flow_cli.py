@@ -14,7 +14,7 @@ KEYS = {"design", "tier", "frequency_hz", "fluid", "back_pressure_kpa", "p_high_
         "displaced_volume_ul", "outlet", "inlet", "net_volume_per_cycle_ul", "mean_flow_ml_min",
         "backflow_fraction", "peak_fluid_pressure_kpa", "pneumatic_work_mj", "hydraulic_efficiency",
         "closing_time_s", "reopening_time_s", "periodicity", "cycles", "solver_steps", "run_time_s",
-        "section_model", "tier_error", "solver_rtol"}
+        "section_model", "tier_error", "section_law_error", "solver_rtol"}
 
 
 def test_simulate_json_on_the_baseline(capsys):
@@ -30,6 +30,11 @@ def test_simulate_json_on_the_baseline(capsys):
     # the tier's error bar against the cells tier, as bench flow_tiers stored it
     bar = tier_error("quasi-static")
     assert bar is not None and data["tier_error"] == asdict(bar)
+    # and the frame's laws' effect on the flow against the FE's laws, as that bench stored it
+    from mehpp_cad.flow.tier_errors import section_law_error
+
+    laws = section_law_error("frame", "beam")   # the baseline's wall beside its magnets is 4.1 t wide
+    assert laws is not None and data["section_law_error"] == asdict(laws)
     out, inlet = data["outlet"], data["inlet"]
     # continuity over a closed cycle: the same net volume through both lines
     assert out["net_ul"] == pytest.approx(inlet["net_ul"], rel=1e-9)

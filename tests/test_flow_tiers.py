@@ -32,5 +32,21 @@ def test_error_bars_round_trip_and_describe(tmp_path, monkeypatch):
         line = tier_errors.describe_tier_error("lumped")
         assert "3 designs" in line and "2 % of the stroke" in line and "1/2" in line and "0.50" in line
         assert "reference" in tier_errors.describe_tier_error("cells")
+        # the section laws' error bar: absent until written, then read back under the model's name
+        assert tier_errors.section_law_error("frame") is None
+        assert "not measured" in tier_errors.describe_section_law_error("frame")
+        one = tier_statistics([100.0], [1000.0], [120.0])
+        tier_errors.write_tier_errors({"lumped": st}, [], "test point", quick=True,
+                                      section_laws={"frame": {**st, "domains": {"short_wall": one}}})
+        laws = tier_errors.section_law_error("frame")
+        assert laws is not None and laws.max == pytest.approx(0.2)
+        text = tier_errors.describe_section_law_error("frame")
+        assert "3 designs" in text and "max 20 %" in text and "--section fe" in text
+        # a domain the bench measured gets its own spread; one it did not, the whole set's
+        assert tier_errors.section_law_error("frame", "short_wall").max == pytest.approx(0.02)
+        assert "1 design whose wall beside the magnet is under" in tier_errors.describe_section_law_error(
+            "frame", "short_wall")
+        assert tier_errors.section_law_error("frame", "beam").max == pytest.approx(0.2)
+        assert "reference" in tier_errors.describe_section_law_error("fe")
     finally:
         tier_errors._table.cache_clear()

@@ -12,7 +12,9 @@ measures per tier: the error of the net volume per cycle in units of the
 design's stroke S (the reference's displaced volume of both sections), the
 direction of the net flow, the Spearman rank correlation over the set, and
 the CPU time per design. It writes the error bars to `flow/tier_errors.json`,
-which `mehpp simulate` and the sweep report quote.
+which `mehpp simulate` and the sweep report quote. Last, the section laws' share: the
+cells tier on the frame's laws against the cells tier on the FE's laws and levels
+(what `mehpp run` simulates), stored as the frame's `section_laws` error bar.
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ COLUMNS = ["tier", "setting", "cpu_s_per_design", "median_error", "max_error", "
 #: a reference net volume below this fraction of the stroke has no direction worth judging
 DIRECTION_FLOOR = 0.05
 TIERS = ("quasi-static", "lumped", "cells-coarse")
+#: the row of the cells tier on the FE's section laws (the frame's laws' error is measured against it)
+SECTION_LAWS = "cells-fe"
 
 
 def _designs(n_random: int):
@@ -73,6 +77,32 @@ def _run_tier(design, verdict, tier: str):
     return r, time.process_time() - c0
 
 
+def _fe_laws(design, row: dict, cpu: dict, failed: dict) -> None:
+    """The cells tier at its default on the FE's section laws and controller levels (what `mehpp run`
+    simulates) into row["cells-fe"] (uL; None, with the reason in failed, where the FE cannot screen
+    the design or finds that it does not pump)."""
+    from ..errors import BadInput, InternalError
+    from ..flow.api import design_verdict
+
+    from ..section.frame import design_domain
+
+    row[SECTION_LAWS] = None
+    row["domain"] = design_domain(design).value
+    try:
+        v = design_verdict(design, "fe")
+        if v.sequence.p_high is None or v.sequence.p_low is None:
+            failed[SECTION_LAWS].append(f"{design.name}: does not pump on the FE's laws")
+            return
+        r, c = _run_tier(design, v, "cells")
+    except (BadInput, InternalError) as exc:
+        failed[SECTION_LAWS].append(f"{design.name}: {exc}")
+        return
+    cpu[SECTION_LAWS].append(c)
+    row[SECTION_LAWS] = float(r.net_out) * 1e9
+    row[f"{SECTION_LAWS}_stroke_ul"] = float(sum(r.displaced.values())) * 1e9
+    row[f"{SECTION_LAWS}_periodicity"] = r.periodicity
+
+
 def tier_statistics(reference: list[float], strokes: list[float], values: list[float]) -> dict:
     """A tier's error bar from per-design net volumes (any unit) against the reference's."""
     from scipy.stats import spearmanr
@@ -92,7 +122,9 @@ def run(quick: bool) -> SuiteResult:
     from ..errors import BadInput, InternalError
 
     designs, skipped = _designs(3 if quick else 20)
-    per_design, cpu, failed = [], {t: [] for t in ("cells",) + TIERS}, {t: [] for t in TIERS}
+    per_design = []
+    cpu = {t: [] for t in ("cells", SECTION_LAWS) + TIERS}
+    failed = {t: [] for t in (SECTION_LAWS,) + TIERS}
     for d, v in designs:
         row = {"design": d.name, "hash": d.content_hash}
         for tier in ("cells",) + TIERS:
@@ -111,6 +143,7 @@ def run(quick: bool) -> SuiteResult:
             if tier == "cells":
                 row["stroke_ul"] = float(sum(r.displaced.values())) * 1e9
         else:
+            _fe_laws(d, row, cpu, failed)
             per_design.append(row)
     settings = {"quasi-static": "one state per section, closed form", "lumped": "one cell per section",
                 "cells-coarse": f"cells of <= {1e3 * COARSE_CELL_LENGTH:g} mm (sweeps, report curves)"}
@@ -128,20 +161,51 @@ def run(quick: bool) -> SuiteResult:
     rows.append({"tier": "cells (reference)", "setting": f"cells of <= {1e3 * DEFAULT_CELL_LENGTH:g} mm",
                  "cpu_s_per_design": statistics.median(cpu["cells"]), "median_error": 0.0, "max_error": 0.0,
                  "direction_right": "", "rank_correlation": 1.0, "failed": 0})
+    # the section laws' own error: the reference (frame's laws) against the same tier on the FE's
+    ran = [p for p in per_design if p[SECTION_LAWS] is not None]
+    laws = tier_statistics([p[SECTION_LAWS] for p in ran], [p[f"{SECTION_LAWS}_stroke_ul"] for p in ran],
+                           [p["cells"] for p in ran]) if ran else None
+    if laws is not None:
+        laws["cpu_s_per_design"] = statistics.median(cpu[SECTION_LAWS])
+        laws["failed"] = len(failed[SECTION_LAWS])
+        # and over the designs of each frame domain (a beam model of the walls holds or not)
+        laws["domains"] = {}
+        for dom in dict.fromkeys(p["domain"] for p in ran):
+            sub = [p for p in ran if p["domain"] == dom]
+            laws["domains"][dom] = tier_statistics([p[SECTION_LAWS] for p in sub],
+                                                   [p[f"{SECTION_LAWS}_stroke_ul"] for p in sub],
+                                                   [p["cells"] for p in sub])
+        rows.append({"tier": "cells on the frame's section laws", "setting": "against the cells tier on the "
+                     "FE's laws and controller levels (mehpp run's)", "cpu_s_per_design": rows[-1]["cpu_s_per_design"],
+                     "median_error": laws["median"], "max_error": laws["max"],
+                     "direction_right": f"{laws['direction_right']}/{laws['direction_judged']}",
+                     "rank_correlation": laws["rank_correlation"], "failed": laws["failed"]})
     point = "1 Hz, water, default tubing, the verdict's controller levels, the frame's section laws"
-    write_tier_errors(stats, per_design, point, quick)
-    table = ["| design | stroke (uL) | cells | cells-coarse | lumped | quasi-static |", "|---|---|---|---|---|---|"]
+    write_tier_errors(stats, per_design, point, quick, section_laws={"frame": laws} if laws else None)
+    table = ["| design | stroke (uL) | cells | cells-coarse | lumped | quasi-static | cells on the FE's laws |",
+             "|---|---|---|---|---|---|---|"]
     for p in per_design:
-        mark = {t: "" if p[f"{t}_periodicity"] == "periodic" else f" ({p[f'{t}_periodicity']})"
-                for t in ("cells",) + TIERS}
+        mark = {t: "" if p.get(f"{t}_periodicity", "periodic") == "periodic" else f" ({p[f'{t}_periodicity']})"
+                for t in ("cells", SECTION_LAWS) + TIERS}
         table.append(f"| {p['design']} | {p['stroke_ul']:.0f} | " + " | ".join(
             "failed" if p[t] is None else f"{p[t]:.0f}{mark[t]}"
-            for t in ("cells", "cells-coarse", "lumped", "quasi-static")) + " |")
+            for t in ("cells", "cells-coarse", "lumped", "quasi-static", SECTION_LAWS)) + " |")
     notes = [f"{len(per_design)} designs ({point}); error = |V - V_cells| / S, V the net volume per cycle, "
              f"S the cells tier's displaced volume of both sections; direction judged where |V_cells| >= "
              f"{100 * DIRECTION_FLOOR:g} % of S; rank correlation: Spearman over the set",
              "net volume per cycle (uL) by design and tier:\n\n" + "\n".join(table) + "\n"]
     notes += [f"skipped: {s}" for s in skipped]
     notes += [f"{tier} tier failed (left out of its statistics): {f}" for tier in TIERS for f in failed[tier]]
+    notes.append("the last row is the section model's share of the flow error: the cells tier at its default "
+                 "on the frame's section laws and its verdict's controller levels (`mehpp simulate`'s default) "
+                 "against the same on the FE's laws and levels (what `mehpp run` simulates), error in units "
+                 "of the latter's stroke")
+    notes += [f"no FE-laws reference (left out of the last row): {f}" for f in failed[SECTION_LAWS]]
+    if laws is not None:
+        from ..section.models import domain_label
+
+        notes += [f"the last row over the {e['designs']} designs {domain_label(dom)}: median "
+                  f"{100 * e['median']:.2g} %, max {100 * e['max']:.2g} % of the stroke, direction right "
+                  f"{e['direction_right']}/{e['direction_judged']}" for dom, e in laws["domains"].items()]
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes, extra={"per_design": per_design},
                        readme=readme_summary(NAME, quick, COLUMNS, rows, notes))

@@ -28,8 +28,11 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
                                        (null for the cells tier or when unmeasured): {median,
                                        max (net volume error in units of the stroke), designs,
                                        direction_right, direction_judged, rank_correlation}
-With --frequency-sweep F1,F2,... the object is {design, tier, section_model,
-frequency_sweep: {points: [the above per point], optimum_frequency_hz (over the periodic
+  section_law_error                    the same keys for the section model's laws against the FE's
+                                       (cells tier; bench flow_tiers; null for --section fe or
+                                       where unmeasured)
+With --frequency-sweep F1,F2,... the object is {design, tier, section_model, tier_error,
+section_law_error, frequency_sweep: {points: [the above per point], optimum_frequency_hz (over the periodic
 points; null if none pumps forward), no_reopening_frequency_hz}} (dynamic tiers only: the
 quasi-static tier has no frequency dependence); with --pump-curve P1,P2,... (kPa) it has
 pump_curve: {points, stall_pressure_kpa}. On the dynamic tiers each point runs to its
@@ -148,6 +151,7 @@ def run(args: argparse.Namespace) -> int:
     data = result.to_dict()
     data["section_model"] = verdict.model.value
     data["tier_error"] = _tier_error(tier)
+    data["section_law_error"] = _section_law_error(design, verdict.model.value)
     if args.plot:
         from ..flow.plots import write_flow_figure
 
@@ -157,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(data)
         return 0
     _print_point(design, data)
-    _print_tier_error(tier)
+    _print_tier_error(tier, design, verdict.model.value)
     if args.plot:
         print(f"wrote {args.plot}")
     return 0
@@ -168,7 +172,7 @@ def _curves(args, design, settings, tier, verdict) -> int:
     from ._common import print_json
 
     out: dict = {"design": design.name, "tier": tier.value, "section_model": verdict.model.value,
-                 "tier_error": _tier_error(tier)}
+                 "tier_error": _tier_error(tier), "section_law_error": _section_law_error(design, verdict.model.value)}
     if args.frequency_sweep is not None:
         sw = frequency_sweep(design, settings, args.frequency_sweep, tier, verdict=verdict,
                              max_cycles=args.cycles)
@@ -208,7 +212,7 @@ def _curves(args, design, settings, tier, verdict) -> int:
         stall = out["pump_curve"]["stall_pressure_kpa"]   # full precision in the JSON
         print("  stall pressure " + ("none: the net flow does not change sign over the curve" if stall is None
                                      else f"{stall:.3g} kPa"))
-    _print_tier_error(tier)
+    _print_tier_error(tier, design, verdict.model.value)
     if args.plot:
         print(f"wrote {args.plot}")
     return 0
@@ -229,11 +233,26 @@ def _tier_error(tier) -> dict | None:
     return None if bar is None else asdict(bar)
 
 
-def _print_tier_error(tier) -> None:
-    from ..flow.tier_errors import describe_tier_error
+def _section_law_error(design, model: str) -> dict | None:
+    """The section model's laws' measured effect on the net volume, over the bench designs of the
+    design's frame domain where measured (None for the FE or unmeasured)."""
+    from dataclasses import asdict
+
+    from ..flow.tier_errors import section_law_error
+    from ..section.frame import design_domain
+
+    bar = None if model == "fe" else section_law_error(model, design_domain(design).value)
+    return None if bar is None else asdict(bar)
+
+
+def _print_tier_error(tier, design, section_model: str) -> None:
+    from ..flow.tier_errors import describe_section_law_error, describe_tier_error
+    from ..section.frame import design_domain
 
     if tier.value != "cells":
         print(f"  {describe_tier_error(tier.value)}")
+    if section_model != "fe":
+        print(f"  {describe_section_law_error(section_model, design_domain(design).value)}")
 
 
 def _print_point(design, d: dict) -> None:

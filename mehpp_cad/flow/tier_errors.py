@@ -18,7 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["TierErrorBar", "tier_error", "describe_tier_error", "write_tier_errors", "ERRORS_FILE"]
+__all__ = ["TierErrorBar", "tier_error", "describe_tier_error", "section_law_error", "describe_section_law_error",
+           "write_tier_errors", "ERRORS_FILE"]
 
 ERRORS_FILE = Path(__file__).with_name("tier_errors.json")
 
@@ -46,9 +47,46 @@ def _table() -> dict | None:
 
 def tier_error(tier: str) -> TierErrorBar | None:
     """The bench's error bar for a tier ('quasi-static', 'lumped', 'cells-coarse'), None if not measured."""
+    return _bar("tiers", tier)
+
+
+def section_law_error(model: str, domain: str | None = None) -> TierErrorBar | None:
+    """The net volume's error from a section model's laws ('frame'): the cells tier on them against the
+    cells tier on the FE's laws and controller levels, over the bench's designs of `domain` (a
+    `frame.FrameDomain` value) where it measured some, else over all; None if not measured (or 'fe')."""
+    if domain is not None:
+        own = _bar("section_laws", model, domain)
+        if own is not None:
+            return own
+    return _bar("section_laws", model)
+
+
+def describe_section_law_error(model: str, domain: str | None = None) -> str:
+    """One line: how far the net volume on a section model's laws is from the one on the FE's."""
+    if model == "fe":
+        return "section laws: the FE's (the reference of the section bench)"
+    bar = section_law_error(model, domain)
+    if bar is None:
+        return (f"section laws: the {model} model's effect on the flow is not measured (mehpp bench --suite "
+                "flow_tiers measures the frame's)")
+    within = ""
+    if domain is not None and _bar("section_laws", model, domain) is not None:
+        from ..section.models import domain_label
+
+        within = " " + domain_label(domain)
+    return (f"section laws: the {model} model's against the FE's (bench flow_tiers, {bar.designs} "
+            f"design{'' if bar.designs == 1 else 's'}{within}, "
+            f"cells tier): net volume off by {100 * bar.median:.2g} % of the stroke (median; max "
+            f"{100 * bar.max:.2g} %), direction right on {bar.direction_right}/{bar.direction_judged}; "
+            "`--section fe` uses the FE's")
+
+
+def _bar(group: str, key: str, domain: str | None = None) -> TierErrorBar | None:
     data = _table()
     try:
-        e = data["tiers"][tier]  # type: ignore[index]
+        e = data[group][key]  # type: ignore[index]
+        if domain is not None:
+            e = e["domains"][domain]
         return TierErrorBar(median=float(e["median"]), max=float(e["max"]), designs=int(e["designs"]),
                             direction_right=int(e["direction_right"]),
                             direction_judged=int(e["direction_judged"]),
@@ -70,8 +108,9 @@ def describe_tier_error(tier: str) -> str:
 
 
 def write_tier_errors(tiers: dict[str, dict[str, Any]], by_design: list[dict[str, Any]], setting: str,
-                      quick: bool) -> Path:
-    """Store the bench's per-tier error bars (and its per-design numbers) where `tier_error` reads them."""
+                      quick: bool, section_laws: dict[str, dict[str, Any]] | None = None) -> Path:
+    """Store the bench's per-tier error bars (and its per-design numbers) where `tier_error` reads them;
+    section_laws: per section model, the cells tier on its laws against the cells tier on the FE's."""
     from datetime import date
 
     from ..atomic import atomic_write_text
@@ -81,6 +120,6 @@ def write_tier_errors(tiers: dict[str, dict[str, Any]], by_design: list[dict[str
         "date": date.today().isoformat(), "operating_point": setting,
         "unit": "|V - V_cells| / S: net volume per cycle against the cells tier at its default "
                 "resolution, S that reference's displaced volume of both sections",
-        "tiers": tiers, "by_design": by_design}, indent=2) + "\n")
+        "tiers": tiers, "section_laws": section_laws or {}, "by_design": by_design}, indent=2) + "\n")
     _table.cache_clear()
     return ERRORS_FILE
