@@ -292,6 +292,20 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
     return k_s
 
 
+def _short_wall_note(model: SectionModel, geom: SectionGeometry) -> list[str]:
+    """The frame's warning where its beam model of the wall beside the magnet does not hold
+    (`frame.FrameDomain.SHORT_WALL`); nothing for the other models or domains."""
+    if model is not SectionModel.FRAME:
+        return []
+    from .section.frame import SHORT_WALL, FrameDomain, frame_domain, free_wall_thicknesses
+
+    if frame_domain(geom) is not FrameDomain.SHORT_WALL:
+        return []
+    return [f"the wall beside the magnet is {free_wall_thicknesses(geom):.2g} wall thicknesses wide (under "
+            f"{SHORT_WALL:g}): a squat block, which the frame's beam model does not hold; its error bar is "
+            "that of the bench's designs like it (section.model = \"fe\" or --section fe for this design)"]
+
+
 def _sway_note(design: Design, geom: SectionGeometry, z: np.ndarray, opening: np.ndarray,
                z_end: float) -> list[str]:
     """The 3-D sway estimate's warning of one design (`_sway_notes` with a batch of one)."""
@@ -590,7 +604,7 @@ def section_verdict_table(designs: Sequence[Design], z: np.ndarray, closing: np.
         fr, fl = used[i]
         notes.append(tuple(_fold_notes("right", z[i], p_right[i], rl, rh, fr)
                            + _fold_notes("left", z[i], p_left[i], ll, lh, fl) + path_notes.get(i, [])
-                           + sway[j]))
+                           + sway[j] + _short_wall_note(models[i], right_geo[i])))
     table = VerdictTable(models=[models[i] for i in good], supports=[right_geo[i].support for i in good],
                          z=z[good], p_right=p_right[good], p_left=p_left[good], k_secant=k_s[good],
                          pressure_scale=scale, right=right, left=left, sequence=seq, right_range=r_rng,

@@ -168,6 +168,13 @@ def test_frame_domain_is_the_free_wall_beside_the_magnet_in_thicknesses(baseline
     assert frame_domain(strong) is FrameDomain.SHORT_WALL
 
 
+def test_a_frame_verdict_outside_the_beam_domain_says_so(baseline):
+    strong = load_design(DESIGNS / "too_strong.toml")
+    notes = [n for n in screen(strong, section_model="frame").to_dict()["section"]["notes"] if "squat block" in n]
+    assert len(notes) == 1 and "1.2 wall thicknesses wide (under 2.5)" in notes[0]
+    assert not any("squat block" in n for n in screen(baseline, section_model="frame").to_dict()["section"]["notes"])
+
+
 def test_the_bench_error_bars_by_domain_hold_their_designs():
     """bench_errors.json's consistency (a lookup check, not physics): each domain's spread covers
     the designs filed under it, and the domains' counts add up to the set."""
