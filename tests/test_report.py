@@ -116,6 +116,15 @@ def test_sweep_report_claims_only_designs_in_the_database(sweep_dir):
     margins = [rows[int(line[1])]["margin"] for line in ranked[0][2:]]
     assert margins == sorted(margins, reverse=True)
     assert check_images(sweep_dir) >= 4
+    # the section model's domains: the count of pumping designs in each, from the database
+    from collections import Counter
+
+    pumps = Counter(r["section.error_bar.domain"] for r in rows.values()
+                    if r["error"] is None and r["sequence.peristaltic"] == 1)
+    line = [x for x in md.splitlines() if x.startswith("Section model: the frame")]
+    assert len(line) == 1 and f"of the {sum(pumps.values())} designs that pump" in line[0]
+    assert f"{pumps.get('beam', 0)} whose wall beside the magnet is at least 2.5" in line[0]
+    assert f"{pumps.get('short_wall', 0)} whose wall beside the magnet is under 2.5" in line[0]
 
 
 def test_report_command_rewrites_and_refuses_non_sweeps(sweep_dir, tmp_path, capsys):

@@ -95,6 +95,27 @@ def _category(r: dict) -> int:
     return 3 if r.get("passes") == 1 else 2
 
 
+def _section_domain_line(rows: list[dict]) -> str | None:
+    """How many of the designs that pump lie outside the frame's beam domain, with both domains'
+    error bars (None when no pumping design was screened by the frame or none is measured)."""
+    from ..section.models import SectionModel, domain_label, model_error
+
+    pumps = [r for r in rows if _category(r) >= 2 and r.get("section.model") == SectionModel.FRAME.value]
+    if not pumps:
+        return None
+    counts = Counter(r.get("section.error_bar.domain") for r in pumps)
+    parts = []
+    for dom in ("beam", "short_wall"):
+        bar = model_error(SectionModel.FRAME, None, dom)
+        if bar is None or bar.domain != dom:
+            return None
+        parts.append(f"{counts.get(dom, 0)} {domain_label(dom)} (the bench's designs like them: "
+                     f"within {100 * bar.max:.2g} %, median {100 * bar.median:.2g} %)")
+    return (f"Section model: the frame; of the {len(pumps)} designs that pump, " + "; ".join(parts)
+            + ". Its switching pressures' error against the FE depends on that width: check a pick "
+            "from the narrower ones with `mehpp run` (the FE).")
+
+
 def _axis_values(rows: list[dict], key: str) -> tuple[np.ndarray, list[str] | None]:
     """Numbers for a parameter column; strings/lists map to category positions."""
     vals = [r.get(key) for r in rows]
@@ -232,6 +253,10 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
              + ("; " if spec.grid and spec.sample_keys else "")
              + "; ".join(f"{vk.key} ({spec.sample_info['method']}, {spec.n_sample} samples)"
                          for vk in spec.sample_keys) + ".")
+
+    domain_line = _section_domain_line(rows)
+    if domain_line:
+        rep.para(domain_line)
 
     from ..flow.tier_errors import describe_tier_error
 
