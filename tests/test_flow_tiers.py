@@ -50,3 +50,17 @@ def test_error_bars_round_trip_and_describe(tmp_path, monkeypatch):
         assert "reference" in tier_errors.describe_section_law_error("fe")
     finally:
         tier_errors._table.cache_clear()
+
+
+def test_flow_section_model_takes_the_fe_where_the_frame_is_no_beam():
+    """auto resolves by the frame's domain for one design's flow (the FE itself is not run here)."""
+    from conftest import DESIGNS, load_raw, set_dotted
+    from mehpp_cad.design import design_from_dict, load_design
+    from mehpp_cad.flow.api import flow_section_model
+
+    base, strong = load_design(DESIGNS / "baseline.toml"), load_design(DESIGNS / "too_strong.toml")
+    assert flow_section_model(base) == "auto"            # a 4.1 t wall beside the magnet: the frame
+    assert flow_section_model(strong) == "fe"            # 1.2 t: the FE
+    assert flow_section_model(strong, "frame") == "frame"  # asked for: kept
+    pinned = design_from_dict(set_dotted(load_raw("too_strong"), "section.model", "linear"))
+    assert flow_section_model(pinned) == "linear"        # the design's own choice: kept

@@ -49,7 +49,7 @@ def _designs(n_random: int):
         if i >= len(shipped) and n_kept >= n_random:
             break
         try:
-            v = design_verdict(d)
+            v = design_verdict(d, "frame")   # the tiers are compared on the frame's laws
         except BadInput as exc:
             skipped.append(f"{d.name}: {exc}")
             continue

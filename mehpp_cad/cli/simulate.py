@@ -7,8 +7,11 @@ integrated to the periodic state), `quasi-static` (the closed-form
 slow-drive limit, sections switching on their hysteresis loops, each stroke
 split by the resistances of the lines and the sections). The two one-state
 tiers are far from the cells tier (bench flow_tiers: the output says how far).
-The section laws come from the design's section model (auto: the frame) unless
---section says otherwise. Tubing defaults: 4 mm inner diameter, 0.2 m per line.
+The section laws come from the design's section model unless --section says
+otherwise; auto is the frame where a beam model of the walls holds and the FE
+where the wall beside the magnet is under 2.5 wall thicknesses (there the
+frame's laws move the net volume by up to tens of % of the stroke: bench
+flow_tiers; the FE takes about a minute the first time, its curves are stored). Tubing defaults: 4 mm inner diameter, 0.2 m per line.
 
 JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
   design, tier, frequency_hz, fluid, back_pressure_kpa, p_high_kpa, p_low_kpa
@@ -89,7 +92,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--cells-right", type=int, default=None,
                    help="cells in the right section (default: cells of at most 0.625 mm, 48 for the baseline)")
     p.add_argument("--section", default=None, choices=SECTION_CHOICES,
-                   help="section model for the wall law (default: the design's section.model, auto)")
+                   help="section model for the wall law (default: the design's section.model; auto is the "
+                        "frame, or the FE where the wall beside the magnet is under 2.5 wall thicknesses)")
     p.add_argument("--frequency-sweep", metavar="F1,F2,...", type=_floats, default=None,
                    help="mean flow at these frequencies (Hz): the optimum, where the magnet section stops reopening")
     p.add_argument("--pump-curve", metavar="P1,P2,...", type=_floats, default=None,
@@ -161,6 +165,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(data)
         return 0
     _print_point(design, data)
+    _print_laws_choice(design, args.section, verdict.model.value)
     _print_tier_error(tier, design, verdict.model.value)
     if args.plot:
         print(f"wrote {args.plot}")
@@ -212,6 +217,7 @@ def _curves(args, design, settings, tier, verdict) -> int:
         stall = out["pump_curve"]["stall_pressure_kpa"]   # full precision in the JSON
         print("  stall pressure " + ("none: the net flow does not change sign over the curve" if stall is None
                                      else f"{stall:.3g} kPa"))
+    _print_laws_choice(design, args.section, verdict.model.value)
     _print_tier_error(tier, design, verdict.model.value)
     if args.plot:
         print(f"wrote {args.plot}")
@@ -243,6 +249,19 @@ def _section_law_error(design, model: str) -> dict | None:
 
     bar = None if model == "fe" else section_law_error(model, design_domain(design).value)
     return None if bar is None else asdict(bar)
+
+
+def _print_laws_choice(design, requested: str | None, used: str) -> None:
+    """Why auto ran this design on the FE's laws (a wall too narrow for the frame's beam model)."""
+    from ..section.frame import design_domain, free_wall_thicknesses
+    from ..section.geometry import section_geometry
+
+    if requested is not None or design.section.model != "auto" or used != "fe":
+        return
+    free = free_wall_thicknesses(section_geometry(design, with_magnet=True))
+    print(f"  section laws: the FE's, since the wall beside the magnet is {free:.2g} wall thicknesses wide "
+          f"({design_domain(design).value}: the frame's beam model does not hold there); --section frame "
+          "for the fast laws")
 
 
 def _print_tier_error(tier, design, section_model: str) -> None:

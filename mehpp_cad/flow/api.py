@@ -22,7 +22,7 @@ from .network import PumpModel
 from .quasistatic import quasi_static_cycle
 from .setup import FlowSettings, pump_model
 
-__all__ = ["Tier", "simulate", "simulate_model", "design_verdict", "DEFAULT_RTOL", "CELLS_RTOL",
+__all__ = ["Tier", "simulate", "simulate_model", "design_verdict", "flow_section_model", "DEFAULT_RTOL", "CELLS_RTOL",
            "CELLS_WARMUP_CYCLES", "CELLS_WARMUP_RTOL_FACTOR"]
 
 
@@ -57,13 +57,30 @@ class Tier(enum.Enum):
     CELLS = "cells"
 
 
+def flow_section_model(design: Design, requested: str | None = None) -> str:
+    """The section model whose laws one design's flow runs on: `requested`, else the design's
+    section.model, with `auto` resolved by the frame's domain: the screens' fast frame where a
+    beam model of the walls holds, the FE where it does not (a rectangular lumen whose wall beside
+    the magnet is under `frame.SHORT_WALL` thicknesses). bench flow_tiers measures the frame's laws
+    against the FE's on the net volume per cycle: within a few % of the stroke for the beams, up
+    to tens of % for the narrow walls (README: *Which tier to trust*); the FE costs about a minute
+    per design, once (its curves are stored). Sweeps keep the frame (their verdicts are the screen's)."""
+    name = requested if requested is not None else design.section.model
+    if name != "auto" or design.channel.cross_section != "rectangular":
+        return name
+    from ..section.frame import FrameDomain, design_domain
+
+    return "fe" if design_domain(design) is FrameDomain.SHORT_WALL else name
+
+
 def design_verdict(design: Design, section_model: str | None = None) -> SectionVerdict:
-    """The section verdict the flow model takes its laws from (magnet curves from the screen)."""
+    """The section verdict the flow model takes its laws from (magnet curves from the screen), by
+    `flow_section_model(design, section_model)`."""
     from ..screen import magnet_curves
     from ..verdict import section_verdict
 
     c = magnet_curves(design)
-    return section_verdict(design, c.z, c.closing, c.opening, model=section_model)
+    return section_verdict(design, c.z, c.closing, c.opening, model=flow_section_model(design, section_model))
 
 
 def _section_volumes(model: PumpModel, v: np.ndarray) -> dict[str, np.ndarray]:
