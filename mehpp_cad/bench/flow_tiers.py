@@ -83,7 +83,6 @@ def _fe_laws(design, row: dict, cpu: dict, failed: dict) -> None:
     the design or finds that it does not pump)."""
     from ..errors import BadInput, InternalError
     from ..flow.api import design_verdict
-
     from ..section.frame import design_domain
 
     row[SECTION_LAWS] = None
