@@ -226,3 +226,30 @@ def test_workers_do_not_change_the_search(tmp_path):
     assert two.computed == one.computed
     assert [(e.x, e.score, e.values) for e in two.feasible] == [(e.x, e.score, e.values) for e in one.feasible]
     assert two.history == one.history
+
+
+def test_beam_walls_keeps_candidates_where_the_frame_is_a_beam(tmp_path):
+    """constraints.beam_walls: a candidate whose wall beside the magnets is under frame.SHORT_WALL
+    thicknesses is infeasible (the baseline's 6 mm magnets and 1.2 mm wall in a 12 mm lumen leave
+    (6 - 3 - 0.1) / 1.2 = 2.42 t; in 16 mm, 4.08 t), scored by its shortfall; off by default."""
+    _, plain = _spec(tmp_path)
+    _, beams = _spec(tmp_path, constraints={"beam_walls": True})
+    _, off = _spec(tmp_path, constraints={"beam_walls": False})
+    assert off.spec_hash == plain.spec_hash != beams.spec_hash   # unset and false: the same runs
+    x = np.array([[1.69, 12.0], [1.69, 16.0]])
+    narrow, wide = _evaluate(beams, x, "left_to_right")
+    assert not narrow.feasible and "beam_walls" in narrow.reason
+    from mehpp_cad.robust.optimize import PENALTY
+
+    assert narrow.score == pytest.approx(PENALTY * 1.5 + (2.5 - 2.9 / 1.2) / 2.5, rel=1e-12)
+    assert wide.feasible
+    free_narrow, free_wide = _evaluate(plain, x, "left_to_right")
+    assert "beam_walls" not in free_narrow.reason and free_wide.value == wide.value
+
+
+def test_beam_walls_must_be_a_boolean(tmp_path):
+    raw = {"name": "t", "base": str(DESIGNS / "baseline.toml"), "free": dict(FREE),
+           "constraints": {"beam_walls": "yes"}}
+    with pytest.raises(BadInput) as err:
+        optimize_spec_from_dict(raw, tmp_path / "spec.toml")
+    assert err.value.key == "constraints.beam_walls"

@@ -13,6 +13,9 @@ The spec (TOML, beside a base design like a sweep spec):
     max_chamber_kpa = 40           # |controller levels| at most this
     min_yield = 0.9                # tolerance yield (mehpp yield) at least this ...
     yield_samples = 32             # ... from this many samples
+    beam_walls = true              # the wall beside the magnet at least frame.SHORT_WALL
+                                   # thicknesses wide: where the fast frame model is a beam
+                                   # (its error bar there 7 % at worst, 87 % outside: bench section)
     [run]
     population = 6                 # candidates per free key (scipy's popsize)
     generations = 30
@@ -35,7 +38,8 @@ implementation each, from the screen's verdict):
   direction of the flow wrong on 3-5 of 18 designs: bench flow_tiers).
 
 A candidate that breaks a constraint (does not pump, cannot be built or
-screened, exceeds max_chamber_kpa, yields less than min_yield) scores
+screened, exceeds max_chamber_kpa, yields less than min_yield, has a wall
+beside its magnets narrower than beam_walls allows) scores
 PENALTY plus its violation, so every feasible one beats it and no reported
 design breaks one. Search: scipy's differential_evolution (vectorised: a
 generation is one batch through the one screen pipeline), seeded, no
@@ -110,6 +114,7 @@ class OptimizeSpec:
     max_chamber: float | None       #: Pa
     min_yield: float | None
     yield_samples: int
+    beam_walls: bool                #: candidates outside the frame's beam domain are infeasible
     population: int
     generations: int
     seed: int
@@ -130,6 +135,8 @@ class OptimizeSpec:
         body = {"base": self.base_raw, "objective": names[0] if len(names) == 1 else names,
                 "free": [[f.key, f.low, f.high] for f in self.free],
                 "constraints": [self.max_chamber, self.min_yield, self.yield_samples]}
+        if self.beam_walls:   # named only when set, so the specs without it keep their hashes
+            body["beam_walls"] = True
         if Objective.NET_VOLUME in self.objectives:   # its flow tier (it was once the quasi-static one)
             from ..flow.setup import COARSE_CELL_LENGTH
 
@@ -173,7 +180,7 @@ def _integer(v: Any, where: str, lo: int, hi: int) -> int:
 
 
 _KNOWN = {"": {"name", "description", "base", "objective", "free", "constraints", "run"},
-          "constraints": {"max_chamber_kpa", "min_yield", "yield_samples"},
+          "constraints": {"max_chamber_kpa", "min_yield", "yield_samples", "beam_walls"},
           "run": {"population", "generations", "seed", "tol"}}
 
 
@@ -240,11 +247,14 @@ def optimize_spec_from_dict(raw: dict[str, Any], path: str | Path = "spec.toml")
     min_yield = cons.get("min_yield")
     min_yield = None if min_yield is None else _number(min_yield, "constraints.min_yield", 0.0, 1.0)
     ys = _integer(cons.get("yield_samples", 32), "constraints.yield_samples", 8, 100_000)
+    beam_walls = cons.get("beam_walls", False)
+    if not isinstance(beam_walls, bool):
+        raise BadInput("constraints.beam_walls", beam_walls, "must be true or false")
     run = _table(raw.get("run", {}), "run")
     _reject_unknown(run, "run")
     return OptimizeSpec(
         raw=raw, name=name, path=str(path), base_raw=base_raw, objectives=objectives, free=tuple(free),
-        max_chamber=max_ch, min_yield=min_yield, yield_samples=ys,
+        max_chamber=max_ch, min_yield=min_yield, yield_samples=ys, beam_walls=beam_walls,
         population=_integer(run.get("population", 6), "run.population", 2, 1000),
         generations=_integer(run.get("generations", 30), "run.generations", 1, 100_000),
         seed=_integer(run.get("seed", 1), "run.seed", 0, 2**32 - 1),
@@ -328,6 +338,18 @@ def _objective_value(objective: Objective, design: Design, row) -> float:
                     verdict=sec).net_out * 1e9
 
 
+def _short_wall(design: Design) -> float | None:
+    """(SHORT_WALL - free wall) / SHORT_WALL where the design's wall beside its magnets is narrower
+    than `frame.SHORT_WALL` thicknesses (outside the frame's beam domain), else None."""
+    from ..section.frame import SHORT_WALL, FrameDomain, frame_domain, free_wall_thicknesses
+    from ..section.geometry import section_geometry
+
+    g = section_geometry(design, with_magnet=True)
+    if frame_domain(g) is not FrameDomain.SHORT_WALL:
+        return None
+    return (SHORT_WALL - free_wall_thicknesses(g)) / SHORT_WALL  # type: ignore[operator]
+
+
 def _evaluate(spec: OptimizeSpec, xs: np.ndarray, base_direction: str,
               raws: list[dict[str, Any]] | None = None) -> list[Evaluation]:
     """Score a batch of candidates (S, n_free) through the one screen pipeline.
@@ -344,10 +366,17 @@ def _evaluate(spec: OptimizeSpec, xs: np.ndarray, base_direction: str,
             raw = spec.design_raw(x, f"{spec.name}-candidate") if raws is None else raws[i]
             d = design_from_dict(raw)
             check_buildable(d)
-            designs.append(d)
-            where.append(i)
         except BadInput as exc:
             out[i] = Evaluation(tuple(map(float, x)), PENALTY * 3, None, False, f"not buildable: {exc.key}")
+            continue
+        short = _short_wall(d) if spec.beam_walls else None
+        if short is not None:
+            # the shortfall in units of SHORT_WALL, so the search is led back into the domain
+            out[i] = Evaluation(tuple(map(float, x)), PENALTY * 1.5 + short, None, False,
+                                "wall beside the magnet under frame.SHORT_WALL thicknesses (beam_walls)")
+            continue
+        designs.append(d)
+        where.append(i)
     rows = screen_batch_or_errors(designs) if designs else []
     for i, d, r in zip(where, designs, rows):
         x = tuple(map(float, xs[i]))
