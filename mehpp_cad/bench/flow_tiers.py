@@ -1,11 +1,11 @@
 """Benchmark suite "flow_tiers": the cheap flow tiers against the cells tier, design by design.
 
-Sweeps rank designs by flow on a one-state-per-section tier (quasi-static or
-lumped); `mehpp simulate` answers on the cells tier. Over the shipped designs
-and seeded random valid designs that pump (drawn as the section bench draws
-them; those the frame cannot screen or that do not pump are skipped), each at
-1 Hz, water, default tubing and its verdict's controller levels (the frame,
-as `mehpp simulate` uses it), this suite runs the quasi-static tier, the
+Sweeps once ranked designs by flow on a one-state-per-section tier
+(quasi-static or lumped); `mehpp simulate` answers on the cells tier. Over the
+shipped designs and seeded random valid designs that pump (drawn as the
+section bench draws them; those the frame cannot screen or that do not pump
+are skipped), each at 1 Hz, water, default tubing and its verdict's
+controller levels (the frame's, as sweeps use it), this suite runs the quasi-static tier, the
 lumped tier, the cells tier at `flow.setup.COARSE_CELL_LENGTH`, twice the
 default cell length ("cells-coarse": the sweeps' and the report curves') and the cells tier at its default (the reference), and
 measures per tier: the error of the net volume per cycle in units of the
@@ -196,7 +196,8 @@ def run(quick: bool) -> SuiteResult:
     notes += [f"skipped: {s}" for s in skipped]
     notes += [f"{tier} tier failed (left out of its statistics): {f}" for tier in TIERS for f in failed[tier]]
     notes.append("the last row is the section model's share of the flow error: the cells tier at its default "
-                 "on the frame's section laws and its verdict's controller levels (`mehpp simulate`'s default) "
+                 "on the frame's section laws and its verdict's controller levels (what sweeps and the optimiser use, and "
+                 "`mehpp simulate` where the wall beside the magnet is at least 2.5 wall thicknesses wide) "
                  "against the same on the FE's laws and levels (what `mehpp run` simulates), error in units "
                  "of the latter's stroke")
     notes += [f"no FE-laws reference (left out of the last row): {f}" for f in failed[SECTION_LAWS]]
