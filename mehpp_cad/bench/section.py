@@ -1,7 +1,7 @@
 """Benchmark suite "section": each section model's time and error against the finite elements.
 
 Set: the shipped designs plus random valid rectangular designs (seeded;
-the first 20 that the FE and the frame can both screen in the full run, 3
+the first 40 that the FE and the frame can both screen in the full run, 3
 with --quick; those they cannot are listed). For each design the magnet curves come
 from the force engine (closed forms, exact to ~1e-10), so the only model
 difference is the wall. Reference: the FE at its default mesh; its own
@@ -154,7 +154,9 @@ def run(quick: bool) -> SuiteResult:
     from ..section.frame import design_domain
 
     names = ("baseline",) if quick else ("baseline", "paper", "too_strong")
-    n_random = 3 if quick else 20
+    # 40: with 20, the frame's error in each of its domains rested on 9 and 14 designs, and 19 more
+    # beam-domain designs held out (other seeds) found a worst case of 50 % where the 9 gave 6.8 %
+    n_random = 3 if quick else 40
     shipped = [load_design(DESIGNS / f"{n}.toml") for n in names]
     # seeded order: the first n_random random designs both the FE and the frame can screen (a
     # design one of them cannot -- its path folds at the rest height, or the FE's ends by a

@@ -15,7 +15,7 @@ The spec (TOML, beside a base design like a sweep spec):
     yield_samples = 32             # ... from this many samples
     beam_walls = true              # the wall beside the magnet at least frame.SHORT_WALL
                                    # thicknesses wide: where the fast frame model is a beam
-                                   # (its error bar there 7 % at worst, 87 % outside: bench section)
+                                   # (its error bars inside and outside: bench section)
     [run]
     population = 6                 # candidates per free key (scipy's popsize)
     generations = 30
