@@ -120,7 +120,8 @@ def run(quick: bool) -> SuiteResult:
 
     from ..errors import BadInput, InternalError
 
-    designs, skipped = _designs(3 if quick else 20)
+    # 40, as the section bench: the section laws' row splits its designs by the frame's domain
+    designs, skipped = _designs(3 if quick else 40)
     per_design = []
     cpu = {t: [] for t in ("cells", SECTION_LAWS) + TIERS}
     failed = {t: [] for t in (SECTION_LAWS,) + TIERS}
