@@ -297,11 +297,12 @@ def _short_wall_note(model: SectionModel, geom: SectionGeometry) -> list[str]:
     (`frame.FrameDomain.SHORT_WALL`); nothing for the other models or domains."""
     if model is not SectionModel.FRAME:
         return []
-    from .section.frame import SHORT_WALL, FrameDomain, frame_domain, free_wall_thicknesses
+    from .section.frame import SHORT_WALL, short_wall_thicknesses
 
-    if frame_domain(geom) is not FrameDomain.SHORT_WALL:
+    short = short_wall_thicknesses(geom)
+    if short is None:
         return []
-    return [f"the wall beside the magnet is {free_wall_thicknesses(geom):.2g} wall thicknesses wide (under "
+    return [f"the wall beside the magnet is {short:.2g} wall thicknesses wide (under "
             f"{SHORT_WALL:g}): a squat block, which the frame's beam model does not hold; its error bar is "
             "that of the bench's designs like it (section.model = \"fe\" or --section fe for this design)"]
 

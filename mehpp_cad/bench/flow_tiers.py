@@ -196,9 +196,11 @@ def run(quick: bool) -> SuiteResult:
              "net volume per cycle (uL) by design and tier:\n\n" + "\n".join(table) + "\n"]
     notes += [f"skipped: {s}" for s in skipped]
     notes += [f"{tier} tier failed (left out of its statistics): {f}" for tier in TIERS for f in failed[tier]]
+    from ..section.frame import SHORT_WALL
+
     notes.append("the last row is the section model's share of the flow error: the cells tier at its default "
                  "on the frame's section laws and its verdict's controller levels (what sweeps and the optimiser use, and "
-                 "`mehpp simulate` where the wall beside the magnet is at least 2.5 wall thicknesses wide) "
+                 f"`mehpp simulate` where the wall beside the magnet is at least {SHORT_WALL:g} wall thicknesses wide) "
                  "against the same on the FE's laws and levels (what `mehpp run` simulates), error in units "
                  "of the latter's stroke")
     notes += [f"no FE-laws reference (left out of the last row): {f}" for f in failed[SECTION_LAWS]]

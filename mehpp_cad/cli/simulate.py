@@ -253,12 +253,14 @@ def _section_law_error(design, model: str) -> dict | None:
 
 def _print_laws_choice(design, requested: str | None, used: str) -> None:
     """Why auto ran this design on the FE's laws (a wall too narrow for the frame's beam model)."""
-    from ..section.frame import SHORT_WALL, free_wall_thicknesses
+    from ..section.frame import SHORT_WALL, short_wall_thicknesses
     from ..section.geometry import section_geometry
 
     if requested is not None or design.section.model != "auto" or used != "fe":
         return
-    free = free_wall_thicknesses(section_geometry(design, with_magnet=True))
+    free = short_wall_thicknesses(section_geometry(design, with_magnet=True))
+    if free is None:
+        return
     print(f"  section laws: the FE's, since the wall beside the magnet is {free:.2g} wall thicknesses wide "
           f"(under {SHORT_WALL:g}: the frame's beam model does not hold there); --section frame for the fast laws")
 

@@ -341,13 +341,11 @@ def _objective_value(objective: Objective, design: Design, row) -> float:
 def _short_wall(design: Design) -> float | None:
     """(SHORT_WALL - free wall) / SHORT_WALL where the design's wall beside its magnets is narrower
     than `frame.SHORT_WALL` thicknesses (outside the frame's beam domain), else None."""
-    from ..section.frame import SHORT_WALL, FrameDomain, frame_domain, free_wall_thicknesses
+    from ..section.frame import SHORT_WALL, short_wall_thicknesses
     from ..section.geometry import section_geometry
 
-    g = section_geometry(design, with_magnet=True)
-    if frame_domain(g) is not FrameDomain.SHORT_WALL:
-        return None
-    return (SHORT_WALL - free_wall_thicknesses(g)) / SHORT_WALL  # type: ignore[operator]
+    short = short_wall_thicknesses(section_geometry(design, with_magnet=True))
+    return None if short is None else (SHORT_WALL - short) / SHORT_WALL
 
 
 def _evaluate(spec: OptimizeSpec, xs: np.ndarray, base_direction: str,

@@ -150,11 +150,17 @@ def free_wall_thicknesses(g: SectionGeometry) -> float | None:
     return (g.lumen_width / 2 - m.half_width - m.clearance) / g.thickness
 
 
-def frame_domain(g: SectionGeometry) -> FrameDomain:
-    """The section's `FrameDomain` (a rectangular lumen's; the circular one has no pocket wall)."""
+def short_wall_thicknesses(g: SectionGeometry) -> float | None:
+    """`free_wall_thicknesses` where the section is in the SHORT_WALL domain (a rectangular lumen's
+    wall beside the magnet under SHORT_WALL thicknesses; the circular one has no pocket wall), else None."""
     free = free_wall_thicknesses(g)
     short = g.cross_section is CrossSection.RECTANGULAR and free is not None and free < SHORT_WALL
-    return FrameDomain.SHORT_WALL if short else FrameDomain.BEAM
+    return free if short else None
+
+
+def frame_domain(g: SectionGeometry) -> FrameDomain:
+    """The section's `FrameDomain`."""
+    return FrameDomain.BEAM if short_wall_thicknesses(g) is None else FrameDomain.SHORT_WALL
 
 
 def design_domain(design) -> FrameDomain:
@@ -906,9 +912,10 @@ def frame_section_curve(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | No
             zc = z[real & touch]
             notes.append(f"the pocket wall touches the magnet for z in [{zc.min() * 1e3:.3g}, "
                          f"{zc.max() * 1e3:.3g}] mm")
-    if frame_domain(geom) is FrameDomain.SHORT_WALL:
+    short = short_wall_thicknesses(geom)
+    if short is not None:
         # measured: a 12.3 mm magnet in a 16.1 mm lumen (free wall 1.3 t) is 12-30 % soft vs the FE
-        notes.append(f"the wall beside the magnet is only {free_wall_thicknesses(geom):.2g} thicknesses "
+        notes.append(f"the wall beside the magnet is only {short:.2g} thicknesses "
                      "wide: a beam model is poor there (the FE is up to 30 % stiffer)")
     return SectionCurve(z=z.copy(), p=p[0], model="frame", rel_error_estimate=FRAME_REL_ERROR,
                         notes=tuple(notes))
