@@ -175,11 +175,11 @@ def test_fe_mesh_sets_the_mesh_of_every_curve_in_its_block_and_is_undone_after(s
 
 
 def test_the_benchs_relative_switching_error_judges_near_zero_pressures_against_p_l():
-    from mehpp_cad.bench.section import _relative_switch_error
+    from mehpp_cad.section.fe_check import relative_switch_error
 
     ref = np.array([[10.0, -0.1, 2.0], [np.nan, 1.0, 2.0]])
     sw = np.array([[11.0, 0.1, 2.0], [np.nan, np.nan, 2.2]])
-    rel = _relative_switch_error(sw, ref, np.array([2.0, 2.0]))
+    rel = relative_switch_error(sw, ref, np.array([2.0, 2.0]))
     # 1/10; 0.2 against P_L = 2 (not against 0.1); 0; neither switches: 0; only one does: inf
     np.testing.assert_allclose(rel[0], [0.1, 0.1, 0.0], rtol=1e-14)
     assert rel[1, 0] == 0.0 and rel[1, 1] == np.inf and rel[1, 2] == pytest.approx(0.1, rel=1e-14)

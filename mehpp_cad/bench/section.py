@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from ..section.fe_check import relative_switch_error, switching_pressures
 from . import SuiteResult
 
 NAME = "section"
@@ -94,12 +95,6 @@ def domain_errors(per_design: list[dict[str, Any]], model: str) -> dict[str, dic
         out[dom] = {"max": float(max(errs)), "median": float(median(errs)), "designs": len(errs),
                     "verdicts_equal": f"{same}/{len(errs)}"}
     return out
-
-
-def _switching(v) -> np.ndarray:
-    """[right close, right open, left close] in Pa (nan where a section never switches)."""
-    vals = [v.right.p_close, v.right.p_open, v.left.p_close]
-    return np.array([np.nan if x is None else x * v.pressure_scale for x in vals])
 
 
 def _common(v, r, side: str) -> np.ndarray:
@@ -185,19 +180,19 @@ def run(quick: bool) -> SuiteResult:
     fe_time = median(fe_times)
     fe_cpu = None if any(c is None for c in fe_cpus) else median(fe_cpus)
     ref_scale = np.array([v.p_left[0] for v in fe])           # p_L,FE(z_in), z[0] = z_in
-    ref_switch = np.stack([_switching(v) for v in fe])
+    ref_switch = np.stack([switching_pressures(v) for v in fe])
     rows: list[dict[str, Any]] = []
     per_design: list[dict[str, Any]] = []
     for model in ("linear", "frame"):
         vs, t, cpu = _evaluate(designs, curves, model, 3 if quick else 5)
         curve_err = np.array([_curve_error(v, r) for v, r in zip(vs, fe)]) / ref_scale
-        sw_all = np.stack([_switching(v) for v in vs])
+        sw_all = np.stack([switching_pressures(v) for v in vs])
         sw = np.abs(sw_all - ref_switch) / ref_scale[:, None]
         sw = np.where(np.isnan(sw), np.where(np.isnan(ref_switch), 0.0, np.inf), sw)
         sw_max = sw.max(axis=1)
         # each switching pressure relative to the FE's own, near-zero ones (an opening pressure
         # about 0 kPa) relative to P_L instead: what "within 5 %" is judged on
-        rel_max = _relative_switch_error(sw_all, ref_switch, ref_scale).max(axis=1)
+        rel_max = relative_switch_error(sw_all, ref_switch, ref_scale).max(axis=1)
         same = sum(v.sequence.peristaltic == r.sequence.peristaltic for v, r in zip(vs, fe))
         rows.append({"model": model, "designs": len(designs), "time_per_design_s": t, "cpu_per_design_s": cpu,
                      "max_curve_error": float(curve_err.max()), "max_switch_error": float(sw_max.max()),
@@ -293,12 +288,6 @@ def _readme(rows, per_design, names, n, quick: bool, notes) -> str:
 MESH_STUDY_REFINEMENT = 1.5
 
 
-def _relative_switch_error(sw: np.ndarray, ref: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """(D, 3) |sw - ref| / max(|ref|, P_L): 0 where neither switches, inf where only one does."""
-    err = np.abs(sw - ref) / np.maximum(np.abs(np.nan_to_num(ref)), scale[:, None])
-    return np.where(np.isnan(err), np.where(np.isnan(ref) & np.isnan(sw), 0.0, np.inf), err)
-
-
 def _fe_mesh_study(designs, curves, fe_verdicts) -> dict[str, Any]:
     """The FE's own error: each given design's whole verdict at the default mesh against a refined one.
 
@@ -330,12 +319,12 @@ def _fe_mesh_study(designs, curves, fe_verdicts) -> dict[str, Any]:
     designs, fe_verdicts = [designs[i] for i in keep], [fe_verdicts[i] for i in keep]
     fine_v = [fine_v[i] for i in keep]
     scale = np.array([v.p_left[0] for v in fine_v])
-    ref = np.stack([_switching(v) for v in fine_v])
-    rel = _relative_switch_error(np.stack([_switching(v) for v in fe_verdicts]), ref, scale).max(axis=1)
+    ref = np.stack([switching_pressures(v) for v in fine_v])
+    rel = relative_switch_error(np.stack([switching_pressures(v) for v in fe_verdicts]), ref, scale).max(axis=1)
     curve = np.array([_curve_error(v, r) for v, r in zip(fe_verdicts, fine_v)]) / scale
     same = sum(v.sequence.peristaltic == r.sequence.peristaltic for v, r in zip(fe_verdicts, fine_v))
     per = [{"model": "fe", "design": d.name, "hash": d.content_hash, "curve_error": float(c),
-            "switch_error": float(np.nanmax(np.abs(_switching(v) - _switching(r))) / r.p_left[0]),
+            "switch_error": float(np.nanmax(np.abs(switching_pressures(v) - switching_pressures(r))) / r.p_left[0]),
             "switch_rel_error": float(e), "peristaltic": v.sequence.peristaltic,
             "right_range_mm": [1e3 * x for x in v.right_range],
             "refined_right_range_mm": [1e3 * x for x in r.right_range]}

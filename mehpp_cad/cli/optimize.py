@@ -24,6 +24,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--top", type=int, default=3, help="how many best designs to write (default 3)")
     p.add_argument("--build", action="store_true",
                    help="also build the best design's printable parts into OUT/best1/ (as mehpp build)")
+    p.add_argument("--check-fe", action="store_true",
+                   help="screen the best designs again on the FE section model (about a minute each the first "
+                   "time, stored after): both verdicts, the switching pressures, the objectives and constraints "
+                   "on the FE, into report.json's best[k].fe_check")
     p.add_argument("--json", action="store_true", help="print report.json's content")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     from ._common import add_workers_option
@@ -51,6 +55,16 @@ def run(args: argparse.Namespace) -> int:
     if not res.best:
         raise BadInput("spec", spec.path, "no candidate met the constraints (see report: widen the bounds "
                        "or relax [constraints])")
+    if args.check_fe:
+        import sys
+
+        from ..robust.optimize import check_best_on_fe
+
+        def progress(k: int, n: int, label: str) -> None:
+            sys.stderr.write(f"mehpp optimize: checking {label} on the FE ({k + 1} of {n}; about a minute "
+                             "each the first time) ...\n")
+
+        check_best_on_fe(res, progress)
     write_results(res, out)
     if args.build:
         from ..atomic import atomic_dir
@@ -82,5 +96,19 @@ def run(args: argparse.Namespace) -> int:
         vals = ", ".join(f"{f.key} = {v:.4g}" for f, v in zip(spec.free, e.x))
         print(f"  best {k}: {scores(e)} at {vals}; controller {e.p_high / 1e3:.3g} / "
               f"{e.p_low / 1e3:.3g} kPa")
+        if k <= len(res.fe_checks):
+            print(f"    {_fe_line(res.fe_checks[k - 1], spec)}")
     print(f"  wrote {len(res.files)} files to {out}")
     return 0
+
+
+def _fe_line(check: dict, spec) -> str:
+    """One best design's FE check (`robust.optimize.check_best_on_fe`) in a line."""
+    err = check["switch_rel_error"]
+    err_text = "a section switches on one model only" if err is None else f"switching pressures off by {100 * err:.3g} %"
+    if not check["feasible_on_fe"]:
+        return f"on the FE: INFEASIBLE ({check['reason_on_fe']}); {err_text}"
+    fe = check["fe"]
+    vals = ", ".join(f"{o.value} {check['objectives_on_fe'][o.value]:.4g} {o.unit}" for o in spec.objectives)
+    return (f"on the FE: {vals}; controller {fe['p_high_kpa']:.3g} / {fe['p_low_kpa']:.3g} kPa; {err_text} "
+            f"(domain {check['domain']})")

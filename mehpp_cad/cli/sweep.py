@@ -10,6 +10,7 @@ import threading
 from pathlib import Path
 
 from ..sweep.spec import LARGE_SWEEP
+from ..sweep.store import FE_CHECK_NAME
 from ._common import add_workers_option, workers_from
 
 
@@ -38,6 +39,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    "lower controller pressure; by the spec's [flow] rank_by column when it names one)")
     p.add_argument("--build", action="store_true",
                    help="with --best: build their printable parts into OUT/best/<hash12>/")
+    p.add_argument("--check-fe", action="store_true",
+                   help="with --best: screen the K best again on the FE section model (about a minute each "
+                   "the first time, stored after) and report both verdicts, the switching pressures and the "
+                   f"fast model's error on each into OUT/{FE_CHECK_NAME} and the report")
     p.add_argument("--hifi", action="store_true",
                    help="screen every point with the hi-fi loop too (slow: no batch path)")
     p.add_argument("--no-report", action="store_true", help="skip report.html / report.md")
@@ -67,6 +72,8 @@ def run(args: argparse.Namespace) -> int:
     workers = workers_from(args)
     if args.build and not args.best:
         raise BadInput("--build", True, "needs --best K (which designs to build)")
+    if args.check_fe and not args.best:
+        raise BadInput("--check-fe", True, "needs --best K (which designs to check)")
     if args.best is not None and args.best < 1:
         raise BadInput("--best", args.best, "must be at least 1")
     if args.scheduler and args.workers is not None:
@@ -78,6 +85,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else folder_under(Path("exports") / "sweeps", spec.name, "name")
     section = spec.base_raw.get("section")
     base_model = str(section.get("model", "auto")) if isinstance(section, dict) else "auto"
+    if args.check_fe and base_model == "fe":
+        raise BadInput("--check-fe", True, "the sweep already screens on the FE (section.model = \"fe\"): "
+                       "there is nothing to check it against")
     cost = sweep_cost(spec.n_points, 1 if args.scheduler else workers, base_model,
                       None if spec.flow is None else spec.flow.tier)
     if spec.n_points > LARGE_SWEEP and not (args.yes or spec.raw.get("run", {}).get("yes")):
@@ -192,6 +202,8 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
             f", {r['flow.net_volume_ul']:.4g} uL/cycle, {r['flow.mean_flow_ml_min']:.4g} mL/min")
         print(f"  best {rank}: point {r['idx']} ({r['hash'][:12]}) margin {r['margin']:.4g}, "
               f"p_high {r.get('controller.p_high_kpa'):.4g} kPa, {r['classification']}{flow}")
+    if args.check_fe and best:
+        _check_best_on_fe(spec, best, out)
     failed_builds = _build_best(spec, best, out) if args.build and best else 0
     if not args.no_report:
         from ..report.sweep_report import write_sweep_report
@@ -248,6 +260,31 @@ def _summary(store) -> dict[str, int]:
     else:
         out["flow"] = out["flow_refused"] = 0
     return out
+
+
+def _check_best_on_fe(spec, best: list[dict], out: Path) -> None:
+    """Screen the best designs again on the FE, print each comparison and write FE_CHECK_NAME."""
+    from ..atomic import atomic_write_text
+    from ..design import design_from_dict
+    from ..provenance import code_hash
+    from ..section.fe_check import check_designs, describe_checks
+
+    designs = [design_from_dict(spec.point_raw(int(r["idx"]))) for r in best]
+    labels = [f"best {k} (point {r['idx']})" for k, r in enumerate(best, 1)]
+
+    def progress(k: int, n: int, label: str) -> None:
+        sys.stderr.write(f"mehpp sweep: checking {label} on the FE ({k + 1} of {n}; about a minute "
+                         "each the first time) ...\n")
+
+    checks = check_designs(designs, labels, flow=spec.flow, progress=progress)
+    for c in checks:
+        print(f"  {c.line()}")
+    print(f"  {describe_checks(checks)}")
+    body = {"spec_hash": spec.spec_hash, "code_hash": code_hash(),
+            "points": [int(r["idx"]) for r in best], "summary": describe_checks(checks),
+            "checks": [c.to_dict() for c in checks]}
+    path = atomic_write_text(out / FE_CHECK_NAME, json.dumps(body, indent=2, allow_nan=False) + "\n")
+    print(f"wrote {path}")
 
 
 def _build_best(spec, best: list[dict], out: Path) -> int:

@@ -229,6 +229,53 @@ def _plot_best(results: list[tuple[dict, Any]]) -> bytes:
     return figure_png(fig)
 
 
+def _fe_check_part(rep: Report, out_dir: Path, spec_hash: str) -> None:
+    """The table of `mehpp sweep --best K --check-fe` (its fe_check.json), if the folder has one
+    made by this spec and this code."""
+    from ..sweep.store import FE_CHECK_NAME
+    from ..provenance import code_hash
+    from ..section.fe_check import SWITCH_NAMES
+
+    try:
+        body = json.loads((out_dir / FE_CHECK_NAME).read_text())
+    except (OSError, ValueError):
+        return
+    if not isinstance(body, dict) or body.get("spec_hash") != spec_hash or body.get("code_hash") != code_hash():
+        return
+    checks = body.get("checks", [])
+    rep.heading(f"The best {len(checks)} designs checked on the FE (--check-fe)")
+    rep.para(f"{body.get('summary', '')}. Each design screened again on the plane-strain large-deformation "
+             "FE (the reference of bench section); the switching error is the fast model's largest, each "
+             "pressure relative to the FE's (near 0 kPa relative to the left section's closing pressure), "
+             "beside the bar the bench measured over the designs of its domain.")
+
+    def sw(side: dict) -> str:
+        return " / ".join("never" if side["switching_kpa"][k] is None else f"{side['switching_kpa'][k]:.3g}"
+                          for k in SWITCH_NAMES)
+
+    def verdict(side: dict) -> str:
+        return side["direction"].replace("_", " ") if side["pumps"] else "does not pump"
+
+    flow = any(c["fast"].get("net_volume_ul") is not None or c["fe"].get("net_volume_ul") is not None
+               for c in checks)
+    rows = []
+    for c in checks:
+        bar = c.get("error_bar")
+        err = c.get("switch_rel_error")
+        row = [c["label"], c["content_hash"][:12], c.get("domain") or "", verdict(c["fast"]), verdict(c["fe"]),
+               sw(c["fast"]), sw(c["fe"]),
+               "one model only" if err is None else f"{100 * err:.3g} %",
+               "" if bar is None else f"{100 * bar['median']:.3g} % / {100 * bar['max']:.3g} %"]
+        if flow:
+            row += [c["fast"].get("net_volume_ul"), c["fe"].get("net_volume_ul")]
+        rows.append(row)
+    head = ["design", "hash", "domain", "fast verdict", "FE verdict", "fast switching kPa (right close / open, "
+            "left close)", "FE switching kPa", "switching error", "bench bar (median / max)"]
+    if flow:
+        head += ["fast net uL/cycle", "FE net uL/cycle"]
+    rep.table(head, rows, text_cols=9)
+
+
 def write_sweep_report(out_dir: str | Path) -> list[Path]:
     """Write report.html, report.md and their PNGs into the sweep folder; returns the paths."""
     from ..design import design_from_dict
@@ -278,6 +325,7 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
                  "working pumps, then margin, then the lower p_high (the ranking of --best).")
         h, b = _table(by_flow, keys, True)
         rep.table(h, b, text_cols=3)
+    _fe_check_part(rep, out_dir, spec.spec_hash)
     by_margin = rank_by_margin(rows, top_n)
     rep.heading(f"Top {len(by_margin)} designs by the paper's margin a_crit / a_mi")
     rep.para("The paper's criterion: designs that pass a_mi < a_crit, largest margin first, ties by "

@@ -322,10 +322,10 @@ def _from_json(d: dict[str, Any]) -> Evaluation:
                       values=None if values is None else tuple(values))
 
 
-def _objective_value(objective: Objective, design: Design, row) -> float:
+def _objective_value(objective: Objective, design: Design, sec) -> float:
+    """One objective of a design that pumps, from its section verdict (`verdict.SectionVerdict`)."""
     from .sensitivity import verdict_separation
 
-    sec = row.section
     seq = sec.sequence
     if objective is Objective.SWING:
         return -(seq.p_high - seq.p_low) / 1e3
@@ -399,7 +399,7 @@ def _evaluate(spec: OptimizeSpec, xs: np.ndarray, base_direction: str,
                 out[i] = Evaluation(x, PENALTY + (spec.min_yield - y), None, False,
                                     f"yield {y:.2f} below min_yield", seq.p_high, seq.p_low)
                 continue
-        vals = tuple(_objective_value(o, d, r) for o in spec.objectives)
+        vals = tuple(_objective_value(o, d, r.section) for o in spec.objectives)
         out[i] = Evaluation(x, -vals[0], vals[0], True, "", seq.p_high, seq.p_low, vals)
     return out  # type: ignore[return-value]
 
@@ -419,6 +419,7 @@ class OptimizeResult:
     flow: list[dict[str, Any]] = field(default_factory=list)   #: cells-tier flow of each best design
     pareto: list[Evaluation] = field(default_factory=list)     #: several objectives: the front
     feasible: list[Evaluation] = field(default_factory=list)   #: every feasible evaluation
+    fe_checks: list[dict[str, Any]] = field(default_factory=list)   #: `check_best_on_fe`, per best design
 
     def to_dict(self) -> dict[str, Any]:
         keys = [f.key for f in self.spec.free]
@@ -432,7 +433,8 @@ class OptimizeResult:
         out = {"name": self.spec.name, "objective": names[0] if len(names) == 1 else names,
                "unit": self.spec.objective.unit, "units": {o.value: o.unit for o in self.spec.objectives},
                "base": ev(self.base),
-               "best": [{**ev(e), **({"flow": self.flow[k]} if k < len(self.flow) else {})}
+               "best": [{**ev(e), **({"flow": self.flow[k]} if k < len(self.flow) else {}),
+                         **({"fe_check": self.fe_checks[k]} if k < len(self.fe_checks) else {})}
                         for k, e in enumerate(self.best)],
                "history": self.history,
                "evaluations_computed": self.computed, "evaluations_read_back": self.cached,
@@ -469,12 +471,9 @@ def optimize(spec: OptimizeSpec, out_dir: str | Path, top: int = 3, progress: bo
 
     from scipy.optimize import differential_evolution
 
-    from ..screen import screen
     from ..sweep.runner import ChunkPool
 
-    base_design = design_from_dict({**spec.base_raw, "name": "base"})
-    base_seq = screen(base_design).section.sequence
-    direction = base_seq.direction if base_seq.peristaltic else "left_to_right"
+    direction = screen_direction(spec)
     store = _Store(Path(out_dir) / "evaluations.sqlite", spec.spec_hash)
     counts = {"computed": 0, "cached": 0}
     history: list[dict[str, float]] = []
@@ -548,6 +547,44 @@ def optimize(spec: OptimizeSpec, out_dir: str | Path, top: int = 3, progress: bo
     return OptimizeResult(spec=spec, best=best, base=base_eval, history=history,
                           computed=counts["computed"], cached=counts["cached"], message=message,
                           pareto=front, feasible=feasible)
+
+
+def check_best_on_fe(result: OptimizeResult, progress=None) -> list[dict[str, Any]]:
+    """Screen each best design again on the FE (`section.fe_check`; about a minute per design the
+    first time) and score it there: its objectives and whether it still meets the constraints the
+    FE decides (pumps in the base design's direction, max_chamber_kpa; the tolerance yield is not
+    re-run). Fills and returns result.fe_checks (one dict per best design, report.json's
+    best[k].fe_check). progress(k, n, label) before each design."""
+    from ..section.fe_check import check_designs
+
+    spec = result.spec
+    designs = [design_from_dict(spec.design_raw(np.array(e.x), f"{spec.name}-best{k}"))
+               for k, e in enumerate(result.best, start=1)]
+    base = screen_direction(spec)
+    checks = check_designs(designs, [f"best {k}" for k in range(1, len(designs) + 1)], progress=progress)
+    out = []
+    for d, c in zip(designs, checks):
+        fe = c.verdicts[1]
+        seq = fe.sequence
+        reason = ("" if seq.peristaltic and seq.direction == base
+                  else "does not pump" if not seq.peristaltic else f"pumps {seq.direction}")
+        if not reason and spec.max_chamber is not None \
+                and max(abs(seq.p_high), abs(seq.p_low)) > spec.max_chamber:
+            reason = "exceeds max_chamber_kpa"
+        values = None if reason else {o.value: _objective_value(o, d, fe) for o in spec.objectives}
+        out.append({**c.to_dict(), "feasible_on_fe": not reason, "reason_on_fe": reason,
+                    "objectives_on_fe": values})
+    result.fe_checks = out
+    return out
+
+
+def screen_direction(spec: OptimizeSpec) -> str:
+    """The pumping direction the search holds candidates to: the base design's (left to right if
+    the base does not pump)."""
+    from ..screen import screen
+
+    seq = screen(design_from_dict({**spec.base_raw, "name": "base"})).section.sequence
+    return seq.direction if seq.peristaltic else "left_to_right"
 
 
 def _is_pow2(n: int) -> bool:

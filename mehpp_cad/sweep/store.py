@@ -33,6 +33,8 @@ __all__ = ["Store", "RowGroups", "CsvStream", "remove_stale_csv_temps", "DB_NAME
 
 DB_NAME = "results.sqlite"
 CSV_NAME = "results.csv"
+#: `mehpp sweep --best K --check-fe`'s comparison of the best designs on the FE (the report reads it)
+FE_CHECK_NAME = "fe_check.json"
 FIXED_COLUMNS = ("idx", "hash", "error")
 
 
