@@ -11,6 +11,11 @@ closing pressures moved, each at a located fold; no other key moved by more than
 Re-written again when a fold within 5 % of a height step past a grid height began to end the
 path in that height's place (before, the fold was dropped): random50 and random57's right
 closing pressures rose 2.4 % and 2.1 % (0.23 and 0.07 of P_L); nothing else moved.
+Re-written again when the frame's continuation stopped using the first step's secant (the
+force's ramp from rest) as the next step's predictor, and began to locate a fold that lies
+before a path's second height: random34, random45 and random106 now screen (they were refused);
+random10, random46, random56, random93, random96, random117 and random118 moved (README, section
+mechanics: each against the FE); nothing else moved by more than 1e-6 of P_L.
 """
 
 from __future__ import annotations
@@ -48,7 +53,8 @@ if __name__ == "__main__":
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 120
     data = {"seed": 2026, "n": n, "note": "regression pin: the frame screen's own output at d90d630, "
             "re-written on frame7 (the frame's located folds) and when a fold next to a grid height "
-            "began to end the path in the height's place",
+            "began to end the path in the height's place, and when the frame stopped using the ramp step's "
+            "secant as a predictor and began to locate folds before a path's second height",
             "designs": pins(n)}
     (ROOT / "tests" / "data" / "screen_pins.json").write_text(json.dumps(data, indent=1) + "\n")
     print(sum(1 for d in data["designs"] if d["error"] is None), "screened of", n)

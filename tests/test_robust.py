@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import DESIGNS, dump_toml, load_raw
+from conftest import DESIGNS, dump_toml, load_raw, set_dotted
 from mehpp_cad.cli import main
 from mehpp_cad.design import design_from_dict, load_design
 from mehpp_cad.errors import BadInput
@@ -184,10 +184,12 @@ def test_cli_yield_json_and_bad_input(tmp_path, capsys):
 
 
 def test_the_interval_covers_a_brute_force_estimate_on_a_small_pump_case():
-    # the paper's design sits near the edge (measured: QMC 96.9 %, interval 92.0-100 %; plain MC
-    # 92.7 %, 14 of 192 samples fail):
+    # the paper's design with a coarse printer (print position +-0.2 mm, not 0.05) sits near the
+    # edge (measured: QMC 75 %, interval 63-84 %; plain MC 76.0 %, 46 of 192 samples fail; at the
+    # default tolerances every sample pumps since the frame locates folds before a path's second
+    # height and no longer takes its ramp step's secant as a predictor: it yielded 92.7 % before):
     # 64 quasi-random samples' interval against 192 independent plain Monte Carlo samples
-    d = load_design(DESIGNS / "paper.toml")
+    d = design_from_dict(set_dotted(load_raw("paper"), "tolerances.print_position_mm", 0.2))
     r = tolerance_yield(d, samples=64, replicates=8, seed=11)
     model = tolerance_model(d)
     u = np.random.default_rng(12).random((192, len(model)))

@@ -167,3 +167,52 @@ def test_locate_chooses_designs_and_a_located_end_does_not_depend_on_the_others(
     assert some.folds[0].tobytes() == every.folds[0].tobytes() and some.ends[0] == every.ends[0]
     assert np.isnan(some.folds[1:]).all() and some.ends[1:] == (None, None)
     assert some.p.tobytes() == every.p.tobytes() and np.array_equal(some.reached, every.reached)
+
+
+@pytest.fixture(scope="module")
+def bench_random():
+    """Two random designs of bench section (seed 2026) whose frame paths start next to a fold or
+    a ramp: random34 (outward fold 0.06 mm past z0, before the first outward height) and
+    random46 (first inward height 0.15 um inside z0)."""
+    from mehpp_cad.bench.section import random_designs
+
+    out = {}
+    for d in random_designs(47):
+        if d.name in ("random34", "random46"):
+            c = sc.magnet_curves_batch([d], "auto", 1e-3)[0]
+            out[d.name] = (d, c, net_force_per_length(d, c.closing, c.opening), section_geometry(d, True))
+    return out
+
+
+def test_a_first_height_next_to_z0_does_not_spoil_the_next_step(bench_random):
+    """From rest the first height's force is ramped in along the first step; its secant is no
+    predictor of the path. random46's first inward height lies 0.15 um inside z0: the same heights
+    without it must give the same equilibria (before the predictor was reset after that step, no
+    step past it converged and the frame refused the design)."""
+    _, c, f, r = bench_random["random46"]
+    inward = c.z < r.z0
+    z_all, f_all = c.z[inward][::-1], f[inward][::-1]
+    assert 0 < r.z0 - z_all[0] < 1e-6                         # 0.15 um: the case
+    full = frame.frame_section_folds([r], z_all[None], f_all[None])
+    assert full.ends[0][1] is PathEnd.COMPLETE and full.reached.all()
+    rest = frame.frame_section_folds([r], z_all[None, 1:], f_all[None, 1:])
+    np.testing.assert_allclose(full.p[0, 1:], rest.p[0], rtol=1e-8)
+
+
+def test_a_fold_before_a_paths_first_height_is_located(bench_random):
+    """random34's outward path folds between z0 and its first outward height: it is located from
+    the rest state, the force linear from its value at z0. Reference: the same fold located by
+    the ordinary refinement on a grid with heights inserted between z0 and that first height
+    (which then reaches two before the fold), the force interpolated the same way."""
+    _, c, f, r = bench_random["random34"]
+    res = frame.frame_section_folds([r], c.z[None], f[None])
+    assert res.ends[0][0] is PathEnd.FOLD
+    k = int(np.searchsorted(c.z, r.z0))
+    z_fold, p_fold = res.folds[0, 0]
+    assert r.z0 < z_fold < c.z[k]                              # before the first outward height
+    zz = np.sort(np.r_[c.z, r.z0 + (c.z[k] - r.z0) * np.arange(1, 8) / 8])
+    ref = frame.frame_section_folds([r], zz[None], np.interp(zz, c.z, f)[None])
+    assert ref.ends[0][0] is PathEnd.FOLD and ref.reached[0, :np.searchsorted(zz, z_fold)].all()
+    # measured: the same fold to 7e-10 t in z and 6e-7 of p
+    assert z_fold == pytest.approx(ref.folds[0, 0, 0], abs=1e-5 * r.thickness)
+    assert p_fold == pytest.approx(ref.folds[0, 0, 1], rel=1e-5)

@@ -101,15 +101,34 @@ def test_rest_offsets_are_those_of_the_screens_grid():
     np.testing.assert_array_equal(rest_offsets(designs), ref)
 
 
+def _stuck_designs():
+    """Random designs of bench section (seed 2026) whose wall cannot hold its magnet near rest, by
+    the frame and by the FE alike (bench section lists them as left out)."""
+    from mehpp_cad.bench.section import random_designs
+
+    return [d for d in random_designs(43) if d.name in ("random3", "random14", "random18", "random28",
+                                                        "random42")]
+
+
 def test_the_rest_test_flags_exactly_the_paths_that_stop_at_rest():
-    """Baseline samples within 0.03 grid steps of rest (77 of the first 1024): the two-step rest test
-    says True exactly where the exact screen's path leaves rest both ways (measured: 22 stop at
-    rest, the frame's continuation failing at its first step away from it)."""
+    """Baseline samples within 0.03 grid steps of rest (77 of the first 1024): the two-step rest
+    test says True exactly where the exact screen's path leaves rest both ways; and 5 random designs
+    whose path ends within two steps of rest (the FE's too): it says False, and the exact screen
+    refuses them. Measured: every band sample's path leaves rest since the frame stopped taking its
+    ramp step's secant as the next step's predictor; 22 of the 77 stopped at their first step
+    before, each an artefact of that predictor (their first height a few hundredths of a step from
+    z0). The rest test stays as the guard for such a stop."""
+    from mehpp_cad.screen import screen_batch_or_errors
+
     designs, off = _baseline_band()
     arrays, _ = screen_rows(designs, None, "left_to_right")
     stuck = arrays["stuck"]
-    assert stuck.sum() >= 10 and (~stuck).sum() >= 10        # both kinds present
+    assert not stuck.any()                # no path stops at its first step (the artefact is gone)
     np.testing.assert_array_equal(rest_departures_batch(designs), ~stuck)
+    near = _stuck_designs()
+    assert not rest_departures_batch(near).any()
+    for r in screen_batch_or_errors(near):
+        assert isinstance(r, BadInput) and "within a few samples of the rest height" in str(r)
     # the FE traces only whole paths: the test cannot tell, so it says False (screen exactly)
     assert not rest_departures_batch(designs[:2], section_model="fe").any()
 
@@ -119,6 +138,7 @@ def test_a_frame_paths_first_steps_are_its_whole_paths_first_steps():
     from mehpp_cad.verdict import _section_inputs
 
     designs, _ = _baseline_band()
+    designs = designs + _stuck_designs()
     curves = magnet_curves_batch(designs)
     z = np.stack([c.z for c in curves])
     _, _, right, left, f = _section_inputs(designs, np.stack([c.closing for c in curves]),
@@ -132,7 +152,9 @@ def test_a_frame_paths_first_steps_are_its_whole_paths_first_steps():
     np.testing.assert_array_equal(first[traced], whole[traced])
     assert np.isnan(first[~traced]).all()
     np.testing.assert_array_equal(frame_section_prefix(geoms, zz, ff), np.isfinite(first))
-    assert not np.isfinite(whole[traced]).all()          # some paths do stop within two steps
+    # some paths do stop within two steps (the 5 random designs'; 22 of the band's stopped there
+    # too before the predictor fix)
+    assert not np.isfinite(whole[traced]).all()
 
 
 def _first_two(z: np.ndarray, geoms) -> np.ndarray:
@@ -162,24 +184,28 @@ def test_sample_designs_leave_the_nominal_and_each_other_alone():
     assert [c.tolist() for c in interleaved(4, 2)] == [[0], [1]]
 
 
-def _paper_without_magnet_size_spread():
+def _paper_at_its_edge():
+    """The paper's design with a 4.0 MPa membrane (its switching separation 1.1 kPa, against 5.3
+    at the shipped 1.69 MPa) and no magnet size spread (7 toleranced inputs: 36 quadratic
+    features): samples on both sides of the edge where the sections' order breaks."""
     raw = load_raw("paper")
-    raw["tolerances"] = {"magnet_size_mm": 0.0}     # 7 toleranced inputs: 36 quadratic features
+    raw["stiffness"] = {"youngs_modulus_mpa": 4.0}
+    raw["tolerances"] = {"magnet_size_mm": 0.0}
     return design_from_dict(raw)
 
 
 def test_surrogate_yield_equals_the_exact_yield_sample_by_sample():
-    """512 samples of the paper's design (near its edge: 94.5 % pump) with 64 training screens.
+    """512 samples of the paper's design at its edge (`_paper_at_its_edge`) with 64 training screens.
 
-    Measured: identical verdicts for all 512 samples, 166 screened exactly (64 training; of the
-    104 in the rest band -- widened to 0.053 steps: this design's stuck paths reach 0.026 -- the
-    52 whose path the rest test finds may stop at rest; 50 outside the training box), 28
-    failures, every one a path stopped at rest. Per predicted sample the right closing pressure
-    is off by 127 Pa RMS (2.2 kPa max: a sample whose fold the frame does not locate, so its exact
-    loop ends at the last grid height); the quantiles within 4 Pa of the exact ones (the
-    surrogate's leave-one-out RMS of p_high: 13 Pa). On two workers every number is the same.
+    Measured: 90.4 % pump, 49 samples do not (the sections' order breaks: a physical edge; since
+    the frame's continuation stopped taking its ramp step's secant as a predictor no sample's path
+    stops at rest, where 28 did on the shipped paper design before, each an artefact of that
+    predictor); identical verdicts for all 512, 225 screened exactly (64 training, 15 extra, 46 in
+    the rest band). The quantiles within 2.5 of the surrogate's leave-one-out RMS of the exact ones
+    (the right opening's q95), the controller window's levels within 0.54 of the larger level RMS.
+    On two workers every number is the same.
     """
-    d = _paper_without_magnet_size_spread()
+    d = _paper_at_its_edge()
     sur = tolerance_yield(d, samples=512, replicates=8, seed=2026, method="surrogate", training=64,
                           fraction=0.9)
     two = tolerance_yield(d, samples=512, replicates=8, seed=2026, method="surrogate", training=64,
@@ -193,30 +219,24 @@ def test_surrogate_yield_equals_the_exact_yield_sample_by_sample():
     assert sc.exact_screens < 300 and sc.training == 64 and sc.extra == 15
     np.testing.assert_array_equal(sur.outcome.works, ex.outcome.works)
     assert sur.yield_fraction == ex.yield_fraction and sur.failures == ex.failures
-    assert 0.8 < ex.yield_fraction < 1.0                 # not a trivial case
+    assert 0.8 < ex.yield_fraction < 1.0 and set(ex.failures) == {"does not pump"}   # not a trivial case
     # every exactly screened sample carries its exact numbers
     e = sc.exact
     np.testing.assert_array_equal(sur.outcome.right_close[e], ex.outcome.right_close[e])
-    # quantiles within a few of the surrogate's stated error (its leave-one-out RMS; measured up to
-    # 2.2 RMS: the right opening's median, 0.64 Pa off with an RMS of 0.29 Pa; the closing's 0.3 RMS)
     for key in ("right_close", "right_open", "p_high", "p_low", "left_close"):
         tol = 5 * sc.errors[key]["rms"] / 1e3
         for q in ("q05", "q50", "q95"):
             assert abs(sur.quantiles[key][q] - ex.quantiles[key][q]) <= tol, (key, q)
     # the controller window's two levels are chosen together (the smallest swing serving 90 %),
-    # so either moves with the larger level error (on the baseline, 1024 samples: p_low 43 Pa off
-    # with its own RMS 4 Pa, p_high's 550 Pa)
+    # so either moves with the larger level error
     level = max(sc.errors["p_high"]["rms"], sc.errors["p_low"]["rms"])
     assert sur.window is not None and ex.window is not None
     for k in (0, 1):
         assert abs(sur.window[k] - ex.window[k]) <= 3 * level
-    # the failures are paths stopped at rest, and the surrogate's exact screens found them all;
-    # the rest test sent every stopped path to an exact screen and spared the others in the band
-    assert np.all(ex.outcome.stuck[~ex.outcome.works]) and np.all(e[~ex.outcome.works])
+    # the rest test sends every path that stops at rest to an exact screen (none here)
     assert np.all(e[ex.outcome.stuck])
     np.testing.assert_array_equal(sur.outcome.stuck, ex.outcome.stuck)
     assert sc.rest_exact == int((ex.outcome.stuck & ~np.isin(np.arange(512), training_rows(8, 64, 64))).sum())
-    assert 0 < sc.rest_exact < sc.rest_band
 
 
 def test_zero_tolerances_give_the_nominal_screen_exactly_by_either_method():

@@ -577,8 +577,8 @@ def _classify_end(zs: np.ndarray, qs: np.ndarray, slope_grid: float, bracket: fl
 
 
 def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray, pscale: np.ndarray,
-                 ps: np.ndarray, lengths: np.ndarray, resume: list, want: np.ndarray | None = None
-                 ) -> tuple[np.ndarray, np.ndarray, list]:
+                 ps: np.ndarray, lengths: np.ndarray, resume: list, want: np.ndarray | None = None,
+                 f_start: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, list]:
     """Where each row's path stops before its last requested height: (offset, p / E, kind) per row
     (want (R,): the rows to locate, None: all; the others NaN, kind None).
 
@@ -594,7 +594,14 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
     numbers at 2.3-4x the kernel time on the bench grid's folding chunks.)
     The end is then classified (`_classify_end`): a FOLD's point is the vertex of z(p) through the
     last three points, which is within the bracket of the last reached one. Rows that reach every
-    height: COMPLETE, NaN; rows that reach none: NEWTON_FAILURE, NaN (the verdict refuses them).
+    height: COMPLETE, NaN. Rows that stop before their second height are continued from their
+    start state (rest, offset 0) over the gap to the first height they missed, the force there
+    linear from f_start (R,) (the magnet force at offset 0 interpolated from both of the design's
+    paths, dimensionless; None: the row's first force) to the row's forces, so that a fold between
+    z0 and a path's first height is located too (random34 of bench section, whose outward fold
+    lies 0.06 mm past z0 and 0.08 mm before its first outward height: 21.48 kPa at 7.008 mm, the
+    FE's 21.51 kPa at 7.005 mm); one that reaches none then is a NEWTON_FAILURE (the verdict
+    refuses it).
     """
     from .fe import PathEnd
 
@@ -606,11 +613,13 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
     todo = [r for r in range(nr) if n_ok[r] < lengths[r] and want[r]]
     for r in todo:
         kinds[r] = PathEnd.NEWTON_FAILURE
-    todo = [r for r in todo if n_ok[r] >= 2]
     if not todo:
         return zf, qf, kinds
     keys = _row_keys(_sub_mesh(mesh, np.array(todo)), path[todo], fpath[todo], pl[todo], pscale[todo],
                      lengths[todo])
+    f0 = fpath[:, 0].copy() if f_start is None else np.asarray(f_start, float)
+    # an early stop's fold depends on the force at z0 too (not part of the row's own inputs)
+    keys = [k + (f0[r:r + 1].tobytes() if n_ok[r] < 2 else b"") for r, k in zip(todo, keys)]
     live = []
     for r, key in zip(todo, keys):
         hit = _ENDS.get(key)
@@ -628,17 +637,23 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
     # the first round re-traces the last requested step reached as well as the gap: arriving at the
     # last height by one whole step, the secant predictor is too poor near a fold for any step
     # past it to converge (measured: on 4 of the 24 folds of 60 random designs none did)
+    # (a row that stops before its second height resumes from its start state, the rest state at
+    # offset 0: `_trace`'s second end state where fewer than two heights were reached)
     state = _States(*(np.concatenate([getattr(resume[r], k) for r in rows]) for k in ("u", "du", "s")))
-    zs = [list(path[r, :n - 1]) for r, n in zip(rows, n0)]
-    qs = [list(ps[r, :n - 1] / pscale[r]) for r, n in zip(rows, n0)]
+    zs = [list(path[r, :max(n - 1, 0)]) for r, n in zip(rows, n0)]
+    qs = [list(ps[r, :max(n - 1, 0)] / pscale[r]) for r, n in zip(rows, n0)]
     slope_grid = np.full(rows.size, np.nan)       # |dq/dz| over the last requested step reached
     for i, (r, n) in enumerate(zip(rows, n0)):
+        if n < 2:
+            continue                 # none reached: taken from the refined path's first step below
         prev = np.flatnonzero(path[r, :n - 1] != path[r, n - 1])   # a repeated height is no step
         if prev.size:
             k = prev[-1]
             slope_grid[i] = abs((ps[r, n - 1] - ps[r, k]) / pscale[r] / (path[r, n - 1] - path[r, k]))
-    sgn = np.sign(path[rows, n0 - 1])
-    lo, hi = path[rows, n0 - 2].copy(), path[rows, n0].copy()
+    sgn = np.sign(path[rows, lengths[rows] - 1])     # its direction (a first height may be z0 itself)
+    lo = np.array([path[r, n - 2] if n >= 2 else 0.0 for r, n in zip(rows, n0)])
+    hi = path[rows, n0].copy()
+    early = n0 < 2
     sub = _sub_mesh(mesh, rows)
     for _ in range(FOLD_MAX_ROUNDS):
         act = np.flatnonzero(np.abs(hi - lo) > tol)
@@ -646,9 +661,16 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
             break
         w = np.arange(1, FOLD_REFINE) / FOLD_REFINE
         new_z = lo[act, None] + (hi - lo)[act, None] * w[None, :]
-        # the force as the kernel ramps it: linear in z between the requested heights
-        new_f = np.stack([np.interp(sgn[i] * new_z[j], sgn[i] * path[rows[i], :lengths[rows[i]]],
-                                    fpath[rows[i], :lengths[rows[i]]]) for j, i in enumerate(act)])
+        # the force as the kernel ramps it: linear in z between the requested heights (and from
+        # offset 0, where a row stopped before its second height)
+        def force(i: int, zq: np.ndarray) -> np.ndarray:
+            r, n = rows[i], lengths[rows[i]]
+            zp, fp = sgn[i] * path[r, :n], fpath[r, :n]
+            if early[i] and zp[0] > 0:
+                zp, fp = np.r_[0.0, zp], np.r_[f0[r], fp]
+            return np.interp(sgn[i] * zq, zp, fp)
+
+        new_f = np.stack([force(i, new_z[j]) for j, i in enumerate(act)])
         got, _, _, (last, _) = _trace(_sub_mesh(sub, act), new_z, new_f, pl[rows[act]], pscale[rows[act]],
                                       keep_u=False, start=state.take(act))
         state.u[act], state.du[act], state.s[act] = last.u, last.du, last.s
@@ -660,6 +682,10 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
             lo[i] = zs[i][-1] if nk else lo[i]
             hi[i] = new_z[j, nk] if nk < FOLD_REFINE - 1 else hi[i]
     for i, (r, key) in enumerate(live):
+        if early[i] and len(zs[i]) >= 2:
+            # a fold before the second requested height: the path's slope away from it is that
+            # of the refined path's first step (the one after it includes the force's ramp from rest)
+            slope_grid[i] = abs((qs[i][1] - qs[i][0]) / (zs[i][1] - zs[i][0]))
         z_end, q_end, kind = _classify_end(np.array(zs[i]), np.array(qs[i]), float(slope_grid[i]),
                                            abs(hi[i] - lo[i]))
         zf[r], qf[r], kinds[r] = z_end, q_end * pscale[r], kind
@@ -726,6 +752,8 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
         # both branches as one batch: inward (offsets < 0) and outward (>= 0)
         order = np.argsort(zz, axis=1, kind="stable")
         zs = np.take_along_axis(zz, order, axis=1)
+        # the magnet force at z0 (offset 0), linear between the heights either side
+        f0 = np.array([np.interp(0.0, zs[k], ff[k][order[k]]) for k in range(len(gs))])
         n_in = np.sum(zs < 0, axis=1)
         k_in, k_out = max(int(n_in.max()), 1), max(int((pn - n_in).max()), 1)
         m = len(gs)
@@ -757,7 +785,7 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
             pss, lss, resume = _trace_cached(*args, lengths)
         mem = np.asarray(members)
         if locate:
-            traced.append((mem, mesh, b, e, args, pss, lengths, resume))
+            traced.append((mem, mesh, b, e, args, pss, lengths, resume, f0))
         # each row's heights back into its design's columns
         r_at, k_at = np.nonzero(slot >= 0)
         d_at = r_at % m
@@ -775,10 +803,10 @@ def _solve(geoms: Sequence[SectionGeometry], z: np.ndarray, f: np.ndarray | None
         # the ends are located once every path is traced, so that `locate` can choose the designs
         # from all of their paths (a design's two sections are in different topology groups)
         want = np.ones(dn, bool) if locate is True else np.asarray(locate(np.isfinite(p_out)), bool)
-        for mem, mesh, b, e, args, pss, lengths, resume in traced:
+        for mem, mesh, b, e, args, pss, lengths, resume, f0 in traced:
             m = len(mem)
             sel = want[mem]
-            z_end, q_end, k_end = _locate_ends(*args, pss, lengths, resume, np.r_[sel, sel])
+            z_end, q_end, k_end = _locate_ends(*args, pss, lengths, resume, np.r_[sel, sel], np.r_[f0, f0])
             for col, rows in ((0, slice(m, 2 * m)), (1, slice(0, m))):      # outward, inward
                 folds[mem, col, 0] = (mesh.z0 + z_end[rows]) * b
                 folds[mem, col, 1] = q_end[rows] * e

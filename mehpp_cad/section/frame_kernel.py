@@ -642,6 +642,7 @@ def _trace_rows(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, p
                 ws, u, du_last):
     """`trace` with its scratch arrays, without reference counting."""
     dn, kk = path.shape
+    nn = u.shape[0]
     for d in range(dn):
         m = (x[d], alpha[d], l0[d], ea[d], ga[d], ei[d], ecc[d], sc[d], trib[d], corner, neo, contact,
              prm, clamped)
@@ -650,6 +651,7 @@ def _trace_rows(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, p
         ws[20][:] = 0.0
         p = s0[d, 0]
         z_cur, f_cur = s0[d, 1], s0[d, 2]
+        from_rest = p == 0.0 and z_cur == 0.0 and f_cur == 0.0
         for slot in range(2):
             _put(u_end[d, slot], u)
             _put(du_end[d, slot], du_last)
@@ -669,6 +671,15 @@ def _trace_rows(x, alpha, l0, ea, ga, ei, ecc, sc, trib, corner, neo, contact, p
                     break
             if not ok:
                 break
+            if j == 0 and from_rest and f_to != f_cur:
+                # from rest the first height's force is ramped in along the first step, so that
+                # step's secant is the force's deformation over it, no predictor of the path's:
+                # the next step starts from the state itself (random46 of bench section, whose
+                # first height lies 0.15 um inside z0: the secant over 0.15 um predicted a
+                # deformation 400 times the force's, and no step after it converged)
+                for i in range(nn):
+                    for r in range(3):
+                        du_last[i, r] = 0.0
             z_cur, f_cur = z_to, f_to
             ps[d, j] = p
             if us.shape[1] == kk:            # u kept (pictures); else only p and the contact
