@@ -34,8 +34,8 @@ implementation each, from the screen's verdict):
 - net_volume (uL): the net volume per cycle at the outlet at 1 Hz, water,
   default tubing, on the cells flow tier at `flow.setup.COARSE_CELL_LENGTH`
   (about a second of CPU per candidate; the one-state tiers rank designs by
-  flow poorly, rank correlation 0.56-0.67 with the cells tier, and get the
-  direction of the flow wrong on 7-9 of 34 designs: bench flow_tiers).
+  flow poorly, rank correlation 0.57-0.69 with the cells tier, and get the
+  direction of the flow wrong on 6-8 of 33 designs: bench flow_tiers).
 
 A candidate that breaks a constraint (does not pump, cannot be built or
 screened, exceeds max_chamber_kpa, yields less than min_yield, has a wall

@@ -32,8 +32,8 @@ FLOW_KEYS = ("tier", "frequency_hz", "fluid", "back_pressure_kpa", "tube_id_mm",
              "cell_length_mm")
 #: the tiers a sweep may run; the default is the cells tier, because the one-state tiers rank
 #: designs by flow poorly (bench flow_tiers over 43 designs: rank correlation with the cells tier
-#: 0.67 quasi-static, 0.56 lumped; the direction of the flow wrong on 9 and 7 of 34; 1.25 mm
-#: cells: 0.967, 1 wrong)
+#: 0.69 quasi-static, 0.57 lumped; the direction of the flow wrong on 8 and 6 of 33; 1.25 mm
+#: cells: 0.994, none wrong)
 SWEEP_TIERS = ("cells", "quasi-static", "lumped")
 #: the cells tier's cell length in sweeps (mm): twice `mehpp simulate`'s default, at about half
 #: its cost and within 1 % of its stroke, median (bench flow_tiers, "cells-coarse")
