@@ -131,3 +131,17 @@ def test_optimize_check_fe_scores_the_best_design_on_the_fe(coarse_fe, tmp_path,
     want = verdict_separation(screen(d, section_model="fe").section) / 1e3
     assert chk["objectives_on_fe"]["separation"] == pytest.approx(want, rel=1e-9)
     assert chk["fast"]["separation_kpa"] == pytest.approx(best["objective"], rel=1e-9)
+
+
+def test_sweep_best_flags_narrow_walls_and_points_to_check_fe(tmp_path, capsys):
+    """too_strong's wall beside the magnet is under frame.SHORT_WALL thicknesses: its best line says
+    so and the summary points to --check-fe (without running the FE)."""
+    spec = tmp_path / "n.toml"
+    spec.write_text(f'name = "fcn"\nbase = "{(DESIGNS / "too_strong.toml").as_posix()}"\n'
+                    '[vary]\n"channel.membrane_thickness_mm" = [1.6]\n')
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--best", "1", "--quiet",
+                 "--no-report"]) == 0
+    out = capsys.readouterr().out
+    assert "(a narrow wall: the frame's bar there is wide)" in out
+    assert "1 of the 1 best have a wall beside the magnet under the frame's beam width" in out
+    assert "add --check-fe" in out and not (tmp_path / "out" / "fe_check.json").exists()

@@ -200,8 +200,18 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
     for rank, r in enumerate(best, 1):
         flow = "" if spec.flow is None or r.get("flow.net_volume_ul") is None else (
             f", {r['flow.net_volume_ul']:.4g} uL/cycle, {r['flow.mean_flow_ml_min']:.4g} mL/min")
+        narrow = " (a narrow wall: the frame's bar there is wide)" if _narrow(r) else ""
         print(f"  best {rank}: point {r['idx']} ({r['hash'][:12]}) margin {r['margin']:.4g}, "
-              f"p_high {r.get('controller.p_high_kpa'):.4g} kPa, {r['classification']}{flow}")
+              f"p_high {r.get('controller.p_high_kpa'):.4g} kPa, {r['classification']}{flow}{narrow}")
+    n_narrow = sum(_narrow(r) for r in best)
+    if n_narrow and not args.check_fe:
+        from ..section.models import SectionModel, model_error
+
+        bar = model_error(SectionModel.FRAME, None, "short_wall")
+        worst = "" if bar is None else f" (up to {100 * bar.max:.2g} % on the bench's designs like them)"
+        print(f"  {n_narrow} of the {len(best)} best have a wall beside the magnet under the frame's beam "
+              f"width, where its switching pressures are least certain{worst}: add --check-fe to "
+              "screen them on the FE")
     if args.check_fe and best:
         _check_best_on_fe(spec, best, out)
     failed_builds = _build_best(spec, best, out) if args.build and best else 0
@@ -260,6 +270,11 @@ def _summary(store) -> dict[str, int]:
     else:
         out["flow"] = out["flow_refused"] = 0
     return out
+
+
+def _narrow(row: dict) -> bool:
+    """A frame-screened row whose wall beside the magnet is under frame.SHORT_WALL thicknesses."""
+    return row.get("section.model") == "frame" and row.get("section.error_bar.domain") == "short_wall"
 
 
 def _check_best_on_fe(spec, best: list[dict], out: Path) -> None:

@@ -112,8 +112,8 @@ def _section_domain_line(rows: list[dict]) -> str | None:
         parts.append(f"{counts.get(dom, 0)} {domain_label(dom)} (the bench's designs like them: "
                      f"within {100 * bar.max:.2g} %, median {100 * bar.median:.2g} %)")
     return (f"Section model: the frame; of the {len(pumps)} designs that pump, " + "; ".join(parts)
-            + ". Its switching pressures' error against the FE depends on that width: check a pick "
-            "from the narrower ones with `mehpp run` (the FE).")
+            + ". Its switching pressures' error against the FE depends on that width: check a "
+            "shortlist with `mehpp sweep --best K --check-fe` or a pick with `mehpp run` (the FE).")
 
 
 def _axis_values(rows: list[dict], key: str) -> tuple[np.ndarray, list[str] | None]:
