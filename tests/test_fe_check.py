@@ -101,6 +101,8 @@ def test_sweep_check_fe_bad_uses_exit_2_and_write_nothing(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["sweep", _spec(tmp_path), "--out", str(out), "--check-fe", "--quiet"]) == 2
     assert "--check-fe = True: needs --best K" in capsys.readouterr().err
+    assert main(["sweep", _spec(tmp_path), "--out", str(out), "--best", "0", "--check-fe", "--quiet"]) == 2
+    assert "--best = 0: must be at least 1" in capsys.readouterr().err
     base = tmp_path / "fe_base.toml"
     from mehpp_cad.toml_files import dump_toml
 

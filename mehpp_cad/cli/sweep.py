@@ -70,12 +70,12 @@ def run(args: argparse.Namespace) -> int:
 
     spec = load_spec(args.spec)
     workers = workers_from(args)
-    if args.build and not args.best:
-        raise BadInput("--build", True, "needs --best K (which designs to build)")
-    if args.check_fe and not args.best:
-        raise BadInput("--check-fe", True, "needs --best K (which designs to check)")
     if args.best is not None and args.best < 1:
         raise BadInput("--best", args.best, "must be at least 1")
+    if args.build and args.best is None:
+        raise BadInput("--build", True, "needs --best K (which designs to build)")
+    if args.check_fe and args.best is None:
+        raise BadInput("--check-fe", True, "needs --best K (which designs to check)")
     if args.scheduler and args.workers is not None:
         raise BadInput("--workers", args.workers, "applies to local runs; the Dask cluster sets "
                        "its own workers (drop --workers or --scheduler)")

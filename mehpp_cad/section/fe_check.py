@@ -125,7 +125,7 @@ class FeCheck:
                   else f", controller {s.p_high_kpa:.3g}/{s.p_low_kpa:.3g} kPa")
             flow = "" if s.net_volume_ul is None else f", {s.net_volume_ul:.4g} uL/cycle"
             return (f"{s.model} {'pumps ' + s.direction.replace('_', ' ') if s.pumps else 'does not pump'}"
-                    f" (switching {sw} kPa{lv}{flow})")
+                    f" (right close/open, left close {sw} kPa{lv}{flow})")
 
         err = ("a section switches on one model only" if self.switch_error is None
                else f"switching pressures off by {100 * self.switch_error:.3g} %")
