@@ -473,15 +473,19 @@ _MESH_ROW_FIELDS = ("x", "alpha", "l0", "ea", "ga", "ei", "ecc", "tau", "hw", "h
 def _row_keys(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
               pscale: np.ndarray, lengths: np.ndarray) -> list[bytes]:
     """Each row's exact dimensionless inputs as bytes (with the kernel's constants and flags)."""
-    dn = path.shape[0]
+    dn, kk = path.shape
     cols = [np.asarray(getattr(mesh, f), float).reshape(dn, -1) for f in _MESH_ROW_FIELDS]
-    cols += [pl[:, None], pscale[:, None]]
+    # a row's heights and forces past its length are padding (not its input): zeros in the key,
+    # which ends with the length itself
+    pad = np.arange(kk)[None, :] >= np.asarray(lengths)[:, None]
+    cols += [pl[:, None], pscale[:, None], np.where(pad, 0.0, path), np.where(pad, 0.0, fpath),
+             np.asarray(lengths, float)[:, None]]
     table = np.ascontiguousarray(np.concatenate(cols, axis=1))
     prm = _kernel_args(_sub_mesh(mesh, np.arange(1)))[12]
     head = np.array([-1 if mesh.corner is None else mesh.corner, mesh.neo_hookean, mesh.contact,
                      mesh.clamped, *prm], dtype=float).tobytes()
-    return [head + row.tobytes() + path[i, :n].tobytes() + fpath[i, :n].tobytes()
-            for i, (row, n) in enumerate(zip(table, lengths.tolist()))]
+    raw, w = table.tobytes(), 8 * table.shape[1]
+    return [head + raw[i * w:(i + 1) * w] for i in range(dn)]
 
 
 def _trace_cached(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarray,
@@ -515,12 +519,14 @@ def _trace_cached(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarr
         first = np.array([rows[0] for rows in todo.values()])
         p_new, _, lam_new, (_, before_last) = _trace(_sub_mesh(mesh, first), path[first], fpath[first],
                                                      pl[first], pscale[first], keep_u=False)
+        n_new = lengths[first]
+        whole = np.all(np.isfinite(p_new) | (np.arange(kk)[None, :] >= n_new[:, None]), axis=1).tolist()
         for j, (k, rows) in enumerate(todo.items()):
-            n = int(lengths[rows[0]])
+            n = int(n_new[j])
             pj, lj = p_new[j, :n].copy(), lam_new[j, :n].copy()
             pj.setflags(write=False)
             lj.setflags(write=False)
-            state = None if np.all(np.isfinite(pj)) else before_last.take([j])
+            state = None if whole[j] else before_last.take([j])
             _ROWS.put(k, (pj, lj, state))
             ps[rows, :n], lams[rows, :n] = pj, lj
             for i in rows:
@@ -539,19 +545,28 @@ _ENDS = BoundedCache(8192)
 
 
 def _vertex(zs: np.ndarray, qs: np.ndarray) -> tuple[float, float, float]:
-    """The parabola z(q) through three points: its vertex (z*, q*) and its curvature d2z/dq2."""
-    scale = float(np.max(np.abs(qs - qs[-1])))
+    """The parabola z(q) through three points: its vertex (z*, q*) and its curvature d2z/dq2.
+
+    In Python floats around one 3 x 3 `np.linalg.solve` (a verdict calls it once per located
+    fold): the arithmetic of the array version it replaced, operation for operation (x**2 of an
+    array is x * x, of a scalar libm's pow, as numpy's are)."""
+    q0, q1, q2 = (float(v) for v in qs)
+    d0, d1, d2 = q0 - q2, q1 - q2, q2 - q2
+    if d0 != d0 or d1 != d1 or d2 != d2:          # NaN: np.max of |q - q[-1]| would be NaN
+        return math.nan, math.nan, math.nan
+    scale = max(abs(d0), abs(d1), abs(d2))
     if not scale > 0:
         return math.nan, math.nan, math.nan
-    x = (qs - qs[-1]) / scale
+    x0, x1, x2 = d0 / scale, d1 / scale, d2 / scale
     try:
-        c2, c1, c0 = np.linalg.solve(np.stack([x**2, x, np.ones(3)], axis=1), zs)
+        c2, c1, c0 = np.linalg.solve(np.array([[x0 * x0, x0, 1.0], [x1 * x1, x1, 1.0], [x2 * x2, x2, 1.0]]),
+                                     np.asarray(zs, float)).tolist()
     except np.linalg.LinAlgError:        # two points at one pressure: no parabola z(q)
         return math.nan, math.nan, math.nan
     if c2 == 0:
         return math.nan, math.nan, 0.0
     xv = -c1 / (2 * c2)
-    return float(c0 + c1 * xv + c2 * xv**2), float(qs[-1] + scale * xv), float(2 * c2 / scale**2)
+    return c0 + c1 * xv + c2 * xv**2, q2 + scale * xv, 2 * c2 / scale**2
 
 
 def _classify_end(zs: np.ndarray, qs: np.ndarray, slope_grid: float, bracket: float
@@ -564,7 +579,8 @@ def _classify_end(zs: np.ndarray, qs: np.ndarray, slope_grid: float, bracket: fl
     if len(zs) < 3 or not math.isfinite(slope_grid):
         return math.nan, math.nan, PathEnd.NEWTON_FAILURE
     s = 1.0 if zs[-1] > 0 else -1.0                 # the direction the branch moves in z
-    if not (np.all(np.diff(s * zs[-3:]) > 0) and math.isfinite(slope_grid)):
+    za, zb, zc = (s * float(v) for v in zs[-3:])
+    if not (zb - za > 0 and zc - zb > 0 and math.isfinite(slope_grid)):
         return math.nan, math.nan, PathEnd.NEWTON_FAILURE     # repeated heights: no slope
     zv, qv, curv = _vertex(zs[-3:], qs[-3:])
     ahead = s * (zv - zs[-1])
@@ -602,8 +618,8 @@ def _locate_ends(mesh: _Mesh, path: np.ndarray, fpath: np.ndarray, pl: np.ndarra
     zf, qf = np.full(nr, np.nan), np.full(nr, np.nan)
     want = np.ones(nr, bool) if want is None else want
     kinds: list = [PathEnd.COMPLETE if w else None for w in want.tolist()]
-    n_ok = np.array([int(np.sum(np.isfinite(ps[r, :lengths[r]]))) for r in range(nr)])
-    todo = [r for r in range(nr) if n_ok[r] < lengths[r] and want[r]]
+    n_ok = np.sum(np.isfinite(ps) & (np.arange(ps.shape[1])[None, :] < lengths[:, None]), axis=1)
+    todo = np.flatnonzero((n_ok < lengths) & want).tolist()
     for r in todo:
         kinds[r] = PathEnd.NEWTON_FAILURE
     todo = [r for r in todo if n_ok[r] >= 2]
