@@ -340,8 +340,6 @@ def screen_columns(b: "_Batch") -> ScreenColumns:
     the paper's fitted 1/d^3 model (its loops in units of k_e z0) sit under
     "paper"; fit.mi / fit.mo: the 1/d^3 and free-exponent fits.
     """
-    from .section.models import model_error
-
     D = len(b.designs)
     sv = b.verdicts
     kpa = 1e3
@@ -376,10 +374,12 @@ def screen_columns(b: "_Batch") -> ScreenColumns:
     cols["controller.p_high_kpa"] = (seq_s.p_high / kpa).tolist()
     cols["controller.p_low_kpa"] = (seq_s.p_low / kpa).tolist()
     cols["controller.safety_factor"] = sf
-    from .section.frame import design_domain
+    from .section.frame import design_domains
+    from .section.models import model_errors
 
     # each design's error bar is spread over the bench designs of its frame domain
-    bars = [model_error(m, d.content_hash, design_domain(d).value) for m, d in zip(sv.models, b.designs)]
+    bars = model_errors(sv.models, [d.content_hash for d in b.designs],
+                        [dom.value for dom in design_domains(b.designs)])
     cols["section.model"] = [m.value for m in sv.models]
     cols["section.support"] = [v.value for v in sv.supports]
     cols["section.k_secant_kpa_per_mm"] = (sv.k_secant / 1e6).tolist()

@@ -170,6 +170,22 @@ def design_domain(design) -> FrameDomain:
     return frame_domain(section_geometry(design, with_magnet=True))
 
 
+def design_domains(designs) -> list[FrameDomain]:
+    """`design_domain` of each design, computed once per distinct (cross-section, lumen width, wall
+    thickness, inner magnet width and pocket clearance): what it depends on (a sweep's chunk shares
+    a few)."""
+    memo: dict = {}
+    out = []
+    for d in designs:
+        key = (d.channel.cross_section, d.geometry.lumen_width, d.channel.membrane_thickness,
+               d.inner.width, d.inner.pocket_clearance)
+        dom = memo.get(key)
+        if dom is None:
+            dom = memo[key] = design_domain(d)
+        out.append(dom)
+    return out
+
+
 class AxialLaw(enum.Enum):
     """The wall's stretching law (bending and shear stay linear in kap and gam)."""
 

@@ -30,6 +30,7 @@ from ..lru import BoundedCache
 from .geometry import SectionGeometry
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
+           "model_errors",
            "section_reach_folds", "section_prefix_reach", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes",
            "deformed_outlines",
            "model_error", "ErrorBar", "describe_error_bar", "domain_label"]
@@ -144,6 +145,31 @@ def model_error(model: SectionModel, content_hash: str | None = None,
                         domain=domain if part else None)
     except (KeyError, TypeError, ValueError, AttributeError):
         return None
+
+
+def model_errors(models: Sequence[SectionModel], content_hashes: Sequence[str | None],
+                 domains: Sequence[str | None]) -> list[ErrorBar | None]:
+    """`model_error` of each (model, content hash, domain): a design the bench did not measure
+    itself (most of a sweep's) gets its domain's bar, looked up once per (model, domain)."""
+    data = _error_table()
+    measured: dict = {}
+    for m in set(models):
+        try:
+            measured[m] = data["errors"][m.value].get("by_design", {})  # type: ignore[index]
+        except (KeyError, TypeError, AttributeError):
+            measured[m] = None
+    spread: dict = {}
+    out: list[ErrorBar | None] = []
+    for m, h, dom in zip(models, content_hashes, domains):
+        own = measured[m]
+        if isinstance(own, dict) and h is not None and h in own:
+            out.append(model_error(m, h, dom))
+            continue
+        key = (m, dom)
+        if key not in spread:
+            spread[key] = model_error(m, None, dom)
+        out.append(spread[key])
+    return out
 
 
 def describe_error_bar(bar: dict | None, model: str) -> str:
