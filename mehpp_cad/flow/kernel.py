@@ -135,7 +135,9 @@ N_STATS = 6
 def drive_pressure(prm, t):
     """The trapezoid drive p_c(t) (Pa), as `Drive.pressure`."""
     T, r, lo, hi = prm[PERIOD], prm[RISE], prm[P_LOW], prm[P_HIGH]
-    tau = t % T
+    # t mod T by floor, not %: numba's % (Python's sign rule, a helper call) was 3 % of the lumped
+    # tier's CPU; a rounding at a period's end moves tau by an ulp where p_c is continuous
+    tau = t - T * math.floor(t / T)
     if tau < 0.5 * T:
         return lo + (hi - lo) * min(tau / r, 1.0)
     return hi - (hi - lo) * min((tau - 0.5 * T) / r, 1.0)
