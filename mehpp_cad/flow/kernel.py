@@ -36,9 +36,9 @@ each stage's derivatives are K = (u - base) / (gamma h) of its solved value
 sum to q_in - q_out after every Newton update (the sum is linear in u), so
 sum V - Q_in + Q_out changes only by rounding, whatever Newton's residual.
 Stage 1 is guessed from the last step's end rates, stage 2 from the rates
-linear in time through the step's start and stage 1: together 40 % fewer
-residual evaluations than f(u) after the last update and K1 held (baseline
-lumped tier).
+linear in time through the step's start and stage 1: together a third fewer
+residual evaluations than f(u) after the last update and K1 held over the
+step (baseline lumped tier; README).
 
 error_model="numpy": a singular matrix or a wild iterate gives inf/NaN, caught
 by the step test (the step is retried smaller), never a raised exception.
