@@ -68,6 +68,10 @@ def test_same_verdict_needs_both_pumping_the_same_way_or_neither():
     none_switch = FeCheck("d", "h" * 64, "beam", _side(True, "left_to_right"), _side(False, "none"), None, None)
     assert "VERDICTS DIFFER" in none_switch.line() and "one model only" in none_switch.line()
     assert none_switch.within_bar is None
+    bar = {"max": 0.05, "median": 0.02, "designs": 21, "this_design": None, "domain": "beam"}
+    outside = FeCheck("d", "h" * 64, "beam", _side(True, "left_to_right"), _side(True, "left_to_right"), 0.1, bar)
+    assert outside.within_bar is False and outside.line().endswith("max 5 %): OUTSIDE it")
+    assert outside.to_dict()["within_bar"] is False
     assert describe_checks([none_switch]).startswith("Checked on the FE: 0/1 same verdict, 0/1 pump")
 
 

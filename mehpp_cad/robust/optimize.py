@@ -348,6 +348,19 @@ def _short_wall(design: Design) -> float | None:
     return None if short is None else (SHORT_WALL - short) / SHORT_WALL
 
 
+def _pumping_fault(seq, direction: str) -> str:
+    """Why a verdict's sequence breaks the "pumps in the base design's direction" constraint ("" if
+    it does not)."""
+    if not seq.peristaltic:
+        return "does not pump"
+    return "" if seq.direction == direction else f"pumps {seq.direction}"
+
+
+def _chamber_excess(spec: OptimizeSpec, seq) -> float:
+    """How far (Pa) the controller levels exceed max_chamber_kpa (<= 0: within it, or no limit)."""
+    return -math.inf if spec.max_chamber is None else max(abs(seq.p_high), abs(seq.p_low)) - spec.max_chamber
+
+
 def _evaluate(spec: OptimizeSpec, xs: np.ndarray, base_direction: str,
               raws: list[dict[str, Any]] | None = None) -> list[Evaluation]:
     """Score a batch of candidates (S, n_free) through the one screen pipeline.
@@ -382,11 +395,11 @@ def _evaluate(spec: OptimizeSpec, xs: np.ndarray, base_direction: str,
             out[i] = Evaluation(x, PENALTY * 2, None, False, f"cannot be screened: {getattr(r, 'key', '')}")
             continue
         seq = r.section.sequence
-        if not seq.peristaltic or seq.direction != base_direction:
-            out[i] = Evaluation(x, PENALTY * 1.5, None, False, "does not pump" if not seq.peristaltic
-                                else f"pumps {seq.direction}")
+        wrong = _pumping_fault(seq, base_direction)
+        if wrong:
+            out[i] = Evaluation(x, PENALTY * 1.5, None, False, wrong)
             continue
-        excess = 0.0 if spec.max_chamber is None else max(abs(seq.p_high), abs(seq.p_low)) - spec.max_chamber
+        excess = _chamber_excess(spec, seq)
         if excess > 0:
             out[i] = Evaluation(x, PENALTY + excess, None, False, "exceeds max_chamber_kpa",
                                 seq.p_high, seq.p_low)
@@ -565,11 +578,8 @@ def check_best_on_fe(result: OptimizeResult, progress=None) -> list[dict[str, An
     out = []
     for d, c in zip(designs, checks):
         fe = c.verdicts[1]
-        seq = fe.sequence
-        reason = ("" if seq.peristaltic and seq.direction == base
-                  else "does not pump" if not seq.peristaltic else f"pumps {seq.direction}")
-        if not reason and spec.max_chamber is not None \
-                and max(abs(seq.p_high), abs(seq.p_low)) > spec.max_chamber:
+        reason = _pumping_fault(fe.sequence, base)
+        if not reason and _chamber_excess(spec, fe.sequence) > 0:
             reason = "exceeds max_chamber_kpa"
         values = None if reason else {o.value: _objective_value(o, d, fe) for o in spec.objectives}
         out.append({**c.to_dict(), "feasible_on_fe": not reason, "reason_on_fe": reason,

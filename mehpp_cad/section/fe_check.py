@@ -115,6 +115,7 @@ class FeCheck:
         return {"label": self.label, "name": self.name, "content_hash": self.content_hash,
                 "domain": self.domain, "same_verdict": self.same_verdict,
                 "switch_rel_error": self.switch_error, "error_bar": self.error_bar,
+                "within_bar": self.within_bar,
                 "fast": self.fast.to_dict(), "fe": self.fe.to_dict()}
 
     def line(self) -> str:
@@ -133,6 +134,8 @@ class FeCheck:
         if self.error_bar is not None:
             bar = f" (the bench's bar here: median {100 * self.error_bar['median']:.3g} %, " \
                   f"max {100 * self.error_bar['max']:.3g} %)"
+        if self.within_bar is False:
+            bar += ": OUTSIDE it"
         agree = "same verdict" if self.same_verdict else "VERDICTS DIFFER"
         return f"{self.label or self.name}: {agree}; {side(self.fast)}; {side(self.fe)}; {err}{bar}"
 
