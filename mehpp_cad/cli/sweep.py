@@ -201,8 +201,11 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
         flow = "" if spec.flow is None or r.get("flow.net_volume_ul") is None else (
             f", {r['flow.net_volume_ul']:.4g} uL/cycle, {r['flow.mean_flow_ml_min']:.4g} mL/min")
         narrow = " (a narrow wall: the frame's bar there is wide)" if _narrow(r) else ""
-        print(f"  best {rank}: point {r['idx']} ({r['hash'][:12]}) margin {r['margin']:.4g}, "
-              f"p_high {r.get('controller.p_high_kpa'):.4g} kPa, {r['classification']}{flow}{narrow}")
+        verdict = (f"pumps {str(r.get('sequence.direction')).replace('_', ' ')}"
+                   if r.get("sequence.peristaltic") == 1 else "does not pump")
+        print(f"  best {rank}: point {r['idx']} ({r['hash'][:12]}) {verdict}, right section "
+              f"{r['classification']}; paper's margin {r['margin']:.4g}, "
+              f"p_high {r.get('controller.p_high_kpa'):.4g} kPa{flow}{narrow}")
     n_narrow = sum(_narrow(r) for r in best)
     if n_narrow and not args.check_fe:
         from ..section.models import SectionModel, model_error
