@@ -208,9 +208,10 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
               f"p_high {r.get('controller.p_high_kpa'):.4g} kPa{flow}{narrow}")
     n_narrow = sum(_narrow(r) for r in best)
     if n_narrow and not args.check_fe:
+        from ..section.frame import FrameDomain
         from ..section.models import SectionModel, model_error
 
-        bar = model_error(SectionModel.FRAME, None, "short_wall")
+        bar = model_error(SectionModel.FRAME, None, FrameDomain.SHORT_WALL.value)
         worst = "" if bar is None else f" (up to {100 * bar.max:.2g} % on the bench's designs like them)"
         print(f"  {n_narrow} of the {len(best)} best have a wall beside the magnet under the frame's beam "
               f"width, where its switching pressures are least certain{worst}: add --check-fe to "
@@ -277,7 +278,11 @@ def _summary(store) -> dict[str, int]:
 
 def _narrow(row: dict) -> bool:
     """A frame-screened row whose wall beside the magnet is under frame.SHORT_WALL thicknesses."""
-    return row.get("section.model") == "frame" and row.get("section.error_bar.domain") == "short_wall"
+    from ..section.frame import FrameDomain
+    from ..section.models import SectionModel
+
+    return (row.get("section.model") == SectionModel.FRAME.value
+            and row.get("section.error_bar.domain") == FrameDomain.SHORT_WALL.value)
 
 
 def _check_best_on_fe(spec, best: list[dict], out: Path) -> None:
@@ -295,11 +300,12 @@ def _check_best_on_fe(spec, best: list[dict], out: Path) -> None:
                          "each the first time) ...\n")
 
     checks = check_designs(designs, labels, flow=spec.flow, progress=progress)
+    summary = describe_checks(checks)
     for c in checks:
         print(f"  {c.line()}")
-    print(f"  {describe_checks(checks)}")
+    print(f"  {summary}")
     body = {"spec_hash": spec.spec_hash, "code_hash": code_hash(),
-            "points": [int(r["idx"]) for r in best], "summary": describe_checks(checks),
+            "points": [int(r["idx"]) for r in best], "summary": summary,
             "checks": [c.to_dict() for c in checks]}
     path = atomic_write_text(out / FE_CHECK_NAME, json.dumps(body, indent=2, allow_nan=False) + "\n")
     print(f"wrote {path}")
