@@ -641,8 +641,9 @@ def _check_cross_rules(d: Design) -> None:
     floor = ch.membrane_thickness - mi.pocket_depth
     if floor < soft - 1e-12:
         raise BadInput("channel.membrane_thickness_mm", ch.membrane_thickness * 1e3,
-                       f"leaves {_fmt(floor)} of membrane under the inner magnet pockets; "
-                       f"{ch.material.name} needs at least {_fmt(soft)}")
+                       f"less the inner magnets' pocket depth {_fmt(mi.pocket_depth)} leaves "
+                       f"{_fmt(floor)} of membrane under the pockets; {ch.material.name} needs at "
+                       f"least {_fmt(soft)} (a thicker membrane or thinner inner magnets)")
     if hs.skin_thickness < rigid - 1e-12:
         raise BadInput("housing.skin_thickness_mm", hs.skin_thickness * 1e3,
                        f"must be at least the {hs.material.name} minimum wall {_fmt(rigid)}")

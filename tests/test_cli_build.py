@@ -110,6 +110,8 @@ def test_wall_thinner_than_minimum_is_refused_and_nothing_written(tmp_path, caps
     assert main(["build", str(path), "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "channel.membrane_thickness_mm" in err
+    # the message names the other half of the rule: the pocket depth the magnets set
+    assert "pocket depth 1 mm leaves 0.5 mm" in err and "thinner inner magnets" in err
     assert not out.exists()
 
 
