@@ -38,27 +38,16 @@ SECTION_LAWS = "cells-fe"
 def _designs(n_random: int):
     """The shipped designs and the first n_random seeded random designs the frame screens as pumping,
     each with its verdict; and the names of those skipped, with why."""
-    from ..design import load_design
-    from ..errors import BadInput
     from ..flow.api import design_verdict
-    from .section import DESIGNS, random_designs
+    from .section import LeftOut, first_designs
 
-    kept, skipped, n_kept = [], [], 0
-    shipped = [load_design(DESIGNS / f"{n}.toml") for n in ("baseline", "paper", "too_strong")]
-    for i, d in enumerate(shipped + random_designs(3 * n_random)):
-        if i >= len(shipped) and n_kept >= n_random:
-            break
-        try:
-            v = design_verdict(d, "frame")   # the tiers are compared on the frame's laws
-        except BadInput as exc:
-            skipped.append(f"{d.name}: {exc}")
-            continue
+    def take(d):
+        v = design_verdict(d, "frame")   # the tiers are compared on the frame's laws
         if v.sequence.p_high is None or v.sequence.p_low is None:
-            skipped.append(f"{d.name}: does not pump (no controller levels)")
-            continue
-        kept.append((d, v))
-        n_kept += i >= len(shipped)
-    return kept, skipped
+            raise LeftOut("does not pump (no controller levels)")
+        return d, v
+
+    return first_designs(("baseline", "paper", "too_strong"), n_random, take)
 
 
 def _run_tier(design, verdict, tier: str):

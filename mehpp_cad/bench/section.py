@@ -30,6 +30,7 @@ whose relative switching error stays within 5 % over the set, and `DEFAULT_MODEL
 from __future__ import annotations
 
 import random
+from collections.abc import Callable
 import time
 from pathlib import Path
 from statistics import median
@@ -83,6 +84,32 @@ def random_designs(n: int, seed: int = 2026) -> list:
         except BadInput:
             continue
     return out
+
+
+class LeftOut(Exception):
+    """A drawn design a bench does not use, with why (`first_designs`)."""
+
+
+def first_designs(names: tuple[str, ...], n_random: int, take: Callable[[Any], Any]) -> tuple[list, list[str]]:
+    """The shipped designs `names` and, in seeded order, the first n_random random designs that
+    `take` accepts (at most 3 n_random drawn): take(design) returns the design's entry or raises
+    BadInput or LeftOut to leave it out. Returns (entries, "name: why" of those left out)."""
+    from ..design import load_design
+    from ..errors import BadInput
+
+    shipped = [load_design(DESIGNS / f"{n}.toml") for n in names]
+    kept, skipped, n_kept_random = [], [], 0
+    for i, d in enumerate(shipped + random_designs(3 * n_random)):
+        is_random = i >= len(shipped)
+        if is_random and n_kept_random >= n_random:
+            break
+        try:
+            kept.append(take(d))
+        except (BadInput, LeftOut) as exc:
+            skipped.append(f"{d.name}: {exc}")
+            continue
+        n_kept_random += is_random
+    return kept, skipped
 
 
 def domain_errors(per_design: list[dict[str, Any]], model: str) -> dict[str, dict[str, Any]]:
@@ -144,7 +171,6 @@ def _evaluate(designs, curves, model: str, repeats: int) -> tuple[list, float, f
 
 
 def run(quick: bool) -> SuiteResult:
-    from ..design import load_design
     from ..screen import magnet_curves
     from ..section.frame import design_domain
 
@@ -152,31 +178,18 @@ def run(quick: bool) -> SuiteResult:
     # 40: with 20, the frame's error in each of its domains rested on 9 and 14 designs, and 19 more
     # beam-domain designs held out (other seeds) found a worst case of 50 % where the 9 gave 6.8 %
     n_random = 3 if quick else 40
-    shipped = [load_design(DESIGNS / f"{n}.toml") for n in names]
-    # seeded order: the first n_random random designs both the FE and the frame can screen (a
-    # design one of them cannot -- its path folds at the rest height, or the FE's ends by a
-    # Newton failure -- is reported and left out); at most 3 n_random are drawn
-    from ..errors import BadInput
 
-    kept, skipped, fe, fe_times, fe_cpus = [], [], [], [], []
-    n_kept_random = 0
-    for i, d in enumerate(shipped + random_designs(3 * n_random)):
-        is_random = i >= len(shipped)
-        if is_random and n_kept_random >= n_random:
-            break
+    def take(d):
+        # a design the FE or the frame cannot screen (its path folds at the rest height, or the
+        # FE's ends by a Newton failure) raises BadInput: it is reported and left out
         c = magnet_curves(d)
-        try:
-            v, t, cpu = _evaluate([d], [c], "fe", 1)
-            _evaluate([d], [c], "frame", 1)
-        except BadInput as exc:
-            skipped.append(f"{d.name}: {exc}")
-            continue
-        kept.append((d, c))
-        n_kept_random += is_random
-        fe.append(v[0])
-        fe_times.append(t)
-        fe_cpus.append(cpu)
-    designs, curves = [d for d, _ in kept], [c for _, c in kept]
+        v, t, cpu = _evaluate([d], [c], "fe", 1)
+        _evaluate([d], [c], "frame", 1)
+        return d, c, v[0], t, cpu
+
+    kept, skipped = first_designs(names, n_random, take)
+    fe, fe_times, fe_cpus = [k[2] for k in kept], [k[3] for k in kept], [k[4] for k in kept]
+    designs, curves = [k[0] for k in kept], [k[1] for k in kept]
     fe_time = median(fe_times)
     fe_cpu = None if any(c is None for c in fe_cpus) else median(fe_cpus)
     ref_scale = np.array([v.p_left[0] for v in fe])           # p_L,FE(z_in), z[0] = z_in
