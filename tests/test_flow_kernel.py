@@ -169,7 +169,7 @@ def test_table_search_from_a_guess_is_the_bisection():
     bisection finds, so the stage residual with the knot row is the one without, bit for bit."""
     m = chain(9, 12, True)
     cell, laws, kmat, prm, u = _off_equilibrium(m, 3)
-    lx, lc, ln, lzin, lzout, lkc, lb = laws
+    lx, lc, ln, lzin, lzout, lkc, lb, lgr = laws
     rng = np.random.default_rng(4)
     for k in range(len(ln)):
         knots = lx[k, :ln[k]]

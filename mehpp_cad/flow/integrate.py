@@ -195,12 +195,13 @@ def kernel_arrays(model: PumpModel):
     lzout = np.array([law.z_out for law in model.laws], float)
     lkc = np.array([law.k_contact for law in model.laws], float)
     lb = np.array([law.b for law in model.laws], float)
+    lgr = np.array([law.gap_rate for law in model.laws], float)
     kmat = (model.coupling_matrix().toarray() if (model.d_x or model.t_x) else np.zeros((n, n)))
     rows, cols = np.nonzero(kmat)
     reach = int(np.max(np.abs(rows - cols))) if rows.size else 0
     if reach > K.KMAT_BAND:
         raise InternalError(f"the coupling matrix reaches {reach} cells, the kernel {K.KMAT_BAND}")
-    out = ((dx, ap, z0, bh2, law_of, rw, mid), (lx, lc, ln, lzin, lzout, lkc, lb),
+    out = ((dx, ap, z0, bh2, law_of, rw, mid), (lx, lc, ln, lzin, lzout, lkc, lb, lgr),
            np.ascontiguousarray(kmat, float))
     model._cache["kernel"] = out
     return out

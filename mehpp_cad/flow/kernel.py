@@ -76,7 +76,6 @@ BAND_MIN_UNKNOWNS = 32
 
 
 GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
-SHAPE_MEAN = 8.0 / 15.0
 #: sum over odd n >= 5 of 1/n^5 (as `duct._TAIL`)
 _TAIL = 1.0045237627325392 - 1.0 - 1.0 / 243.0
 
@@ -186,9 +185,10 @@ def _bracket(a):
 
 
 @njit(**_INLINE)
-def conductance(b, zin, mu, leak, z):
-    """(G, dG/dz) of a cell (m^4/(Pa s)): the duct of gap H = 2 phi (z - z_in) plus the leak."""
-    h = 2.0 * SHAPE_MEAN * (z - zin)
+def conductance(b, zin, rate, mu, leak, z):
+    """(G, dG/dz) of a cell (m^4/(Pa s)): the duct of gap H = rate (z - z_in) plus the leak
+    (rate = dA/dz / b, `wall.SectionLaw.gap_rate`)."""
+    h = rate * (z - zin)
     if h <= 0.0:
         return leak, 0.0
     if h <= b:
@@ -201,7 +201,7 @@ def conductance(b, zin, mu, leak, z):
         b3 = b * b * b
         g = h * b3 / (12.0 * mu) * s
         dg = b3 / (12.0 * mu) * (s - ds * b / h)
-    return g + leak, dg * 2.0 * SHAPE_MEAN
+    return g + leak, dg * rate
 
 
 @njit(**_INLINE)
@@ -241,7 +241,7 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
     For 2n + 2 >= BAND_MIN_UNKNOWNS only the entries the stage matrix can hold are written
     (O(n), not O(n^2)): jac must be zero elsewhere (allocate it with np.zeros).
 
-    cell = (dx, ap, z0, bh2, law_of, rw, mid); laws = (lx, lc, ln, lzin, lzout, lkc, lb);
+    cell = (dx, ap, z0, bh2, law_of, rw, mid); laws = (lx, lc, ln, lzin, lzout, lkc, lb, lgr);
     kmat: the coupling matrix K (Pa/m per m of deflection). kv (n,), kq (2,): the stage
     derivatives dV/dt and dq/dt at u, written here; wk (6, n): scratch, or (7, n) with each cell's
     last knot interval in its last row (the table search's guess; `_knot_rows`).
@@ -253,7 +253,7 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
 def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too):
     """`stage_system`; jac is left untouched unless jac_too (the simplified Newton's residuals)."""
     dx, ap, z0, bh2, law_of, rw, mid = cell
-    lx, lc, ln, lzin, lzout, lkc, lb = laws
+    lx, lc, ln, lzin, lzout, lkc, lb, lgr = laws
     n = dx.size
     nu = 2 * n + 2
     iqi, iqo = 2 * n, 2 * n + 1
@@ -271,7 +271,7 @@ def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too)
         pw[i], dpw[i], lo = wall_law(lx, lc, ln, lzin, lzout, lkc, k, z[i], int(knot[i]) if hunt else -1)
         if hunt:
             knot[i] = lo
-        g[i], dg[i] = conductance(lb[k], lzin[k], mu, leak, z[i])
+        g[i], dg[i] = conductance(lb[k], lzin[k], lgr[k], mu, leak, z[i])
     if jac_too:
         if nu < BAND_MIN_UNKNOWNS:
             jac[:, :] = 0.0

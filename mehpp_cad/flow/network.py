@@ -192,7 +192,7 @@ class PumpModel:
 
     def conductance(self, z: np.ndarray) -> np.ndarray:
         """G_i (m^4/(Pa s)) per cell: duct of the gap plus the leak floor."""
-        widths = {(law.b, law.z_in) for law in self.laws}
+        widths = {(law.b, law.z_in, law.gap_rate) for law in self.laws}
         if len(widths) == 1:            # one lumen width: one call (the gap law is shared)
             law = self.laws[0]
             return rect_duct_conductance(law.b, law.gap(z), self.fluid.viscosity) + self.leak

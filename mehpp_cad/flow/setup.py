@@ -136,7 +136,12 @@ def contact_stiffness(youngs_modulus: float, thickness: float) -> float:
 
 def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, SectionLaw]:
     """(left, right) tabulated wall laws over the verdict's reached paths (`SectionVerdict.path`:
-    the grid heights with the located fold points), contacts k_c = E / t."""
+    the grid heights with the located fold points), contacts k_c = E / t, and each lumen's area
+    rate dA/dz: the linear model's clamped-strip shape, else the secant of the frame's deformed
+    lumen over the path (`section.models.lumen_area_rate`; for the FE's laws too: the frame's
+    and the FE's deformed lumens agree to a few per cent of the stroke, README)."""
+    from ..section.models import SectionModel, lumen_area_rate
+
     g = section_geometry(design, with_magnet=False)
     if g.cross_section is not CrossSection.RECTANGULAR:
         raise BadInput("channel.cross_section", g.cross_section.value,
@@ -147,11 +152,26 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
         # (verdict.notes) it ends at the located fold point, which then acts as that contact (the
         # wall is held there), so the simulated switching pressures are the screen's
         z, p = verdict.path(side)
+        area_rate = None
+        if verdict.model is not SectionModel.LINEAR:
+            gs = section_geometry(design, with_magnet=side == "right")
+            area_rate = lumen_area_rate(gs, z, _magnet_force(design, z) if side == "right" else None)
         return SectionLaw(z, p, z0=g.z0, z_in=float(z[0]), z_out=float(z[-1]),
                           b=g.lumen_width, h=g.half_opening,
-                          contact_stiffness=contact_stiffness(g.youngs_modulus, g.thickness))
+                          contact_stiffness=contact_stiffness(g.youngs_modulus, g.thickness),
+                          area_per_height=area_rate)
 
     return law("left"), law("right")
+
+
+def _magnet_force(design: Design, z: np.ndarray) -> np.ndarray:
+    """The inner magnets' net force per unit channel length (N/m) at heights z (m), as the section
+    curves take it (`verdict.net_force_per_length` on the force engine's curves)."""
+    from ..screen import magnet_curves
+    from ..verdict import net_force_per_length
+
+    c = magnet_curves(design)
+    return np.interp(z, c.z, net_force_per_length(design, c.closing, c.opening))
 
 
 def check_settings(s: FlowSettings) -> None:

@@ -11,18 +11,21 @@ stiffness k_c beyond the stops: P(z) = P(z_in) + k_c (z_in - z) below z_in
 section's largest |dP/dz|, so a contact penetrates by 1/CONTACT_FACTOR of the
 travel a comparable pressure change would cause.
 
-Lumen shape. Across the channel the wall deflects in the clamped-strip shape
-s(y) = (1 - (2y/b)^2)^2 of the linear plate (the law `section.linear` uses),
-both walls mirrored, so the lumen's area at tracked height z is
+Lumen shape. The lumen's area is affine in the tracked height,
 
-    A(z) = 2 b h - 2 b phi (z0 - z),   phi = mean of s = 8/15,
+    A(z) = 2 b h - a (z0 - z),
 
-linear in z (so the cell volume is a linear function of the state and every
-linear integrator conserves it to rounding). The fluid sees an equivalent
-rectangle of width b and height H(z) = (A(z) - A(z_in)) / b = 2 phi (z - z_in)
-(volume-consistent; zero at closure), plus the corner-channel leak floor
-(`duct.corner_leak_conductance`). The residual area A(z_in) is constant and
-pumps nothing.
+so the cell volume is a linear function of the state and every linear
+integrator conserves it to rounding. The area rate a = dA/dz is the section
+model's: for the frame and the FE the secant of the frame's deformed lumen
+over the section's path (`section.models.lumen_area_rate`: a full swing
+displaces the deformed shape's volume exactly), for the linear model its
+clamped-strip shape s(y) = (1 - (2y/b)^2)^2 with both walls mirrored,
+a = 2 b phi, phi = mean of s = 8/15 (the default). The fluid sees an
+equivalent rectangle of width b and height H(z) = (A(z) - A(z_in)) / b =
+(a / b) (z - z_in) (volume-consistent; zero at closure), plus the
+corner-channel leak floor (`duct.corner_leak_conductance`). The residual area
+A(z_in) is constant and pumps nothing.
 """
 
 from __future__ import annotations
@@ -47,7 +50,8 @@ class SectionLaw:
 
     z, p: samples of P(z) over [z_in, z_out] (increasing z); b: lumen width;
     h: half opening as printed; z0: tracked height as printed;
-    contact_stiffness: k_c (Pa/m) of both contacts (None: CONTACT_FACTOR x max |dP/dz|).
+    contact_stiffness: k_c (Pa/m) of both contacts (None: CONTACT_FACTOR x max |dP/dz|);
+    area_per_height: the lumen's dA/dz (m; None: the clamped strip's 2 b phi).
     """
 
     z: np.ndarray
@@ -58,6 +62,7 @@ class SectionLaw:
     b: float
     h: float
     contact_stiffness: float | None = None
+    area_per_height: float | None = None
 
     def __post_init__(self) -> None:
         z, p = np.asarray(self.z, float), np.asarray(self.p, float)
@@ -72,6 +77,9 @@ class SectionLaw:
         if k is not None and not (math.isfinite(k) and k > 0):
             raise BadInput("contact_stiffness", k, "must be a finite stiffness > 0 Pa/m")
         object.__setattr__(self, "k_contact", CONTACT_FACTOR * max(slope, 1.0) if k is None else float(k))
+        a = self.area_per_height
+        if a is not None and not (math.isfinite(a) and 0 < a <= 4.0 * self.b):
+            raise BadInput("area_per_height", a, f"must be a finite dA/dz in (0, 4 b = {4.0 * self.b:g}] m")
 
     def pressure(self, z: np.ndarray) -> np.ndarray:
         """P(z) (Pa) with the penalty contacts outside [z_in, z_out]."""
@@ -101,8 +109,14 @@ class SectionLaw:
 
     @property
     def area_rate(self) -> float:
-        """dA/dz = 2 b phi (m): the lumen area per unit tracked height."""
-        return 2.0 * self.b * SHAPE_MEAN
+        """dA/dz (m): the lumen area per unit tracked height (the clamped strip's 2 b phi unless
+        the law was given its section model's)."""
+        return 2.0 * self.b * SHAPE_MEAN if self.area_per_height is None else float(self.area_per_height)
+
+    @property
+    def gap_rate(self) -> float:
+        """dH/dz = dA/dz / b: the equivalent duct height per unit tracked height."""
+        return self.area_rate / self.b
 
     def area(self, z: np.ndarray) -> np.ndarray:
         """A(z) (m^2), linear in z."""
@@ -113,5 +127,5 @@ class SectionLaw:
         return self.z0 - (2.0 * self.b * self.h - np.asarray(a, float)) / self.area_rate
 
     def gap(self, z: np.ndarray) -> np.ndarray:
-        """H(z) = 2 phi (z - z_in) >= 0 (m): the equivalent duct height."""
-        return np.maximum(2.0 * SHAPE_MEAN * (np.asarray(z, float) - self.z_in), 0.0)
+        """H(z) = (dA/dz / b) (z - z_in) >= 0 (m): the equivalent duct height."""
+        return np.maximum(self.gap_rate * (np.asarray(z, float) - self.z_in), 0.0)

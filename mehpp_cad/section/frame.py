@@ -84,7 +84,7 @@ from ..membrane import bending_stiffness
 from .geometry import CrossSection, SectionCurve, SectionGeometry, Support
 
 __all__ = ["AxialLaw", "DEFAULT_ELEMENTS", "SHEAR_COEFFICIENT", "FRAME_REL_ERROR", "clear_row_cache",
-           "frame_section_curves", "frame_section_curve", "frame_deformed_midline",
+           "frame_section_curves", "frame_section_curve", "frame_deformed_midline", "frame_deformed_midlines",
            "frame_contact_force", "frame_section_reach", "frame_section_folds", "frame_section_prefix",
            "FrameReach",
            "FOLD_Z_TOL"]
@@ -990,20 +990,42 @@ def frame_contact_force(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | No
     return _solve([geom], z[None, :], ff, lumen_pressure, elements, law)[2][0]
 
 
+def frame_deformed_midlines(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None,
+                            lumen_pressure: float = 0.0, elements: int = DEFAULT_ELEMENTS,
+                            law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> list[tuple[np.ndarray, np.ndarray] | None]:
+    """The deformed quarter mid-line (y, z) in m at each tracked height z (m; f the magnet force
+    per length there, N/m), traced from rest as the section curves are (from z0 inward and
+    outward through the heights); None at a height the path does not reach.
+
+    Each mid-line starts at the mid-span (y = 0); with a magnet the rigid segment runs
+    straight to y = half_width.
+    """
+    zz = np.asarray(z, dtype=float).ravel()
+    ff = None if f is None else np.asarray(f, dtype=float).ravel()[None, :]
+    p, us, _, where, _ = _solve([geom], zz[None, :], ff, lumen_pressure, elements, law, keep_u=True)
+    mesh, d = where[0]
+    out: list[tuple[np.ndarray, np.ndarray] | None] = []
+    for k in range(zz.size):
+        if not math.isfinite(p[0, k]):
+            out.append(None)
+            continue
+        r = (mesh.x[d] + us[0][k][:, :2]) * geom.lumen_width
+        if mesh.hw_rigid[d] > 0:
+            r = np.concatenate([[[0.0, r[0, 1]]], r])
+        out.append((r[:, 0].copy(), r[:, 1].copy()))
+    return out
+
+
 def frame_deformed_midline(geom: SectionGeometry, z: float, f: float | None = None,
                            lumen_pressure: float = 0.0,
                            elements: int = DEFAULT_ELEMENTS,
                            law: AxialLaw = AxialLaw.NEO_HOOKEAN) -> tuple[np.ndarray, np.ndarray]:
-    """The deformed quarter mid-line (y, z) in m at tracked height z (from y = 0 outward).
-
-    The first point is the mid-span (y = 0); with a magnet the rigid segment runs
-    straight to y = half_width.
-    """
-    ff = None if f is None else np.array([[float(f)]])
-    _, us, _, where, _ = _solve([geom], np.array([[float(z)]]), ff, lumen_pressure, elements, law, keep_u=True)
-    mesh, d = where[0]
-    u = us[0][0]
-    r = (mesh.x[d] + u[:, :2]) * geom.lumen_width
-    if mesh.hw_rigid[d] > 0:
-        r = np.concatenate([[[0.0, r[0, 1]]], r])
-    return r[:, 0].copy(), r[:, 1].copy()
+    """`frame_deformed_midlines` at one height z (m); BadInput where the path from rest does not
+    reach it (a fold lies before it, or at it: a located fold point is a limit the trace does
+    not land on)."""
+    line = frame_deformed_midlines(geom, np.array([float(z)]), None if f is None else np.array([float(f)]),
+                                   lumen_pressure, elements, law)[0]
+    if line is None:
+        raise BadInput("z", round(float(z) * 1e3, 6), "the frame's equilibrium path from rest does not reach "
+                       "this height (mm): a fold lies before it")
+    return line

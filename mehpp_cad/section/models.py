@@ -32,7 +32,7 @@ from .geometry import SectionGeometry
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
            "model_errors",
            "section_reach_folds", "section_prefix_reach", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes",
-           "deformed_outlines",
+           "deformed_outlines", "lumen_areas", "lumen_area_rate",
            "model_error", "ErrorBar", "describe_error_bar", "domain_label"]
 
 
@@ -415,6 +415,46 @@ def deformed_outlines(model: SectionModel, geom: SectionGeometry, heights: Seque
             out.append([np.asarray(line, float) for line in shape.silicone]
                        + ([] if shape.magnet is None else [np.asarray(shape.magnet, float)]))
     return out
+
+
+def lumen_areas(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The whole lumen's cross-section area (m^2) at tracked heights z (m) under net magnet forces
+    f (N/m, the right section's) on the frame's deformed shape, traced from rest as its section
+    curves are: the printed 2 b h plus four times the change of the area the wall's mid-line
+    encloses with the mid-span line y = 0 and the mirror plane z = 0 (the wall's material is
+    incompressible, so the material between its mid-line and the lumen keeps its area; rectangular
+    lumen, either support). Returns (areas, reached): 0 where the frame's path does not reach a
+    height."""
+    from .frame import frame_deformed_midlines
+
+    def enclosed(line) -> float:        # 4 x the shoelace area of the quarter
+        y, h = np.r_[0.0, line[0], line[0][-1]], np.r_[0.0, line[1], 0.0]
+        return 2.0 * abs(np.dot(y, np.roll(h, -1)) - np.dot(h, np.roll(y, -1)))
+
+    z = np.asarray(z, float).ravel()
+    rest = enclosed(frame_deformed_midlines(geom, np.array([geom.z0]))[0])
+    areas, reached = np.zeros(z.size), np.zeros(z.size, bool)
+    for k, line in enumerate(frame_deformed_midlines(geom, z, f)):
+        if line is not None:
+            areas[k] = 2.0 * geom.lumen_width * geom.half_opening + enclosed(line) - rest
+            reached[k] = True
+    return areas, reached
+
+
+def lumen_area_rate(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None) -> float:
+    """dA/dz (m) of a section over its path z (m, increasing; f its magnet forces, N/m): the secant
+    of `lumen_areas` between the lowest and the highest height the frame reaches, so a full swing
+    displaces the deformed shape's volume (the path's ends themselves, unless one is a located
+    fold, which a trace does not land on, or the frame folds before a height another model's
+    path reaches)."""
+    z = np.asarray(z, float).ravel()
+    areas, reached = lumen_areas(geom, z, f)
+    k = np.flatnonzero(reached)
+    if k.size < 2:
+        raise BadInput("z", round(float(z[-1]) * 1e3, 6), "the frame's path from rest reaches fewer than 2 of "
+                       "the section's heights (mm): no lumen area rate")
+    lo, hi = k[0], k[-1]
+    return float((areas[hi] - areas[lo]) / (z[hi] - z[lo]))
 
 
 def _frame_faces(midline, thickness: float) -> list[np.ndarray]:
