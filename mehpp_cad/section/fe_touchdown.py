@@ -1,0 +1,114 @@
+"""The magnet-free section past touchdown, by the FE: the corner lobes that stay open (SI).
+
+The section curves end at z_in, where the wall's mid-span meets the mirror plane;
+the flow model takes the lumen as sealed there. It is not: the side walls hold the
+corners up, and the lumen keeps two lobes beside the contact. The FE's
+displacement control of the mid-span cannot go further (the node is pinned on
+the mirror plane, so the pressure does not follow it), so this traces the same
+model (`fe.py`: its mesh, contacts and continuation, unchanged) with the tracked
+degree of freedom moved to the vertical displacement of a node of the lumen face
+at LOBE_NODE of the half width from mid-span. Its height falls monotonically
+from rest through touchdown while the contact spreads and the lobes close.
+
+Per traced state: the chamber pressure, the whole lumen's area (from the deformed
+boundary), the mid-span's tracked height, and the slit estimate of the lumen's
+hydraulic conductance, G mu = integral of (2 h(y))^3 / 12 over the width, h the
+lumen face's height above the mirror plane (exact for a slowly varying gap;
+it overestimates the lobes' corners, where the side wall bounds the flow).
+An experiment for the flow's tube law, not used by the screen or the flow yet.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import BadInput
+from . import fe
+from .geometry import CrossSection, SectionGeometry, Support
+
+__all__ = ["LOBE_NODE", "TouchdownPath", "touchdown_path"]
+
+LOBE_NODE = 0.8      #: the tracked lumen-face node, fraction of the lumen's half width from mid-span
+
+
+@dataclass(frozen=True)
+class TouchdownPath:
+    """States along the traced path, in the order of falling node height (m, Pa, m^2, m^4)."""
+
+    node_height: np.ndarray       #: the tracked lumen-face node's height above the mirror plane
+    mid_height: np.ndarray        #: the section's usual tracked height (the mid-span's), z
+    p: np.ndarray                 #: equilibrium chamber pressure
+    area: np.ndarray              #: the whole lumen's cross-section area
+    slit_conductance: np.ndarray  #: G mu, the slit estimate (divide by the viscosity, Pa s)
+    touching: np.ndarray          #: the mid-span on the mirror plane (z at z_in or below)
+    notes: tuple[str, ...] = ()
+
+
+def _shoelace(pts: np.ndarray) -> float:
+    y, z = pts[:, 0], pts[:, 1]
+    return 0.5 * abs(float(np.dot(y, np.roll(z, -1)) - np.dot(z, np.roll(y, -1))))
+
+
+def _lumen_face(m, u: np.ndarray, t: float) -> np.ndarray:
+    """The deformed lumen face (n, 2) in m, from the mid-span to the side wall's inner foot:
+    the silicone's boundary chain between the nodes at reference (0, h) and (b/2, 0)."""
+    ref, xy = m.mesh.p, m.mesh.p + u[m.nodal_dofs]
+    loop = max(fe._loops(m, m.sil_elems, np.vstack([xy, ref])), key=len)[:-1]   # rows: x, y, ref x, ref y
+    d = m.dims
+    a = int(np.argmin(np.hypot(loop[:, 2], loop[:, 3] - d.h)))
+    b = int(np.argmin(np.hypot(loop[:, 2] - d.half_b, loop[:, 3])))
+    n = len(loop)
+    chains = [loop[[(a + k) % n for k in range((b - a) % n + 1)]],
+              loop[[(a - k) % n for k in range((a - b) % n + 1)]]]
+    # the lumen's side of the wall encloses the smaller area with the origin
+    face = min(chains, key=lambda c: _shoelace(np.vstack([[0.0, 0.0], c[:, :2]])))
+    return face[:, :2] * t
+
+
+def _area_and_conductance(face: np.ndarray) -> tuple[float, float]:
+    area = 4.0 * _shoelace(np.vstack([[0.0, 0.0], face, [face[-1, 0], 0.0]]))
+    top = face[: int(np.argmax(face[:, 0])) + 1]          # the face up to its outermost point
+    order = np.argsort(top[:, 0])
+    y, h = top[order, 0], np.maximum(top[order, 1], 0.0)
+    return area, float(2.0 * np.trapezoid((2.0 * h) ** 3 / 12.0, y))
+
+
+def touchdown_path(geom: SectionGeometry, node_heights: np.ndarray,
+                   mesh: fe.FEMesh = fe.DEFAULT_MESH) -> TouchdownPath:
+    """The magnet-free free tube's states with its lumen-face node at LOBE_NODE of the half width
+    taken from rest down to `node_heights` (m above the mirror plane), by the FE.
+
+    BadInput for a section with a magnet, a circular lumen or the clamped strip (their lumens
+    close otherwise), or heights outside (0, the node's rest height h)."""
+    if geom.magnet is not None or geom.cross_section is not CrossSection.RECTANGULAR \
+            or geom.support is not Support.FREE_TUBE:
+        raise BadInput("section", "magnet / circular / clamped", "the touchdown path is defined for the "
+                       "magnet-free rectangular free tube only")
+    t = geom.thickness
+    heights = np.sort(np.asarray(node_heights, float).ravel())[::-1]
+    if heights.size == 0 or not np.all(np.isfinite(heights)) or heights[-1] <= 0 \
+            or heights[0] >= geom.half_opening:
+        raise BadInput("node_heights", heights, f"must lie in (0, h = {geom.half_opening:g}) m")
+    m = fe._build_model(geom, fe._as_mesh(mesh))
+    d, loc = m.dims, m.doflocs
+    on_face = np.flatnonzero(np.abs(loc[1] - d.h) < 1e-9)
+    y_node = loc[0, on_face][np.argmin(np.abs(loc[0, on_face] - LOBE_NODE * d.half_b))]
+    at = np.flatnonzero((np.abs(loc[0] - y_node) < 1e-12) & (np.abs(loc[1] - d.h) < 1e-12))
+    z_dof = int(at[1])              # the node's (y, z) dofs come in that order, as the mid-span's
+    lobe = dataclasses.replace(m, tracked=z_dof, dims=dataclasses.replace(d, z0=float(d.h)))
+    states, _, ends = fe._trace(lobe, heights / t, lambda _z: 0.0, 0.0, True, (t, geom.shear_modulus))
+    rows = []
+    for key in sorted(states, reverse=True):
+        s = states[key]
+        face = _lumen_face(m, s.u, t)
+        area, g = _area_and_conductance(face)
+        mid = (d.z0 + s.u[m.tracked]) * t
+        rows.append((key * t, mid, s.p * geom.shear_modulus, area, g, mid <= geom.z_in + 1e-6 * t))
+    notes = tuple(f"{name} path: {kind.value} at node height {zl * t * 1e3:.3f} mm ({text})"
+                  for name, (kind, zl, _pl, text) in ends.items())
+    cols = [np.array(c, dtype=bool if k == 5 else float) for k, c in enumerate(zip(*rows))] if rows else \
+        [np.zeros(0)] * 5 + [np.zeros(0, bool)]
+    return TouchdownPath(*cols, notes=notes)
