@@ -436,13 +436,12 @@ def workspace(nn, depth_max):
     n = nn - 1
     return (np.empty((nn, 3)), np.empty((nn, 3)), np.empty((nn, 3, 3)), np.empty((nn, 3, 3)),
             np.empty((nn, 3, 3)), np.empty(0), np.empty(0), np.empty(4), np.empty((4, 4)),
-            np.empty((n, 3, 2)), np.empty((n, 3, 3)), np.empty((n, 3, 2)), np.empty((4, depth_max + 1)),
+            np.empty((n, 3, 2)), np.empty((n, 3, 3)), np.empty((n, 3, 2)), np.empty((3, depth_max + 1)),
             np.empty(0), np.empty((nn, 3)), np.empty((nn, 3)),
             np.empty((depth_max + 1, nn, 3)), np.empty((depth_max + 1, nn, 3)),
             np.empty((nn, 3)), np.empty((nn, 3)), np.zeros(4))
     # 0-4 res rp aa bb cc, 5-6 unused, 7-8 contact dg h2, 9-11 rhs gs ys (the solve), 12 each
-    # halving level's target offset, force, whether its second half runs and its start's p
-    # (`advance`), 13 unused,
+    # halving level's target offset, force and whether its second half runs (`advance`), 13 unused,
     # 14-15 guess un (a step), 16-19 su sdl cu dl (the halving stack), 20 counters
     # (Newton iterations, Newton solves, halvings, iterations of failed solves)
 
@@ -526,12 +525,7 @@ def newton(m, ws, u, p, pl, f, pscale):
 @njit(**_JIT)
 def _step(m, ws, u, p, du_last, zt, ft, pl, pscale):
     """One Newton solve from (u, p) to tracked offset zt with force ft, predicted by the
-    secant du_last; on success u and du_last are updated in place. Returns (p, ok).
-
-    p is predicted too: du_last[0, 0] holds dp/dz (node 0's uy is no unknown, always 0), so
-    Newton's first update no longer carries the whole pressure change of the step (which, above
-    DIVERGED pressure scales, failed the step: most of the paths' halvings). The branch test
-    counts p's jump from its prediction, in pressure scales, with the displacements'."""
+    secant du_last; on success u and du_last are updated in place. Returns (p, ok)."""
     prm = m[12]
     guess, un = ws[14], ws[15]
     nn = u.shape[0]
@@ -539,11 +533,9 @@ def _step(m, ws, u, p, du_last, zt, ft, pl, pscale):
     for i in range(nn):
         for r in range(3):
             guess[i, r] = u[i, r] + dz * du_last[i, r]
-    guess[0, 0] = u[0, 0]
     guess[0, 1] = zt
     _put(un, guess)
-    pg = p + dz * du_last[0, 0]
-    pn, ok = newton(m, ws, un, pg, pl, ft, pscale)
+    pn, ok = newton(m, ws, un, p, pl, ft, pscale)
     if not ok:
         return p, False
     # a converged state far from the predictor is another branch (e.g. the side wall
@@ -551,8 +543,7 @@ def _step(m, ws, u, p, du_last, zt, ft, pl, pscale):
     # (only where a previous step informs the predictor)
     informed = False
     moved_by = abs(dz)
-    jump = abs(pn - pg) / pscale
-    moved_by = max(moved_by, abs(pg - p) / pscale)
+    jump = 0.0
     for i in range(nn):
         for r in range(3):
             if du_last[i, r] != 0.0:
@@ -565,7 +556,6 @@ def _step(m, ws, u, p, du_last, zt, ft, pl, pscale):
         for i in range(nn):
             for r in range(3):
                 du_last[i, r] = (un[i, r] - u[i, r]) / dz
-        du_last[0, 0] = (pn - p) / dz
     _put(u, un)
     return pn, True
 
@@ -589,13 +579,12 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
     nn = u.shape[0]
     # each level's target, and 1.0 where the level's second half is running (in the workspace:
     # allocated once per trace, not per step)
-    tz, tf, second, sp = ws[12][0], ws[12][1], ws[12][2], ws[12][3]
+    tz, tf, second = ws[12][0], ws[12][1], ws[12][2]
     second[:] = 0.0
     _put(cu, u)
     _put(dl, du_last)
     cp = p
     lev = 0
-    sp[0] = cp
     _put(su[0], cu)
     _put(sdl[0], dl)
     tz[0], tf[0] = zt, ft
@@ -617,7 +606,6 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
                 parent = lev - 1
                 if second[parent] == 0.0:
                     second[parent] = 1.0
-                    sp[lev] = cp
                     _put(su[lev], cu)
                     _put(sdl[lev], dl)
                     tz[lev], tf[lev] = tz[parent], tf[parent]
@@ -629,7 +617,6 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
                     for i in range(nn):
                         for r in range(3):
                             dl[i, r] = (cu[i, r] - su[lev, i, r]) / dz
-                    dl[0, 0] = (cp - sp[lev]) / dz
                 else:
                     _put(dl, sdl[lev])
         else:
@@ -643,7 +630,6 @@ def advance(m, ws, u, p, du_last, zt, ft, pl, pscale):
             zm = 0.5 * (tz[lev] + cu[0, 1])
             second[lev] = 0.0
             lev += 1
-            sp[lev] = cp
             _put(su[lev], cu)
             _put(sdl[lev], dl)
             tz[lev], tf[lev] = zm, fm
