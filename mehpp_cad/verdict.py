@@ -284,8 +284,18 @@ def _secants(models: list[SectionModel], right_geo: list[SectionGeometry], overr
                                      f"forces; this model cannot screen it{why}")
                 continue
             ks = p_end / (geos[j].z0 - z_end)
-            if not (math.isfinite(ks) and ks > 0):
-                errors[i] = InternalError(f"section model {m.value} gave a non-positive wall stiffness "
+            if math.isfinite(ks) and ks <= 0:
+                # a tube whose side walls go in first (a lumen taller than it is wide): pressure
+                # lifts the magnet's wall, so it moves inward only under suction
+                g = geos[j]
+                errors[i] = BadInput("section.model", m.value, f"design {designs[i].name}: the wall "
+                                     "without magnet forces moves inward only under suction (p = "
+                                     f"{p_end / 1e3:.3g} kPa at z = {z_end * 1e3:.4g} mm): chamber pressure "
+                                     "closes this tube another way (its side walls go in first; the "
+                                     f"lumen is {2 * g.half_opening * 1e3:.3g} mm tall and "
+                                     f"{g.lumen_width * 1e3:.3g} mm wide), so this model cannot screen it")
+            elif not math.isfinite(ks):
+                errors[i] = InternalError(f"section model {m.value} gave a non-finite wall stiffness "
                                           f"{ks} Pa/m for design {designs[i].name}")
             else:
                 k_s[i] = ks
