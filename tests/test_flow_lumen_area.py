@@ -14,7 +14,7 @@ from mehpp_cad.flow.wall import SHAPE_MEAN
 from mehpp_cad.membrane import bending_stiffness
 from mehpp_cad.section.fe import FEMesh, fe_deformed_shape
 from mehpp_cad.section.geometry import Support, section_geometry
-from mehpp_cad.section.models import lumen_area_rate, lumen_areas
+from mehpp_cad.section.models import fe_mesh, lumen_area_rate, lumen_areas
 
 from conftest import DESIGNS
 from test_section_frame import E, NU, shear_stiffness, strip
@@ -97,12 +97,18 @@ def test_frame_lumen_areas_match_the_fe_deformed_lumen(baseline_paths, side, are
         assert abs(2 * g.lumen_width * SHAPE_MEAN / rate_fe - 1) > 2 * rate_tol
 
 
-def test_section_laws_take_the_section_models_area_rate(baseline_paths):
+@pytest.mark.parametrize("model", ["frame", "fe"])
+def test_section_laws_take_the_section_models_area_rate(baseline_paths, model):
+    """Over the reached grid heights (not to the located fold that ends the right section's path,
+    near which the area changes steeply): the same rate on the frame's and the FE's laws."""
     d, paths = baseline_paths
-    left, right = section_laws(d, design_verdict(d, "frame"))
+    with fe_mesh(FE_MESH):          # the FE's verdict at the test mesh (seconds)
+        v = design_verdict(d, model)
+        left, right = section_laws(d, v)
     for law, side in ((left, "left"), (right, "right")):
         g = section_geometry(d, with_magnet=side == "right")
-        z = paths[side][0]
+        lo, hi = v.right_range if side == "right" else v.left_range
+        z = v.z[(v.z >= lo) & (v.z <= hi)]
         expected = lumen_area_rate(g, z, _magnet_force(d, z) if side == "right" else None)
         assert law.area_rate == pytest.approx(expected, rel=1e-12)
         assert law.gap(np.array([law.z_in + 1e-4]))[0] == pytest.approx(expected / law.b * 1e-4, rel=1e-12)

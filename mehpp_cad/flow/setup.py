@@ -154,8 +154,13 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
         z, p = verdict.path(side)
         area_rate = None
         if verdict.model is not SectionModel.LINEAR:
+            # over the reached grid heights, not to a located fold: near a fold the lumen's area
+            # changes steeply (the tube's sides drawn in around the magnet), so a secant to it
+            # would depend on where each model's fold falls
+            lo, hi = verdict.right_range if side == "right" else verdict.left_range
+            grid = verdict.z[(verdict.z >= lo) & (verdict.z <= hi)]
             gs = section_geometry(design, with_magnet=side == "right")
-            area_rate = lumen_area_rate(gs, z, _magnet_force(design, z) if side == "right" else None)
+            area_rate = lumen_area_rate(gs, grid, _magnet_force(design, grid) if side == "right" else None)
         return SectionLaw(z, p, z0=g.z0, z_in=float(z[0]), z_out=float(z[-1]),
                           b=g.lumen_width, h=g.half_opening,
                           contact_stiffness=contact_stiffness(g.youngs_modulus, g.thickness),
