@@ -30,8 +30,8 @@ whose relative switching error stays within 5 % over the set, and `DEFAULT_MODEL
 from __future__ import annotations
 
 import random
-from collections.abc import Callable
 import time
+from collections.abc import Callable
 from pathlib import Path
 from statistics import median
 from typing import Any

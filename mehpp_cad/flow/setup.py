@@ -138,8 +138,9 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
     """(left, right) tabulated wall laws over the verdict's reached paths (`SectionVerdict.path`:
     the grid heights with the located fold points), contacts k_c = E / t, and each lumen's area
     rate dA/dz: the linear model's clamped-strip shape, else the secant of the frame's deformed
-    lumen over the path (`section.models.lumen_area_rate`; for the FE's laws too: the frame's
-    and the FE's deformed lumens agree to a few per cent of the stroke, README)."""
+    lumen over the path's reached grid heights (`section.models.lumen_area_rate`; for the FE's
+    laws too: the frame's and the FE's deformed lumens agree to a few per cent of the rest
+    area, README)."""
     from ..section.models import SectionModel, lumen_area_rate
 
     g = section_geometry(design, with_magnet=False)

@@ -100,15 +100,12 @@ def touchdown_path(geom: SectionGeometry, node_heights: np.ndarray,
     z_dof = int(at[1])              # the node's (y, z) dofs come in that order, as the mid-span's
     lobe = dataclasses.replace(m, tracked=z_dof, dims=dataclasses.replace(d, z0=float(d.h)))
     states, _, ends = fe._trace(lobe, heights / t, lambda _z: 0.0, 0.0, True, (t, geom.shear_modulus))
-    rows = []
-    for key in sorted(states, reverse=True):
-        s = states[key]
-        face = _lumen_face(m, s.u, t)
-        area, g = _area_and_conductance(face)
-        mid = (d.z0 + s.u[m.tracked]) * t
-        rows.append((key * t, mid, s.p * geom.shear_modulus, area, g, mid <= geom.z_in + 1e-6 * t))
+    keys = sorted(states, reverse=True)
+    measures = np.array([_area_and_conductance(_lumen_face(m, states[k].u, t)) for k in keys]).reshape(-1, 2)
+    mid = np.array([(d.z0 + states[k].u[m.tracked]) * t for k in keys])
     notes = tuple(f"{name} path: {kind.value} at node height {zl * t * 1e3:.3f} mm ({text})"
                   for name, (kind, zl, _pl, text) in ends.items())
-    cols = [np.array(c, dtype=bool if k == 5 else float) for k, c in enumerate(zip(*rows))] if rows else \
-        [np.zeros(0)] * 5 + [np.zeros(0, bool)]
-    return TouchdownPath(*cols, notes=notes)
+    return TouchdownPath(node_height=np.array(keys) * t, mid_height=mid,
+                         p=np.array([states[k].p for k in keys]) * geom.shear_modulus,
+                         area=measures[:, 0], slit_conductance=measures[:, 1],
+                         touching=mid <= geom.z_in + 1e-6 * t, notes=notes)

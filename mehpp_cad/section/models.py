@@ -442,11 +442,10 @@ def lumen_areas(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = Non
 
 
 def lumen_area_rate(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None) -> float:
-    """dA/dz (m) of a section over its path z (m, increasing; f its magnet forces, N/m): the secant
-    of `lumen_areas` between the lowest and the highest height the frame reaches, so a full swing
-    displaces the deformed shape's volume (the path's ends themselves, unless one is a located
-    fold, which a trace does not land on, or the frame folds before a height another model's
-    path reaches)."""
+    """dA/dz (m) of a section over heights z (m, increasing; f its magnet forces, N/m): the secant
+    of `lumen_areas` between the lowest and the highest of them the frame reaches, so a full
+    swing between those displaces the deformed shape's volume (a height past a fold of the
+    frame's path, which another model's path may reach, is left out)."""
     z = np.asarray(z, float).ravel()
     areas, reached = lumen_areas(geom, z, f)
     k = np.flatnonzero(reached)
