@@ -60,6 +60,14 @@ def test_simulate_lumped_with_a_plot(tmp_path, capsys):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_simulate_states_the_seal_it_assumes(capsys):
+    """Every printed flow names the valves' seal at touchdown, which no model checks yet."""
+    from mehpp_cad.flow.tier_errors import SEAL_ASSUMPTION
+
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "quasi-static"]) == 0
+    assert SEAL_ASSUMPTION in capsys.readouterr().out
+
+
 def test_curve_summaries():
     from mehpp_cad.flow.curves import optimum, stall_pressure
 

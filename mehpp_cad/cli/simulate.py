@@ -266,13 +266,14 @@ def _print_laws_choice(design, requested: str | None, used: str) -> None:
 
 
 def _print_tier_error(tier, design, section_model: str) -> None:
-    from ..flow.tier_errors import describe_section_law_error, describe_tier_error
+    from ..flow.tier_errors import SEAL_ASSUMPTION, describe_section_law_error, describe_tier_error
     from ..section.frame import design_domain
 
     if tier.value != "cells":
         print(f"  {describe_tier_error(tier.value)}")
     if section_model != "fe":
         print(f"  {describe_section_law_error(section_model, design_domain(design).value)}")
+    print(f"  {SEAL_ASSUMPTION}")
 
 
 def _print_point(design, d: dict) -> None:

@@ -19,9 +19,16 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["TierErrorBar", "tier_error", "describe_tier_error", "section_law_error", "describe_section_law_error",
-           "write_tier_errors", "ERRORS_FILE"]
+           "write_tier_errors", "ERRORS_FILE", "SEAL_ASSUMPTION"]
 
 ERRORS_FILE = Path(__file__).with_name("tier_errors.json")
+
+#: what every flow number assumes and no model checks yet (README: The lumen's shape), printed by
+#: `mehpp simulate` and the design report's flow section
+SEAL_ASSUMPTION = ("valves: a section is taken as sealed once its wall touches down (z_in), but the FE's "
+                   "lumen there is still open at its corners (the baseline's by about a third), and the net "
+                   "hangs on that seal (a leak of 1e-3 of the open lumen's conductance takes the baseline's "
+                   "net from 1366 to 100 uL per cycle; README: The lumen's shape)")
 
 
 @dataclass(frozen=True)
