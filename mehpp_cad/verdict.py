@@ -45,7 +45,7 @@ from .section.models import (SectionModel, resolve_model, section_prefix_reach, 
 
 __all__ = ["SectionVerdict", "VerdictTable", "section_verdicts", "section_verdicts_or_errors",
            "section_verdict_table", "section_verdict", "rest_departures",
-           "net_force_per_length", "calibrated_modulus"]
+           "net_force_per_length", "net_force_at", "calibrated_modulus"]
 
 
 @dataclass(frozen=True)
@@ -113,6 +113,12 @@ class SectionVerdict:
 def net_force_per_length(design: Design, closing: np.ndarray, opening: np.ndarray) -> np.ndarray:
     """f = (opening - closing) / pitch, N/m, from the mean force per magnet (N, attraction > 0)."""
     return (np.asarray(opening, float) - np.asarray(closing, float)) / design.inner.pitch
+
+
+def net_force_at(design: Design, curves, z: np.ndarray) -> np.ndarray:
+    """`net_force_per_length` (N/m) of the force curves `curves` (a `screen.MagnetCurves`) at
+    heights z (m), linear between the curves' samples."""
+    return np.interp(z, curves.z, net_force_per_length(design, curves.closing, curves.opening))
 
 
 def calibrated_modulus(design: Design, model: str | SectionModel | None = None) -> float:

@@ -12,7 +12,8 @@ from mehpp_cad.flow.api import design_verdict
 from mehpp_cad.flow.setup import _magnet_force, section_laws
 from mehpp_cad.flow.wall import SHAPE_MEAN
 from mehpp_cad.membrane import bending_stiffness
-from mehpp_cad.section.fe import FEMesh, fe_deformed_shape
+from mehpp_cad.section.fe import FEMesh
+from mehpp_cad.section.fe_touchdown import deformed_lumen
 from mehpp_cad.section.geometry import Support, section_geometry
 from mehpp_cad.section.models import fe_mesh, lumen_area_rate, lumen_areas
 
@@ -22,24 +23,10 @@ from test_section_frame import E, NU, shear_stiffness, strip
 FE_MESH = FEMesh(2, 2.0)     # a test-sized mesh (seconds); its areas are within 0.3 % of the default's
 
 
-def _shoelace(y: np.ndarray, z: np.ndarray) -> float:
-    return 0.5 * abs(float(np.dot(y, np.roll(z, -1)) - np.dot(z, np.roll(y, -1))))
-
-
 def fe_lumen_area(geom, z: float, f: float) -> float:
-    """The whole lumen's area (m^2) from the FE's deformed boundary: the quarter between the
-    silicone's lumen face (the boundary chain from its lowest point on y = 0 to its innermost
-    point on z = 0), y = 0 and z = 0, times four (an independent measure of the same area)."""
-    shape = fe_deformed_shape(geom, z, f, mesh=FE_MESH)
-    loop = np.asarray(max(shape.silicone, key=len), float)
-    pts = loop[:-1] if np.allclose(loop[0], loop[-1]) else loop
-    on_y0 = np.flatnonzero(np.abs(pts[:, 0]) < 1e-9)
-    on_z0 = np.flatnonzero(np.abs(pts[:, 1]) < 1e-9)
-    a, b = on_y0[np.argmin(pts[on_y0, 1])], on_z0[np.argmin(pts[on_z0, 0])]
-    n = len(pts)
-    chains = [pts[[(a + k) % n for k in range((b - a) % n + 1)]],
-              pts[[(a - k) % n for k in range((a - b) % n + 1)]]]
-    return 4.0 * min(_shoelace(*np.vstack([[0.0, 0.0], c]).T) for c in chains)
+    """The whole lumen's area (m^2) from the FE's deformed boundary (`fe_touchdown.deformed_lumen`:
+    the silicone's lumen face, y = 0 and z = 0), a measure independent of the frame's."""
+    return deformed_lumen(geom, z, f, FE_MESH)[0]
 
 
 @pytest.mark.parametrize("support", [Support.FREE_TUBE, Support.CLAMPED])

@@ -174,10 +174,9 @@ def _magnet_force(design: Design, z: np.ndarray) -> np.ndarray:
     """The inner magnets' net force per unit channel length (N/m) at heights z (m), as the section
     curves take it (`verdict.net_force_per_length` on the force engine's curves)."""
     from ..screen import magnet_curves
-    from ..verdict import net_force_per_length
+    from ..verdict import net_force_at
 
-    c = magnet_curves(design)
-    return np.interp(z, c.z, net_force_per_length(design, c.closing, c.opening))
+    return net_force_at(design, magnet_curves(design), z)
 
 
 def check_settings(s: FlowSettings) -> None:

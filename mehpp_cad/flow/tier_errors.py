@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["TierErrorBar", "tier_error", "describe_tier_error", "section_law_error", "describe_section_law_error",
-           "write_tier_errors", "ERRORS_FILE", "SEAL_ASSUMPTION"]
+           "write_tier_errors", "ERRORS_FILE", "SEAL_ASSUMPTION", "SEAL_SENTENCE"]
 
 ERRORS_FILE = Path(__file__).with_name("tier_errors.json")
 
@@ -29,6 +29,8 @@ SEAL_ASSUMPTION = ("valves: a section is taken as sealed once its wall touches d
                    "lumen there is still open at its corners (the baseline's by about a third), and the net "
                    "hangs on that seal (a leak of 1e-3 of the open lumen's conductance takes the baseline's "
                    "net from 1366 to 100 uL per cycle; README: The lumen's shape)")
+#: the same as a sentence, for the reports' paragraphs
+SEAL_SENTENCE = SEAL_ASSUMPTION[0].upper() + SEAL_ASSUMPTION[1:] + "."
 
 
 @dataclass(frozen=True)

@@ -28,8 +28,9 @@ import numpy as np
 from ..errors import BadInput
 from . import fe
 from .geometry import CrossSection, SectionGeometry, Support
+from .models import polygon_area
 
-__all__ = ["LOBE_NODE", "TouchdownPath", "touchdown_path"]
+__all__ = ["LOBE_NODE", "TouchdownPath", "touchdown_path", "deformed_lumen"]
 
 LOBE_NODE = 0.8      #: the tracked lumen-face node, fraction of the lumen's half width from mid-span
 
@@ -47,11 +48,6 @@ class TouchdownPath:
     notes: tuple[str, ...] = ()
 
 
-def _shoelace(pts: np.ndarray) -> float:
-    y, z = pts[:, 0], pts[:, 1]
-    return 0.5 * abs(float(np.dot(y, np.roll(z, -1)) - np.dot(z, np.roll(y, -1))))
-
-
 def _lumen_face(m, u: np.ndarray, t: float) -> np.ndarray:
     """The deformed lumen face (n, 2) in m, from the mid-span to the side wall's inner foot:
     the silicone's boundary chain between the nodes at reference (0, h) and (b/2, 0)."""
@@ -64,16 +60,25 @@ def _lumen_face(m, u: np.ndarray, t: float) -> np.ndarray:
     chains = [loop[[(a + k) % n for k in range((b - a) % n + 1)]],
               loop[[(a - k) % n for k in range((a - b) % n + 1)]]]
     # the lumen's side of the wall encloses the smaller area with the origin
-    face = min(chains, key=lambda c: _shoelace(np.vstack([[0.0, 0.0], c[:, :2]])))
+    face = min(chains, key=lambda c: polygon_area(np.vstack([[0.0, 0.0], c[:, :2]])))
     return face[:, :2] * t
 
 
 def _area_and_conductance(face: np.ndarray) -> tuple[float, float]:
-    area = 4.0 * _shoelace(np.vstack([[0.0, 0.0], face, [face[-1, 0], 0.0]]))
+    area = 4.0 * polygon_area(np.vstack([[0.0, 0.0], face, [face[-1, 0], 0.0]]))
     top = face[: int(np.argmax(face[:, 0])) + 1]          # the face up to its outermost point
     order = np.argsort(top[:, 0])
     y, h = top[order, 0], np.maximum(top[order, 1], 0.0)
     return area, float(2.0 * np.trapezoid((2.0 * h) ** 3 / 12.0, y))
+
+
+def deformed_lumen(geom: SectionGeometry, z: float, f: float = 0.0,
+                   mesh: fe.FEMesh = fe.DEFAULT_MESH) -> tuple[float, float]:
+    """(area m^2, slit conductance G mu m^4) of the FE's deformed lumen at the section's usual
+    tracked height z (m) under net magnet force f (N/m): the measures of `TouchdownPath`."""
+    zz, ff = fe._check(geom, np.array([float(z)]), np.array([float(f)]), 0.0)
+    m, states, _, _ = fe._solve(geom, zz, ff, 0.0, fe._as_mesh(mesh), True)
+    return _area_and_conductance(_lumen_face(m, states[float(zz[0] / geom.thickness)].u, geom.thickness))
 
 
 def touchdown_path(geom: SectionGeometry, node_heights: np.ndarray,

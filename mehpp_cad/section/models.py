@@ -32,7 +32,7 @@ from .geometry import SectionGeometry
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
            "model_errors",
            "section_reach_folds", "section_prefix_reach", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes",
-           "deformed_outlines", "lumen_areas", "lumen_area_rate",
+           "deformed_outlines", "lumen_areas", "lumen_area_rate", "polygon_area",
            "model_error", "ErrorBar", "describe_error_bar", "domain_label"]
 
 
@@ -417,6 +417,12 @@ def deformed_outlines(model: SectionModel, geom: SectionGeometry, heights: Seque
     return out
 
 
+def polygon_area(pts: np.ndarray) -> float:
+    """The area (m^2) of the closed polygon through the rows (n, 2) of pts (shoelace)."""
+    y, z = pts[:, 0], pts[:, 1]
+    return 0.5 * abs(float(np.dot(y, np.roll(z, -1)) - np.dot(z, np.roll(y, -1))))
+
+
 def lumen_areas(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The whole lumen's cross-section area (m^2) at tracked heights z (m) under net magnet forces
     f (N/m, the right section's) on the frame's deformed shape, traced from rest as its section
@@ -427,9 +433,8 @@ def lumen_areas(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = Non
     height."""
     from .frame import frame_deformed_midlines
 
-    def enclosed(line) -> float:        # 4 x the shoelace area of the quarter
-        y, h = np.r_[0.0, line[0], line[0][-1]], np.r_[0.0, line[1], 0.0]
-        return 2.0 * abs(np.dot(y, np.roll(h, -1)) - np.dot(h, np.roll(y, -1)))
+    def enclosed(line) -> float:        # 4 x the quarter the mid-line closes with y = 0 and z = 0
+        return 4.0 * polygon_area(np.c_[np.r_[0.0, line[0], line[0][-1]], np.r_[0.0, line[1], 0.0]])
 
     z = np.asarray(z, float).ravel()
     rest = enclosed(frame_deformed_midlines(geom, np.array([geom.z0]))[0])
