@@ -19,7 +19,7 @@ def draw_section(design, verdict, linear, curves):
     """Two panels: p(z) in kPa of both sections, and the quarter cross-section at z_in, z0, z_out."""
     from .section.geometry import section_geometry
     from .section.models import deformed_outlines
-    from .verdict import net_force_per_length
+    from .verdict import net_force_at
 
     plt = _pyplot()
     fig, (ax_p, ax_s) = plt.subplots(1, 2, figsize=(13, 4.8))
@@ -46,10 +46,12 @@ def draw_section(design, verdict, linear, curves):
     ax_p.legend(fontsize=7)
 
     geom = section_geometry(design, with_magnet=True)
-    f = net_force_per_length(design, curves.closing, curves.opening)
-    lo, hi = verdict.right_range        # the heights the model's path reached
-    heights = [lo, geom.z0, hi]
-    f_at = [float(np.interp(h, curves.z, f)) for h in heights]
+    # the reached grid heights' ends: a path that folds ends at its located fold point, which a
+    # trace from rest does not land on (`frame_deformed_midline` refuses it)
+    lo, hi = verdict.right_range
+    grid = verdict.z[(verdict.z >= lo) & (verdict.z <= hi)]
+    heights = [float(grid[0]), geom.z0, float(grid[-1])]
+    f_at = [float(x) for x in net_force_at(design, curves, np.array(heights))]
     outlines = deformed_outlines(verdict.model, geom, heights, f_at)
     for h, lines, color in zip(heights, outlines, ("C3", "k", "C2")):
         for k, line in enumerate(lines):

@@ -112,6 +112,14 @@ def test_cli_section_json_and_plot(tmp_path, capsys):
     assert not (tmp_path / "x.svg").exists()
 
 
+def test_cli_section_plot_of_a_path_that_ends_at_a_fold(tmp_path):
+    """The frame's right section of the baseline ends at a located fold, which a trace from rest
+    does not land on: the deformed outline is drawn at the last reached grid height."""
+    png = tmp_path / "frame.png"
+    assert main(["section", str(DESIGNS / "baseline.toml"), "--section", "frame", "--plot", str(png)]) == 0
+    assert png.stat().st_size > 10_000
+
+
 def test_a_design_the_model_cannot_screen_is_its_rows_error_and_the_others_are_unchanged(baseline):
     from mehpp_cad.bench.section import random_designs
     from mehpp_cad.screen import screen_batch_or_errors
