@@ -8,6 +8,7 @@ import pytest
 
 from mehpp_cad.design import load_design
 from mehpp_cad.errors import BadInput
+from mehpp_cad.flow.duct import rect_duct_conductance
 from mehpp_cad.section.fe import FEMesh, fe_section_curve
 from mehpp_cad.section.fe_touchdown import touchdown_path
 from mehpp_cad.section.geometry import section_geometry
@@ -38,11 +39,13 @@ def test_the_lumen_is_not_sealed_at_touchdown(baseline_path):
     assert np.all(np.diff(r.p) > 0) and np.all(np.diff(r.area) < 0)     # squeezed as p rises
     assert r.touching[-1] and not r.touching[0]
     # past touchdown, at about 3 and 6 times the touchdown pressure (1.9 kPa), the corners are
-    # still open: measured 29.8 % and 23.5 % of the rest area, slit conductance 15 % and 12 %
-    # of the open lumen's on this mesh (28.2 / 21.6 % at the default mesh)
+    # still open: measured 29.8 % and 23.5 % of the rest area on this mesh (28.2 / 21.6 % at the
+    # default mesh), conducting 4.9 % and 3.0 % of the open lumen (exact Poiseuille)
     after = r.touching
     assert np.all(r.area[after] > 0.15 * rest)
     assert np.all(r.p[after] > 2.5 * 1.9e3)
+    open_g = float(rect_duct_conductance(g.lumen_width, 2 * g.half_opening, 1.0))
+    assert np.all(r.conductance[after] > 0.01 * open_g) and np.all(np.diff(r.conductance) < 0)
 
 
 def test_refuses_a_section_with_a_magnet_and_heights_outside_the_lumen():

@@ -11,11 +11,10 @@ at LOBE_NODE of the half width from mid-span. Its height falls monotonically
 from rest through touchdown while the contact spreads and the lobes close.
 
 Per traced state: the chamber pressure, the whole lumen's area (from the deformed
-boundary), the mid-span's tracked height, and the slit estimate of the lumen's
-hydraulic conductance, G mu = integral of (2 h(y))^3 / 12 over the width, h the
-lumen face's height above the mirror plane (exact for a slowly varying gap;
-it overestimates the lobes' corners, where the side wall bounds the flow).
-An experiment for the flow's tube law, not used by the screen or the flow yet.
+boundary), the mid-span's tracked height, and the lumen's exact laminar hydraulic
+conductance times the viscosity, G mu (`flow.lumen_poiseuille`, Poiseuille flow over
+the deformed cross-section). The reference for the flow's lumen conductance (tests);
+not run by the screen or the flow.
 """
 
 from __future__ import annotations
@@ -43,7 +42,7 @@ class TouchdownPath:
     mid_height: np.ndarray        #: the section's usual tracked height (the mid-span's), z
     p: np.ndarray                 #: equilibrium chamber pressure
     area: np.ndarray              #: the whole lumen's cross-section area
-    slit_conductance: np.ndarray  #: G mu, the slit estimate (divide by the viscosity, Pa s)
+    conductance: np.ndarray       #: G mu (m^4), exact Poiseuille (divide by the viscosity, Pa s)
     touching: np.ndarray          #: the mid-span on the mirror plane (z at z_in or below)
     notes: tuple[str, ...] = ()
 
@@ -65,16 +64,23 @@ def _lumen_face(m, u: np.ndarray, t: float) -> np.ndarray:
 
 
 def _area_and_conductance(face: np.ndarray) -> tuple[float, float]:
+    from ..flow.lumen_poiseuille import quarter_face_conductance
+
     area = 4.0 * polygon_area(np.vstack([[0.0, 0.0], face, [face[-1, 0], 0.0]]))
-    top = face[: int(np.argmax(face[:, 0])) + 1]          # the face up to its outermost point
-    order = np.argsort(top[:, 0])
-    y, h = top[order, 0], np.maximum(top[order, 1], 0.0)
-    return area, float(2.0 * np.trapezoid((2.0 * h) ** 3 / 12.0, y))
+    return area, quarter_face_conductance(_on_mirror_planes(face))
+
+
+def _on_mirror_planes(face: np.ndarray) -> np.ndarray:
+    """The face with its end nodes put exactly on the mirror planes (y = 0, z = 0), where the
+    FE's symmetry conditions hold them to its solver's tolerance."""
+    face = face.copy()
+    face[0, 0], face[-1, 1] = 0.0, 0.0
+    return face
 
 
 def deformed_lumen(geom: SectionGeometry, z: float, f: float = 0.0,
                    mesh: fe.FEMesh = fe.DEFAULT_MESH) -> tuple[float, float]:
-    """(area m^2, slit conductance G mu m^4) of the FE's deformed lumen at the section's usual
+    """(area m^2, conductance G mu m^4) of the FE's deformed lumen at the section's usual
     tracked height z (m) under net magnet force f (N/m): the measures of `TouchdownPath`."""
     zz, ff = fe._check(geom, np.array([float(z)]), np.array([float(f)]), 0.0)
     m, states, _, _ = fe._solve(geom, zz, ff, 0.0, fe._as_mesh(mesh), True)
@@ -112,5 +118,5 @@ def touchdown_path(geom: SectionGeometry, node_heights: np.ndarray,
                   for name, (kind, zl, _pl, text) in ends.items())
     return TouchdownPath(node_height=np.array(keys) * t, mid_height=mid,
                          p=np.array([states[k].p for k in keys]) * geom.shear_modulus,
-                         area=measures[:, 0], slit_conductance=measures[:, 1],
+                         area=measures[:, 0], conductance=measures[:, 1],
                          touching=mid <= geom.z_in + 1e-6 * t, notes=notes)

@@ -27,12 +27,13 @@ import numpy as np
 
 from ..errors import BadInput
 from ..lru import BoundedCache
-from .geometry import SectionGeometry
+from .geometry import SectionGeometry, Support
 
 __all__ = ["SectionModel", "DEFAULT_MODEL", "RUN_MODEL", "resolve_model", "section_pressures", "section_reach",
            "model_errors",
            "section_reach_folds", "section_prefix_reach", "fe_cache_info", "fe_curve", "fe_mesh", "fe_path_notes",
-           "deformed_outlines", "lumen_areas", "lumen_area_rate", "polygon_area",
+           "deformed_outlines", "lumen_areas", "lumen_area_rate", "lumen_conductances", "lumen_face",
+           "polygon_area",
            "model_error", "ErrorBar", "describe_error_bar", "domain_label"]
 
 
@@ -461,12 +462,61 @@ def lumen_area_rate(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None =
     return float((areas[hi] - areas[lo]) / (z[hi] - z[lo]))
 
 
+def _offset(mid: np.ndarray, distance: float) -> np.ndarray:
+    """The polyline mid (n, 2) offset by `distance` to the right of its direction (mitred joints:
+    the offset segments meet where their lines cross, so a right-angled corner's inner face
+    keeps its corner)."""
+    d = np.diff(mid, axis=0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    keep = np.r_[True, length > 1e-12 * max(float(length.max()), 1e-300)]
+    mid = mid[keep]
+    d = np.diff(mid, axis=0)
+    t = d / np.hypot(d[:, 0], d[:, 1])[:, None]
+    n = np.c_[t[:, 1], -t[:, 0]]                    # right of the direction
+    na, nb = np.r_[n[:1], n], np.r_[n, n[-1:]]     # the normals either side of each node
+    return mid + distance * (na + nb) / (1.0 + np.sum(na * nb, axis=1))[:, None]
+
+
 def _frame_faces(midline, thickness: float) -> list[np.ndarray]:
     """The mid-surface polyline and its two faces at +-t/2 along the normal."""
-    y, z = (np.asarray(a, float) for a in midline)
-    ty, tz = np.gradient(y), np.gradient(z)
-    norm = np.hypot(ty, tz)
-    norm = np.where(norm > 0, norm, 1.0)
-    ny, nz = -tz / norm, ty / norm
-    mid = np.c_[y, z]
-    return [mid, mid + 0.5 * thickness * np.c_[ny, nz], mid - 0.5 * thickness * np.c_[ny, nz]]
+    mid = np.c_[tuple(np.asarray(a, float) for a in midline)]
+    return [mid, _offset(mid, -0.5 * thickness), _offset(mid, 0.5 * thickness)]
+
+
+def lumen_face(geom: SectionGeometry, midline) -> np.ndarray:
+    """The lumen face (n, 2) in m of the frame's deformed quarter mid-line (`frame_deformed_midlines`):
+    the mid-line offset t/2 toward the lumen (under a magnet too: the pocket floor's inner face is
+    the wall's), from the mid-span to the mirror plane; a clamped strip's face closes down its
+    rigid side wall (y = b/2) to the mirror plane."""
+    face = _offset(np.c_[tuple(np.asarray(a, float) for a in midline)], 0.5 * geom.thickness)
+    face[0, 0] = 0.0
+    if geom.support is Support.CLAMPED:
+        return np.vstack([face, [face[-1, 0], 0.0]])
+    face[-1, 1] = 0.0
+    return face
+
+
+def lumen_conductances(geom: SectionGeometry, z: np.ndarray, f: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """The lumen's exact laminar conductance times the viscosity, G mu (m^4), at tracked heights z
+    (m) under net magnet forces f (N/m), on the frame's deformed shape traced from rest
+    (`lumen_face`, `flow.lumen_poiseuille`); rectangular lumen. Returns (G mu, reached): 0
+    where the frame's path does not reach a height. Kept per process (about 8 ms a height)."""
+    from ..flow.lumen_poiseuille import quarter_face_conductance
+    from .frame import frame_deformed_midlines
+
+    z = np.asarray(z, float).ravel()
+    ff = None if f is None else np.asarray(f, float).ravel()
+    key = (repr(geom), z.tobytes(), None if ff is None else ff.tobytes())
+    hit = _CONDUCTANCES.get(key)
+    if hit is not None:
+        return hit[0].copy(), hit[1].copy()
+    g, reached = np.zeros(z.size), np.zeros(z.size, bool)
+    for k, line in enumerate(frame_deformed_midlines(geom, z, ff)):
+        if line is not None:
+            g[k], reached[k] = quarter_face_conductance(lumen_face(geom, line)), True
+    _CONDUCTANCES.put(key, (g.copy(), reached.copy()))
+    return g, reached
+
+
+_CONDUCTANCES = BoundedCache(512)
