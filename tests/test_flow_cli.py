@@ -14,7 +14,8 @@ KEYS = {"design", "tier", "frequency_hz", "fluid", "back_pressure_kpa", "p_high_
         "displaced_volume_ul", "outlet", "inlet", "net_volume_per_cycle_ul", "mean_flow_ml_min",
         "backflow_fraction", "peak_fluid_pressure_kpa", "pneumatic_work_mj", "hydraulic_efficiency",
         "closing_time_s", "reopening_time_s", "periodicity", "cycles", "solver_steps", "run_time_s",
-        "section_model", "tier_error", "section_law_error", "solver_rtol"}
+        "section_model", "tier_error", "section_law_error", "solver_rtol", "lumen", "valve_ratio",
+        "averaged_cycles", "net_volume_range_ul"}
 
 
 def test_simulate_json_on_the_baseline(capsys):
@@ -39,8 +40,10 @@ def test_simulate_json_on_the_baseline(capsys):
     # continuity over a closed cycle: the same net volume through both lines
     assert out["net_ul"] == pytest.approx(inlet["net_ul"], rel=1e-9)
     assert out["net_ul"] == pytest.approx(out["forward_ul"] - out["backward_ul"], rel=1e-9)
-    # the shipped pump pumps left to right: a positive net volume, below the two strokes
+    # left to right, a little (the leaky valves of the default deformed lumen leave 1 % of the
+    # two strokes; sealed 47 %: test_flow_unsettled), below the two strokes
     assert 0 < out["net_ul"] < sum(data["displaced_volume_ul"].values())
+    assert data["lumen"] == "deformed" and set(data["valve_ratio"]) == {"left", "right"}
     assert data["mean_flow_ml_min"] == pytest.approx(out["net_ul"] * 1e-3 * 2 * 60, rel=1e-9)
 
 
@@ -52,20 +55,25 @@ def test_simulate_bad_input_exits_2(argv, capsys):
 
 def test_simulate_lumped_with_a_plot(tmp_path, capsys):
     png = tmp_path / "flow.png"
-    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--json", "--plot", str(png)]) == 0
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "lumped", "--lumen", "sealed", "--json",
+                 "--plot", str(png)]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["periodicity"] == "periodic"
+    assert data["periodicity"] == "periodic" and data["lumen"] == "sealed"
+    assert data["averaged_cycles"] == 0 and data["net_volume_range_ul"] is None
     # the volume budget over the periodic cycle: inlet and outlet nets agree (the lumen returns)
     assert data["inlet"]["net_ul"] == pytest.approx(data["outlet"]["net_ul"], rel=1e-3)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_simulate_states_the_seal_it_assumes(capsys):
-    """Every printed flow names the valves' seal at touchdown, which no model checks yet."""
-    from mehpp_cad.flow.tier_errors import SEAL_ASSUMPTION
+@pytest.mark.parametrize("lumen", ["deformed", "sealed"])
+def test_simulate_states_the_valves_it_assumes(capsys, lumen):
+    """Every printed flow names its lumen law's valves (which bound of the leak it is) and the valve
+    ratios."""
+    from mehpp_cad.flow.tier_errors import SEAL_ASSUMPTIONS
 
-    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "quasi-static"]) == 0
-    assert SEAL_ASSUMPTION in capsys.readouterr().out
+    assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "quasi-static", "--lumen", lumen]) == 0
+    out = capsys.readouterr().out
+    assert SEAL_ASSUMPTIONS[lumen] in out and "valve ratio" in out
 
 
 def test_curve_summaries():

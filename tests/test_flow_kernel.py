@@ -29,9 +29,22 @@ def _off_equilibrium(m, seed):
     return cell, laws, kmat, prm, u
 
 
-@pytest.mark.parametrize("cells, coupled", [((1, 1), False), ((3, 4), True)])
-def test_analytic_jacobian_against_central_differences(cells, coupled):
+def tabulated(m):
+    """m with each law's conductance a table (a lumen still open at touchdown: G falls 20-fold
+    over the travel, as the frame's deformed lumen does), so the kernel's table branch runs."""
+    def law(w):
+        z = np.linspace(w.z_in + 0.1 * (w.z_out - w.z_in), w.z_out, 23)
+        g_mu = 1e-12 * np.exp(3.0 * (z - w.z_in) / (w.z_out - w.z_in)) * (1 + 0.1 * np.sin(40 * z / w.z_out))
+        return replace(w, conductance_table=(z, g_mu))
+    return replace(m, laws=tuple(law(w) for w in m.laws), _cache={})
+
+
+@pytest.mark.parametrize("cells, coupled, table", [((1, 1), False, False), ((3, 4), True, False),
+                                                   ((3, 4), True, True)])
+def test_analytic_jacobian_against_central_differences(cells, coupled, table):
     m = chain(*cells, coupled)
+    if table:
+        m = tabulated(m)
     m = replace(m, inlet=replace(m.inlet, reynolds_per_flow=3e8), outlet=replace(m.outlet, reynolds_per_flow=3e8),
                 _cache={})
     cell, laws, kmat, prm, u = _off_equilibrium(m, 1)
@@ -54,6 +67,20 @@ def test_analytic_jacobian_against_central_differences(cells, coupled):
     scale = np.abs(j_fd).max(axis=1, keepdims=True)
     # measured: 1e-8 of each row's largest entry (central differences' truncation)
     assert np.max(np.abs(j_an - j_fd) / scale) < 1e-5
+
+
+def test_kernel_conductance_is_the_laws():
+    """The compiled G(z) (table and duct branches) is `SectionLaw.conductance` (+ the leak floor
+    for the duct), inside the table, beyond its ends and past the contacts."""
+    for m in (chain(3, 4, True), tabulated(chain(3, 4, True))):
+        cell, laws, kmat = kernel_arrays(m)
+        lx, lc, ln, lzin, lzout, lkc, lb, lgr, gx, gc, gn = laws
+        mu, leak = m.fluid.viscosity, m.leak
+        for k, law in enumerate(m.laws):
+            for z in np.linspace(law.z_in - 2e-4, law.z_out + 2e-4, 57):
+                got = K.conductance(gx, gc, gn, lb, lzin, lgr, k, mu, leak, z)[0]
+                want = float(law.conductance(np.array(z), mu)) + (0.0 if law.tabulated_conductance else leak)
+                assert got == pytest.approx(want, rel=1e-12)
 
 
 def test_friction_factor_ratio_limits():
@@ -169,7 +196,7 @@ def test_table_search_from_a_guess_is_the_bisection():
     bisection finds, so the stage residual with the knot row is the one without, bit for bit."""
     m = chain(9, 12, True)
     cell, laws, kmat, prm, u = _off_equilibrium(m, 3)
-    lx, lc, ln, lzin, lzout, lkc, lb, lgr = laws
+    lx, lc, ln, lzin, lzout, lkc, lb, lgr, *_ = laws
     rng = np.random.default_rng(4)
     for k in range(len(ln)):
         knots = lx[k, :ln[k]]

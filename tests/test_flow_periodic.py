@@ -14,7 +14,7 @@ import pytest
 from mehpp_cad.design import load_design
 from mehpp_cad.flow.api import design_verdict
 from mehpp_cad.flow.integrate import Periodicity, _section_scale, integrate_cycles
-from mehpp_cad.flow.setup import FlowSettings, pump_model
+from mehpp_cad.flow.setup import FlowSettings, LumenLaw, pump_model
 
 from conftest import DESIGNS
 
@@ -23,9 +23,11 @@ RTOL, PERIODIC_TOL = 1e-3, 1e-2
 
 @pytest.fixture(scope="module")
 def chain16():
-    """The baseline's chain at 16 + 24 cells (it settles in a few cycles, as the default does)."""
+    """The baseline's chain at 16 + 24 cells on the sealed lumen (it settles in a few cycles; on the
+    default deformed lumen, whose valves leak, the baseline does not settle: test_flow_unsettled)."""
     design = load_design(DESIGNS / "baseline.toml")
-    return pump_model(design, design_verdict(design), FlowSettings(cells_left=16, cells_right=24))
+    return pump_model(design, design_verdict(design), FlowSettings(cells_left=16, cells_right=24,
+                                                                   lumen=LumenLaw.SEALED))
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +69,8 @@ def test_a_step_size_underflow_is_retried_at_a_tighter_tolerance(monkeypatch):
     from mehpp_cad.flow.integrate import StepSizeUnderflow
 
     design = load_design(DESIGNS / "baseline.toml")
-    model = pump_model(design, design_verdict(design), FlowSettings(cells_left=1, cells_right=1))
+    model = pump_model(design, design_verdict(design), FlowSettings(cells_left=1, cells_right=1,
+                                                                    lumen=LumenLaw.SEALED))
     real, tried = api.integrate_cycles, []
 
     def flaky(m, **kw):

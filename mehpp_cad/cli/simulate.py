@@ -24,9 +24,15 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
   pneumatic_work_mj, hydraulic_efficiency   (null: quasi-static; efficiency null at zero work)
   closing_time_s, reopening_time_s: {left, right}   from the switch (null: not reached / quasi-static)
   periodicity ("periodic", "period_2", "not_reached", "fixed"), cycles, solver_steps, run_time_s
+  averaged_cycles, net_volume_range_ul   a run that did not settle (not_reached) reports the means
+                                       over its last half of cycles (averaged_cycles of them), whose
+                                       net volumes span [min, max]; else 0 and null
   solver_rtol                          the dynamic tiers' tolerance as run: the tier's default, or
                                        smaller after a step-size underflow (null: quasi-static)
   section_model                        the section law's model
+  lumen                                "deformed" or "sealed" (--lumen)
+  valve_ratio: {left, right}           each section's resistance when closed (its conductance at
+                                       touchdown) over a line's: a valve needs >> 1
   tier_error                           the tier against the cells tier, from bench flow_tiers
                                        (null for the cells tier or when unmeasured): {median,
                                        max (net volume error in units of the stroke), designs,
@@ -91,6 +97,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="cells in the left section (default: cells of at most 0.625 mm, 32 for the baseline)")
     p.add_argument("--cells-right", type=int, default=None,
                    help="cells in the right section (default: cells of at most 0.625 mm, 48 for the baseline)")
+    p.add_argument("--lumen", default="deformed", choices=("deformed", "sealed"),
+                   help="the lumen's conductance: the section model's deformed lumen, open at its corners "
+                        "past touchdown (default), or sealed at touchdown (the optimistic bound)")
     p.add_argument("--section", default=None, choices=SECTION_CHOICES,
                    help="section model for the wall law (default: the design's section.model; auto is the "
                         "frame, or the FE where the wall beside the magnet is under 2.5 wall thicknesses)")
@@ -113,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
     from ..flow.api import Tier, design_verdict, simulate
     from ..flow.fluids import fluid
-    from ..flow.setup import FlowSettings, Tubing, check_settings, check_tubing_mm, default_cells
+    from ..flow.setup import FlowSettings, LumenLaw, Tubing, check_settings, check_tubing_mm, default_cells
 
     check_tubing_mm("--tube-id-mm", args.tube_id_mm, "inner_diameter")
     check_tubing_mm("--tube-length-mm", args.tube_length_mm, "length")
@@ -132,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         p_low=None if args.p_low_kpa is None else args.p_low_kpa * 1e3,
         cells_left=auto_left if args.cells_left is None else args.cells_left,
         cells_right=auto_right if args.cells_right is None else args.cells_right,
-        wall_loss_factor=args.wall_loss_factor)
+        wall_loss_factor=args.wall_loss_factor, lumen=LumenLaw(args.lumen))
     try:
         check_settings(settings)
     except BadInput as exc:   # the option the user typed, not the field's name
@@ -154,6 +163,7 @@ def run(args: argparse.Namespace) -> int:
     result = simulate(design, settings, tier, verdict=verdict, max_cycles=args.cycles)
     data = result.to_dict()
     data["section_model"] = verdict.model.value
+    data["lumen"] = settings.lumen.value
     data["tier_error"] = _tier_error(tier)
     data["section_law_error"] = _section_law_error(design, verdict.model.value)
     if args.plot:
@@ -166,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     _print_point(design, data)
     _print_laws_choice(design, args.section, verdict.model.value)
-    _print_tier_error(tier, design, verdict.model.value)
+    _print_tier_error(tier, design, verdict.model.value, settings.lumen.value)
     if args.plot:
         print(f"wrote {args.plot}")
     return 0
@@ -218,7 +228,7 @@ def _curves(args, design, settings, tier, verdict) -> int:
         print("  stall pressure " + ("none: the net flow does not change sign over the curve" if stall is None
                                      else f"{stall:.3g} kPa"))
     _print_laws_choice(design, args.section, verdict.model.value)
-    _print_tier_error(tier, design, verdict.model.value)
+    _print_tier_error(tier, design, verdict.model.value, settings.lumen.value)
     if args.plot:
         print(f"wrote {args.plot}")
     return 0
@@ -265,15 +275,15 @@ def _print_laws_choice(design, requested: str | None, used: str) -> None:
           f"(under {SHORT_WALL:g}: the frame's beam model does not hold there); --section frame for the fast laws")
 
 
-def _print_tier_error(tier, design, section_model: str) -> None:
-    from ..flow.tier_errors import SEAL_ASSUMPTION, describe_section_law_error, describe_tier_error
+def _print_tier_error(tier, design, section_model: str, lumen: str) -> None:
+    from ..flow.tier_errors import SEAL_ASSUMPTIONS, describe_section_law_error, describe_tier_error
     from ..section.frame import design_domain
 
     if tier.value != "cells":
         print(f"  {describe_tier_error(tier.value)}")
     if section_model != "fe":
         print(f"  {describe_section_law_error(section_model, design_domain(design).value)}")
-    print(f"  {SEAL_ASSUMPTION}")
+    print(f"  {SEAL_ASSUMPTIONS[lumen]}")
 
 
 def _print_point(design, d: dict) -> None:
@@ -289,8 +299,16 @@ def _print_point(design, d: dict) -> None:
     bf = d["backflow_fraction"]
     print(f"  mean flow {d['mean_flow_ml_min']:.3g} mL/min; backflow fraction "
           + ("n/a" if bf is None else f"{bf:.3f}"))
+    vr = d.get("valve_ratio")
+    if vr:
+        print("  valve ratio (a closed section's resistance / a line's; a valve needs >> 1): "
+              + ", ".join(f"{k} {v:.3g}" for k, v in vr.items()))
     if d["peak_fluid_pressure_kpa"] is not None:
         print(f"  peak fluid pressure {d['peak_fluid_pressure_kpa']:.3g} kPa; pneumatic work "
               f"{d['pneumatic_work_mj']:.3g} mJ per cycle")
         print(f"  {d['periodicity']} after {d['cycles']} cycles ({d['solver_steps']} steps at rtol "
               f"{d['solver_rtol']:.2g}, {d['run_time_s']:.2f} s)")
+        if d["net_volume_range_ul"] is not None:
+            lo, hi = d["net_volume_range_ul"]
+            print(f"  not settled: the volumes are the means of the last {d['averaged_cycles']} cycles, whose "
+                  f"net ranges {lo:.1f} to {hi:.1f} uL")

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..design import Design
 from ..verdict import SectionVerdict
-from .integrate import StepSizeUnderflow, integrate_cycles
+from .integrate import CycleRecord, Periodicity, StepSizeUnderflow, integrate_cycles
 from .metrics import FlowResult, section_times
 from .network import PumpModel
 from .quasistatic import quasi_static_cycle
@@ -90,6 +90,24 @@ def _section_volumes(model: PumpModel, v: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
+#: a run that does not settle reports the means over this fraction of its cycles, the last ones
+UNSETTLED_TAIL = 0.5
+
+
+def _reported_cycle(run) -> tuple[CycleRecord, int, tuple[float, float] | None]:
+    """(the cycle to report, cycles averaged into it, their net outlet volumes' (min, max)): the last
+    cycle of a run that settled (or ran a fixed count); for one that did not (an irregular state:
+    leaky valves and snapping walls under line inertance need not lock to the drive) the mean of
+    its last UNSETTLED_TAIL of cycles, whose spread says how far one cycle's volume wanders."""
+    if run.periodicity is not Periodicity.NOT_REACHED or len(run.cycles) < 4:
+        return run.cycles[-1], 0, None
+    tail = run.cycles[-max(2, int(len(run.cycles) * UNSETTLED_TAIL)):]
+    mean = {k: float(np.mean([getattr(c, k) for c in tail]))
+            for k in ("net_in", "net_out", "fwd_in", "fwd_out", "pneumatic_work", "hydraulic_work")}
+    nets = [c.net_out for c in tail]
+    return CycleRecord(index=tail[-1].index, **mean), len(tail), (float(min(nets)), float(max(nets)))
+
+
 def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycles: int = 60,
                    rtol: float | None = None, fixed_cycles: int | None = None) -> FlowResult:
     """Run a model by a tier (LUMPED and CELLS differ only in the model's cells); rtol None:
@@ -99,7 +117,8 @@ def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycl
     t0 = time.perf_counter()
     d = model.drive
     common = dict(design=design_name, tier=tier.value, frequency=d.frequency, fluid=model.fluid.name,
-                  back_pressure=model.p_out - model.p_in, p_high=d.p_high, p_low=d.p_low)
+                  back_pressure=model.p_out - model.p_in, p_high=d.p_high, p_low=d.p_low,
+                  valve_ratios=model.valve_ratios())
     if tier is Tier.QUASI_STATIC:
         qs = quasi_static_cycle(model)
         vols = _section_volumes(model, model.volumes(qs.z))
@@ -127,7 +146,7 @@ def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycl
                 raise
             rtol /= RETRY_RTOL_FACTOR
     n = model.n_cells
-    last = run.cycles[-1]
+    last, averaged, net_range = _reported_cycle(run)
     vols = _section_volumes(model, run.y[:n])
     z = model.heights(run.y[:n])
     p = run.p
@@ -143,7 +162,7 @@ def simulate_model(model: PumpModel, tier: Tier, design_name: str = "", max_cycl
                       pneumatic_work=last.pneumatic_work, hydraulic_work=last.hydraulic_work,
                       closing_time=closing, reopening_time=reopening,
                       periodicity=run.periodicity.value, cycles=len(run.cycles), steps=run.steps,
-                      solver_rtol=rtol,
+                      solver_rtol=rtol, averaged_cycles=averaged, net_range=net_range,
                       run_time=time.perf_counter() - t0, run=run)
 
 

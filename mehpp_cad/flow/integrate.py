@@ -196,15 +196,30 @@ def kernel_arrays(model: PumpModel):
     lkc = np.array([law.k_contact for law in model.laws], float)
     lb = np.array([law.b for law in model.laws], float)
     lgr = np.array([law.gap_rate for law in model.laws], float)
+    gx, gc, gn = _conductance_tables(model.laws)
     kmat = (model.coupling_matrix().toarray() if (model.d_x or model.t_x) else np.zeros((n, n)))
     rows, cols = np.nonzero(kmat)
     reach = int(np.max(np.abs(rows - cols))) if rows.size else 0
     if reach > K.KMAT_BAND:
         raise InternalError(f"the coupling matrix reaches {reach} cells, the kernel {K.KMAT_BAND}")
-    out = ((dx, ap, z0, bh2, law_of, rw, mid), (lx, lc, ln, lzin, lzout, lkc, lb, lgr),
+    out = ((dx, ap, z0, bh2, law_of, rw, mid), (lx, lc, ln, lzin, lzout, lkc, lb, lgr, gx, gc, gn),
            np.ascontiguousarray(kmat, float))
     model._cache["kernel"] = out
     return out
+
+
+def _conductance_tables(laws) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The laws' log-conductance PCHIP tables packed as the wall laws' (knots, coefficients,
+    counts; count 0: the law has none, its duct applies)."""
+    tables = [law._log_g if law.tabulated_conductance else None for law in laws]
+    m = max([2] + [t.x.size for t in tables if t is not None])
+    gx, gc, gn = np.zeros((len(laws), m)), np.zeros((len(laws), 4, m - 1)), np.zeros(len(laws), np.int64)
+    for k, t in enumerate(tables):
+        if t is not None:
+            gn[k] = t.x.size
+            gx[k, :t.x.size], gx[k, t.x.size:] = t.x, t.x[-1]
+            gc[k, :, :t.x.size - 1] = t.c
+    return gx, gc, gn
 
 
 def _params(model: PumpModel, rtol: float, scale_v: float, max_step_fraction: float) -> np.ndarray:

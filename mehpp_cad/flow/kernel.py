@@ -143,13 +143,12 @@ def drive_pressure(prm, t):
 
 
 @njit(**_INLINE)
-def wall_law(lx, lc, ln, lzin, lzout, lkc, k, z, guess=-1):
-    """(P, dP/dz, knot interval) of law k at z: the PCHIP table inside [z_in, z_out], penalty
-    contacts outside. guess: an interval to try first (the cell's last; -1 none): where it holds
-    z it is the one the bisection would find (the knots increase strictly), so the result is the
-    same, without the search's mispredicted branches."""
+def _cubic_table(lx, lc, ln, k, zc, guess):
+    """(value, slope, knot interval) of table k's piecewise cubic (PCHIP coefficients, the
+    scipy layout) at zc inside its knots. guess: an interval to try first (-1 none): where it
+    holds zc it is the one the bisection would find (the knots increase strictly), so the
+    result is the same, without the search's mispredicted branches."""
     m = ln[k]
-    zc = min(max(z, lzin[k]), lzout[k])
     if (0 <= guess < m - 1 and (guess == 0 or lx[k, guess] <= zc)
             and (guess == m - 2 or zc < lx[k, guess + 1])):
         lo = guess
@@ -163,12 +162,20 @@ def wall_law(lx, lc, ln, lzin, lzout, lkc, k, z, guess=-1):
                 hi = mid
     d = zc - lx[k, lo]
     c0, c1, c2, c3 = lc[k, 0, lo], lc[k, 1, lo], lc[k, 2, lo], lc[k, 3, lo]
-    p = ((c0 * d + c1) * d + c2) * d + c3
+    return ((c0 * d + c1) * d + c2) * d + c3, (3.0 * c0 * d + 2.0 * c1) * d + c2, lo
+
+
+@njit(**_INLINE)
+def wall_law(lx, lc, ln, lzin, lzout, lkc, k, z, guess=-1):
+    """(P, dP/dz, knot interval) of law k at z: the PCHIP table inside [z_in, z_out], penalty
+    contacts outside. guess: an interval to try first (the cell's last; -1 none)."""
+    zc = min(max(z, lzin[k]), lzout[k])
+    p, dp, lo = _cubic_table(lx, lc, ln, k, zc, guess)
     if z < lzin[k]:
         return p + lkc[k] * (lzin[k] - z), -lkc[k], lo
     if z > lzout[k]:
         return p - lkc[k] * (z - lzout[k]), -lkc[k], lo
-    return p, (3.0 * c0 * d + 2.0 * c1) * d + c2, lo
+    return p, dp, lo
 
 
 @njit(**_INLINE)
@@ -185,7 +192,7 @@ def _bracket(a):
 
 
 @njit(**_INLINE)
-def conductance(b, zin, rate, mu, leak, z):
+def duct_conductance(b, zin, rate, mu, leak, z):
     """(G, dG/dz) of a cell (m^4/(Pa s)): the duct of gap H = rate (z - z_in) plus the leak
     (rate = dA/dz / b, `wall.SectionLaw.gap_rate`)."""
     h = rate * (z - zin)
@@ -202,6 +209,20 @@ def conductance(b, zin, rate, mu, leak, z):
         g = h * b3 / (12.0 * mu) * s
         dg = b3 / (12.0 * mu) * (s - ds * b / h)
     return g + leak, dg * rate
+
+
+@njit(**_INLINE)
+def conductance(gx, gc, gn, lb, lzin, lgr, k, mu, leak, z):
+    """(G, dG/dz) of a cell of law k (`wall.SectionLaw.conductance`): its table's exp(PCHIP of
+    log G mu) / mu, held at the table's ends, where it has one (gn[k] > 0); else the duct's."""
+    m = gn[k]
+    if m == 0:
+        return duct_conductance(lb[k], lzin[k], lgr[k], mu, leak, z)
+    lo_z, hi_z = gx[k, 0], gx[k, m - 1]
+    zc = min(max(z, lo_z), hi_z)
+    lg, dlg, _ = _cubic_table(gx, gc, gn, k, zc, -1)
+    g = math.exp(lg) / mu
+    return g, (g * dlg if lo_z < z < hi_z else 0.0)
 
 
 @njit(**_INLINE)
@@ -241,7 +262,7 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
     For 2n + 2 >= BAND_MIN_UNKNOWNS only the entries the stage matrix can hold are written
     (O(n), not O(n^2)): jac must be zero elsewhere (allocate it with np.zeros).
 
-    cell = (dx, ap, z0, bh2, law_of, rw, mid); laws = (lx, lc, ln, lzin, lzout, lkc, lb, lgr);
+    cell = (dx, ap, z0, bh2, law_of, rw, mid); laws = (lx, lc, ln, lzin, lzout, lkc, lb, lgr, gx, gc, gn);
     kmat: the coupling matrix K (Pa/m per m of deflection). kv (n,), kq (2,): the stage
     derivatives dV/dt and dq/dt at u, written here; wk (6, n): scratch, or (7, n) with each cell's
     last knot interval in its last row (the table search's guess; `_knot_rows`).
@@ -253,7 +274,7 @@ def stage_system(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk):
 def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too):
     """`stage_system`; jac is left untouched unless jac_too (the simplified Newton's residuals)."""
     dx, ap, z0, bh2, law_of, rw, mid = cell
-    lx, lc, ln, lzin, lzout, lkc, lb, lgr = laws
+    lx, lc, ln, lzin, lzout, lkc, lb, lgr, gx, gc, gn = laws
     n = dx.size
     nu = 2 * n + 2
     iqi, iqo = 2 * n, 2 * n + 1
@@ -271,7 +292,7 @@ def _stage(cell, laws, kmat, prm, t, hg, u, base, res, jac, kv, kq, wk, jac_too)
         pw[i], dpw[i], lo = wall_law(lx, lc, ln, lzin, lzout, lkc, k, z[i], int(knot[i]) if hunt else -1)
         if hunt:
             knot[i] = lo
-        g[i], dg[i] = conductance(lb[k], lzin[k], lgr[k], mu, leak, z[i])
+        g[i], dg[i] = conductance(gx, gc, gn, lb, lzin, lgr, k, mu, leak, z[i])
     if jac_too:
         if nu < BAND_MIN_UNKNOWNS:
             jac[:, :] = 0.0

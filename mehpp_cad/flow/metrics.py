@@ -52,6 +52,11 @@ class FlowResult:
     run_time: float
     run: object = field(default=None, compare=False, repr=False)   #: the dynamic tiers' `integrate.Run`
     solver_rtol: float | None = None      #: the dynamic tiers' tolerance as run (after any retry)
+    #: where the run did not settle: the volumes and work are the means over its last
+    #: `averaged_cycles` cycles, whose net outlet volumes span net_range (min, max); else 0 and None
+    averaged_cycles: int = 0
+    net_range: tuple[float, float] | None = None
+    valve_ratios: dict[str, float] | None = None   #: `PumpModel.valve_ratios` of the model run
 
     @property
     def mean_flow(self) -> float:
@@ -89,6 +94,8 @@ class FlowResult:
             "closing_time_s": self.closing_time, "reopening_time_s": self.reopening_time,
             "periodicity": self.periodicity, "cycles": self.cycles, "solver_steps": self.steps,
             "run_time_s": self.run_time, "solver_rtol": self.solver_rtol,
+            "averaged_cycles": self.averaged_cycles, "valve_ratio": self.valve_ratios,
+            "net_volume_range_ul": None if self.net_range is None else [v * ul for v in self.net_range],
         }
 
 

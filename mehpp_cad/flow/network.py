@@ -58,7 +58,6 @@ from scipy import sparse
 
 from ..membrane import bending_stiffness
 from .drive import Drive
-from .duct import rect_duct_conductance
 from .fluids import Fluid
 from .wall import SectionLaw
 
@@ -170,6 +169,21 @@ class PumpModel:
             z0, b, h, rate, dx = z0[:, None], b[:, None], h[:, None], rate[:, None], dx[:, None]
         return (2.0 * b * h - rate * (z0 - z)) * dx
 
+    def valve_ratios(self) -> dict[str, float]:
+        """Per section: its resistance closed (its length over its conductance at touchdown, z_in,
+        with the leak floor where that applies) over the larger line's resistance. A section acts as
+        a valve where this is >> 1 (the stroke of the other then leaves through the line, not back
+        through it); >> is what the default lumen law finds the free tube's corner lobes do not give."""
+        line = max(self.inlet.resistance, self.outlet.resistance)
+        names = self.section_names or tuple(f"s{k}" for k in range(len(self.laws)))
+        out = {}
+        for k, (law, name) in enumerate(zip(self.laws, names)):
+            g = float(law.conductance(np.array(law.z_in), self.fluid.viscosity))
+            g += 0.0 if law.tabulated_conductance else self.leak
+            length = float(self.dx[self.cell_law == k].sum())
+            out[name] = length / g / line if g > 0 else float("inf")
+        return out
+
     def _masks(self) -> list[np.ndarray]:
         if "masks" not in self._cache:
             self._cache["masks"] = [self.cell_law == k for k in range(len(self.laws))]
@@ -191,15 +205,13 @@ class PumpModel:
         return self.drive.pressure(t) - self.wall_pressure(z) - c
 
     def conductance(self, z: np.ndarray) -> np.ndarray:
-        """G_i (m^4/(Pa s)) per cell: duct of the gap plus the leak floor."""
-        widths = {(law.b, law.z_in, law.gap_rate) for law in self.laws}
-        if len(widths) == 1:            # one lumen width: one call (the gap law is shared)
-            law = self.laws[0]
-            return rect_duct_conductance(law.b, law.gap(z), self.fluid.viscosity) + self.leak
-        g = np.empty_like(z)
+        """G_i (m^4/(Pa s)) per cell: each law's lumen conductance (`SectionLaw.conductance`), plus
+        the leak floor where it is the equivalent duct's."""
+        mu = self.fluid.viscosity
+        g = np.empty_like(np.asarray(z, float))
         for law, m in zip(self.laws, self._masks()):
-            g[..., m] = rect_duct_conductance(law.b, law.gap(z[..., m]), self.fluid.viscosity)
-        return g + self.leak
+            g[..., m] = law.conductance(z[..., m], mu) + (0.0 if law.tabulated_conductance else self.leak)
+        return g
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt for y = [V_1..V_N, q_in, q_out, Q_in, Q_out, Qf_in, Qf_out, W_pn, W_hy]."""

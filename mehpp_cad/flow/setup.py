@@ -11,6 +11,7 @@ verdict's controller levels p_high, p_low.
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, replace
 
@@ -26,7 +27,7 @@ from .fluids import Fluid, fluid as fluid_preset
 from .network import Line, PumpModel, coupling_coefficients
 from .wall import SectionLaw
 
-__all__ = ["Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness", "DEFAULT_CELL_LENGTH",
+__all__ = ["LumenLaw", "Tubing", "FlowSettings", "pump_model", "section_laws", "contact_stiffness", "DEFAULT_CELL_LENGTH",
            "COARSE_CELL_LENGTH", "default_cells", "cells_settings", "check_settings", "check_tubing_mm",
            "TUBING_BOUNDS_MM"]
 
@@ -75,6 +76,18 @@ def check_tubing_mm(key: str, value: float, size: str) -> float:
     return value
 
 
+class LumenLaw(enum.Enum):
+    """How the flow takes the lumen's hydraulic conductance (README: The lumen's shape)."""
+
+    #: the exact Poiseuille conductance of the section model's deformed lumen (frame and FE laws;
+    #: the linear model keeps its duct), held at its touchdown value past touchdown: the corner
+    #: lobes stay open (no squeeze of them, no fold of the side walls: a leak bound from above)
+    DEFORMED = "deformed"
+    #: an equivalent rectangle of the lumen's area, closed at touchdown but for the corner-channel
+    #: leak floor: the valves seal at touchdown (the FE's lumen does not: a leak bound from below)
+    SEALED = "sealed"
+
+
 @dataclass(frozen=True)
 class Tubing:
     """Inlet and outlet lines (m): inner diameter and length of each."""
@@ -106,6 +119,7 @@ class FlowSettings:
     height (so the wall dissipates the fraction eta of a drive-frequency cycle's
     elastic energy, as a loss factor means). 0 (default): no wall damping, for
     want of loss data on Silicone 40A; the net volume depends on it (README).
+    lumen: the lumen's conductance law (`LumenLaw`).
     """
 
     frequency: float = 1.0
@@ -120,6 +134,7 @@ class FlowSettings:
     corner: float | None = None
     coupling: bool = True
     wall_loss_factor: float = 0.0
+    lumen: LumenLaw = LumenLaw.DEFORMED
 
 
 def contact_stiffness(youngs_modulus: float, thickness: float) -> float:
@@ -134,14 +149,17 @@ def contact_stiffness(youngs_modulus: float, thickness: float) -> float:
     return youngs_modulus / thickness
 
 
-def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, SectionLaw]:
+def section_laws(design: Design, verdict: SectionVerdict, lumen: LumenLaw = LumenLaw.DEFORMED
+                 ) -> tuple[SectionLaw, SectionLaw]:
     """(left, right) tabulated wall laws over the verdict's reached paths (`SectionVerdict.path`:
     the grid heights with the located fold points), contacts k_c = E / t, and each lumen's area
     rate dA/dz: the linear model's clamped-strip shape, else the secant of the frame's deformed
     lumen over the path's reached grid heights (`section.models.lumen_area_rate`; for the FE's
     laws too: the frame's and the FE's deformed lumens agree to a few per cent of the rest
-    area, README)."""
-    from ..section.models import SectionModel, lumen_area_rate
+    area, README), and, for those, the deformed lumen's conductance at those heights
+    (`section.models.lumen_conductances`: within 3 % of the FE's deformed lumen's on the
+    baseline)."""
+    from ..section.models import SectionModel, lumen_area_rate, lumen_conductances
 
     g = section_geometry(design, with_magnet=False)
     if g.cross_section is not CrossSection.RECTANGULAR:
@@ -153,7 +171,7 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
         # (verdict.notes) it ends at the located fold point, which then acts as that contact (the
         # wall is held there), so the simulated switching pressures are the screen's
         z, p = verdict.path(side)
-        area_rate = None
+        area_rate, table = None, None
         if verdict.model is not SectionModel.LINEAR:
             # over the reached grid heights, not to a located fold: near a fold the lumen's area
             # changes steeply (the tube's sides drawn in around the magnet), so a secant to it
@@ -161,11 +179,15 @@ def section_laws(design: Design, verdict: SectionVerdict) -> tuple[SectionLaw, S
             lo, hi = verdict.right_range if side == "right" else verdict.left_range
             grid = verdict.z[(verdict.z >= lo) & (verdict.z <= hi)]
             gs = section_geometry(design, with_magnet=side == "right")
-            area_rate = lumen_area_rate(gs, grid, _magnet_force(design, grid) if side == "right" else None)
+            force = _magnet_force(design, grid) if side == "right" else None
+            area_rate = lumen_area_rate(gs, grid, force)
+            if lumen is LumenLaw.DEFORMED:
+                g_mu, reached = lumen_conductances(gs, grid, force)
+                table = (grid[reached], g_mu[reached])
         return SectionLaw(z, p, z0=g.z0, z_in=float(z[0]), z_out=float(z[-1]),
                           b=g.lumen_width, h=g.half_opening,
                           contact_stiffness=contact_stiffness(g.youngs_modulus, g.thickness),
-                          area_per_height=area_rate)
+                          area_per_height=area_rate, conductance_table=table)
 
     return law("left"), law("right")
 
@@ -205,7 +227,7 @@ def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings =
         s = replace(s, cells_left=left if s.cells_left is None else s.cells_left,
                     cells_right=right if s.cells_right is None else s.cells_right)
     check_settings(s)
-    left, right = section_laws(design, verdict) if laws is None else laws
+    left, right = section_laws(design, verdict, s.lumen) if laws is None else laws
     p_high = s.p_high if s.p_high is not None else verdict.sequence.p_high
     p_low = s.p_low if s.p_low is not None else verdict.sequence.p_low
     if p_high is None or p_low is None:

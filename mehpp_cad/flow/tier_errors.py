@@ -19,18 +19,30 @@ from pathlib import Path
 from typing import Any
 
 __all__ = ["TierErrorBar", "tier_error", "describe_tier_error", "section_law_error", "describe_section_law_error",
-           "write_tier_errors", "ERRORS_FILE", "SEAL_ASSUMPTION", "SEAL_SENTENCE"]
+           "write_tier_errors", "ERRORS_FILE", "SEAL_ASSUMPTIONS", "seal_sentence"]
 
 ERRORS_FILE = Path(__file__).with_name("tier_errors.json")
 
-#: what every flow number assumes and no model checks yet (README: The lumen's shape), printed by
-#: `mehpp simulate` and the design report's flow section
-SEAL_ASSUMPTION = ("valves: a section is taken as sealed once its wall touches down (z_in), but the FE's "
-                   "lumen there is still open at its corners (the baseline's by about a third), and the net "
-                   "hangs on that seal (a leak of 1e-3 of the open lumen's conductance takes the baseline's "
-                   "net from 1366 to 100 uL per cycle; README: The lumen's shape)")
-#: the same as a sentence, for the reports' paragraphs
-SEAL_SENTENCE = SEAL_ASSUMPTION[0].upper() + SEAL_ASSUMPTION[1:] + "."
+#: what the flow's valves are, by lumen law (`setup.LumenLaw` value; README: The lumen's shape),
+#: printed by `mehpp simulate` and the design report's flow section
+SEAL_ASSUMPTIONS = {
+    "deformed": ("valves: each section's lumen conducts as its deformed cross-section does (the frame's, "
+                 "within 3 % of the FE's), open at its corner lobes at touchdown (the baseline's sections "
+                 "still pass 7 % and 4.6 % of the open lumen's conductance there) and held at that past "
+                 "touchdown; the FE squeezes the lobes further (to 3 % at 11 kPa on the baseline) but no "
+                 "model here follows the side walls' fold above about 20 kPa, where they may seal, so this "
+                 "bounds the leak from above; --lumen sealed bounds it from below (README: The lumen's shape)"),
+    "sealed": ("valves: a section is taken as sealed once its wall touches down (z_in), but the FE's lumen "
+               "there still passes 5-7 % of the open lumen's conductance through its corner lobes, so this "
+               "bounds the leak from below; the default --lumen deformed bounds it from above (README: The "
+               "lumen's shape)"),
+}
+
+
+def seal_sentence(lumen: str) -> str:
+    """`SEAL_ASSUMPTIONS[lumen]` as a sentence, for the reports' paragraphs."""
+    text = SEAL_ASSUMPTIONS[lumen]
+    return text[0].upper() + text[1:] + "."
 
 
 @dataclass(frozen=True)

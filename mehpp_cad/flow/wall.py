@@ -26,6 +26,14 @@ equivalent rectangle of width b and height H(z) = (A(z) - A(z_in)) / b =
 (a / b) (z - z_in) (volume-consistent; zero at closure), plus the
 corner-channel leak floor (`duct.corner_leak_conductance`). The residual area
 A(z_in) is constant and pumps nothing.
+
+Lumen conductance. Where the law carries a conductance table (the frame's and the
+FE's laws: `section.models.lumen_conductances`, the exact Poiseuille conductance of
+the frame's deformed lumen at the path's heights), G(z) is that table, interpolated
+by PCHIP in log G and held at its end values beyond them, so past touchdown
+(z < z_in, the contact spring) the lumen keeps its touchdown conductance: the corner
+lobes a free tube leaves open. Otherwise (the linear model's clamped strip) G is the
+equivalent rectangle's duct conductance of the gap H(z) plus the leak floor.
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from ..errors import BadInput
+from .duct import rect_duct_conductance
 
 __all__ = ["SHAPE_MEAN", "CONTACT_FACTOR", "SectionLaw"]
 
@@ -51,7 +60,8 @@ class SectionLaw:
     z, p: samples of P(z) over [z_in, z_out] (increasing z); b: lumen width;
     h: half opening as printed; z0: tracked height as printed;
     contact_stiffness: k_c (Pa/m) of both contacts (None: CONTACT_FACTOR x max |dP/dz|);
-    area_per_height: the lumen's dA/dz (m; None: the clamped strip's 2 b phi).
+    area_per_height: the lumen's dA/dz (m; None: the clamped strip's 2 b phi);
+    conductance_table: (heights m, G mu m^4) of the deformed lumen (None: the equivalent duct).
     """
 
     z: np.ndarray
@@ -63,6 +73,7 @@ class SectionLaw:
     h: float
     contact_stiffness: float | None = None
     area_per_height: float | None = None
+    conductance_table: tuple[np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         z, p = np.asarray(self.z, float), np.asarray(self.p, float)
@@ -80,6 +91,13 @@ class SectionLaw:
         a = self.area_per_height
         if a is not None and not (math.isfinite(a) and 0 < a <= 4.0 * self.b):
             raise BadInput("area_per_height", a, f"must be a finite dA/dz in (0, 4 b = {4.0 * self.b:g}] m")
+        if self.conductance_table is not None:
+            gz, gg = (np.asarray(x, float) for x in self.conductance_table)
+            if gz.ndim != 1 or gz.shape != gg.shape or len(gz) < 2 or np.any(np.diff(gz) <= 0) \
+                    or not (np.all(np.isfinite(gz)) and np.all(np.isfinite(gg)) and np.all(gg > 0)):
+                raise BadInput("conductance_table", gz.shape, "needs >= 2 finite conductances > 0 at "
+                               "increasing heights")
+            object.__setattr__(self, "_log_g", PchipInterpolator(gz, np.log(gg), extrapolate=False))
 
     def pressure(self, z: np.ndarray) -> np.ndarray:
         """P(z) (Pa) with the penalty contacts outside [z_in, z_out]."""
@@ -125,6 +143,20 @@ class SectionLaw:
     def height_of_area(self, a: np.ndarray) -> np.ndarray:
         """z(A), the inverse of `area`."""
         return self.z0 - (2.0 * self.b * self.h - np.asarray(a, float)) / self.area_rate
+
+    @property
+    def tabulated_conductance(self) -> bool:
+        """True where G(z) comes from the deformed lumen's table (no leak floor added)."""
+        return self.conductance_table is not None
+
+    def conductance(self, z: np.ndarray, viscosity: float) -> np.ndarray:
+        """G(z) (m^4/(Pa s)) of the lumen for the viscosity (Pa s): the table's (held at its ends),
+        else the equivalent duct's (without the leak floor, which the pump model adds)."""
+        z = np.asarray(z, float)
+        if self.conductance_table is None:
+            return rect_duct_conductance(self.b, self.gap(z), viscosity)
+        lg = self._log_g
+        return np.exp(lg(np.clip(z, lg.x[0], lg.x[-1]))) / viscosity
 
     def gap(self, z: np.ndarray) -> np.ndarray:
         """H(z) = (dA/dz / b) (z - z_in) >= 0 (m): the equivalent duct height."""

@@ -116,7 +116,7 @@ def add_flow_section(rep: Any, fr: FlowReport, design_name: str) -> None:
     from ..flow.curves import is_periodic
 
     not_periodic = [f"{p.frequency:g} Hz ({p.periodicity})" for p in fr.sweep.points if not is_periodic(p)]
-    from ..flow.tier_errors import SEAL_SENTENCE
+    from ..flow.tier_errors import seal_sentence
 
     rep.para("One operating point on the cells tier, the tool's converged flow model (the baseline's "
              "net volume per cycle is within 0.5 % of finer chains and tighter time steps), then the "
@@ -124,9 +124,10 @@ def add_flow_section(rep: Any, fr: FlowReport, design_name: str) -> None:
              f"({fr.curve_cells[0]} + {fr.curve_cells[1]} cells), at under half the cost. "
              f"{_coarse_vs_default(fr)} "
              + (f"Points that do not settle to one periodic cycle: {', '.join(not_periodic)}; their "
-                "volume is the last cycle's, and the optimum is not taken among them. " if not_periodic else "")
+                "volume is the mean of their last half of cycles, and the optimum is not taken among them. "
+                if not_periodic else "")
              + "Water, 4 mm tubing of 0.2 m each side, no wall damping (README: How much it pumps). "
-             + SEAL_SENTENCE)
+             + seal_sentence("deformed"))
     rep.table(["quantity", "value"], _rows(fr), text_cols=2)
     rep.image("flow_cycle.png", figure_png(cycle_figure(fr.point.run, f"{design_name}: cells tier, "
                                                         f"{fr.point.frequency:g} Hz, last cycle"), dpi=100),

@@ -305,7 +305,7 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
     if domain_line:
         rep.para(domain_line)
 
-    from ..flow.tier_errors import SEAL_SENTENCE, describe_tier_error
+    from ..flow.tier_errors import describe_tier_error, seal_sentence
 
     flow = spec.flow
     rank_col = None if flow is None else flow.rank_column
@@ -318,7 +318,7 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
                  f"designs that pump, refused for {n_refused}."
                  + ("" if flow.tier != "cells" else f" Cells of at most {flow.cell_length_mm:g} mm.")
                  + ("" if flow.tier == "cells" else " " + describe_tier_error(flow.tier) + ".")
-                 + " " + SEAL_SENTENCE)
+                 + " " + seal_sentence("deformed"))
     if rank_col is not None:
         by_flow = rank_best(rows, top_n, rank_col)
         rep.heading(f"Top {len(by_flow)} designs by {rank_col}")

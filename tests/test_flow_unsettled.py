@@ -1,0 +1,76 @@
+"""Leaky valves (the default deformed lumen): the valve ratios, what a run that does not settle
+reports, and what the leak does to the quasi-static net against the sealed lumen's."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from mehpp_cad.design import load_design
+from mehpp_cad.flow.api import Tier, design_verdict, simulate, simulate_model
+from mehpp_cad.flow.duct import corner_leak_conductance
+from mehpp_cad.flow.setup import FlowSettings, LumenLaw, pump_model
+from mehpp_cad.section.geometry import section_geometry
+from mehpp_cad.section.models import lumen_conductances
+
+from conftest import DESIGNS
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    d = load_design(DESIGNS / "baseline.toml")
+    return d, design_verdict(d, "frame")
+
+
+def test_valve_ratios_from_the_lumen_at_touchdown_and_hagen_poiseuille(baseline):
+    d, v = baseline
+    m = pump_model(d, v, FlowSettings())
+    mu, tube = m.fluid.viscosity, FlowSettings().tubing
+    r_line = 128 * mu * tube.inlet_length / (math.pi * tube.inner_diameter**4)
+    for side, length in (("left", d.channel.left_length), ("right", d.channel.right_length)):
+        g = section_geometry(d, with_magnet=side == "right")
+        z_in = float(v.path(side)[0][0])
+        f = None
+        if side == "right":
+            from mehpp_cad.flow.setup import _magnet_force
+            f = _magnet_force(d, np.array([z_in]))
+        g_mu = lumen_conductances(g, np.array([z_in]), f)[0][0]
+        assert m.valve_ratios()[side] == pytest.approx(length * mu / g_mu / r_line, rel=1e-9)
+    # the free tube's corner lobes: far from a valve (measured 0.039 and 0.088)
+    assert max(m.valve_ratios().values()) < 0.5
+    # the sealed lumen's corner-channel floor is a valve by orders of magnitude
+    sealed = pump_model(d, v, FlowSettings(lumen=LumenLaw.SEALED))
+    floor = corner_leak_conductance(0.25 * d.channel.membrane_thickness, mu)
+    assert sealed.valve_ratios()["left"] == pytest.approx(d.channel.left_length / floor / r_line, rel=1e-9)
+    assert min(sealed.valve_ratios().values()) > 1e3
+
+
+def test_an_unsettled_run_reports_the_mean_of_its_last_cycles(baseline):
+    d, v = baseline
+    m = pump_model(d, v, FlowSettings(cells_left=1, cells_right=1))
+    r = simulate_model(m, Tier.LUMPED, d.name)
+    if r.periodicity != "not_reached":
+        pytest.skip("the lumped baseline settled")     # measured: it does not in 60 cycles
+    tail = r.run.cycles[-r.averaged_cycles:]
+    assert r.averaged_cycles == len(r.run.cycles) // 2
+    assert r.net_out == pytest.approx(np.mean([c.net_out for c in tail]), rel=1e-12)
+    assert r.fwd_in == pytest.approx(np.mean([c.fwd_in for c in tail]), rel=1e-12)
+    assert r.net_range == (min(c.net_out for c in tail), max(c.net_out for c in tail))
+    assert r.net_range[0] <= r.net_out <= r.net_range[1]
+    assert r.to_dict()["net_volume_range_ul"] == pytest.approx([x * 1e9 for x in r.net_range])
+
+
+def test_the_leak_takes_the_quasi_static_net_to_near_zero(baseline):
+    """The same sections and strokes; only the closed sections' conductance differs: sealed, the
+    stroke splits by the lines (net 47 % of the stroke), leaking at 4-9 % of a line's resistance
+    back through the closed section instead (measured 1.0 %)."""
+    d, v = baseline
+    leak = simulate(d, FlowSettings(), Tier.QUASI_STATIC, v)
+    sealed = simulate(d, FlowSettings(lumen=LumenLaw.SEALED), Tier.QUASI_STATIC, v)
+    stroke = sum(sealed.displaced.values())
+    assert sum(leak.displaced.values()) == pytest.approx(stroke, rel=1e-12)
+    assert sealed.net_out > 0.3 * stroke
+    assert abs(leak.net_out) < 0.05 * stroke
