@@ -177,10 +177,14 @@ def run(args: argparse.Namespace) -> int:
         print(length_line)
     if flow is not None and flow.point is not None:
         d = flow.point.to_dict()
+        unsettled = "" if d["net_volume_range_ul"] is None else \
+            " (not settled: the mean of {} cycles, {:.0f} to {:.0f})".format(d["averaged_cycles"],
+                                                                          *d["net_volume_range_ul"])
+        valves = ", ".join(f"{k} {v:.2g}" for k, v in d["valve_ratio"].items())
         print(f"flow (cells tier, {flow.cells[0]} + {flow.cells[1]} cells, 1 Hz, water): net "
-              f"{d['net_volume_per_cycle_ul']:.0f} uL per cycle, mean {d['mean_flow_ml_min']:.3g} mL/min, "
-              + ("" if d["backflow_fraction"] is None else f"backflow fraction {d['backflow_fraction']:.2f} ")
-              + "(report: flow section)")
+              f"{d['net_volume_per_cycle_ul']:.0f} uL per cycle{unsettled}, mean {d['mean_flow_ml_min']:.3g} "
+              "mL/min, " + ("" if d["backflow_fraction"] is None else f"backflow fraction {d['backflow_fraction']:.2f}, ")
+              + f"valve ratios {valves} (a valve needs >> 1; report: flow section)")
     print(f"{design.name}: {verdict} the screen (a_mi = {result.a_mi:.4g} vs a_crit = {result.a_crit:.4g}, "
           f"margin {result.margin:.3g}) and {pump}")
     stls = sorted(p.name for p in written if p.suffix == ".stl")

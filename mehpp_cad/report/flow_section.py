@@ -79,7 +79,12 @@ def _rows(fr: FlowReport) -> list[list[Any]]:
             ["drive", f"{d['p_low_kpa']:.3g} -> {d['p_high_kpa']:.3g} kPa at {d['frequency_hz']:g} Hz, "
                       f"{d['fluid']}"],
             ["displaced volume left / right", f"{dv['left']:.0f} / {dv['right']:.0f} uL"],
-            ["net volume per cycle", f"{d['net_volume_per_cycle_ul']:.0f} uL"],
+            ["net volume per cycle", f"{d['net_volume_per_cycle_ul']:.0f} uL" + (
+                "" if d["net_volume_range_ul"] is None else
+                " (mean of the last {} cycles, which range {:.0f} to {:.0f} uL)".format(
+                    d["averaged_cycles"], *d["net_volume_range_ul"]))],
+            ["valve ratio left / right (a valve needs >> 1)",
+             " / ".join(f"{v:.3g}" for v in d["valve_ratio"].values())],
             ["mean flow", f"{d['mean_flow_ml_min']:.3g} mL/min"],
             ["outlet forward / backward", f"{d['outlet']['forward_ul']:.0f} / {d['outlet']['backward_ul']:.0f} uL"],
             ["backflow fraction", "n/a" if bf is None else f"{bf:.2f}"],

@@ -89,22 +89,30 @@ def shipped_table() -> str:
 
 def simulate_table() -> str:
     """The baseline's pumping (water, 1 Hz) under the linear and the default section model, on the
-    cells tier (`mehpp simulate`'s default) and the quasi-static tier."""
+    cells tier (`mehpp simulate`'s default) and the quasi-static tier; the default model under both
+    lumen laws (the deformed lumen, the default, and the sealed one: the leak's two bounds)."""
+    from dataclasses import replace
+
     from ..design import load_design
     from ..flow.api import Tier, design_verdict, simulate
-    from ..flow.setup import cells_settings
+    from ..flow.setup import LumenLaw, cells_settings
 
     design = load_design(ROOT / "designs" / "baseline.toml")
-    lines = ["| section model | tier | drive | strokes left / right | net per cycle | mean flow at 1 Hz | "
-             "backflow fraction |", "|---|---|---|---|---|---|---|"]
-    for model in ("linear", None):
+    lines = ["| section model | lumen | tier | drive | strokes left / right | net per cycle | mean flow at 1 Hz | "
+             "backflow fraction | valve ratio left / right |", "|---|---|---|---|---|---|---|---|---|"]
+    for model, lumens in (("linear", (LumenLaw.SEALED,)), (None, (LumenLaw.DEFORMED, LumenLaw.SEALED))):
         v = design_verdict(design, model)
-        for tier in (Tier.CELLS, Tier.QUASI_STATIC):
-            x = simulate(design, cells_settings(design), tier, verdict=v).to_dict()
-            dv = x["displaced_volume_ul"]
-            lines.append(f"| {v.model.value} | {tier.value} | {x['p_low_kpa']:.3g} → {x['p_high_kpa']:.3g} kPa | "
-                         f"{dv['left']:.0f} / {dv['right']:.0f} µL | {x['net_volume_per_cycle_ul']:.0f} µL | "
-                         f"{x['mean_flow_ml_min']:.3g} mL/min | {x['backflow_fraction']:.2f} |")
+        for lumen in lumens:
+            for tier in (Tier.CELLS, Tier.QUASI_STATIC):
+                x = simulate(design, replace(cells_settings(design), lumen=lumen), tier, verdict=v).to_dict()
+                dv, vr = x["displaced_volume_ul"], x["valve_ratio"]
+                name = "equivalent duct" if model == "linear" else lumen.value
+                unsettled = "" if x["net_volume_range_ul"] is None else \
+                    " (mean of {}; {:.0f} to {:.0f})".format(x["averaged_cycles"], *x["net_volume_range_ul"])
+                lines.append(f"| {v.model.value} | {name} | {tier.value} | {x['p_low_kpa']:.3g} → "
+                             f"{x['p_high_kpa']:.3g} kPa | {dv['left']:.0f} / {dv['right']:.0f} µL | "
+                             f"{x['net_volume_per_cycle_ul']:.0f} µL{unsettled} | {x['mean_flow_ml_min']:.3g} mL/min | "
+                             f"{x['backflow_fraction']:.2f} | {vr['left']:.3g} / {vr['right']:.3g} |")
     return "\n".join(lines) + "\n"
 
 
