@@ -1,7 +1,12 @@
 """Benchmark suite "simulate": each flow tier's time against its error in net volume per cycle.
 
 Design: the baseline under its default section model (the frame, as
-`mehpp simulate` uses it), water, 1 Hz, default tubing. Rows:
+`mehpp simulate` uses it), water, 1 Hz, default tubing. The convergence rows
+run the sealed lumen (`LumenLaw.SEALED`), whose baseline settles to a periodic
+state, so the time-step and cell-count errors are measurable; on the default
+deformed lumen the baseline's leaky valves never settle (its cycles wander),
+so its rows give the cost and the mean and spread of the last half of the
+cycles in units of the stroke. Rows:
 - quasi-static tier at several path resolutions (samples per pressure
   leg), error against the finest (3201 samples);
 - the lumped dynamic tier (one cell per section) to its periodic state at
@@ -56,11 +61,13 @@ def run(quick: bool) -> SuiteResult:
     from ..flow.curves import frequency_sweep
     from ..flow.integrate import integrate_cycles
     from ..flow.quasistatic import quasi_static_cycle
-    from ..flow.setup import FlowSettings, default_cells, pump_model
+    from ..flow.api import simulate_model
+    from ..flow.setup import FlowSettings, LumenLaw, default_cells, pump_model
 
     design = load_design(ROOT / "designs" / "baseline.toml")
     verdict = design_verdict(design)
-    lumped = pump_model(design, verdict, FlowSettings(cells_left=1, cells_right=1))
+    sealed = LumenLaw.SEALED
+    lumped = pump_model(design, verdict, FlowSettings(cells_left=1, cells_right=1, lumen=sealed))
     rows = []
     ref = quasi_static_cycle(lumped, 3201).net_out
     for samples in ((101, 401) if quick else (101, 201, 401, 801, 1601)):
@@ -90,7 +97,7 @@ def run(quick: bool) -> SuiteResult:
     counts = ((2, 3), (4, 6), (8, 12)) if quick else ((2, 3), (4, 6), (8, 12), (16, 24), (24, 36), (32, 48),
                                                        (48, 72), (64, 96))
     for cl, cr in counts:
-        model = pump_model(design, verdict, FlowSettings(cells_left=cl, cells_right=cr))
+        model = pump_model(design, verdict, FlowSettings(cells_left=cl, cells_right=cr, lumen=sealed))
         t, c, r = _timed(lambda m=model: integrate_cycles(m, max_cycles=40, rtol=1e-4, periodic_tol=1e-3),
                          1, warmup=0)
         cell_runs.append(((cl, cr), t, c, r))
@@ -103,7 +110,7 @@ def run(quick: bool) -> SuiteResult:
                      "notes": f"{r.periodicity.value}; {r.steps / len(r.cycles):.0f} steps/cycle; "
                               f"{c / r.steps * 1e6:.0f} us CPU/step; ref {finest} cells (single runs)"})
     dl, dr = default_cells(design)
-    default_model = pump_model(design, verdict, FlowSettings(cells_left=dl, cells_right=dr))
+    default_model = pump_model(design, verdict, FlowSettings(cells_left=dl, cells_right=dr, lumen=sealed))
     # as `mehpp simulate --tier cells` runs it: the warm-up cycle, then cycles at CELLS_RTOL
     t, c, r = _timed(lambda: integrate_cycles(default_model, max_cycles=40, rtol=CELLS_RTOL,
                                               periodic_tol=10 * CELLS_RTOL, warmup_cycles=CELLS_WARMUP_CYCLES,
@@ -121,7 +128,8 @@ def run(quick: bool) -> SuiteResult:
     spread = (max(nets) - min(nets)) / ref_c
     default_cpu = c
     freqs = [1.0, 2.0] if quick else list(np.linspace(0.25, 5.0, 20))
-    t, c, sw = _timed(lambda: frequency_sweep(design, FlowSettings(), freqs, Tier.LUMPED, verdict=verdict),
+    t, c, sw = _timed(lambda: frequency_sweep(design, FlowSettings(lumen=sealed), freqs, Tier.LUMPED,
+                                              verdict=verdict),
                       1, warmup=0)
     not_periodic = [f"{p.frequency:.3g} Hz ({p.periodicity}, {p.cycles} cycles)" for p in sw.points
                     if p.periodicity != "periodic"]
@@ -130,15 +138,34 @@ def run(quick: bool) -> SuiteResult:
                  "cycles": sum(p.cycles for p in sw.points), "net_ul": "", "rel_error": "",
                  "notes": f"optimum {'none' if sw.optimum_frequency is None else f'{sw.optimum_frequency:.3g} Hz'}; not periodic: "
                           f"{', '.join(not_periodic) or 'none'}"})
+    # the default deformed lumen: cost, and the unsettled cycles' mean and spread (units of the stroke)
+    deformed = {}
+    for tier, cells, rtol in ((Tier.LUMPED, (1, 1), DEFAULT_RTOL), (Tier.CELLS, (dl, dr), CELLS_RTOL)):
+        model = pump_model(design, verdict, FlowSettings(cells_left=cells[0], cells_right=cells[1]))
+        td, cd, res = _timed(lambda m=model, tr=tier: simulate_model(m, tr, design.name), 1 if quick else 3,
+                             warmup=1 if tier is Tier.LUMPED else 0)
+        stroke = sum(res.displaced.values())
+        spread = "" if res.net_range is None else (
+            f"; the last {res.averaged_cycles} cycles' nets span {res.net_range[0] * 1e9:.0f} to "
+            f"{res.net_range[1] * 1e9:.0f} uL ({(res.net_range[1] - res.net_range[0]) / stroke:.2g} of the stroke)")
+        deformed[tier] = (res.cycles / cd, res)
+        rows.append({"tier": f"{tier.value} (deformed lumen, default)", "setting": f"{cells[0]}+{cells[1]} cells, "
+                     f"rtol {rtol:g}", "time_s": td, "cpu_s": cd, "cycles": res.cycles, "net_ul": res.net_out * 1e9,
+                     "rel_error": "", "notes": f"{res.periodicity}{spread}; valve ratios "
+                     + ", ".join(f"{k} {v:.2g}" for k, v in res.valve_ratios.items())
+                     + f"; {res.cycles / cd:.0f} cycles/s CPU; median of {1 if quick else 3}"})
     lum = runs[1e-3] if 1e-3 in runs else runs[min(runs)]
     notes = [f"Targets of issue 11, CPU time: lumped tier {len(lum[2].cycles) / lum[1]:.0f} cycles/s at "
-             f"rtol 1e-3 (target 1000: not met; the steps resolve the line columns ringing against "
-             f"the contacts and the snaps, see the README's simulate section); the cells tier's "
-             f"{dl}+{dr} default to its periodic state in {default_cpu:.2f} s (target 2 s); a "
+             f"rtol 1e-3 on the sealed lumen, {deformed[Tier.LUMPED][0]:.0f} at rtol {DEFAULT_RTOL:g} on the "
+             f"default deformed one (target 1000: not met; the steps resolve the line columns ringing "
+             f"against the contacts and the snaps, see the README's simulate section); the cells tier's "
+             f"{dl}+{dr} default to its periodic state in {default_cpu:.2f} s on the sealed lumen (target "
+             f"2 s), its {deformed[Tier.CELLS][1].cycles} cycles on the deformed lumen (which does not "
+             f"settle) in {deformed[Tier.CELLS][1].cycles / deformed[Tier.CELLS][0]:.1f} s; a "
              f"{len(freqs)}-point lumped sweep in {c:.1f} s (target 20 s).",
              (f"Cell count: the net volume per cycle of the default and of every count at least as fine "
               f"({', '.join(f'{x[0][0]}+{x[0][1]}' for x in at_or_finer)}) spread by {100 * spread:.2g} % of "
-              f"the finest's (issue 11: below 2 %)." if at_or_finer else
+              f"the finest's on the sealed lumen (issue 11: below 2 %)." if at_or_finer else
               "Cell count: no count as fine as the default in this (quick) run: no spread measured."),
              "The quasi-static tier has no frequency dependence."]
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
