@@ -74,3 +74,14 @@ def test_the_leak_takes_the_quasi_static_net_to_near_zero(baseline):
     assert sum(leak.displaced.values()) == pytest.approx(stroke, rel=1e-12)
     assert sealed.net_out > 0.3 * stroke
     assert abs(leak.net_out) < 0.05 * stroke
+
+
+def test_a_section_without_a_leak_is_a_perfect_valve_not_inf():
+    import json
+
+    from test_flow_volume import chain
+
+    m = replace(chain(1, 1, False), leak=0.0, _cache={})
+    ratios = m.valve_ratios()
+    assert ratios == {"left": None, "right": None}
+    json.dumps(ratios, allow_nan=False)

@@ -302,7 +302,7 @@ def _print_point(design, d: dict) -> None:
     vr = d.get("valve_ratio")
     if vr:
         print("  valve ratio (a closed section's resistance / a line's; a valve needs >> 1): "
-              + ", ".join(f"{k} {v:.3g}" for k, v in vr.items()))
+              + ", ".join(f"{k} " + ("sealed" if v is None else f"{v:.3g}") for k, v in vr.items()))
     if d["peak_fluid_pressure_kpa"] is not None:
         print(f"  peak fluid pressure {d['peak_fluid_pressure_kpa']:.3g} kPa; pneumatic work "
               f"{d['pneumatic_work_mj']:.3g} mJ per cycle")

@@ -169,11 +169,12 @@ class PumpModel:
             z0, b, h, rate, dx = z0[:, None], b[:, None], h[:, None], rate[:, None], dx[:, None]
         return (2.0 * b * h - rate * (z0 - z)) * dx
 
-    def valve_ratios(self) -> dict[str, float]:
+    def valve_ratios(self) -> dict[str, float | None]:
         """Per section: its resistance closed (its length over its conductance at touchdown, z_in,
         with the leak floor where that applies) over the larger line's resistance. A section acts as
         a valve where this is >> 1 (the stroke of the other then leaves through the line, not back
-        through it); >> is what the default lumen law finds the free tube's corner lobes do not give."""
+        through it); >> is what the default lumen law finds the free tube's corner lobes do not give.
+        None for a section that conducts nothing when closed (no leak floor: a perfect valve)."""
         line = max(self.inlet.resistance, self.outlet.resistance)
         names = self.section_names or tuple(f"s{k}" for k in range(len(self.laws)))
         out = {}
@@ -181,7 +182,7 @@ class PumpModel:
             g = float(law.conductance(np.array(law.z_in), self.fluid.viscosity))
             g += 0.0 if law.tabulated_conductance else self.leak
             length = float(self.dx[self.cell_law == k].sum())
-            out[name] = length / g / line if g > 0 else float("inf")
+            out[name] = length / g / line if g > 0 else None
         return out
 
     def _masks(self) -> list[np.ndarray]:

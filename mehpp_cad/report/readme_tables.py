@@ -112,7 +112,7 @@ def simulate_table() -> str:
                 lines.append(f"| {v.model.value} | {name} | {tier.value} | {x['p_low_kpa']:.3g} → "
                              f"{x['p_high_kpa']:.3g} kPa | {dv['left']:.0f} / {dv['right']:.0f} µL | "
                              f"{x['net_volume_per_cycle_ul']:.0f} µL{unsettled} | {x['mean_flow_ml_min']:.3g} mL/min | "
-                             f"{x['backflow_fraction']:.2f} | {vr['left']:.3g} / {vr['right']:.3g} |")
+                             f"{x['backflow_fraction']:.2f} | {vr['left']:.3g} / {vr['right']:.3g} |")   # leak floors: never None
     return "\n".join(lines) + "\n"
 
 
