@@ -55,3 +55,14 @@ def test_refuses_a_section_with_a_magnet_and_heights_outside_the_lumen():
     g = section_geometry(d, with_magnet=False)
     with pytest.raises(BadInput, match="node_heights"):
         touchdown_path(g, np.array([2 * g.half_opening]), MESH)
+
+
+def test_deformed_lumen_refuses_a_height_past_the_fes_fold():
+    """too_strong's magnet section folds on its way out, before its stop (a KeyError leaked here)."""
+    from mehpp_cad.flow.setup import _magnet_force
+    from mehpp_cad.section.fe_touchdown import deformed_lumen
+
+    d = load_design(DESIGNS / "too_strong.toml")
+    g = section_geometry(d, with_magnet=True)
+    with pytest.raises(BadInput, match="does not reach"):
+        deformed_lumen(g, g.z_out, float(_magnet_force(d, np.array([g.z_out]))[0]), MESH)

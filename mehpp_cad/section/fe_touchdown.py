@@ -81,10 +81,15 @@ def _on_mirror_planes(face: np.ndarray) -> np.ndarray:
 def deformed_lumen(geom: SectionGeometry, z: float, f: float = 0.0,
                    mesh: fe.FEMesh = fe.DEFAULT_MESH) -> tuple[float, float]:
     """(area m^2, conductance G mu m^4) of the FE's deformed lumen at the section's usual
-    tracked height z (m) under net magnet force f (N/m): the measures of `TouchdownPath`."""
+    tracked height z (m) under net magnet force f (N/m): the measures of `TouchdownPath`; BadInput
+    where the FE's path from rest does not reach z."""
     zz, ff = fe._check(geom, np.array([float(z)]), np.array([float(f)]), 0.0)
     m, states, _, _ = fe._solve(geom, zz, ff, 0.0, fe._as_mesh(mesh), True)
-    return _area_and_conductance(_lumen_face(m, states[float(zz[0] / geom.thickness)].u, geom.thickness))
+    state = states.get(float(zz[0] / geom.thickness))
+    if state is None:
+        raise BadInput("z", round(float(z) * 1e3, 6), "the FE's equilibrium path from rest does not reach this "
+                       "height (mm): a fold lies before it")
+    return _area_and_conductance(_lumen_face(m, state.u, geom.thickness))
 
 
 def touchdown_path(geom: SectionGeometry, node_heights: np.ndarray,
