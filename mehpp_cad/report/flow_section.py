@@ -20,6 +20,11 @@ __all__ = ["FlowReport", "flow_report", "add_flow_section", "CURVE_FREQUENCIES",
 #: the report's frequency sweep (Hz) and pump curve (Pa), cells tier at COARSE_CELL_LENGTH
 CURVE_FREQUENCIES = (0.25, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0)
 CURVE_BACK_PRESSURES = (0.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0)
+#: the curves' points run at most this many cycles (the headline point the simulate default, 60): a
+#: pump whose valves leak does not settle, and each unsettled point then costs its whole budget
+#: (the baseline's 14 points: 125 s of CPU at 60 cycles); a point that does not settle reports the
+#: mean of its last half
+CURVE_MAX_CYCLES = 24
 
 
 @dataclass(frozen=True)
@@ -50,8 +55,10 @@ def flow_report(design: Any, verdict: Any) -> FlowReport:
     try:
         point = simulate(design, cells_settings(design, base), Tier.CELLS, verdict=verdict)
         curves = cells_settings(design, base, COARSE_CELL_LENGTH)
-        sweep = frequency_sweep(design, curves, CURVE_FREQUENCIES, Tier.CELLS, verdict=verdict)
-        curve = pump_curve(design, curves, CURVE_BACK_PRESSURES, Tier.CELLS, verdict=verdict)
+        sweep = frequency_sweep(design, curves, CURVE_FREQUENCIES, Tier.CELLS, verdict=verdict,
+                                max_cycles=CURVE_MAX_CYCLES)
+        curve = pump_curve(design, curves, CURVE_BACK_PRESSURES, Tier.CELLS, verdict=verdict,
+                           max_cycles=CURVE_MAX_CYCLES)
     except (BadInput, InternalError) as exc:
         # the report (and the parts) still come out; the failure is said there and by the caller
         return FlowReport(point=None, cells=(cl, cr), sweep=None, curve=None,
