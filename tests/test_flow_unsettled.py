@@ -85,3 +85,18 @@ def test_a_section_without_a_leak_is_a_perfect_valve_not_inf():
     ratios = m.valve_ratios()
     assert ratios == {"left": None, "right": None}
     json.dumps(ratios, allow_nan=False)
+
+
+def test_a_period_2_run_reports_the_mean_of_its_two_cycles():
+    """random22 of the flow_tiers bench alternated -384 and +383 uL between tiers: each reported one
+    cycle of a period-2 state. The pair's mean is what the pump moves per cycle."""
+    from mehpp_cad.flow import api
+    from mehpp_cad.flow.integrate import CycleRecord, Periodicity
+
+    class Run:
+        periodicity = Periodicity.PERIOD_2
+        cycles = [CycleRecord(index=k, net_in=v, net_out=v, fwd_in=abs(v), fwd_out=abs(v), pneumatic_work=1.0,
+                              hydraulic_work=0.0) for k, v in enumerate([9.0, 5.0, -3.0, 5.0, -3.0])]
+
+    rec, n, span = api._reported_cycle(Run())
+    assert n == 2 and rec.net_out == pytest.approx(1.0) and span == (-3.0, 5.0)

@@ -178,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     if flow is not None and flow.point is not None:
         d = flow.point.to_dict()
         unsettled = "" if d["net_volume_range_ul"] is None else \
-            " (not settled: the mean of {} cycles, {:.0f} to {:.0f})".format(d["averaged_cycles"],
+            " ({}: the mean of {} cycles, {:.0f} to {:.0f})".format(d["periodicity"], d["averaged_cycles"],
                                                                           *d["net_volume_range_ul"])
         valves = ", ".join(f"{k} " + ("sealed" if v is None else f"{v:.2g}") for k, v in d["valve_ratio"].items())
         print(f"flow (cells tier, {flow.cells[0]} + {flow.cells[1]} cells, 1 Hz, water): net "

@@ -24,9 +24,10 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
   pneumatic_work_mj, hydraulic_efficiency   (null: quasi-static; efficiency null at zero work)
   closing_time_s, reopening_time_s: {left, right}   from the switch (null: not reached / quasi-static)
   periodicity ("periodic", "period_2", "not_reached", "fixed"), cycles, solver_steps, run_time_s
-  averaged_cycles, net_volume_range_ul   a run that did not settle (not_reached) reports the means
-                                       over its last half of cycles (averaged_cycles of them), whose
-                                       net volumes span [min, max]; else 0 and null
+  averaged_cycles, net_volume_range_ul   a period-2 run reports the means over its last two cycles,
+                                       one that did not settle (not_reached) over its last half
+                                       (averaged_cycles of them), whose net volumes span [min, max];
+                                       else 0 and null
   solver_rtol                          the dynamic tiers' tolerance as run: the tier's default, or
                                        smaller after a step-size underflow (null: quasi-static)
   section_model                        the section law's model
@@ -310,5 +311,6 @@ def _print_point(design, d: dict) -> None:
               f"{d['solver_rtol']:.2g}, {d['run_time_s']:.2f} s)")
         if d["net_volume_range_ul"] is not None:
             lo, hi = d["net_volume_range_ul"]
-            print(f"  not settled: the volumes are the means of the last {d['averaged_cycles']} cycles, whose "
+            what = "period 2" if d["periodicity"] == "period_2" else "not settled"
+            print(f"  {what}: the volumes are the means of the last {d['averaged_cycles']} cycles, whose "
                   f"net ranges {lo:.1f} to {hi:.1f} uL")

@@ -96,12 +96,17 @@ UNSETTLED_TAIL = 0.5
 
 def _reported_cycle(run) -> tuple[CycleRecord, int, tuple[float, float] | None]:
     """(the cycle to report, cycles averaged into it, their net outlet volumes' (min, max)): the last
-    cycle of a run that settled (or ran a fixed count); for one that did not (an irregular state:
-    leaky valves and snapping walls under line inertance need not lock to the drive) the mean of
-    its last UNSETTLED_TAIL of cycles, whose spread says how far one cycle's volume wanders."""
-    if run.periodicity is not Periodicity.NOT_REACHED or len(run.cycles) < 4:
+    cycle of a periodic run (or one of a fixed count); the mean of the last two cycles of a period-2
+    run (one period of its state: its cycles alternate, and either alone is half the story); for
+    one that did not settle (an irregular state: leaky valves and snapping walls under line
+    inertance need not lock to the drive) the mean of its last UNSETTLED_TAIL of cycles, whose
+    spread says how far one cycle's volume wanders."""
+    if run.periodicity is Periodicity.PERIOD_2:
+        tail = run.cycles[-2:]
+    elif run.periodicity is Periodicity.NOT_REACHED and len(run.cycles) >= 4:
+        tail = run.cycles[-max(2, int(len(run.cycles) * UNSETTLED_TAIL)):]
+    else:
         return run.cycles[-1], 0, None
-    tail = run.cycles[-max(2, int(len(run.cycles) * UNSETTLED_TAIL)):]
     mean = {k: float(np.mean([getattr(c, k) for c in tail]))
             for k in ("net_in", "net_out", "fwd_in", "fwd_out", "pneumatic_work", "hydraulic_work")}
     nets = [c.net_out for c in tail]

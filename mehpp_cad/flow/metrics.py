@@ -52,8 +52,9 @@ class FlowResult:
     run_time: float
     run: object = field(default=None, compare=False, repr=False)   #: the dynamic tiers' `integrate.Run`
     solver_rtol: float | None = None      #: the dynamic tiers' tolerance as run (after any retry)
-    #: where the run did not settle: the volumes and work are the means over its last
-    #: `averaged_cycles` cycles, whose net outlet volumes span net_range (min, max); else 0 and None
+    #: where the run settled to period 2 or did not settle: the volumes and work are the means over
+    #: its last `averaged_cycles` cycles (2, or the last half), whose net outlet volumes span
+    #: net_range (min, max); else 0 and None
     averaged_cycles: int = 0
     net_range: tuple[float, float] | None = None
     valve_ratios: dict[str, float] | None = None   #: `PumpModel.valve_ratios` of the model run
