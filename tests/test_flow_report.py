@@ -38,7 +38,7 @@ def test_flow_report_point_obeys_continuity_and_the_strokes():
     # the baseline's leaky valves (default deformed lumen) do not settle: the point is the mean of the
     # last cycles, whose lumen returns on average: inlet and outlet nets within the cycles' own spread
     # (measured: -0.1 and -0.6 uL, the cycles' nets spanning -26 to 11 uL, of a 4420 uL stroke)
-    assert d["periodicity"] in ("periodic", "not_reached")
+    assert d["periodicity"] in ("periodic", "period_2", "not_reached")
     spread = 0.0 if d["net_volume_range_ul"] is None else d["net_volume_range_ul"][1] - d["net_volume_range_ul"][0]
     assert abs(d["inlet"]["net_ul"] - d["outlet"]["net_ul"]) <= max(spread, 1e-3 * stroke)
     # a pump cannot move more per cycle than its two sections displace
