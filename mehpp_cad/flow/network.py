@@ -31,8 +31,9 @@ cell beyond each end (the flanges: w = w'' = 0 there). The lumped tier
 (one cell per section) has no coupling.
 
 Fluid. Lubrication flow between cell centres, q_{i+1/2} = G_up (p_i - p_{i+1}) /
-((dx_i + dx_{i+1}) / 2), G the duct conductance of a cell's gap plus the leak
-floor (`duct`), taken from the upstream cell (the one the flow leaves). Why
+((dx_i + dx_{i+1}) / 2), G a cell's lumen conductance (`SectionLaw.conductance`: the
+deformed lumen's table, or the duct conductance of its gap plus the leak floor, `duct`),
+taken from the upstream cell (the one the flow leaves). Why
 upwind: the lubrication equation degenerates (G ~ H^3) where the lumen is
 closed, and a closed cell must be able to refill from an open neighbour
 (an opening front moves into it, as in the porous-medium equation) while a
