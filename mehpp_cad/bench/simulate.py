@@ -145,13 +145,13 @@ def run(quick: bool) -> SuiteResult:
         td, cd, res = _timed(lambda m=model, tr=tier: simulate_model(m, tr, design.name), 1 if quick else 3,
                              warmup=1 if tier is Tier.LUMPED else 0)
         stroke = sum(res.displaced.values())
-        spread = "" if res.net_range is None else (
+        span = "" if res.net_range is None else (
             f"; the last {res.averaged_cycles} cycles' nets span {res.net_range[0] * 1e9:.0f} to "
             f"{res.net_range[1] * 1e9:.0f} uL ({(res.net_range[1] - res.net_range[0]) / stroke:.2g} of the stroke)")
         deformed[tier] = (res.cycles / cd, res)
         rows.append({"tier": f"{tier.value} (deformed lumen, default)", "setting": f"{cells[0]}+{cells[1]} cells, "
                      f"rtol {rtol:g}", "time_s": td, "cpu_s": cd, "cycles": res.cycles, "net_ul": res.net_out * 1e9,
-                     "rel_error": "", "notes": f"{res.periodicity}{spread}; valve ratios "
+                     "rel_error": "", "notes": f"{res.periodicity}{span}; valve ratios "
                      + ", ".join(f"{k} " + ("sealed" if v is None else f"{v:.2g}")
                                  for k, v in res.valve_ratios.items())
                      + f"; {res.cycles / cd:.0f} cycles/s CPU; median of {1 if quick else 3}"})
