@@ -91,6 +91,7 @@ def _rows(fr: FlowReport) -> list[list[Any]]:
                 " (mean of the last {} cycles, which range {:.0f} to {:.0f} uL)".format(
                     d["averaged_cycles"], *d["net_volume_range_ul"]))],
             ["valve ratio left / right (a valve needs >> 1)",
+             "n/a" if d["valve_ratio"] is None else
              " / ".join("sealed" if v is None else f"{v:.3g}" for v in d["valve_ratio"].values())],
             ["mean flow", f"{d['mean_flow_ml_min']:.3g} mL/min"],
             ["outlet forward / backward", f"{d['outlet']['forward_ul']:.0f} / {d['outlet']['backward_ul']:.0f} uL"],
