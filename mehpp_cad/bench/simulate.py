@@ -62,6 +62,7 @@ def run(quick: bool) -> SuiteResult:
     from ..flow.integrate import integrate_cycles
     from ..flow.quasistatic import quasi_static_cycle
     from ..flow.api import simulate_model
+    from ..flow.metrics import valve_ratio_text
     from ..flow.setup import FlowSettings, LumenLaw, default_cells, pump_model
 
     design = load_design(ROOT / "designs" / "baseline.toml")
@@ -152,8 +153,7 @@ def run(quick: bool) -> SuiteResult:
         rows.append({"tier": f"{tier.value} (deformed lumen, default)", "setting": f"{cells[0]}+{cells[1]} cells, "
                      f"rtol {rtol:g}", "time_s": td, "cpu_s": cd, "cycles": res.cycles, "net_ul": res.net_out * 1e9,
                      "rel_error": "", "notes": f"{res.periodicity}{span}; valve ratios "
-                     + ", ".join(f"{k} " + ("sealed" if v is None else f"{v:.2g}")
-                                 for k, v in res.valve_ratios.items())
+                     + valve_ratio_text(res.valve_ratios, digits=2)
                      + f"; {res.cycles / cd:.0f} cycles/s CPU; median of {1 if quick else 3}"})
     lum = runs[1e-3] if 1e-3 in runs else runs[min(runs)]
     notes = [f"Targets of issue 11, CPU time: lumped tier {len(lum[2].cycles) / lum[1]:.0f} cycles/s at "

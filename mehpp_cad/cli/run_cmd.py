@@ -180,8 +180,9 @@ def run(args: argparse.Namespace) -> int:
         unsettled = "" if d["net_volume_range_ul"] is None else \
             " ({}: the mean of {} cycles, {:.0f} to {:.0f})".format(d["periodicity"], d["averaged_cycles"],
                                                                           *d["net_volume_range_ul"])
-        valves = ", ".join(f"{k} " + ("sealed" if v is None else f"{v:.2g}")
-                           for k, v in (d["valve_ratio"] or {}).items()) or "n/a"
+        from ..flow.metrics import valve_ratio_text
+
+        valves = valve_ratio_text(d["valve_ratio"], digits=2)
         print(f"flow (cells tier, {flow.cells[0]} + {flow.cells[1]} cells, 1 Hz, water): net "
               f"{d['net_volume_per_cycle_ul']:.0f} uL per cycle{unsettled}, mean {d['mean_flow_ml_min']:.3g} "
               "mL/min, " + ("" if d["backflow_fraction"] is None else f"backflow fraction {d['backflow_fraction']:.2f}, ")

@@ -300,10 +300,12 @@ def _print_point(design, d: dict) -> None:
     bf = d["backflow_fraction"]
     print(f"  mean flow {d['mean_flow_ml_min']:.3g} mL/min; backflow fraction "
           + ("n/a" if bf is None else f"{bf:.3f}"))
+    from ..flow.metrics import valve_ratio_text
+
     vr = d.get("valve_ratio")
     if vr:
         print("  valve ratio (a closed section's resistance / a line's; a valve needs >> 1): "
-              + ", ".join(f"{k} " + ("sealed" if v is None else f"{v:.3g}") for k, v in vr.items()))
+              + valve_ratio_text(vr))
     if d["peak_fluid_pressure_kpa"] is not None:
         print(f"  peak fluid pressure {d['peak_fluid_pressure_kpa']:.3g} kPa; pneumatic work "
               f"{d['pneumatic_work_mj']:.3g} mJ per cycle")

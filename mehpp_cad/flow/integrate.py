@@ -180,23 +180,14 @@ def kernel_arrays(model: PumpModel):
     bh2 = np.array([2.0 * model.laws[k].b * model.laws[k].h for k in law_of], float)
     rw = np.full(n, float(model.wall_damping)) / (ap * dx)
     mid = 0.5 * (dx[:-1] + dx[1:]) if n > 1 else np.zeros(0)
-    m = max(len(law.z) for law in model.laws)
-    nl = len(model.laws)
-    lx = np.zeros((nl, m))
-    lc = np.zeros((nl, 4, m - 1))
-    ln = np.zeros(nl, np.int64)
-    for k, law in enumerate(model.laws):
-        pp = law._pchip
-        ln[k] = pp.x.size
-        lx[k, :pp.x.size] = pp.x
-        lx[k, pp.x.size:] = pp.x[-1]
-        lc[k, :, :pp.x.size - 1] = pp.c
+    lx, lc, ln = _pack_tables([law._pchip for law in model.laws])
     lzin = np.array([law.z_in for law in model.laws], float)
     lzout = np.array([law.z_out for law in model.laws], float)
     lkc = np.array([law.k_contact for law in model.laws], float)
     lb = np.array([law.b for law in model.laws], float)
     lgr = np.array([law.gap_rate for law in model.laws], float)
-    gx, gc, gn = _conductance_tables(model.laws)
+    # the laws' log-conductance tables (count 0: the law has none, its duct applies)
+    gx, gc, gn = _pack_tables([law._log_g if law.tabulated_conductance else None for law in model.laws])
     kmat = (model.coupling_matrix().toarray() if (model.d_x or model.t_x) else np.zeros((n, n)))
     rows, cols = np.nonzero(kmat)
     reach = int(np.max(np.abs(rows - cols))) if rows.size else 0
@@ -208,18 +199,17 @@ def kernel_arrays(model: PumpModel):
     return out
 
 
-def _conductance_tables(laws) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The laws' log-conductance PCHIP tables packed as the wall laws' (knots, coefficients,
-    counts; count 0: the law has none, its duct applies)."""
-    tables = [law._log_g if law.tabulated_conductance else None for law in laws]
+def _pack_tables(tables) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-law piecewise cubics (scipy PPoly, or None) packed for the kernel: knots (padded with the
+    last knot), coefficients and knot counts (0 where a law has no table)."""
     m = max([2] + [t.x.size for t in tables if t is not None])
-    gx, gc, gn = np.zeros((len(laws), m)), np.zeros((len(laws), 4, m - 1)), np.zeros(len(laws), np.int64)
+    x, c, n = np.zeros((len(tables), m)), np.zeros((len(tables), 4, m - 1)), np.zeros(len(tables), np.int64)
     for k, t in enumerate(tables):
         if t is not None:
-            gn[k] = t.x.size
-            gx[k, :t.x.size], gx[k, t.x.size:] = t.x, t.x[-1]
-            gc[k, :, :t.x.size - 1] = t.c
-    return gx, gc, gn
+            n[k] = t.x.size
+            x[k, :t.x.size], x[k, t.x.size:] = t.x, t.x[-1]
+            c[k, :, :t.x.size - 1] = t.c
+    return x, c, n
 
 
 def _params(model: PumpModel, rtol: float, scale_v: float, max_step_fraction: float) -> np.ndarray:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["FlowResult", "CLOSED_FRACTION", "REOPEN_FRACTION", "section_times"]
+__all__ = ["FlowResult", "CLOSED_FRACTION", "REOPEN_FRACTION", "section_times", "valve_ratio_text"]
 
 CLOSED_FRACTION = 0.05
 REOPEN_FRACTION = 0.5
@@ -98,6 +98,16 @@ class FlowResult:
             "averaged_cycles": self.averaged_cycles, "valve_ratio": self.valve_ratios,
             "net_volume_range_ul": None if self.net_range is None else [v * ul for v in self.net_range],
         }
+
+
+def valve_ratio_text(ratios: dict[str, float | None] | None, sep: str = ", ", names: bool = True,
+                     digits: int = 3) -> str:
+    """The valve ratios (`PumpModel.valve_ratios`) in words: 'left 0.0387, right 0.0884'; a
+    section with no leak is 'sealed', no ratios at all 'n/a'."""
+    if not ratios:
+        return "n/a"
+    return sep.join((f"{k} " if names else "") + ("sealed" if v is None else f"{v:.{digits}g}")
+                    for k, v in ratios.items())
 
 
 def section_times(t: np.ndarray, gap_fraction: np.ndarray, half_period: float) -> tuple[float | None, float | None]:

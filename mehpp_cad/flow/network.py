@@ -180,8 +180,7 @@ class PumpModel:
         names = self.section_names or tuple(f"s{k}" for k in range(len(self.laws)))
         out = {}
         for k, (law, name) in enumerate(zip(self.laws, names)):
-            g = float(law.conductance(np.array(law.z_in), self.fluid.viscosity))
-            g += 0.0 if law.tabulated_conductance else self.leak
+            g = float(self._lumen_conductance(law, np.array(law.z_in)))
             length = float(self.dx[self.cell_law == k].sum())
             out[name] = length / g / line if g > 0 else None
         return out
@@ -209,11 +208,14 @@ class PumpModel:
     def conductance(self, z: np.ndarray) -> np.ndarray:
         """G_i (m^4/(Pa s)) per cell: each law's lumen conductance (`SectionLaw.conductance`), plus
         the leak floor where it is the equivalent duct's."""
-        mu = self.fluid.viscosity
         g = np.empty_like(np.asarray(z, float))
         for law, m in zip(self.laws, self._masks()):
-            g[..., m] = law.conductance(z[..., m], mu) + (0.0 if law.tabulated_conductance else self.leak)
+            g[..., m] = self._lumen_conductance(law, z[..., m])
         return g
+
+    def _lumen_conductance(self, law: SectionLaw, z: np.ndarray) -> np.ndarray:
+        """One law's G(z) (m^4/(Pa s)) in this fluid, with the leak floor where its G is the duct's."""
+        return law.conductance(z, self.fluid.viscosity) + (0.0 if law.tabulated_conductance else self.leak)
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """dy/dt for y = [V_1..V_N, q_in, q_out, Q_in, Q_out, Qf_in, Qf_out, W_pn, W_hy]."""
