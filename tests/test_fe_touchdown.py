@@ -48,11 +48,12 @@ def test_the_lumen_is_not_sealed_at_touchdown(baseline_path):
     assert np.all(r.conductance[after] > 0.01 * open_g) and np.all(np.diff(r.conductance) < 0)
 
 
-def test_refuses_a_section_with_a_magnet_and_heights_outside_the_lumen():
+def test_refuses_a_force_without_a_magnet_and_heights_outside_the_lumen():
     d = load_design(DESIGNS / "baseline.toml")
-    with pytest.raises(BadInput, match="magnet-free"):
-        touchdown_path(section_geometry(d, with_magnet=True), np.array([1e-3]), MESH)
     g = section_geometry(d, with_magnet=False)
+    for bad in (1.0, float("nan")):
+        with pytest.raises(BadInput, match="magnet_force_per_length"):
+            touchdown_path(g, np.array([1e-3]), MESH, bad)
     with pytest.raises(BadInput, match="node_heights"):
         touchdown_path(g, np.array([2 * g.half_opening]), MESH)
 
@@ -66,3 +67,23 @@ def test_deformed_lumen_refuses_a_height_past_the_fes_fold():
     g = section_geometry(d, with_magnet=True)
     with pytest.raises(BadInput, match="does not reach"):
         deformed_lumen(g, g.z_out, float(_magnet_force(d, np.array([g.z_out]))[0]), MESH)
+
+
+def test_past_the_side_walls_fold_the_lumen_keeps_a_fraction_of_a_per_cent_open():
+    """With the lumen face's self-contact the coarse mesh's path passes the side walls' fold of the
+    magnet-free section (its limit point at 20.5 kPa on this mesh, 20.4 kPa at the default mesh;
+    the default mesh's path then turns back past the node's rest height and ends as a FOLD): the
+    lumen's conductance falls from 2.3 % of the open lumen's at 15.1 kPa to 0.36 % at 36.4 kPa,
+    after the snap (measured). Without the contact this mesh's path ends at the fold, and the
+    default mesh's passed it with the side wall through the upper wall (stop 25's 0.04 % read a
+    self-crossing face). The folded face touches itself but does not cross it: no node lies more
+    than 1e-3 t behind another part of the face (the penalty's penetration, measured 3.2e-4 t)."""
+    g = section_geometry(load_design(DESIGNS / "baseline.toml"), with_magnet=False)
+    r = touchdown_path(g, np.array([1.45, 1.35]) * 1e-3, MESH)
+    open_g = float(rect_duct_conductance(g.lumen_width, 2 * g.half_opening, 1.0))
+    before, after = r.conductance / open_g
+    assert r.touching.all()
+    assert 0.015 < before < 0.03 and 0.001 < after < 0.006 and before > 4 * after
+    assert r.p[1] > 2 * r.p[0]                   # the snap: the next node height is reached at 2.4x p
+    assert np.all(np.isfinite(r.area)) and np.all(r.area > 0)
+    assert np.all(r.self_penetration < 1e-3 * g.thickness)

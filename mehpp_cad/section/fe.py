@@ -49,9 +49,14 @@ u = 0 on y = b/2. Large deformation, plane strain (F_33 = 1).
   the gap is linear in u). The pocket contact's penalty is per unit length
   of the face (PENALTY_PER_LENGTH), each node weighted by its share of the
   face (`_face_weights`), so the pocket wall's top corner node carries its
-  own share of the magnet's push, not a mid-side node's. Self-contact of the
-  tube's walls is not modelled. Where each contact first closes is reported
-  in the notes.
+  own share of the magnet's push, not a mid-side node's. Where each
+  contact first closes is reported in the notes. The rectangular free
+  tube's lumen face against itself (`fe_self_contact`, node to segment, the
+  same node penalty) only where a model is built with self_contact=True:
+  the paths past touchdown (`fe_touchdown`), where the side walls fold into
+  the corner lobes. The section curves end at z_in, before any wall meets
+  another, and are traced without it (its false pairs in a diverging Newton
+  iterate would change which failing step gives way, not any state).
 - Mesh: structured Q2 quads, FEMesh.through_thickness across t, refined
   FEMesh.pocket_refinement times within POCKET_ZONE of the pocket wall's top
   corner: there the rotating wall squeezes a lip of silicone up past the
@@ -473,6 +478,7 @@ class _Model:
     smooth: dict = field(default_factory=dict)     # contact name -> switch-on width (units of t)
     sil_elems: np.ndarray | None = None
     mag_elems: np.ndarray | None = None
+    self_chain: object = None      # the lumen face's chain for its self-contact (`fe_self_contact`)
 
 
 def _stack_grads(basis) -> np.ndarray:
@@ -522,7 +528,8 @@ def _face_weights(mesh, eu, facets, n_u: int, dofs: np.ndarray) -> np.ndarray:
     return out[dofs]
 
 
-def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_SMOOTHING) -> _Model:
+def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_SMOOTHING,
+                 self_contact: bool = False) -> _Model:
     from skfem import Basis, ElementQuad1, ElementQuad2, ElementVector
 
     d = _dims(geom)
@@ -598,6 +605,11 @@ def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_
         if not d.clamped:
             side = all_y[np.abs(loc[0, all_y] - (hb + 1.0)) < tol]
             contacts["housing side face"] = (side, 0, 1.0, hb + 1.0 + geom.side_clearance / geom.thickness)
+    self_chain = None
+    if self_contact and not d.circular and not d.clamped:
+        from .fe_self_contact import lumen_chain
+
+        self_chain = lumen_chain(loc, all_y, all_z, hb, h, tol)
     pairs: tuple = ()
     if d.a is not None and d.c > 0:
         wall = all_y[(np.abs(loc[0, all_y] - (d.a + d.c)) < tol) & (loc[1, all_y] > d.floor + tol)]
@@ -620,6 +632,10 @@ def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_
         smooth[name] = smoothing * max(clear, _MIN_SMOOTH_CLEARANCE)
     if pairs:
         smooth["magnet against pocket wall"] = smoothing * max(d.c, _MIN_SMOOTH_CLEARANCE)
+    if self_chain is not None:
+        from .fe_self_contact import NAME
+
+        smooth[NAME] = smoothing * _MIN_SMOOTH_CLEARANCE
     q_used = np.unique(bqs.element_dofs)
     qval = np.stack([bqs.basis[i][0] for i in range(len(bqs.basis))])
     return _Model(dims=d, mesh=mesh, n_u=n_u, n_q=bqs.N, kappa=kappa,
@@ -628,7 +644,7 @@ def _build_model(geom: SectionGeometry, fem: FEMesh, smoothing: float = CONTACT_
                   mag_dofs=mag_dofs, mag_dx=mag_dx, doflocs=loc, nodal_dofs=bu.nodal_dofs,
                   fixed_u=fixed_u, tracked=tracked, q_used=q_used, b_out=b_out, a_out=a_out,
                   b_lum=b_lum, a_lum=a_lum, m_vec=m_vec, contacts=contacts, pairs=pairs,
-                  smooth=smooth, sil_elems=sil, mag_elems=mag)
+                  smooth=smooth, sil_elems=sil, mag_elems=mag, self_chain=self_chain)
 
 
 # --------------------------------------------------------------------------- assembly
@@ -757,6 +773,14 @@ def _contact(m: _Model, u: np.ndarray):
         rows += [s, s, t_, t_]
         cols += [s, t_, s, t_]
         vals += [kk, -kk, -kk, kk]
+    if m.self_chain is not None:
+        from .fe_self_contact import NAME, self_contact
+
+        ch = m.self_chain
+        x = np.stack([m.doflocs[0, ch.y_dofs] + u[ch.y_dofs], m.doflocs[1, ch.z_dofs] + u[ch.z_dofs]])
+        r_d, r_v, k_r, k_c, k_v, active[NAME] = self_contact(ch, x, m.smooth[NAME], PENALTY)
+        np.add.at(r, r_d, r_v)
+        rows.append(k_r), cols.append(k_c), vals.append(k_v)
     k = coo_matrix((np.concatenate(vals) if vals else np.zeros(0),
                     (np.concatenate(rows).astype(int) if rows else np.zeros(0, int),
                      np.concatenate(cols).astype(int) if cols else np.zeros(0, int))),
@@ -1442,7 +1466,10 @@ def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower:
     if not states:
         return tuple(notes + ["no equilibrium reached at any requested height"])
     lo, hi = states[min(states)], states[max(states)]
-    for name in list(m.contacts) + (["magnet against pocket wall"] if m.pairs else []):
+    from .fe_self_contact import NAME as SELF
+
+    for name in list(m.contacts) + (["magnet against pocket wall"] if m.pairs else []) + \
+            ([SELF] if SELF in first else []):
         if name in first:
             zc = first[name] * t
             end = ends.get(name)

@@ -1,4 +1,4 @@
-"""The magnet-free section past touchdown, by the FE: the corner lobes that stay open (SI).
+"""A section past touchdown, by the FE: the corner lobes that stay open, and the side walls' fold (SI).
 
 The section curves end at z_in, where the wall's mid-span meets the mirror plane;
 the flow model takes the lumen as sealed there. It is not: the side walls hold the
@@ -9,6 +9,14 @@ model (`fe.py`: its mesh, contacts and continuation, unchanged) with the tracked
 degree of freedom moved to the vertical displacement of a node of the lumen face
 at LOBE_NODE of the half width from mid-span. Its height falls monotonically
 from rest through touchdown while the contact spreads and the lobes close.
+Further on, the side walls, compressed by the chamber pressure, fold into the
+lobes (a limit point: about 20 kPa on the baseline's magnet-free section). The
+model here adds the lumen face's self-contact (`fe_self_contact`), without which
+the folding side wall passes through the upper wall and the lumen's measures read
+a self-crossing face (stop 25 read 0.04 % of the open conductance there; with the
+contact the coarse test mesh gives 0.3-0.5 %). At finer meshes the lobe node's path
+turns back at the fold (it runs back up past its rest height), and the trace ends
+there as a FOLD: the state the wall snaps to is not reached by this control.
 
 Per traced state: the chamber pressure, the whole lumen's area (from the deformed
 boundary), the mid-span's tracked height, and the lumen's exact laminar hydraulic
@@ -26,6 +34,7 @@ import numpy as np
 
 from ..errors import BadInput
 from . import fe
+from .fe_self_contact import deepest_penetration
 from .geometry import CrossSection, SectionGeometry, Support
 from .models import polygon_area
 
@@ -44,6 +53,7 @@ class TouchdownPath:
     area: np.ndarray              #: the whole lumen's cross-section area
     conductance: np.ndarray       #: G mu (m^4), exact Poiseuille (divide by the viscosity, Pa s)
     touching: np.ndarray          #: the mid-span on the mirror plane (z at z_in or below)
+    self_penetration: np.ndarray  #: the lumen face's deepest penetration into itself (m; 0: none)
     notes: tuple[str, ...] = ()
 
 
@@ -93,35 +103,46 @@ def deformed_lumen(geom: SectionGeometry, z: float, f: float = 0.0,
 
 
 def touchdown_path(geom: SectionGeometry, node_heights: np.ndarray,
-                   mesh: fe.FEMesh = fe.DEFAULT_MESH) -> TouchdownPath:
-    """The magnet-free free tube's states with its lumen-face node at LOBE_NODE of the half width
-    taken from rest down to `node_heights` (m above the mirror plane), by the FE.
+                   mesh: fe.FEMesh = fe.DEFAULT_MESH, magnet_force_per_length: float = 0.0) -> TouchdownPath:
+    """The rectangular free tube's states with its lumen-face node at LOBE_NODE of the half width
+    taken from rest down to `node_heights` (m above the mirror plane), by the FE with the lumen
+    face's self-contact (`fe_self_contact`).
 
-    BadInput for a section with a magnet, a circular lumen or the clamped strip (their lumens
-    close otherwise), or heights outside (0, the node's rest height h)."""
-    if geom.magnet is not None or geom.cross_section is not CrossSection.RECTANGULAR \
-            or geom.support is not Support.FREE_TUBE:
-        raise BadInput("section", "magnet / circular / clamped", "the touchdown path is defined for the "
-                       "magnet-free rectangular free tube only")
+    magnet_force_per_length (N/m, + outward): the net magnet force, held constant along the path.
+    Past touchdown the magnet sits at z_in, so f(z_in) there is exact; before touchdown the states
+    are those of that constant force, not the magnet curve's (a magnet-free section: 0, exact).
+    BadInput for a circular lumen or the clamped strip (their lumens close otherwise), a force on
+    a magnet-free section, or heights outside (0, the node's rest height h)."""
+    if geom.cross_section is not CrossSection.RECTANGULAR or geom.support is not Support.FREE_TUBE:
+        raise BadInput("section", "circular / clamped", "the touchdown path is defined for the "
+                       "rectangular free tube only")
+    f = float(magnet_force_per_length)
+    if not np.isfinite(f) or (geom.magnet is None and f != 0.0):
+        raise BadInput("magnet_force_per_length", f, "must be finite, and 0 for a section without a magnet")
     t = geom.thickness
     heights = np.sort(np.asarray(node_heights, float).ravel())[::-1]
     if heights.size == 0 or not np.all(np.isfinite(heights)) or heights[-1] <= 0 \
             or heights[0] >= geom.half_opening:
         raise BadInput("node_heights", heights, f"must lie in (0, h = {geom.half_opening:g}) m")
-    m = fe._build_model(geom, fe._as_mesh(mesh))
+    m = fe._build_model(geom, fe._as_mesh(mesh), self_contact=True)
     d, loc = m.dims, m.doflocs
     on_face = np.flatnonzero(np.abs(loc[1] - d.h) < 1e-9)
     y_node = loc[0, on_face][np.argmin(np.abs(loc[0, on_face] - LOBE_NODE * d.half_b))]
     at = np.flatnonzero((np.abs(loc[0] - y_node) < 1e-12) & (np.abs(loc[1] - d.h) < 1e-12))
     z_dof = int(at[1])              # the node's (y, z) dofs come in that order, as the mid-span's
     lobe = dataclasses.replace(m, tracked=z_dof, dims=dataclasses.replace(d, z0=float(d.h)))
-    states, _, ends = fe._trace(lobe, heights / t, lambda _z: 0.0, 0.0, True, (t, geom.shear_modulus))
+    f_nd = f / (2.0 * geom.shear_modulus * t)          # the half model's share, units of mu t
+    states, _, ends = fe._trace(lobe, heights / t, lambda _z: f_nd, 0.0, True, (t, geom.shear_modulus))
     keys = sorted(states, reverse=True)
     measures = np.array([_area_and_conductance(_lumen_face(m, states[k].u, t)) for k in keys]).reshape(-1, 2)
     mid = np.array([(d.z0 + states[k].u[m.tracked]) * t for k in keys])
+    ch = m.self_chain
+    pen = np.array([deepest_penetration(ch, np.stack([loc[0, ch.y_dofs] + states[k].u[ch.y_dofs],
+                                                      loc[1, ch.z_dofs] + states[k].u[ch.z_dofs]]))
+                    for k in keys]) * t
     notes = tuple(f"{name} path: {kind.value} at node height {zl * t * 1e3:.3f} mm ({text})"
                   for name, (kind, zl, _pl, text) in ends.items())
     return TouchdownPath(node_height=np.array(keys) * t, mid_height=mid,
                          p=np.array([states[k].p for k in keys]) * geom.shear_modulus,
                          area=measures[:, 0], conductance=measures[:, 1],
-                         touching=mid <= geom.z_in + 1e-6 * t, notes=notes)
+                         touching=mid <= geom.z_in + 1e-6 * t, self_penetration=pen, notes=notes)
