@@ -137,6 +137,8 @@ def _check_against_direct(spec, rows: list[dict], tier: str, frequency: float) -
         assert r["flow.backflow_fraction"] == pytest.approx(f["backflow_fraction"], abs=1e-12)
         assert r["flow.displaced_left_ul"] == pytest.approx(f["displaced_volume_ul"]["left"], abs=tol)
         assert r["flow.displaced_right_ul"] == pytest.approx(f["displaced_volume_ul"]["right"], abs=tol)
+        for side in ("left", "right"):
+            assert r[f"flow.valve_ratio_{side}"] == f["valve_ratio"][side]
         assert r["flow.periodicity"] == f["periodicity"] and r["flow.error"] is None
         # mean flow = net volume x frequency (uL/s -> mL/min)
         assert r["flow.mean_flow_ml_min"] == pytest.approx(r["flow.net_volume_ul"] * frequency * 0.06, rel=1e-12)

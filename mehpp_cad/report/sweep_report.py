@@ -128,7 +128,8 @@ def _axis_values(rows: list[dict], key: str) -> tuple[np.ndarray, list[str] | No
 
 #: the flow columns a report's tables show when the sweep has them: (column, header)
 _FLOW_TABLE = (("flow.net_volume_ul", "net uL/cycle"), ("flow.mean_flow_ml_min", "mean flow mL/min"),
-               ("flow.backflow_fraction", "backflow fraction"))
+               ("flow.backflow_fraction", "backflow fraction"), ("flow.valve_ratio_left", "valve ratio left"),
+               ("flow.valve_ratio_right", "valve ratio right"))
 
 
 def _table(rows: list[dict], keys: list[str], flow: bool = False) -> tuple[list[str], list[list[Any]]]:

@@ -40,7 +40,8 @@ SWEEP_TIERS = ("cells", "quasi-static", "lumped")
 SWEEP_CELL_LENGTH_MM = 1.25
 #: the flow columns a screened row gets, in this order (`mehpp simulate --json`'s keys and units)
 FLOW_COLUMNS = ("flow.net_volume_ul", "flow.mean_flow_ml_min", "flow.backflow_fraction",
-                "flow.displaced_left_ul", "flow.displaced_right_ul", "flow.periodicity", "flow.error")
+                "flow.displaced_left_ul", "flow.displaced_right_ul", "flow.valve_ratio_left",
+                "flow.valve_ratio_right", "flow.periodicity", "flow.error")
 #: the columns rank_by may name (ranked largest first): value -> column
 RANK_BY = {"net_volume_ul": "flow.net_volume_ul", "mean_flow_ml_min": "flow.mean_flow_ml_min"}
 _NONE = (None,) * len(FLOW_COLUMNS)
@@ -175,6 +176,8 @@ def flow_cells(flow: FlowSpec, design: Design, verdict: SectionVerdict, settings
     except Exception as exc:  # noqa: BLE001 - recorded in the row, not fatal for the chunk
         return _NONE[:-1] + (_error_text(exc),)
     dv = d["displaced_volume_ul"]
+    # a section's closed resistance over a line's (`PumpModel.valve_ratios`; NULL: no leak)
+    vr = d["valve_ratio"] or {}
     values = (d["net_volume_per_cycle_ul"], d["mean_flow_ml_min"], d["backflow_fraction"],
-              dv.get("left"), dv.get("right"))
+              dv.get("left"), dv.get("right"), vr.get("left"), vr.get("right"))
     return tuple(v if v is None or math.isfinite(v) else None for v in values) + (d["periodicity"], None)
