@@ -74,6 +74,16 @@ def test_simulate_states_the_valves_it_assumes(capsys, lumen):
     assert main(["simulate", str(DESIGNS / "baseline.toml"), "--tier", "quasi-static", "--lumen", lumen]) == 0
     out = capsys.readouterr().out
     assert SEAL_ASSUMPTIONS[lumen] in out and "valve ratio" in out
+    # the deformed lumen's ratios are 0.039 and 0.088 (no valves: said in words), the sealed one's 7e3, 1e4
+    assert ("the left and right sections are no valve" in out) == (lumen == "deformed")
+
+
+def test_valve_advice_names_the_sections_below_one():
+    from mehpp_cad.flow.metrics import valve_advice
+
+    assert valve_advice(None) is None and valve_advice({"left": None, "right": 5.0}) is None
+    assert "the right section is no valve" in valve_advice({"left": 3.0, "right": 0.5})
+    assert "diameter^4 / length" in valve_advice({"left": 0.1, "right": 0.2})
 
 
 def test_curve_summaries():

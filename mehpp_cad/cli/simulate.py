@@ -300,12 +300,15 @@ def _print_point(design, d: dict) -> None:
     bf = d["backflow_fraction"]
     print(f"  mean flow {d['mean_flow_ml_min']:.3g} mL/min; backflow fraction "
           + ("n/a" if bf is None else f"{bf:.3f}"))
-    from ..flow.metrics import valve_ratio_text
+    from ..flow.metrics import valve_advice, valve_ratio_text
 
     vr = d.get("valve_ratio")
     if vr:
         print("  valve ratio (a closed section's resistance / a line's; a valve needs >> 1): "
               + valve_ratio_text(vr))
+        advice = valve_advice(vr)
+        if advice:
+            print("  " + advice)
     if d["peak_fluid_pressure_kpa"] is not None:
         print(f"  peak fluid pressure {d['peak_fluid_pressure_kpa']:.3g} kPa; pneumatic work "
               f"{d['pneumatic_work_mj']:.3g} mJ per cycle")

@@ -17,7 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["FlowResult", "CLOSED_FRACTION", "REOPEN_FRACTION", "section_times", "valve_ratio_text"]
+__all__ = ["FlowResult", "CLOSED_FRACTION", "REOPEN_FRACTION", "section_times", "valve_ratio_text",
+           "valve_advice", "VALVE_RATIO_MIN"]
 
 CLOSED_FRACTION = 0.05
 REOPEN_FRACTION = 0.5
@@ -108,6 +109,25 @@ def valve_ratio_text(ratios: dict[str, float | None] | None, sep: str = ", ", na
         return "n/a"
     return sep.join((f"{k} " if names else "") + ("sealed" if v is None else f"{v:.{digits}g}")
                     for k, v in ratios.items())
+
+
+#: below this valve ratio a closed section is called no valve (`valve_advice`)
+VALVE_RATIO_MIN = 1.0
+
+
+def valve_advice(ratios: dict[str, float | None] | None) -> str | None:
+    """A plain sentence where a section is no valve (its ratio below VALVE_RATIO_MIN), else None.
+
+    The ratio is a closed section's resistance over a tubing line's (laminar lines: R = 128 mu L /
+    (pi d^4)), so it scales as d^4 / L of the tubing."""
+    weak = {k: v for k, v in (ratios or {}).items() if v is not None and v < VALVE_RATIO_MIN}
+    if not weak:
+        return None
+    names = " and ".join(weak)
+    return (f"the {names} section{'s are' if len(weak) > 1 else ' is'} no valve (ratio < {VALVE_RATIO_MIN:g}): "
+            "closed, it lets the other section's stroke back through it more easily than a line takes it "
+            "out, so expect little net flow; the ratio grows as the tubing's inner diameter^4 / length "
+            "(README: The lumen's conductance)")
 
 
 def section_times(t: np.ndarray, gap_fraction: np.ndarray, half_period: float) -> tuple[float | None, float | None]:

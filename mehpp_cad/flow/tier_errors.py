@@ -29,13 +29,15 @@ SEAL_ASSUMPTIONS = {
     "deformed": ("valves: each section's lumen conducts as its deformed cross-section does (the frame's, "
                  "within 3 % of the FE's), open at its corner lobes at touchdown (the baseline's sections "
                  "still pass 7 % and 4.6 % of the open lumen's conductance there) and held at that past "
-                 "touchdown; the FE squeezes the lobes further (to 3 % at 11 kPa on the baseline) but no "
-                 "model here follows the side walls' fold above about 20 kPa, where they may seal, so this "
-                 "bounds the leak from above; --lumen sealed bounds it from below (README: The lumen's shape)"),
+                 "touchdown, so this bounds the leak from above: the FE squeezes the lobes further (to 3 % at "
+                 "11 kPa on the baseline), and past the side walls' fold (20.4 kPa) keeps 0.3-0.5 % open "
+                 "(coarse mesh, with self-contact), which moves the baseline's net by under 1 uL per cycle "
+                 "(scripts/fold_study.py); --lumen sealed bounds it from below (README: The lumen's "
+                 "conductance)"),
     "sealed": ("valves: a section is taken as sealed once its wall touches down (z_in), but the FE's lumen "
                "there still passes 5-7 % of the open lumen's conductance through its corner lobes, so this "
                "bounds the leak from below; the default --lumen deformed bounds it from above (README: The "
-               "lumen's shape)"),
+               "lumen's conductance)"),
 }
 
 

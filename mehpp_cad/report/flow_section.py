@@ -78,7 +78,7 @@ def _coarse_vs_default(fr: FlowReport) -> str:
 
 def _rows(fr: FlowReport) -> list[list[Any]]:
     from ..flow.curves import is_periodic
-    from ..flow.metrics import valve_ratio_text
+    from ..flow.metrics import valve_advice, valve_ratio_text
 
     d = fr.point.to_dict()
     dv = d["displaced_volume_ul"]
@@ -92,7 +92,8 @@ def _rows(fr: FlowReport) -> list[list[Any]]:
                 " (mean of the last {} cycles, which range {:.0f} to {:.0f} uL)".format(
                     d["averaged_cycles"], *d["net_volume_range_ul"]))],
             ["valve ratio left / right (a valve needs >> 1)",
-             valve_ratio_text(d["valve_ratio"], " / ", names=False)],
+             valve_ratio_text(d["valve_ratio"], " / ", names=False)
+             + ("" if valve_advice(d["valve_ratio"]) is None else ": " + valve_advice(d["valve_ratio"]))],
             ["mean flow", f"{d['mean_flow_ml_min']:.3g} mL/min"],
             ["outlet forward / backward", f"{d['outlet']['forward_ul']:.0f} / {d['outlet']['backward_ul']:.0f} uL"],
             ["backflow fraction", "n/a" if bf is None else f"{bf:.2f}"],
