@@ -32,6 +32,7 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
                                        smaller after a step-size underflow (null: quasi-static)
   section_model                        the section law's model
   lumen                                "deformed" or "sealed" (--lumen)
+  wall_loss_factor                     the wall's loss factor as run (--wall-loss-factor; 0: undamped)
   valve_ratio: {left, right}           each section's resistance when closed (its conductance at
                                        touchdown) over a line's: a valve needs >> 1
   tier_error                           the tier against the cells tier, from bench flow_tiers
@@ -167,6 +168,7 @@ def run(args: argparse.Namespace) -> int:
     data["lumen"] = settings.lumen.value
     data["tier_error"] = _tier_error(tier)
     data["section_law_error"] = _section_law_error(design, verdict.model.value)
+    data["wall_loss_factor"] = settings.wall_loss_factor
     if args.plot:
         from ..flow.plots import write_flow_figure
 
@@ -319,3 +321,7 @@ def _print_point(design, d: dict) -> None:
             what = "period 2" if d["periodicity"] == "period_2" else "not settled"
             print(f"  {what}: the volumes are the means of the last {d['averaged_cycles']} cycles, whose "
                   f"net ranges {lo:.1f} to {hi:.1f} uL")
+            if d["periodicity"] == "not_reached" and d.get("wall_loss_factor") == 0.0:
+                print("  the wall is undamped (--wall-loss-factor 0, for want of Silicone 40A loss data): on "
+                      "the baseline any loss factor from 0.02 up settles the cycles (README: The lumen's "
+                      "conductance)")
