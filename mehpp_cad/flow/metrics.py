@@ -125,7 +125,7 @@ def valve_advice(ratios: dict[str, float | None] | None) -> str | None:
         return None
     names = " and ".join(weak)
     return (f"the {names} section{'s are' if len(weak) > 1 else ' is'} no valve (ratio < {VALVE_RATIO_MIN:g}): "
-            "closed, it lets the other section's stroke back through it more easily than a line takes it "
+            "closed, a section lets the other section's stroke back through it more easily than a line takes it "
             "out, so expect little net flow; the ratio grows as the tubing's inner diameter^4 / length "
             "(README: The lumen's conductance)")
 
