@@ -81,6 +81,7 @@ def _rows(fr: FlowReport) -> list[list[Any]]:
     from ..flow.metrics import valve_advice, valve_ratio_text
 
     d = fr.point.to_dict()
+    advice = valve_advice(d["valve_ratio"])
     dv = d["displaced_volume_ul"]
     bf = d["backflow_fraction"]
     rows = [["tier", f"cells ({fr.cells[0]} + {fr.cells[1]}), {d['periodicity']} after {d['cycles']} cycles"],
@@ -92,8 +93,7 @@ def _rows(fr: FlowReport) -> list[list[Any]]:
                 " (mean of the last {} cycles, which range {:.0f} to {:.0f} uL)".format(
                     d["averaged_cycles"], *d["net_volume_range_ul"]))],
             ["valve ratio left / right (a valve needs >> 1)",
-             valve_ratio_text(d["valve_ratio"], " / ", names=False)
-             + ("" if valve_advice(d["valve_ratio"]) is None else ": " + valve_advice(d["valve_ratio"]))],
+             valve_ratio_text(d["valve_ratio"], " / ", names=False) + ("" if advice is None else ": " + advice)],
             ["mean flow", f"{d['mean_flow_ml_min']:.3g} mL/min"],
             ["outlet forward / backward", f"{d['outlet']['forward_ul']:.0f} / {d['outlet']['backward_ul']:.0f} uL"],
             ["backflow fraction", "n/a" if bf is None else f"{bf:.2f}"],

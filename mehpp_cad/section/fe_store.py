@@ -3,7 +3,7 @@
 One file per curve, named by the sha256 of everything the curve depends on:
 the cross-section (`SectionGeometry`'s repr: every field, floats exactly),
 the tracked heights and magnet forces (their bytes), the lumen pressure, the
-mesh, and the FE's own code (the source of fe.py, fe_self_contact.py and geometry.py, so a
+mesh, and the FE's own code (the source of fe.py and geometry.py, so a
 changed FE never reads an old curve). Each file also keeps the seconds the
 FE took, so a benchmark that reads a stored curve can still report the FE's
 cost. Location: $MEHPP_CACHE_DIR, else $XDG_CACHE_HOME/mehpp-cad, else
@@ -58,7 +58,7 @@ def store_dir() -> Path:
 def _code_fingerprint() -> bytes:
     here = Path(__file__).parent
     h = hashlib.sha256()
-    for name in ("fe.py", "fe_self_contact.py", "geometry.py"):
+    for name in ("fe.py", "geometry.py"):      # fe_self_contact.py: never in a stored curve's model
         h.update((here / name).read_bytes())
     return h.digest()
 
