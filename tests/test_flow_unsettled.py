@@ -100,3 +100,26 @@ def test_a_period_2_run_reports_the_mean_of_its_two_cycles():
 
     rec, n, span = api._reported_cycle(Run())
     assert n == 2 and rec.net_out == pytest.approx(1.0) and span == (-3.0, 5.0)
+
+
+def test_a_damped_wall_settles_and_valves_from_wider_tubing_pump(baseline):
+    """The baseline's cycles wander only on an undamped wall: at a loss factor of 0.1 its cells tier
+    reaches a periodic state (in 5-6 cycles), pumping a trace with the default 4 mm tubing (valve
+    ratios 0.039 / 0.088) and a seventh of its stroke with 12 mm tubing, whose ratios (x 81, as d^4)
+    make the closed sections valves (README: The lumen's conductance). Measured on these coarse
+    4 + 6 cells: 6.4 uL of a 4488 uL stroke (0.14 %) and 622 of 4529 uL (14 %); on the default
+    cells 4.3 and 527 uL. The claim is the settling and the valves' effect, not the volume."""
+    from mehpp_cad.flow.setup import Tubing
+
+    d, v = baseline
+    nets = {}
+    for mm in (4.0, 12.0):
+        s = FlowSettings(wall_loss_factor=0.1, tubing=Tubing(inner_diameter=mm * 1e-3), cells_left=4, cells_right=6)
+        m = pump_model(d, v, s)
+        r = simulate_model(m, Tier.CELLS, "baseline", max_cycles=40)
+        stroke = sum(r.displaced.values())
+        assert r.periodicity == "periodic", (mm, r.periodicity)
+        nets[mm] = r.net_out / stroke
+        if mm == 12.0:
+            assert min(m.valve_ratios().values()) > 1.0
+    assert abs(nets[4.0]) < 0.01 and nets[12.0] > 0.05
