@@ -71,6 +71,11 @@ def dict_rows(out: Path) -> list[dict]:
     ('[flow]\ntier = "quasi-static"\nback_pressure_kpa = 1.0\n', "flow.back_pressure_kpa",
      'needs tier = "cells" or "lumped"'),
     ('[flow]\ntier = "lumped"\nback_pressure_kpa = nan\n', "flow.back_pressure_kpa", "finite number"),
+    ('[flow]\nwall_loss_factor = -0.1\n', "flow.wall_loss_factor", "from 0 to 10"),
+    ('[flow]\nwall_loss_factor = nan\n', "flow.wall_loss_factor", "from 0 to 10"),
+    ('[flow]\nwall_loss_factor = "high"\n', "flow.wall_loss_factor", "from 0 to 10"),
+    ('[flow]\ntier = "quasi-static"\nwall_loss_factor = 0.1\n', "flow.wall_loss_factor",
+     'needs tier = "cells" or "lumped"'),
     ('[flow]\nrank_by = "backflow_fraction"\n', "flow.rank_by", "net_volume_ul, mean_flow_ml_min"),
     ('[flow]\nrank_by = "mean_flow"\n', "flow.rank_by", "did you mean 'mean_flow_ml_min'"),
     ('flow = 3\n', "flow", "TOML table"),
@@ -103,6 +108,10 @@ def test_a_spec_without_flow_hashes_as_before_and_a_flow_table_changes_the_hash(
 
     assert SWEEP_CELL_LENGTH_MM * 1e-3 == COARSE_CELL_LENGTH
     assert len({cells.spec_hash, finer.spec_hash, qs}) == 3
+    damped = load_spec(write_spec(tmp_path, '[flow]\nwall_loss_factor = 0.1\n', "a"))
+    undamped = load_spec(write_spec(tmp_path, '[flow]\nwall_loss_factor = 0\n', "a"))
+    assert damped.flow.settings().wall_loss_factor == 0.1
+    assert undamped.spec_hash == cells.spec_hash != damped.spec_hash   # 0 is the default, hashed as before
 
 
 def _direct(spec, idx: int, tier: str, frequency: float = 1.0) -> dict:
@@ -115,7 +124,7 @@ def _direct(spec, idx: int, tier: str, frequency: float = 1.0) -> dict:
     from mehpp_cad.flow.setup import COARSE_CELL_LENGTH, cells_settings
 
     d = design_from_dict(spec.point_raw(idx))
-    settings = FlowSettings(frequency=frequency)
+    settings = FlowSettings(frequency=frequency, wall_loss_factor=spec.flow.wall_loss_factor)
     if tier == "cells":   # the sweep's default cell length, 1.25 mm
         settings = cells_settings(d, settings, COARSE_CELL_LENGTH)
     return simulate(d, settings, Tier(tier)).to_dict()
@@ -181,14 +190,16 @@ def test_flow_columns_equal_simulate_on_each_points_design(tmp_path, capsys, mon
     assert "designs by flow.mean_flow_ml_min" in report and "mean flow mL/min" in report
 
 
-@pytest.mark.parametrize("tier", ["lumped", "cells"])
-def test_dynamic_tier_columns_equal_simulate(tmp_path, tier):
+@pytest.mark.parametrize("tier, table", [("lumped", '[flow]\ntier = "lumped"\n'), ("cells", "[flow]\n"),
+                                         ("lumped", '[flow]\ntier = "lumped"\nwall_loss_factor = 0.1\n')])
+def test_dynamic_tier_columns_equal_simulate(tmp_path, tier, table):
     """Each pumping point's flow is `simulate` on its design; the cells tier (the default, so the
-    table names no tier) with the sweep's cells of at most 1.25 mm (16 + 24 on the baseline)."""
+    table names no tier) with the sweep's cells of at most 1.25 mm (16 + 24 on the baseline); a
+    damped wall's too."""
     from mehpp_cad.design import design_from_dict
     from mehpp_cad.flow.setup import default_cells
 
-    path = write_spec(tmp_path, '[flow]\ntier = "lumped"\n' if tier == "lumped" else '[flow]\n', grid="""
+    path = write_spec(tmp_path, table, grid="""
         [vary]
         "stiffness.youngs_modulus_mpa" = [1.0, 1.5]
         [run]

@@ -29,7 +29,7 @@ __all__ = ["FlowSpec", "flow_spec_from_dict", "flow_cells", "FLOW_KEYS", "FLOW_C
 
 #: keys of the spec's [flow] table
 FLOW_KEYS = ("tier", "frequency_hz", "fluid", "back_pressure_kpa", "tube_id_mm", "tube_length_mm", "rank_by",
-             "cell_length_mm")
+             "cell_length_mm", "wall_loss_factor")
 #: the tiers a sweep may run; the default is the cells tier, because the one-state tiers rank
 #: designs by flow poorly (bench flow_tiers over 43 designs: rank correlation with the cells tier
 #: 0.69 quasi-static, 0.57 lumped; the direction of the flow wrong on 8 and 6 of 33; 1.25 mm
@@ -59,6 +59,8 @@ class FlowSpec:
     tube_length_mm: float = 200.0
     rank_by: str | None = None
     cell_length_mm: float = SWEEP_CELL_LENGTH_MM   #: the cells tier's longest cell
+    #: the wall's loss factor (`setup.FlowSettings.wall_loss_factor`; 0: undamped, the default)
+    wall_loss_factor: float = 0.0
 
     @property
     def rank_column(self) -> str | None:
@@ -72,6 +74,8 @@ class FlowSpec:
                 "tube_length_mm": self.tube_length_mm}
         if self.tier == "cells":   # the one-state tiers' hashes stay as they were
             body["cell_length_mm"] = self.cell_length_mm
+        if self.wall_loss_factor:  # an undamped spec's hash stays as it was
+            body["wall_loss_factor"] = self.wall_loss_factor
         return body
 
     def settings(self):
@@ -84,7 +88,7 @@ class FlowSpec:
         return FlowSettings(frequency=self.frequency_hz, fluid=fluid(self.fluid),
                             back_pressure=self.back_pressure_kpa * 1e3,
                             tubing=Tubing(self.tube_id_mm * 1e-3, length, length),
-                            cells_left=1, cells_right=1)
+                            cells_left=1, cells_right=1, wall_loss_factor=self.wall_loss_factor)
 
     def design_settings(self, design: Design, settings=None):
         """`settings` (default `settings()`) with the cells tier's counts for this design: cells
@@ -134,6 +138,13 @@ def flow_spec_from_dict(raw: Any) -> FlowSpec:
                        "quasi-static limit has no back-pressure")
     if "cell_length_mm" in raw and tier != "cells":
         raise BadInput("flow.cell_length_mm", raw["cell_length_mm"], "needs tier = \"cells\"")
+    eta = raw.get("wall_loss_factor", 0.0)
+    if isinstance(eta, bool) or not isinstance(eta, (int, float)) or not (0.0 <= float(eta) <= 10.0):
+        raise BadInput("flow.wall_loss_factor", eta, "must be a number from 0 to 10 (the wall's loss factor; "
+                       "0: undamped)")
+    if eta and tier == "quasi-static":
+        raise BadInput("flow.wall_loss_factor", eta, "needs tier = \"cells\" or \"lumped\"; the "
+                       "quasi-static limit has no wall speed")
     cell = _positive(raw, "cell_length_mm", SWEEP_CELL_LENGTH_MM)
     if cell < 0.1:
         raise BadInput("flow.cell_length_mm", cell, "must be at least 0.1 mm (finer than the converged "
@@ -147,7 +158,7 @@ def flow_spec_from_dict(raw: Any) -> FlowSpec:
                                                    _positive(raw, "tube_length_mm", 200.0), "length"),
                     rank_by=_choice(raw, "rank_by", None, tuple(RANK_BY),
                                     " (flow columns ranked largest first)"),
-                    cell_length_mm=cell)
+                    cell_length_mm=cell, wall_loss_factor=float(eta))
 
 
 def _error_text(exc: BaseException) -> str:

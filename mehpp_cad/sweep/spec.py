@@ -32,7 +32,8 @@ Spec syntax (see designs/sweeps/README.md):
     tier = "cells"                    # default; or "quasi-static", "lumped" (poor for ranking)
     cell_length_mm = 1.25             # cells tier: the longest cell
     frequency_hz = 1.0
-    fluid = "water"                   # back_pressure_kpa (not quasi-static), tube_id_mm, tube_length_mm too
+    fluid = "water"                   # back_pressure_kpa and wall_loss_factor (not quasi-static),
+                                      # tube_id_mm, tube_length_mm too
     rank_by = "mean_flow_ml_min"      # optional: --best and the report rank by this, largest first
 
 Points are numbered grid-major: index = grid_index * n_sample + sample_index,
