@@ -774,11 +774,10 @@ def _contact(m: _Model, u: np.ndarray):
         cols += [s, t_, s, t_]
         vals += [kk, -kk, -kk, kk]
     if m.self_chain is not None:
-        from .fe_self_contact import NAME, self_contact
+        from .fe_self_contact import NAME, chain_positions, self_contact
 
-        ch = m.self_chain
-        x = np.stack([m.doflocs[0, ch.y_dofs] + u[ch.y_dofs], m.doflocs[1, ch.z_dofs] + u[ch.z_dofs]])
-        r_d, r_v, k_r, k_c, k_v, active[NAME] = self_contact(ch, x, m.smooth[NAME], PENALTY)
+        x = chain_positions(m.self_chain, m.doflocs, u)
+        r_d, r_v, k_r, k_c, k_v, active[NAME] = self_contact(m.self_chain, x, m.smooth[NAME], PENALTY)
         np.add.at(r, r_d, r_v)
         rows.append(k_r), cols.append(k_c), vals.append(k_v)
     k = coo_matrix((np.concatenate(vals) if vals else np.zeros(0),
@@ -1466,10 +1465,7 @@ def _notes(geom: SectionGeometry, first: dict, m: _Model, fem: FEMesh, follower:
     if not states:
         return tuple(notes + ["no equilibrium reached at any requested height"])
     lo, hi = states[min(states)], states[max(states)]
-    from .fe_self_contact import NAME as SELF
-
-    for name in list(m.contacts) + (["magnet against pocket wall"] if m.pairs else []) + \
-            ([SELF] if SELF in first else []):
+    for name in list(m.contacts) + (["magnet against pocket wall"] if m.pairs else []):
         if name in first:
             zc = first[name] * t
             end = ends.get(name)

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["NAME", "EXCLUDED_ARC", "CAPTURE_DEPTH", "LumenChain", "lumen_chain", "self_contact",
-           "deepest_penetration"]
+__all__ = ["NAME", "EXCLUDED_ARC", "CAPTURE_DEPTH", "LumenChain", "lumen_chain", "chain_positions",
+           "self_contact", "deepest_penetration"]
 
 NAME = "lumen face against itself"
 EXCLUDED_ARC = 0.5       #: a node is not paired with segments nearer along the face (units of t)
@@ -60,6 +60,11 @@ def lumen_chain(doflocs: np.ndarray, y_dofs: np.ndarray, z_dofs: np.ndarray, hal
     zd = [zy[(round(float(doflocs[0, d]), 9), round(float(doflocs[1, d]), 9))] for d in yd]
     arc = np.array([y for y, _ in upper] + [half_b + (h - z) for z, _ in side])
     return LumenChain(np.array(yd, dtype=int), np.array(zd, dtype=int), arc)
+
+
+def chain_positions(chain: LumenChain, doflocs: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The chain's current node positions (2, n), reference plus displacement u (units of t)."""
+    return np.stack([doflocs[0, chain.y_dofs] + u[chain.y_dofs], doflocs[1, chain.z_dofs] + u[chain.z_dofs]])
 
 
 def _pairs(chain: LumenChain, x: np.ndarray):

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..errors import BadInput
 from . import fe
-from .fe_self_contact import deepest_penetration
+from .fe_self_contact import chain_positions, deepest_penetration
 from .geometry import CrossSection, SectionGeometry, Support
 from .models import polygon_area
 
@@ -136,9 +136,7 @@ def touchdown_path(geom: SectionGeometry, node_heights: np.ndarray,
     keys = sorted(states, reverse=True)
     measures = np.array([_area_and_conductance(_lumen_face(m, states[k].u, t)) for k in keys]).reshape(-1, 2)
     mid = np.array([(d.z0 + states[k].u[m.tracked]) * t for k in keys])
-    ch = m.self_chain
-    pen = np.array([deepest_penetration(ch, np.stack([loc[0, ch.y_dofs] + states[k].u[ch.y_dofs],
-                                                      loc[1, ch.z_dofs] + states[k].u[ch.z_dofs]]))
+    pen = np.array([deepest_penetration(m.self_chain, chain_positions(m.self_chain, loc, states[k].u))
                     for k in keys]) * t
     notes = tuple(f"{name} path: {kind.value} at node height {zl * t * 1e3:.3f} mm ({text})"
                   for name, (kind, zl, _pl, text) in ends.items())
