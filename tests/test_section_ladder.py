@@ -189,6 +189,9 @@ def test_the_bench_error_bars_by_domain_hold_their_designs():
     from mehpp_cad.section.models import _error_table, describe_error_bar, model_error
 
     table = _error_table()
+    # the shipped bars are a full run's (a --quick run's 4 designs were shipped from 60c59d7 to
+    # stop 27, so every screen quoted 4 designs' spread)
+    assert table["written_by"] == "mehpp bench --suite section" and table["designs"] >= 40
     frame = table["errors"]["frame"]
     doms = frame["domains"]
     assert set(doms) <= {"beam", "short_wall"}

@@ -247,7 +247,8 @@ def run(quick: bool) -> SuiteResult:
         + ("within" if study["row"]["max_switch_rel_error"] <= SWITCH_TOLERANCE else "NOT within")
         + f" {100 * SWITCH_TOLERANCE:.0f} % of the refined FE)",
     ]
-    write_error_bars(rows, per_design, len(designs), quick)
+    if not quick:   # the quick run checks the plumbing on 4 designs: no error bar to ship
+        write_error_bars(rows, per_design, len(designs))
     return SuiteResult(name=NAME, columns=COLUMNS, rows=rows, notes=notes,
                        extra={"per_design": per_design},
                        readme=_readme(rows, per_design, names, len(designs), quick, notes))
@@ -358,9 +359,9 @@ def _fe_mesh_study(designs, curves, fe_verdicts) -> dict[str, Any]:
             "per_design": per, "text": text}
 
 
-def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]], n_designs: int,
-                     quick: bool) -> Path:
-    """Write each model's measured error bar where the screen reads it (section/bench_errors.json).
+def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]], n_designs: int) -> Path:
+    """Write each model's measured error bar where the screen reads it (section/bench_errors.json;
+    a full run only: a --quick run once overwrote the 43 designs' bars with its 4).
 
     linear / frame: the max and median error of the switching pressures over the bench set and
     each design's own (by content hash, so an edited design does not claim it); fe: the same
@@ -385,7 +386,7 @@ def write_error_bars(rows: list[dict[str, Any]], per_design: list[dict[str, Any]
                                              for k, v in domain_errors(per_design, r["model"]).items()}
     path = Path(models.__file__).with_name(models._ERRORS_FILE)
     atomic_write_text(path, json.dumps({
-        "written_by": "mehpp bench --suite section" + (" --quick" if quick else ""),
+        "written_by": "mehpp bench --suite section",
         "date": date.today().isoformat(), "designs": n_designs,
         "unit": "relative error of the switching pressures against the FE, |p - p_FE| / max(|p_FE|, "
                 "P_L) with P_L the FE's left-section closing pressure, max over the right section's "
