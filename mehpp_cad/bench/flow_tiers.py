@@ -170,7 +170,8 @@ def run(quick: bool) -> SuiteResult:
                      "direction_right": f"{laws['direction_right']}/{laws['direction_judged']}",
                      "rank_correlation": laws["rank_correlation"], "failed": laws["failed"]})
     point = "1 Hz, water, default tubing, the verdict's controller levels, the frame's section laws"
-    write_tier_errors(stats, per_design, point, quick, section_laws={"frame": laws} if laws else None)
+    if not quick:   # 3 designs check the plumbing: the shipped bars stay the full run's (as bench section's)
+        write_tier_errors(stats, per_design, point, quick, section_laws={"frame": laws} if laws else None)
     table = ["| design | stroke (uL) | cells | cells-coarse | lumped | quasi-static | cells on the FE's laws |",
              "|---|---|---|---|---|---|---|"]
     for p in per_design:
