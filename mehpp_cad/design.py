@@ -146,13 +146,16 @@ class Stiffness:
 
     calibration_pressure / calibration_deflection: measured points (equal
     length) of the magnet-free left section: chamber pressure and the upper
-    wall's inward mid-span deflection.
+    wall's inward mid-span deflection. wall_loss_factor, or decay_peaks (a free
+    decay's peak amplitudes, m): the wall's damping (`wall_damping`).
     """
 
     youngs_modulus: float | None
     k_e: float | None
     calibration_pressure: tuple[float, ...] | None
     calibration_deflection: tuple[float, ...] | None
+    wall_loss_factor: float | None = None
+    decay_peaks: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -212,8 +215,24 @@ _NOT_HASHED = ("name", "description", "tolerances")
 _CANONICAL = json.JSONEncoder(sort_keys=True, separators=(",", ":"))
 
 
+#: keys added to the schema after designs' hashes were in use (stored FE error bars, sweep
+#: stores): while unset (None) they are left out of the hash, so every older design keeps its own
+_UNHASHED_WHEN_UNSET = (("stiffness", "wall_loss_factor"), ("stiffness", "decay_peaks_mm"))
+
+
+def _hashed_body(source: dict[str, Any]) -> dict[str, Any]:
+    """The part of a normalized design its content hash encodes (a new dict; tables shared
+    except where an unset late key is dropped)."""
+    body = {k: v for k, v in source.items() if k not in _NOT_HASHED}
+    for table, key in _UNHASHED_WHEN_UNSET:
+        node = body.get(table)
+        if isinstance(node, dict) and key in node and node[key] is None:
+            body[table] = {k: v for k, v in node.items() if k != key}
+    return body
+
+
 def _canonical_text(source: dict[str, Any]) -> str:
-    return _CANONICAL.encode({k: v for k, v in source.items() if k not in _NOT_HASHED})
+    return _CANONICAL.encode(_hashed_body(source))
 
 
 class HashTemplate:
@@ -229,7 +248,7 @@ class HashTemplate:
     def __init__(self, source: dict[str, Any], leaves: list[tuple[str, str, int | None]]):
         import copy
 
-        body = copy.deepcopy({k: v for k, v in source.items() if k not in _NOT_HASHED})
+        body = copy.deepcopy(_hashed_body(source))
         self._pieces: list[str] | None = None
         self._slots: list[int] = []   # the leaf in each gap between two pieces, in text order
         marks = []
@@ -592,11 +611,20 @@ def _build_stiffness(s: dict[str, Any]) -> Stiffness:
         raise BadInput("stiffness.youngs_modulus_mpa", s["youngs_modulus_mpa"],
                        f"conflicts with {other}, which sets k_e directly and would silently "
                        "ignore the modulus; give one of them")
+    if s["wall_loss_factor"] is not None and s["decay_peaks_mm"] is not None:
+        raise BadInput("stiffness.wall_loss_factor", s["wall_loss_factor"],
+                       "give either wall_loss_factor or decay_peaks_mm (which fits it), not both")
+    if s["decay_peaks_mm"] is not None:
+        from .wall_damping import check_decay_peaks
+
+        check_decay_peaks(s["decay_peaks_mm"])
     return Stiffness(
         youngs_modulus=None if s["youngs_modulus_mpa"] is None else s["youngs_modulus_mpa"] * 1e6,
         k_e=None if s["k_e_kpa_per_mm"] is None else s["k_e_kpa_per_mm"] * 1e6,
         calibration_pressure=None if pair[0] is None else tuple(v * 1e3 for v in pair[0]),
         calibration_deflection=None if pair[1] is None else tuple(mm_to_m(v) for v in pair[1]),
+        wall_loss_factor=s["wall_loss_factor"],
+        decay_peaks=None if s["decay_peaks_mm"] is None else tuple(mm_to_m(v) for v in s["decay_peaks_mm"]),
     )
 
 

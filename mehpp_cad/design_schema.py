@@ -160,6 +160,15 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
         KeySpec("calibration_deflection_mm", "numbers", None,
                 "Measured inward mid-span deflection(s) of the left section's upper wall at "
                 "calibration_pressure_kpa (one per pressure)."),
+        KeySpec("wall_loss_factor", "float", None,
+                "Loss factor eta of the membrane wall (dimensionless, 0-10) for the flow's "
+                "dynamic tiers (a Kelvin-Voigt wall, eta at the drive frequency); default: "
+                "undamped, for want of Silicone 40A loss data. Not together with decay_peaks_mm.",
+                positive=False, maximum=10.0),
+        KeySpec("decay_peaks_mm", "numbers", None,
+                "Measured free decay of the printed wall: successive peak amplitudes of the "
+                "same sign, one period apart (at least 2, decreasing; only their ratios count). "
+                "They give the wall loss factor through the log decrement (README: wall damping)."),
     ),
     "tolerances": (
         KeySpec("magnet_polarization_t", "float", None,

@@ -198,5 +198,5 @@ def test_parts_are_shared_only_between_tables_of_equal_content():
     p, m = dm._built("housing", plus, dm._build_housing), dm._built("housing", minus, dm._build_housing)
     assert str(p.side_clearance) == "0.0" and str(m.side_clearance) == "-0.0"
     cal = {"youngs_modulus_mpa": None, "k_e_kpa_per_mm": None, "calibration_pressure_kpa": [1.0, 2.0],
-           "calibration_deflection_mm": [0.1, 0.2]}
+           "calibration_deflection_mm": [0.1, 0.2], "wall_loss_factor": None, "decay_peaks_mm": None}
     assert dm._built("stiffness", cal, dm._build_stiffness) is not dm._built("stiffness", cal, dm._build_stiffness)

@@ -15,7 +15,7 @@ KEYS = {"design", "tier", "frequency_hz", "fluid", "back_pressure_kpa", "p_high_
         "backflow_fraction", "peak_fluid_pressure_kpa", "pneumatic_work_mj", "hydraulic_efficiency",
         "closing_time_s", "reopening_time_s", "periodicity", "cycles", "solver_steps", "run_time_s",
         "section_model", "tier_error", "section_law_error", "solver_rtol", "lumen", "valve_ratio",
-        "averaged_cycles", "net_volume_range_ul", "wall_loss_factor"}
+        "averaged_cycles", "net_volume_range_ul", "wall_loss_factor", "wall_loss_factor_source"}
 
 
 def test_simulate_json_on_the_baseline(capsys):

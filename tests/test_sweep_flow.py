@@ -111,7 +111,11 @@ def test_a_spec_without_flow_hashes_as_before_and_a_flow_table_changes_the_hash(
     damped = load_spec(write_spec(tmp_path, '[flow]\nwall_loss_factor = 0.1\n', "a"))
     undamped = load_spec(write_spec(tmp_path, '[flow]\nwall_loss_factor = 0\n', "a"))
     assert damped.flow.settings().wall_loss_factor == 0.1
-    assert undamped.spec_hash == cells.spec_hash != damped.spec_hash   # 0 is the default, hashed as before
+    # unset: each design's own loss factor (undamped unless it gives one), hashed as before; an
+    # explicit 0 overrides a design's, so it is a spec of its own
+    assert cells.flow.wall_loss_factor is None and cells.flow.settings().wall_loss_factor is None
+    assert "wall_loss_factor" not in cells.flow.hash_body()
+    assert len({undamped.spec_hash, cells.spec_hash, damped.spec_hash}) == 3
 
 
 def _direct(spec, idx: int, tier: str, frequency: float = 1.0) -> dict:

@@ -32,7 +32,9 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
                                        smaller after a step-size underflow (null: quasi-static)
   section_model                        the section law's model
   lumen                                "deformed" or "sealed" (--lumen)
-  wall_loss_factor                     the wall's loss factor as run (--wall-loss-factor; 0: undamped)
+  wall_loss_factor                     the wall's loss factor as run (--wall-loss-factor, else the
+                                       design's stiffness.wall_loss_factor or free decay; 0: undamped)
+  wall_loss_factor_source              "override" (the option), "given", "free_decay" or "undamped"
   valve_ratio: {left, right}           each section's resistance when closed (its conductance at
                                        touchdown) over a line's: a valve needs >> 1
   tier_error                           the tier against the cells tier, from bench flow_tiers
@@ -42,7 +44,8 @@ JSON keys (--json), volumes in microlitres per cycle, + towards the outlet:
   section_law_error                    the same keys for the section model's laws against the FE's
                                        (cells tier; bench flow_tiers; null for --section fe or
                                        where unmeasured)
-With --frequency-sweep F1,F2,... the object is {design, tier, section_model, tier_error,
+With --frequency-sweep F1,F2,... the object is {design, tier, section_model, wall_loss_factor,
+wall_loss_factor_source, tier_error,
 section_law_error, frequency_sweep: {points: [the above per point], optimum_frequency_hz (over the periodic
 points; null if none pumps forward), no_reopening_frequency_hz}} (dynamic tiers only: the
 quasi-static tier has no frequency dependence); with --pump-curve P1,P2,... (kPa) it has
@@ -93,8 +96,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--p-high-kpa", type=_float, default=None)
     p.add_argument("--p-low-kpa", type=_float, default=None)
     p.add_argument("--rise-time-ms", type=positive_float, default=20.0)
-    p.add_argument("--wall-loss-factor", type=_float, default=0.0,
-                   help="loss factor of a viscoelastic (Kelvin-Voigt) wall in the dynamic tiers (default 0: none)")
+    p.add_argument("--wall-loss-factor", type=_float, default=None,
+                   help="loss factor of a viscoelastic (Kelvin-Voigt) wall in the dynamic tiers (default: the "
+                        "design's [stiffness] wall_loss_factor or decay_peaks_mm; without them 0, undamped)")
     p.add_argument("--cells-left", type=int, default=None,
                    help="cells in the left section (default: cells of at most 0.625 mm, 32 for the baseline)")
     p.add_argument("--cells-right", type=int, default=None,
@@ -124,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     from ..errors import BadInput
     from ..flow.api import Tier, design_verdict, simulate
     from ..flow.fluids import fluid
-    from ..flow.setup import FlowSettings, LumenLaw, Tubing, check_settings, check_tubing_mm, default_cells
+    from ..flow.setup import (FlowSettings, LumenLaw, Tubing, check_settings, check_tubing_mm, default_cells,
+                              wall_loss_factor)
 
     check_tubing_mm("--tube-id-mm", args.tube_id_mm, "inner_diameter")
     check_tubing_mm("--tube-length-mm", args.tube_length_mm, "length")
@@ -168,7 +173,9 @@ def run(args: argparse.Namespace) -> int:
     data["lumen"] = settings.lumen.value
     data["tier_error"] = _tier_error(tier)
     data["section_law_error"] = _section_law_error(design, verdict.model.value)
-    data["wall_loss_factor"] = settings.wall_loss_factor
+    eta = wall_loss_factor(design, settings)
+    data["wall_loss_factor"] = eta.value
+    data["wall_loss_factor_source"] = eta.source.value
     if args.plot:
         from ..flow.plots import write_flow_figure
 
@@ -189,7 +196,11 @@ def _curves(args, design, settings, tier, verdict) -> int:
     from ..flow.curves import frequency_sweep, pump_curve
     from ._common import print_json
 
+    from ..flow.setup import wall_loss_factor
+
+    eta = wall_loss_factor(design, settings)
     out: dict = {"design": design.name, "tier": tier.value, "section_model": verdict.model.value,
+                 "wall_loss_factor": eta.value, "wall_loss_factor_source": eta.source.value,
                  "tier_error": _tier_error(tier), "section_law_error": _section_law_error(design, verdict.model.value)}
     if args.frequency_sweep is not None:
         sw = frequency_sweep(design, settings, args.frequency_sweep, tier, verdict=verdict,
@@ -293,6 +304,7 @@ def _print_point(design, d: dict) -> None:
     print(f"design {design.name}: {d['tier']} tier, section model {d['section_model']}, "
           f"{d['frequency_hz']:g} Hz, {d['fluid']}, back-pressure {d['back_pressure_kpa']:g} kPa, "
           f"drive {d['p_low_kpa']:.3g} -> {d['p_high_kpa']:.3g} kPa")
+    print(f"  wall loss factor {d['wall_loss_factor']:.3g} ({d['wall_loss_factor_source']})")
     dv = d["displaced_volume_ul"]
     print(f"  displaced volume: left {dv['left']:.1f} uL, right {dv['right']:.1f} uL")
     for side in ("inlet", "outlet"):
@@ -322,6 +334,6 @@ def _print_point(design, d: dict) -> None:
             print(f"  {what}: the volumes are the means of the last {d['averaged_cycles']} cycles, whose "
                   f"net ranges {lo:.1f} to {hi:.1f} uL")
             if d["periodicity"] == "not_reached" and d.get("wall_loss_factor") == 0.0:
-                print("  the wall is undamped (--wall-loss-factor 0, for want of Silicone 40A loss data): on "
-                      "the baseline any loss factor from 0.02 up settles the cycles (README: The lumen's "
-                      "conductance)")
+                print("  the wall is undamped (for want of Silicone 40A loss data: give the design's measured "
+                      "[stiffness] decay_peaks_mm or wall_loss_factor, or --wall-loss-factor): on the "
+                      "baseline any loss factor from 0.02 up settles the cycles (README: wall damping)")

@@ -21,6 +21,7 @@ from ..design import Design
 from ..errors import BadInput
 from ..section.geometry import CrossSection, section_geometry
 from ..verdict import SectionVerdict
+from ..wall_damping import MAX_LOSS_FACTOR, LossFactor, LossFactorSource, design_loss_factor
 from .drive import Drive
 from .duct import corner_leak_conductance, line_inertance, line_resistance
 from .fluids import Fluid, fluid as fluid_preset
@@ -117,8 +118,10 @@ class FlowSettings:
     wall_loss_factor: eta of a Kelvin-Voigt wall in the dynamic tiers, c_w =
     eta k_w / (2 pi f) with k_w = |dP/dz| of the magnet-free wall at its printed
     height (so the wall dissipates the fraction eta of a drive-frequency cycle's
-    elastic energy, as a loss factor means). 0 (default): no wall damping, for
-    want of loss data on Silicone 40A; the net volume depends on it (README).
+    elastic energy, as a loss factor means). None (default): the design's
+    (`wall_damping.design_loss_factor`: its stiffness.wall_loss_factor or free
+    decay, else 0, undamped, for want of loss data on Silicone 40A); the net
+    volume depends on it (README).
     lumen: the lumen's conductance law (`LumenLaw`).
     """
 
@@ -133,7 +136,7 @@ class FlowSettings:
     cells_right: int | None = None
     corner: float | None = None
     coupling: bool = True
-    wall_loss_factor: float = 0.0
+    wall_loss_factor: float | None = None
     lumen: LumenLaw = LumenLaw.DEFORMED
 
 
@@ -209,10 +212,18 @@ def check_settings(s: FlowSettings) -> None:
         v = getattr(s, key)
         if v is not None and not (isinstance(v, int) and 1 <= v <= 400):
             raise BadInput(key, v, "must be an integer from 1 to 400")
-    if not (math.isfinite(s.wall_loss_factor) and 0.0 <= s.wall_loss_factor <= 10.0):
-        raise BadInput("wall_loss_factor", s.wall_loss_factor, "must be a number from 0 to 10")
+    eta = s.wall_loss_factor
+    if eta is not None and not (math.isfinite(eta) and 0.0 <= eta <= MAX_LOSS_FACTOR):
+        raise BadInput("wall_loss_factor", eta, f"must be a number from 0 to {MAX_LOSS_FACTOR:g}")
     if not math.isfinite(s.back_pressure):
         raise BadInput("back_pressure", s.back_pressure, "must be finite")
+
+
+def wall_loss_factor(design: Design, settings: FlowSettings) -> LossFactor:
+    """The loss factor a run uses: the settings' (OVERRIDE) where given, else the design's."""
+    if settings.wall_loss_factor is not None:
+        return LossFactor(value=float(settings.wall_loss_factor), source=LossFactorSource.OVERRIDE)
+    return design_loss_factor(design)
 
 
 def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings = FlowSettings(),
@@ -251,7 +262,7 @@ def pump_model(design: Design, verdict: SectionVerdict, settings: FlowSettings =
         d_x, t_x = coupling_coefficients(geo.youngs_modulus, geo.thickness, geo.poisson_ratio,
                                          geo.lumen_width)
     k_wall = abs(float(left.slope(np.array(left.z0))))
-    damping = s.wall_loss_factor * k_wall / (2.0 * math.pi * s.frequency)
+    damping = wall_loss_factor(design, s).value * k_wall / (2.0 * math.pi * s.frequency)
     return PumpModel(laws=(left, right), cell_law=cells, dx=dx, fluid=s.fluid, inlet=inlet,
                      outlet=outlet, drive=Drive(p_high, p_low, s.frequency, s.rise_time),
                      leak=corner_leak_conductance(corner, mu), d_x=d_x, t_x=t_x,

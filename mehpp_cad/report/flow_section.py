@@ -37,6 +37,7 @@ class FlowReport:
     curve: Any            #: flow.curves.SweepSummary, cells tier at curve_cells, 1 Hz
     failure: str = ""     #: why the flow model gave no answer (point None), "" otherwise
     curve_cells: tuple[int, int] = (0, 0)   #: the curves' cells (COARSE_CELL_LENGTH)
+    wall_loss: str = "0 (undamped)"         #: the wall's loss factor as run, and its source
 
 
 def flow_report(design: Any, verdict: Any) -> FlowReport:
@@ -45,13 +46,14 @@ def flow_report(design: Any, verdict: Any) -> FlowReport:
     from ..errors import BadInput, InternalError
     from ..flow.api import Tier, simulate
     from ..flow.curves import frequency_sweep, pump_curve
-    from ..flow.setup import COARSE_CELL_LENGTH, FlowSettings, cells_settings, default_cells
+    from ..flow.setup import COARSE_CELL_LENGTH, FlowSettings, cells_settings, default_cells, wall_loss_factor
 
     cl, cr = default_cells(design)
     coarse = default_cells(design, COARSE_CELL_LENGTH)
     if verdict.sequence.p_high is None or verdict.sequence.p_low is None:
         return FlowReport(point=None, cells=(cl, cr), sweep=None, curve=None)
     base = FlowSettings()
+    wall_loss = wall_loss_factor(design, base).describe()
     try:
         point = simulate(design, cells_settings(design, base), Tier.CELLS, verdict=verdict)
         curves = cells_settings(design, base, COARSE_CELL_LENGTH)
@@ -62,8 +64,9 @@ def flow_report(design: Any, verdict: Any) -> FlowReport:
     except (BadInput, InternalError) as exc:
         # the report (and the parts) still come out; the failure is said there and by the caller
         return FlowReport(point=None, cells=(cl, cr), sweep=None, curve=None,
-                          failure=f"{type(exc).__name__}: {exc}")
-    return FlowReport(point=point, cells=(cl, cr), sweep=sweep, curve=curve, curve_cells=coarse)
+                          failure=f"{type(exc).__name__}: {exc}", wall_loss=wall_loss)
+    return FlowReport(point=point, cells=(cl, cr), sweep=sweep, curve=curve, curve_cells=coarse,
+                      wall_loss=wall_loss)
 
 
 def _coarse_vs_default(fr: FlowReport) -> str:
@@ -140,7 +143,8 @@ def add_flow_section(rep: Any, fr: FlowReport, design_name: str) -> None:
              + (f"Points that do not settle to one periodic cycle: {', '.join(not_periodic)}; their "
                 "volume is the mean of their last half of cycles, and the optimum is not taken among them. "
                 if not_periodic else "")
-             + "Water, 4 mm tubing of 0.2 m each side, no wall damping (README: How much it pumps). "
+             + f"Water, 4 mm tubing of 0.2 m each side, wall loss factor {fr.wall_loss} "
+               "(README: How much it pumps). "
              + seal_sentence("deformed"))
     rep.table(["quantity", "value"], _rows(fr), text_cols=2)
     rep.image("flow_cycle.png", figure_png(cycle_figure(fr.point.run, f"{design_name}: cells tier, "

@@ -59,8 +59,9 @@ class FlowSpec:
     tube_length_mm: float = 200.0
     rank_by: str | None = None
     cell_length_mm: float = SWEEP_CELL_LENGTH_MM   #: the cells tier's longest cell
-    #: the wall's loss factor (`setup.FlowSettings.wall_loss_factor`; 0: undamped, the default)
-    wall_loss_factor: float = 0.0
+    #: the wall's loss factor (`setup.FlowSettings.wall_loss_factor`; None, the default: each
+    #: design's own, `wall_damping.design_loss_factor`, undamped unless the design gives one)
+    wall_loss_factor: float | None = None
 
     @property
     def rank_column(self) -> str | None:
@@ -74,7 +75,7 @@ class FlowSpec:
                 "tube_length_mm": self.tube_length_mm}
         if self.tier == "cells":   # the one-state tiers' hashes stay as they were
             body["cell_length_mm"] = self.cell_length_mm
-        if self.wall_loss_factor:  # an undamped spec's hash stays as it was
+        if self.wall_loss_factor is not None:  # a spec without one hashes as it did
             body["wall_loss_factor"] = self.wall_loss_factor
         return body
 
@@ -138,11 +139,12 @@ def flow_spec_from_dict(raw: Any) -> FlowSpec:
                        "quasi-static limit has no back-pressure")
     if "cell_length_mm" in raw and tier != "cells":
         raise BadInput("flow.cell_length_mm", raw["cell_length_mm"], "needs tier = \"cells\"")
-    eta = raw.get("wall_loss_factor", 0.0)
-    if isinstance(eta, bool) or not isinstance(eta, (int, float)) or not (0.0 <= float(eta) <= 10.0):
+    eta = raw.get("wall_loss_factor")
+    if eta is not None and (isinstance(eta, bool) or not isinstance(eta, (int, float))
+                            or not (0.0 <= float(eta) <= 10.0)):
         raise BadInput("flow.wall_loss_factor", eta, "must be a number from 0 to 10 (the wall's loss factor; "
-                       "0: undamped)")
-    if eta and tier == "quasi-static":
+                       "0: undamped; unset: each design's own)")
+    if eta is not None and tier == "quasi-static":
         raise BadInput("flow.wall_loss_factor", eta, "needs tier = \"cells\" or \"lumped\"; the "
                        "quasi-static limit has no wall speed")
     cell = _positive(raw, "cell_length_mm", SWEEP_CELL_LENGTH_MM)
@@ -158,7 +160,7 @@ def flow_spec_from_dict(raw: Any) -> FlowSpec:
                                                    _positive(raw, "tube_length_mm", 200.0), "length"),
                     rank_by=_choice(raw, "rank_by", None, tuple(RANK_BY),
                                     " (flow columns ranked largest first)"),
-                    cell_length_mm=cell, wall_loss_factor=float(eta))
+                    cell_length_mm=cell, wall_loss_factor=None if eta is None else float(eta))
 
 
 def _error_text(exc: BaseException) -> str:
