@@ -149,3 +149,28 @@ def test_simulate_says_where_its_loss_factor_comes_from(write_design, capsys):
     assert main(["simulate", str(path), "--tier", "quasi-static", "--json", "--wall-loss-factor", "0"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["wall_loss_factor"] == 0.0 and data["wall_loss_factor_source"] == "override"
+
+
+def test_a_sweep_over_the_designs_loss_factor_equals_simulate(tmp_path):
+    """Varying stiffness.wall_loss_factor in a sweep (no [flow] loss factor: each design's own):
+    each row's net volume is simulate's for that design, by a path that shares no state."""
+    import csv
+
+    from mehpp_cad.cli import main
+    from mehpp_cad.flow.api import Tier, simulate
+    from mehpp_cad.flow.setup import FlowSettings
+
+    spec = tmp_path / "eta.toml"
+    spec.write_text(f'name = "eta"\nbase = "{(DESIGNS / "baseline.toml").as_posix()}"\n[vary]\n'
+                    '"stiffness.wall_loss_factor" = [0.0, 0.1]\n[flow]\ntier = "lumped"\n')
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--no-report",
+                 "--quiet"]) == 0
+    with (tmp_path / "out" / "results.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["stiffness.wall_loss_factor"]) for r in rows] == [0.0, 0.1]
+    for r in rows:
+        d = _with(wall_loss_factor=float(r["stiffness.wall_loss_factor"]))
+        direct = simulate(d, FlowSettings(cells_left=1, cells_right=1), Tier.LUMPED).to_dict()
+        assert float(r["flow.net_volume_ul"]) == pytest.approx(direct["net_volume_per_cycle_ul"], rel=1e-12)
+        assert r["flow.periodicity"] == direct["periodicity"]
+    assert rows[0]["flow.net_volume_ul"] != rows[1]["flow.net_volume_ul"]
