@@ -18,11 +18,12 @@ def test_run_report_has_the_flow_section(tmp_path, capsys):
     assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(out), "--no-build",
                  "--section", "frame"]) == 0
     text = capsys.readouterr().out
-    assert "flow (cells tier, 32 + 48 cells, 1 Hz, water): net" in text
+    assert "flow (cells tier, 32 + 48 cells, 1 Hz, water, wall loss factor 0 (undamped" in text
     for name in ("flow_cycle.png", "flow_curves.png"):
         assert (out / name).read_bytes()[:8] == PNG
     md = (out / "report.md").read_text()
     assert "## Flow (mehpp simulate)" in md and "| net volume per cycle |" in md
+    assert "wall loss factor 0 (undamped" in md
     assert "the curves' chain pumps" in md and "stall back-pressure (curves' chain)" in md
     assert main(["run", str(DESIGNS / "baseline.toml"), "--out", str(out), "--no-build",
                  "--section", "frame", "--no-flow"]) == 0

@@ -183,7 +183,8 @@ def run(args: argparse.Namespace) -> int:
         from ..flow.metrics import valve_ratio_text
 
         valves = valve_ratio_text(d["valve_ratio"], digits=2)
-        print(f"flow (cells tier, {flow.cells[0]} + {flow.cells[1]} cells, 1 Hz, water): net "
+        print(f"flow (cells tier, {flow.cells[0]} + {flow.cells[1]} cells, 1 Hz, water, wall loss factor "
+              f"{flow.wall_loss}): net "
               f"{d['net_volume_per_cycle_ul']:.0f} uL per cycle{unsettled}, mean {d['mean_flow_ml_min']:.3g} "
               "mL/min, " + ("" if d["backflow_fraction"] is None else f"backflow fraction {d['backflow_fraction']:.2f}, ")
               + f"valve ratios {valves} (a valve needs >> 1; report: flow section)")
