@@ -174,3 +174,21 @@ def test_a_sweep_over_the_designs_loss_factor_equals_simulate(tmp_path):
         assert float(r["flow.net_volume_ul"]) == pytest.approx(direct["net_volume_per_cycle_ul"], rel=1e-12)
         assert r["flow.periodicity"] == direct["periodicity"]
     assert rows[0]["flow.net_volume_ul"] != rows[1]["flow.net_volume_ul"]
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=200, deadline=None)
+@given(delta=st.floats(1e-9, 50.0), n=st.integers(2, 100), scale=st.floats(1e-6, 1e3))
+def test_any_geometric_decay_gives_a_finite_loss_factor_below_two(delta, n, scale):
+    """Exact peaks x_k = scale e^(-delta k), the whole range a design file allows (2-100 peaks):
+    the decrement comes back (to 1e-9 absolute plus 1e-9 relative: the logs' rounding), eta is
+    finite and in (0, 2), and the residual is at rounding."""
+    peaks = (scale * np.exp(-delta * np.arange(n))).tolist()
+    if not all(b < a for a, b in zip(peaks, peaks[1:])) or peaks[-1] <= 0:
+        return   # rounding made two peaks equal (delta near 1e-16 per peak) or underflowed
+    fit = fit_free_decay(peaks)
+    assert math.isfinite(fit.value) and 0 < fit.value < 2
+    assert fit.log_decrement == pytest.approx(delta, rel=1e-9, abs=1e-9)
+    assert fit.max_rel_residual < 1e-8
