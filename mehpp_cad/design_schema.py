@@ -11,6 +11,8 @@ from dataclasses import dataclass, replace
 
 from .materials import GRADE_REMANENCE_T, MATERIALS, PRINTERS
 
+MAX_LOSS_FACTOR = 10.0      #: the largest wall loss factor a design or a run may give (dimensionless)
+
 __all__ = ["REQUIRED", "KeySpec", "SCHEMA", "all_keys", "MAX_LENGTH_MM"]
 
 #: upper bound of every length (mm): the longest side of the largest printer's
@@ -164,7 +166,7 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
                 "Loss factor eta of the membrane wall (dimensionless, 0-10) for the flow's "
                 "dynamic tiers (a Kelvin-Voigt wall, eta at the drive frequency); default: "
                 "undamped, for want of Silicone 40A loss data. Not together with decay_peaks_mm.",
-                positive=False, maximum=10.0),
+                positive=False, maximum=MAX_LOSS_FACTOR),
         KeySpec("decay_peaks_mm", "numbers", None,
                 "Measured free decay of the printed wall: successive peak amplitudes of the "
                 "same sign, one period apart (at least 2, decreasing; only their ratios count). "

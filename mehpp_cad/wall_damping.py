@@ -30,12 +30,12 @@ from typing import Sequence
 
 import numpy as np
 
+from .design_schema import MAX_LOSS_FACTOR
 from .errors import BadInput
 
 __all__ = ["LossFactorSource", "LossFactor", "MAX_LOSS_FACTOR", "loss_factor_from_decrement",
            "fit_free_decay", "design_loss_factor"]
 
-MAX_LOSS_FACTOR = 10.0      #: the largest loss factor the flow model takes (dimensionless)
 DECAY_KEY = "stiffness.decay_peaks_mm"
 
 

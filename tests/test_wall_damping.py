@@ -186,8 +186,8 @@ def test_any_geometric_decay_gives_a_finite_loss_factor_below_two(delta, n, scal
     the decrement comes back (to 1e-9 absolute plus 1e-9 relative: the logs' rounding), eta is
     finite and in (0, 2), and the residual is at rounding."""
     peaks = (scale * np.exp(-delta * np.arange(n))).tolist()
-    if not all(b < a for a, b in zip(peaks, peaks[1:])) or peaks[-1] <= 0:
-        return   # rounding made two peaks equal (delta near 1e-16 per peak) or underflowed
+    if not all(b < a for a, b in zip(peaks, peaks[1:])) or peaks[-1] < np.finfo(float).tiny:
+        return   # rounding made two peaks equal, or the last is subnormal (e^-708: no measurement)
     fit = fit_free_decay(peaks)
     assert math.isfinite(fit.value) and 0 < fit.value < 2
     assert fit.log_decrement == pytest.approx(delta, rel=1e-9, abs=1e-9)

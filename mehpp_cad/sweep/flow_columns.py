@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from ..design_schema import MAX_LOSS_FACTOR
 from ..errors import BadInput
 
 if TYPE_CHECKING:   # the spec module imports this one: keep it light
@@ -141,9 +142,9 @@ def flow_spec_from_dict(raw: Any) -> FlowSpec:
         raise BadInput("flow.cell_length_mm", raw["cell_length_mm"], "needs tier = \"cells\"")
     eta = raw.get("wall_loss_factor")
     if eta is not None and (isinstance(eta, bool) or not isinstance(eta, (int, float))
-                            or not (0.0 <= float(eta) <= 10.0)):
-        raise BadInput("flow.wall_loss_factor", eta, "must be a number from 0 to 10 (the wall's loss factor; "
-                       "0: undamped; unset: each design's own)")
+                            or not (0.0 <= float(eta) <= MAX_LOSS_FACTOR)):
+        raise BadInput("flow.wall_loss_factor", eta, f"must be a number from 0 to {MAX_LOSS_FACTOR:g} (the "
+                       "wall's loss factor; 0: undamped; unset: each design's own)")
     if eta is not None and tier == "quasi-static":
         raise BadInput("flow.wall_loss_factor", eta, "needs tier = \"cells\" or \"lumped\"; the "
                        "quasi-static limit has no wall speed")
