@@ -151,7 +151,7 @@ def test_simulate_says_where_its_loss_factor_comes_from(write_design, capsys):
     assert data["wall_loss_factor"] == 0.0 and data["wall_loss_factor_source"] == "override"
 
 
-def test_a_sweep_over_the_designs_loss_factor_equals_simulate(tmp_path):
+def test_a_sweep_over_the_designs_loss_factor_equals_simulate(tmp_path, capsys):
     """Varying stiffness.wall_loss_factor in a sweep (no [flow] loss factor: each design's own):
     each row's net volume is simulate's for that design, by a path that shares no state."""
     import csv
@@ -163,8 +163,10 @@ def test_a_sweep_over_the_designs_loss_factor_equals_simulate(tmp_path):
     spec = tmp_path / "eta.toml"
     spec.write_text(f'name = "eta"\nbase = "{(DESIGNS / "baseline.toml").as_posix()}"\n[vary]\n'
                     '"stiffness.wall_loss_factor" = [0.0, 0.1]\n[flow]\ntier = "lumped"\n')
-    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--no-report",
-                 "--quiet"]) == 0
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
+    assert "flow (lumped tier, 1 Hz, wall loss factor each design's own)" in capsys.readouterr().out
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "wall loss factor each design's own, undamped unless it gives one" in report
     with (tmp_path / "out" / "results.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert [float(r["stiffness.wall_loss_factor"]) for r in rows] == [0.0, 0.1]

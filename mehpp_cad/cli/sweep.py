@@ -187,7 +187,9 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
           f"a_mi < a_crit, "
           f"{summary['errors']} errors")
     if spec.flow is not None:
-        print(f"  flow ({spec.flow.tier} tier, {spec.flow.frequency_hz:g} Hz): computed for {summary['flow']} "
+        eta = spec.flow.wall_loss_factor
+        print(f"  flow ({spec.flow.tier} tier, {spec.flow.frequency_hz:g} Hz, wall loss factor "
+              + ("each design's own" if eta is None else f"{eta:g}") + f"): computed for {summary['flow']} "
               f"designs that pump, refused for {summary['flow_refused']} (flow.error)")
         if spec.flow.tier != "cells":
             from ..flow.tier_errors import describe_tier_error

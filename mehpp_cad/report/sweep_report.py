@@ -315,7 +315,10 @@ def write_sweep_report(out_dir: str | Path) -> list[Path]:
         n_refused = sum(1 for r in rows if r.get("flow.error"))
         rep.para(f"Flow ({flow.tier} tier, {flow.frequency_hz:g} Hz, {flow.fluid}, back-pressure "
                  f"{flow.back_pressure_kpa:g} kPa, tubing {flow.tube_id_mm:g} mm x {flow.tube_length_mm:g} mm "
-                 f"per line; driven between each design's controller levels): computed for {n_flow} "
+                 f"per line; driven between each design's controller levels; wall loss factor "
+                 + ("each design's own, undamped unless it gives one" if flow.wall_loss_factor is None
+                    else f"{flow.wall_loss_factor:g} for every design") +
+                 f"): computed for {n_flow} "
                  f"designs that pump, refused for {n_refused}."
                  + ("" if flow.tier != "cells" else f" Cells of at most {flow.cell_length_mm:g} mm.")
                  + ("" if flow.tier == "cells" else " " + describe_tier_error(flow.tier) + ".")
