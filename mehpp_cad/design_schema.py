@@ -169,8 +169,9 @@ SCHEMA: dict[str, tuple[KeySpec, ...]] = {
                 positive=False, maximum=MAX_LOSS_FACTOR),
         KeySpec("decay_peaks_mm", "numbers", None,
                 "Measured free decay of the printed wall: successive peak amplitudes of the "
-                "same sign, one period apart (at least 2, decreasing; only their ratios count). "
-                "They give the wall loss factor through the log decrement (README: wall damping)."),
+                "same sign, one period apart (a list of at least 2 positive numbers, strictly "
+                "decreasing; only their ratios count). They give the wall loss factor through "
+                "the log decrement (README: wall damping). Not together with wall_loss_factor."),
     ),
     "tolerances": (
         KeySpec("magnet_polarization_t", "float", None,

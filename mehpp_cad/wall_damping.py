@@ -66,7 +66,7 @@ class LossFactor:
         if self.source is LossFactorSource.GIVEN:
             return f"{self.value:.3g} (stiffness.wall_loss_factor)"
         if self.source is LossFactorSource.OVERRIDE:
-            return f"{self.value:.3g} (set for this run)"
+            return f"{self.value:.3g} (set for this run: --wall-loss-factor or the sweep's [flow])"
         return (f"{self.value:.3g} (free decay of {self.peaks} peaks: log decrement "
                 f"{self.log_decrement:.3g}, fit residual {100 * self.max_rel_residual:.1f} %)")
 

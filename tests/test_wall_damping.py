@@ -149,6 +149,12 @@ def test_simulate_says_where_its_loss_factor_comes_from(write_design, capsys):
     assert main(["simulate", str(path), "--tier", "quasi-static", "--json", "--wall-loss-factor", "0"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["wall_loss_factor"] == 0.0 and data["wall_loss_factor_source"] == "override"
+    # the text names the fit's decrement where a free decay gave it
+    path = write_design(set_dotted(load_raw(), "stiffness.decay_peaks_mm", [0.5, 0.25]), "decay")
+    assert main(["simulate", str(path), "--tier", "quasi-static"]) == 0
+    log2 = math.log(2)
+    assert (f"wall loss factor {loss_factor_from_decrement(log2):.3g} (free decay of 2 peaks: log "
+            f"decrement {log2:.3g}") in capsys.readouterr().out
 
 
 def test_a_sweep_over_the_designs_loss_factor_equals_simulate(tmp_path, capsys):
@@ -171,6 +177,7 @@ def test_a_sweep_over_the_designs_loss_factor_equals_simulate(tmp_path, capsys):
         rows = list(csv.DictReader(fh))
     assert [float(r["stiffness.wall_loss_factor"]) for r in rows] == [0.0, 0.1]
     for r in rows:
+        assert float(r["flow.wall_loss_factor"]) == float(r["stiffness.wall_loss_factor"])
         d = _with(wall_loss_factor=float(r["stiffness.wall_loss_factor"]))
         direct = simulate(d, FlowSettings(cells_left=1, cells_right=1), Tier.LUMPED).to_dict()
         assert float(r["flow.net_volume_ul"]) == pytest.approx(direct["net_volume_per_cycle_ul"], rel=1e-12)

@@ -184,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print_json(data)
         return 0
-    _print_point(design, data)
+    _print_point(design, data, eta.describe())
     _print_laws_choice(design, args.section, verdict.model.value)
     _print_tier_error(tier, design, verdict.model.value, settings.lumen.value)
     if args.plot:
@@ -300,11 +300,11 @@ def _print_tier_error(tier, design, section_model: str, lumen: str) -> None:
     print(f"  {SEAL_ASSUMPTIONS[lumen]}")
 
 
-def _print_point(design, d: dict) -> None:
+def _print_point(design, d: dict, wall_loss: str) -> None:
     print(f"design {design.name}: {d['tier']} tier, section model {d['section_model']}, "
           f"{d['frequency_hz']:g} Hz, {d['fluid']}, back-pressure {d['back_pressure_kpa']:g} kPa, "
           f"drive {d['p_low_kpa']:.3g} -> {d['p_high_kpa']:.3g} kPa")
-    print(f"  wall loss factor {d['wall_loss_factor']:.3g} ({d['wall_loss_factor_source']})")
+    print(f"  wall loss factor {wall_loss}")
     dv = d["displaced_volume_ul"]
     print(f"  displaced volume: left {dv['left']:.1f} uL, right {dv['right']:.1f} uL")
     for side in ("inlet", "outlet"):

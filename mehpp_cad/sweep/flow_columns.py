@@ -42,7 +42,7 @@ SWEEP_CELL_LENGTH_MM = 1.25
 #: the flow columns a screened row gets, in this order (`mehpp simulate --json`'s keys and units)
 FLOW_COLUMNS = ("flow.net_volume_ul", "flow.mean_flow_ml_min", "flow.backflow_fraction",
                 "flow.displaced_left_ul", "flow.displaced_right_ul", "flow.valve_ratio_left",
-                "flow.valve_ratio_right", "flow.periodicity", "flow.error")
+                "flow.valve_ratio_right", "flow.wall_loss_factor", "flow.periodicity", "flow.error")
 #: the columns rank_by may name (ranked largest first): value -> column
 RANK_BY = {"net_volume_ul": "flow.net_volume_ul", "mean_flow_ml_min": "flow.mean_flow_ml_min"}
 _NONE = (None,) * len(FLOW_COLUMNS)
@@ -179,19 +179,21 @@ def flow_cells(flow: FlowSpec, design: Design, verdict: SectionVerdict, settings
     controller levels; None but `flow.error` where the flow model refuses it (its BadInput's
     line) or fails (an internal error, recorded as the screen's are)."""
     from ..flow.api import Tier, simulate
+    from ..flow.setup import wall_loss_factor
 
     seq = verdict.sequence
     if not (_finite(seq.p_high) and _finite(seq.p_low)):
         return _NONE
     try:
         # driven between the verdict's controller levels, the ones the screen reports
-        d = simulate(design, flow.design_settings(design, settings), Tier(flow.tier),
-                     verdict=verdict).to_dict()
+        s = flow.design_settings(design, settings)
+        d = simulate(design, s, Tier(flow.tier), verdict=verdict).to_dict()
+        eta = wall_loss_factor(design, s).value
     except Exception as exc:  # noqa: BLE001 - recorded in the row, not fatal for the chunk
         return _NONE[:-1] + (_error_text(exc),)
     dv = d["displaced_volume_ul"]
     # a section's closed resistance over a line's (`PumpModel.valve_ratios`; NULL: no leak)
     vr = d["valve_ratio"] or {}
     values = (d["net_volume_per_cycle_ul"], d["mean_flow_ml_min"], d["backflow_fraction"],
-              dv.get("left"), dv.get("right"), vr.get("left"), vr.get("right"))
+              dv.get("left"), dv.get("right"), vr.get("left"), vr.get("right"), eta)
     return tuple(v if v is None or math.isfinite(v) else None for v in values) + (d["periodicity"], None)
