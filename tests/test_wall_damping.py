@@ -201,3 +201,20 @@ def test_any_geometric_decay_gives_a_finite_loss_factor_below_two(delta, n, scal
     assert math.isfinite(fit.value) and 0 < fit.value < 2
     assert fit.log_decrement == pytest.approx(delta, rel=1e-9, abs=1e-9)
     assert fit.max_rel_residual < 1e-8
+
+
+def test_a_sweep_whose_points_all_fail_says_why(tmp_path, capsys, write_design):
+    """A base design with a free decay and a varied wall_loss_factor: the two keys may not go
+    together, so every point is an error row; the summary names the commonest error line."""
+    from mehpp_cad.cli import main
+
+    base = write_design(set_dotted(load_raw(), "stiffness.decay_peaks_mm", [0.5, 0.25]), "decay")
+    spec = tmp_path / "clash.toml"
+    spec.write_text(f'name = "clash"\nbase = "{base.as_posix()}"\n[vary]\n'
+                    '"stiffness.wall_loss_factor" = [0.1, 0.1, 0.2]\n')
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--no-report",
+                 "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "3 points, 0 valid designs" in out and "3 errors" in out
+    assert ("commonest error (2 of 3): stiffness.wall_loss_factor = 0.1: give either wall_loss_factor or "
+            "decay_peaks_mm (which fits it), not both") in out

@@ -8,6 +8,7 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from typing import Any
 
 from ..sweep.spec import LARGE_SWEEP
 from ..sweep.store import FE_CHECK_NAME
@@ -186,6 +187,8 @@ def _sweep(args, spec, out: Path, workers: int, client) -> int:
           f"{summary['peristaltic']} pump (section verdict), {summary['passes']} pass the paper's "
           f"a_mi < a_crit, "
           f"{summary['errors']} errors")
+    if summary["top_error"] is not None:
+        print(f"  commonest error ({summary['top_error_count']} of {summary['errors']}): {summary['top_error']}")
     if spec.flow is not None:
         eta = spec.flow.wall_loss_factor
         print(f"  flow ({spec.flow.tier} tier, {spec.flow.frequency_hz:g} Hz, wall loss factor "
@@ -258,7 +261,7 @@ def _store_meta(store, spec, hifi: bool) -> None:
     con.execute("COMMIT")
 
 
-def _summary(store) -> dict[str, int]:
+def _summary(store) -> dict[str, Any]:
     con = store.con
     cols = store.columns
 
@@ -270,6 +273,10 @@ def _summary(store) -> dict[str, int]:
     peri = q('SELECT SUM("sequence.peristaltic") FROM results') if "sequence.peristaltic" in cols else 0
     out = {"valid": valid, "passes": passes, "peristaltic": peri,
            "errors": q("SELECT COUNT(*) FROM results WHERE error IS NOT NULL")}
+    # the commonest error line, so a sweep whose points all fail for one reason says it
+    top = con.execute("SELECT error, COUNT(*) AS n FROM results WHERE error IS NOT NULL "
+                      "GROUP BY error ORDER BY n DESC, error LIMIT 1").fetchone()
+    out["top_error"], out["top_error_count"] = (None, 0) if top is None else (str(top[0]), int(top[1]))
     if "flow.net_volume_ul" in cols:
         out["flow"] = q('SELECT COUNT("flow.net_volume_ul") FROM results')
         out["flow_refused"] = q('SELECT COUNT("flow.error") FROM results')
