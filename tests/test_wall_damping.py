@@ -157,19 +157,25 @@ def test_simulate_says_where_its_loss_factor_comes_from(write_design, capsys):
             f"decrement {log2:.3g}") in capsys.readouterr().out
 
 
+def _sweep(tmp_path, base, values: str, extra: str, *options: str) -> int:
+    """`mehpp sweep` into tmp_path/out of base with stiffness.wall_loss_factor over values (TOML)."""
+    from mehpp_cad.cli import main
+
+    spec = tmp_path / "eta.toml"
+    spec.write_text(f'name = "eta"\nbase = "{base.as_posix()}"\n[vary]\n'
+                    f'"stiffness.wall_loss_factor" = {values}\n{extra}')
+    return main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", *options])
+
+
 def test_a_sweep_over_the_designs_loss_factor_equals_simulate(tmp_path, capsys):
     """Varying stiffness.wall_loss_factor in a sweep (no [flow] loss factor: each design's own):
     each row's net volume is simulate's for that design, by a path that shares no state."""
     import csv
 
-    from mehpp_cad.cli import main
     from mehpp_cad.flow.api import Tier, simulate
     from mehpp_cad.flow.setup import FlowSettings
 
-    spec = tmp_path / "eta.toml"
-    spec.write_text(f'name = "eta"\nbase = "{(DESIGNS / "baseline.toml").as_posix()}"\n[vary]\n'
-                    '"stiffness.wall_loss_factor" = [0.0, 0.1]\n[flow]\ntier = "lumped"\n')
-    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
+    assert _sweep(tmp_path, DESIGNS / "baseline.toml", "[0.0, 0.1]", '[flow]\ntier = "lumped"\n') == 0
     assert "flow (lumped tier, 1 Hz, wall loss factor each design's own)" in capsys.readouterr().out
     report = (tmp_path / "out" / "report.md").read_text()
     assert "wall loss factor each design's own, undamped unless it gives one" in report
@@ -206,14 +212,8 @@ def test_any_geometric_decay_gives_a_finite_loss_factor_below_two(delta, n, scal
 def test_a_sweep_whose_points_all_fail_says_why(tmp_path, capsys, write_design):
     """A base design with a free decay and a varied wall_loss_factor: the two keys may not go
     together, so every point is an error row; the summary names the commonest error line."""
-    from mehpp_cad.cli import main
-
     base = write_design(set_dotted(load_raw(), "stiffness.decay_peaks_mm", [0.5, 0.25]), "decay")
-    spec = tmp_path / "clash.toml"
-    spec.write_text(f'name = "clash"\nbase = "{base.as_posix()}"\n[vary]\n'
-                    '"stiffness.wall_loss_factor" = [0.1, 0.1, 0.2]\n')
-    assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "1", "--no-report",
-                 "--quiet"]) == 0
+    assert _sweep(tmp_path, base, "[0.1, 0.1, 0.2]", "", "--no-report", "--quiet") == 0
     out = capsys.readouterr().out
     assert "3 points, 0 valid designs" in out and "3 errors" in out
     assert ("commonest error (2 of 3): stiffness.wall_loss_factor = 0.1: give either wall_loss_factor or "

@@ -165,15 +165,15 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput("--frequency-sweep", args.frequency_sweep, "needs a dynamic tier (--tier lumped or "
                        "cells); the quasi-static tier has no frequency dependence")
     verdict = design_verdict(design, args.section)
+    eta = wall_loss_factor(design, settings)
     if args.frequency_sweep is not None or args.pump_curve is not None:
-        return _curves(args, design, settings, tier, verdict)
+        return _curves(args, design, settings, tier, verdict, eta)
     result = simulate(design, settings, tier, verdict=verdict, max_cycles=args.cycles)
     data = result.to_dict()
     data["section_model"] = verdict.model.value
     data["lumen"] = settings.lumen.value
     data["tier_error"] = _tier_error(tier)
     data["section_law_error"] = _section_law_error(design, verdict.model.value)
-    eta = wall_loss_factor(design, settings)
     data["wall_loss_factor"] = eta.value
     data["wall_loss_factor_source"] = eta.source.value
     if args.plot:
@@ -192,13 +192,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _curves(args, design, settings, tier, verdict) -> int:
+def _curves(args, design, settings, tier, verdict, eta) -> int:
+    """The frequency sweep and the pump curve; eta: the run's `wall_damping.LossFactor`."""
     from ..flow.curves import frequency_sweep, pump_curve
     from ._common import print_json
 
-    from ..flow.setup import wall_loss_factor
-
-    eta = wall_loss_factor(design, settings)
     out: dict = {"design": design.name, "tier": tier.value, "section_model": verdict.model.value,
                  "wall_loss_factor": eta.value, "wall_loss_factor_source": eta.source.value,
                  "tier_error": _tier_error(tier), "section_law_error": _section_law_error(design, verdict.model.value)}
